@@ -1,0 +1,4 @@
+defaults: [projection_schema]
+kind: none
+theta_bar: null
+margin: null

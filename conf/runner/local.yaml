@@ -1,0 +1,3 @@
+defaults: [runner_schema]
+workers: 2
+executor: process

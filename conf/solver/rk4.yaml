@@ -1,0 +1,3 @@
+defaults: [solver_schema]
+method: rk4
+dt: 1.0e-4

@@ -1,0 +1,101 @@
+"""Compose resolved configs from override strings with Hydra's compose API.
+
+Composition costs tens of milliseconds, so callers compose once per grid point; a seed is
+applied afterwards by `with_seed` (it touches nothing Hydra resolves).
+"""
+
+import contextlib
+import os
+import re
+from importlib import resources
+
+from hydra import compose as hydra_compose
+from hydra import initialize_config_dir
+from hydra.core.global_hydra import GlobalHydra
+from hydra.errors import HydraException, MissingConfigException
+from omegaconf import OmegaConf
+from omegaconf.errors import OmegaConfBaseException
+
+from ..errors import UserError
+from . import schema
+from .validate import validate
+
+CONFIG_NAME = "config"
+
+
+def conf_dir():
+    """The packaged config directory (the repo's conf/, installed as lbexp.conf)."""
+    return str(resources.files("lbexp.conf"))
+
+
+@contextlib.contextmanager
+def hydra_context(config_dir=None):
+    """Initialise Hydra on the packaged configs, plus a user's `config_dir` searched first."""
+    schema.register()
+    GlobalHydra.instance().clear()
+    if config_dir is not None and not os.path.isdir(config_dir):
+        raise UserError(f"not a directory: {config_dir}", key="--config-dir")
+    with initialize_config_dir(config_dir=conf_dir(), version_base=None, job_name="lbexp"):
+        yield
+    GlobalHydra.instance().clear()
+
+
+def _searchpath(config_dir):
+    return [f"hydra.searchpath=[file://{os.path.abspath(config_dir)}]"] if config_dir else []
+
+
+def compose_raw(overrides, config_dir=None, with_hydra=False):
+    """OmegaConf config for `overrides` inside an active hydra_context, errors as UserError."""
+    try:
+        return hydra_compose(CONFIG_NAME, overrides=list(overrides) + _searchpath(config_dir),
+                             return_hydra_config=with_hydra)
+    except (HydraException, MissingConfigException, OmegaConfBaseException, ValueError) as exc:
+        raise UserError(one_line(exc)) from None
+
+
+def to_dict(cfg):
+    d = OmegaConf.to_container(cfg, resolve=True)
+    d.pop("hydra", None)
+    return d
+
+
+def compose(overrides=(), config_dir=None):
+    """The resolved, validated config (a plain dict) for a list of Hydra override strings.
+
+    >>> cfg = compose(["dropout=none", "horizon=1"])
+    """
+    with hydra_context(config_dir):
+        cfg = to_dict(compose_raw(overrides, config_dir))
+    validate(cfg)
+    return cfg
+
+
+def with_seed(cfg, seed):
+    out = dict(cfg)
+    out["seed"] = int(seed)
+    return out
+
+
+def one_line(exc):
+    """Hydra's and OmegaConf's messages span lines and carry object dumps; keep what names the problem."""
+    msg = str(exc)
+    cause = exc.__cause__ or exc.__context__
+    if cause is not None and str(cause) and str(cause) not in msg:
+        msg = f"{msg} {cause}"
+    lines = [l.strip() for l in msg.splitlines() if l.strip()]
+    keep = [l for l in lines if not re.match(r"^(full_key|object_type|reference_type|Available options|"
+                                            r"Use '|Traceback|In '|Key '.*' not in)", l)]
+    extra = [l for l in lines if l.startswith(("Key '", "Available options"))]
+    text = " ".join(keep[:2] + extra[:1])
+    opts = _options(lines)
+    if opts:
+        text += f" (allowed: {opts})"
+    return re.sub(r"\s+", " ", text)
+
+
+def _options(lines):
+    """'Available options: a, b' as printed by Hydra over several lines."""
+    for i, l in enumerate(lines):
+        if l.startswith("Available options"):
+            return ", ".join(x for x in lines[i + 1:] if re.match(r"^[\w.-]+$", x))
+    return ""

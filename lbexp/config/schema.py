@@ -1,0 +1,106 @@
+"""Structured-config schemas: a typo, a wrong type or a missing value fails at composition."""
+
+from dataclasses import dataclass, field
+from typing import Any, Dict, List, Optional
+
+from hydra.core.config_store import ConfigStore
+
+
+@dataclass
+class PlantConfig:
+    name: str = "paper"                 # a built-in plant (lbexp/core/plants) or "custom"
+    x0: Optional[List[float]] = None    # None: the plant's own x(0)
+    target: Optional[str] = None        # "pkg.module:prefix" of a user plant (with plant.name=custom)
+
+
+@dataclass
+class NetworkConfig:
+    depth: int = 7
+    width: int = 10
+    activation: str = "tanh"
+    bias: bool = True
+    init: str = "normal"
+    init_std: float = 3.1622776601683795   # sqrt(10): the paper's N(0, 10) read as variance 10
+    init_file: Optional[str] = None
+
+
+@dataclass
+class DropoutConfig:
+    period: Optional[float] = 0.1
+    keep: Optional[int] = 5
+    until: Optional[float] = 2.0
+
+
+@dataclass
+class GainsConfig:
+    ke: float = 10.5
+    ks: float = 1.5
+    gamma: List[float] = field(default_factory=lambda: [100.0, 40.0])
+    gamma_switch: List[float] = field(default_factory=lambda: [2.0])
+
+
+@dataclass
+class ProjectionConfig:
+    kind: str = "ball"
+    theta_bar: Optional[float] = None   # None: margin * ||theta_hat(0)||
+    margin: Optional[float] = 2.0
+
+
+@dataclass
+class SolverConfig:
+    method: str = "rk4"
+    dt: float = 1e-4
+    max_state: float = 1e6              # |x_i| beyond this ends the run as diverged
+    backend: str = "kernel"             # kernel (compiled) | reference (numpy, slow)
+
+
+@dataclass
+class RecordConfig:
+    interval: float = 1e-3
+
+
+@dataclass
+class MetricsConfig:
+    transient_end: float = 2.0
+    paper_dt: float = 0.01
+
+
+@dataclass
+class EvalConfig:
+    points: int = 1000
+    radius: float = 1.0
+
+
+@dataclass
+class RunnerConfig:
+    workers: int = 2
+    executor: str = "process"           # process | dask | serial
+    address: Optional[str] = None       # dask scheduler, e.g. tcp://host:8786
+    max_jobs: int = 5000
+
+
+@dataclass
+class Config:
+    seed: int = 0
+    horizon: float = 10.0
+    study: str = "default"
+    variant: str = "custom"
+    plant: PlantConfig = field(default_factory=PlantConfig)
+    network: NetworkConfig = field(default_factory=NetworkConfig)
+    dropout: DropoutConfig = field(default_factory=DropoutConfig)
+    gains: GainsConfig = field(default_factory=GainsConfig)
+    projection: ProjectionConfig = field(default_factory=ProjectionConfig)
+    solver: SolverConfig = field(default_factory=SolverConfig)
+    record: RecordConfig = field(default_factory=RecordConfig)
+    metrics: MetricsConfig = field(default_factory=MetricsConfig)
+    eval: EvalConfig = field(default_factory=EvalConfig)
+    runner: RunnerConfig = field(default_factory=RunnerConfig)
+
+
+def register():
+    cs = ConfigStore.instance()
+    cs.store(name="lbexp_schema", node=Config)
+    for group, node in (("plant", PlantConfig), ("network", NetworkConfig), ("dropout", DropoutConfig),
+                        ("gains", GainsConfig), ("projection", ProjectionConfig), ("solver", SolverConfig),
+                        ("runner", RunnerConfig)):
+        cs.store(group=group, name=f"{group}_schema", node=node)

@@ -1,0 +1,174 @@
+"""Checks on a composed config that types alone cannot express; each names its key.
+
+Everything here runs before anything is written: a bad value never reaches a worker or the store.
+"""
+
+import math
+import os
+
+import numpy as np
+
+from ..core import activations, integrate, network, plants
+from ..errors import UserError
+
+INITS = ("normal", "uniform")
+PROJECTIONS = ("ball", "none")
+BACKENDS = ("kernel", "reference")
+EXECUTORS = ("process", "dask", "serial")
+
+
+def _finite(key, v, lo=None, strict=True, allow_inf=False):
+    if v is None or isinstance(v, bool) or not isinstance(v, (int, float)) or math.isnan(v) \
+            or (math.isinf(v) and not allow_inf):
+        raise UserError(f"must be a {'finite ' if not allow_inf else ''}number, got {v!r}", key)
+    if lo is not None and (v <= lo if strict else v < lo):
+        raise UserError(f"must be {'>' if strict else '>='} {lo}, got {v!r}", key)
+
+
+def _choice(key, v, allowed):
+    if v not in allowed:
+        raise UserError(f"unknown value {v!r} (allowed: {', '.join(allowed)})", key)
+
+
+def _steps(key, duration, dt):
+    try:
+        integrate.steps_for(duration, dt, key)
+    except ValueError as exc:
+        raise UserError(str(exc).split(" = ", 1)[1], key) from None
+
+
+def plant_of(cfg):
+    """The Plant a config names (built-in, or custom via plant.target = 'module:attr')."""
+    p = cfg["plant"]
+    if p["name"] == "custom":
+        from .user_plant import load
+        return load(p["target"])
+    _choice("plant.name", p["name"], plants.BUILTIN + ("custom",))
+    if p["target"] is not None:
+        raise UserError("only used with plant.name=custom", "plant.target")
+    return plants.get(p["name"])
+
+
+def load_init_file(path, sizes):
+    """theta_hat(0) from an .npz holding V0 .. Vk with shapes (L_j, L_{j+1})."""
+    key = "network.init_file"
+    if not os.path.isfile(path):
+        raise UserError(f"no such file: {path}", key)
+    try:
+        with np.load(path) as z:
+            arrays = {name: z[name] for name in z.files}
+    except Exception as exc:  # any unreadable file is the user's to fix
+        raise UserError(f"cannot read {path} as .npz ({type(exc).__name__})", key) from None
+    Vs = []
+    for j in range(len(sizes) - 1):
+        want = (sizes[j], sizes[j + 1])
+        if f"V{j}" not in arrays:
+            raise UserError(f"{path} lacks array V{j} (needs V0 .. V{len(sizes) - 2})", key)
+        V = arrays[f"V{j}"]
+        if V.shape != want:
+            raise UserError(f"V{j} in {path} has shape {V.shape}, the network needs {want}", key)
+        if not np.all(np.isfinite(V)):
+            raise UserError(f"V{j} in {path} has non-finite entries", key)
+        Vs.append(V)
+    return network.pack(Vs)
+
+
+def validate(cfg):
+    """Raise UserError(key) on the first value that makes no run."""
+    if isinstance(cfg["seed"], bool) or not isinstance(cfg["seed"], int) or cfg["seed"] < 0:
+        raise UserError(f"must be a non-negative integer, got {cfg['seed']!r}", "seed")
+    _finite("horizon", cfg["horizon"], 0)
+    plant = plant_of(cfg)
+    if cfg["plant"]["x0"] is not None:
+        if len(cfg["plant"]["x0"]) != plant.n:
+            raise UserError(f"needs {plant.n} values for plant {cfg['plant']['name']}, got {len(cfg['plant']['x0'])}", "plant.x0")
+        for v in cfg["plant"]["x0"]:
+            _finite("plant.x0", v)
+
+    net = cfg["network"]
+    for key in ("depth", "width"):
+        if net[key] < 1:
+            raise UserError(f"must be >= 1, got {net[key]}", f"network.{key}")
+    _choice("network.activation", net["activation"], activations.NAMES)
+    _choice("network.init", net["init"], INITS)
+    _finite("network.init_std", net["init_std"], 0)
+
+    d = cfg["dropout"]
+    if d["period"] is None:
+        for key in ("keep", "until"):
+            if d[key] is not None:
+                raise UserError("has no effect with dropout=none (set dropout=paper)", f"dropout.{key}")
+    else:
+        _finite("dropout.period", d["period"], 0)
+        if d["keep"] is None or not 1 <= d["keep"] <= net["width"]:
+            raise UserError(f"must be between 1 and network.width = {net['width']}, got {d['keep']!r}", "dropout.keep")
+        _finite("dropout.until", d["until"], 0, allow_inf=True)
+
+    g = cfg["gains"]
+    _finite("gains.ke", g["ke"], 0)
+    _finite("gains.ks", g["ks"], 0, strict=False)
+    if not g["gamma"]:
+        raise UserError("needs at least one value", "gains.gamma")
+    for v in g["gamma"]:
+        _finite("gains.gamma", v, 0)
+    if len(g["gamma_switch"]) != len(g["gamma"]) - 1:
+        raise UserError(f"needs len(gains.gamma) - 1 = {len(g['gamma']) - 1} switch times, got {len(g['gamma_switch'])}",
+                        "gains.gamma_switch")
+    prev = 0.0
+    for v in g["gamma_switch"]:
+        _finite("gains.gamma_switch", v, prev)
+        prev = v
+
+    pr = cfg["projection"]
+    _choice("projection.kind", pr["kind"], PROJECTIONS)
+    if pr["kind"] == "none":
+        for key in ("theta_bar", "margin"):
+            if pr[key] is not None:
+                raise UserError("has no effect with projection=none", f"projection.{key}")
+    else:
+        if pr["theta_bar"] is not None:
+            _finite("projection.theta_bar", pr["theta_bar"], 0)
+        elif pr["margin"] is None:
+            raise UserError("needs a value when projection.theta_bar is null", "projection.margin")
+        else:
+            _finite("projection.margin", pr["margin"], 1.0, strict=False)
+
+    s = cfg["solver"]
+    _choice("solver.method", s["method"], integrate.METHODS)
+    _choice("solver.backend", s["backend"], BACKENDS)
+    _finite("solver.dt", s["dt"], 0)
+    _finite("solver.max_state", s["max_state"], 0)
+    _finite("record.interval", cfg["record"]["interval"], 0)
+    _finite("metrics.transient_end", cfg["metrics"]["transient_end"], 0, strict=False)
+    _finite("metrics.paper_dt", cfg["metrics"]["paper_dt"], 0)
+    dt, horizon = s["dt"], cfg["horizon"]
+    if dt > horizon:
+        raise UserError(f"must not exceed horizon = {horizon}, got {dt}", "solver.dt")
+    # every switching instant on a step boundary
+    _steps("horizon", horizon, dt)
+    _steps("record.interval", cfg["record"]["interval"], dt)
+    if d["period"] is not None:
+        _steps("dropout.period", d["period"], dt)
+        if d["until"] < horizon:
+            _steps("dropout.until", d["until"], dt)
+    for v in g["gamma_switch"]:
+        if v < horizon:
+            _steps("gains.gamma_switch", v, dt)
+    if 0 < cfg["metrics"]["transient_end"] < horizon:
+        _steps("metrics.transient_end", cfg["metrics"]["transient_end"], dt)
+
+    ev = cfg["eval"]
+    if ev["points"] < 0:
+        raise UserError(f"must be >= 0, got {ev['points']}", "eval.points")
+    _finite("eval.radius", ev["radius"], 0, strict=False)
+
+    r = cfg["runner"]
+    _choice("runner.executor", r["executor"], EXECUTORS)
+    if r["workers"] < 1:
+        raise UserError(f"must be >= 1, got {r['workers']}", "runner.workers")
+    if r["max_jobs"] < 1:
+        raise UserError(f"must be >= 1, got {r['max_jobs']}", "runner.max_jobs")
+    if net["init_file"] is not None:
+        sizes = network.layer_sizes(plant.n, plant.n, net["depth"], net["width"], net["bias"])
+        load_init_file(net["init_file"], sizes)
+    return plant

@@ -1,0 +1,1 @@
+"""Numerical core: the paper's equations. No I/O, no hydra/typer/pandas/pyarrow/matplotlib."""

@@ -1,0 +1,53 @@
+"""Smooth activations phi and their derivatives phi'.
+
+Each activation has an integer code so that the compiled kernel can branch on it; the same
+scalar functions serve the kernel and (vectorised with numpy) the reference, so both use one
+definition of every function.
+"""
+
+import numpy as np
+from numba import njit, vectorize
+
+NAMES = ("tanh", "sigmoid", "softplus", "swish")
+CODE = {name: i for i, name in enumerate(NAMES)}
+
+
+@njit(cache=True, inline="always")
+def act(code, z):
+    """phi(z) for a scalar z."""
+    if code == 0:
+        return np.tanh(z)
+    if code == 1:
+        return 0.5 * (1.0 + np.tanh(0.5 * z))  # overflow-free logistic
+    if code == 2:
+        return max(z, 0.0) + np.log1p(np.exp(-abs(z)))  # overflow-free log(1 + e^z)
+    s = 0.5 * (1.0 + np.tanh(0.5 * z))
+    return z * s
+
+
+@njit(cache=True, inline="always")
+def dact(code, z, a):
+    """phi'(z) for a scalar z, given a = phi(z) (saves a transcendental call)."""
+    if code == 0:
+        return 1.0 - a * a
+    if code == 1:
+        return a * (1.0 - a)
+    if code == 2:
+        return 0.5 * (1.0 + np.tanh(0.5 * z))
+    s = 0.5 * (1.0 + np.tanh(0.5 * z))
+    return s + z * s * (1.0 - s)
+
+
+# The reference path applies the very same scalar functions elementwise (numba ufuncs), so the
+# kernel and the reference share one definition of phi: numpy's own SIMD tanh differs from
+# libm's in the last bit for about a quarter of inputs, which the chaotic transient amplifies.
+@vectorize(["float64(int64, float64)"], cache=True)
+def act_np(code, z):
+    """phi elementwise on an array (reference path)."""
+    return act(code, z)
+
+
+@vectorize(["float64(int64, float64, float64)"], cache=True)
+def dact_np(code, z, a):
+    """phi' elementwise on an array, given a = phi(z) (reference path)."""
+    return dact(code, z, a)

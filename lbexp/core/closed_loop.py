@@ -1,0 +1,118 @@
+"""The readable reference closed loop: the paper's equations in numpy, one function each.
+
+This is the oracle the compiled kernel (kernel.py) is tested against; both fill the same
+RawResult. Per-step quantities (e, f - Phi_hat, u, projection activity) are taken at the start
+of each step, t_n, with the mask and learning gain that hold during that step.
+"""
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from . import network
+from .controller import control
+from .integrate import STEP, METHODS
+from .projection import dot, project
+
+OK, DIVERGED = 0, 1
+STATUS = ("ok", "diverged")
+
+
+@dataclass
+class RawResult:
+    """What one simulation leaves, before metrics are derived.
+
+    sums: (3, 2, n) sums over steps of e_i^2, (f - Phi_hat)_i^2 and u_i^2, for the transient
+    (index 0) and steady (1) steps; counts: (2,) steps in each; traj: (n_samples, n_cols) with
+    the columns of `traj_columns(n)`.
+    """
+    status: int
+    stop_step: int
+    sums: np.ndarray
+    counts: np.ndarray
+    max_abs_u: float
+    proj_steps: int
+    rhs_evals: int
+    x_final: np.ndarray
+    theta_final: np.ndarray
+    e_final: float
+    traj: np.ndarray
+    wall_s: float = 0.0
+
+
+def traj_columns(n):
+    cols = ["t"]
+    for name in ("x", "x_d", "e", "f", "phi_hat", "u"):
+        cols += [f"{name}{i + 1}" for i in range(n)]
+    return cols + ["theta_norm", "mask"]
+
+
+def n_samples(p):
+    return p.n_steps // p.record_every + 1
+
+
+def gamma_at(p, n):
+    return p.gamma_values[int(np.searchsorted(p.gamma_steps, n, side="right"))]
+
+
+def evaluate(p, t, x, theta, masks, gamma):
+    """The closed-loop right-hand side and what the metrics need, at one (t, x, theta).
+
+    Returns (dx, dtheta, e, f, phi_hat, u, projection_active).
+    """
+    n = p.plant.n
+    sizes = tuple(int(s) for s in p.sizes)
+    xd, xdd, f = np.empty(n), np.empty(n), np.empty(n)
+    p.plant.xd(t, xd)
+    p.plant.xd_dot(t, xdd)
+    p.plant.f(x, f)
+    e = x - xd
+    # tau = Gamma Phi'^T e = Phi'^T (gamma e) for Gamma = gamma I
+    phi_hat, tau = network.grad_e_phi(network.augment(x, p.bias), theta, sizes, masks, p.act_code, gamma * e)
+    u = control(xdd, phi_hat, e, p.ke, p.ks)
+    dtheta, active = project(theta, tau, p.theta_bar)
+    return f + u, dtheta, e, f, phi_hat, u, active
+
+
+def simulate(p):
+    """Integrate the closed loop of Problem `p` with the reference code. Never raises on divergence."""
+    n = p.plant.n
+    step = STEP[METHODS[p.method]]
+    y = np.concatenate([p.x0, p.theta0])
+    sums, counts = np.zeros((3, 2, n)), np.zeros(2)
+    traj = np.full((n_samples(p), len(traj_columns(n))), np.nan)
+    max_abs_u, proj_steps, evals, status, stop = 0.0, 0, 0, OK, p.n_steps
+    for k in range(p.n_steps + 1):
+        t = k * p.dt
+        mi = p.mask_index(k) if k < p.n_steps else p.masks.shape[0] - 1
+        masks, gamma = p.masks[mi], gamma_at(p, k)
+        x, theta = y[:n], y[n:]
+        dx, dth, e, f, ph, u, active = evaluate(p, t, x, theta, masks, gamma)
+        if k % p.record_every == 0:
+            traj[k // p.record_every] = np.concatenate(
+                [[t], x, x - e, e, f, ph, u, [np.sqrt(dot(theta, theta))], [mi if mi < p.masks.shape[0] - 1 else -1]])
+        if k == p.n_steps:
+            break
+        phase = 0 if k < p.transient_steps else 1
+        sums[0, phase] += e * e
+        sums[1, phase] += (f - ph) ** 2
+        sums[2, phase] += u * u
+        counts[phase] += 1
+        max_abs_u = max(max_abs_u, float(np.max(np.abs(u))))
+        proj_steps += int(active)
+
+        def F(tt, yy, _m=masks, _g=gamma):
+            d = evaluate(p, tt, yy[:n], yy[n:], _m, _g)
+            return np.concatenate([d[0], d[1]])
+
+        y = step(F, t, y, p.dt)
+        evals += 4 if METHODS[p.method] == "rk4" else 1
+        xn = y[:n]
+        if not (np.all(np.isfinite(y)) and np.max(np.abs(xn)) <= p.max_state):
+            status, stop = DIVERGED, k + 1
+            break
+    x, theta = y[:n], y[n:]
+    xd = np.empty(n)
+    p.plant.xd(stop * p.dt, xd)
+    return RawResult(status, stop, sums, counts, max_abs_u, proj_steps, evals, x.copy(), theta.copy(),
+                     float(np.linalg.norm(x - xd)), traj)

@@ -1,0 +1,40 @@
+"""Metrics from a RawResult, in the paper's conventions (NOTES.md, "Metrics").
+
+- e_rms, ferr_rms, u_rms: sqrt(sum_i mean_t q_i(t)^2), the 2-norm over components of each
+  component's time-RMS (time-normalised), over the steps t_n of the run.
+- u_paper: the paper's control-effort column, sqrt(sum_t (1/n) sum_i u_i(t)^2) over the
+  samples of the authors' 0.01 s grid (metrics.paper_dt), i.e. u_rms * sqrt(N_paper / n) with
+  N_paper = duration / paper_dt. It grows with sqrt(N_paper), not with the solver step.
+- *_transient / *_steady: the same over t < metrics.transient_end and over the rest.
+"""
+
+import math
+
+import numpy as np
+
+from .closed_loop import STATUS
+
+NAMES = ("e", "ferr", "u")
+
+
+def _norm_rms(sums, count):
+    return math.sqrt(float(np.sum(sums)) / count) if count > 0 else math.nan
+
+
+def summarize(raw, n, dt, paper_dt):
+    out = {"status": STATUS[raw.status]}
+    counts = raw.counts
+    for q, name in enumerate(NAMES):
+        out[f"{name}_rms"] = _norm_rms(raw.sums[q].sum(axis=0), counts.sum())
+        out[f"{name}_rms_transient"] = _norm_rms(raw.sums[q, 0], counts[0])
+        out[f"{name}_rms_steady"] = _norm_rms(raw.sums[q, 1], counts[1])
+    for suffix, c in (("", counts.sum()), ("_transient", counts[0]), ("_steady", counts[1])):
+        n_paper = c * dt / paper_dt
+        out[f"u_paper{suffix}"] = out[f"u_rms{suffix}"] * math.sqrt(n_paper / n) if c > 0 else math.nan
+    out["u_max"] = raw.max_abs_u
+    out["e_final"] = raw.e_final
+    out["proj_active"] = raw.proj_steps / max(1.0, float(counts.sum()))
+    out["diverged_at"] = raw.stop_step * dt if raw.status != 0 else math.nan
+    out["rhs_evals"] = raw.rhs_evals
+    out["wall_s"] = raw.wall_s
+    return out

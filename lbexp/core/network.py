@@ -1,0 +1,116 @@
+"""The DNN Phi(x, R, theta) = V_k^T R_k phi(... V_1^T R_1 phi(V_0^T x_a)) and its Jacobian.
+
+Layout. Layer sizes are L_0 .. L_{k+1}; V_j has shape (L_j, L_{j+1}); theta stacks the V_j
+flattened row-major, so theta[off[j] + a * L_{j+1} + b] = V_j[a, b]. With that ordering the
+paper's Kronecker formula d(V_j^T a)/d theta_j = a^T kron I_{L_{j+1}} holds as written (row-major
+vec(V) is column-major vec(V^T)). Masks are an array of shape (k, max width) of 0/1: row j-1
+multiplies the activation output of hidden layer j (R_0 = I always).
+"""
+
+import numpy as np
+
+from .activations import act_np, dact_np
+
+
+def layer_sizes(n_in, n_out, depth, width, bias):
+    """L_0 .. L_{k+1} as a tuple: input (plus 1 with bias), `depth` hidden layers, output."""
+    return (n_in + (1 if bias else 0),) + (width,) * depth + (n_out,)
+
+
+def offsets(sizes):
+    """Start of each V_j in theta, plus the total length as the last entry."""
+    off = [0]
+    for a, b in zip(sizes[:-1], sizes[1:]):
+        off.append(off[-1] + a * b)
+    return np.array(off, dtype=np.int64)
+
+
+def n_weights(sizes):
+    return int(offsets(sizes)[-1])
+
+
+def unpack(theta, sizes):
+    """[V_0, .., V_k] as views into theta."""
+    off = offsets(sizes)
+    return [theta[off[j]:off[j + 1]].reshape(sizes[j], sizes[j + 1]) for j in range(len(sizes) - 1)]
+
+
+def pack(Vs):
+    return np.concatenate([np.asarray(V, dtype=float).ravel() for V in Vs])
+
+
+def augment(x, bias):
+    return np.concatenate([x, [1.0]]) if bias else np.asarray(x, dtype=float)
+
+
+def matvec_t(V, a):
+    """V^T a, accumulated over the rows of V in order (as the kernel does, so both give the same bits)."""
+    z = np.zeros(V.shape[1])
+    for i in range(V.shape[0]):
+        z = z + V[i] * a[i]
+    return z
+
+
+def matvec(V, d):
+    """V d, accumulated over the columns of V in order (as the kernel does)."""
+    z = np.zeros(V.shape[0])
+    for i in range(V.shape[1]):
+        z = z + V[:, i] * d[i]
+    return z
+
+
+def forward(xa, theta, sizes, masks, code):
+    """Phi and the layer values needed by the backward pass.
+
+    Returns (out, zs, acts): zs[j] is the pre-activation of hidden layer j+1 (shape (L_{j+1},)),
+    acts[j] the (masked) input to V_j, acts[0] = xa.
+    """
+    Vs = unpack(theta, sizes)
+    acts, zs = [xa], []
+    h = matvec_t(Vs[0], xa)
+    for j in range(1, len(Vs)):
+        zs.append(h)
+        a = act_np(code, h) * masks[j - 1, : sizes[j]]
+        acts.append(a)
+        h = matvec_t(Vs[j], a)
+    return h, zs, acts
+
+
+def phi(xa, theta, sizes, masks, code):
+    return forward(xa, theta, sizes, masks, code)[0]
+
+
+def grad_e_phi(xa, theta, sizes, masks, code, e):
+    """Phi'^T e, the gradient of e^T Phi with respect to theta, by one backward pass."""
+    Vs = unpack(theta, sizes)
+    out, zs, acts = forward(xa, theta, sizes, masks, code)
+    g = np.empty(n_weights(sizes))
+    off = offsets(sizes)
+    delta = np.asarray(e, dtype=float)
+    for j in range(len(Vs) - 1, -1, -1):
+        g[off[j]:off[j + 1]] = np.outer(acts[j], delta).ravel()
+        if j > 0:
+            a = act_np(code, zs[j - 1])
+            delta = masks[j - 1, : sizes[j]] * dact_np(code, zs[j - 1], a) * matvec(Vs[j], delta)
+    return out, g
+
+
+def jacobian_kron(xa, theta, sizes, masks, code):
+    """Phi' (shape (L_{k+1}, len(theta))) from the paper's Kronecker-product formula.
+
+    Phi'_j = (prod_{l=k}^{j+1} (R_l V_l)^T phi_l') ((phi_j^T R_j) kron I_{L_{j+1}}); the test
+    oracle, not for the hot loop.
+    """
+    Vs = unpack(theta, sizes)
+    k = len(Vs) - 1
+    _, zs, acts = forward(xa, theta, sizes, masks, code)
+    R = [np.eye(sizes[0])] + [np.diag(masks[j - 1, : sizes[j]]) for j in range(1, k + 1)]
+    dphi = [None] + [np.diag(dact_np(code, zs[j - 1], act_np(code, zs[j - 1]))) for j in range(1, k + 1)]
+    blocks = []
+    for j in range(k + 1):
+        left = np.eye(sizes[k + 1])
+        for l in range(k, j, -1):
+            left = left @ (R[l] @ Vs[l]).T @ dphi[l]
+        # acts[j] already carries R_j: phi_j^T R_j
+        blocks.append(left @ np.kron(acts[j][None, :], np.eye(sizes[j + 1])))
+    return np.hstack(blocks)
