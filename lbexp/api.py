@@ -1,0 +1,4 @@
+"""The Python API for notebooks: compose a config, run it, get metrics and trajectories. No store."""
+
+from .config.compose import compose, with_seed  # noqa: F401
+from .simulate import Result, run_id, simulate  # noqa: F401

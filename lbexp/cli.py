@@ -1,0 +1,283 @@
+"""lbexp's command line: Typer commands only; the work lives in plain modules.
+
+User errors (lbexp.errors.UserError) become a one-line message and exit code 2 here, and only here.
+"""
+
+import json
+import math
+import os
+import sys
+from pathlib import Path
+from typing import Annotated, List, Optional
+
+import typer
+
+from .errors import UserError
+
+app = typer.Typer(add_completion=False, no_args_is_help=True, pretty_exceptions_enable=False,
+                  help="Reproduce, stress and extend the Lb-DDNN adaptive controller.")
+report_app = typer.Typer(add_completion=False, no_args_is_help=True, help="Tables and figures from the store alone.")
+app.add_typer(report_app, name="report")
+
+StoreOpt = Annotated[Path, typer.Option("--store", help="Run store directory.")]
+DEFAULT_STORE = Path("runs")
+SHOWN_METRICS = ("e_rms", "ferr_rms", "u_rms", "u_paper", "e_rms_transient", "e_rms_steady", "u_max", "e_final",
+                 "proj_active", "offtraj_rms", "rhs_evals", "wall_s")
+
+
+def _groups_help():
+    from .config.compose import conf_dir
+    root = Path(conf_dir())
+    lines = []
+    for d in sorted(p for p in root.iterdir() if p.is_dir() and not p.name.startswith("_")):
+        opts = sorted(f.stem for f in d.glob("*.yaml"))
+        if opts:
+            lines.append(f"{d.name}={'|'.join(opts)}")
+    return "Config groups: " + "   ".join(lines) + ".   Any key: KEY=VALUE (e.g. network.width=20 solver.dt=5e-5)."
+
+
+def fail(msg, code=2):
+    typer.echo(f"error: {msg}", err=True)
+    raise typer.Exit(code)
+
+
+def guard(fn):
+    """Run fn(); UserError -> one line on stderr and exit 2, no traceback."""
+    try:
+        return fn()
+    except UserError as exc:
+        fail(str(exc))
+
+
+@app.command(help="Run one simulation, or a sweep with --multirun. " + _groups_help())
+def run(
+    overrides: Annotated[Optional[List[str]], typer.Argument(help="Hydra overrides, e.g. dropout=none seed=3.")] = None,
+    multirun: Annotated[bool, typer.Option("--multirun", "-m", help="Expand sweeps (a,b  range()  choice()  glob()) and run the grid.")] = False,
+    store: StoreOpt = DEFAULT_STORE,
+    cfg: Annotated[bool, typer.Option("--cfg", help="Print the composed config and exit.")] = False,
+    study: Annotated[Optional[str], typer.Option("--study", help="Study name stored with each run.")] = None,
+    force: Annotated[bool, typer.Option("--force", help="Rerun runs already in the store.")] = False,
+    rerun_failed: Annotated[bool, typer.Option("--rerun-failed", help="Rerun runs recorded as failed.")] = False,
+    fail_fast: Annotated[bool, typer.Option("--fail-fast", help="Stop the sweep at the first failed run.")] = False,
+    yes: Annotated[bool, typer.Option("--yes", help="Allow a grid larger than runner.max_jobs.")] = False,
+    quiet: Annotated[bool, typer.Option("--quiet", "-q", help="No progress line.")] = False,
+    config_dir: Annotated[Optional[Path], typer.Option("--config-dir", help="Your own config directory, searched first.")] = None,
+):
+    overrides = list(overrides or [])
+    if study is not None:
+        overrides.append(f"study={study}")
+    cdir = str(config_dir) if config_dir else None
+    code = guard(lambda: _run(overrides, multirun, store, cfg, force, rerun_failed, fail_fast, yes, quiet, cdir))
+    raise typer.Exit(code)
+
+
+def _run(overrides, multirun, store_dir, print_cfg, force, rerun_failed, fail_fast, yes, quiet, cdir):
+    from . import runner
+    from .config.compose import compose
+    from .config.sweep import expand
+    from .store import Store
+
+    st = Store(store_dir)                      # a bad --store fails before anything runs
+    if multirun:
+        jobs = [c for c, _ in expand(overrides, cdir, force_size=yes)]
+    else:
+        jobs = [compose(overrides, cdir)]
+    if print_cfg:
+        import yaml
+        for c in jobs:
+            typer.echo(yaml.safe_dump(c, sort_keys=False))
+        return 0
+    todo, tally = runner.plan(st, jobs, force=force, rerun_failed=rerun_failed)
+    r0 = jobs[0]["runner"]
+    if not multirun and not todo:
+        return _show_existing(st, jobs[0])
+    st.open_for_writing()
+    progress = runner.Progress(tally, quiet=quiet or not multirun)
+    executor = "serial" if not multirun else r0["executor"]
+    tally = runner.run(st, todo, tally, executor=executor, workers=r0["workers"], address=r0["address"],
+                       fail_fast=fail_fast, force=force, progress=progress)
+    if not multirun:
+        return _show_single(st, todo[0][0], tally)
+    typer.echo(f"{tally.total} jobs: {tally.done} ok, {tally.diverged} diverged, {tally.failed} failed, "
+               f"{tally.skipped} skipped (already stored), {tally.busy} running elsewhere; store {st.root}")
+    for rid, err in tally.failures[:10]:
+        typer.echo(f"failed {rid}: {err}", err=True)
+    return 1 if tally.failed else 0
+
+
+def _show_existing(st, cfg):
+    from .simulate import run_id
+    rid = run_id(cfg)
+    if rid in st.failures():
+        typer.echo(f"run {rid}: failed earlier (lbexp show {rid}; --rerun-failed to retry)")
+        return 1
+    typer.echo(f"run {rid}: already in {st.root} (use --force to rerun)")
+    _print_metrics(st, rid)
+    return 0
+
+
+def _show_single(st, rid, tally):
+    if tally.failed:
+        typer.echo(f"run {rid}: failed: {tally.failures[0][1]}", err=True)
+        return 1
+    if tally.busy:
+        typer.echo(f"run {rid}: being run by another lbexp process")
+        return 0
+    _print_metrics(st, rid)
+    return 0
+
+
+def _print_metrics(st, rid):
+    df = st.summary()
+    row = df[df["run_id"] == rid].iloc[0]
+    typer.echo(f"run_id  {rid}\nstatus  {row['status']}" + (f" at t = {row['diverged_at']:g} s" if row["status"] == "diverged" else ""))
+    for k in SHOWN_METRICS:
+        typer.echo(f"{k:16s}{row[k]:.6g}")
+
+
+def _load_summary(store):
+    from .store import Store
+    st = Store(store)
+    if not st.exists():
+        raise UserError(f"no lbexp store at {store} (run `lbexp run` first)", "--store")
+    return st
+
+
+@app.command("ls", help="List runs in the store.")
+def ls(
+    store: StoreOpt = DEFAULT_STORE,
+    study: Annotated[Optional[str], typer.Option(help="Only this study.")] = None,
+    where: Annotated[Optional[List[str]], typer.Option(help="KEY=VALUE filter on any column (repeatable).")] = None,
+    fmt: Annotated[str, typer.Option("--format", help="table | csv | json")] = "table",
+    columns: Annotated[Optional[str], typer.Option(help="Comma-separated columns to show.")] = None,
+):
+    def go():
+        import pandas as pd
+        from .query import select
+        st = _load_summary(store)
+        df = st.summary()
+        fails = st.failures()
+        if fails:
+            fdf = pd.DataFrame([{"run_id": k, "status": "failed", "study": v.get("cfg", {}).get("study"),
+                                 "variant": v.get("cfg", {}).get("variant"), "seed": v.get("cfg", {}).get("seed"),
+                                 "error": v.get("error")} for k, v in fails.items()])
+            df = pd.concat([df, fdf], ignore_index=True)
+        df = select(df, study, where or [])
+        cols = columns.split(",") if columns else ["run_id", "study", "variant", "seed", "status", "e_rms", "ferr_rms", "u_paper"]
+        bad = [c for c in cols if c not in df.columns]
+        if bad:
+            raise UserError(f"unknown column {bad[0]!r} (allowed: {', '.join(df.columns)})", "--columns")
+        out = df[cols]
+        if fmt == "csv":
+            typer.echo(out.to_csv(index=False), nl=False)
+        elif fmt == "json":
+            typer.echo(out.to_json(orient="records"))
+        elif fmt == "table":
+            typer.echo(out.to_string(index=False) if len(out) else "(no runs)")
+        else:
+            raise UserError(f"unknown value {fmt!r} (allowed: table, csv, json)", "--format")
+    guard(go)
+
+
+@app.command(help="Show one run: resolved config, metrics and provenance.")
+def show(run_id: Annotated[str, typer.Argument(help="The run_id (a unique prefix will do).")], store: StoreOpt = DEFAULT_STORE):
+    def go():
+        import yaml
+        from .record import METRICS, PROVENANCE
+        st = _load_summary(store)
+        df = st.summary()
+        ids = [r for r in df["run_id"] if r.startswith(run_id)]
+        fails = {k: v for k, v in st.failures().items() if k.startswith(run_id)}
+        if len(ids) + len(fails) != 1:
+            raise UserError(f"{'no run' if not ids and not fails else 'more than one run'} matches {run_id!r}", "run_id")
+        if fails:
+            rid, body = next(iter(fails.items()))
+            typer.echo(f"run_id: {rid}\nstatus: failed\nerror: {body.get('error')}\n\n{body.get('traceback', '')}")
+            typer.echo(yaml.safe_dump({"config": body.get("cfg")}, sort_keys=False))
+            return
+        row = df[df["run_id"] == ids[0]].iloc[0]
+        typer.echo(f"run_id: {ids[0]}\nstatus: {row['status']}")
+        typer.echo(yaml.safe_dump({"config": st.config(ids[0])}, sort_keys=False))
+        typer.echo(yaml.safe_dump({"metrics": {k: _py(row[k]) for k in METRICS}}, sort_keys=False))
+        typer.echo(yaml.safe_dump({"provenance": {k: _py(row[k]) for k in PROVENANCE}}, sort_keys=False))
+    guard(go)
+
+
+def _py(v):
+    if hasattr(v, "item"):
+        v = v.item()
+    return None if isinstance(v, float) and math.isnan(v) else v
+
+
+@app.command(help="Check the store; exit non-zero on any problem.")
+def verify(store: StoreOpt = DEFAULT_STORE):
+    def go():
+        st = _load_summary(store)
+        problems = st.verify()
+        for p in problems:
+            typer.echo(p)
+        n = len(st.finished_ids()) if not problems else None
+        if problems:
+            typer.echo(f"{len(problems)} problem(s) in {store}", err=True)
+            return 1
+        typer.echo(f"ok: {n} runs, {len(st.failures())} failed, {len(st.parts())} summary part(s) in {store}")
+        return 0
+    raise typer.Exit(guard(go))
+
+
+@app.command(help="Merge small summary Parquet files; what pandas reads is unchanged.")
+def compact(store: StoreOpt = DEFAULT_STORE):
+    def go():
+        st = _load_summary(store)
+        before, after = st.compact()
+        typer.echo(f"{before} summary part(s) -> {after}")
+    guard(go)
+
+
+@app.command(help="Step-size study: rerun a configuration over seeds at dt, dt/2, dt/4; compare distributions.")
+def converge(
+    overrides: Annotated[Optional[List[str]], typer.Argument(help="Hydra overrides of the base configuration.")] = None,
+    seeds: Annotated[int, typer.Option(help="Seeds per step size.")] = 10,
+    store: StoreOpt = DEFAULT_STORE,
+    quiet: Annotated[bool, typer.Option("--quiet", "-q")] = False,
+):
+    def go():
+        from .convergence import study
+        typer.echo(study(list(overrides or []), seeds, store, quiet))
+    guard(go)
+
+
+@report_app.command("paper", help="Table I and Figures 2-4 over seeds, from the store.")
+def report_paper(
+    store: StoreOpt = DEFAULT_STORE,
+    study: Annotated[str, typer.Option(help="Study holding the paper_table1 runs.")] = "paper_table1",
+    out: Annotated[Path, typer.Option(help="Output directory.")] = Path("reports/paper"),
+):
+    def go():
+        from .report.paper import write_paper_report
+        st = _load_summary(store)
+        for line in write_paper_report(st, study, out):
+            typer.echo(line)
+    guard(go)
+
+
+@report_app.command("grid", help="A metric against one or two swept keys, from the store.")
+def report_grid(
+    study: Annotated[str, typer.Option(help="Study to plot.")],
+    x: Annotated[str, typer.Option("--x", help="Swept config key for the x axis.")],
+    metric: Annotated[str, typer.Option(help="Metric column.")],
+    y: Annotated[Optional[str], typer.Option("--y", help="Second key: one line per value (or --heatmap).")] = None,
+    heatmap: Annotated[bool, typer.Option(help="Heatmap over --x and --y.")] = False,
+    store: StoreOpt = DEFAULT_STORE,
+    out: Annotated[Path, typer.Option(help="Output directory.")] = Path("reports/grid"),
+):
+    def go():
+        from .report.grid import write_grid_report
+        st = _load_summary(store)
+        for line in write_grid_report(st, study, x, y, metric, heatmap, out):
+            typer.echo(line)
+    guard(go)
+
+
+def main():
+    app()

@@ -1,0 +1,85 @@
+"""Sweep expansion with Hydra's override grammar: comma lists, range(), choice(), glob().
+
+The grid is the cartesian product of the swept keys (an experiment may add its own through
+hydra.sweeper.params; command-line values win). Every grid point is composed once; seeds are
+applied to the composed config afterwards, since composition costs ~35 ms and a seed changes
+nothing Hydra resolves.
+"""
+
+from collections import OrderedDict
+
+from hydra._internal.core_plugins.basic_sweeper import BasicSweeper
+from hydra.core.global_hydra import GlobalHydra
+from hydra.core.override_parser.overrides_parser import OverridesParser
+from hydra.errors import HydraException
+from omegaconf import OmegaConf
+
+from ..errors import UserError
+from .compose import compose_raw, hydra_context, one_line, to_dict, with_seed
+from .validate import validate
+
+
+def _parse(parser, overrides):
+    try:
+        return parser.parse_overrides(list(overrides))
+    except HydraException as exc:
+        raise UserError(f"bad sweep expression: {one_line(exc)}") from None
+
+
+def grid(overrides, config_dir=None):
+    """(list of override lists, the config of the first plain composition) for a sweep."""
+    with hydra_context(config_dir):
+        parser = OverridesParser.create(config_loader=GlobalHydra.instance().config_loader())
+        parsed = _parse(parser, overrides)
+        plain = [o.input_line for o in parsed if not o.is_sweep_override()]
+        hcfg = compose_raw(plain, config_dir, with_hydra=True)
+        params = OmegaConf.to_container(hcfg.hydra.sweeper.params or {}, resolve=False)
+        base = to_dict(hcfg)
+        parsed = _parse(parser, [f"{k}={v}" for k, v in params.items()] + list(overrides))
+        try:
+            points = BasicSweeper.split_arguments(parsed, None)[0]
+        except HydraException as exc:
+            raise UserError(f"bad sweep expression: {one_line(exc)}") from None
+    for o in parsed:
+        if o.is_sweep_override() and not list(o.sweep_string_iterator()):
+            raise UserError(f"the sweep {o.input_line!r} has no values", o.get_key_element())
+    return points, base
+
+
+def expand(overrides, config_dir=None, max_jobs=None, force_size=False):
+    """Every job of a sweep as (cfg dict, override list), validated, in grid order.
+
+    Raises UserError before anything runs: bad expression, unknown key, empty sweep, a grid
+    larger than runner.max_jobs without force_size.
+    """
+    points, base = grid(overrides, config_dir)
+    limit = max_jobs if max_jobs is not None else base["runner"]["max_jobs"]
+    if not points:
+        raise UserError("the sweep has no jobs")
+    if len(points) > limit and not force_size:
+        raise UserError(f"the sweep has {len(points)} jobs, more than runner.max_jobs = {limit} "
+                        "(pass --yes or raise runner.max_jobs)", "runner.max_jobs")
+    groups = OrderedDict()
+    for ov in points:
+        seeds = [o.split("=", 1)[1] for o in ov if o.split("=", 1)[0] == "seed"]
+        rest = tuple(o for o in ov if o.split("=", 1)[0] != "seed")
+        groups.setdefault(rest, []).append((seeds[-1] if seeds else None, ov))
+    jobs = []
+    with hydra_context(config_dir):
+        for rest, members in groups.items():
+            cfg = to_dict(compose_raw(list(rest), config_dir))
+            for i, (seed, ov) in enumerate(members):
+                c = cfg if seed is None else with_seed(cfg, _seed(seed))
+                if i == 0:
+                    validate(c)     # seeds change nothing validate looks at, but the seed itself
+                elif c["seed"] < 0:
+                    raise UserError(f"must be a non-negative integer, got {c['seed']}", "seed")
+                jobs.append((c, ov))
+    return jobs
+
+
+def _seed(text):
+    try:
+        return int(text)
+    except ValueError:
+        raise UserError(f"must be an integer, got {text!r}", "seed") from None

@@ -1,0 +1,25 @@
+"""Off-trajectory approximation error ||f(x) - Phi(x, I, theta)|| at given points (no dropout)."""
+
+import numpy as np
+
+from . import network
+from .activations import act_np
+
+
+def phi_batch(X, theta, sizes, code, bias):
+    """Phi(x, I, theta) for each row of X (shape (M, n)) -> (M, n). Plain matrix products."""
+    Vs = network.unpack(theta, sizes)
+    H = np.hstack([X, np.ones((X.shape[0], 1))]) if bias else X
+    H = H @ Vs[0]
+    for V in Vs[1:]:
+        H = act_np(code, H) @ V
+    return H
+
+
+def offtraj(plant, theta, sizes, code, bias, X):
+    """(rms, max) over the rows of X of ||f(x) - Phi(x, I, theta)||."""
+    F = np.empty_like(X)
+    for i in range(X.shape[0]):
+        plant.f(X[i], F[i])
+    err = np.linalg.norm(F - phi_batch(X, theta, sizes, code, bias), axis=1)
+    return float(np.sqrt(np.mean(err ** 2))), float(np.max(err))

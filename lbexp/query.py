@@ -1,0 +1,20 @@
+"""Selecting runs from a summary table by study and KEY=VALUE filters."""
+
+from .errors import UserError
+
+
+def select(df, study=None, where=()):
+    if study is not None:
+        if study not in set(df["study"].dropna()):
+            have = sorted(set(df["study"].dropna()))
+            raise UserError(f"no runs in study {study!r} (studies in the store: {', '.join(have) or 'none'})", "--study")
+        df = df[df["study"] == study]
+    for cond in where:
+        if "=" not in cond:
+            raise UserError(f"must be KEY=VALUE, got {cond!r}", "--where")
+        key, val = cond.split("=", 1)
+        if key not in df.columns:
+            raise UserError(f"unknown column {key!r} (allowed: {', '.join(df.columns)})", "--where")
+        col = df[key]
+        df = df[col.astype(str) == val] if col.dtype == object else df[col == type(col.iloc[0])(val)] if len(col) else df
+    return df

@@ -1,0 +1,196 @@
+"""Jobs -> executor (serial, process pool, Dask) -> records -> store.
+
+The parent composes every config, claims each run before submitting it, and is the only
+writer; workers get plain dicts and return records. At most 2 x workers jobs are in flight, and
+records are written as they arrive, so memory stays flat however long the sweep.
+"""
+
+import math
+import multiprocessing
+import os
+import sys
+import time
+from concurrent.futures import FIRST_COMPLETED, ProcessPoolExecutor, wait
+from dataclasses import dataclass, field
+
+from .record import execute, static_provenance, summary_row
+from .simulate import prepare, run_id
+
+# One thread per run: parallelism is across runs. Set before any worker starts.
+THREAD_VARS = ("OMP_NUM_THREADS", "OPENBLAS_NUM_THREADS", "MKL_NUM_THREADS", "NUMBA_NUM_THREADS",
+               "NUMEXPR_NUM_THREADS", "VECLIB_MAXIMUM_THREADS")
+FLUSH_ROWS, FLUSH_SECONDS = 64, 2.0
+
+
+def single_threaded_env():
+    for v in THREAD_VARS:
+        os.environ[v] = "1"
+
+
+@dataclass
+class Tally:
+    total: int = 0
+    done: int = 0
+    skipped: int = 0
+    diverged: int = 0
+    failed: int = 0
+    busy: int = 0        # claimed by another live sweep
+    started: float = field(default_factory=time.perf_counter)
+    failures: list = field(default_factory=list)
+
+    def line(self):
+        n = self.done + self.diverged + self.failed
+        todo = self.total - self.skipped - self.busy
+        el = time.perf_counter() - self.started
+        eta = el / n * (todo - n) if n else math.nan
+        eta_s = "--" if math.isnan(eta) else f"{int(eta // 60)}m{int(eta % 60):02d}s"
+        return (f"[{n + self.skipped + self.busy}/{self.total}] done {self.done}  skipped {self.skipped + self.busy}  "
+                f"diverged {self.diverged}  failed {self.failed}  ETA {eta_s}")
+
+
+class Progress:
+    def __init__(self, tally, stream=sys.stderr, quiet=False):
+        self.t, self.stream, self.quiet = tally, stream, quiet
+        self.tty = hasattr(stream, "isatty") and stream.isatty()
+        self.last = 0.0
+
+    def update(self, final=False):
+        if self.quiet:
+            return
+        now = time.perf_counter()
+        if self.tty:
+            self.stream.write("\r" + self.t.line() + ("\n" if final else ""))
+            self.stream.flush()
+        elif final or now - self.last > 5.0:
+            self.stream.write(self.t.line() + "\n")
+            self.last = now
+
+
+def plan(store, cfgs, force=False, rerun_failed=False, preflight=True):
+    """(to run, tally): drop runs already stored unless forced. Checks theta_hat(0) in the parent."""
+    finished, failed = store.finished_ids(), set(store.failures())
+    tally, todo, seen = Tally(total=len(cfgs)), [], set()
+    for cfg in cfgs:
+        rid = run_id(cfg)
+        if rid in seen:            # the same config twice in one grid
+            tally.skipped += 1
+            continue
+        seen.add(rid)
+        if not force and (rid in finished or (rid in failed and not rerun_failed)):
+            tally.skipped += 1
+            continue
+        if preflight and cfg["projection"]["theta_bar"] is not None:
+            prepare(cfg)           # raises UserError on theta_hat(0) outside the ball
+        todo.append((rid, cfg))
+    return todo, tally
+
+
+def _executor(kind, workers, address):
+    if kind == "serial":
+        return None, None
+    single_threaded_env()
+    if kind == "process":
+        return ProcessPoolExecutor(max_workers=workers, mp_context=multiprocessing.get_context("spawn")), None
+    from dask.distributed import Client, LocalCluster
+    if address:
+        client = Client(address)
+        return client, None
+    cluster = LocalCluster(n_workers=workers, threads_per_worker=1, processes=True, dashboard_address=None)
+    return Client(cluster), cluster
+
+
+def run(store, todo, tally, executor="process", workers=2, address=None, fail_fast=False, force=False,
+        progress=None):
+    """Run `todo` [(run_id, cfg)], writing each record as it arrives. Returns the tally."""
+    prov = static_provenance()
+    rows, claimed_rows, last_flush = [], [], time.perf_counter()
+    finished = store.finished_ids() if force else {}
+    progress = progress or Progress(tally, quiet=True)
+
+    def flush():
+        nonlocal rows, claimed_rows, last_flush
+        if rows:
+            if force:
+                store.delete_rows([r["run_id"] for r in rows if r["run_id"] in finished])
+            store.write_summary(rows)
+            store.release(claimed_rows)
+        rows, claimed_rows, last_flush = [], [], time.perf_counter()
+
+    def handle(rec):
+        st = rec["status"]
+        if st == "failed":
+            store.write_failure(rec)
+            store.release([rec["run_id"]])
+            tally.failed += 1
+            tally.failures.append((rec["run_id"], rec["error"]))
+        else:
+            store.write_run_files(rec)
+            rows.append(summary_row(rec, prov))
+            claimed_rows.append(rec["run_id"])
+            if st == "diverged":
+                tally.diverged += 1
+            else:
+                tally.done += 1
+        if len(rows) >= FLUSH_ROWS or time.perf_counter() - last_flush > FLUSH_SECONDS:
+            flush()
+        progress.update()
+        return st == "failed" and fail_fast
+
+    pool, cluster = _executor(executor, workers, address)
+    queue = iter(todo)
+    try:
+        if pool is None:
+            for rid, cfg in queue:
+                if not store.claim(rid):
+                    tally.busy += 1
+                    continue
+                if handle(execute((rid, cfg))):
+                    break
+        else:
+            _drive(pool, executor, queue, store, tally, handle, 2 * workers)
+    finally:
+        flush()
+        if pool is not None:
+            if executor == "process":
+                pool.shutdown(wait=True, cancel_futures=True)
+            else:
+                pool.close()
+        if cluster is not None:
+            cluster.close()
+        progress.update(final=True)
+    return tally
+
+
+def _drive(pool, kind, queue, store, tally, handle, window):
+    """Keep `window` jobs in flight; stop submitting when handle() asks (fail-fast)."""
+    pending, stop = {}, False
+
+    def submit_next():
+        for rid, cfg in queue:
+            if not store.claim(rid):
+                tally.busy += 1
+                continue
+            fut = pool.submit(execute, (rid, cfg), pure=False) if kind == "dask" else pool.submit(execute, (rid, cfg))
+            pending[fut] = rid
+            return True
+        return False
+
+    while len(pending) < window and submit_next():
+        pass
+    while pending:
+        if kind == "dask":
+            from dask.distributed import wait as dwait
+            done = dwait(list(pending), return_when="FIRST_COMPLETED").done
+        else:
+            done, _ = wait(list(pending), return_when=FIRST_COMPLETED)
+        for fut in done:
+            rid = pending.pop(fut)
+            stop = handle(fut.result()) or stop
+        if stop:
+            for fut, rid in pending.items():
+                fut.cancel()
+                store.release([rid])
+            pending.clear()
+            break
+        while len(pending) < window and submit_next():
+            pass

@@ -1,0 +1,81 @@
+"""One run: resolved config dict -> Problem -> core simulation -> metrics and trajectories.
+
+No I/O beyond reading a user's network.init_file; usable from a notebook:
+
+    from lbexp import api
+    cfg = api.compose(["dropout=none", "horizon=2"])
+    res = api.simulate(cfg)        # res.metrics (dict), res.trajectories (pandas DataFrame)
+"""
+
+import hashlib
+import json
+import math
+from dataclasses import dataclass
+
+import numpy as np
+
+from .config.validate import load_init_file, plant_of
+from .core import closed_loop, kernel, metrics, network, problem
+from .core.generalisation import offtraj
+from .errors import UserError
+
+# Bump when a change alters what a config computes: it enters every run_id.
+NUMERICS_VERSION = 1
+# Keys that say how a run is executed, not what it computes: left out of run_id.
+NOT_HASHED = ("runner",)
+
+
+def run_id(cfg):
+    """Stable content hash: sha256 of the canonical JSON of the config (all keys but runner.*), seed
+    included, plus NUMERICS_VERSION; the first 16 hex digits."""
+    body = {k: v for k, v in cfg.items() if k not in NOT_HASHED}
+    text = json.dumps({"numerics": NUMERICS_VERSION, "config": body}, sort_keys=True, separators=(",", ":"),
+                      allow_nan=True)
+    return hashlib.sha256(text.encode()).hexdigest()[:16]
+
+
+@dataclass
+class Result:
+    metrics: dict
+    traj: np.ndarray
+    columns: list
+
+    @property
+    def trajectories(self):
+        import pandas as pd
+        return pd.DataFrame(self.traj, columns=self.columns)
+
+
+def prepare(cfg):
+    """The Problem for a validated config; checks theta_hat(0) against the projection ball."""
+    plant = plant_of(cfg)
+    net = cfg["network"]
+    init = None
+    if net["init_file"] is not None:
+        sizes = network.layer_sizes(plant.n, plant.n, net["depth"], net["width"], net["bias"])
+        init = load_init_file(net["init_file"], sizes)
+    p = problem.build(cfg, plant, init)
+    norm0 = float(np.linalg.norm(p.theta0))
+    if norm0 > p.theta_bar:
+        raise UserError(f"{p.theta_bar:g} is smaller than ||theta_hat(0)|| = {norm0:g} for seed {cfg['seed']}",
+                        "projection.theta_bar")
+    return p
+
+
+def simulate(cfg, p=None):
+    """Run one config (validated dict); never raises on divergence (status 'diverged')."""
+    p = p or prepare(cfg)
+    sim = kernel.simulate if cfg["solver"]["backend"] == "kernel" else closed_loop.simulate
+    raw = sim(p)
+    m = metrics.summarize(raw, p.plant.n, p.dt, float(cfg["metrics"]["paper_dt"]))
+    m["theta_bar"] = p.theta_bar
+    m["theta0_norm"] = float(np.linalg.norm(p.theta0))
+    ev = cfg["eval"]
+    if raw.status == closed_loop.OK and ev["points"] > 0:
+        X = problem.eval_points(cfg, p.plant, int(ev["points"]), float(ev["radius"]))
+        with np.errstate(all="ignore"):
+            m["offtraj_rms"], m["offtraj_max"] = offtraj(p.plant, raw.theta_final, tuple(int(s) for s in p.sizes),
+                                                         p.act_code, p.bias, X)
+    else:
+        m["offtraj_rms"] = m["offtraj_max"] = math.nan
+    return Result(m, raw.traj, closed_loop.traj_columns(p.plant.n))

@@ -1,0 +1,272 @@
+"""The run store: Parquet tables, content-addressed by run_id, safe against kills and neighbours.
+
+    DIR/summary/part-*.parquet      one row per finished run (ok or diverged); the commit point
+    DIR/trajectories/<run_id>.parquet
+    DIR/configs/<run_id>.yaml       the resolved config
+    DIR/failures/<run_id>.json      runs that raised: error and traceback (not in summary)
+    DIR/claims/<run_id>             a run in flight (pid@host), so two sweeps never run one twice
+
+Every file is written to '.tmp-<pid>-<uuid>-<name>' in its directory, flushed, fsynced and
+renamed; readers skip dot-files; temporaries of dead processes are removed when a writer opens
+the store. A summary row is written only after its trajectory and config, so a row never
+points at nothing; a kill loses at most runs whose rows were not yet flushed, and a rerun
+redoes exactly those.
+"""
+
+import fcntl
+import glob
+import json
+import os
+import socket
+import time
+import uuid
+from pathlib import Path
+
+import pyarrow as pa
+import pyarrow.parquet as pq
+import yaml
+
+from .errors import UserError
+from .record import STATUSES, summary_row, summary_schema
+
+SUBDIRS = ("summary", "trajectories", "configs", "failures", "claims")
+MARKER = "LBEXP_STORE"
+TMP = ".tmp-"
+HOST = socket.gethostname()
+
+
+def _pid_alive(pid):
+    try:
+        os.kill(pid, 0)
+    except ProcessLookupError:
+        return False
+    except PermissionError:
+        return True
+    return True
+
+
+def atomic_write(path, write):
+    """Call write(tmp_path), fsync, rename onto `path`."""
+    path = Path(path)
+    tmp = path.with_name(f"{TMP}{os.getpid()}-{uuid.uuid4().hex[:8]}-{path.name}")
+    try:
+        write(tmp)
+        with open(tmp, "rb+") as fh:
+            os.fsync(fh.fileno())
+        os.replace(tmp, path)
+    finally:
+        if tmp.exists():
+            tmp.unlink()
+
+
+def _write_bytes(path, data):
+    atomic_write(path, lambda p: Path(p).write_bytes(data))
+
+
+class Store:
+    def __init__(self, root):
+        self.root = Path(root)
+        if self.root.exists() and not self.root.is_dir():
+            raise UserError(f"{root} exists and is not a directory", "--store")
+        if self.root.is_dir() and any(self.root.iterdir()) and not (self.root / MARKER).exists():
+            raise UserError(f"{root} is a non-empty directory that is not an lbexp store", "--store")
+
+    # -- writing --------------------------------------------------------------------------------
+    def open_for_writing(self):
+        try:
+            for d in SUBDIRS:
+                (self.root / d).mkdir(parents=True, exist_ok=True)
+            (self.root / MARKER).touch()
+        except OSError as exc:
+            raise UserError(f"cannot create the store at {self.root}: {exc.strerror}", "--store") from None
+        self.clean_orphans()
+        return self
+
+    def clean_orphans(self):
+        """Remove temporaries and claims left by processes of this host that no longer run."""
+        for d in SUBDIRS:
+            for p in (self.root / d).glob(f"{TMP}*"):
+                pid = int(p.name[len(TMP):].split("-", 1)[0])
+                if not _pid_alive(pid):
+                    p.unlink(missing_ok=True)
+        for p in (self.root / "claims").glob("*"):
+            if not p.name.startswith(TMP) and self._claim_stale(p):
+                p.unlink(missing_ok=True)
+
+    def _claim_stale(self, path):
+        try:
+            pid, host = path.read_text().split("@", 1)
+        except (OSError, ValueError):
+            return True
+        return host == HOST and not _pid_alive(int(pid))
+
+    def claim(self, rid):
+        """True if this process now owns run `rid` (no other live process is running it)."""
+        path = self.root / "claims" / rid
+        for _ in range(2):
+            try:
+                fd = os.open(path, os.O_CREAT | os.O_EXCL | os.O_WRONLY)
+            except FileExistsError:
+                if self._claim_stale(path):
+                    path.unlink(missing_ok=True)
+                    continue
+                return False
+            with os.fdopen(fd, "w") as fh:
+                fh.write(f"{os.getpid()}@{HOST}")
+            return True
+        return False
+
+    def release(self, rids):
+        for rid in rids:
+            (self.root / "claims" / rid).unlink(missing_ok=True)
+
+    def write_run_files(self, rec):
+        """Trajectory and config of a finished run (before its summary row)."""
+        import numpy as np
+        rid = rec["run_id"]
+        table = pa.Table.from_arrays([pa.array(np.ascontiguousarray(rec["traj"][:, i])) for i in range(rec["traj"].shape[1])],
+                                     names=rec["columns"])
+        atomic_write(self.root / "trajectories" / f"{rid}.parquet",
+                     lambda p: pq.write_table(table, p, compression="zstd"))
+        _write_bytes(self.root / "configs" / f"{rid}.yaml", yaml.safe_dump(rec["cfg"], sort_keys=True).encode())
+
+    def write_failure(self, rec):
+        body = {k: rec.get(k) for k in ("run_id", "error", "traceback", "started_at", "host")}
+        body["cfg"] = rec["cfg"]
+        _write_bytes(self.root / "failures" / f"{rec['run_id']}.json", json.dumps(body, indent=1).encode())
+
+    def write_summary(self, rows):
+        """Append rows as one new part file (the commit point of those runs)."""
+        if not rows:
+            return
+        table = pa.Table.from_pylist(rows, schema=summary_schema())
+        name = f"part-{time.strftime('%Y%m%dT%H%M%S')}-{uuid.uuid4().hex[:12]}.parquet"
+        atomic_write(self.root / "summary" / name, lambda p: pq.write_table(table, p, compression="zstd"))
+        for r in rows:
+            (self.root / "failures" / f"{r['run_id']}.json").unlink(missing_ok=True)
+
+    def lock(self):
+        """An exclusive lock on the store for rewrites (compact, delete)."""
+        fh = open(self.root / ".lock", "a+")
+        fcntl.flock(fh, fcntl.LOCK_EX)
+        return fh
+
+    def delete_rows(self, rids):
+        """Remove the summary rows of `rids` (for --force), rewriting only the parts that hold them."""
+        rids = set(rids)
+        if not rids:
+            return
+        with self.lock():
+            for part in self.parts():
+                t = pq.read_table(part)
+                keep = [r not in rids for r in t.column("run_id").to_pylist()]
+                if all(keep):
+                    continue
+                kept = t.filter(pa.array(keep))
+                if kept.num_rows:
+                    atomic_write(part, lambda p, kept=kept: pq.write_table(kept, p, compression="zstd"))
+                else:
+                    part.unlink()
+
+    # -- reading --------------------------------------------------------------------------------
+    def exists(self):
+        return (self.root / MARKER).exists()
+
+    def parts(self):
+        return sorted(p for p in (self.root / "summary").glob("part-*.parquet"))
+
+    def summary(self, columns=None):
+        import pandas as pd
+        parts = self.parts() if self.exists() else []
+        if not parts:
+            return pd.DataFrame({f.name: pd.Series(dtype=f.type.to_pandas_dtype()) for f in summary_schema()})
+        return pa.concat_tables([pq.read_table(p, columns=columns) for p in parts]).to_pandas()
+
+    def finished_ids(self):
+        """run_id -> status for every summary row (ok or diverged)."""
+        if not self.exists():
+            return {}
+        df = self.summary(columns=["run_id", "status"])
+        return dict(zip(df["run_id"], df["status"]))
+
+    def failures(self):
+        out = {}
+        if self.exists():
+            for p in (self.root / "failures").glob("*.json"):
+                try:
+                    out[p.stem] = json.loads(p.read_text())
+                except (OSError, ValueError):
+                    out[p.stem] = {"run_id": p.stem, "error": "unreadable failure file"}
+        return out
+
+    def trajectory(self, rid):
+        import pandas as pd
+        path = self.root / "trajectories" / f"{rid}.parquet"
+        if not path.exists():
+            raise UserError(f"no trajectory stored for run {rid}", "run_id")
+        return pd.read_parquet(path)
+
+    def config(self, rid):
+        path = self.root / "configs" / f"{rid}.yaml"
+        if not path.exists():
+            raise UserError(f"no config stored for run {rid}", "run_id")
+        return yaml.safe_load(path.read_text())
+
+    # -- maintenance ----------------------------------------------------------------------------
+    def verify(self):
+        """List of problems (empty when the store is sound)."""
+        problems = []
+        if not self.exists():
+            return [f"{self.root}: not an lbexp store"]
+        ids = []
+        for part in self.parts():
+            try:
+                t = pq.read_table(part, columns=["run_id", "status"])
+                ids += t.column("run_id").to_pylist()
+                bad = set(t.column("status").to_pylist()) - set(STATUSES)
+                if bad:
+                    problems.append(f"{part}: unknown status {sorted(bad)}")
+            except Exception as exc:
+                problems.append(f"{part}: unreadable ({type(exc).__name__}: {str(exc).splitlines()[0]})")
+        seen, dups = set(), set()
+        for r in ids:
+            (dups if r in seen else seen).add(r)
+        for r in sorted(dups):
+            problems.append(f"run {r}: more than one summary row")
+        for r in sorted(seen):
+            tp = self.root / "trajectories" / f"{r}.parquet"
+            cp = self.root / "configs" / f"{r}.yaml"
+            if not tp.exists():
+                problems.append(f"run {r}: trajectory missing ({tp})")
+            if not cp.exists():
+                problems.append(f"run {r}: config missing ({cp})")
+        for tp in sorted((self.root / "trajectories").glob("*.parquet")):
+            try:
+                pq.read_metadata(tp)
+            except Exception as exc:
+                problems.append(f"{tp}: unreadable ({type(exc).__name__})")
+        for cp in sorted((self.root / "configs").glob("*.yaml")):
+            try:
+                if not isinstance(yaml.safe_load(cp.read_text()), dict):
+                    problems.append(f"{cp}: not a config mapping")
+            except Exception as exc:
+                problems.append(f"{cp}: unreadable ({type(exc).__name__})")
+        for fp in sorted((self.root / "failures").glob("*.json")):
+            try:
+                json.loads(fp.read_text())
+            except Exception:
+                problems.append(f"{fp}: unreadable")
+        return problems
+
+    def compact(self):
+        """Merge all summary parts into one; the rows read back unchanged. Returns (before, after)."""
+        with self.lock():
+            parts = self.parts()
+            if len(parts) <= 1:
+                return len(parts), len(parts)
+            table = pa.concat_tables([pq.read_table(p) for p in parts])
+            name = f"part-{time.strftime('%Y%m%dT%H%M%S')}-{uuid.uuid4().hex[:12]}-compact.parquet"
+            atomic_write(self.root / "summary" / name, lambda p: pq.write_table(table, p, compression="zstd"))
+            for p in parts:
+                p.unlink()
+            return len(parts), 1
