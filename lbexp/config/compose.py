@@ -54,9 +54,12 @@ def compose_raw(overrides, config_dir=None, with_hydra=False):
 
 
 def to_dict(cfg):
-    d = OmegaConf.to_container(cfg, resolve=True)
-    d.pop("hydra", None)
-    return d
+    """Plain resolved dict of everything but the hydra node (whose run-time fields are unset here)."""
+    try:
+        return {k: OmegaConf.to_container(cfg[k], resolve=True) if OmegaConf.is_config(cfg[k]) else cfg[k]
+                for k in cfg if k != "hydra"}
+    except OmegaConfBaseException as exc:
+        raise UserError(one_line(exc)) from None
 
 
 def compose(overrides=(), config_dir=None):

@@ -33,7 +33,8 @@ def grid(overrides, config_dir=None):
         parsed = _parse(parser, overrides)
         plain = [o.input_line for o in parsed if not o.is_sweep_override()]
         hcfg = compose_raw(plain, config_dir, with_hydra=True)
-        params = OmegaConf.to_container(hcfg.hydra.sweeper.params or {}, resolve=False)
+        node = hcfg.hydra.sweeper.get("params")
+        params = OmegaConf.to_container(node, resolve=False) if node else {}
         base = to_dict(hcfg)
         parsed = _parse(parser, [f"{k}={v}" for k, v in params.items()] + list(overrides))
         try:

@@ -98,6 +98,8 @@ def validate(cfg):
         for key in ("keep", "until"):
             if d[key] is not None:
                 raise UserError("has no effect with dropout=none (set dropout=paper)", f"dropout.{key}")
+    elif d["keep"] is None and d["until"] is None:
+        raise UserError("has no effect with dropout=none (set dropout=paper)", "dropout.period")
     else:
         _finite("dropout.period", d["period"], 0)
         if d["keep"] is None or not 1 <= d["keep"] <= net["width"]:

@@ -6,8 +6,9 @@ are well-conditioned. Differences from the reference are in how, never in what:
 - ||theta||^2 of each stage state is accumulated while that state is formed, and theta^T tau
   is only computed when the state is on or outside the ball;
 - rows of V_j that feed a dropped neuron are skipped (their gradient is exactly zero).
-Plant functions are passed as jitted dispatchers, so each plant gets its own specialised,
-cached machine code with the plant inlined.
+Built-in plants are called through lbexp.core.plants' dispatchers by integer code (`pid`), so
+one cached compilation serves them all; a user plant gets wrappers of its own, compiled per
+process (numba cannot cache a kernel keyed on function arguments).
 """
 
 import math
@@ -19,18 +20,18 @@ from numba import njit
 from .activations import act, dact
 from .projection import dot
 from .closed_loop import DIVERGED, OK, RawResult, n_samples, traj_columns
-from . import network
+from . import network, plants
 
 
 @njit(cache=True, inline="always")
-def _rhs(f_fn, xd_fn, xdd_fn, t, x, th, th2, mask, gamma, sizes, off, code, bias, ke, ks, theta_bar,
+def _rhs(f_fn, xd_fn, xdd_fn, pid, t, x, th, th2, mask, gamma, sizes, off, code, bias, ke, ks, theta_bar,
          xa, zs, acts, dphis, delta, delta2, xd, xdd, fx, e, u, dx, dth):
     """dx, dth at (t, x, th) with ||th||^2 = th2 given. Fills e, fx, u; returns (phi_hat in zs, active)."""
     n = x.shape[0]
     nl = sizes.shape[0] - 1            # number of weight matrices, k + 1
-    xd_fn(t, xd)
-    xdd_fn(t, xdd)
-    f_fn(x, fx)
+    xd_fn(pid, t, xd)
+    xdd_fn(pid, t, xdd)
+    f_fn(pid, x, fx)
     for i in range(n):
         xa[i] = x[i]
         e[i] = x[i] - xd[i]
@@ -102,7 +103,7 @@ def _rhs(f_fn, xd_fn, xdd_fn, t, x, th, th2, mask, gamma, sizes, off, code, bias
 
 
 @njit(cache=True)
-def _simulate(f_fn, xd_fn, xdd_fn, sizes, off, code, bias, x0, theta0, masks, period_steps, window_steps,
+def _simulate(f_fn, xd_fn, xdd_fn, pid, sizes, off, code, bias, x0, theta0, masks, period_steps, window_steps,
               gamma_values, gamma_steps, ke, ks, theta_bar, dt, n_steps, method, record_every,
               transient_steps, max_state, traj, sums, counts):
     n = x0.shape[0]
@@ -132,7 +133,7 @@ def _simulate(f_fn, xd_fn, xdd_fn, sizes, off, code, bias, x0, theta0, masks, pe
         while gi < gamma_steps.shape[0] and k >= gamma_steps[gi]:
             gi += 1
         gamma = gamma_values[gi]
-        phi_hat, active = _rhs(f_fn, xd_fn, xdd_fn, t, x, th, th2, mask, gamma, sizes, off, code, bias, ke, ks,
+        phi_hat, active = _rhs(f_fn, xd_fn, xdd_fn, pid, t, x, th, th2, mask, gamma, sizes, off, code, bias, ke, ks,
                                theta_bar, xa, zs, acts, dphis, delta, delta2, xd, xdd, fx, e, u, dx, dth)
         if k % record_every == 0:
             r = k // record_every
@@ -187,7 +188,7 @@ def _simulate(f_fn, xd_fn, xdd_fn, sizes, off, code, bias, x0, theta0, masks, pe
                     ths[i] = v
                     s2 += v * v
                 ts = t + c
-                _rhs(f_fn, xd_fn, xdd_fn, ts, xs, ths, s2, mask, gamma, sizes, off, code, bias, ke, ks,
+                _rhs(f_fn, xd_fn, xdd_fn, pid, ts, xs, ths, s2, mask, gamma, sizes, off, code, bias, ke, ks,
                      theta_bar, xa, zs, acts, dphis, delta, delta2, xd, xdd, fx, e, u, dx, dth)
             h6 = dt / 6.0
             for i in range(n):
@@ -205,11 +206,26 @@ def _simulate(f_fn, xd_fn, xdd_fn, sizes, off, code, bias, x0, theta0, masks, pe
         if bad:
             status, stop = DIVERGED, k + 1
             break
-    xd_fn(stop * dt, xd)
+    xd_fn(pid, stop * dt, xd)
     ef = 0.0
     for i in range(n):
         ef += (x[i] - xd[i]) ** 2
     return status, stop, max_abs_u, proj_steps, evals, x, th, math.sqrt(ef)
+
+
+@njit(cache=True)
+def _simulate_builtin(pid, sizes, off, code, bias, x0, theta0, masks, period_steps, window_steps, gamma_values,
+                      gamma_steps, ke, ks, theta_bar, dt, n_steps, method, record_every, transient_steps, max_state,
+                      traj, sums, counts):
+    return _simulate(plants.f, plants.xd, plants.xd_dot, pid, sizes, off, code, bias, x0, theta0, masks,
+                     period_steps, window_steps, gamma_values, gamma_steps, ke, ks, theta_bar, dt, n_steps, method,
+                     record_every, transient_steps, max_state, traj, sums, counts)
+
+
+def _user_wrappers(plant):
+    uf, uxd, uxdd = plant.f, plant.xd, plant.xd_dot
+    return (njit(lambda pid, x, out: uf(x, out)), njit(lambda pid, t, out: uxd(t, out)),
+            njit(lambda pid, t, out: uxdd(t, out)))
 
 
 def simulate(p):
@@ -218,19 +234,24 @@ def simulate(p):
     traj = np.full((n_samples(p), len(traj_columns(n))), np.nan)
     sums, counts = np.zeros((3, 2, n)), np.zeros(2)
     off = network.offsets(tuple(int(s) for s in p.sizes))
-    args = (p.plant.f, p.plant.xd, p.plant.xd_dot, p.sizes, off, p.act_code, p.bias, p.x0, p.theta0, p.masks,
+    pid = plants.code(p.plant)
+    args = (p.sizes, off, p.act_code, p.bias, p.x0, p.theta0, p.masks,
             max(p.period_steps, 1), p.window_steps, p.gamma_values, p.gamma_steps, p.ke, p.ks, p.theta_bar,
             p.dt, p.n_steps, p.method, p.record_every, p.transient_steps, p.max_state, traj, sums, counts)
-    compile_for(args)
+    if pid >= 0:
+        fn, args = _simulate_builtin, (pid,) + args
+    else:
+        fn, args = _simulate, _user_wrappers(p.plant) + (0,) + args
+    compile_for(fn, args)
     t0 = time.perf_counter()
-    status, stop, mau, ps, ev, x, th, ef = _simulate(*args)
+    status, stop, mau, ps, ev, x, th, ef = fn(*args)
     wall = time.perf_counter() - t0
     return RawResult(int(status), int(stop), sums, counts, float(mau), int(ps), int(ev), x, th, float(ef), traj, wall)
 
 
-def compile_for(args):
+def compile_for(fn, args):
     """Compile (or load from the on-disk cache) outside the timed region, so wall_s excludes JIT."""
     from numba import typeof
     sig = tuple(typeof(a) for a in args)
-    if sig not in _simulate.overloads:
-        _simulate.compile(sig)
+    if sig not in fn.overloads:
+        fn.compile(sig)

@@ -1,14 +1,58 @@
-"""Built-in plants, by config name (`plant.name`). Adding one: a module here plus conf/plant/NAME.yaml."""
+"""Built-in plants, by config name (`plant.name`).
+
+Adding one: a module here with the contract of base.py, conf/plant/NAME.yaml, and one line in
+BUILTIN and in each dispatcher below. The compiled kernel calls plants through these
+dispatchers by integer code, because numba's on-disk cache cannot key a kernel on function
+arguments (each process would compile afresh).
+"""
 
 import importlib
 
+from numba import njit
+
+from . import five_state, paper, second
 from .base import Plant, from_module
 
 BUILTIN = ("paper", "second", "five_state")
 
 
 def get(name):
-    """The Plant called `name`: a built-in, or 'module.path:prefix' resolved by the caller."""
+    """The built-in Plant called `name` (KeyError if there is none)."""
     if name not in BUILTIN:
         raise KeyError(name)
     return from_module(name, importlib.import_module(f"{__name__}.{name}"))
+
+
+def code(plant):
+    """Integer code of a built-in plant for the kernel; -1 for a user plant."""
+    return BUILTIN.index(plant.name) if plant.name in BUILTIN else -1
+
+
+@njit(cache=True, inline="always")
+def f(pid, x, out):
+    if pid == 0:
+        paper.f(x, out)
+    elif pid == 1:
+        second.f(x, out)
+    else:
+        five_state.f(x, out)
+
+
+@njit(cache=True, inline="always")
+def xd(pid, t, out):
+    if pid == 0:
+        paper.xd(t, out)
+    elif pid == 1:
+        second.xd(t, out)
+    else:
+        five_state.xd(t, out)
+
+
+@njit(cache=True, inline="always")
+def xd_dot(pid, t, out):
+    if pid == 0:
+        paper.xd_dot(t, out)
+    elif pid == 1:
+        second.xd_dot(t, out)
+    else:
+        five_state.xd_dot(t, out)

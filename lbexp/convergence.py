@@ -1,0 +1,46 @@
+"""Step-size study: one configuration over seeds at dt, dt/2, dt/4, compared as distributions.
+
+Per-run metrics do not converge on the paper's plant (NOTES.md, "Sensitivity"); what should
+settle as dt shrinks is the distribution over seeds: the median, the quartiles and the share of
+runs that diverge. Runs go through the normal runner and store, so a study resumes too.
+"""
+
+import numpy as np
+
+from . import runner
+from .config.sweep import expand
+from .simulate import run_id
+from .store import Store
+
+METRICS = ("e_rms", "ferr_rms", "u_rms", "u_paper")
+
+
+def study(overrides, seeds, store_dir, quiet=False, factors=(1, 2, 4)):
+    base = expand(overrides)[0][0]
+    dt0 = base["solver"]["dt"]
+    dts = [dt0 / f for f in factors]
+    cfgs = []
+    for dt in dts:
+        jobs = expand(list(overrides) + [f"solver.dt={dt!r}", f"seed=range(0,{seeds})", "study=convergence"])
+        cfgs += [c for c, _ in jobs]
+    st = Store(store_dir)
+    todo, tally = runner.plan(st, cfgs)
+    st.open_for_writing()
+    r = base["runner"]
+    runner.run(st, todo, tally, executor=r["executor"], workers=r["workers"], address=r["address"],
+               progress=runner.Progress(tally, quiet=quiet))
+    df = st.summary().set_index("run_id")
+    lines = [f"step-size study: {' '.join(overrides) or '(defaults)'}, {seeds} seeds, solver.method={base['solver']['method']}",
+             "| solver.dt | diverged | " + " | ".join(f"{m} median [IQR]" for m in METRICS) + " | wall_s median |",
+             "|---" * (3 + len(METRICS)) + "|"]
+    for dt in dts:
+        ids = [run_id(c) for c in cfgs if c["solver"]["dt"] == dt]
+        sub = df.loc[[i for i in ids if i in df.index]]
+        ok = sub[sub["status"] == "ok"]
+        cells = []
+        for m in METRICS:
+            q = np.nanpercentile(ok[m], [25, 50, 75]) if len(ok) else [np.nan] * 3
+            cells.append(f"{q[1]:.3g} [{q[0]:.3g}, {q[2]:.3g}]")
+        lines.append(f"| {dt:g} | {int((sub['status'] == 'diverged').sum())}/{len(sub)} | " + " | ".join(cells)
+                     + f" | {np.nanmedian(sub['wall_s']) if len(sub) else np.nan:.3g} |")
+    return "\n".join(lines)

@@ -1,0 +1,43 @@
+"""The compiled kernel against the numpy reference, where the dynamics are well-conditioned."""
+
+import numpy as np
+import pytest
+
+from lbexp.api import compose
+from lbexp.config.validate import plant_of
+from lbexp.core import closed_loop, kernel, metrics, problem
+
+WELL = ["network.init_std=0.316", "horizon=0.1", "solver.dt=1e-3", "dropout.period=0.01", "dropout.until=0.05",
+        "gains.gamma_switch=[0.05]", "metrics.transient_end=0.05"]
+
+
+def _both(overrides):
+    cfg = compose(overrides)
+    p = problem.build(cfg, plant_of(cfg))
+    return p, kernel.simulate(p), closed_loop.simulate(p)
+
+
+@pytest.mark.parametrize("method", ["rk4", "euler"])
+@pytest.mark.parametrize("extra", [[], ["dropout.period=0.01", "dropout=none", "gains=constant"], ["projection.margin=1.0"],
+                                   ["network.activation=sigmoid", "network.depth=3", "network.width=6",
+                                    "dropout.keep=2", "network.bias=false"]])
+def test_kernel_matches_reference(method, extra):
+    base = [o for o in WELL if not (o.startswith(("dropout.", "gains.")) and "dropout=none" in extra)]
+    p, a, b = _both(base + [f"solver={method}"] + [o for o in extra if o != "dropout.period=0.01"])
+    assert a.status == b.status == 0
+    np.testing.assert_allclose(a.traj, b.traj, rtol=1e-12, atol=1e-12 * np.nanmax(np.abs(b.traj)))
+    np.testing.assert_allclose(a.theta_final, b.theta_final, rtol=1e-12, atol=1e-14)
+    ma, mb = (metrics.summarize(r, p.plant.n, p.dt, 0.01) for r in (a, b))
+    for k in ("e_rms", "ferr_rms", "u_rms", "u_paper", "u_max", "proj_active", "e_final"):
+        assert ma[k] == pytest.approx(mb[k], rel=1e-12), k
+
+
+def test_projection_is_exercised_and_matches():
+    p, a, b = _both(WELL + ["projection.margin=1.0"])
+    assert a.proj_steps > 0 and a.proj_steps == b.proj_steps
+
+
+def test_divergence_is_a_status_not_an_exception():
+    p, a, b = _both(["horizon=1", "solver=euler", "solver.dt=0.05", "record.interval=0.05", "dropout.period=0.1", "solver.max_state=20", "eval.points=0"])
+    assert a.status == closed_loop.DIVERGED == b.status
+    assert a.stop_step == b.stop_step and 0 < a.stop_step <= p.n_steps
