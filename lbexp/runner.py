@@ -49,8 +49,8 @@ class Tally:
 
 
 class Progress:
-    def __init__(self, tally, stream=sys.stderr, quiet=False):
-        self.t, self.stream, self.quiet = tally, stream, quiet
+    def __init__(self, tally, stream=None, quiet=False):
+        self.t, self.stream, self.quiet = tally, stream or sys.stderr, quiet
         self.tty = hasattr(stream, "isatty") and stream.isatty()
         self.last = 0.0
 

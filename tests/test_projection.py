@@ -19,7 +19,7 @@ def test_on_boundary_never_outward_and_tangent():
     for _ in range(200):
         th = rng.normal(size=20)
         tau = rng.normal(size=20)
-        out, active = project(th, tau, np.linalg.norm(th))
+        out, active = project(th, tau, np.linalg.norm(th) * (1 - 1e-12))   # on the boundary, up to rounding
         assert th @ out <= 1e-12 * np.linalg.norm(th) * np.linalg.norm(tau)
         if th @ tau > 0:
             assert active

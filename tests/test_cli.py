@@ -1,0 +1,140 @@
+"""The command line: runs, bad input, the store commands."""
+
+import os
+import subprocess
+import sys
+from pathlib import Path
+
+import pandas as pd
+import pytest
+from typer.testing import CliRunner
+
+from lbexp.cli import app
+
+runner = CliRunner()
+
+
+def invoke(*args):
+    return runner.invoke(app, [str(a) for a in args])
+
+
+def test_single_run_end_to_end(tmp_path, short):
+    store = tmp_path / "runs"
+    r = invoke("run", *short, "--store", store)
+    assert r.exit_code == 0, r.output
+    assert "run_id" in r.output and "status  ok" in r.output
+    df = pd.read_parquet(store / "summary")
+    assert len(df) == 1 and df["status"][0] == "ok"
+    for col in ("run_id", "seed", "dropout.period", "network.width", "e_rms", "u_paper", "lbexp_version", "git_commit"):
+        assert col in df.columns
+    rid = df["run_id"][0]
+    traj = pd.read_parquet(store / "trajectories" / f"{rid}.parquet")
+    assert len(traj) == 201 and {"t", "x1", "e3", "phi_hat2", "theta_norm", "mask"} <= set(traj.columns)
+    again = invoke("run", *short, "--store", store)
+    assert again.exit_code == 0 and "already in" in again.output
+    assert len(pd.read_parquet(store / "summary")) == 1
+
+
+def test_same_config_same_bits(tmp_path, short):
+    a, b = tmp_path / "a", tmp_path / "b"
+    for s in (a, b):
+        assert invoke("run", *short, "dropout.keep=3", "--store", s).exit_code == 0
+    da, db = (pd.read_parquet(s / "summary").drop(columns=["wall_s", "started_at"]) for s in (a, b))
+    pd.testing.assert_frame_equal(da, db)
+
+
+def test_print_config(short):
+    r = invoke("run", *short, "network.width=20", "--cfg")
+    assert r.exit_code == 0 and "width: 20" in r.output
+
+
+def test_help_lists_groups():
+    r = invoke("run", "--help")
+    assert r.exit_code == 0
+    for g in ("dropout=none|paper", "solver=euler|rk4", "projection=ball|none"):
+        assert g in r.output
+
+
+BAD = [
+    (["dropout=bogus"], "dropout"),
+    (["network.widht=3"], "widht"),
+    (["network.width=abc"], "network.width"),
+    (["solver.dt=-1e-3"], "solver.dt"),
+    (["solver.dt=0"], "solver.dt"),
+    (["solver.dt=3e-3"], "horizon"),
+    (["solver.dt=2e-3", "record.interval=0.002", "dropout.period=0.005"], "dropout.period"),
+    (["gains.gamma_switch=[0.0505]"], "gains.gamma_switch"),
+    (["dropout.keep=11"], "dropout.keep"),
+    (["dropout.keep=0"], "dropout.keep"),
+    (["network.width=0"], "network.width"),
+    (["horizon=0"], "horizon"),
+    (["horizon=-1"], "horizon"),
+    (["gains.ke=nan"], "gains.ke"),
+    (["gains.gamma=[100,40]", "gains.gamma_switch=[]"], "gains.gamma_switch"),
+    (["network.activation=relu"], "network.activation"),
+    (["projection.theta_bar=1.0"], "projection.theta_bar"),
+    (["network.init_file=/nonexistent.npz"], "network.init_file"),
+    (["plant.x0=[1,2]"], "plant.x0"),
+    (["seed=-1"], "seed"),
+    (["solver.method=rk45"], "solver"),
+    (["dropout=none", "dropout.period=0.1"], "dropout.keep"),
+]
+
+
+@pytest.mark.parametrize("overrides, key", BAD, ids=[" ".join(o) for o, _ in BAD])
+def test_bad_override_is_one_line_and_writes_nothing(tmp_path, short, overrides, key):
+    store = tmp_path / "runs"
+    r = invoke("run", *short, *overrides, "--store", store)
+    assert r.exit_code == 2, r.output
+    msg = r.output.strip()
+    assert msg.startswith("error: ") and "\n" not in msg and "Traceback" not in msg, msg
+    assert key in msg, msg
+    assert not store.exists()
+
+
+def test_bad_init_files(tmp_path, short):
+    import numpy as np
+    wrong = tmp_path / "wrong.npz"
+    np.savez(wrong, **{f"V{j}": np.zeros((3, 3)) for j in range(9)})
+    junk = tmp_path / "junk.npz"
+    junk.write_text("not a zip")
+    for f, what in ((wrong, "shape"), (junk, "cannot read")):
+        r = invoke("run", *short, f"network.init_file={f}", "--store", tmp_path / "runs")
+        assert r.exit_code == 2 and what in r.output and "network.init_file" in r.output, r.output
+    assert not (tmp_path / "runs").exists()
+
+
+def test_init_file_is_used(tmp_path, short):
+    import numpy as np
+    from lbexp.core import network
+    sizes = network.layer_sizes(3, 3, 7, 10, True)
+    rng = np.random.default_rng(0)
+    f = tmp_path / "w.npz"
+    np.savez(f, **{f"V{j}": rng.normal(0, 0.3, (sizes[j], sizes[j + 1])) for j in range(8)})
+    r = invoke("run", *short, f"network.init_file={f}", "--store", tmp_path / "runs")
+    assert r.exit_code == 0, r.output
+
+
+def test_store_path_that_is_a_file(tmp_path, short):
+    f = tmp_path / "file"
+    f.write_text("x")
+    r = invoke("run", *short, "--store", f)
+    assert r.exit_code == 2 and "--store" in r.output and f.read_text() == "x"
+
+
+def test_bad_sweeps_fail_before_running(tmp_path, short):
+    store = tmp_path / "runs"
+    for args in (["seed=range(0,0)"], ["network.width=range(1,3"], ["nokey=1,2"], ["seed=range(0,50)", "runner.max_jobs=10"]):
+        r = invoke("run", "-m", *short, *args, "--store", store)
+        assert r.exit_code == 2, (args, r.output)
+        assert r.output.startswith("error: ") and r.output.count("\n") == 1, r.output
+    assert not store.exists()
+
+
+def test_installed_entry_point(tmp_path, short):
+    exe = Path(sys.executable).with_name("lbexp")
+    cmd = [str(exe)] if exe.exists() else [sys.executable, "-m", "lbexp"]
+    out = subprocess.run(cmd + ["run", *short, "--store", str(tmp_path / "runs")], capture_output=True, text=True,
+                         cwd=tmp_path)
+    assert out.returncode == 0, out.stderr
+    assert "status  ok" in out.stdout
