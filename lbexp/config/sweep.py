@@ -41,6 +41,8 @@ def grid(overrides, config_dir=None):
             points = BasicSweeper.split_arguments(parsed, None)[0]
         except HydraException as exc:
             raise UserError(f"bad sweep expression: {one_line(exc)}") from None
+    # glob() also matches the schema nodes registered in each group's ConfigStore; they are not options
+    points = [pt for pt in points if not any(o.endswith("_schema") for o in pt)]
     for o in parsed:
         if o.is_sweep_override() and not list(o.sweep_string_iterator()):
             raise UserError(f"the sweep {o.input_line!r} has no values", o.get_key_element())

@@ -1,0 +1,143 @@
+"""Sweeps: grammar, executors give the same bits, resume after SIGKILL, failures, concurrency, store commands."""
+
+import os
+import signal
+import subprocess
+import sys
+import time
+
+import pandas as pd
+import pytest
+from typer.testing import CliRunner
+
+from lbexp.cli import app
+from lbexp.config.sweep import expand
+from lbexp.store import Store
+
+R = CliRunner()
+TINY = ["horizon=0.05", "dropout.period=0.01", "dropout.until=0.03", "gains.gamma_switch=[0.02]",
+        "metrics.transient_end=0.02", "solver.dt=1e-3", "eval.points=10"]
+TESTS = os.path.dirname(__file__)
+METRIC_COLS = ["run_id", "status", "e_rms", "ferr_rms", "u_rms", "u_paper", "u_max", "e_final", "offtraj_rms"]
+
+
+def _ov(jobs):
+    return [sorted(o for o in ov if not o.startswith(tuple(k.split("=")[0] + "=" for k in TINY))) for _, ov in jobs]
+
+
+@pytest.mark.parametrize("expr, expected", [
+    (["seed=1,2", "dropout.keep=3,4"], [["dropout.keep=3", "seed=1"], ["dropout.keep=4", "seed=1"],
+                                        ["dropout.keep=3", "seed=2"], ["dropout.keep=4", "seed=2"]]),
+    (["seed=range(0,3)"], [["seed=0"], ["seed=1"], ["seed=2"]]),
+    (["seed=range(1,8,3)"], [["seed=1"], ["seed=4"], ["seed=7"]]),
+    (["network.width=choice(8,12)"], [["network.width=8"], ["network.width=12"]]),
+    (["solver=glob(*)"], [["solver=euler"], ["solver=rk4"]]),
+    (["projection=glob(b*)"], [["projection=ball"]]),
+])
+def test_grammar(expr, expected):
+    jobs = expand(TINY + expr)
+    got = [sorted(o for o in ov if o.split("=")[0] in {e.split("=")[0] for e in expr}) for _, ov in jobs]
+    assert sorted(got) == sorted(sorted(e) for e in expected)
+
+
+def test_experiment_grid_and_seed_applied_after_composition():
+    jobs = expand(["horizon=0.2", "solver.dt=1e-3", "experiment=paper_table1", "seed=range(0,2)"])
+    assert len(jobs) == 14
+    assert sorted({c["variant"] for c, _ in jobs}) == sorted(
+        ["dnn", "control", "dropout", "period_0.2", "period_0.05", "no_deactivation", "deactivation_1s"])
+    assert {c["study"] for c, _ in jobs} == {"paper_table1"}
+    dnn = [c for c, _ in jobs if c["variant"] == "dnn"]
+    assert dnn[0]["dropout"]["period"] is None and dnn[0]["gains"]["gamma"] == [100.0]
+
+
+def _sweep(store, *args):
+    r = R.invoke(app, ["run", "-m", *TINY, "seed=range(0,4)", "dropout.keep=2,5", *args, "--store", str(store), "-q"])
+    assert r.exit_code == 0, r.output
+    return pd.read_parquet(store / "summary")[METRIC_COLS].sort_values("run_id").reset_index(drop=True)
+
+
+def test_serial_process_and_dask_give_identical_bits(tmp_path):
+    serial = _sweep(tmp_path / "s", "runner.executor=serial")
+    pool = _sweep(tmp_path / "p", "runner.workers=2")
+    one = _sweep(tmp_path / "o", "runner.workers=1")
+    dask = _sweep(tmp_path / "d", "runner=dask")
+    assert len(serial) == 8
+    for other in (pool, one, dask):
+        pd.testing.assert_frame_equal(serial, other)
+
+
+def test_resume_after_sigkill(tmp_path):
+    store = tmp_path / "runs"
+    args = [sys.executable, "-m", "lbexp", "run", "-m", *TINY, "horizon=0.5", "seed=range(0,24)",
+            "runner.workers=2", "--store", str(store), "-q"]
+    proc = subprocess.Popen(args, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL, start_new_session=True)
+    deadline = time.time() + 120
+    while time.time() < deadline and len(list((store / "trajectories").glob("*.parquet"))) < 6:
+        time.sleep(0.05)
+    os.killpg(proc.pid, signal.SIGKILL)
+    proc.wait()
+    assert subprocess.run(args, capture_output=True).returncode == 0
+    v = R.invoke(app, ["verify", "--store", str(store)])
+    assert v.exit_code == 0, v.output
+    resumed = pd.read_parquet(store / "summary")[METRIC_COLS].sort_values("run_id").reset_index(drop=True)
+    clean = tmp_path / "clean"
+    r = R.invoke(app, ["run", "-m", *TINY, "horizon=0.5", "seed=range(0,24)", "runner.executor=serial", "--store",
+                       str(clean), "-q"])
+    assert r.exit_code == 0
+    ref = pd.read_parquet(clean / "summary")[METRIC_COLS].sort_values("run_id").reset_index(drop=True)
+    pd.testing.assert_frame_equal(resumed, ref)
+    assert not list(store.rglob(".tmp-*"))
+
+
+def test_planted_failure_is_recorded_and_the_rest_finish(tmp_path):
+    store = tmp_path / "runs"
+    r = R.invoke(app, ["run", "-m", *TINY, "plant=paper,raising", "seed=0,1", "runner.executor=serial",
+                       "--config-dir", os.path.join(TESTS, "conf"), "--store", str(store), "-q"])
+    assert r.exit_code == 1, r.output
+    st = Store(store)
+    assert len(st.summary()) == 2 and len(st.failures()) == 2
+    fail = next(iter(st.failures().values()))
+    assert "planted failure" in fail["error"] and "Traceback" in fail["traceback"]
+    ls = R.invoke(app, ["ls", "--store", str(store), "--where", "status=failed", "--format", "csv"])
+    assert ls.exit_code == 0 and ls.output.count("failed") == 2
+    again = R.invoke(app, ["run", "-m", *TINY, "plant=paper,raising", "seed=0,1", "runner.executor=serial",
+                           "--config-dir", os.path.join(TESTS, "conf"), "--store", str(store), "-q", "--rerun-failed"])
+    assert again.exit_code == 1 and "0 skipped" not in again.output
+
+
+def test_two_concurrent_sweeps(tmp_path):
+    store = tmp_path / "runs"
+    args = [sys.executable, "-m", "lbexp", "run", "-m", *TINY, "seed=range(0,16)", "runner.workers=1", "--store",
+            str(store), "-q"]
+    procs = [subprocess.Popen(args, stdout=subprocess.PIPE, stderr=subprocess.PIPE) for _ in range(2)]
+    for p in procs:
+        assert p.wait(timeout=300) == 0, p.stderr.read()
+    df = pd.read_parquet(store / "summary")
+    assert len(df) == 16 and df["run_id"].is_unique
+    assert R.invoke(app, ["verify", "--store", str(store)]).exit_code == 0
+
+
+def test_ls_show_verify_compact(tmp_path):
+    store = tmp_path / "runs"
+    for s in range(3):
+        assert R.invoke(app, ["run", *TINY, f"seed={s}", "--store", str(store)]).exit_code == 0
+    before = pd.read_parquet(store / "summary")
+    assert len(list((store / "summary").glob("part-*"))) == 3
+    r = R.invoke(app, ["compact", "--store", str(store)])
+    assert r.exit_code == 0 and "3 summary part(s) -> 1" in r.output
+    pd.testing.assert_frame_equal(before, pd.read_parquet(store / "summary"))
+    ls = R.invoke(app, ["ls", "--store", str(store), "--format", "json", "--where", "seed=1"])
+    assert ls.exit_code == 0 and ls.output.count("run_id") == 1
+    rid = before["run_id"][0]
+    show = R.invoke(app, ["show", rid[:8], "--store", str(store)])
+    assert show.exit_code == 0 and "metrics:" in show.output and "provenance:" in show.output and "dropout:" in show.output
+    assert R.invoke(app, ["verify", "--store", str(store)]).exit_code == 0
+    # plant a corrupt trajectory and a missing config: verify names both
+    (store / "trajectories" / f"{before['run_id'][1]}.parquet").write_bytes(b"garbage")
+    (store / "configs" / f"{before['run_id'][2]}.yaml").unlink()
+    v = R.invoke(app, ["verify", "--store", str(store)])
+    assert v.exit_code == 1
+    assert before["run_id"][1] in v.output and "unreadable" in v.output
+    assert before["run_id"][2] in v.output and "config missing" in v.output
+    bad = R.invoke(app, ["ls", "--store", str(store), "--where", "nokey=1"])
+    assert bad.exit_code == 2 and "nokey" in bad.output
