@@ -1,0 +1,1 @@
+"""Reports: read the store only, never recompute a simulation."""

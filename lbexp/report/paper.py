@@ -1,0 +1,125 @@
+"""`lbexp report paper`: Table I over seeds beside the paper's values, paired claims, Figures 2-4."""
+
+import math
+from pathlib import Path
+
+import numpy as np
+
+from ..errors import UserError
+from .stats import mean_ci, paired_improvement
+
+# Table I of the paper, one realisation each (NOTES.md, "Table I rows"); control is lbexp's own row.
+ROWS = [("dnn", "DNN"), ("control", "DNN, Gamma 100 then 40 (control)"), ("dropout", "Dropout DNN"),
+        ("period_0.2", "Dropout DNN, delta_t = 0.2 s"), ("period_0.05", "Dropout DNN, delta_t = 0.05 s"),
+        ("no_deactivation", "Dropout DNN, no dropout deactivation"),
+        ("deactivation_1s", "Dropout DNN, dropout deactivation after 1 s")]
+PAPER = {"dnn": (1.32, 41.81, 780.19), "dropout": (0.81, 19.44, 386.67), "period_0.2": (0.88, 23.87, 461.83),
+         "period_0.05": (0.90, 22.64, 430.79), "no_deactivation": (0.78, 20.40, 399.93),
+         "deactivation_1s": (0.86, 20.00, 387.32)}
+COLUMNS = ("e_rms", "ferr_rms", "u_paper")          # the paper's three columns, in its conventions
+EXTRA = ("u_rms",)                                   # time-normalised control effort
+CLAIMS = (("e_rms", 38.32, "tracking error"), ("ferr_rms", 53.67, "function approximation error"),
+          ("u_paper", 50.44, "control effort"))
+ALPHA = 0.05
+
+
+def _fmt(v, d=2):
+    return "n/a" if v is None or (isinstance(v, float) and math.isnan(v)) else f"{v:.{d}f}"
+
+
+def tables(df):
+    """(table rows, paired rows, verdicts) as lists of dicts from a summary DataFrame of one study."""
+    ok = df[df["status"] == "ok"]
+    rows = []
+    for var, label in ROWS:
+        sub = df[df["variant"] == var]
+        fin = ok[ok["variant"] == var]
+        r = {"variant": var, "label": label, "seeds": len(sub), "diverged": int((sub["status"] == "diverged").sum())}
+        for m in COLUMNS + EXTRA:
+            mean, lo, hi = mean_ci(fin[m])
+            r[f"{m}_paper"] = PAPER.get(var, (math.nan,) * 3)[COLUMNS.index(m)] if m in COLUMNS else math.nan
+            r[f"{m}_mean"], r[f"{m}_lo"], r[f"{m}_hi"] = mean, lo, hi
+            r[f"{m}_median"] = float(np.median(fin[m])) if len(fin) else math.nan
+        rows.append(r)
+    base = ok[ok["variant"] == "dnn"].set_index("seed")
+    paired = []
+    for var, label in ROWS[1:]:
+        other = ok[ok["variant"] == var].set_index("seed")
+        seeds = sorted(set(base.index) & set(other.index))
+        for m in COLUMNS + EXTRA:
+            imp = paired_improvement(base.loc[seeds, m].to_numpy(), other.loc[seeds, m].to_numpy()) if seeds else \
+                paired_improvement([], [])
+            paired.append({"variant": var, "label": label, "metric": m, **imp})
+    verdicts = []
+    for m, claimed, what in CLAIMS:
+        imp = next(p for p in paired if p["variant"] == "dropout" and p["metric"] == m)
+        sig = imp["n"] >= 2 and not math.isnan(imp["p"]) and imp["p"] < ALPHA and imp["median"] > 0
+        inside = not math.isnan(imp["lo"]) and imp["lo"] <= claimed <= imp["hi"]
+        verdicts.append({"metric": m, "what": what, "claimed": claimed, **imp, "significant": sig, "inside": inside})
+    return rows, paired, verdicts
+
+
+def _markdown(rows, paired, verdicts, study):
+    n = max(r["seeds"] for r in rows)
+    out = [f"# Table I over seeds (study `{study}`)", "",
+           f"Each cell: paper (one realisation) | lbexp mean [95 % CI] (median) over finished seeds. "
+           f"`u_paper` is the paper's control-effort convention on its 0.01 s grid; `u_rms` is time-normalised.", "",
+           "| row | seeds | diverged | e_rms: paper | lbexp | ferr_rms: paper | lbexp | u_paper: paper | lbexp | u_rms lbexp |",
+           "|---|---|---|---|---|---|---|---|---|---|"]
+    for r in rows:
+        cells = []
+        for m in COLUMNS:
+            cells += [_fmt(r[f"{m}_paper"]), f"{_fmt(r[f'{m}_mean'])} [{_fmt(r[f'{m}_lo'])}, {_fmt(r[f'{m}_hi'])}] ({_fmt(r[f'{m}_median'])})"]
+        note = "" if r["seeds"] - r["diverged"] else " (none finished)"
+        out.append(f"| {r['label']}{note} | {r['seeds']} | {r['diverged']} | " + " | ".join(cells) +
+                   f" | {_fmt(r['u_rms_mean'])} [{_fmt(r['u_rms_lo'])}, {_fmt(r['u_rms_hi'])}] |")
+    out += ["", "## Paired improvement over the DNN row (same seed)", "",
+            "Median of 100 (DNN - row) / DNN over seeds, bootstrap 95 % CI of the median, Wilcoxon signed-rank p, "
+            "share of seeds that improve.", "",
+            "| row | metric | pairs | median % | 95 % CI | p | improves |", "|---|---|---|---|---|---|---|"]
+    for p in paired:
+        out.append(f"| {p['label']} | {p['metric']} | {p['n']} | {_fmt(p['median'], 1)} | "
+                   f"[{_fmt(p['lo'], 1)}, {_fmt(p['hi'], 1)}] | {_fmt(p['p'], 4)} | {_fmt(100 * p['share'], 0)} % |")
+    out += ["", "## The paper's headline claims (Dropout DNN vs DNN)", ""]
+    for v in verdicts:
+        holds = "holds" if v["significant"] else "does not hold"
+        where = "inside" if v["inside"] else "outside"
+        out.append(f"- {v['claimed']:.2f} % lower {v['what']} (`{v['metric']}`): a significant improvement "
+                   f"{holds} here (median {_fmt(v['median'], 1)} %, 95 % CI [{_fmt(v['lo'], 1)}, {_fmt(v['hi'], 1)}], "
+                   f"p = {_fmt(v['p'], 4)}, n = {v['n']}); the paper's {v['claimed']:.2f} % lies {where} the interval.")
+    return "\n".join(out) + "\n"
+
+
+def _tex(rows):
+    out = [r"\begin{tabular}{lrr" + "ll" * len(COLUMNS) + "}", r"\toprule",
+           r"Row & Seeds & Div. & " + " & ".join(r"\multicolumn{2}{c}{" + m.replace("_", "\\_") + "}" for m in COLUMNS)
+           + r" \\", r" & & & " + " & ".join(["Paper & lbexp mean [95\\% CI]"] * len(COLUMNS)) + r" \\", r"\midrule"]
+    for r in rows:
+        cells = []
+        for m in COLUMNS:
+            cells += [_fmt(r[f"{m}_paper"]), f"{_fmt(r[f'{m}_mean'])} [{_fmt(r[f'{m}_lo'])}, {_fmt(r[f'{m}_hi'])}]"]
+        label = r["label"].replace("_", "\\_")
+        out.append(f"{label} & {r['seeds']} & {r['diverged']} & " + " & ".join(cells) + r" \\")
+    out += [r"\bottomrule", r"\end{tabular}"]
+    return "\n".join(out) + "\n"
+
+
+def write_paper_report(store, study, out_dir):
+    import pandas as pd
+    from ..query import select
+    from .figures import paper_figures
+    df = select(store.summary(), study)
+    missing = [v for v, _ in ROWS if v not in set(df["variant"])]
+    if missing:
+        raise UserError(f"study {study!r} lacks rows {', '.join(missing)}; run: lbexp run --multirun "
+                        f"experiment=paper_table1 'seed=range(0,N)'", "--study")
+    out = Path(out_dir)
+    out.mkdir(parents=True, exist_ok=True)
+    rows, paired, verdicts = tables(df)
+    (out / "table1.md").write_text(_markdown(rows, paired, verdicts, study))
+    pd.DataFrame(rows).to_csv(out / "table1.csv", index=False, float_format="%.6g")
+    pd.DataFrame(paired).to_csv(out / "paired.csv", index=False, float_format="%.6g")
+    (out / "table1.tex").write_text(_tex(rows))
+    figs = paper_figures(store, df, out)
+    return [f"wrote {out / n}" for n in ("table1.md", "table1.csv", "paired.csv", "table1.tex")] + \
+        [f"wrote {f}" for f in figs]

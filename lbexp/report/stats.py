@@ -1,0 +1,41 @@
+"""Statistics over seeds, by scipy.stats: intervals, paired improvements, signed-rank tests."""
+
+import math
+
+import numpy as np
+from scipy import stats
+
+BOOT_SEED = 0          # bootstrap resampling stream: fixed so a report is byte-identical when regenerated
+BOOT_RESAMPLES = 9999
+
+
+def mean_ci(x, level=0.95):
+    """(mean, lo, hi): Student-t interval for the mean; NaNs where fewer than 2 values."""
+    x = np.asarray(x, dtype=float)
+    if len(x) == 0:
+        return math.nan, math.nan, math.nan
+    m = float(np.mean(x))
+    if len(x) < 2:
+        return m, math.nan, math.nan
+    lo, hi = stats.t.interval(level, len(x) - 1, loc=m, scale=stats.sem(x))
+    return m, float(lo), float(hi)
+
+
+def paired_improvement(base, other, level=0.95):
+    """Percent improvement 100 (base - other) / base per seed, paired.
+
+    Returns dict: n, median, lo, hi (bootstrap percentile interval of the median), p (Wilcoxon
+    signed-rank, two-sided, on base - other), share (fraction of seeds that improve).
+    """
+    base, other = np.asarray(base, float), np.asarray(other, float)
+    pct = 100.0 * (base - other) / base
+    out = {"n": len(pct), "median": float(np.median(pct)) if len(pct) else math.nan,
+           "share": float(np.mean(pct > 0)) if len(pct) else math.nan, "lo": math.nan, "hi": math.nan, "p": math.nan}
+    if len(pct) >= 2:
+        res = stats.bootstrap((pct,), np.median, confidence_level=level, n_resamples=BOOT_RESAMPLES,
+                              method="percentile", random_state=np.random.default_rng(BOOT_SEED))
+        out["lo"], out["hi"] = float(res.confidence_interval.low), float(res.confidence_interval.high)
+        d = base - other
+        if np.any(d != 0):
+            out["p"] = float(stats.wilcoxon(base, other).pvalue)
+    return out

@@ -1,0 +1,86 @@
+"""Reports: numbers against an independent computation on a hand-built store; figures; end to end."""
+
+import math
+
+import numpy as np
+import pandas as pd
+import pytest
+from PIL import Image
+from scipy import stats
+from typer.testing import CliRunner
+
+from lbexp.cli import app
+from lbexp.report.paper import ROWS, tables
+from lbexp.report.stats import mean_ci, paired_improvement
+
+R = CliRunner()
+
+
+def _hand_built():
+    rng = np.random.default_rng(3)
+    rows = []
+    for var, _ in ROWS:
+        for seed in range(12):
+            base = 1.0 + 0.1 * seed
+            scale = 1.0 if var in ("dnn", "control") else 0.6 + 0.05 * rng.random()
+            rows.append({"run_id": f"{var}-{seed}", "variant": var, "seed": seed, "study": "s",
+                         "status": "diverged" if (var == "period_0.2" and seed == 0) else "ok",
+                         "e_rms": base * scale, "ferr_rms": 20 * base * scale, "u_paper": 300 * base * scale,
+                         "u_rms": 16 * base * scale})
+    return pd.DataFrame(rows)
+
+
+def test_table_numbers_match_an_independent_computation():
+    df = _hand_built()
+    rows, paired, verdicts = tables(df)
+    drop = df[(df.variant == "dropout")]
+    r = next(r for r in rows if r["variant"] == "dropout")
+    x = drop["e_rms"].to_numpy()
+    half = stats.t.ppf(0.975, len(x) - 1) * x.std(ddof=1) / math.sqrt(len(x))
+    assert r["e_rms_mean"] == pytest.approx(x.mean(), rel=1e-12)
+    assert r["e_rms_lo"] == pytest.approx(x.mean() - half, rel=1e-12)
+    assert r["e_rms_hi"] == pytest.approx(x.mean() + half, rel=1e-12)
+    assert r["e_rms_median"] == pytest.approx(np.median(x))
+    d = next(r for r in rows if r["variant"] == "period_0.2")
+    assert d["diverged"] == 1 and d["seeds"] == 12
+    base = df[df.variant == "dnn"].sort_values("seed")["ferr_rms"].to_numpy()
+    other = drop.sort_values("seed")["ferr_rms"].to_numpy()
+    pct = 100 * (base - other) / base
+    p = next(p for p in paired if p["variant"] == "dropout" and p["metric"] == "ferr_rms")
+    assert p["median"] == pytest.approx(np.median(pct))
+    assert p["share"] == 1.0
+    assert p["p"] == pytest.approx(stats.wilcoxon(base, other).pvalue)
+    assert p["lo"] <= p["median"] <= p["hi"]
+    v = next(v for v in verdicts if v["metric"] == "ferr_rms")
+    assert v["significant"] and v["claimed"] == 53.67
+    assert v["inside"] == (p["lo"] <= 53.67 <= p["hi"])
+    c = next(p for p in paired if p["variant"] == "control" and p["metric"] == "e_rms")
+    assert c["median"] == 0.0 and math.isnan(c["p"])
+
+
+def test_stats_edge_cases():
+    m, lo, hi = mean_ci([2.0])
+    assert m == 2.0 and math.isnan(lo)
+    assert paired_improvement([], [])["n"] == 0
+
+
+def test_report_end_to_end_and_byte_identical(tmp_path):
+    store = tmp_path / "runs"
+    r = R.invoke(app, ["run", "-m", "horizon=0.3", "solver.dt=1e-3", "eval.points=0", "experiment=paper_table1",
+                       "seed=range(0,3)", "--store", str(store), "-q"])
+    assert r.exit_code == 0, r.output
+    outs = []
+    for k in range(2):
+        out = tmp_path / f"rep{k}"
+        rep = R.invoke(app, ["report", "paper", "--store", str(store), "--out", str(out)])
+        assert rep.exit_code == 0, rep.output
+        outs.append(out)
+    for name in ("table1.md", "table1.csv", "table1.tex", "paired.csv"):
+        assert (outs[0] / name).read_bytes() == (outs[1] / name).read_bytes()
+    md = (outs[0] / "table1.md").read_text()
+    assert "| DNN | 3 | 0 | 1.32 |" in md and "38.32 %" in md
+    for fig in ("fig2", "fig3", "fig4"):
+        img = np.asarray(Image.open(outs[0] / f"{fig}.png").convert("L"), dtype=float)
+        assert img.std() > 5 and (outs[0] / f"{fig}.pdf").stat().st_size > 1000
+    missing = R.invoke(app, ["report", "paper", "--store", str(store), "--study", "nope"])
+    assert missing.exit_code == 2 and "nope" in missing.output
