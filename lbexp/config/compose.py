@@ -7,6 +7,7 @@ applied afterwards by `with_seed` (it touches nothing Hydra resolves).
 import contextlib
 import os
 import re
+from pathlib import Path
 from importlib import resources
 
 from hydra import compose as hydra_compose
@@ -24,8 +25,15 @@ CONFIG_NAME = "config"
 
 
 def conf_dir():
-    """The packaged config directory (the repo's conf/, installed as lbexp.conf)."""
-    return str(resources.files("lbexp.conf"))
+    """The packaged config directory (the repo's conf/, installed as lbexp.conf).
+
+    Imported from a source checkout (tests run from the repo root), lbexp.conf does not exist
+    as a package and the repo's conf/ is used directly.
+    """
+    try:
+        return str(resources.files("lbexp.conf"))
+    except ModuleNotFoundError:
+        return str(Path(__file__).resolve().parents[2] / "conf")
 
 
 @contextlib.contextmanager
