@@ -1,5 +1,7 @@
 """Selecting runs from a summary table by study and KEY=VALUE filters."""
 
+import yaml
+
 from .errors import UserError
 
 
@@ -16,5 +18,13 @@ def select(df, study=None, where=()):
         if key not in df.columns:
             raise UserError(f"unknown column {key!r} (allowed: {', '.join(df.columns)})", "--where")
         col = df[key]
-        df = df[col.astype(str) == val] if col.dtype == object else df[col == type(col.iloc[0])(val)] if len(col) else df
+        if col.dtype == object:
+            df = df[col.astype(str) == val]
+        else:
+            # bool("false") is True: parse as YAML, as Hydra parses override values
+            try:
+                target = yaml.safe_load(val)
+            except yaml.YAMLError:
+                raise UserError(f"cannot parse value {val!r} for column {key}", "--where") from None
+            df = df[col == target]
     return df

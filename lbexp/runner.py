@@ -51,7 +51,7 @@ class Tally:
 class Progress:
     def __init__(self, tally, stream=None, quiet=False):
         self.t, self.stream, self.quiet = tally, stream or sys.stderr, quiet
-        self.tty = hasattr(stream, "isatty") and stream.isatty()
+        self.tty = hasattr(self.stream, "isatty") and self.stream.isatty()
         self.last = 0.0
 
     def update(self, final=False):

@@ -141,3 +141,32 @@ def test_ls_show_verify_compact(tmp_path):
     assert before["run_id"][2] in v.output and "config missing" in v.output
     bad = R.invoke(app, ["ls", "--store", str(store), "--where", "nokey=1"])
     assert bad.exit_code == 2 and "nokey" in bad.output
+
+
+def test_where_on_bool_and_float_columns(tmp_path):
+    store = tmp_path / "runs"
+    for extra in (["network.bias=true"], ["network.bias=false"]):
+        assert R.invoke(app, ["run", *TINY, *extra, "--store", str(store)]).exit_code == 0
+    for val, want in (("false", False), ("true", True)):
+        r = R.invoke(app, ["ls", "--store", str(store), "--where", f"network.bias={val}", "--format", "json",
+                           "--columns", "run_id,network.bias"])
+        assert r.exit_code == 0, r.output
+        rows = pd.read_json(__import__("io").StringIO(r.output))
+        assert len(rows) == 1 and bool(rows["network.bias"][0]) is want
+    r = R.invoke(app, ["ls", "--store", str(store), "--where", "solver.dt=0.001", "--format", "csv"])
+    assert r.exit_code == 0 and r.output.count("\n") == 3
+
+
+def test_progress_line_on_a_terminal(monkeypatch):
+    import io
+    from lbexp.runner import Progress, Tally
+
+    class Tty(io.StringIO):
+        def isatty(self):
+            return True
+
+    s = Tty()
+    monkeypatch.setattr(sys, "stderr", s)
+    p = Progress(Tally(total=3, done=1))          # the default stream: stderr
+    p.update()
+    assert s.getvalue().startswith("\r[1/3] done 1")
