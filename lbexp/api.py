@@ -2,3 +2,5 @@
 
 from .config.compose import compose, with_seed  # noqa: F401
 from .simulate import Result, run_id, simulate  # noqa: F401
+
+__all__ = ["compose", "with_seed", "simulate", "run_id", "Result"]

@@ -3,10 +3,7 @@
 User errors (lbexp.errors.UserError) become a one-line message and exit code 2 here, and only here.
 """
 
-import json
 import math
-import os
-import sys
 from pathlib import Path
 from typing import Annotated, List, Optional
 
@@ -216,11 +213,10 @@ def verify(store: StoreOpt = DEFAULT_STORE):
         problems = st.verify()
         for p in problems:
             typer.echo(p)
-        n = len(st.finished_ids()) if not problems else None
         if problems:
             typer.echo(f"{len(problems)} problem(s) in {store}", err=True)
             return 1
-        typer.echo(f"ok: {n} runs, {len(st.failures())} failed, {len(st.parts())} summary part(s) in {store}")
+        typer.echo(f"ok: {len(st.finished_ids())} runs, {len(st.failures())} failed, {len(st.parts())} summary part(s) in {store}")
         return 0
     raise typer.Exit(guard(go))
 

@@ -12,8 +12,6 @@ import math
 import platform
 import socket
 import subprocess
-import sys
-import time
 import traceback
 import typing
 from functools import lru_cache

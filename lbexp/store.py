@@ -14,7 +14,6 @@ redoes exactly those.
 """
 
 import fcntl
-import glob
 import json
 import os
 import socket
@@ -27,7 +26,7 @@ import pyarrow.parquet as pq
 import yaml
 
 from .errors import UserError
-from .record import STATUSES, summary_row, summary_schema
+from .record import STATUSES, summary_schema
 
 SUBDIRS = ("summary", "trajectories", "configs", "failures", "claims")
 MARKER = "LBEXP_STORE"

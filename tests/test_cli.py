@@ -1,6 +1,5 @@
 """The command line: runs, bad input, the store commands."""
 
-import os
 import subprocess
 import sys
 from pathlib import Path

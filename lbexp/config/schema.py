@@ -1,7 +1,7 @@
 """Structured-config schemas: a typo, a wrong type or a missing value fails at composition."""
 
 from dataclasses import dataclass, field
-from typing import Any, Dict, List, Optional
+from typing import List, Optional
 
 from hydra.core.config_store import ConfigStore
 

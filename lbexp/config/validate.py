@@ -105,7 +105,7 @@ def validate(cfg):
         if d["keep"] is None or d["until"] is None:
             raise UserError("dropout.period, dropout.keep and dropout.until go together; dropout=none leaves them null "
                             "(use dropout=paper)", "dropout.keep" if d["keep"] is None else "dropout.until")
-        if d["keep"] is None or not 1 <= d["keep"] <= net["width"]:
+        if not 1 <= d["keep"] <= net["width"]:
             raise UserError(f"must be between 1 and network.width = {net['width']}, got {d['keep']!r}", "dropout.keep")
         _finite("dropout.until", d["until"], 0, allow_inf=True)
 

@@ -47,8 +47,7 @@ def tables(df):
         other = ok[ok["variant"] == var].set_index("seed")
         seeds = sorted(set(base.index) & set(other.index))
         for m in COLUMNS + EXTRA:
-            imp = paired_improvement(base.loc[seeds, m].to_numpy(), other.loc[seeds, m].to_numpy()) if seeds else \
-                paired_improvement([], [])
+            imp = paired_improvement(base.loc[seeds, m].to_numpy(), other.loc[seeds, m].to_numpy())
             paired.append({"variant": var, "label": label, "metric": m, **imp})
     verdicts = []
     for m, claimed, what in CLAIMS:
@@ -60,10 +59,9 @@ def tables(df):
 
 
 def _markdown(rows, paired, verdicts, study):
-    n = max(r["seeds"] for r in rows)
     out = [f"# Table I over seeds (study `{study}`)", "",
-           f"Each cell: paper (one realisation) | lbexp mean [95 % CI] (median) over finished seeds. "
-           f"`u_paper` is the paper's control-effort convention on its 0.01 s grid; `u_rms` is time-normalised.", "",
+           "Each cell: paper (one realisation) | lbexp mean [95 % CI] (median) over finished seeds. "
+           "`u_paper` is the paper's control-effort convention on its 0.01 s grid; `u_rms` is time-normalised.", "",
            "| row | seeds | diverged | e_rms: paper | lbexp | ferr_rms: paper | lbexp | u_paper: paper | lbexp | u_rms lbexp |",
            "|---|---|---|---|---|---|---|---|---|---|"]
     for r in rows:

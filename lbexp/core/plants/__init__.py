@@ -1,26 +1,24 @@
 """Built-in plants, by config name (`plant.name`).
 
-Adding one: a module here with the contract of base.py, conf/plant/NAME.yaml, and one line in
-BUILTIN and in each dispatcher below. The compiled kernel calls plants through these
+Adding one: a module here with the contract of base.py, conf/plant/NAME.yaml, an entry in
+MODULES and a branch in each dispatcher below. The compiled kernel calls plants through these
 dispatchers by integer code, because numba's on-disk cache cannot key a kernel on function
-arguments (each process would compile afresh).
+arguments (each process would compile afresh); for the same reason the three dispatchers are
+written out rather than made by one factory (a closure over dispatchers is not cached either).
 """
-
-import importlib
 
 from numba import njit
 
 from . import five_state, paper, second
-from .base import Plant, from_module
+from .base import from_module
 
-BUILTIN = ("paper", "second", "five_state")
+MODULES = {"paper": paper, "second": second, "five_state": five_state}   # order = integer code
+BUILTIN = tuple(MODULES)
 
 
 def get(name):
     """The built-in Plant called `name` (KeyError if there is none)."""
-    if name not in BUILTIN:
-        raise KeyError(name)
-    return from_module(name, importlib.import_module(f"{__name__}.{name}"))
+    return from_module(name, MODULES[name])
 
 
 def code(plant):
