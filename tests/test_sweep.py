@@ -170,3 +170,19 @@ def test_progress_line_on_a_terminal(monkeypatch):
     p = Progress(Tally(total=3, done=1))          # the default stream: stderr
     p.update()
     assert s.getvalue().startswith("\r[1/3] done 1")
+
+
+@pytest.mark.parametrize("executor", ["runner.executor=serial", "runner.workers=1"])
+def test_fail_fast_stops_at_the_first_failure(tmp_path, executor):
+    store = tmp_path / "runs"
+    args = ["run", "-m", *TINY, "plant=raising,paper", "seed=range(0,4)", executor,
+            "--config-dir", os.path.join(TESTS, "conf"), "--store", str(store), "-q"]
+    r = R.invoke(app, args + ["--fail-fast"])
+    assert r.exit_code == 1, r.output
+    st = Store(store)
+    assert len(st.failures()) == 1            # stopped at the first failure ...
+    assert len(st.summary()) < 4              # ... before the paper runs queued behind it all ran
+    assert not list((store / "claims").iterdir())
+    r = R.invoke(app, args)                   # without --fail-fast the rest finish; failures stay recorded
+    assert r.exit_code == 1
+    assert len(st.summary()) == 4 and len(st.failures()) == 4

@@ -1,0 +1,187 @@
+"""lbexp benchmarks, measured side by side in one run; medians and ratios (the machines are noisy).
+
+    python benchmarks/bench.py            # all sections
+    python benchmarks/bench.py rhs sim    # some of: rhs sim overhead sweep memory
+
+rhs:      microseconds per right-hand-side evaluation, compiled kernel vs numpy reference
+sim:      milliseconds per full paper simulation (10 s) at the default solver and at RK4 dt = 1e-4
+overhead: per-run cost outside the simulation: composition, pickling, store writes
+sweep:    runs per minute of `lbexp run --multirun` on 2 workers, paper configuration, and the
+          wall time that is not simulation
+memory:   peak resident memory of one run and of 100- and 500-run sweeps (flat if records stream),
+          and the marginal non-simulation cost of a run in a long sweep
+"""
+
+import os
+import pickle
+import resource
+import statistics
+import subprocess
+import sys
+import tempfile
+import time
+
+for v in ("OMP_NUM_THREADS", "OPENBLAS_NUM_THREADS", "MKL_NUM_THREADS", "NUMBA_NUM_THREADS"):
+    os.environ.setdefault(v, "1")
+
+import numpy as np  # noqa: E402
+from numba import njit  # noqa: E402
+
+from lbexp.api import compose, run_id, simulate  # noqa: E402
+from lbexp.config.validate import plant_of  # noqa: E402
+from lbexp.core import closed_loop, kernel, network, plants, problem  # noqa: E402
+
+
+def med(xs):
+    return statistics.median(xs)
+
+
+@njit(cache=True)
+def _rhs_loop(reps, pid, t, x, th, th2, mask, gamma, sizes, off, code, bias, ke, ks, theta_bar):
+    W = 0
+    for s in sizes:
+        W = max(W, s)
+    nl, n, P = sizes.shape[0], x.shape[0], th.shape[0]
+    xa, zs, acts, dphis = np.empty(W), np.empty((nl, W)), np.zeros((nl, W)), np.zeros((nl, W))
+    delta, delta2 = np.empty(W), np.empty(W)
+    xd, xdd, fx, e, u, dx, dth = np.empty(n), np.empty(n), np.empty(n), np.empty(n), np.empty(n), np.empty(n), np.empty(P)
+    acc = 0.0
+    for r in range(reps):
+        kernel._rhs(plants.f, plants.xd, plants.xd_dot, pid, t + r * 1e-9, x, th, th2, mask, gamma, sizes, off, code,
+                    bias, ke, ks, theta_bar, xa, zs, acts, dphis, delta, delta2, xd, xdd, fx, e, u, dx, dth)
+        acc += dth[0]
+    return acc
+
+
+def bench_rhs():
+    print("## rhs: one right-hand-side evaluation of the paper network (670 weights)")
+    for label, mi in (("with masks", 0), ("without masks", -1)):
+        cfg = compose(["eval.points=0"])
+        p = problem.build(cfg, plant_of(cfg))
+        masks = p.masks[mi]
+        sizes, off = p.sizes, network.offsets(tuple(int(s) for s in p.sizes))
+        th2 = float(p.theta0 @ p.theta0)
+        args = (0, 0.3, p.x0, p.theta0, th2, masks, 100.0, sizes, off, p.act_code, p.bias, p.ke, p.ks, p.theta_bar)
+        _rhs_loop(10, *args)
+        reps = 200_000
+        ks = []
+        for _ in range(7):
+            t = time.perf_counter()
+            _rhs_loop(reps, *args)
+            ks.append((time.perf_counter() - t) / reps * 1e6)
+        rs = []
+        for _ in range(7):
+            t = time.perf_counter()
+            for _ in range(200):
+                closed_loop.evaluate(p, 0.3, p.x0, p.theta0, masks, 100.0)
+            rs.append((time.perf_counter() - t) / 200 * 1e6)
+        print(f"{label:14s} kernel {med(ks):7.2f} us   reference {med(rs):8.1f} us   ratio {med(rs) / med(ks):6.0f}x")
+
+
+def bench_sim():
+    print("## sim: one full paper simulation (10 s, Dropout DNN, seed 0), wall_s of the loop")
+    for label, ov in (("default (rk4, dt=1e-4)", []), ("rk4, dt=1e-4", ["solver=rk4", "solver.dt=1e-4"]),
+                      ("euler, dt=1e-4", ["solver=euler", "solver.dt=1e-4"])):
+        cfg = compose(["eval.points=0"] + ov)
+        simulate(cfg)
+        ws = [simulate(cfg).metrics["wall_s"] for _ in range(3)]
+        m = simulate(cfg).metrics
+        print(f"{label:24s} {med(ws) * 1e3:8.0f} ms   ({m['rhs_evals']} rhs evals, {med(ws) / m['rhs_evals'] * 1e6:.2f} us each)")
+
+
+def bench_overhead():
+    from lbexp.config.sweep import expand
+    from lbexp.record import execute, static_provenance, summary_row
+    from lbexp.store import Store
+    print("## overhead: per-run cost outside the simulation (paper config, 10 s horizon)")
+    for seeds in (30, 300):
+        ts = []
+        for _ in range(3):
+            t = time.perf_counter()
+            expand(["eval.points=0", f"seed=range(0,{seeds})"])
+            ts.append((time.perf_counter() - t) / seeds * 1e3)
+        print(f"composition+validation, one grid point x {seeds} seeds: {med(ts):6.2f} ms a run")
+    cfg = compose(["eval.points=0"])
+    rec = execute((run_id(cfg), cfg))
+    tp = []
+    for _ in range(20):
+        t = time.perf_counter()
+        pickle.loads(pickle.dumps(rec, protocol=pickle.HIGHEST_PROTOCOL))
+        tp.append((time.perf_counter() - t) * 1e3)
+    st = Store(tempfile.mkdtemp() + "/s").open_for_writing()
+    prov = static_provenance()
+    tw, rows = [], []
+    for i in range(20):
+        r = dict(rec, run_id=f"{i:016x}")
+        t = time.perf_counter()
+        st.write_run_files(r)
+        rows.append(summary_row(r, prov))
+        tw.append((time.perf_counter() - t) * 1e3)
+    t = time.perf_counter()
+    st.write_summary(rows)
+    tf = (time.perf_counter() - t) * 1e3 / len(rows)
+    print(f"pickling a record (to a worker and back): {med(tp):6.2f} ms   ({len(pickle.dumps(rec)) / 1e6:.1f} MB)")
+    print(f"trajectory + config files:                {med(tw):6.2f} ms")
+    print(f"summary row, flushed in a batch:          {tf:6.2f} ms")
+
+
+def _cli(args, cwd):
+    t = time.perf_counter()
+    out = subprocess.run([sys.executable, "-m", "lbexp", *args], capture_output=True, text=True, cwd=cwd)
+    if out.returncode:
+        raise SystemExit(out.stderr)
+    return time.perf_counter() - t
+
+
+def bench_sweep(n_seeds=8):
+    import pandas as pd
+    print(f"## sweep: lbexp run --multirun, paper configuration, {n_seeds} seeds, 2 workers (JIT cache warm)")
+    d = tempfile.mkdtemp()
+    _cli(["run", "eval.points=0", "horizon=0.1", "--store", f"{d}/warm"], d)     # warm the JIT cache
+    wall = _cli(["run", "-m", f"seed=range(0,{n_seeds})", "runner.workers=2", "--store", f"{d}/s", "-q"], d)
+    df = pd.read_parquet(f"{d}/s/summary")
+    sim = df["wall_s"].sum() / 2
+    print(f"{n_seeds} runs in {wall:.1f} s: {n_seeds / wall * 60:.1f} runs/min; simulation {sim:.1f} s per worker, "
+          f"not simulation {wall - sim:.1f} s ({(wall - sim) / n_seeds * 1e3:.0f} ms a run: process start, imports, "
+          f"composition, worker spawn, pickling, store writes)")
+
+
+def _sweep_peak(n_runs):
+    """(wall s, parent MiB, largest worker MiB, rows stored, parent CPU s) of a short-horizon sweep."""
+    import pandas as pd
+    d = tempfile.mkdtemp()
+    code = ("import resource, sys; from typer.testing import CliRunner; from lbexp.cli import app;"
+            f"r = CliRunner().invoke(app, ['run', '-m', 'horizon=0.5', 'solver.dt=1e-3', 'eval.points=0', "
+            f"'seed=range(0,{n_runs})', '--store', '{d}/s', '-q']); assert r.exit_code == 0, r.output;"
+            "u = resource.getrusage(resource.RUSAGE_SELF);"
+            "print(u.ru_maxrss, resource.getrusage(resource.RUSAGE_CHILDREN).ru_maxrss, u.ru_utime + u.ru_stime)")
+    t = time.perf_counter()
+    parent, child, cpu = map(float, subprocess.run([sys.executable, "-c", code], capture_output=True, text=True,
+                                            check=True).stdout.split())
+    wall = time.perf_counter() - t
+    df = pd.read_parquet(f"{d}/s/summary")
+    return wall, parent / 1024, child / 1024, len(df), cpu
+
+
+def bench_memory():
+    print("## memory: peak resident set size; per-run cost of a long sweep")
+    code = ("import resource, lbexp.api as a; a.simulate(a.compose(['eval.points=0']));"
+            "print(resource.getrusage(resource.RUSAGE_SELF).ru_maxrss)")
+    one = int(subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True).stdout)
+    print(f"one paper run (10 s, 1 ms samples), whole process: {one / 1024:.0f} MiB")
+    res = {n: _sweep_peak(n) for n in (100, 500)}
+    for n, (wall, parent, child, rows, sim) in res.items():
+        print(f"{n:4d}-run sweep (0.5 s horizon, 2 workers): {rows} rows in {wall:5.1f} s; parent {parent:.0f} MiB, "
+              f"largest worker {child:.0f} MiB")
+    per_run = (res[500][4] - res[100][4]) / 400 * 1e3
+    print(f"marginal parent CPU per run (composition share, unpickling, summary row, trajectory and config "
+          f"writes; runs 101..500): {per_run:.1f} ms")
+
+
+SECTIONS = {"rhs": bench_rhs, "sim": bench_sim, "overhead": bench_overhead, "sweep": bench_sweep,
+            "memory": bench_memory}
+
+if __name__ == "__main__":
+    for name in sys.argv[1:] or SECTIONS:
+        SECTIONS[name]()
+        print()
