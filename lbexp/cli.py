@@ -257,5 +257,23 @@ def report_paper(
     guard(go)
 
 
+@report_app.command("grid", help="A metric against one or two swept keys (lines, or --heatmap), from the store.")
+def report_grid(
+    study: Annotated[str, typer.Option(help="Study to plot.")],
+    x: Annotated[str, typer.Option("--x", help="Swept config key (dotted) for the x axis.")],
+    metric: Annotated[str, typer.Option(help="Metric column, e.g. e_rms.")],
+    y: Annotated[Optional[str], typer.Option("--y", help="Second swept key: one line per value.")] = None,
+    heatmap: Annotated[bool, typer.Option("--heatmap", help="A heatmap over --x and --y instead of lines.")] = False,
+    store: StoreOpt = DEFAULT_STORE,
+    out: Annotated[Path, typer.Option(help="Output directory.")] = Path("reports/grid"),
+):
+    def go():
+        from .report.grid import write_grid_report
+        st = _load_summary(store)
+        for line in write_grid_report(st, study, x, y, metric, heatmap, out):
+            typer.echo(line)
+    guard(go)
+
+
 def main():
     app()

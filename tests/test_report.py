@@ -83,4 +83,39 @@ def test_report_end_to_end_and_byte_identical(tmp_path):
         img = np.asarray(Image.open(outs[0] / f"{fig}.png").convert("L"), dtype=float)
         assert img.std() > 5 and (outs[0] / f"{fig}.pdf").stat().st_size > 1000
     missing = R.invoke(app, ["report", "paper", "--store", str(store), "--study", "nope"])
-    assert missing.exit_code == 2 and "nope" in missing.output
+    assert missing.exit_code == 2 and "nope" in missing.output and "lbexp run --multirun experiment=paper_table1" \
+        in missing.output and missing.output.count("\n") == 1
+
+
+def test_grid_report_cells_gaps_and_errors(tmp_path):
+    store = tmp_path / "runs"
+    base = ["run", "-m", "horizon=0.1", "solver.dt=1e-3", "dropout.period=0.01", "dropout.until=0.05",
+            "gains.gamma_switch=[0.05]", "eval.points=0", "seed=range(0,3)", "--study", "g", "--store", str(store), "-q"]
+    assert R.invoke(app, base + ["dropout.keep=1,3", "network.width=6"]).exit_code == 0
+    assert R.invoke(app, base + ["dropout.keep=5", "network.width=8"]).exit_code == 0      # (5, 6) and (1|3, 8) empty
+    out = tmp_path / "grid"
+    for extra in ([], ["--heatmap"]):
+        r = R.invoke(app, ["report", "grid", "--study", "g", "--x", "dropout.keep", "--y", "network.width",
+                           "--metric", "e_rms", "--store", str(store), "--out", str(out), *extra])
+        assert r.exit_code == 0, r.output
+    table = pd.read_csv(out / "g_e_rms_dropout.keep_network.width.csv")
+    assert len(table) == 6
+    empty = table[table["n_ok"] == 0]
+    assert sorted(zip(empty["dropout.keep"], empty["network.width"])) == [(1, 8), (3, 8), (5, 6)]
+    assert empty["median"].isna().all()
+    df = pd.read_parquet(store / "summary")
+    cell = df[(df["dropout.keep"] == 3) & (df["network.width"] == 6)]["e_rms"]
+    row = table[(table["dropout.keep"] == 3) & (table["network.width"] == 6)].iloc[0]
+    assert row["n_ok"] == 3 and row["median"] == pytest.approx(np.median(cell), rel=1e-5)
+    assert row["lo"] <= row["median"] <= row["hi"]
+    for stem in ("g_e_rms_dropout.keep_network.width", "g_e_rms_dropout.keep_network.width_heatmap"):
+        img = np.asarray(Image.open(out / f"{stem}.png").convert("L"), dtype=float)
+        assert img.std() > 5
+    one = R.invoke(app, ["report", "grid", "--study", "g", "--x", "dropout.keep", "--metric", "u_paper",
+                         "--store", str(store), "--out", str(out)])
+    assert one.exit_code == 0 and (out / "g_u_paper_dropout.keep.csv").exists()
+    for args, key in ((["--x", "dropout.kep", "--metric", "e_rms"], "network.width"),
+                      (["--x", "dropout.keep", "--metric", "erms"], "ferr_rms"),
+                      (["--x", "horizon", "--metric", "e_rms"], "swept keys")):
+        r = R.invoke(app, ["report", "grid", "--study", "g", *args, "--store", str(store), "--out", str(out)])
+        assert r.exit_code == 2 and key in r.output and r.output.count("\n") == 1, r.output

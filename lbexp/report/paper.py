@@ -104,13 +104,14 @@ def _tex(rows):
 
 def write_paper_report(store, study, out_dir):
     import pandas as pd
-    from ..query import select
     from .figures import paper_figures
-    df = select(store.summary(), study)
+    summary = store.summary()
+    df = summary[summary["study"] == study]
     missing = [v for v, _ in ROWS if v not in set(df["variant"])]
     if missing:
-        raise UserError(f"study {study!r} lacks rows {', '.join(missing)}; run: lbexp run --multirun "
-                        f"experiment=paper_table1 'seed=range(0,N)'", "--study")
+        what = f"lacks rows {', '.join(missing)}" if len(df) else "has no runs"
+        raise UserError(f"study {study!r} {what}; run: lbexp run --multirun experiment=paper_table1 "
+                        f"'seed=range(0,N)'" + (f" --study {study}" if study != "paper_table1" else ""), "--study")
     out = Path(out_dir)
     out.mkdir(parents=True, exist_ok=True)
     rows, paired, verdicts = tables(df)

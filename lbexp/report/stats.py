@@ -21,6 +21,18 @@ def mean_ci(x, level=0.95):
     return m, float(lo), float(hi)
 
 
+def median_ci(x, level=0.95):
+    """(median, lo, hi): bootstrap percentile interval of the median; NaNs where fewer than 2 values."""
+    x = np.asarray(x, dtype=float)
+    if len(x) == 0:
+        return math.nan, math.nan, math.nan
+    if len(x) < 2:
+        return float(x[0]), math.nan, math.nan
+    res = stats.bootstrap((x,), np.median, confidence_level=level, n_resamples=BOOT_RESAMPLES,
+                          method="percentile", random_state=np.random.default_rng(BOOT_SEED))
+    return float(np.median(x)), float(res.confidence_interval.low), float(res.confidence_interval.high)
+
+
 def paired_improvement(base, other, level=0.95):
     """Percent improvement 100 (base - other) / base per seed, paired.
 
@@ -32,9 +44,7 @@ def paired_improvement(base, other, level=0.95):
     out = {"n": len(pct), "median": float(np.median(pct)) if len(pct) else math.nan,
            "share": float(np.mean(pct > 0)) if len(pct) else math.nan, "lo": math.nan, "hi": math.nan, "p": math.nan}
     if len(pct) >= 2:
-        res = stats.bootstrap((pct,), np.median, confidence_level=level, n_resamples=BOOT_RESAMPLES,
-                              method="percentile", random_state=np.random.default_rng(BOOT_SEED))
-        out["lo"], out["hi"] = float(res.confidence_interval.low), float(res.confidence_interval.high)
+        _, out["lo"], out["hi"] = median_ci(pct, level)
         d = base - other
         if np.any(d != 0):
             out["p"] = float(stats.wilcoxon(base, other).pvalue)

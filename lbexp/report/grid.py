@@ -1,0 +1,124 @@
+"""`lbexp report grid`: one metric against one or two swept config keys, from the store alone.
+
+Per cell (a value of --x, and of --y if given): finished runs, diverged runs, the median over
+seeds and a bootstrap 95 % interval of the median. Cells with no finished run stay empty (NaN
+in the CSV, a gap in a line, a marked square in a heatmap); nothing is interpolated.
+"""
+
+import math
+from pathlib import Path
+
+import numpy as np
+
+from ..errors import UserError
+from ..record import METRICS, config_columns
+from .stats import median_ci
+
+KEYS = [k for k, _ in config_columns()]
+
+
+def _check(df, study, x, y, metric):
+    if metric not in METRICS:
+        raise UserError(f"unknown metric {metric!r} (allowed: {', '.join(METRICS)})", "--metric")
+    for opt, key in (("--x", x), ("--y", y)):
+        if key is not None and key not in KEYS:
+            raise UserError(f"unknown key {key!r} (allowed: {', '.join(KEYS)})", opt)
+    swept = [k for k in KEYS if df[k].nunique(dropna=False) > 1]
+    for opt, key in (("--x", x), ("--y", y)):
+        if key is not None and key not in swept:
+            raise UserError(f"{key} takes one value in study {study!r} (swept keys: {', '.join(swept) or 'none'})", opt)
+
+
+def _order(values):
+    vals = list(values)
+    try:
+        return sorted(vals, key=float)
+    except (TypeError, ValueError):
+        return sorted(vals, key=str)
+
+
+def cells(df, x, y, metric):
+    """List of dicts, one per (x, y) cell of the full grid of observed values."""
+    xs = _order(df[x].unique())
+    ys = _order(df[y].unique()) if y else [None]
+    out = []
+    for yv in ys:
+        for xv in xs:
+            sel = df[df[x] == xv] if yv is None else df[(df[x] == xv) & (df[y] == yv)]
+            fin = sel[sel["status"] == "ok"][metric].dropna().to_numpy()
+            med, lo, hi = median_ci(fin)
+            row = {x: xv, "n_ok": len(fin), "n_diverged": int((sel["status"] == "diverged").sum()),
+                   "median": med, "lo": lo, "hi": hi}
+            if y:
+                row[y] = yv
+            out.append(row)
+    return out
+
+
+def write_grid_report(store, study, x, y, metric, heatmap, out_dir):
+    import matplotlib
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+    import pandas as pd
+    from ..query import select
+    if heatmap and y is None:
+        raise UserError("a heatmap needs --y", "--heatmap")
+    df = select(store.summary(), study)
+    _check(df, study, x, y, metric)
+    table = pd.DataFrame(cells(df, x, y, metric))
+    out = Path(out_dir)
+    out.mkdir(parents=True, exist_ok=True)
+    stem = f"{study}_{metric}_{x}" + (f"_{y}" if y else "") + ("_heatmap" if heatmap else "")
+    csv = out / f"{stem}.csv"
+    table.to_csv(csv, index=False, float_format="%.6g")
+    fig, ax = plt.subplots(figsize=(3.5, 2.8), constrained_layout=True)
+    xs = _order(df[x].unique())
+    numeric = _numeric(xs)
+    if heatmap:
+        ys = _order(df[y].unique())
+        Z = np.array([[table[(table[x] == xv) & (table[y] == yv)]["median"].iloc[0] for xv in xs] for yv in ys])
+        im = ax.imshow(np.ma.masked_invalid(Z), origin="lower", aspect="auto", cmap="viridis")
+        for i, j in zip(*np.where(np.isnan(Z))):
+            ax.text(j, i, "no runs", ha="center", va="center", fontsize=5, color="0.4")
+        ax.set_xticks(range(len(xs)), [str(v) for v in xs], fontsize=6)
+        ax.set_yticks(range(len(ys)), [str(v) for v in ys], fontsize=6)
+        ax.set_ylabel(y, fontsize=8)
+        cb = fig.colorbar(im, ax=ax)
+        cb.set_label(f"median {metric}", fontsize=7)
+        cb.ax.tick_params(labelsize=6)
+    else:
+        pos = np.array([float(v) for v in xs]) if numeric else np.arange(len(xs))
+        for yv in (_order(df[y].unique()) if y else [None]):
+            sub = table if yv is None else table[table[y] == yv]
+            sub = sub.set_index(x).loc[xs]
+            label = None if yv is None else f"{y}={yv}"
+            ax.plot(pos, sub["median"], marker="o", ms=3, lw=1, label=label)
+            ax.fill_between(pos, sub["lo"], sub["hi"], alpha=0.2, lw=0)
+            empty = sub["n_ok"].to_numpy() == 0
+            if empty.any():
+                ax.plot(pos[empty], np.zeros(empty.sum()), "x", color="k", ms=4, transform=ax.get_xaxis_transform())
+        if numeric and min(pos) > 0 and max(pos) / min(pos) > 20:
+            ax.set_xscale("log")
+        if not numeric:
+            ax.set_xticks(pos, [str(v) for v in xs], fontsize=6)
+        ax.set_ylabel(f"{metric} (median, 95 % CI)", fontsize=7)
+        if y:
+            ax.legend(fontsize=6)
+    ax.set_xlabel(x, fontsize=8)
+    ax.tick_params(labelsize=6)
+    ax.set_title(f"{study}: {metric}", fontsize=8)
+    written = [csv]
+    for ext in ("png", "pdf"):
+        path = out / f"{stem}.{ext}"
+        fig.savefig(path, dpi=200, metadata={"CreationDate": None} if ext == "pdf" else {"Software": None})
+        written.append(path)
+    plt.close(fig)
+    return [f"wrote {p}" for p in written]
+
+
+def _numeric(values):
+    try:
+        [float(v) for v in values]
+        return not any(isinstance(v, (bool, np.bool_)) for v in values)
+    except (TypeError, ValueError):
+        return False
