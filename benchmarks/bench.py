@@ -14,7 +14,6 @@ memory:   peak resident memory of one run and of 100- and 500-run sweeps (flat i
 
 import os
 import pickle
-import resource
 import statistics
 import subprocess
 import sys
