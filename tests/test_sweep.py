@@ -186,3 +186,20 @@ def test_fail_fast_stops_at_the_first_failure(tmp_path, executor):
     r = R.invoke(app, args)                   # without --fail-fast the rest finish; failures stay recorded
     assert r.exit_code == 1
     assert len(st.summary()) == 4 and len(st.failures()) == 4
+
+
+@pytest.mark.parametrize("name, key, values, variants", [
+    ("ablate_keep", ("dropout", "keep"), list(range(1, 11)), {"dropout"}),
+    ("ablate_period", ("dropout", "period"), [0.01, 0.02, 0.05, 0.1, 0.2, 0.5, 1.0], {"dropout"}),
+    ("ablate_window", ("dropout", "until"), [0.25, 0.5, 1.0, 2.0, 4.0, 8.0, float("inf")], {"dropout"}),
+    ("ablate_init", ("network", "init_std"), [0.1, 0.316, 1.0, 10 ** 0.5, 10.0], {"dnn", "dropout"}),
+    ("ablate_solver", ("solver", "dt"), [0.01, 0.005, 0.002, 0.001, 0.0005, 0.0002, 0.0001], {"dnn", "dropout"}),
+])
+def test_ablation_experiments_expand_to_their_grids(name, key, values, variants):
+    jobs = [c for c, _ in expand([f"experiment={name}", "seed=range(0,3)"])]
+    methods = {c["solver"]["method"] for c in jobs}
+    assert len(jobs) == 3 * len(values) * len(variants) * (2 if name == "ablate_solver" else 1)
+    assert {c["study"] for c in jobs} == {name} and {c["variant"] for c in jobs} == variants
+    assert sorted({c[key[0]][key[1]] for c in jobs}) == sorted(values)
+    assert methods == ({"euler", "rk4"} if name == "ablate_solver" else {"rk4"})
+    assert {c["seed"] for c in jobs} == {0, 1, 2}

@@ -1,7 +1,13 @@
-"""A user's own plant, named by plant.target = 'module:attr' (attr: an object or module with the
-plant contract of lbexp.core.plants.base: N, X0 and jitted f, xd, xd_dot)."""
+"""A user's own plant: plant.name=custom plant.target=MODULE or MODULE:ATTR.
+
+The module (or its attribute ATTR) carries the plant contract of lbexp.core.plants.base: N, X0
+and numba-jitted f(x, out), xd(t, out), xd_dot(t, out). MODULE is imported from the Python path,
+with the working directory first, so a file my_plant.py beside the command is found.
+"""
 
 import importlib
+import os
+import sys
 
 from numba.core.registry import CPUDispatcher
 
@@ -12,11 +18,14 @@ KEY = "plant.target"
 
 
 def load(target):
-    if not target or ":" not in target:
-        raise UserError(f"must be 'module:attr' with plant.name=custom, got {target!r}", KEY)
-    mod_name, attr = target.split(":", 1)
+    if not target:
+        raise UserError("needs MODULE or MODULE:ATTR with plant.name=custom", KEY)
+    mod_name, _, attr = target.partition(":")
+    if os.getcwd() not in sys.path:
+        sys.path.insert(0, os.getcwd())
     try:
-        obj = getattr(importlib.import_module(mod_name), attr)
+        mod = importlib.import_module(mod_name)
+        obj = getattr(mod, attr) if attr else mod
     except (ImportError, AttributeError) as exc:
         raise UserError(f"cannot load {target}: {exc}", KEY) from None
     missing = [a for a in ("N", "X0", "f", "xd", "xd_dot") if not hasattr(obj, a)]

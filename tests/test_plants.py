@@ -1,0 +1,95 @@
+"""Every plant and activation: composes, runs through the CLI, kernel = reference; user plants; off-trajectory metric."""
+
+import math
+import re
+import subprocess
+import sys
+from pathlib import Path
+
+import numpy as np
+import pytest
+from typer.testing import CliRunner
+
+from lbexp.api import compose, simulate
+from lbexp.cli import app
+from lbexp.config.validate import plant_of
+from lbexp.core import activations, closed_loop, kernel, plants, problem
+from lbexp.core.generalisation import offtraj
+
+R = CliRunner()
+# Well-conditioned: small weights and a small learning gain. At Gamma = 100 the unbounded activations
+# (softplus, and swish on the second plant) blow up within milliseconds at any step, in both codes.
+WELL = ["network.init_std=0.316", "horizon=0.1", "solver.dt=1e-3", "dropout.period=0.01", "dropout.until=0.05",
+        "gains.gamma=[1.0,0.4]", "gains.gamma_switch=[0.05]", "metrics.transient_end=0.05", "eval.points=20"]
+README = Path(__file__).resolve().parents[1] / "README.md"
+
+
+@pytest.mark.parametrize("plant", plants.BUILTIN)
+@pytest.mark.parametrize("activation", activations.NAMES)
+def test_kernel_matches_reference_for_every_plant_and_activation(plant, activation):
+    cfg = compose(WELL + [f"plant={plant}", f"network.activation={activation}"])
+    p = problem.build(cfg, plant_of(cfg))
+    a, b = kernel.simulate(p), closed_loop.simulate(p)
+    assert a.status == b.status == 0
+    np.testing.assert_allclose(a.traj, b.traj, rtol=1e-12, atol=1e-12 * np.nanmax(np.abs(b.traj)))
+    np.testing.assert_allclose(a.theta_final, b.theta_final, rtol=1e-12, atol=1e-14)
+
+
+@pytest.mark.parametrize("plant", plants.BUILTIN)
+def test_every_plant_runs_through_the_cli(tmp_path, plant):
+    r = R.invoke(app, ["run", *WELL, f"plant={plant}", "--store", str(tmp_path / "runs")])
+    assert r.exit_code == 0 and "status  ok" in r.output, r.output
+
+
+def test_plant_derivatives_are_consistent():
+    """xd_dot is the derivative of xd for every built-in plant (central differences)."""
+    for name in plants.BUILTIN:
+        p = plants.get(name)
+        a, b, d = np.empty(p.n), np.empty(p.n), np.empty(p.n)
+        for t in np.linspace(0.1, 9.9, 23):
+            h = 1e-6
+            p.xd(t + h, a)
+            p.xd(t - h, b)
+            p.xd_dot(t, d)
+            np.testing.assert_allclose((a - b) / (2 * h), d, rtol=1e-6, atol=1e-7, err_msg=name)
+
+
+def test_offtraj_matches_a_direct_numpy_evaluation():
+    cfg = compose(["network.depth=2", "network.width=3", "network.init_std=0.5", "horizon=0.01", "solver.dt=1e-3",
+                   "dropout.keep=2", "dropout.period=0.005", "dropout.until=0.005", "gains.gamma_switch=[0.005]",
+                   "metrics.transient_end=0.005", "eval.points=7", "record.interval=1e-3"])
+    p = problem.build(cfg, plant_of(cfg))
+    theta = np.random.default_rng(1).normal(0, 0.5, p.theta0.shape)
+    X = problem.eval_points(cfg, p.plant, 7, 1.0)
+    # by hand: V0 (4x3), V1 (3x3), V2 (3x3), tanh, bias on the input only
+    V0, V1, V2 = theta[:12].reshape(4, 3), theta[12:21].reshape(3, 3), theta[21:].reshape(3, 3)
+    errs = []
+    for x in X:
+        phi = V2.T @ np.tanh(V1.T @ np.tanh(V0.T @ np.append(x, 1.0)))
+        x1, x2, x3 = x
+        f = np.array([x1 * x2 ** 2 * math.tanh(x2) + math.sin(x1) ** 2,
+                      math.cos(x1 + x2 + x3) ** 3 - math.exp(x2) ** 2 + x1 * x2,
+                      x3 ** 2 * math.log(1 + abs(x1 - x2))])
+        errs.append(np.linalg.norm(f - phi))
+    rms, mx = offtraj(p.plant, theta, tuple(int(s) for s in p.sizes), p.act_code, p.bias, X)
+    assert rms == pytest.approx(math.sqrt(np.mean(np.square(errs))), rel=1e-12)
+    assert mx == pytest.approx(max(errs), rel=1e-12)
+    # the points lie within eval.radius of the desired trajectory, and come from their own stream
+    assert np.array_equal(X, problem.eval_points(cfg, p.plant, 7, 1.0))
+    assert simulate(cfg).metrics["offtraj_rms"] > 0
+
+
+def test_readme_user_plant_example_runs(tmp_path):
+    text = README.read_text()
+    code = re.search(r"Save this as `my_plant.py`.*?```python\n(.*?)```", text, re.S).group(1)
+    cmd = re.search(r"then `lbexp run (plant.name=custom [^`]*)`", text).group(1).split()
+    (tmp_path / "my_plant.py").write_text(code)
+    exe = Path(sys.executable).with_name("lbexp")
+    base = [str(exe)] if exe.exists() else [sys.executable, "-m", "lbexp"]
+    out = subprocess.run(base + ["run", *cmd, "solver.dt=1e-3", "--store", "runs"], cwd=tmp_path,
+                         capture_output=True, text=True)
+    assert out.returncode == 0, out.stderr
+    assert "status  ok" in out.stdout
+    bad = subprocess.run(base + ["run", "plant.name=custom", "plant.target=no_such_plant", "--store", "runs"],
+                         cwd=tmp_path, capture_output=True, text=True)
+    assert bad.returncode == 2 and "plant.target" in bad.stderr and bad.stderr.count("\n") == 1
