@@ -264,13 +264,14 @@ def report_grid(
     metric: Annotated[str, typer.Option(help="Metric column, e.g. e_rms.")],
     y: Annotated[Optional[str], typer.Option("--y", help="Second swept key: one line per value.")] = None,
     heatmap: Annotated[bool, typer.Option("--heatmap", help="A heatmap over --x and --y instead of lines.")] = False,
+    where: Annotated[Optional[List[str]], typer.Option(help="KEY=VALUE: keep only these runs (repeatable).")] = None,
     store: StoreOpt = DEFAULT_STORE,
     out: Annotated[Path, typer.Option(help="Output directory.")] = Path("reports/grid"),
 ):
     def go():
         from .report.grid import write_grid_report
         st = _load_summary(store)
-        for line in write_grid_report(st, study, x, y, metric, heatmap, out):
+        for line in write_grid_report(st, study, x, y, metric, heatmap, out, where or []):
             typer.echo(line)
     guard(go)
 

@@ -111,9 +111,13 @@ def test_grid_report_cells_gaps_and_errors(tmp_path):
     for stem in ("g_e_rms_dropout.keep_network.width", "g_e_rms_dropout.keep_network.width_heatmap"):
         img = np.asarray(Image.open(out / f"{stem}.png").convert("L"), dtype=float)
         assert img.std() > 5
-    one = R.invoke(app, ["report", "grid", "--study", "g", "--x", "dropout.keep", "--metric", "u_paper",
-                         "--store", str(store), "--out", str(out)])
-    assert one.exit_code == 0 and (out / "g_u_paper_dropout.keep.csv").exists()
+    pooled = R.invoke(app, ["report", "grid", "--study", "g", "--x", "network.width", "--metric", "e_rms",
+                            "--store", str(store), "--out", str(out)])          # width 6 holds keep 1 and 3
+    assert pooled.exit_code == 2 and "dropout.keep also varies" in pooled.output, pooled.output
+    sliced = R.invoke(app, ["report", "grid", "--study", "g", "--x", "dropout.keep", "--metric", "e_rms",
+                            "--where", "network.width=6", "--store", str(store), "--out", str(out)])
+    assert sliced.exit_code == 0, sliced.output
+    assert len(pd.read_csv(out / "g_e_rms_dropout.keep_network.width=6.csv")) == 2
     for args, key in ((["--x", "dropout.kep", "--metric", "e_rms"], "network.width"),
                       (["--x", "dropout.keep", "--metric", "erms"], "ferr_rms"),
                       (["--x", "horizon", "--metric", "e_rms"], "swept keys")):

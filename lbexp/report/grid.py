@@ -26,6 +26,14 @@ def _check(df, study, x, y, metric):
     for opt, key in (("--x", x), ("--y", y)):
         if key is not None and key not in swept:
             raise UserError(f"{key} takes one value in study {study!r} (swept keys: {', '.join(swept) or 'none'})", opt)
+    # the runs of a cell must differ by seed alone, or the cell would pool different configurations
+    cell = [x] + ([y] if y else [])
+    for key in swept:
+        if key in cell or key == "seed":
+            continue
+        if (df.groupby(cell, dropna=False)[key].nunique(dropna=False) > 1).any():
+            raise UserError(f"{key} also varies within a cell of study {study!r}; fix it with --where {key}=VALUE "
+                            f"or plot it as --y", "--x")
 
 
 def _order(values):
@@ -54,7 +62,7 @@ def cells(df, x, y, metric):
     return out
 
 
-def write_grid_report(store, study, x, y, metric, heatmap, out_dir):
+def write_grid_report(store, study, x, y, metric, heatmap, out_dir, where=()):
     import matplotlib
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
@@ -62,12 +70,15 @@ def write_grid_report(store, study, x, y, metric, heatmap, out_dir):
     from ..query import select
     if heatmap and y is None:
         raise UserError("a heatmap needs --y", "--heatmap")
-    df = select(store.summary(), study)
+    df = select(store.summary(), study, where)
+    if df.empty:
+        raise UserError(f"no runs in study {study!r} match {' '.join(where)}", "--where")
     _check(df, study, x, y, metric)
     table = pd.DataFrame(cells(df, x, y, metric))
     out = Path(out_dir)
     out.mkdir(parents=True, exist_ok=True)
-    stem = f"{study}_{metric}_{x}" + (f"_{y}" if y else "") + ("_heatmap" if heatmap else "")
+    stem = f"{study}_{metric}_{x}" + (f"_{y}" if y else "") + "".join(f"_{w}" for w in where) \
+        + ("_heatmap" if heatmap else "")
     csv = out / f"{stem}.csv"
     table.to_csv(csv, index=False, float_format="%.6g")
     fig, ax = plt.subplots(figsize=(3.5, 2.8), constrained_layout=True)
