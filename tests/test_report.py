@@ -26,7 +26,7 @@ def _hand_built():
             rows.append({"run_id": f"{var}-{seed}", "variant": var, "seed": seed, "study": "s",
                          "status": "diverged" if (var == "period_0.2" and seed == 0) else "ok",
                          "e_rms": base * scale, "ferr_rms": 20 * base * scale, "u_paper": 300 * base * scale,
-                         "u_rms": 16 * base * scale})
+                         "u_rms": 16 * base * scale, "offtraj_rms": 30 * base / scale})
     return pd.DataFrame(rows)
 
 
@@ -54,6 +54,8 @@ def test_table_numbers_match_an_independent_computation():
     v = next(v for v in verdicts if v["metric"] == "ferr_rms")
     assert v["significant"] and v["claimed"] == 53.67
     assert v["inside"] == (p["lo"] <= 53.67 <= p["hi"])
+    o = next(p for p in paired if p["variant"] == "dropout" and p["metric"] == "offtraj_rms")
+    assert o["median"] < 0 and o["share"] == 0.0            # built worse off the trajectory
     c = next(p for p in paired if p["variant"] == "control" and p["metric"] == "e_rms")
     assert c["median"] == 0.0 and math.isnan(c["p"])
 

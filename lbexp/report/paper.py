@@ -17,7 +17,7 @@ PAPER = {"dnn": (1.32, 41.81, 780.19), "dropout": (0.81, 19.44, 386.67), "period
          "period_0.05": (0.90, 22.64, 430.79), "no_deactivation": (0.78, 20.40, 399.93),
          "deactivation_1s": (0.86, 20.00, 387.32)}
 COLUMNS = ("e_rms", "ferr_rms", "u_paper")          # the paper's three columns, in its conventions
-EXTRA = ("u_rms",)                                   # time-normalised control effort
+EXTRA = ("u_rms", "offtraj_rms")                     # time-normalised effort; off-trajectory error (generalisation)
 CLAIMS = (("e_rms", 38.32, "tracking error"), ("ferr_rms", 53.67, "function approximation error"),
           ("u_paper", 50.44, "control effort"))
 ALPHA = 0.05
@@ -62,15 +62,18 @@ def _markdown(rows, paired, verdicts, study):
     out = [f"# Table I over seeds (study `{study}`)", "",
            "Each cell: paper (one realisation) | lbexp mean [95 % CI] (median) over finished seeds. "
            "`u_paper` is the paper's control-effort convention on its 0.01 s grid; `u_rms` is time-normalised.", "",
-           "| row | seeds | diverged | e_rms: paper | lbexp | ferr_rms: paper | lbexp | u_paper: paper | lbexp | u_rms lbexp |",
-           "|---|---|---|---|---|---|---|---|---|---|"]
+           "`offtraj_rms`: ||f - Phi(x, I, theta_hat(T))|| off the trajectory, the generalisation dropout is meant to improve.",
+           "",
+           "| row | seeds | diverged | e_rms: paper | lbexp | ferr_rms: paper | lbexp | u_paper: paper | lbexp | u_rms lbexp "
+           "| offtraj_rms lbexp |",
+           "|---|---|---|---|---|---|---|---|---|---|---|"]
     for r in rows:
         cells = []
         for m in COLUMNS:
             cells += [_fmt(r[f"{m}_paper"]), f"{_fmt(r[f'{m}_mean'])} [{_fmt(r[f'{m}_lo'])}, {_fmt(r[f'{m}_hi'])}] ({_fmt(r[f'{m}_median'])})"]
         note = "" if r["seeds"] - r["diverged"] else " (none finished)"
-        out.append(f"| {r['label']}{note} | {r['seeds']} | {r['diverged']} | " + " | ".join(cells) +
-                   f" | {_fmt(r['u_rms_mean'])} [{_fmt(r['u_rms_lo'])}, {_fmt(r['u_rms_hi'])}] |")
+        extra = " | ".join(f"{_fmt(r[f'{m}_mean'])} [{_fmt(r[f'{m}_lo'])}, {_fmt(r[f'{m}_hi'])}]" for m in EXTRA)
+        out.append(f"| {r['label']}{note} | {r['seeds']} | {r['diverged']} | " + " | ".join(cells) + f" | {extra} |")
     out += ["", "## Paired improvement over the DNN row (same seed)", "",
             "Median of 100 (DNN - row) / DNN over seeds, bootstrap 95 % CI of the median, Wilcoxon signed-rank p, "
             "share of seeds that improve.", "",
