@@ -36,9 +36,29 @@ def test_kernel_matches_reference_for_every_plant_and_activation(plant, activati
 
 
 @pytest.mark.parametrize("plant", plants.BUILTIN)
-def test_every_plant_runs_through_the_cli(tmp_path, plant):
-    r = R.invoke(app, ["run", *WELL, f"plant={plant}", "--store", str(tmp_path / "runs")])
+@pytest.mark.parametrize("activation", activations.NAMES)
+def test_every_plant_and_activation_runs_through_the_cli(tmp_path, plant, activation):
+    r = R.invoke(app, ["run", *WELL, f"plant={plant}", f"network.activation={activation}",
+                       "--store", str(tmp_path / "runs")])
     assert r.exit_code == 0 and "status  ok" in r.output, r.output
+
+
+@pytest.mark.parametrize("init", ["normal", "uniform"])
+def test_initial_weight_distributions(init):
+    cfg = compose(WELL + [f"network.init={init}", "network.init_std=2.0"])
+    th = problem.build(cfg, plant_of(cfg)).theta0
+    assert len(th) == 670
+    assert abs(th.std() - 2.0) < 0.15 and abs(th.mean()) < 0.25
+    if init == "uniform":
+        assert np.max(np.abs(th)) <= 2.0 * math.sqrt(3.0)
+
+
+@pytest.mark.parametrize("plant", ["second", "five_state"])
+def test_ablations_run_on_other_plants(tmp_path, plant):
+    r = R.invoke(app, ["run", "-m", "experiment=ablate_keep", f"plant={plant}", "dropout.keep=2,4", "seed=0",
+                       "horizon=0.2", "solver.dt=1e-3", "eval.points=0", "runner.executor=serial",
+                       "--store", str(tmp_path / "runs"), "-q"])
+    assert r.exit_code == 0 and "2 ok" in r.output, r.output
 
 
 def test_plant_derivatives_are_consistent():
