@@ -92,11 +92,11 @@ def _run(overrides, multirun, store_dir, print_cfg, force, rerun_failed, fail_fa
     progress = runner.Progress(tally, quiet=quiet or not multirun)
     executor = "serial" if not multirun else r0["executor"]
     tally = runner.run(st, todo, tally, executor=executor, workers=r0["workers"], address=r0["address"],
-                       fail_fast=fail_fast, force=force, progress=progress)
+                       fail_fast=fail_fast, force=force, rerun_failed=rerun_failed, progress=progress)
     if not multirun:
         return _show_single(st, todo[0][0], tally)
     typer.echo(f"{tally.total} jobs: {tally.done} ok, {tally.diverged} diverged, {tally.failed} failed, "
-               f"{tally.skipped} skipped (already stored), {tally.busy} running elsewhere; store {st.root}")
+               f"{tally.skipped} skipped (already stored), {tally.busy} run by another sweep; store {st.root}")
     for rid, err in tally.failures[:10]:
         typer.echo(f"failed {rid}: {err}", err=True)
     return 1 if tally.failed else 0
@@ -118,7 +118,7 @@ def _show_single(st, rid, tally):
         typer.echo(f"run {rid}: failed: {tally.failures[0][1]}", err=True)
         return 1
     if tally.busy:
-        typer.echo(f"run {rid}: being run by another lbexp process")
+        typer.echo(f"run {rid}: run by another lbexp process (see lbexp show {rid})")
         return 0
     _print_metrics(st, rid)
     return 0

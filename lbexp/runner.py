@@ -34,7 +34,7 @@ class Tally:
     skipped: int = 0
     diverged: int = 0
     failed: int = 0
-    busy: int = 0        # claimed by another live sweep
+    busy: int = 0        # being run, or stored meanwhile, by another sweep on the same store
     started: float = field(default_factory=time.perf_counter)
     failures: list = field(default_factory=list)
 
@@ -100,7 +100,7 @@ def _executor(kind, workers, address):
 
 
 def run(store, todo, tally, executor="process", workers=2, address=None, fail_fast=False, force=False,
-        progress=None):
+        rerun_failed=False, progress=None):
     """Run `todo` [(run_id, cfg)], writing each record as it arrives. Returns the tally."""
     prov = static_provenance()
     rows, claimed_rows, last_flush = [], [], time.perf_counter()
@@ -136,18 +136,26 @@ def run(store, todo, tally, executor="process", workers=2, address=None, fail_fa
         progress.update()
         return st == "failed" and fail_fast
 
+    def take(rid):
+        """Claim `rid` for this process, unless another sweep runs it or has stored it since planning."""
+        if not store.claim(rid):
+            tally.busy += 1
+            return False
+        if not force and store.done(rid, count_failed=not rerun_failed):
+            store.release([rid])
+            tally.busy += 1
+            return False
+        return True
+
     pool, cluster = _executor(executor, workers, address)
-    queue = iter(todo)
+    queue = (job for job in todo if take(job[0]))
     try:
         if pool is None:
             for rid, cfg in queue:
-                if not store.claim(rid):
-                    tally.busy += 1
-                    continue
                 if handle(execute((rid, cfg))):
                     break
         else:
-            _drive(pool, executor, queue, store, tally, handle, 2 * workers)
+            _drive(pool, executor, queue, handle, 2 * workers, store)
     finally:
         flush()
         if pool is not None:
@@ -161,15 +169,12 @@ def run(store, todo, tally, executor="process", workers=2, address=None, fail_fa
     return tally
 
 
-def _drive(pool, kind, queue, store, tally, handle, window):
-    """Keep `window` jobs in flight; stop submitting when handle() asks (fail-fast)."""
+def _drive(pool, kind, queue, handle, window, store):
+    """Keep `window` jobs of `queue` (claimed as drawn) in flight; on fail-fast cancel the rest and release them."""
     pending, stop = {}, False
 
     def submit_next():
         for rid, cfg in queue:
-            if not store.claim(rid):
-                tally.busy += 1
-                continue
             fut = pool.submit(execute, (rid, cfg), pure=False) if kind == "dask" else pool.submit(execute, (rid, cfg))
             pending[fut] = rid
             return True

@@ -66,6 +66,7 @@ def _write_bytes(path, data):
 class Store:
     def __init__(self, root):
         self.root = Path(root)
+        self._seen_parts, self._finished = set(), {}
         if self.root.exists() and not self.root.is_dir():
             raise UserError(f"{root} exists and is not a directory", "--store")
         if self.root.is_dir() and any(self.root.iterdir()) and not (self.root / MARKER).exists():
@@ -144,10 +145,12 @@ class Store:
         if not rows:
             return
         table = pa.Table.from_pylist(rows, schema=summary_schema())
-        name = f"part-{time.strftime('%Y%m%dT%H%M%S')}-{uuid.uuid4().hex[:12]}.parquet"
-        atomic_write(self.root / "summary" / name, lambda p: pq.write_table(table, p, compression="zstd"))
+        atomic_write(self._new_part_path(), lambda p: pq.write_table(table, p, compression="zstd"))
         for r in rows:
             (self.root / "failures" / f"{r['run_id']}.json").unlink(missing_ok=True)
+
+    def _new_part_path(self, suffix=""):
+        return self.root / "summary" / f"part-{time.strftime('%Y%m%dT%H%M%S')}-{uuid.uuid4().hex[:12]}{suffix}.parquet"
 
     def lock(self):
         """An exclusive lock on the store for rewrites (compact, delete)."""
@@ -167,10 +170,9 @@ class Store:
                 if all(keep):
                     continue
                 kept = t.filter(pa.array(keep))
-                if kept.num_rows:
-                    atomic_write(part, lambda p, kept=kept: pq.write_table(kept, p, compression="zstd"))
-                else:
-                    part.unlink()
+                if kept.num_rows:      # under a new name, so readers caching part names see the change
+                    atomic_write(self._new_part_path(), lambda p, kept=kept: pq.write_table(kept, p, compression="zstd"))
+                part.unlink()
 
     # -- reading --------------------------------------------------------------------------------
     def exists(self):
@@ -187,11 +189,29 @@ class Store:
         return pa.concat_tables([pq.read_table(p, columns=columns) for p in parts]).to_pandas()
 
     def finished_ids(self):
-        """run_id -> status for every summary row (ok or diverged)."""
+        """run_id -> status for every summary row (ok or diverged).
+
+        Incremental: only summary parts not read before are read, so a sweep can ask again before
+        each run at little cost (another sweep on the same store may have finished it meanwhile).
+        compact and delete_rows write new parts under new names and remove the old ones.
+        """
         if not self.exists():
             return {}
-        df = self.summary(columns=["run_id", "status"])
-        return dict(zip(df["run_id"], df["status"]))
+        parts = {str(p) for p in self.parts()}
+        if not parts >= self._seen_parts:          # parts merged or rewritten: start over
+            self._seen_parts, self._finished = set(), {}
+        for p in sorted(parts - self._seen_parts):
+            try:
+                t = pq.read_table(p, columns=["run_id", "status"])
+            except FileNotFoundError:              # compacted away between listing and reading
+                return self.finished_ids()
+            self._finished.update(zip(t.column("run_id").to_pylist(), t.column("status").to_pylist()))
+            self._seen_parts.add(p)
+        return dict(self._finished)
+
+    def done(self, rid, count_failed=True):
+        """Whether run `rid` is stored now (finished, or failed when count_failed)."""
+        return rid in self.finished_ids() or (count_failed and (self.root / "failures" / f"{rid}.json").exists())
 
     def failures(self):
         out = {}
@@ -269,8 +289,7 @@ class Store:
             if len(parts) <= 1:
                 return len(parts), len(parts)
             table = pa.concat_tables([pq.read_table(p) for p in parts])
-            name = f"part-{time.strftime('%Y%m%dT%H%M%S')}-{uuid.uuid4().hex[:12]}-compact.parquet"
-            atomic_write(self.root / "summary" / name, lambda p: pq.write_table(table, p, compression="zstd"))
+            atomic_write(self._new_part_path("-compact"), lambda p: pq.write_table(table, p, compression="zstd"))
             for p in parts:
                 p.unlink()
             return len(parts), 1

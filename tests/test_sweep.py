@@ -203,3 +203,20 @@ def test_ablation_experiments_expand_to_their_grids(name, key, values, variants)
     assert sorted({c[key[0]][key[1]] for c in jobs}) == sorted(values)
     assert methods == ({"euler", "rk4"} if name == "ablate_solver" else {"rk4"})
     assert {c["seed"] for c in jobs} == {0, 1, 2}
+
+
+def test_a_stale_plan_skips_runs_another_sweep_stored_meanwhile(tmp_path):
+    from lbexp import runner
+    store = tmp_path / "runs"
+    cfgs = [c for c, _ in expand(TINY + ["seed=range(0,3)"])]
+    st = Store(store)
+    todo, tally = runner.plan(st, cfgs)          # planned while nothing is stored
+    assert len(todo) == 3
+    assert R.invoke(app, ["run", "-m", *TINY, "seed=range(0,3)", "--store", str(store), "-q"]).exit_code == 0
+    st.open_for_writing()
+    before = st.parts()
+    tally = runner.run(st, todo, tally, executor="serial")
+    assert tally.busy == 3 and tally.done == 0 and st.parts() == before
+    # the incremental finished-id cache survives a compaction of the parts it has read
+    assert R.invoke(app, ["compact", "--store", str(store)]).exit_code == 0
+    assert set(st.finished_ids()) == {r for r, _ in todo}
