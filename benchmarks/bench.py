@@ -1,13 +1,16 @@
 """lbexp benchmarks, measured side by side in one run; medians and ratios (the machines are noisy).
 
     python benchmarks/bench.py            # all sections
-    python benchmarks/bench.py rhs sim    # some of: rhs sim overhead sweep memory
+    python benchmarks/bench.py rhs sim    # some of: rhs sim overhead sweep memory table1
 
 rhs:      microseconds per right-hand-side evaluation, compiled kernel vs numpy reference
 sim:      milliseconds per full paper simulation (10 s) at the default solver and at RK4 dt = 1e-4
 overhead: per-run cost outside the simulation: composition, pickling, store writes
 sweep:    runs per minute of `lbexp run --multirun` on 2 workers, paper configuration, and the
           wall time that is not simulation
+table1:   the Table I experiment at 30 seeds (210 runs, 2 workers) from the command to the last
+          record stored, with the compile caches warm and then empty (LBEXP_KERNEL_DIR and
+          NUMBA_CACHE_DIR pointed at fresh directories)
 memory:   peak resident memory of one run and of 100- and 500-run sweeps (flat if records stream),
           and the marginal non-simulation cost of a run in a long sweep
 """
@@ -28,40 +31,44 @@ from numba import njit  # noqa: E402
 
 from lbexp.api import compose, run_id, simulate  # noqa: E402
 from lbexp.config.validate import plant_of  # noqa: E402
-from lbexp.core import closed_loop, kernel, network, plants, problem  # noqa: E402
+from lbexp.core import closed_loop, jitcache, kernel, plants, problem  # noqa: E402
 
 
 def med(xs):
     return statistics.median(xs)
 
 
-@njit(cache=True)
-def _rhs_loop(reps, pid, t, x, th, th2, mask, gamma, sizes, off, code, bias, ke, ks, theta_bar):
-    W = 0
+@njit(error_model="numpy")
+def _rhs_loop(reps, net, dot, pid, t, x, th, th2, masks, mi, gamma, sizes, bias, ke, ks, theta_bar):
+    W, A = 0, 0
     for s in sizes:
         W = max(W, s)
-    nl, n, P = sizes.shape[0], x.shape[0], th.shape[0]
-    xa, zs, acts, dphis = np.empty(W), np.empty((nl, W)), np.zeros((nl, W)), np.zeros((nl, W))
-    delta, delta2 = np.empty(W), np.empty(W)
+        A += s
+    n, P = x.shape[0], th.shape[0]
+    buf = np.zeros(2 * A + 2 * W + 8)
+    delta0, out = np.empty(n), np.empty(n)
     xd, xdd, fx, e, u, dx, dth = np.empty(n), np.empty(n), np.empty(n), np.empty(n), np.empty(n), np.empty(n), np.empty(P)
     acc = 0.0
     for r in range(reps):
-        kernel._rhs(plants.f, plants.xd, plants.xd_dot, pid, t + r * 1e-9, x, th, th2, mask, gamma, sizes, off, code,
-                    bias, ke, ks, theta_bar, xa, zs, acts, dphis, delta, delta2, xd, xdd, fx, e, u, dx, dth)
+        kernel._rhs(plants.f, plants.xd, plants.xd_dot, net, dot, pid, t + r * 1e-9, x, th, th2, masks, mi, gamma,
+                    sizes, bias, ke, ks, theta_bar, buf, delta0, xd, xdd, fx, e, u, out, dx, dth)
         acc += dth[0]
     return acc
 
 
 def bench_rhs():
-    print("## rhs: one right-hand-side evaluation of the paper network (670 weights)")
-    for label, mi in (("with masks", 0), ("without masks", -1)):
-        cfg = compose(["eval.points=0"])
-        p = problem.build(cfg, plant_of(cfg))
-        masks = p.masks[mi]
-        sizes, off = p.sizes, network.offsets(tuple(int(s) for s in p.sizes))
-        th2 = float(p.theta0 @ p.theta0)
-        args = (0, 0.3, p.x0, p.theta0, th2, masks, 100.0, sizes, off, p.act_code, p.bias, p.ke, p.ks, p.theta_bar)
-        _rhs_loop(10, *args)
+    print("## rhs: one right-hand-side evaluation of the paper network (670 weights): plant, network forward and")
+    print("##      backward, control law, projection; median of 7 runs of 200,000 (kernel) or 200 (reference)")
+    cfg = compose(["eval.points=0"])
+    p = problem.build(cfg, plant_of(cfg))
+    gen = jitcache.module(p.sizes, p.act_code)
+    th2 = float(p.theta0 @ p.theta0)
+    for label, mi, theta_bar in (("with masks", 0, p.theta_bar), ("without masks", p.masks.shape[0] - 1, p.theta_bar),
+                                 ("projection on", p.masks.shape[0] - 1, 0.5 * np.sqrt(th2))):
+        args = (gen.net, gen.dot, 0, 0.3, p.x0, p.theta0, th2, p.masks, mi, 100.0, p.sizes, p.bias, p.ke, p.ks,
+                theta_bar)
+        with jitcache.slp_vectorize():
+            _rhs_loop(10, *args)
         reps = 200_000
         ks = []
         for _ in range(7):
@@ -69,12 +76,13 @@ def bench_rhs():
             _rhs_loop(reps, *args)
             ks.append((time.perf_counter() - t) / reps * 1e6)
         rs = []
+        p.theta_bar = theta_bar
         for _ in range(7):
             t = time.perf_counter()
             for _ in range(200):
-                closed_loop.evaluate(p, 0.3, p.x0, p.theta0, masks, 100.0)
+                closed_loop.evaluate(p, 0.3, p.x0, p.theta0, p.masks[mi], 100.0)
             rs.append((time.perf_counter() - t) / 200 * 1e6)
-        print(f"{label:14s} kernel {med(ks):7.2f} us   reference {med(rs):8.1f} us   ratio {med(rs) / med(ks):6.0f}x")
+        print(f"{label:14s} kernel {med(ks):6.2f} us   reference {med(rs):8.1f} us   ratio {med(rs) / med(ks):6.0f}x")
 
 
 def bench_sim():
@@ -177,8 +185,30 @@ def bench_memory():
           f"writes; runs 101..500): {per_run:.1f} ms")
 
 
+def bench_table1(n_seeds=30):
+    import pandas as pd
+    print(f"## table1: lbexp run --multirun experiment=paper_table1 'seed=range(0,{n_seeds})', 2 workers")
+    d = tempfile.mkdtemp()
+    for label, env in (("warm cache", {}), ("cold cache", {"LBEXP_KERNEL_DIR": f"{d}/k", "NUMBA_CACHE_DIR": f"{d}/nc"})):
+        if not env:
+            _cli(["run", "eval.points=0", "horizon=0.01", "--store", f"{d}/warm"], d)     # warm the caches
+        store = f"{d}/{label[:4]}"
+        t = time.perf_counter()
+        out = subprocess.run([sys.executable, "-m", "lbexp", "run", "-m", "experiment=paper_table1",
+                              f"seed=range(0,{n_seeds})", "runner.workers=2", "--store", store, "-q"],
+                             capture_output=True, text=True, cwd=d, env={**os.environ, **env})
+        wall = time.perf_counter() - t
+        if out.returncode:
+            raise SystemExit(out.stderr)
+        df = pd.read_parquet(f"{store}/summary")
+        sim = df["wall_s"].sum()
+        print(f"{label}: {len(df)} runs in {wall:5.1f} s ({len(df) / wall * 60:.0f} runs/min); simulation "
+              f"{sim / len(df):.2f} s a run, {sim / df['rhs_evals'].sum() * 1e6:.2f} us per evaluation; "
+              f"{wall - sim / 2:.1f} s of the wall is not simulation")
+
+
 SECTIONS = {"rhs": bench_rhs, "sim": bench_sim, "overhead": bench_overhead, "sweep": bench_sweep,
-            "memory": bench_memory}
+            "memory": bench_memory, "table1": bench_table1}
 
 if __name__ == "__main__":
     for name in sys.argv[1:] or SECTIONS:

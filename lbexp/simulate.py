@@ -20,7 +20,7 @@ from .core.generalisation import offtraj
 from .errors import UserError
 
 # Bump when a change alters what a config computes: it enters every run_id.
-NUMERICS_VERSION = 1
+NUMERICS_VERSION = 2     # 2: lbexp's own tanh (core/simd.py), inner products in 32 lanes
 # Keys that say how a run is executed, not what it computes: left out of run_id.
 NOT_HASHED = ("runner",)
 

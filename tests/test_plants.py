@@ -24,8 +24,14 @@ WELL = ["network.init_std=0.316", "horizon=0.1", "solver.dt=1e-3", "dropout.peri
 README = Path(__file__).resolve().parents[1] / "README.md"
 
 
-@pytest.mark.parametrize("plant", plants.BUILTIN)
-@pytest.mark.parametrize("activation", activations.NAMES)
+# Every plant with tanh, every activation on the paper's plant: each (shape, activation) is a
+# kernel compiled afresh on a clean machine, and the activations' arithmetic is checked bit for
+# bit on every shape class in test_codegen.py. The full cross is marked slow.
+PAIRS = [(p, "tanh") for p in plants.BUILTIN] + [("paper", a) for a in activations.NAMES[1:]]
+CROSS = [pytest.param(p, a, marks=pytest.mark.slow) for p in plants.BUILTIN[1:] for a in activations.NAMES[1:]]
+
+
+@pytest.mark.parametrize("plant, activation", PAIRS + CROSS)
 def test_kernel_matches_reference_for_every_plant_and_activation(plant, activation):
     cfg = compose(WELL + [f"plant={plant}", f"network.activation={activation}"])
     p = problem.build(cfg, plant_of(cfg))
@@ -35,8 +41,7 @@ def test_kernel_matches_reference_for_every_plant_and_activation(plant, activati
     np.testing.assert_allclose(a.theta_final, b.theta_final, rtol=1e-12, atol=1e-14)
 
 
-@pytest.mark.parametrize("plant", plants.BUILTIN)
-@pytest.mark.parametrize("activation", activations.NAMES)
+@pytest.mark.parametrize("plant, activation", PAIRS + CROSS)
 def test_every_plant_and_activation_runs_through_the_cli(tmp_path, plant, activation):
     r = R.invoke(app, ["run", *WELL, f"plant={plant}", f"network.activation={activation}",
                        "--store", str(tmp_path / "runs")])

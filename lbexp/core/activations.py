@@ -3,29 +3,40 @@
 Each activation has an integer code so that the compiled kernel can branch on it; the same
 scalar functions serve the kernel and (vectorised with numpy) the reference, so both use one
 definition of every function.
+
+tanh is lbexp's own (simd.py): the reference calls the one-lane version and the compiled
+kernel the eight-lane one, both built from one IR definition, so they agree to the bit.
 """
 
 import numpy as np
 from numba import njit, vectorize
 
+from . import simd
+
+
+@njit(cache=True, error_model="numpy")
+def tanh(x):
+    return simd.tanh1(x)
+
+
 NAMES = ("tanh", "sigmoid", "softplus", "swish")
 CODE = {name: i for i, name in enumerate(NAMES)}
 
 
-@njit(cache=True, inline="always")
+@njit(cache=True, error_model="numpy")
 def act(code, z):
     """phi(z) for a scalar z."""
     if code == 0:
-        return np.tanh(z)
+        return tanh(z)
     if code == 1:
-        return 0.5 * (1.0 + np.tanh(0.5 * z))  # overflow-free logistic
+        return 0.5 * (1.0 + tanh(0.5 * z))  # overflow-free logistic
     if code == 2:
         return max(z, 0.0) + np.log1p(np.exp(-abs(z)))  # overflow-free log(1 + e^z)
-    s = 0.5 * (1.0 + np.tanh(0.5 * z))
+    s = 0.5 * (1.0 + tanh(0.5 * z))
     return z * s
 
 
-@njit(cache=True, inline="always")
+@njit(cache=True, error_model="numpy")
 def dact(code, z, a):
     """phi'(z) for a scalar z, given a = phi(z) (saves a transcendental call)."""
     if code == 0:
@@ -33,14 +44,14 @@ def dact(code, z, a):
     if code == 1:
         return a * (1.0 - a)
     if code == 2:
-        return 0.5 * (1.0 + np.tanh(0.5 * z))
-    s = 0.5 * (1.0 + np.tanh(0.5 * z))
+        return 0.5 * (1.0 + tanh(0.5 * z))
+    s = 0.5 * (1.0 + tanh(0.5 * z))
     return s + z * s * (1.0 - s)
 
 
 # The reference path applies the very same scalar functions elementwise (numba ufuncs), so the
-# kernel and the reference share one definition of phi: numpy's own SIMD tanh differs from
-# libm's in the last bit for about a quarter of inputs, which the chaotic transient amplifies.
+# kernel and the reference share one definition of phi, down to the last bit, which the
+# chaotic transient would otherwise amplify.
 @vectorize(["float64(int64, float64)"], cache=True)
 def act_np(code, z):
     """phi elementwise on an array (reference path)."""

@@ -89,8 +89,10 @@ def simulate(p):
         x, theta = y[:n], y[n:]
         dx, dth, e, f, ph, u, active = evaluate(p, t, x, theta, masks, gamma)
         if k % p.record_every == 0:
+            xd = np.empty(n)
+            p.plant.xd(t, xd)
             traj[k // p.record_every] = np.concatenate(
-                [[t], x, x - e, e, f, ph, u, [np.sqrt(dot(theta, theta))], [mi if mi < p.masks.shape[0] - 1 else -1]])
+                [[t], x, xd, e, f, ph, u, [np.sqrt(dot(theta, theta))], [mi if mi < p.masks.shape[0] - 1 else -1]])
         if k == p.n_steps:
             break
         phase = 0 if k < p.transient_steps else 1

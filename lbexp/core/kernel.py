@@ -2,95 +2,46 @@
 
 Same Problem in, same RawResult out; tested against the reference to 1e-12 where the dynamics
 are well-conditioned. Differences from the reference are in how, never in what:
+- the network pass and the sums of squares are code generated for the network's shape
+  (codegen.py, compiled and cached by jitcache.py), summed in the reference's order;
 - the RK4 first stage at t_n also supplies the per-step metrics (the reference recomputes it);
-- ||theta||^2 of each stage state is accumulated while that state is formed, and theta^T tau
-  is only computed when the state is on or outside the ball;
+- theta^T tau is only computed when the state is on or outside the ball;
 - rows of V_j that feed a dropped neuron are skipped (their gradient is exactly zero).
 Built-in plants are called through lbexp.core.plants' dispatchers by integer code (`pid`), so
-one cached compilation serves them all; a user plant gets wrappers of its own, compiled per
-process (numba cannot cache a kernel keyed on function arguments).
+one cached compilation per network shape serves them all; a user plant gets wrappers of its
+own, compiled per process (numba cannot cache a kernel keyed on function arguments).
 """
 
+import contextlib
 import math
 import time
 
 import numpy as np
 from numba import njit
 
-from .activations import act, dact
-from .projection import dot
 from .closed_loop import DIVERGED, OK, RawResult, n_samples, traj_columns
-from . import network, plants
+from . import jitcache, plants
 
 
-@njit(cache=True, inline="always")
-def _rhs(f_fn, xd_fn, xdd_fn, pid, t, x, th, th2, mask, gamma, sizes, off, code, bias, ke, ks, theta_bar,
-         xa, zs, acts, dphis, delta, delta2, xd, xdd, fx, e, u, dx, dth):
-    """dx, dth at (t, x, th) with ||th||^2 = th2 given. Fills e, fx, u; returns (phi_hat in zs, active)."""
+@njit(cache=True, inline="always", error_model="numpy")
+def _rhs(f_fn, xd_fn, xdd_fn, net, dot, pid, t, x, th, th2, masks, mi, gamma, sizes, bias, ke, ks, theta_bar,
+         buf, delta0, xd, xdd, fx, e, u, out, dx, dth):
+    """dx, dth at (t, x, th) with ||th||^2 = th2 given. Fills e, fx, u, out = phi_hat; returns active."""
     n = x.shape[0]
-    nl = sizes.shape[0] - 1            # number of weight matrices, k + 1
     xd_fn(pid, t, xd)
     xdd_fn(pid, t, xdd)
     f_fn(pid, x, fx)
     for i in range(n):
-        xa[i] = x[i]
+        buf[i] = x[i]                 # the input layer x_a
         e[i] = x[i] - xd[i]
+        delta0[i] = gamma * e[i]      # dth = Phi'^T (gamma e), which is Gamma Phi'^T e for Gamma = gamma I
     if bias:
-        xa[n] = 1.0
-    # forward: acts[j] is the (masked) input to V_j, zs[j] = V_j^T acts[j]
-    L0 = sizes[0]
-    for a in range(L0):
-        acts[0, a] = xa[a]
-    for j in range(nl):
-        La, Lb = sizes[j], sizes[j + 1]
-        base = off[j]
-        for b in range(Lb):
-            zs[j, b] = 0.0
-        for a in range(La):
-            v = acts[j, a]
-            if v != 0.0:
-                row = base + a * Lb
-                for b in range(Lb):
-                    zs[j, b] += th[row + b] * v
-        if j + 1 < nl:
-            for a in range(Lb):
-                if mask[j, a] != 0.0:
-                    s = act(code, zs[j, a])
-                    acts[j + 1, a] = s
-                    dphis[j + 1, a] = dact(code, zs[j, a], s)
-                else:
-                    acts[j + 1, a] = 0.0
-                    dphis[j + 1, a] = 0.0
-    out = zs[nl - 1]
+        buf[n] = 1.0
+    net(th, sizes, buf, masks, mi, delta0, out, dth)
     for i in range(n):
         sg = 1.0 if e[i] > 0.0 else (-1.0 if e[i] < 0.0 else 0.0)
         u[i] = xdd[i] - out[i] - ke * e[i] - ks * sg
         dx[i] = fx[i] + u[i]
-    # backward: dth = Phi'^T (gamma e), which is Gamma Phi'^T e for Gamma = gamma I
-    for b in range(n):
-        delta[b] = gamma * e[b]
-    for j in range(nl - 1, -1, -1):
-        La, Lb = sizes[j], sizes[j + 1]
-        base = off[j]
-        for a in range(La):
-            v = acts[j, a]
-            row = base + a * Lb
-            if v == 0.0 and (j == 0 or dphis[j, a] == 0.0):   # a dropped neuron: nothing flows
-                for b in range(Lb):
-                    dth[row + b] = 0.0
-                if j > 0:
-                    delta2[a] = 0.0
-                continue
-            acc = 0.0
-            for b in range(Lb):
-                w = th[row + b]
-                dth[row + b] = v * delta[b]
-                acc += w * delta[b]
-            if j > 0:
-                delta2[a] = dphis[j, a] * acc
-        if j > 0:
-            for a in range(La):
-                delta[a] = delta2[a]
     active = False
     if th2 >= theta_bar * theta_bar:
         ttau = dot(th, dth)
@@ -99,28 +50,37 @@ def _rhs(f_fn, xd_fn, xdd_fn, pid, t, x, th, th2, mask, gamma, sizes, off, code,
             for i in range(th.shape[0]):
                 dth[i] -= th[i] * c
             active = True
-    return out, active
+    return active
 
 
-@njit(cache=True)
-def _simulate(f_fn, xd_fn, xdd_fn, pid, sizes, off, code, bias, x0, theta0, masks, period_steps, window_steps,
-              gamma_values, gamma_steps, ke, ks, theta_bar, dt, n_steps, method, record_every,
-              transient_steps, max_state, traj, sums, counts):
+# Scalars travel packed: a call with more than 30 arguments compiles to CALL_FUNCTION_EX, which
+# numba cannot inline.
+FPAR = ("ke", "ks", "theta_bar", "dt", "max_state")
+IPAR = ("period_steps", "window_steps", "n_steps", "method", "record_every", "transient_steps")
+
+
+# inline="always": numba inlines the loop into each generated simulate_builtin, so the
+# dispatchers handed to it are resolved at compile time; called, they would be passed as
+# object pointers, which numba refuses to cache ("dynamic globals").
+@njit(cache=True, inline="always", error_model="numpy")
+def _simulate(f_fn, xd_fn, xdd_fn, net, dot, sumsq, pid, sizes, bias, x0, theta0, masks,
+              gamma_values, gamma_steps, fpar, ipar, traj, sums, counts):
+    ke, ks, theta_bar, dt, max_state = fpar[0], fpar[1], fpar[2], fpar[3], fpar[4]
+    period_steps, window_steps, n_steps, method, record_every, transient_steps = \
+        ipar[0], ipar[1], ipar[2], ipar[3], ipar[4], ipar[5]
     n = x0.shape[0]
     P = theta0.shape[0]
-    W = 0
+    W, A = 0, 0
     for s in sizes:
         W = max(W, s)
-    nl = sizes.shape[0]
-    xa, zs, acts, dphis = np.empty(W), np.empty((nl, W)), np.zeros((nl, W)), np.zeros((nl, W))
-    delta, delta2 = np.empty(W), np.empty(W)
+        A += s
+    buf = np.zeros(2 * A + 2 * W + 8)      # codegen.buffer_size
+    delta0, out = np.empty(n), np.empty(n)
     xd, xdd, fx, e, u = np.empty(n), np.empty(n), np.empty(n), np.empty(n), np.empty(n)
     x, xs, dx, kx = x0.copy(), np.empty(n), np.empty(n), np.empty(n)
     th, ths, dth, kth = theta0.copy(), np.empty(P), np.empty(P), np.empty(P)
     last_mask = masks.shape[0] - 1
-    th2 = 0.0
-    for i in range(P):
-        th2 += th[i] * th[i]
+    th2 = sumsq(th)
     max_abs_u, proj_steps, evals, status, stop = 0.0, 0, 0, OK, n_steps
     gi = 0
     ncols = traj.shape[1]
@@ -129,12 +89,11 @@ def _simulate(f_fn, xd_fn, xdd_fn, pid, sizes, off, code, bias, x0, theta0, mask
         mi = k // period_steps if k < window_steps else last_mask
         if k == n_steps:
             mi = last_mask
-        mask = masks[mi]
         while gi < gamma_steps.shape[0] and k >= gamma_steps[gi]:
             gi += 1
         gamma = gamma_values[gi]
-        phi_hat, active = _rhs(f_fn, xd_fn, xdd_fn, pid, t, x, th, th2, mask, gamma, sizes, off, code, bias, ke, ks,
-                               theta_bar, xa, zs, acts, dphis, delta, delta2, xd, xdd, fx, e, u, dx, dth)
+        active = _rhs(f_fn, xd_fn, xdd_fn, net, dot, pid, t, x, th, th2, masks, mi, gamma, sizes, bias, ke, ks,
+                      theta_bar, buf, delta0, xd, xdd, fx, e, u, out, dx, dth)
         if k % record_every == 0:
             r = k // record_every
             traj[r, 0] = t
@@ -143,7 +102,7 @@ def _simulate(f_fn, xd_fn, xdd_fn, pid, sizes, off, code, bias, x0, theta0, mask
                 traj[r, 1 + n + i] = xd[i]
                 traj[r, 1 + 2 * n + i] = e[i]
                 traj[r, 1 + 3 * n + i] = fx[i]
-                traj[r, 1 + 4 * n + i] = phi_hat[i]
+                traj[r, 1 + 4 * n + i] = out[i]
                 traj[r, 1 + 5 * n + i] = u[i]
             traj[r, ncols - 2] = math.sqrt(th2)
             traj[r, ncols - 1] = mi if mi < last_mask else -1
@@ -152,7 +111,7 @@ def _simulate(f_fn, xd_fn, xdd_fn, pid, sizes, off, code, bias, x0, theta0, mask
         phase = 0 if k < transient_steps else 1
         for i in range(n):
             sums[0, phase, i] += e[i] * e[i]
-            d = fx[i] - phi_hat[i]
+            d = fx[i] - out[i]
             sums[1, phase, i] += d * d
             sums[2, phase, i] += u[i] * u[i]
             max_abs_u = max(max_abs_u, abs(u[i]))
@@ -162,42 +121,36 @@ def _simulate(f_fn, xd_fn, xdd_fn, pid, sizes, off, code, bias, x0, theta0, mask
         if method == 0:  # forward Euler
             for i in range(n):
                 x[i] += dt * dx[i]
-            th2 = 0.0
             for i in range(P):
                 th[i] += dt * dth[i]
-                th2 += th[i] * th[i]
+            th2 = sumsq(th)
             evals += 1
         else:  # classical RK4: k1 is the evaluation above
             h2 = 0.5 * dt
-            for stage in range(3):
-                c = dt if stage == 2 else h2
-                wgt = 1.0 if stage == 0 else 2.0
+            for st in range(3):
+                c = dt if st == 2 else h2
                 for i in range(n):
-                    if stage == 0:
-                        kx[i] = dx[i]
-                    else:
-                        kx[i] += wgt * dx[i]
+                    kx[i] = dx[i] if st == 0 else kx[i] + 2.0 * dx[i]
                     xs[i] = x[i] + c * dx[i]
-                s2 = 0.0
-                for i in range(P):
-                    if stage == 0:
-                        kth[i] = dth[i]
-                    else:
-                        kth[i] += wgt * dth[i]
-                    v = th[i] + c * dth[i]
-                    ths[i] = v
-                    s2 += v * v
-                ts = t + c
-                _rhs(f_fn, xd_fn, xdd_fn, pid, ts, xs, ths, s2, mask, gamma, sizes, off, code, bias, ke, ks,
-                     theta_bar, xa, zs, acts, dphis, delta, delta2, xd, xdd, fx, e, u, dx, dth)
+                if st == 0:
+                    for i in range(P):
+                        d = dth[i]
+                        kth[i] = d
+                        ths[i] = th[i] + c * d
+                else:
+                    for i in range(P):
+                        d = dth[i]
+                        kth[i] = kth[i] + 2.0 * d
+                        ths[i] = th[i] + c * d
+                s2, ts = sumsq(ths), t + c
+                _rhs(f_fn, xd_fn, xdd_fn, net, dot, pid, ts, xs, ths, s2, masks, mi, gamma, sizes, bias, ke, ks,
+                     theta_bar, buf, delta0, xd, xdd, fx, e, u, out, dx, dth)
             h6 = dt / 6.0
             for i in range(n):
                 x[i] += h6 * (kx[i] + dx[i])
-            th2 = 0.0
             for i in range(P):
-                v = th[i] + h6 * (kth[i] + dth[i])
-                th[i] = v
-                th2 += v * v
+                th[i] = th[i] + h6 * (kth[i] + dth[i])
+            th2 = sumsq(th)
             evals += 4
         bad = not math.isfinite(th2)
         for i in range(n):
@@ -213,13 +166,11 @@ def _simulate(f_fn, xd_fn, xdd_fn, pid, sizes, off, code, bias, x0, theta0, mask
     return status, stop, max_abs_u, proj_steps, evals, x, th, math.sqrt(ef)
 
 
-@njit(cache=True)
-def _simulate_builtin(pid, sizes, off, code, bias, x0, theta0, masks, period_steps, window_steps, gamma_values,
-                      gamma_steps, ke, ks, theta_bar, dt, n_steps, method, record_every, transient_steps, max_state,
-                      traj, sums, counts):
-    return _simulate(plants.f, plants.xd, plants.xd_dot, pid, sizes, off, code, bias, x0, theta0, masks,
-                     period_steps, window_steps, gamma_values, gamma_steps, ke, ks, theta_bar, dt, n_steps, method,
-                     record_every, transient_steps, max_state, traj, sums, counts)
+@njit(error_model="numpy")
+def _user_simulate(f_fn, xd_fn, xdd_fn, net, dot, sumsq, pid, sizes, bias, x0, theta0, masks,
+                   gamma_values, gamma_steps, fpar, ipar, traj, sums, counts):
+    return _simulate(f_fn, xd_fn, xdd_fn, net, dot, sumsq, pid, sizes, bias, x0, theta0, masks,
+                     gamma_values, gamma_steps, fpar, ipar, traj, sums, counts)
 
 
 def _user_wrappers(plant):
@@ -233,25 +184,35 @@ def simulate(p):
     n = p.plant.n
     traj = np.full((n_samples(p), len(traj_columns(n))), np.nan)
     sums, counts = np.zeros((3, 2, n)), np.zeros(2)
-    off = network.offsets(tuple(int(s) for s in p.sizes))
+    gen = jitcache.module(p.sizes, p.act_code)
     pid = plants.code(p.plant)
-    args = (p.sizes, off, p.act_code, p.bias, p.x0, p.theta0, p.masks,
-            max(p.period_steps, 1), p.window_steps, p.gamma_values, p.gamma_steps, p.ke, p.ks, p.theta_bar,
-            p.dt, p.n_steps, p.method, p.record_every, p.transient_steps, p.max_state, traj, sums, counts)
+    fpar = np.array([float(getattr(p, name)) for name in FPAR])
+    ipar = np.array([max(p.period_steps, 1)] + [int(getattr(p, name)) for name in IPAR[1:]], dtype=np.int64)
+    args = (p.sizes, p.bias, p.x0, p.theta0, p.masks, p.gamma_values, p.gamma_steps, fpar, ipar, traj, sums, counts)
+    user = None if pid >= 0 else jitcache.user_module(p.sizes, p.act_code, p.plant)
     if pid >= 0:
-        fn, args = _simulate_builtin, (pid,) + args
-    else:
-        fn, args = _simulate, _user_wrappers(p.plant) + (0,) + args
-    compile_for(fn, args)
+        fn, args = gen.simulate_builtin, (pid,) + args
+        compile_for(fn, args, lock=gen)
+    elif user is not None:      # plant.target: a generated module, cached like the built-in plants
+        fn, args = user.simulate_user, (0,) + args
+        compile_for(fn, args, lock=user)
+    else:   # a Plant built in Python: compiled in each process, as numba cannot cache function arguments
+        fn, args = _user_simulate, _user_wrappers(p.plant) + (gen.net, gen.dot, gen.sumsq, 0) + args
+        compile_for(fn, args)
     t0 = time.perf_counter()
     status, stop, mau, ps, ev, x, th, ef = fn(*args)
     wall = time.perf_counter() - t0
     return RawResult(int(status), int(stop), sums, counts, float(mau), int(ps), int(ev), x, th, float(ef), traj, wall)
 
 
-def compile_for(fn, args):
-    """Compile (or load from the on-disk cache) outside the timed region, so wall_s excludes JIT."""
+def compile_for(fn, args, lock=None):
+    """Compile (or load from the on-disk cache) outside the timed region, so wall_s excludes JIT.
+
+    With `lock` (a generated module), processes on this machine take turns, so only the first
+    compiles and the rest load what it cached.
+    """
     from numba import typeof
     sig = tuple(typeof(a) for a in args)
     if sig not in fn.overloads:
-        fn.compile(sig)
+        with jitcache.compile_lock(lock) if lock is not None else contextlib.nullcontext(), jitcache.slp_vectorize():
+            fn.compile(sig)

@@ -2,18 +2,36 @@
 
 P(theta) = ||theta||^2 - theta_bar^2. proj(tau) = tau inside the ball or when tau points inward;
 on or outside the boundary with theta^T tau > 0 the outward component is removed.
+
+Inner products are summed in LANES interleaved partial sums (element i into lane i mod LANES),
+then combined by a fixed tree. A single running sum over 670 weights is a chain of 670
+dependent additions, which cost more than the rest of a right-hand side; lanes let the
+compiled kernel (codegen.py) keep four vector accumulators busy, and because the order is
+fixed here, kernel and reference still agree to the bit.
 """
 
+import numpy as np
 from numba import njit
+
+LANES = 32
+
+
+@njit(cache=True)
+def combine(s):
+    """The tree that reduces the 32 lanes: 32 -> 8 -> 4 -> 2 -> 1 (vector-width halving)."""
+    t = (s[0:8] + s[8:16]) + (s[16:24] + s[24:32])
+    u = t[0:4] + t[4:8]
+    w = u[0:2] + u[2:4]
+    return w[0] + w[1]
 
 
 @njit(cache=True)
 def dot(a, b):
-    """a^T b summed in index order: the kernel sums the same way, so both give the same bits."""
-    s = 0.0
+    """a^T b: a[i] * b[i] accumulated in index order into lane i mod LANES, then combine()."""
+    s = np.zeros(LANES)
     for i in range(a.shape[0]):
-        s += a[i] * b[i]
-    return s
+        s[i % LANES] += a[i] * b[i]
+    return combine(s)
 
 
 def project(theta, tau, theta_bar):

@@ -1,0 +1,237 @@
+"""Source text of the network pass and the blocked sums, specialised to one network shape.
+
+Why generate code: with layer widths known when the code is written, each block of up to 8
+output columns of a layer lives in local variables, loops have fixed trip counts and the
+arrays are indexed at constant offsets, so LLVM keeps the accumulators in vector registers
+instead of walking width-10 loops with runtime bounds. The arithmetic is exactly that of the
+reference (network.forward / grad_e_phi and projection.dot): every sum is taken in the same
+order, so the two agree to the last bit wherever the dynamics let them. This module only
+writes text; jitcache.py compiles and caches it.
+
+The generated module defines, for sizes L_0 .. L_{k+1} and one activation:
+- net(th, dims, buf, masks, mi, delta0, out, dth): with dims = the layer sizes, the input
+  layer x_a in buf[0:L_0] and the masks R_j = masks[mi], the forward pass (out = Phi) and the
+  backward pass dth = Phi'^T delta0. buf (length buffer_size(sizes)) holds the masked layer
+  values from 0, phi' from A = sum(sizes), two delta vectors from 2A and 2A + W (W the widest
+  layer) and tanh8's output from 2A + 2W.
+- simulate_builtin(pid, ...): kernel._simulate bound to it, to the built-in plants and to
+  dot and sumsq of the shape-independent lanes module (lanes_source), so that numba caches
+  the whole loop for this shape.
+
+The text carries a fingerprint of every source file the compiled code depends on: numba keys
+its cache on the generated file alone, so without it an upgraded kernel.py would be served
+from a stale cache.
+"""
+
+import hashlib
+from pathlib import Path
+
+from . import projection
+
+_DEPENDS = ("activations.py", "simd.py", "codegen.py", "kernel.py", "closed_loop.py", "projection.py", "plants/__init__.py",
+            "plants/paper.py", "plants/second.py", "plants/five_state.py")
+
+
+def fingerprint():
+    """sha256 over the sources the generated kernels call into."""
+    h = hashlib.sha256()
+    here = Path(__file__).parent
+    for name in _DEPENDS:
+        h.update(name.encode() + b"\0" + (here / name).read_bytes())
+    return h.hexdigest()[:16]
+
+BLOCK = 8            # columns kept in registers at once (one AVX-512 vector, two AVX2)
+UNROLL_MAX = 16      # layers up to this width are unrolled; wider ones loop over blocks
+VERSION = 1          # bump when the generated text changes meaning
+
+
+def offsets(sizes):
+    off, acc = [], 0
+    for a, b in zip(sizes[:-1], sizes[1:]):
+        off.append(acc)
+        acc += a * b
+    return off, acc
+
+
+def _starts(sizes):
+    """Start of each layer's values in the acts / dphis buffers."""
+    out, acc = [], 0
+    for s in sizes:
+        out.append(acc)
+        acc += s
+    return out
+
+
+# phi and phi' of each activation (activations.act / dact, expression for expression), from
+# z and t = tanh of the block's scaled pre-activation (simd.tanh8); tests/test_kernel.py checks
+# the generated pass against the reference bit for bit for every activation.
+ACT = {
+    0: ("{z}", "t", "1.0 - t * t", None),
+    1: ("0.5 * {z}", "0.5 * (1.0 + t)", "a * (1.0 - a)", None),
+    2: ("0.5 * {z}", "max({z}, 0.0) + np.log1p(np.exp(-abs({z})))", "0.5 * (1.0 + t)", None),
+    3: ("0.5 * {z}", "{z} * sg", "sg + {z} * sg * (1.0 - sg)", "0.5 * (1.0 + t)"),
+}
+
+
+def _forward_block(j, La, Lb, base, ain, aout, c0, w, hidden, code, ind, A, zb):
+    """Columns c0 .. c0 + w - 1 of layer j: z = V_j^T acts_j summed over rows in order, then phi."""
+    p = " " * ind
+    lines = [p + " = ".join(f"z{k}" for k in range(w)) + " = 0.0",
+             p + f"for a in range(dims[{j}]):     # = {La}; a runtime bound keeps the loop rolled",
+             p + f"    v = buf[{ain} + a]",
+             p + f"    r = {base} + a * {Lb} + {c0}"]
+    lines += [p + f"    z{k} += th[r + {k}] * v" for k in range(w)]
+    if not hidden:
+        return lines + [p + f"out[{c0} + {k}] = z{k}" for k in range(w)]
+    scaled, act, dact, sg = ACT[code]
+    # one vector tanh over the block; lanes past w carry 0.0 and are never read
+    zs = [scaled.format(z=f"z{k}") for k in range(w)] + ["0.0"] * (BLOCK - w)
+    lines.append(p + f"tanh8(buf, {zb}, " + ", ".join(zs) + ")")
+    for k in range(w):
+        col = f"{c0} + {k}"
+        lines.append(p + f"t = buf[{zb} + {k}]")
+        if sg:
+            lines.append(p + f"sg = {sg}")
+        lines += [p + f"a = {act.format(z=f'z{k}')}",
+                  p + f"m = masks[mi, {j}, {col}]",
+                  p + f"buf[{aout} + {col}] = m * a",
+                  p + f"buf[{A + aout} + {col}] = m * ({dact.format(z=f'z{k}')})"]
+    return lines
+
+
+def _forward_layer(j, La, Lb, base, ain, aout, hidden, code, A, zb):
+    lines = [f"    # layer {j}: V_{j} is {La} x {Lb} at theta[{base}:{base + La * Lb}]"]
+    full, rest = divmod(Lb, BLOCK)
+    if Lb > UNROLL_MAX and full > 1:
+        lines.append(f"    for c0 in range(0, {full * BLOCK}, {BLOCK}):")
+        lines += _forward_block(j, La, Lb, base, ain, aout, "c0", BLOCK, hidden, code, 8, A, zb)
+        starts = [full * BLOCK] if rest else []
+    else:
+        starts = list(range(0, Lb, BLOCK))
+    for c0 in starts:
+        lines += _forward_block(j, La, Lb, base, ain, aout, c0, min(BLOCK, Lb - c0), hidden, code, 4, A, zb)
+    return lines
+
+
+def _backward_layer(j, La, Lb, base, ain, dcur, dnext, first, A):
+    """dth rows of V_j = acts_j delta^T; delta_{j-1} = phi'_j * (V_j delta) summed over columns in order.
+
+    delta lives in locals d0.. when the layer is narrow, else in the buffer at `dcur`
+    (an expression "array[offset + " that the index completes).
+    """
+    small = Lb <= UNROLL_MAX
+    if first:
+        dcur = "delta0["
+    lines = [f"    # layer {j} backward"]
+    if small:
+        lines += [f"    d{b} = {dcur}{b}]" for b in range(Lb)]
+        prod = [f"d{b}" for b in range(Lb)]
+    lines += [f"    for a in range(dims[{j}]):         # = {La}",
+              f"        v = buf[{ain} + a]",
+              f"        r = {base} + a * {Lb}"]
+    if small:
+        lines += [f"        dth[r + {b}] = v * {prod[b]}" for b in range(Lb)]
+    else:
+        lines += [f"        for b in range({Lb}):",
+                  f"            dth[r + b] = v * {dcur}b]"]
+    if j > 0:
+        lines += ["        acc = 0.0"]
+        if small:
+            lines += [f"        acc += th[r + {b}] * {prod[b]}" for b in range(Lb)]
+        else:
+            lines += [f"        for b in range({Lb}):",
+                      f"            acc += th[r + b] * {dcur}b]"]
+        lines.append(f"        {dnext}a] = buf[{A + ain} + a] * acc")
+    return lines
+
+
+def _lanes(name, args, term):
+    """A function summing term(i) over i < n = len(first argument) in projection.dot's lane order.
+
+    Lane k takes the i = k mod LANES, in increasing i; the unrolled body keeps each lane in a
+    register (LLVM packs them into vectors), the tail adds the last n mod LANES to lanes 0...
+    """
+    L = projection.LANES
+    a0 = args.split(",")[0].strip()
+    lines = ["@njit(cache=True, error_model='numpy')", f"def {name}({args}):",
+             f"    n = {a0}.shape[0]",
+             f"    full = n - n % {L}",
+             "    " + " = ".join(f"s{k}" for k in range(L)) + " = 0.0",
+             f"    for i in range(0, full, {L}):"]
+    lines += [f"        s{k} += {term(f'i + {k}')}" for k in range(L)]
+    lines += [f"    if n > full + {k}:\n        s{k} += {term(f'full + {k}')}" for k in range(L - 1)]
+    # the tree of projection.combine: 32 -> 8 -> 4 -> 2 -> 1
+    lines += [f"    t{k} = (s{k} + s{k + 8}) + (s{k + 16} + s{k + 24})" for k in range(8)]
+    lines += [f"    u{k} = t{k} + t{k + 4}" for k in range(4)]
+    lines += [f"    w{k} = u{k} + u{k + 2}" for k in range(2)]
+    lines.append("    return w0 + w1")
+    return lines
+
+
+def lanes_source():
+    """The shape-independent module: dot(a, b) and sumsq(a) for vectors of any length."""
+    assert projection.LANES == 32, "the combining tree below is written for 32 lanes"
+    lines = ['"""Generated by lbexp.core.codegen: inner products in projection.dot\'s lane order; do not edit."""',
+             f"# sources: {fingerprint()}", "", "from numba import njit", "", ""]
+    lines += _lanes("dot", "a, b", lambda i: f"a[{i}] * b[{i}]")
+    lines += ["", ""] + _lanes("sumsq", "a", lambda i: f"a[{i}] * a[{i}]")
+    return "\n".join(lines) + "\n"
+
+
+def lanes_name():
+    return "lbexp_lanes_" + hashlib.sha256(lanes_source().encode()).hexdigest()[:16]
+
+
+def user_source(net_module, target, user_file_digest):
+    """A module binding kernel._simulate to a user's plant (plant.target) and a shape's network.
+
+    numba keys its cache on this file alone, so the text carries the digest of the user's plant
+    file: edit that file and a new module (and a fresh compilation) follows.
+    """
+    mod_name, _, attr = target.partition(":")
+    get = f"getattr(importlib.import_module({mod_name!r}), {attr!r})" if attr else \
+        f"importlib.import_module({mod_name!r})"
+    args = "sizes, bias, x0, theta0, masks, gamma_values, gamma_steps, fpar, ipar, traj, sums, counts"
+    lines = [f'"""Generated by lbexp.core.codegen for the plant {target} and {net_module}; do not edit."""',
+             f"# sources: {fingerprint()}; plant file: {user_file_digest}", "", "import importlib", "",
+             "from numba import njit", "", "from lbexp.core import kernel",
+             f"from {net_module} import net, dot, sumsq  # loaded first by jitcache", "",
+             f"_plant = {get}", "_f, _xd, _xd_dot = _plant.f, _plant.xd, _plant.xd_dot", "", ""]
+    for name, var in (("f", "x"), ("xd", "t"), ("xd_dot", "t")):
+        lines += ["@njit(cache=True, error_model='numpy')", f"def {name}(pid, {var}, out):",
+                  f"    _{name}({var}, out)", "", ""]
+    lines += ["@njit(cache=True, error_model='numpy')", f"def simulate_user(pid, {args}):",
+              f"    return kernel._simulate(f, xd, xd_dot, net, dot, sumsq, pid, {args})"]
+    return "\n".join(lines) + "\n"
+
+
+def buffer_size(sizes):
+    """Length of net()'s scratch buffer: layer values, phi', two delta vectors, tanh8's output."""
+    return 2 * sum(sizes) + 2 * max(sizes) + 8
+
+
+def source(sizes, code):
+    """Python source of the specialised module for layer sizes `sizes` and activation `code`."""
+    sizes = tuple(int(s) for s in sizes)
+    off, P = offsets(sizes)
+    A = _starts(sizes)
+    Atot, W = sum(sizes), max(sizes)
+    zb = 2 * Atot + 2 * W
+    nl = len(sizes) - 1
+    lines = ['"""Generated by lbexp.core.codegen for sizes %s, activation code %d; do not edit."""' % (sizes, code),
+             f"# sources: {fingerprint()}", "", "import numpy as np", "from numba import njit", "",
+             "from lbexp.core import kernel, plants", "from lbexp.core.simd import tanh8",
+             f"from {lanes_name()} import dot, sumsq  # noqa: F401  (loaded first by jitcache)", "",
+             f"SIZES = {sizes}", f"CODE = {code}", f"P = {P}", "", "",
+             "@njit(cache=True, error_model='numpy')",
+             "def net(th, dims, buf, masks, mi, delta0, out, dth):"]
+    for j in range(nl):
+        lines += _forward_layer(j, sizes[j], sizes[j + 1], off[j], A[j], A[j + 1], j + 1 < nl, code, Atot, zb)
+    bufs = (f"buf[{2 * Atot} + ", f"buf[{2 * Atot + W} + ")
+    for i, j in enumerate(range(nl - 1, -1, -1)):
+        lines += _backward_layer(j, sizes[j], sizes[j + 1], off[j], A[j], bufs[(i + 1) % 2], bufs[i % 2], i == 0,
+                                 Atot)
+    args = "sizes, bias, x0, theta0, masks, gamma_values, gamma_steps, fpar, ipar, traj, sums, counts"
+    lines += ["", "", "@njit(cache=True, error_model='numpy')", f"def simulate_builtin(pid, {args}):",
+              f"    return kernel._simulate(plants.f, plants.xd, plants.xd_dot, net, dot, sumsq, pid, {args})"]
+    return "\n".join(lines) + "\n"

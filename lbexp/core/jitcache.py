@@ -1,0 +1,130 @@
+"""Compiled, shape-specialised kernels: generated once per network shape, cached on disk.
+
+codegen.source() gives a module's text; here it is written to the kernel directory under a
+name that is the hash of its text (so a change in the generator never reuses a stale file),
+imported, and compiled by numba with `cache=True`, whose object cache sits in __pycache__
+beside it. A second process, or a second worker of a sweep, finds both and compiles nothing.
+
+This is the compile cache, the same kind of I/O as numba's own; the numerics never touch it.
+The directory is $LBEXP_KERNEL_DIR, else $XDG_CACHE_HOME/lbexp/kernels, else
+~/.cache/lbexp/kernels.
+
+Compilation runs with LLVM's SLP (straight-line) vectoriser switched on for lbexp's kernel
+alone, restoring numba's setting afterwards. numba leaves it off by default since LLVM
+miscompilations were reported in 2023 (numba PR #8852); the generated code needs it to put
+the per-column locals into vector registers, and tests/test_kernel.py checks the result
+against the reference for every plant, activation, solver and several shapes.
+"""
+
+import contextlib
+import fcntl
+import hashlib
+import importlib.util
+import os
+import sys
+import tempfile
+from pathlib import Path
+
+from numba.core import config
+
+from . import codegen
+
+_loaded = {}
+
+
+def kernel_dir():
+    d = os.environ.get("LBEXP_KERNEL_DIR")
+    if d:
+        return Path(d)
+    base = os.environ.get("XDG_CACHE_HOME") or os.path.join(os.path.expanduser("~"), ".cache")
+    return Path(base) / "lbexp" / "kernels"
+
+
+@contextlib.contextmanager
+def slp_vectorize():
+    old = config.SLP_VECTORIZE
+    config.SLP_VECTORIZE = 1
+    try:
+        yield
+    finally:
+        config.SLP_VECTORIZE = old
+
+
+@contextlib.contextmanager
+def compile_lock(mod):
+    """Serialise the first compilation of a generated module across processes on this machine.
+
+    Workers of a sweep start together on a cold cache; without the lock each would compile
+    the same kernel (10-20 s). With it the first compiles and writes numba's cache, and the
+    others, once they hold the lock, load it from disk.
+    """
+    with open(mod.__file__ + ".lock", "a") as f:
+        fcntl.flock(f, fcntl.LOCK_EX)
+        try:
+            yield
+        finally:
+            fcntl.flock(f, fcntl.LOCK_UN)
+
+
+def _write_once(path, text):
+    """Create `path` with `text` unless it exists; never rewrites it (numba keys its cache on mtime)."""
+    if path.exists():
+        return
+    path.parent.mkdir(parents=True, exist_ok=True)
+    fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=".tmp-", suffix=".py")
+    try:
+        with os.fdopen(fd, "w") as f:
+            f.write(text)
+        try:
+            os.link(tmp, path)            # atomic, and fails if another process got there first
+        except FileExistsError:
+            pass
+    finally:
+        os.unlink(tmp)
+
+
+def _load(name, text):
+    path = kernel_dir() / f"{name}.py"
+    try:
+        _write_once(path, text)
+    except OSError as exc:
+        raise RuntimeError(f"cannot write the compiled-kernel cache in {path.parent} ({exc.strerror}); "
+                           f"set LBEXP_KERNEL_DIR to a writable directory") from None
+    spec = importlib.util.spec_from_file_location(name, path)
+    mod = importlib.util.module_from_spec(spec)
+    sys.modules[name] = mod
+    spec.loader.exec_module(mod)
+    return mod
+
+
+def lanes():
+    """The shape-independent module of inner products (dot, sumsq)."""
+    if "lanes" not in _loaded:
+        _loaded["lanes"] = _load(codegen.lanes_name(), codegen.lanes_source())
+    return _loaded["lanes"]
+
+
+def user_module(sizes, code, plant):
+    """The generated module binding a user's plant (Plant named custom:TARGET) to a shape; None otherwise."""
+    if not plant.name.startswith("custom:"):
+        return None
+    target = plant.name[len("custom:"):]
+    src = getattr(sys.modules.get(target.partition(":")[0]), "__file__", None)
+    if not src:
+        return None
+    key = (tuple(int(s) for s in sizes), int(code), target, Path(src).read_bytes())
+    if key not in _loaded:
+        net = module(sizes, code)
+        text = codegen.user_source(net.__name__, target, hashlib.sha256(key[3]).hexdigest()[:16])
+        _loaded[key] = _load("lbexp_user_" + hashlib.sha256(text.encode()).hexdigest()[:16], text)
+    return _loaded[key]
+
+
+def module(sizes, code):
+    """The generated module for layer sizes `sizes` and activation `code` (imported once per process)."""
+    key = (tuple(int(s) for s in sizes), int(code))
+    if key not in _loaded:
+        lanes()
+        text = codegen.source(*key)
+        _loaded[key] = _load("lbexp_net_" + hashlib.sha256(text.encode()).hexdigest()[:16], text)
+    return _loaded[key]

@@ -1,0 +1,155 @@
+"""The shape-specialised code: tanh, the generated network pass and sums, and their cache.
+
+Everything here is checked for equality to the bit, not to a tolerance: the generated code
+is meant to perform the reference's arithmetic in the reference's order.
+"""
+
+import math
+import os
+import subprocess
+import sys
+
+import numpy as np
+import pytest
+from numba import njit
+from numba.core import config
+
+from lbexp.core import activations, codegen, jitcache, network, projection, simd
+
+
+def _inputs(rng):
+    edge = [0.0, -0.0, 1e-300, -1e-300, 5e-324, -5e-324, 1e-8, 0.34657359027997264, 0.5, 1.0, 19.1, 19.2,
+            30.0, -30.0, 710.0, 1e308, -1e308, np.inf, -np.inf, np.nan]
+    z = np.concatenate([rng.normal(0, 3, 200_000), rng.uniform(-1e-3, 1e-3, 20_000), rng.uniform(-25, 25, 20_000),
+                        rng.uniform(0.2, 0.4, 20_000), edge])
+    return np.concatenate([z, np.zeros(-len(z) % 8)])
+
+
+@njit
+def _tanh8_all(z, out):
+    for i in range(0, z.shape[0], 8):
+        simd.tanh8(out, i, z[i], z[i + 1], z[i + 2], z[i + 3], z[i + 4], z[i + 5], z[i + 6], z[i + 7])
+
+
+@njit
+def _tanh1_all(z, out):
+    for i in range(z.shape[0]):
+        out[i] = activations.tanh(z[i])
+
+
+def test_tanh_eight_lanes_equal_one_lane_bit_for_bit():
+    z = _inputs(np.random.default_rng(0))
+    a, b = np.empty_like(z), np.empty_like(z)
+    _tanh8_all(z, a)
+    _tanh1_all(z, b)
+    assert np.array_equal(a.view(np.int64), b.view(np.int64))
+
+
+def test_tanh_accuracy_against_long_double():
+    z = _inputs(np.random.default_rng(1))
+    t = np.empty_like(z)
+    _tanh1_all(z, t)
+    finite = np.isfinite(z)
+    ref = np.tanh(z[finite].astype(np.longdouble)).astype(float)
+    ulp = np.abs(t[finite] - ref) / np.spacing(np.abs(ref))
+    ulp = np.where(ref == 0, np.abs(t[finite]), ulp)    # tanh(+-0) = +-0 exactly
+    assert ulp.max() <= 3.0
+    assert (ulp == 0).mean() > 0.8                        # correctly rounded for most inputs
+    assert np.isnan(t[np.isnan(z)]).all()
+    assert t[z == np.inf].tolist() == [1.0] and t[z == -np.inf].tolist() == [-1.0]
+    assert math.copysign(1.0, t[np.flatnonzero((z == 0) & np.signbit(z))[0]]) == -1.0   # tanh(-0) = -0
+    assert np.array_equal(-t[:1000], np.array([activations.tanh(-v) for v in z[:1000]]))  # odd
+
+
+SHAPES = [(4, 10, 10, 10, 10, 10, 10, 10, 3),    # the paper's
+          (3, 20, 20, 2),                        # wider than the unrolling limit: block loops
+          (2, 1, 1),                             # one neuron
+          (6, 9, 17, 5),                         # ragged blocks, a wide backward layer
+          (5, 3, 4)]
+
+
+def _net_reference_and_generated(sizes, code, masks, rng):
+    sizes = tuple(sizes)
+    P = network.n_weights(sizes)
+    theta = rng.normal(0, 1.5, P)
+    xa = rng.normal(0, 1, sizes[0])
+    delta0 = rng.normal(0, 10, sizes[-1])
+    out_ref, g_ref = network.grad_e_phi(xa, theta, sizes, masks[0], code, delta0)
+    mod = jitcache.module(sizes, code)
+    buf = np.zeros(codegen.buffer_size(sizes))
+    buf[:sizes[0]] = xa
+    out, dth = np.empty(sizes[-1]), np.empty(P)
+    with jitcache.slp_vectorize():
+        mod.net(theta, np.array(sizes), buf, masks, 0, delta0, out, dth)
+    return out_ref, g_ref, out, dth
+
+
+# every shape with tanh, every activation on the small shapes (a large one compiles for ~9 s)
+CASES = [(s, 0) for s in SHAPES] + [(s, c) for s in SHAPES[2:] for c in range(1, len(activations.NAMES))]
+
+
+@pytest.mark.parametrize("sizes, code", CASES)
+def test_generated_pass_equals_reference_bit_for_bit(sizes, code):
+    rng = np.random.default_rng(hash((sizes, code)) % 2**32)
+    k, width = len(sizes) - 2, max(sizes[1:-1])
+    for masks in (np.ones((1, k, width)), (rng.random((1, k, width)) < 0.5).astype(float)):
+        out_ref, g_ref, out, dth = _net_reference_and_generated(sizes, code, masks, rng)
+        assert np.array_equal(out, out_ref)
+        assert np.array_equal(dth, g_ref)
+
+
+@pytest.mark.parametrize("n", [1, 7, 31, 32, 33, 64, 100, 670])
+def test_generated_sums_equal_projection_dot(n):
+    rng = np.random.default_rng(n)
+    sizes = (n, 1)                  # a network of n weights
+    a, b = rng.normal(0, 1, n), rng.normal(0, 1, n)
+    mod = jitcache.module(sizes, 0)
+    assert mod.P == n
+    assert mod.dot(a, b) == projection.dot(a, b)
+    assert mod.sumsq(a) == projection.dot(a, a)
+    assert projection.dot(a, b) == pytest.approx(float(a @ b), rel=1e-13, abs=1e-13)
+
+
+def test_lane_sum_is_the_documented_order():
+    rng = np.random.default_rng(3)
+    a = rng.normal(0, 1, 100)
+    # written out independently: sequential within a lane, then 32 -> 8 -> 4 -> 2 -> 1
+    lanes = [0.0] * 32
+    for i in range(100):
+        lanes[i % 32] += float(a[i]) * float(a[i])
+    t = [(lanes[k] + lanes[k + 8]) + (lanes[k + 16] + lanes[k + 24]) for k in range(8)]
+    u = [t[k] + t[k + 4] for k in range(4)]
+    w = [u[k] + u[k + 2] for k in range(2)]
+    assert projection.dot(a, a) == w[0] + w[1]
+
+
+def test_slp_setting_is_restored():
+    before = config.SLP_VECTORIZE
+    with jitcache.slp_vectorize():
+        assert config.SLP_VECTORIZE == 1
+    assert config.SLP_VECTORIZE == before
+
+
+def test_generated_module_is_content_addressed_and_written_once(tmp_path, monkeypatch):
+    monkeypatch.setenv("LBEXP_KERNEL_DIR", str(tmp_path))
+    monkeypatch.setattr(jitcache, "_loaded", {})
+    mod = jitcache.module((3, 4, 2), 0)
+    files = sorted(p.name for p in tmp_path.glob("lbexp_net_*.py"))
+    assert len(files) == 1 and files[0] == os.path.basename(mod.__file__)
+    assert (tmp_path / files[0]).read_text() == codegen.source((3, 4, 2), 0)
+    stamp = (tmp_path / files[0]).stat().st_mtime_ns
+    monkeypatch.setattr(jitcache, "_loaded", {})
+    jitcache.module((3, 4, 2), 0)
+    assert (tmp_path / files[0]).stat().st_mtime_ns == stamp      # numba's cache keys on it
+    assert "# sources: " + codegen.fingerprint() in codegen.source((3, 4, 2), 0)
+    assert (tmp_path / (codegen.lanes_name() + ".py")).read_text() == codegen.lanes_source()
+
+
+def test_unwritable_kernel_dir_is_one_clear_line(tmp_path):
+    blocker = tmp_path / "a-file"
+    blocker.write_text("")
+    code = "from lbexp.core import jitcache; jitcache.module((3, 4, 2), 0)"
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True,
+                         env={**os.environ, "LBEXP_KERNEL_DIR": str(blocker / "k")})
+    assert out.returncode != 0
+    assert "cannot write the compiled-kernel cache" in out.stderr and "LBEXP_KERNEL_DIR" in out.stderr
