@@ -192,7 +192,7 @@ def bench_table1(n_seeds=30):
     for label, env in (("warm cache", {}), ("cold cache", {"LBEXP_KERNEL_DIR": f"{d}/k", "NUMBA_CACHE_DIR": f"{d}/nc"})):
         if not env:
             _cli(["run", "eval.points=0", "horizon=0.01", "--store", f"{d}/warm"], d)     # warm the caches
-        store = f"{d}/{label[:4]}"
+        store = f"{d}/table1-{label[:4]}"
         t = time.perf_counter()
         out = subprocess.run([sys.executable, "-m", "lbexp", "run", "-m", "experiment=paper_table1",
                               f"seed=range(0,{n_seeds})", "runner.workers=2", "--store", store, "-q"],

@@ -19,7 +19,7 @@ from pathlib import Path
 
 import pyarrow as pa
 
-from . import __version__
+from . import NUMERICS_VERSION, __version__
 from .config import schema
 
 METRICS = {
@@ -29,7 +29,7 @@ METRICS = {
     "offtraj_rms": pa.float64(), "offtraj_max": pa.float64(), "theta_bar": pa.float64(),
     "theta0_norm": pa.float64(), "rhs_evals": pa.int64(), "wall_s": pa.float64(),
 }
-PROVENANCE = ("lbexp_version", "git_commit", "python", "numpy", "numba", "scipy", "started_at", "host")
+PROVENANCE = ("numerics", "lbexp_version", "git_commit", "python", "numpy", "numba", "scipy", "started_at", "host")
 STATUSES = ("ok", "diverged", "failed")
 NOT_COLUMNS = ("runner",)      # execution settings, not results
 
@@ -87,7 +87,7 @@ def static_provenance():
     import numba
     import numpy
     import scipy
-    return {"lbexp_version": __version__, "git_commit": _git_commit(), "python": platform.python_version(),
+    return {"numerics": str(NUMERICS_VERSION), "lbexp_version": __version__, "git_commit": _git_commit(), "python": platform.python_version(),
             "numpy": numpy.__version__, "numba": numba.__version__, "scipy": scipy.__version__}
 
 

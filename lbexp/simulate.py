@@ -17,10 +17,9 @@ import numpy as np
 from .config.validate import load_init_file, plant_of
 from .core import closed_loop, kernel, metrics, network, problem
 from .core.generalisation import offtraj
+from . import NUMERICS_VERSION
 from .errors import UserError
 
-# Bump when a change alters what a config computes: it enters every run_id.
-NUMERICS_VERSION = 2     # 2: lbexp's own tanh (core/simd.py), inner products in 32 lanes
 # Keys that say how a run is executed, not what it computes: left out of run_id.
 NOT_HASHED = ("runner",)
 

@@ -186,7 +186,22 @@ class Store:
         parts = self.parts() if self.exists() else []
         if not parts:
             return pd.DataFrame({f.name: pd.Series(dtype=f.type.to_pandas_dtype()) for f in summary_schema()})
-        return pa.concat_tables([pq.read_table(p, columns=columns) for p in parts]).to_pandas()
+        # parts written before a column was added lack it: those rows read as null there
+        return pa.concat_tables([pq.read_table(p, columns=columns) for p in parts],
+                                promote_options="default").to_pandas()
+
+    def current(self):
+        """(summary rows of this NUMERICS_VERSION, number of rows of earlier versions left out).
+
+        An upgrade that changes the numerics changes every run_id, so a sweep run again beside old
+        results stores each configuration twice; reports must not pool the two.
+        """
+        from . import NUMERICS_VERSION
+        df = self.summary()
+        if "numerics" not in df:                   # every part predates the column: version 1
+            return df.iloc[:0], len(df)
+        keep = df["numerics"] == str(NUMERICS_VERSION)
+        return df[keep], int((~keep).sum())
 
     def finished_ids(self):
         """run_id -> status for every summary row (ok or diverged).

@@ -125,3 +125,23 @@ def test_grid_report_cells_gaps_and_errors(tmp_path):
                       (["--x", "horizon", "--metric", "e_rms"], "swept keys")):
         r = R.invoke(app, ["report", "grid", "--study", "g", *args, "--store", str(store), "--out", str(out)])
         assert r.exit_code == 2 and key in r.output and r.output.count("\n") == 1, r.output
+
+
+def test_runs_of_an_earlier_numerics_version_are_left_out(tmp_path):
+    import pyarrow as pa
+    import pyarrow.parquet as pq
+    store = tmp_path / "runs"
+    r = R.invoke(app, ["run", "-m", "horizon=0.05", "solver.dt=1e-3", "eval.points=0", "experiment=paper_table1",
+                       "seed=range(0,2)", "--store", str(store), "-q"])
+    assert r.exit_code == 0, r.output
+    # the same configurations as an older lbexp stored them: other run_ids, older numerics, no
+    # numerics column at all in the oldest parts
+    t = pa.concat_tables([pq.read_table(p) for p in sorted((store / "summary").glob("part-*.parquet"))])
+    old = t.set_column(0, "run_id", pa.array([f"{i:016x}" for i in range(len(t))]))
+    pq.write_table(old.drop(["numerics"]), store / "summary" / "part-old-a.parquet")
+    pq.write_table(old.set_column(old.schema.get_field_index("numerics"), "numerics", pa.array(["1"] * len(t))),
+                   store / "summary" / "part-old-b.parquet")
+    rep = R.invoke(app, ["report", "paper", "--store", str(store), "--out", str(tmp_path / "rep")])
+    assert rep.exit_code == 0, rep.output
+    assert f"left out {2 * len(t)} stored runs of an earlier numerics version" in rep.output
+    assert "| DNN | 2 | 0 |" in (tmp_path / "rep" / "table1.md").read_text()

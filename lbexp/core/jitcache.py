@@ -12,8 +12,9 @@ The directory is $LBEXP_KERNEL_DIR, else $XDG_CACHE_HOME/lbexp/kernels, else
 Compilation runs with LLVM's SLP (straight-line) vectoriser switched on for lbexp's kernel
 alone, restoring numba's setting afterwards. numba leaves it off by default since LLVM
 miscompilations were reported in 2023 (numba PR #8852); the generated code needs it to put
-the per-column locals into vector registers, and tests/test_kernel.py checks the result
-against the reference for every plant, activation, solver and several shapes.
+the per-column locals into vector registers. tests/test_codegen.py checks the generated pass
+against the reference bit for bit for five shape classes and every activation, and
+tests/test_kernel.py and tests/test_plants.py whole runs for every plant and solver.
 """
 
 import contextlib

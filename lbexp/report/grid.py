@@ -70,7 +70,7 @@ def write_grid_report(store, study, x, y, metric, heatmap, out_dir, where=()):
     from ..query import select
     if heatmap and y is None:
         raise UserError("a heatmap needs --y", "--heatmap")
-    df = select(store.summary(), study, where)
+    df = select(store.current()[0], study, where)
     if df.empty:
         raise UserError(f"no runs in study {study!r} match {' '.join(where)}", "--where")
     _check(df, study, x, y, metric)

@@ -108,7 +108,7 @@ def _tex(rows):
 def write_paper_report(store, study, out_dir):
     import pandas as pd
     from .figures import paper_figures
-    summary = store.summary()
+    summary, stale = store.current()
     df = summary[summary["study"] == study]
     missing = [v for v, _ in ROWS if v not in set(df["variant"])]
     if missing:
@@ -123,5 +123,7 @@ def write_paper_report(store, study, out_dir):
     pd.DataFrame(paired).to_csv(out / "paired.csv", index=False, float_format="%.6g")
     (out / "table1.tex").write_text(_tex(rows))
     figs = paper_figures(store, df, out)
+    note = [f"left out {stale} stored runs of an earlier numerics version; re-run the sweep to recompute them"] \
+        if stale else []
     return [f"wrote {out / n}" for n in ("table1.md", "table1.csv", "paired.csv", "table1.tex")] + \
-        [f"wrote {f}" for f in figs]
+        [f"wrote {f}" for f in figs] + note
