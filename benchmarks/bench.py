@@ -50,7 +50,7 @@ def _rhs_loop(reps, net, dot, pid, t, x, th, th2, masks, mi, gamma, sizes, bias,
     xd, xdd, fx, e, u, dx, dth = np.empty(n), np.empty(n), np.empty(n), np.empty(n), np.empty(n), np.empty(n), np.empty(P)
     acc = 0.0
     for r in range(reps):
-        kernel._rhs(plants.f, plants.xd, plants.xd_dot, net, dot, pid, t + r * 1e-9, x, th, th2, masks, mi, gamma,
+        kernel._rhs(plants.f, plants.xd, plants.xd_dot, net, dot, pid, t + r * 1e-9, True, x, th, th2, masks, mi, gamma,
                     sizes, bias, ke, ks, theta_bar, buf, delta0, xd, xdd, fx, e, u, out, dx, dth)
         acc += dth[0]
     return acc

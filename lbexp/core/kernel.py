@@ -24,12 +24,13 @@ from . import jitcache, plants
 
 
 @njit(cache=True, inline="always", error_model="numpy")
-def _rhs(f_fn, xd_fn, xdd_fn, net, dot, pid, t, x, th, th2, masks, mi, gamma, sizes, bias, ke, ks, theta_bar,
+def _rhs(f_fn, xd_fn, xdd_fn, net, dot, pid, t, new_t, x, th, th2, masks, mi, gamma, sizes, bias, ke, ks, theta_bar,
          buf, delta0, xd, xdd, fx, e, u, out, dx, dth):
     """dx, dth at (t, x, th) with ||th||^2 = th2 given. Fills e, fx, u, out = phi_hat; returns active."""
     n = x.shape[0]
-    xd_fn(pid, t, xd)
-    xdd_fn(pid, t, xdd)
+    if new_t:       # RK4's stages 2 and 3 share t + h/2: x_d and its derivative are already there
+        xd_fn(pid, t, xd)
+        xdd_fn(pid, t, xdd)
     f_fn(pid, x, fx)
     for i in range(n):
         buf[i] = x[i]                 # the input layer x_a
@@ -92,7 +93,7 @@ def _simulate(f_fn, xd_fn, xdd_fn, net, dot, sumsq, pid, sizes, bias, x0, theta0
         while gi < gamma_steps.shape[0] and k >= gamma_steps[gi]:
             gi += 1
         gamma = gamma_values[gi]
-        active = _rhs(f_fn, xd_fn, xdd_fn, net, dot, pid, t, x, th, th2, masks, mi, gamma, sizes, bias, ke, ks,
+        active = _rhs(f_fn, xd_fn, xdd_fn, net, dot, pid, t, True, x, th, th2, masks, mi, gamma, sizes, bias, ke, ks,
                       theta_bar, buf, delta0, xd, xdd, fx, e, u, out, dx, dth)
         if k % record_every == 0:
             r = k // record_every
@@ -143,7 +144,7 @@ def _simulate(f_fn, xd_fn, xdd_fn, net, dot, sumsq, pid, sizes, bias, x0, theta0
                         kth[i] = kth[i] + 2.0 * d
                         ths[i] = th[i] + c * d
                 s2, ts = sumsq(ths), t + c
-                _rhs(f_fn, xd_fn, xdd_fn, net, dot, pid, ts, xs, ths, s2, masks, mi, gamma, sizes, bias, ke, ks,
+                _rhs(f_fn, xd_fn, xdd_fn, net, dot, pid, ts, st != 1, xs, ths, s2, masks, mi, gamma, sizes, bias, ke, ks,
                      theta_bar, buf, delta0, xd, xdd, fx, e, u, out, dx, dth)
             h6 = dt / 6.0
             for i in range(n):
