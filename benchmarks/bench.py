@@ -31,7 +31,7 @@ from numba import njit  # noqa: E402
 
 from lbexp.api import compose, run_id, simulate  # noqa: E402
 from lbexp.config.validate import plant_of  # noqa: E402
-from lbexp.core import closed_loop, jitcache, kernel, plants, problem  # noqa: E402
+from lbexp.core import closed_loop, codegen, jitcache, kernel, plants, problem  # noqa: E402
 
 
 def med(xs):
@@ -39,13 +39,8 @@ def med(xs):
 
 
 @njit(error_model="numpy")
-def _rhs_loop(reps, net, dot, pid, t, x, th, th2, masks, mi, gamma, sizes, bias, ke, ks, theta_bar):
-    W, A = 0, 0
-    for s in sizes:
-        W = max(W, s)
-        A += s
+def _rhs_loop(reps, net, dot, pid, t, x, th, th2, masks, mi, gamma, sizes, bias, ke, ks, theta_bar, buf):
     n, P = x.shape[0], th.shape[0]
-    buf = np.zeros(2 * A + 2 * W + 8)
     delta0, out = np.empty(n), np.empty(n)
     xd, xdd, fx, e, u, dx, dth = np.empty(n), np.empty(n), np.empty(n), np.empty(n), np.empty(n), np.empty(n), np.empty(P)
     acc = 0.0
@@ -66,7 +61,7 @@ def bench_rhs():
     for label, mi, theta_bar in (("with masks", 0, p.theta_bar), ("without masks", p.masks.shape[0] - 1, p.theta_bar),
                                  ("projection on", p.masks.shape[0] - 1, 0.5 * np.sqrt(th2))):
         args = (gen.net, gen.dot, 0, 0.3, p.x0, p.theta0, th2, p.masks, mi, 100.0, p.sizes, p.bias, p.ke, p.ks,
-                theta_bar)
+                theta_bar, np.zeros(codegen.buffer_size(p.sizes)))
         with jitcache.slp_vectorize():
             _rhs_loop(10, *args)
         reps = 200_000

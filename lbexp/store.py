@@ -25,6 +25,7 @@ import pyarrow as pa
 import pyarrow.parquet as pq
 import yaml
 
+from . import NUMERICS_VERSION
 from .errors import UserError
 from .record import STATUSES, summary_schema
 
@@ -196,7 +197,6 @@ class Store:
         An upgrade that changes the numerics changes every run_id, so a sweep run again beside old
         results stores each configuration twice; reports must not pool the two.
         """
-        from . import NUMERICS_VERSION
         df = self.summary()
         if "numerics" not in df:                   # every part predates the column: version 1
             return df.iloc[:0], len(df)

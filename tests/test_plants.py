@@ -118,3 +118,17 @@ def test_readme_user_plant_example_runs(tmp_path):
     bad = subprocess.run(base + ["run", "plant.name=custom", "plant.target=no_such_plant", "--store", "runs"],
                          cwd=tmp_path, capture_output=True, text=True)
     assert bad.returncode == 2 and "plant.target" in bad.stderr and bad.stderr.count("\n") == 1
+
+
+def test_a_plant_built_in_python_runs_on_the_uncached_path():
+    """A Plant with no plant.target (built in a notebook, say) cannot have a generated module; the
+    kernel compiles it in-process and still equals the reference."""
+    import dataclasses
+    from tests import user_plants
+    cfg = compose(WELL + ["plant.name=custom", "plant.target=tests.user_plants:pendulum"])
+    p = problem.build(cfg, plant_of(cfg))
+    p.plant = dataclasses.replace(p.plant, name="pendulum, built in Python", f=user_plants._f)
+    a, b = kernel.simulate(p), closed_loop.simulate(p)
+    assert a.status == b.status == 0
+    np.testing.assert_allclose(a.traj, b.traj, rtol=1e-12, atol=1e-12 * np.nanmax(np.abs(b.traj)))
+    np.testing.assert_allclose(a.theta_final, b.theta_final, rtol=1e-12, atol=1e-14)

@@ -2,14 +2,16 @@
 
 Same Problem in, same RawResult out; tested against the reference to 1e-12 where the dynamics
 are well-conditioned. Differences from the reference are in how, never in what:
-- the network pass and the sums of squares are code generated for the network's shape
-  (codegen.py, compiled and cached by jitcache.py), summed in the reference's order;
-- the RK4 first stage at t_n also supplies the per-step metrics (the reference recomputes it);
-- theta^T tau is only computed when the state is on or outside the ball;
-- rows of V_j that feed a dropped neuron are skipped (their gradient is exactly zero).
+- the network pass is code generated for the network's shape and the inner products are
+  written out in their lanes (codegen.py, compiled and cached by jitcache.py), in the
+  reference's order of operations;
+- the RK4 first stage at t_n also supplies the per-step metrics (the reference recomputes it),
+  and stages 2 and 3, which share t + h/2, evaluate x_d once;
+- theta^T tau is only computed when the state is on or outside the ball.
 Built-in plants are called through lbexp.core.plants' dispatchers by integer code (`pid`), so
-one cached compilation per network shape serves them all; a user plant gets wrappers of its
-own, compiled per process (numba cannot cache a kernel keyed on function arguments).
+one cached compilation per network shape serves them all; a plant.target gets a generated
+module of its own, cached the same way. Only a Plant built in Python without a source file
+is compiled per process (numba cannot cache a kernel keyed on function arguments).
 """
 
 import contextlib
@@ -20,7 +22,7 @@ import numpy as np
 from numba import njit
 
 from .closed_loop import DIVERGED, OK, RawResult, n_samples, traj_columns
-from . import jitcache, plants
+from . import codegen, jitcache, plants
 
 
 @njit(cache=True, inline="always", error_model="numpy")
@@ -65,17 +67,13 @@ IPAR = ("period_steps", "window_steps", "n_steps", "method", "record_every", "tr
 # object pointers, which numba refuses to cache ("dynamic globals").
 @njit(cache=True, inline="always", error_model="numpy")
 def _simulate(f_fn, xd_fn, xdd_fn, net, dot, sumsq, pid, sizes, bias, x0, theta0, masks,
-              gamma_values, gamma_steps, fpar, ipar, traj, sums, counts):
+              gamma_values, gamma_steps, fpar, ipar, buf, traj, sums, counts):
+    """The loop; buf is net()'s scratch, codegen.buffer_size(sizes) long."""
     ke, ks, theta_bar, dt, max_state = fpar[0], fpar[1], fpar[2], fpar[3], fpar[4]
     period_steps, window_steps, n_steps, method, record_every, transient_steps = \
         ipar[0], ipar[1], ipar[2], ipar[3], ipar[4], ipar[5]
     n = x0.shape[0]
     P = theta0.shape[0]
-    W, A = 0, 0
-    for s in sizes:
-        W = max(W, s)
-        A += s
-    buf = np.zeros(2 * A + 2 * W + 8)      # codegen.buffer_size
     delta0, out = np.empty(n), np.empty(n)
     xd, xdd, fx, e, u = np.empty(n), np.empty(n), np.empty(n), np.empty(n), np.empty(n)
     x, xs, dx, kx = x0.copy(), np.empty(n), np.empty(n), np.empty(n)
@@ -169,9 +167,9 @@ def _simulate(f_fn, xd_fn, xdd_fn, net, dot, sumsq, pid, sizes, bias, x0, theta0
 
 @njit(error_model="numpy")
 def _user_simulate(f_fn, xd_fn, xdd_fn, net, dot, sumsq, pid, sizes, bias, x0, theta0, masks,
-                   gamma_values, gamma_steps, fpar, ipar, traj, sums, counts):
+                   gamma_values, gamma_steps, fpar, ipar, buf, traj, sums, counts):
     return _simulate(f_fn, xd_fn, xdd_fn, net, dot, sumsq, pid, sizes, bias, x0, theta0, masks,
-                     gamma_values, gamma_steps, fpar, ipar, traj, sums, counts)
+                     gamma_values, gamma_steps, fpar, ipar, buf, traj, sums, counts)
 
 
 def _user_wrappers(plant):
@@ -189,7 +187,9 @@ def simulate(p):
     pid = plants.code(p.plant)
     fpar = np.array([float(getattr(p, name)) for name in FPAR])
     ipar = np.array([max(p.period_steps, 1)] + [int(getattr(p, name)) for name in IPAR[1:]], dtype=np.int64)
-    args = (p.sizes, p.bias, p.x0, p.theta0, p.masks, p.gamma_values, p.gamma_steps, fpar, ipar, traj, sums, counts)
+    buf = np.zeros(codegen.buffer_size(p.sizes))
+    args = (p.sizes, p.bias, p.x0, p.theta0, p.masks, p.gamma_values, p.gamma_steps, fpar, ipar, buf, traj, sums,
+            counts)
     user = None if pid >= 0 else jitcache.user_module(p.sizes, p.act_code, p.plant)
     if pid >= 0:
         fn, args = gen.simulate_builtin, (pid,) + args
