@@ -170,7 +170,8 @@ def run(store, todo, tally, executor="process", workers=2, address=None, fail_fa
 
 
 def _drive(pool, kind, queue, handle, window, store):
-    """Keep `window` jobs of `queue` (claimed as drawn) in flight; on fail-fast cancel the rest and release them."""
+    """Keep `window` jobs of `queue` (claimed as drawn) in flight; on fail-fast start nothing new,
+    cancel and release what is queued, and record what is already running."""
     pending, stop = {}, False
 
     def submit_next():
@@ -192,10 +193,20 @@ def _drive(pool, kind, queue, handle, window, store):
             rid = pending.pop(fut)
             stop = handle(fut.result()) or stop
         if stop:
+            # Nothing new starts. Queued jobs are cancelled and released; a job a worker has
+            # already started cannot be (the pool waits for it on shutdown), so its record is
+            # kept rather than its work thrown away.
+            running = []
             for fut, rid in pending.items():
-                fut.cancel()
-                store.release([rid])
+                if kind == "dask" or fut.cancel():
+                    if kind == "dask":
+                        fut.cancel()
+                    store.release([rid])
+                else:
+                    running.append(fut)
             pending.clear()
+            for fut in running:
+                handle(fut.result())
             break
         while len(pending) < window and submit_next():
             pass

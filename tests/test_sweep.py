@@ -180,8 +180,14 @@ def test_fail_fast_stops_at_the_first_failure(tmp_path, executor):
     r = R.invoke(app, args + ["--fail-fast"])
     assert r.exit_code == 1, r.output
     st = Store(store)
-    assert len(st.failures()) == 1            # stopped at the first failure ...
-    assert len(st.summary()) < 4              # ... before the paper runs queued behind it all ran
+    n_failed, n_stored = len(st.failures()), len(st.summary())
+    if executor == "runner.executor=serial":
+        assert n_failed == 1 and n_stored == 0    # stopped at the first failure
+    else:
+        # A pool keeps 2 x workers = 2 jobs in flight: the one in flight beside the first
+        # failure is recorded, and nothing is started after it.
+        assert 1 <= n_failed and n_failed + n_stored <= 2
+    assert n_stored < 4                       # the paper runs queued behind it did not all run
     assert not list((store / "claims").iterdir())
     r = R.invoke(app, args)                   # without --fail-fast the rest finish; failures stay recorded
     assert r.exit_code == 1
