@@ -308,3 +308,8 @@ class Store:
             for p in parts:
                 p.unlink()
             return len(parts), 1
+
+
+def stale_note(n):
+    """What a report says when store.current() left out `n` rows (nothing when none were)."""
+    return [f"left out {n} stored runs of an earlier numerics version; re-run the sweep to recompute them"] if n else []

@@ -145,3 +145,14 @@ def test_runs_of_an_earlier_numerics_version_are_left_out(tmp_path):
     assert rep.exit_code == 0, rep.output
     assert f"left out {2 * len(t)} stored runs of an earlier numerics version" in rep.output
     assert "| DNN | 2 | 0 |" in (tmp_path / "rep" / "table1.md").read_text()
+    grid = ["report", "grid", "--x", "variant", "--metric", "e_rms", "--store", str(store), "--out", str(tmp_path / "g")]
+    rep = R.invoke(app, grid + ["--study", "paper_table1"])
+    assert rep.exit_code == 0, rep.output
+    assert f"left out {2 * len(t)} stored runs of an earlier numerics version" in rep.output
+    cells = pd.read_csv(tmp_path / "g" / "paper_table1_e_rms_variant.csv")
+    assert set(cells["n_ok"] + cells["n_diverged"]) == {2}          # this version's two seeds, not six
+    # a study whose runs are all of an older version: the error says why nothing matched
+    pq.write_table(old.set_column(old.schema.get_field_index("study"), "study", pa.array(["old"] * len(t))).drop(
+        ["numerics"]), store / "summary" / "part-old-c.parquet")
+    rep = R.invoke(app, grid + ["--study", "old"])
+    assert rep.exit_code == 2 and "earlier numerics version" in rep.output and rep.output.count("\n") == 1, rep.output

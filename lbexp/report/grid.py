@@ -10,6 +10,7 @@ from pathlib import Path
 import numpy as np
 
 from ..errors import UserError
+from ..store import stale_note
 from ..record import METRICS, config_columns
 from .stats import median_ci
 
@@ -70,9 +71,14 @@ def write_grid_report(store, study, x, y, metric, heatmap, out_dir, where=()):
     from ..query import select
     if heatmap and y is None:
         raise UserError("a heatmap needs --y", "--heatmap")
-    df = select(store.current()[0], study, where)
+    current, stale = store.current()
+    older = f"; {stale} runs of an earlier numerics version are left out (re-run the sweep)" if stale else ""
+    try:
+        df = select(current, study, where)
+    except UserError as exc:
+        raise UserError(str(exc) + older) from None
     if df.empty:
-        raise UserError(f"no runs in study {study!r} match {' '.join(where)}", "--where")
+        raise UserError(f"no runs in study {study!r} match {' '.join(where)}{older}", "--where")
     _check(df, study, x, y, metric)
     table = pd.DataFrame(cells(df, x, y, metric))
     out = Path(out_dir)
@@ -123,7 +129,7 @@ def write_grid_report(store, study, x, y, metric, heatmap, out_dir, where=()):
         fig.savefig(path, dpi=200, metadata={"CreationDate": None} if ext == "pdf" else {"Software": None})
         written.append(path)
     plt.close(fig)
-    return [f"wrote {p}" for p in written]
+    return [f"wrote {p}" for p in written] + stale_note(stale)
 
 
 def _numeric(values):

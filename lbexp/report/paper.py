@@ -6,6 +6,7 @@ from pathlib import Path
 import numpy as np
 
 from ..errors import UserError
+from ..store import stale_note
 from .stats import mean_ci, paired_improvement
 
 # Table I of the paper, one realisation each (NOTES.md, "Table I rows"); control is lbexp's own row.
@@ -123,7 +124,5 @@ def write_paper_report(store, study, out_dir):
     pd.DataFrame(paired).to_csv(out / "paired.csv", index=False, float_format="%.6g")
     (out / "table1.tex").write_text(_tex(rows))
     figs = paper_figures(store, df, out)
-    note = [f"left out {stale} stored runs of an earlier numerics version; re-run the sweep to recompute them"] \
-        if stale else []
     return [f"wrote {out / n}" for n in ("table1.md", "table1.csv", "paired.csv", "table1.tex")] + \
-        [f"wrote {f}" for f in figs] + note
+        [f"wrote {f}" for f in figs] + stale_note(stale)
