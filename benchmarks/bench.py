@@ -56,11 +56,11 @@ def bench_rhs():
     print("##      backward, control law, projection; median of 7 runs of 200,000 (kernel) or 200 (reference)")
     cfg = compose(["eval.points=0"])
     p = problem.build(cfg, plant_of(cfg))
-    gen = jitcache.module(p.sizes, p.act_code)
+    net, dot = jitcache.net_address(p.sizes, p.act_code), jitcache.lanes().dot
     th2 = float(p.theta0 @ p.theta0)
     for label, mi, theta_bar in (("with masks", 0, p.theta_bar), ("without masks", p.masks.shape[0] - 1, p.theta_bar),
                                  ("projection on", p.masks.shape[0] - 1, 0.5 * np.sqrt(th2))):
-        args = (gen.net, gen.dot, 0, 0.3, p.x0, p.theta0, th2, p.masks, mi, 100.0, p.sizes, p.bias, p.ke, p.ks,
+        args = (net, dot, 0, 0.3, p.x0, p.theta0, th2, p.masks, mi, 100.0, p.sizes, p.bias, p.ke, p.ks,
                 theta_bar, np.zeros(codegen.buffer_size(p.sizes)))
         with jitcache.slp_vectorize():
             _rhs_loop(10, *args)

@@ -14,7 +14,7 @@ import pytest
 from numba import njit
 from numba.core import config
 
-from lbexp.core import activations, codegen, jitcache, network, projection, simd
+from lbexp.core import activations, codegen, jitcache, kernel, network, projection, simd
 
 
 def _inputs(rng):
@@ -75,13 +75,17 @@ def _net_reference_and_generated(sizes, code, masks, rng):
     xa = rng.normal(0, 1, sizes[0])
     delta0 = rng.normal(0, 10, sizes[-1])
     out_ref, g_ref = network.grad_e_phi(xa, theta, sizes, masks[0], code, delta0)
-    mod = jitcache.module(sizes, code)
+    addr = jitcache.net_address(sizes, code)      # what the kernel calls: net_c, by its address
     buf = np.zeros(codegen.buffer_size(sizes))
     buf[:sizes[0]] = xa
     out, dth = np.empty(sizes[-1]), np.empty(P)
-    with jitcache.slp_vectorize():
-        mod.net(theta, np.array(sizes), buf, masks, 0, delta0, out, dth)
+    _via_address(addr, theta, np.array(sizes), buf, np.ascontiguousarray(masks), 0, delta0, out, dth)
     return out_ref, g_ref, out, dth
+
+
+@njit
+def _via_address(addr, th, dims, buf, masks, mi, delta0, out, dth):
+    kernel.call_net(addr, th, dims, buf, masks, mi, delta0, out, dth)
 
 
 # every shape with tanh, every activation on the small shapes (a large one compiles for ~9 s)
@@ -101,12 +105,10 @@ def test_generated_pass_equals_reference_bit_for_bit(sizes, code):
 @pytest.mark.parametrize("n", [1, 7, 31, 32, 33, 64, 100, 670])
 def test_generated_sums_equal_projection_dot(n):
     rng = np.random.default_rng(n)
-    sizes = (n, 1)                  # a network of n weights
     a, b = rng.normal(0, 1, n), rng.normal(0, 1, n)
-    mod = jitcache.module(sizes, 0)
-    assert mod.P == n
-    assert mod.dot(a, b) == projection.dot(a, b)
-    assert mod.sumsq(a) == projection.dot(a, a)
+    lanes = jitcache.lanes()
+    assert lanes.dot(a, b) == projection.dot(a, b)
+    assert lanes.sumsq(a) == projection.dot(a, a)
     assert projection.dot(a, b) == pytest.approx(float(a @ b), rel=1e-13, abs=1e-13)
 
 
@@ -142,7 +144,10 @@ def test_generated_module_is_content_addressed_and_written_once(tmp_path, monkey
     jitcache.module((3, 4, 2), 0)
     assert (tmp_path / files[0]).stat().st_mtime_ns == stamp      # numba's cache keys on it
     assert "# sources: " + codegen.fingerprint() in codegen.source((3, 4, 2), 0)
+    jitcache.loop()                 # the shape-independent modules: the loop and the sums it calls
+    assert (tmp_path / (codegen.loop_name() + ".py")).read_text() == codegen.loop_source()
     assert (tmp_path / (codegen.lanes_name() + ".py")).read_text() == codegen.lanes_source()
+    assert "# sources: " + codegen.fingerprint() in codegen.loop_source()
 
 
 def test_unwritable_kernel_dir_is_one_clear_line(tmp_path):

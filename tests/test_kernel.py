@@ -41,3 +41,16 @@ def test_divergence_is_a_status_not_an_exception():
     p, a, b = _both(["horizon=1", "solver=euler", "solver.dt=0.05", "record.interval=0.05", "dropout.period=0.1", "solver.max_state=20", "eval.points=0"])
     assert a.status == closed_loop.DIVERGED == b.status
     assert a.stop_step == b.stop_step and 0 < a.stop_step <= p.n_steps
+
+
+def test_one_compiled_loop_serves_every_shape():
+    # the network pass is called through its address, so a new shape compiles only that pass
+    from lbexp.core import jitcache
+    tiny = ["horizon=0.01", "solver.dt=1e-3", "eval.points=0", "network.depth=1", "dropout=none", "gains=constant"]
+    addrs = set()
+    for width in (2, 3):
+        p, a, b = _both(tiny + [f"network.width={width}"])
+        np.testing.assert_allclose(a.traj, b.traj, rtol=1e-12, atol=1e-12 * np.nanmax(np.abs(b.traj)))
+        addrs.add(jitcache.net_address(p.sizes, p.act_code))
+    assert len(addrs) == 2
+    assert len(jitcache.loop().simulate_builtin.overloads) == 1

@@ -1,9 +1,12 @@
-"""Compiled, shape-specialised kernels: generated once per network shape, cached on disk.
+"""Compiled kernels: generated modules, cached on disk.
 
-codegen.source() gives a module's text; here it is written to the kernel directory under a
-name that is the hash of its text (so a change in the generator never reuses a stale file),
-imported, and compiled by numba with `cache=True`, whose object cache sits in __pycache__
-beside it. A second process, or a second worker of a sweep, finds both and compiles nothing.
+Four kinds, all from codegen: the inner products (lanes) and the closed loop for the built-in
+plants (loop), once per machine and lbexp version; the network pass, once per network shape
+and activation (module, net_address); the loop for a plant.target, once per plant file
+(user_module). Each text is written to the kernel directory under a name that is the hash of
+the text (so a change in the generator never reuses a stale file), imported, and compiled by
+numba with `cache=True`, whose object cache sits in __pycache__ beside it. A second process,
+or a second worker of a sweep, finds both and compiles nothing.
 
 This is the compile cache, the same kind of I/O as numba's own; the numerics never touch it.
 The directory is $LBEXP_KERNEL_DIR, else $XDG_CACHE_HOME/lbexp/kernels, else
@@ -105,18 +108,26 @@ def lanes():
     return _loaded["lanes"]
 
 
-def user_module(sizes, code, plant):
-    """The generated module binding a user's plant (Plant named custom:TARGET) to a shape; None otherwise."""
+def loop():
+    """The shape-independent closed loop for the built-in plants (simulate_builtin)."""
+    if "loop" not in _loaded:
+        lanes()
+        _loaded["loop"] = _load(codegen.loop_name(), codegen.loop_source())
+    return _loaded["loop"]
+
+
+def user_module(plant):
+    """The generated loop for a user's plant (Plant named custom:TARGET); None for other plants."""
     if not plant.name.startswith("custom:"):
         return None
     target = plant.name[len("custom:"):]
     src = getattr(sys.modules.get(target.partition(":")[0]), "__file__", None)
     if not src:
         return None
-    key = (tuple(int(s) for s in sizes), int(code), target, Path(src).read_bytes())
+    key = (target, Path(src).read_bytes())
     if key not in _loaded:
-        net = module(sizes, code)
-        text = codegen.user_source(net.__name__, target, hashlib.sha256(key[3]).hexdigest()[:16])
+        lanes()
+        text = codegen.user_source(target, hashlib.sha256(key[1]).hexdigest()[:16])
         _loaded[key] = _load("lbexp_user_" + hashlib.sha256(text.encode()).hexdigest()[:16], text)
     return _loaded[key]
 
@@ -125,7 +136,21 @@ def module(sizes, code):
     """The generated module for layer sizes `sizes` and activation `code` (imported once per process)."""
     key = (tuple(int(s) for s in sizes), int(code))
     if key not in _loaded:
-        lanes()
         text = codegen.source(*key)
         _loaded[key] = _load("lbexp_net_" + hashlib.sha256(text.encode()).hexdigest()[:16], text)
     return _loaded[key]
+
+
+def net_address(sizes, code):
+    """Address of the compiled network pass (the module's net_c as a cfunc) for the kernel's loop.
+
+    The first process on a machine compiles it (10-20 s for the paper's shape), holding the
+    module's lock; the others load numba's cache.
+    """
+    mod = module(sizes, code)
+    if not hasattr(mod, "_net_cfunc"):
+        from numba import cfunc
+        from .kernel import NET_C_SIG
+        with compile_lock(mod), slp_vectorize():
+            mod._net_cfunc = cfunc(NET_C_SIG, cache=True, error_model="numpy")(mod.net_c)
+    return mod._net_cfunc.address

@@ -8,10 +8,12 @@ are well-conditioned. Differences from the reference are in how, never in what:
 - the RK4 first stage at t_n also supplies the per-step metrics (the reference recomputes it),
   and stages 2 and 3, which share t + h/2, evaluate x_d once;
 - theta^T tau is only computed when the state is on or outside the ball.
-Built-in plants are called through lbexp.core.plants' dispatchers by integer code (`pid`), so
-one cached compilation per network shape serves them all; a plant.target gets a generated
-module of its own, cached the same way. Only a Plant built in Python without a source file
-is compiled per process (numba cannot cache a kernel keyed on function arguments).
+The loop itself does not depend on the network's shape: it calls the generated pass through
+its address (call_net), so it is compiled once per machine, and a new shape costs only the
+compilation of its network pass. Built-in plants are called through lbexp.core.plants'
+dispatchers by integer code (`pid`); a plant.target gets a generated loop of its own, cached
+the same way. Only a Plant built in Python without a source file is compiled per process
+(numba cannot cache a kernel keyed on function arguments).
 """
 
 import contextlib
@@ -19,16 +21,56 @@ import math
 import time
 
 import numpy as np
-from numba import njit
+from llvmlite import ir
+from numba import njit, types
+from numba.core import cgutils
+from numba.extending import intrinsic
 
 from .closed_loop import DIVERGED, OK, RawResult, n_samples, traj_columns
 from . import codegen, jitcache, plants
+
+# The C signature of a generated network pass (codegen's net_c): theta, layer sizes, scratch
+# buffer, masks and the masks' three dimensions, mask index, delta0, out, dtheta.
+_F64P = types.CPointer(types.float64)
+NET_C_SIG = types.void(_F64P, types.CPointer(types.int64), _F64P, _F64P, types.intp, types.intp, types.intp,
+                       types.intp, _F64P, _F64P, _F64P)
+
+
+@intrinsic
+def call_net(typingctx, addr, th, dims, buf, masks, mi, delta0, out, dth):
+    """net_c at address `addr` on these arrays (C-contiguous, as the loop allocates them).
+
+    Why an address: a dispatcher passed to a cached function is baked in as a dynamic global,
+    which numba will not cache; an address passed at run time is an ordinary argument, so one
+    cached loop serves every network shape.
+    """
+    arrays = (th, dims, buf, masks, delta0, out, dth)
+    if not isinstance(addr, types.Integer) or not all(isinstance(a, types.Array) and a.layout == "C" for a in arrays):
+        return None                                      # net_c indexes its arguments as C arrays
+    sig = types.void(types.intp, th, dims, buf, masks, types.intp, delta0, out, dth)
+
+    def codegen_(context, builder, signature, args):
+        fnty = ir.FunctionType(ir.VoidType(), [context.get_value_type(t) for t in NET_C_SIG.args])
+        vals = []
+        for k, (ty, v) in enumerate(zip(signature.args[1:], args[1:])):
+            if k == 4:                                   # mi
+                vals.append(v)
+                continue
+            ary = context.make_array(ty)(context, builder, v)
+            vals.append(builder.bitcast(ary.data, fnty.args[len(vals)]))
+            if k == 3:                                   # masks: its shape follows the pointer
+                vals += cgutils.unpack_tuple(builder, ary.shape)
+        builder.call(builder.inttoptr(args[0], fnty.as_pointer()), vals)
+        return context.get_dummy_value()
+    return sig, codegen_
 
 
 @njit(cache=True, inline="always", error_model="numpy")
 def _rhs(f_fn, xd_fn, xdd_fn, net, dot, pid, t, new_t, x, th, th2, masks, mi, gamma, sizes, bias, ke, ks, theta_bar,
          buf, delta0, xd, xdd, fx, e, u, out, dx, dth):
-    """dx, dth at (t, x, th) with ||th||^2 = th2 given. Fills e, fx, u, out = phi_hat; returns active."""
+    """dx, dth at (t, x, th) with ||th||^2 = th2 given (net: the address of the network pass).
+
+    Fills e, fx, u, out = phi_hat; returns whether the projection acted."""
     n = x.shape[0]
     if new_t:       # RK4's stages 2 and 3 share t + h/2: x_d and its derivative are already there
         xd_fn(pid, t, xd)
@@ -40,7 +82,7 @@ def _rhs(f_fn, xd_fn, xdd_fn, net, dot, pid, t, new_t, x, th, th2, masks, mi, ga
         delta0[i] = gamma * e[i]      # dth = Phi'^T (gamma e), which is Gamma Phi'^T e for Gamma = gamma I
     if bias:
         buf[n] = 1.0
-    net(th, sizes, buf, masks, mi, delta0, out, dth)
+    call_net(net, th, sizes, buf, masks, mi, delta0, out, dth)
     for i in range(n):
         sg = 1.0 if e[i] > 0.0 else (-1.0 if e[i] < 0.0 else 0.0)
         u[i] = xdd[i] - out[i] - ke * e[i] - ks * sg
@@ -62,9 +104,10 @@ FPAR = ("ke", "ks", "theta_bar", "dt", "max_state")
 IPAR = ("period_steps", "window_steps", "n_steps", "method", "record_every", "transient_steps")
 
 
-# inline="always": numba inlines the loop into each generated simulate_builtin, so the
-# dispatchers handed to it are resolved at compile time; called, they would be passed as
-# object pointers, which numba refuses to cache ("dynamic globals").
+# inline="always": numba inlines the loop into the generated simulate_builtin (and each
+# simulate_user), so the plant and sum dispatchers handed to it are resolved at compile time;
+# called, they would be passed as object pointers, which numba refuses to cache ("dynamic
+# globals"). The network pass arrives as an address (call_net), not as a dispatcher.
 @njit(cache=True, inline="always", error_model="numpy")
 def _simulate(f_fn, xd_fn, xdd_fn, net, dot, sumsq, pid, sizes, bias, x0, theta0, masks,
               gamma_values, gamma_steps, fpar, ipar, buf, traj, sums, counts):
@@ -183,22 +226,24 @@ def simulate(p):
     n = p.plant.n
     traj = np.full((n_samples(p), len(traj_columns(n))), np.nan)
     sums, counts = np.zeros((3, 2, n)), np.zeros(2)
-    gen = jitcache.module(p.sizes, p.act_code)
+    net = jitcache.net_address(p.sizes, p.act_code)
     pid = plants.code(p.plant)
     fpar = np.array([float(getattr(p, name)) for name in FPAR])
     ipar = np.array([max(p.period_steps, 1)] + [int(getattr(p, name)) for name in IPAR[1:]], dtype=np.int64)
     buf = np.zeros(codegen.buffer_size(p.sizes))
     args = (p.sizes, p.bias, p.x0, p.theta0, p.masks, p.gamma_values, p.gamma_steps, fpar, ipar, buf, traj, sums,
             counts)
-    user = None if pid >= 0 else jitcache.user_module(p.sizes, p.act_code, p.plant)
+    user = None if pid >= 0 else jitcache.user_module(p.plant)
     if pid >= 0:
-        fn, args = gen.simulate_builtin, (pid,) + args
-        compile_for(fn, args, lock=gen)
+        loop = jitcache.loop()
+        fn, args = loop.simulate_builtin, (net, pid) + args
+        compile_for(fn, args, lock=loop)
     elif user is not None:      # plant.target: a generated module, cached like the built-in plants
-        fn, args = user.simulate_user, (0,) + args
+        fn, args = user.simulate_user, (net, 0) + args
         compile_for(fn, args, lock=user)
     else:   # a Plant built in Python: compiled in each process, as numba cannot cache function arguments
-        fn, args = _user_simulate, _user_wrappers(p.plant) + (gen.net, gen.dot, gen.sumsq, 0) + args
+        lanes = jitcache.lanes()
+        fn, args = _user_simulate, _user_wrappers(p.plant) + (net, lanes.dot, lanes.sumsq, 0) + args
         compile_for(fn, args)
     t0 = time.perf_counter()
     status, stop, mau, ps, ev, x, th, ef = fn(*args)
