@@ -1,7 +1,7 @@
 """lbexp benchmarks, measured side by side in one run; medians and ratios (the machines are noisy).
 
     python benchmarks/bench.py            # all sections
-    python benchmarks/bench.py rhs sim    # some of: rhs sim overhead sweep memory table1
+    python benchmarks/bench.py rhs sim    # some of: rhs sim overhead sweep memory table1 compile
 
 rhs:      microseconds per right-hand-side evaluation, compiled kernel vs numpy reference
 sim:      milliseconds per full paper simulation (10 s) at the default solver and at RK4 dt = 1e-4
@@ -11,6 +11,8 @@ sweep:    runs per minute of `lbexp run --multirun` on 2 workers, paper configur
 table1:   the Table I experiment at 30 seeds (210 runs, 2 workers) from the command to the last
           record stored, with the compile caches warm and then empty (LBEXP_KERNEL_DIR and
           NUMBA_CACHE_DIR pointed at fresh directories)
+compile:  the one-time compilation: a first run on empty caches, a new network shape, a new
+          activation, and the same run with everything cached
 memory:   peak resident memory of one run and of 100- and 500-run sweeps (flat if records stream),
           and the marginal non-simulation cost of a run in a long sweep
 """
@@ -127,12 +129,25 @@ def bench_overhead():
     print(f"summary row, flushed in a batch:          {tf:6.2f} ms")
 
 
-def _cli(args, cwd):
+def _cli(args, cwd, env=None):
     t = time.perf_counter()
-    out = subprocess.run([sys.executable, "-m", "lbexp", *args], capture_output=True, text=True, cwd=cwd)
+    out = subprocess.run([sys.executable, "-m", "lbexp", *args], capture_output=True, text=True, cwd=cwd,
+                         env={**os.environ, **(env or {})})
     if out.returncode:
         raise SystemExit(out.stderr)
     return time.perf_counter() - t
+
+
+def bench_compile():
+    print("## compile: wall time of `lbexp run eval.points=0 horizon=0.01` (a 100-step run), in a new process")
+    d = tempfile.mkdtemp()
+    env = {"LBEXP_KERNEL_DIR": f"{d}/k", "NUMBA_CACHE_DIR": f"{d}/nc"}
+    for label, ov in (("empty caches (the loop, the sums and the paper's network pass compile)", []),
+                      ("a new network shape (its pass compiles)", ["network.width=11"]),
+                      ("a new activation (its pass compiles)", ["network.activation=sigmoid"]),
+                      ("everything cached", ["network.width=11"])):
+        w = _cli(["run", "eval.points=0", "horizon=0.01", *ov, "--store", f"{d}/s"], d, env)
+        print(f"{label:72s} {w:6.1f} s")
 
 
 def bench_sweep(n_seeds=8):
@@ -203,7 +218,7 @@ def bench_table1(n_seeds=30):
 
 
 SECTIONS = {"rhs": bench_rhs, "sim": bench_sim, "overhead": bench_overhead, "sweep": bench_sweep,
-            "memory": bench_memory, "table1": bench_table1}
+            "memory": bench_memory, "table1": bench_table1, "compile": bench_compile}
 
 if __name__ == "__main__":
     for name in sys.argv[1:] or SECTIONS:
