@@ -158,3 +158,23 @@ def test_unwritable_kernel_dir_is_one_clear_line(tmp_path):
                          env={**os.environ, "LBEXP_KERNEL_DIR": str(blocker / "k")})
     assert out.returncode != 0
     assert "cannot write the compiled-kernel cache" in out.stderr and "LBEXP_KERNEL_DIR" in out.stderr
+
+
+def test_build_takes_a_free_lock_first_and_waits_for_a_held_one(tmp_path):
+    # Two workers on a cold cache: while another process compiles one module (holds its lock),
+    # build() compiles the other, then waits for the first.
+    import fcntl
+    import threading
+    import types as pytypes
+    a, b = (pytypes.SimpleNamespace(__file__=str(tmp_path / f"{n}.py")) for n in "ab")
+    done = []
+    holder = open(a.__file__ + ".lock", "a")
+    fcntl.flock(holder, fcntl.LOCK_EX)                 # "another process" compiling a
+    t = threading.Thread(target=jitcache.build, args=([(a, lambda: done.append("a")), (b, lambda: done.append("b"))],))
+    t.start()
+    t.join(timeout=2.0)
+    assert done == ["b"] and t.is_alive()             # b first; a waits for its lock
+    fcntl.flock(holder, fcntl.LOCK_UN)
+    holder.close()
+    t.join(timeout=10.0)
+    assert done == ["b", "a"] and not t.is_alive()

@@ -55,6 +55,21 @@ def slp_vectorize():
 
 
 @contextlib.contextmanager
+def _locked(mod, block=True):
+    """Hold the lock file beside a generated module; yields whether it was taken (always, if block)."""
+    with open(mod.__file__ + ".lock", "a") as f:
+        try:
+            fcntl.flock(f, fcntl.LOCK_EX | (0 if block else fcntl.LOCK_NB))
+        except BlockingIOError:
+            yield False
+            return
+        try:
+            yield True
+        finally:
+            fcntl.flock(f, fcntl.LOCK_UN)
+
+
+@contextlib.contextmanager
 def compile_lock(mod):
     """Serialise the first compilation of a generated module across processes on this machine.
 
@@ -62,12 +77,31 @@ def compile_lock(mod):
     the same kernel (10-20 s). With it the first compiles and writes numba's cache, and the
     others, once they hold the lock, load it from disk.
     """
-    with open(mod.__file__ + ".lock", "a") as f:
-        fcntl.flock(f, fcntl.LOCK_EX)
-        try:
-            yield
-        finally:
-            fcntl.flock(f, fcntl.LOCK_UN)
+    with _locked(mod):
+        yield
+
+
+def build(tasks):
+    """Run each (module, action) under the module's compile lock, first whichever is free.
+
+    Two workers starting on a cold cache thus compile different modules side by side (one the
+    loop, the other the network pass) instead of queueing for the same one. An action compiles
+    or loads numba's cache, and does nothing if this process has it already, so running it
+    after another process compiled the module costs a load.
+    """
+    pending = list(tasks)
+    while pending:
+        for i, (mod, action) in enumerate(pending):
+            with _locked(mod, block=False) as taken:
+                if taken:
+                    with slp_vectorize():
+                        action()
+                    del pending[i]
+                    break
+        else:                                   # all held elsewhere: wait for the first
+            mod, action = pending.pop(0)
+            with compile_lock(mod), slp_vectorize():
+                action()
 
 
 def _write_once(path, text):
@@ -141,16 +175,23 @@ def module(sizes, code):
     return _loaded[key]
 
 
+def net_task(mod):
+    """(module, action) for build(): compile (or load) the module's net_c as a cfunc."""
+    def action():
+        if not hasattr(mod, "_net_cfunc"):
+            from numba import cfunc
+            from .kernel import NET_C_SIG
+            mod._net_cfunc = cfunc(NET_C_SIG, cache=True, error_model="numpy")(mod.net_c)
+    return mod, action
+
+
 def net_address(sizes, code):
     """Address of the compiled network pass (the module's net_c as a cfunc) for the kernel's loop.
 
-    The first process on a machine compiles it (10-20 s for the paper's shape), holding the
-    module's lock; the others load numba's cache.
+    The first process on a machine compiles it (5-15 s), holding the module's lock; the others
+    load numba's cache.
     """
     mod = module(sizes, code)
     if not hasattr(mod, "_net_cfunc"):
-        from numba import cfunc
-        from .kernel import NET_C_SIG
-        with compile_lock(mod), slp_vectorize():
-            mod._net_cfunc = cfunc(NET_C_SIG, cache=True, error_model="numpy")(mod.net_c)
+        build([net_task(mod)])
     return mod._net_cfunc.address

@@ -16,7 +16,6 @@ the same way. Only a Plant built in Python without a source file is compiled per
 (numba cannot cache a kernel keyed on function arguments).
 """
 
-import contextlib
 import math
 import time
 
@@ -226,7 +225,7 @@ def simulate(p):
     n = p.plant.n
     traj = np.full((n_samples(p), len(traj_columns(n))), np.nan)
     sums, counts = np.zeros((3, 2, n)), np.zeros(2)
-    net = jitcache.net_address(p.sizes, p.act_code)
+    gen = jitcache.module(p.sizes, p.act_code)
     pid = plants.code(p.plant)
     fpar = np.array([float(getattr(p, name)) for name in FPAR])
     ipar = np.array([max(p.period_steps, 1)] + [int(getattr(p, name)) for name in IPAR[1:]], dtype=np.int64)
@@ -234,31 +233,38 @@ def simulate(p):
     args = (p.sizes, p.bias, p.x0, p.theta0, p.masks, p.gamma_values, p.gamma_steps, fpar, ipar, buf, traj, sums,
             counts)
     user = None if pid >= 0 else jitcache.user_module(p.plant)
-    if pid >= 0:
-        loop = jitcache.loop()
-        fn, args = loop.simulate_builtin, (net, pid) + args
-        compile_for(fn, args, lock=loop)
-    elif user is not None:      # plant.target: a generated module, cached like the built-in plants
-        fn, args = user.simulate_user, (net, 0) + args
-        compile_for(fn, args, lock=user)
+    tasks = [jitcache.net_task(gen)]
+    if pid >= 0 or user is not None:
+        # the loop and the network pass compile (or load) under their own locks, side by side
+        # when two workers start on a cold cache; the address is typed as an int before it exists
+        if pid >= 0:
+            loop = jitcache.loop()
+            fn, lock = loop.simulate_builtin, loop
+        else:                   # plant.target: a generated loop, cached like the built-in plants'
+            fn, lock, pid = user.simulate_user, user, 0
+        tasks.append((lock, _compile_task(fn, (0, pid) + args)))
+        jitcache.build(tasks)
+        args = (gen._net_cfunc.address, pid) + args
     else:   # a Plant built in Python: compiled in each process, as numba cannot cache function arguments
+        jitcache.build(tasks)
         lanes = jitcache.lanes()
-        fn, args = _user_simulate, _user_wrappers(p.plant) + (net, lanes.dot, lanes.sumsq, 0) + args
-        compile_for(fn, args)
+        fn, args = _user_simulate, _user_wrappers(p.plant) + (gen._net_cfunc.address, lanes.dot, lanes.sumsq, 0) + args
+        with jitcache.slp_vectorize():
+            _compile_task(fn, args)()    # outside the timed region, so wall_s excludes JIT
     t0 = time.perf_counter()
     status, stop, mau, ps, ev, x, th, ef = fn(*args)
     wall = time.perf_counter() - t0
     return RawResult(int(status), int(stop), sums, counts, float(mau), int(ps), int(ev), x, th, float(ef), traj, wall)
 
 
-def compile_for(fn, args, lock=None):
-    """Compile (or load from the on-disk cache) outside the timed region, so wall_s excludes JIT.
+def _compile_task(fn, args):
+    """An action for jitcache.build: compile fn for the types of args unless already compiled.
 
-    With `lock` (a generated module), processes on this machine take turns, so only the first
-    compiles and the rest load what it cached.
-    """
+    Run before the loop starts, so wall_s excludes JIT."""
     from numba import typeof
     sig = tuple(typeof(a) for a in args)
-    if sig not in fn.overloads:
-        with jitcache.compile_lock(lock) if lock is not None else contextlib.nullcontext(), jitcache.slp_vectorize():
+
+    def action():
+        if sig not in fn.overloads:
             fn.compile(sig)
+    return action
