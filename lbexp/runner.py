@@ -196,14 +196,15 @@ def _drive(pool, kind, queue, handle, window, store):
             # Nothing new starts. Queued jobs are cancelled and released; a job a worker has
             # already started cannot be (the pool waits for it on shutdown), so its record is
             # kept rather than its work thrown away.
+            # (dask's cancel also drops a running task's result, and returns nothing)
             running = []
             for fut, rid in pending.items():
-                if kind == "dask" or fut.cancel():
-                    if kind == "dask":
-                        fut.cancel()
-                    store.release([rid])
-                else:
+                if kind == "dask":
+                    fut.cancel()
+                elif not fut.cancel():
                     running.append(fut)
+                    continue
+                store.release([rid])
             pending.clear()
             for fut in running:
                 handle(fut.result())

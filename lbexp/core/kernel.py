@@ -233,22 +233,23 @@ def simulate(p):
     args = (p.sizes, p.bias, p.x0, p.theta0, p.masks, p.gamma_values, p.gamma_steps, fpar, ipar, buf, traj, sums,
             counts)
     user = None if pid >= 0 else jitcache.user_module(p.plant)
-    tasks = [jitcache.net_task(gen)]
-    if pid >= 0 or user is not None:
-        # the loop and the network pass compile (or load) under their own locks, side by side
-        # when two workers start on a cold cache; the address is typed as an int before it exists
-        if pid >= 0:
-            loop = jitcache.loop()
-            fn, lock = loop.simulate_builtin, loop
-        else:                   # plant.target: a generated loop, cached like the built-in plants'
-            fn, lock, pid = user.simulate_user, user, 0
-        tasks.append((lock, _compile_task(fn, (0, pid) + args)))
-        jitcache.build(tasks)
-        args = (gen._net_cfunc.address, pid) + args
-    else:   # a Plant built in Python: compiled in each process, as numba cannot cache function arguments
-        jitcache.build(tasks)
+    if pid >= 0:
+        loop = jitcache.loop()
+        fn, lock = loop.simulate_builtin, loop
+    elif user is not None:      # plant.target: a generated loop, cached like the built-in plants'
+        fn, lock, pid = user.simulate_user, user, 0
+    else:                       # a Plant built in Python (below)
+        fn = lock = None
+    # the loop and the network pass compile (or load) under their own locks, side by side when
+    # two workers start on a cold cache; the address is typed as an int before it exists
+    tasks = [jitcache.net_task(gen)] + ([(lock, _compile_task(fn, (0, pid) + args))] if fn is not None else [])
+    jitcache.build(tasks)
+    net = jitcache.net_address(p.sizes, p.act_code)
+    if fn is not None:
+        args = (net, pid) + args
+    else:   # compiled in each process, as numba cannot cache function arguments
         lanes = jitcache.lanes()
-        fn, args = _user_simulate, _user_wrappers(p.plant) + (gen._net_cfunc.address, lanes.dot, lanes.sumsq, 0) + args
+        fn, args = _user_simulate, _user_wrappers(p.plant) + (net, lanes.dot, lanes.sumsq, 0) + args
         with jitcache.slp_vectorize():
             _compile_task(fn, args)()    # outside the timed region, so wall_s excludes JIT
     t0 = time.perf_counter()

@@ -72,7 +72,7 @@ def write_grid_report(store, study, x, y, metric, heatmap, out_dir, where=()):
     if heatmap and y is None:
         raise UserError("a heatmap needs --y", "--heatmap")
     current, stale = store.current()
-    older = f"; {stale} runs of an earlier numerics version are left out (re-run the sweep)" if stale else ""
+    older = "".join("; " + note for note in stale_note(stale))
     try:
         df = select(current, study, where)
     except UserError as exc:
