@@ -1,9 +1,11 @@
 """lbexp benchmarks, measured side by side in one run; medians and ratios (the machines are noisy).
 
     python benchmarks/bench.py            # all sections
-    python benchmarks/bench.py rhs sim    # some of: rhs sim overhead sweep memory table1 compile
+    python benchmarks/bench.py rhs sim    # some of: rhs weights sim overhead sweep memory table1 compile
 
 rhs:      microseconds per right-hand-side evaluation, compiled kernel vs numpy reference
+weights:  an RK4 step's passes over the weights, as loops (the kernel before weights.py) vs the
+          vector code that replaced them
 sim:      milliseconds per full paper simulation (10 s) at the default solver and at RK4 dt = 1e-4
 overhead: per-run cost outside the simulation: composition, pickling, store writes
 sweep:    runs per minute of `lbexp run --multirun` on 2 workers, paper configuration, and the
@@ -33,7 +35,7 @@ from numba import njit  # noqa: E402
 
 from lbexp.api import compose, run_id, simulate  # noqa: E402
 from lbexp.config.validate import plant_of  # noqa: E402
-from lbexp.core import closed_loop, codegen, jitcache, kernel, plants, problem  # noqa: E402
+from lbexp.core import closed_loop, codegen, jitcache, kernel, plants, problem, weights  # noqa: E402
 
 
 def med(xs):
@@ -41,13 +43,13 @@ def med(xs):
 
 
 @njit(error_model="numpy")
-def _rhs_loop(reps, net, dot, pid, t, x, th, th2, masks, mi, gamma, sizes, bias, ke, ks, theta_bar, buf):
+def _rhs_loop(reps, net, pid, t, x, th, th2, masks, mi, gamma, sizes, bias, ke, ks, theta_bar, buf):
     n, P = x.shape[0], th.shape[0]
     delta0, out = np.empty(n), np.empty(n)
     xd, xdd, fx, e, u, dx, dth = np.empty(n), np.empty(n), np.empty(n), np.empty(n), np.empty(n), np.empty(n), np.empty(P)
     acc = 0.0
     for r in range(reps):
-        kernel._rhs(plants.f, plants.xd, plants.xd_dot, net, dot, pid, t + r * 1e-9, True, x, th, th2, masks, mi, gamma,
+        kernel._rhs(plants.f, plants.xd, plants.xd_dot, net, pid, t + r * 1e-9, True, x, th, th2, masks, mi, gamma,
                     sizes, bias, ke, ks, theta_bar, buf, delta0, xd, xdd, fx, e, u, out, dx, dth)
         acc += dth[0]
     return acc
@@ -58,11 +60,11 @@ def bench_rhs():
     print("##      backward, control law, projection; median of 7 runs of 200,000 (kernel) or 200 (reference)")
     cfg = compose(["eval.points=0"])
     p = problem.build(cfg, plant_of(cfg))
-    net, dot = jitcache.net_address(p.sizes, p.act_code), jitcache.lanes().dot
+    net = jitcache.net_address(p.sizes, p.act_code)
     th2 = float(p.theta0 @ p.theta0)
     for label, mi, theta_bar in (("with masks", 0, p.theta_bar), ("without masks", p.masks.shape[0] - 1, p.theta_bar),
                                  ("projection on", p.masks.shape[0] - 1, 0.5 * np.sqrt(th2))):
-        args = (net, dot, 0, 0.3, p.x0, p.theta0, th2, p.masks, mi, 100.0, p.sizes, p.bias, p.ke, p.ks,
+        args = (net, 0, 0.3, p.x0, p.theta0, th2, p.masks, mi, 100.0, p.sizes, p.bias, p.ke, p.ks,
                 theta_bar, np.zeros(codegen.buffer_size(p.sizes)))
         with jitcache.slp_vectorize():
             _rhs_loop(10, *args)
@@ -80,6 +82,73 @@ def bench_rhs():
                 closed_loop.evaluate(p, 0.3, p.x0, p.theta0, p.masks[mi], 100.0)
             rs.append((time.perf_counter() - t) / 200 * 1e6)
         print(f"{label:14s} kernel {med(ks):6.2f} us   reference {med(rs):8.1f} us   ratio {med(rs) / med(ks):6.0f}x")
+
+
+# The passes over the weights as the kernel wrote them before weights.py: plain loops, and the
+# sum of squares as 32 scalar lanes written out, which LLVM's SLP vectoriser packs into vectors
+# (a lane array indexed in a loop is not promoted to registers and runs 10x slower).
+_LANE_SUMSQ = "\n".join(
+    ["def lane_sumsq(a):", "    n = a.shape[0]", "    full = n - n % 32", "    " + " = ".join(f"s{k}" for k in range(32)) + " = 0.0",
+     "    for i in range(0, full, 32):"] + [f"        s{k} += a[i + {k}] * a[i + {k}]" for k in range(32)]
+    + [f"    if n > full + {k}:\n        s{k} += a[full + {k}] * a[full + {k}]" for k in range(31)]
+    + [f"    t{k} = (s{k} + s{k + 8}) + (s{k + 16} + s{k + 24})" for k in range(8)]
+    + [f"    u{k} = t{k} + t{k + 4}" for k in range(4)] + [f"    w{k} = u{k} + u{k + 2}" for k in range(2)]
+    + ["    return w0 + w1"])
+_ns = {}
+exec(_LANE_SUMSQ, _ns)
+_lane_sumsq = njit(error_model="numpy")(_ns["lane_sumsq"])
+
+
+@njit(error_model="numpy")
+def _weight_loops(reps, th, ths, dth, kth, c):
+    acc = 0.0
+    for r in range(reps):
+        for st in range(3):
+            if st == 0:
+                for i in range(th.shape[0]):
+                    d = dth[i]
+                    kth[i] = d
+                    ths[i] = th[i] + c * d
+            else:
+                for i in range(th.shape[0]):
+                    d = dth[i]
+                    kth[i] = kth[i] + 2.0 * d
+                    ths[i] = th[i] + c * d
+            acc += _lane_sumsq(ths)
+        for i in range(th.shape[0]):
+            th[i] = th[i] + 1e-12 * (kth[i] + dth[i])
+        acc += _lane_sumsq(th)
+    return acc
+
+
+@njit(error_model="numpy")
+def _weight_vector(reps, th, ths, dth, kth, c):
+    acc = 0.0
+    for r in range(reps):
+        for st in range(3):
+            acc += weights.rk4_stage(th, dth, kth, ths, c, st == 0)
+        acc += weights.rk4_final(th, kth, dth, 1e-12)
+    return acc
+
+
+def bench_weights():
+    print("## weights: one RK4 step's passes over the 670 weights (three stage updates, the final update, four")
+    print("##          sums of squares), per evaluation; loops as before vs weights.py's vector code, alternated,")
+    print("##          median of 9 runs of 100,000 steps")
+    rng = np.random.default_rng(0)
+    a = [rng.normal(0, 1, 670) for _ in range(4)]
+    b = [x.copy() for x in a]
+    with jitcache.slp_vectorize():
+        _weight_loops(1, *a, 5e-5)
+    _weight_vector(1, *b, 5e-5)
+    assert _weight_loops(3, *a, 5e-5) == _weight_vector(3, *b, 5e-5) and all(np.array_equal(x, y) for x, y in zip(a, b))
+    lo, ve = [], []
+    for _ in range(9):
+        for f, acc in ((_weight_loops, lo), (_weight_vector, ve)):
+            t = time.perf_counter()
+            f(100_000, *a, 5e-5)
+            acc.append((time.perf_counter() - t) / 400_000 * 1e9)
+    print(f"loops {med(lo):5.0f} ns   vector code {med(ve):5.0f} ns   ratio {med(lo) / med(ve):4.1f}x   (same bits: checked)")
 
 
 def bench_sim():
@@ -217,7 +286,7 @@ def bench_table1(n_seeds=30):
               f"{wall - sim / 2:.1f} s of the wall is not simulation")
 
 
-SECTIONS = {"rhs": bench_rhs, "sim": bench_sim, "overhead": bench_overhead, "sweep": bench_sweep,
+SECTIONS = {"rhs": bench_rhs, "weights": bench_weights, "sim": bench_sim, "overhead": bench_overhead, "sweep": bench_sweep,
             "memory": bench_memory, "table1": bench_table1, "compile": bench_compile}
 
 if __name__ == "__main__":

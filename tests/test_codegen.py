@@ -14,7 +14,7 @@ import pytest
 from numba import njit
 from numba.core import config
 
-from lbexp.core import activations, codegen, jitcache, kernel, network, projection, simd
+from lbexp.core import activations, codegen, jitcache, kernel, network, simd
 
 
 def _inputs(rng):
@@ -102,29 +102,6 @@ def test_generated_pass_equals_reference_bit_for_bit(sizes, code):
         assert np.array_equal(dth, g_ref)
 
 
-@pytest.mark.parametrize("n", [1, 7, 31, 32, 33, 64, 100, 670])
-def test_generated_sums_equal_projection_dot(n):
-    rng = np.random.default_rng(n)
-    a, b = rng.normal(0, 1, n), rng.normal(0, 1, n)
-    lanes = jitcache.lanes()
-    assert lanes.dot(a, b) == projection.dot(a, b)
-    assert lanes.sumsq(a) == projection.dot(a, a)
-    assert projection.dot(a, b) == pytest.approx(float(a @ b), rel=1e-13, abs=1e-13)
-
-
-def test_lane_sum_is_the_documented_order():
-    rng = np.random.default_rng(3)
-    a = rng.normal(0, 1, 100)
-    # written out independently: sequential within a lane, then 32 -> 8 -> 4 -> 2 -> 1
-    lanes = [0.0] * 32
-    for i in range(100):
-        lanes[i % 32] += float(a[i]) * float(a[i])
-    t = [(lanes[k] + lanes[k + 8]) + (lanes[k + 16] + lanes[k + 24]) for k in range(8)]
-    u = [t[k] + t[k + 4] for k in range(4)]
-    w = [u[k] + u[k + 2] for k in range(2)]
-    assert projection.dot(a, a) == w[0] + w[1]
-
-
 def test_slp_setting_is_restored():
     before = config.SLP_VECTORIZE
     with jitcache.slp_vectorize():
@@ -144,9 +121,8 @@ def test_generated_module_is_content_addressed_and_written_once(tmp_path, monkey
     jitcache.module((3, 4, 2), 0)
     assert (tmp_path / files[0]).stat().st_mtime_ns == stamp      # numba's cache keys on it
     assert "# sources: " + codegen.fingerprint() in codegen.source((3, 4, 2), 0)
-    jitcache.loop()                 # the shape-independent modules: the loop and the sums it calls
+    jitcache.loop()                 # the shape-independent module
     assert (tmp_path / (codegen.loop_name() + ".py")).read_text() == codegen.loop_source()
-    assert (tmp_path / (codegen.lanes_name() + ".py")).read_text() == codegen.lanes_source()
     assert "# sources: " + codegen.fingerprint() in codegen.loop_source()
 
 

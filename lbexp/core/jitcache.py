@@ -1,8 +1,8 @@
 """Compiled kernels: generated modules, cached on disk.
 
-Four kinds, all from codegen: the inner products (lanes) and the closed loop for the built-in
-plants (loop), once per machine and lbexp version; the network pass, once per network shape
-and activation (module, net_address); the loop for a plant.target, once per plant file
+Three kinds, all from codegen: the closed loop for the built-in plants (loop), once per
+machine and lbexp version; the network pass, once per network shape and activation (module,
+net_address); the loop for a plant.target, once per plant file
 (user_module). Each text is written to the kernel directory under a name that is the hash of
 the text (so a change in the generator never reuses a stale file), imported, and compiled by
 numba with `cache=True`, whose object cache sits in __pycache__ beside it. A second process,
@@ -135,17 +135,9 @@ def _load(name, text):
     return mod
 
 
-def lanes():
-    """The shape-independent module of inner products (dot, sumsq)."""
-    if "lanes" not in _loaded:
-        _loaded["lanes"] = _load(codegen.lanes_name(), codegen.lanes_source())
-    return _loaded["lanes"]
-
-
 def loop():
     """The shape-independent closed loop for the built-in plants (simulate_builtin)."""
     if "loop" not in _loaded:
-        lanes()
         _loaded["loop"] = _load(codegen.loop_name(), codegen.loop_source())
     return _loaded["loop"]
 
@@ -160,7 +152,6 @@ def user_module(plant):
         return None
     key = (target, Path(src).read_bytes())
     if key not in _loaded:
-        lanes()
         text = codegen.user_source(target, hashlib.sha256(key[1]).hexdigest()[:16])
         _loaded[key] = _load("lbexp_user_" + hashlib.sha256(text.encode()).hexdigest()[:16], text)
     return _loaded[key]

@@ -2,9 +2,10 @@
 
 Same Problem in, same RawResult out; tested against the reference to 1e-12 where the dynamics
 are well-conditioned. Differences from the reference are in how, never in what:
-- the network pass is code generated for the network's shape and the inner products are
-  written out in their lanes (codegen.py, compiled and cached by jitcache.py), in the
-  reference's order of operations;
+- the network pass is code generated for the network's shape (codegen.py, compiled and cached
+  by jitcache.py), and the passes over the weight vector (RK4 stages, sums of squares, the
+  projection) are explicit vector code (weights.py), both in the reference's order of
+  operations;
 - the RK4 first stage at t_n also supplies the per-step metrics (the reference recomputes it),
   and stages 2 and 3, which share t + h/2, evaluate x_d once;
 - theta^T tau is only computed when the state is on or outside the ball.
@@ -26,7 +27,7 @@ from numba.core import cgutils
 from numba.extending import intrinsic
 
 from .closed_loop import DIVERGED, OK, RawResult, n_samples, traj_columns
-from . import codegen, jitcache, plants
+from . import codegen, jitcache, plants, weights
 
 # The C signature of a generated network pass (codegen's net_c): theta, layer sizes, scratch
 # buffer, masks and the masks' three dimensions, mask index, delta0, out, dtheta.
@@ -65,7 +66,7 @@ def call_net(typingctx, addr, th, dims, buf, masks, mi, delta0, out, dth):
 
 
 @njit(cache=True, inline="always", error_model="numpy")
-def _rhs(f_fn, xd_fn, xdd_fn, net, dot, pid, t, new_t, x, th, th2, masks, mi, gamma, sizes, bias, ke, ks, theta_bar,
+def _rhs(f_fn, xd_fn, xdd_fn, net, pid, t, new_t, x, th, th2, masks, mi, gamma, sizes, bias, ke, ks, theta_bar,
          buf, delta0, xd, xdd, fx, e, u, out, dx, dth):
     """dx, dth at (t, x, th) with ||th||^2 = th2 given (net: the address of the network pass).
 
@@ -88,11 +89,9 @@ def _rhs(f_fn, xd_fn, xdd_fn, net, dot, pid, t, new_t, x, th, th2, masks, mi, ga
         dx[i] = fx[i] + u[i]
     active = False
     if th2 >= theta_bar * theta_bar:
-        ttau = dot(th, dth)
+        ttau = weights.dot(th, dth)
         if ttau > 0.0:
-            c = ttau / th2
-            for i in range(th.shape[0]):
-                dth[i] -= th[i] * c
+            weights.remove(dth, th, ttau / th2)
             active = True
     return active
 
@@ -104,11 +103,11 @@ IPAR = ("period_steps", "window_steps", "n_steps", "method", "record_every", "tr
 
 
 # inline="always": numba inlines the loop into the generated simulate_builtin (and each
-# simulate_user), so the plant and sum dispatchers handed to it are resolved at compile time;
+# simulate_user), so the plant dispatchers handed to it are resolved at compile time;
 # called, they would be passed as object pointers, which numba refuses to cache ("dynamic
 # globals"). The network pass arrives as an address (call_net), not as a dispatcher.
 @njit(cache=True, inline="always", error_model="numpy")
-def _simulate(f_fn, xd_fn, xdd_fn, net, dot, sumsq, pid, sizes, bias, x0, theta0, masks,
+def _simulate(f_fn, xd_fn, xdd_fn, net, pid, sizes, bias, x0, theta0, masks,
               gamma_values, gamma_steps, fpar, ipar, buf, traj, sums, counts):
     """The loop; buf is net()'s scratch, codegen.buffer_size(sizes) long."""
     ke, ks, theta_bar, dt, max_state = fpar[0], fpar[1], fpar[2], fpar[3], fpar[4]
@@ -121,7 +120,7 @@ def _simulate(f_fn, xd_fn, xdd_fn, net, dot, sumsq, pid, sizes, bias, x0, theta0
     x, xs, dx, kx = x0.copy(), np.empty(n), np.empty(n), np.empty(n)
     th, ths, dth, kth = theta0.copy(), np.empty(P), np.empty(P), np.empty(P)
     last_mask = masks.shape[0] - 1
-    th2 = sumsq(th)
+    th2 = weights.dot(th, th)
     max_abs_u, proj_steps, evals, status, stop = 0.0, 0, 0, OK, n_steps
     gi = 0
     ncols = traj.shape[1]
@@ -133,7 +132,7 @@ def _simulate(f_fn, xd_fn, xdd_fn, net, dot, sumsq, pid, sizes, bias, x0, theta0
         while gi < gamma_steps.shape[0] and k >= gamma_steps[gi]:
             gi += 1
         gamma = gamma_values[gi]
-        active = _rhs(f_fn, xd_fn, xdd_fn, net, dot, pid, t, True, x, th, th2, masks, mi, gamma, sizes, bias, ke, ks,
+        active = _rhs(f_fn, xd_fn, xdd_fn, net, pid, t, True, x, th, th2, masks, mi, gamma, sizes, bias, ke, ks,
                       theta_bar, buf, delta0, xd, xdd, fx, e, u, out, dx, dth)
         if k % record_every == 0:
             r = k // record_every
@@ -162,9 +161,7 @@ def _simulate(f_fn, xd_fn, xdd_fn, net, dot, sumsq, pid, sizes, bias, x0, theta0
         if method == 0:  # forward Euler
             for i in range(n):
                 x[i] += dt * dx[i]
-            for i in range(P):
-                th[i] += dt * dth[i]
-            th2 = sumsq(th)
+            th2 = weights.euler_step(th, dth, dt)
             evals += 1
         else:  # classical RK4: k1 is the evaluation above
             h2 = 0.5 * dt
@@ -173,25 +170,13 @@ def _simulate(f_fn, xd_fn, xdd_fn, net, dot, sumsq, pid, sizes, bias, x0, theta0
                 for i in range(n):
                     kx[i] = dx[i] if st == 0 else kx[i] + 2.0 * dx[i]
                     xs[i] = x[i] + c * dx[i]
-                if st == 0:
-                    for i in range(P):
-                        d = dth[i]
-                        kth[i] = d
-                        ths[i] = th[i] + c * d
-                else:
-                    for i in range(P):
-                        d = dth[i]
-                        kth[i] = kth[i] + 2.0 * d
-                        ths[i] = th[i] + c * d
-                s2, ts = sumsq(ths), t + c
-                _rhs(f_fn, xd_fn, xdd_fn, net, dot, pid, ts, st != 1, xs, ths, s2, masks, mi, gamma, sizes, bias, ke, ks,
+                s2, ts = weights.rk4_stage(th, dth, kth, ths, c, st == 0), t + c
+                _rhs(f_fn, xd_fn, xdd_fn, net, pid, ts, st != 1, xs, ths, s2, masks, mi, gamma, sizes, bias, ke, ks,
                      theta_bar, buf, delta0, xd, xdd, fx, e, u, out, dx, dth)
             h6 = dt / 6.0
             for i in range(n):
                 x[i] += h6 * (kx[i] + dx[i])
-            for i in range(P):
-                th[i] = th[i] + h6 * (kth[i] + dth[i])
-            th2 = sumsq(th)
+            th2 = weights.rk4_final(th, kth, dth, h6)
             evals += 4
         bad = not math.isfinite(th2)
         for i in range(n):
@@ -208,9 +193,9 @@ def _simulate(f_fn, xd_fn, xdd_fn, net, dot, sumsq, pid, sizes, bias, x0, theta0
 
 
 @njit(error_model="numpy")
-def _user_simulate(f_fn, xd_fn, xdd_fn, net, dot, sumsq, pid, sizes, bias, x0, theta0, masks,
+def _user_simulate(f_fn, xd_fn, xdd_fn, net, pid, sizes, bias, x0, theta0, masks,
                    gamma_values, gamma_steps, fpar, ipar, buf, traj, sums, counts):
-    return _simulate(f_fn, xd_fn, xdd_fn, net, dot, sumsq, pid, sizes, bias, x0, theta0, masks,
+    return _simulate(f_fn, xd_fn, xdd_fn, net, pid, sizes, bias, x0, theta0, masks,
                      gamma_values, gamma_steps, fpar, ipar, buf, traj, sums, counts)
 
 
@@ -248,8 +233,7 @@ def simulate(p):
     if fn is not None:
         args = (net, pid) + args
     else:   # compiled in each process, as numba cannot cache function arguments
-        lanes = jitcache.lanes()
-        fn, args = _user_simulate, _user_wrappers(p.plant) + (net, lanes.dot, lanes.sumsq, 0) + args
+        fn, args = _user_simulate, _user_wrappers(p.plant) + (net, 0) + args
         with jitcache.slp_vectorize():
             _compile_task(fn, args)()    # outside the timed region, so wall_s excludes JIT
     t0 = time.perf_counter()
