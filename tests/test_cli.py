@@ -55,7 +55,15 @@ def test_help_lists_groups():
 
 
 BAD = [
-    (["dropout=bogus"], "dropout"),
+    (["dropout=bogus"], "dropout: no option 'bogus' (allowed: none, paper)"),
+    (["solver=rk45"], "solver: no option 'rk45' (allowed: euler, rk4)"),
+    # optional groups: Hydra would skip a missing option and run the default configuration
+    (["variant=dnn_"], "variant: no option 'dnn_' (allowed: control, deactivation_1s, dnn, dropout,"),
+    (["experiment=paper_table"], "experiment: no option 'paper_table' (allowed: ablate_init,"),
+    (["experiment=null"], "experiment"),
+    # keys the schema lacks would enter the run_id and be read by nothing
+    (["+foo=1"], "foo: not a config key"),
+    (["+network.widht=3"], "network.widht: not a config key"),
     (["network.widht=3"], "widht"),
     (["network.width=abc"], "network.width"),
     (["solver.dt=-1e-3"], "solver.dt"),

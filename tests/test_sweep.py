@@ -50,6 +50,15 @@ def test_experiment_grid_and_seed_applied_after_composition():
     assert dnn[0]["dropout"]["period"] is None and dnn[0]["gains"]["gamma"] == [100.0]
 
 
+def test_a_misspelt_variant_in_a_sweep_fails_before_anything_runs(tmp_path):
+    # variant and experiment are optional groups: Hydra alone would run the default config for it
+    store = tmp_path / "runs"
+    r = R.invoke(app, ["run", "-m", "horizon=0.05", "solver.dt=1e-3", "variant=dnn,dropout,controll", "seed=range(0,2)",
+                       "--store", str(store)])
+    assert r.exit_code == 2 and r.output.startswith("error: variant: no option 'controll' (allowed: control,"), r.output
+    assert not store.exists()
+
+
 def _sweep(store, *args):
     r = R.invoke(app, ["run", "-m", *TINY, "seed=range(0,4)", "dropout.keep=2,5", *args, "--store", str(store), "-q"])
     assert r.exit_code == 0, r.output

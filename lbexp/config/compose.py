@@ -52,8 +52,33 @@ def _searchpath(config_dir):
     return [f"hydra.searchpath=[file://{os.path.abspath(config_dir)}]"] if config_dir else []
 
 
+# `optional` in config.yaml's defaults: Hydra skips an option of these that does not exist, so
+# a misspelt variant would silently run the default configuration; lbexp checks them itself.
+OPTIONAL_GROUPS = ("variant", "experiment")
+
+
+def group_options(group, config_dir=None):
+    """The options of a config group: the packaged ones and a --config-dir's (schemas are not options)."""
+    names = set(GlobalHydra.instance().config_loader().get_group_options(group))
+    if config_dir and os.path.isdir(os.path.join(config_dir, group)):
+        names |= {f[:-5] for f in os.listdir(os.path.join(config_dir, group)) if f.endswith(".yaml")}
+    return sorted(n for n in names if not n.endswith("_schema"))
+
+
+def _check_optional_groups(overrides, config_dir):
+    for o in overrides:
+        key, eq, value = o.lstrip("+~").partition("=")
+        if key not in OPTIONAL_GROUPS or not eq:
+            continue
+        if value == "null":
+            raise UserError("leave it out to run without one", key)
+        if value not in group_options(key, config_dir):
+            raise UserError(f"no option {value!r} (allowed: {', '.join(group_options(key, config_dir))})", key)
+
+
 def compose_raw(overrides, config_dir=None, with_hydra=False):
     """OmegaConf config for `overrides` inside an active hydra_context, errors as UserError."""
+    _check_optional_groups(overrides, config_dir)
     try:
         return hydra_compose(CONFIG_NAME, overrides=list(overrides) + _searchpath(config_dir),
                              return_hydra_config=with_hydra)
@@ -90,6 +115,11 @@ def with_seed(cfg, seed):
 def one_line(exc):
     """Hydra's and OmegaConf's messages span lines and carry object dumps; keep what names the problem."""
     msg = str(exc)
+    missing = re.search(r"Could not find '([\w.-]+)/([^']*)'", msg)
+    if missing:                         # a group option that does not exist: name the group and its options
+        opts = [o for o in _options([line.strip() for line in msg.splitlines()]).split(", ")
+                if o and not o.endswith("_schema")]
+        return f"{missing.group(1)}: no option {missing.group(2)!r} (allowed: {', '.join(opts)})"
     cause = exc.__cause__ or exc.__context__
     if cause is not None and str(cause) and str(cause) not in msg:
         msg = f"{msg} {cause}"

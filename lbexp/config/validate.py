@@ -3,13 +3,16 @@
 Everything here runs before anything is written: a bad value never reaches a worker or the store.
 """
 
+import dataclasses
 import math
 import os
+import typing
 
 import numpy as np
 
 from ..core import activations, integrate, network, plants
 from ..errors import UserError
+from .schema import Config
 
 INITS = ("normal", "uniform")
 PROJECTIONS = ("ball", "none")
@@ -73,8 +76,20 @@ def load_init_file(path, sizes):
     return network.pack(Vs)
 
 
+def _check_keys(cfg, schema=Config, prefix=""):
+    """A key the schema lacks (added with +key=...) would be hashed into the run_id and read by nothing."""
+    hints = typing.get_type_hints(schema)
+    names = [f.name for f in dataclasses.fields(schema)]
+    for k, v in cfg.items():
+        if k not in hints:
+            raise UserError(f"not a config key (keys here: {', '.join(names)})", prefix + k)
+        if dataclasses.is_dataclass(hints[k]) and isinstance(v, dict):
+            _check_keys(v, hints[k], f"{prefix}{k}.")
+
+
 def validate(cfg):
     """Raise UserError(key) on the first value that makes no run."""
+    _check_keys(cfg)
     if isinstance(cfg["seed"], bool) or not isinstance(cfg["seed"], int) or cfg["seed"] < 0:
         raise UserError(f"must be a non-negative integer, got {cfg['seed']!r}", "seed")
     _finite("horizon", cfg["horizon"], 0)
