@@ -14,7 +14,7 @@ from lbexp.api import compose, simulate
 from lbexp.cli import app
 from lbexp.config.validate import plant_of
 from lbexp.core import activations, closed_loop, kernel, plants, problem
-from lbexp.core.generalisation import offtraj
+from lbexp.core.generalisation import _f_rows, offtraj
 
 R = CliRunner()
 # Well-conditioned: small weights and a small learning gain. At Gamma = 100 the unbounded activations
@@ -102,6 +102,26 @@ def test_offtraj_matches_a_direct_numpy_evaluation():
     # the points lie within eval.radius of the desired trajectory, and come from their own stream
     assert np.array_equal(X, problem.eval_points(cfg, p.plant, 7, 1.0))
     assert simulate(cfg).metrics["offtraj_rms"] > 0
+
+
+@pytest.mark.parametrize("plant", plants.BUILTIN)
+def test_compiled_point_loops_equal_the_plant_called_point_by_point(plant):
+    # eval_points and offtraj loop over the points in compiled code for built-in plants; a user
+    # plant takes the Python loop. Both must give the same bits.
+    cfg = compose([f"plant={plant}", "seed=3"])
+    pl = plant_of(cfg)
+    X = problem.eval_points(cfg, pl, 50, 1.0)
+    rng = np.random.default_rng(np.random.SeedSequence(3).spawn(3)[problem.STREAM_EVAL])
+    ts, d = rng.uniform(0.0, cfg["horizon"], 50), rng.normal(size=(50, pl.n))
+    d /= np.linalg.norm(d, axis=1, keepdims=True)
+    r = rng.uniform(size=50) ** (1.0 / pl.n)
+    xd, F, G = np.empty(pl.n), np.empty_like(X), np.empty_like(X)
+    for i in range(50):
+        pl.xd(ts[i], xd)
+        assert np.array_equal(X[i], xd + r[i] * d[i])
+        pl.f(X[i], F[i])
+    _f_rows(plants.code(pl), X, G)
+    assert np.array_equal(F, G)
 
 
 def test_readme_user_plant_example_runs(tmp_path):

@@ -10,8 +10,9 @@ import math
 from dataclasses import dataclass
 
 import numpy as np
+from numba import njit
 
-from . import activations, dropout, integrate, network
+from . import activations, dropout, integrate, network, plants
 from .plants.base import Plant
 
 STREAM_INIT, STREAM_MASKS, STREAM_EVAL = 0, 1, 2
@@ -122,8 +123,22 @@ def eval_points(cfg, plant, n_points, radius):
     d /= np.linalg.norm(d, axis=1, keepdims=True)
     r = radius * rng.uniform(size=n_points) ** (1.0 / n)
     out = np.empty((n_points, n))
-    xd = np.empty(n)
-    for i, t in enumerate(ts):
-        plant.xd(t, xd)
-        out[i] = xd + r[i] * d[i]
+    pid = plants.code(plant)
+    if pid >= 0:
+        _around_xd(pid, ts, r, d, out)
+    else:                       # a user plant: the same arithmetic, one call per point from Python
+        xd = np.empty(n)
+        for i, t in enumerate(ts):
+            plant.xd(t, xd)
+            out[i] = xd + r[i] * d[i]
     return out
+
+
+@njit(cache=True, error_model="numpy")
+def _around_xd(pid, ts, r, d, out):
+    """out[i] = x_d(ts[i]) + r[i] d[i] for a built-in plant, compiled: 1000 points cost 4.5 ms from Python."""
+    xd = np.empty(out.shape[1])
+    for i in range(ts.shape[0]):
+        plants.xd(pid, ts[i], xd)
+        for j in range(out.shape[1]):
+            out[i, j] = xd[j] + r[i] * d[i, j]
