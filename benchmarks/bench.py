@@ -12,7 +12,9 @@ sweep:    runs per minute of `lbexp run --multirun` on 2 workers, paper configur
           wall time that is not simulation
 table1:   the Table I experiment at 30 seeds (210 runs, 2 workers) from the command to the last
           record stored, with the compile caches warm and then empty (LBEXP_KERNEL_DIR and
-          NUMBA_CACHE_DIR pointed at fresh directories)
+          NUMBA_CACHE_DIR pointed at fresh directories), and how much CPU time the hypervisor took
+          meanwhile (steal time in /proc/stat: on these shared 2-vCPU machines it reaches 30 % when
+          both cores are busy, and a sweep's wall time follows it)
 compile:  the one-time compilation: a first run on empty caches, a new network shape, a new
           activation, and the same run with everything cached
 memory:   peak resident memory of one run and of 100- and 500-run sweeps (flat if records stream),
@@ -40,6 +42,24 @@ from lbexp.core import closed_loop, codegen, jitcache, kernel, plants, problem, 
 
 def med(xs):
     return statistics.median(xs)
+
+
+def _cpu_ticks():
+    """(steal, total) jiffies of all CPUs from /proc/stat; None where there is no such file."""
+    try:
+        with open("/proc/stat") as f:
+            v = [int(x) for x in f.readline().split()[1:9]]
+    except OSError:
+        return None
+    return v[7], sum(v)
+
+
+def _stolen(before):
+    """Share of CPU time the hypervisor took since `before` (a virtual machine's steal time)."""
+    after = _cpu_ticks()
+    if before is None or after is None or after[1] == before[1]:
+        return "steal n/a"
+    return f"the host stole {100 * (after[0] - before[0]) / (after[1] - before[1]):.0f} % of the CPU time"
 
 
 @njit(error_model="numpy")
@@ -224,12 +244,14 @@ def bench_sweep(n_seeds=8):
     print(f"## sweep: lbexp run --multirun, paper configuration, {n_seeds} seeds, 2 workers (JIT cache warm)")
     d = tempfile.mkdtemp()
     _cli(["run", "eval.points=0", "horizon=0.1", "--store", f"{d}/warm"], d)     # warm the JIT cache
+    ticks = _cpu_ticks()
     wall = _cli(["run", "-m", f"seed=range(0,{n_seeds})", "runner.workers=2", "--store", f"{d}/s", "-q"], d)
+    stolen = _stolen(ticks)
     df = pd.read_parquet(f"{d}/s/summary")
     sim = df["wall_s"].sum() / 2
     print(f"{n_seeds} runs in {wall:.1f} s: {n_seeds / wall * 60:.1f} runs/min; simulation {sim:.1f} s per worker, "
           f"not simulation {wall - sim:.1f} s ({(wall - sim) / n_seeds * 1e3:.0f} ms a run: process start, imports, "
-          f"composition, worker spawn, pickling, store writes)")
+          f"composition, worker spawn, pickling, store writes); {stolen}")
 
 
 def _sweep_peak(n_runs):
@@ -272,18 +294,18 @@ def bench_table1(n_seeds=30):
         if not env:
             _cli(["run", "eval.points=0", "horizon=0.01", "--store", f"{d}/warm"], d)     # warm the caches
         store = f"{d}/table1-{label[:4]}"
-        t = time.perf_counter()
+        t, ticks = time.perf_counter(), _cpu_ticks()
         out = subprocess.run([sys.executable, "-m", "lbexp", "run", "-m", "experiment=paper_table1",
                               f"seed=range(0,{n_seeds})", "runner.workers=2", "--store", store, "-q"],
                              capture_output=True, text=True, cwd=d, env={**os.environ, **env})
-        wall = time.perf_counter() - t
+        wall, stolen = time.perf_counter() - t, _stolen(ticks)
         if out.returncode:
             raise SystemExit(out.stderr)
         df = pd.read_parquet(f"{store}/summary")
         sim = df["wall_s"].sum()
         print(f"{label}: {len(df)} runs in {wall:5.1f} s ({len(df) / wall * 60:.0f} runs/min); simulation "
               f"{sim / len(df):.2f} s a run, {sim / df['rhs_evals'].sum() * 1e6:.2f} us per evaluation; "
-              f"{wall - sim / 2:.1f} s of the wall is not simulation")
+              f"{wall - sim / 2:.1f} s of the wall is not simulation; {stolen}")
 
 
 SECTIONS = {"rhs": bench_rhs, "weights": bench_weights, "sim": bench_sim, "overhead": bench_overhead, "sweep": bench_sweep,

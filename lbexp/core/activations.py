@@ -8,6 +8,8 @@ tanh is lbexp's own (simd.py): the reference calls the one-lane version and the 
 kernel the eight-lane one, both built from one IR definition, so they agree to the bit.
 """
 
+import functools
+
 import numpy as np
 from numba import njit, vectorize
 
@@ -51,14 +53,29 @@ def dact(code, z, a):
 
 # The reference path applies the very same scalar functions elementwise (numba ufuncs), so the
 # kernel and the reference share one definition of phi, down to the last bit, which the
-# chaotic transient would otherwise amplify.
-@vectorize(["float64(int64, float64)"], cache=True)
-def act_np(code, z):
-    """phi elementwise on an array (reference path)."""
+# chaotic transient would otherwise amplify. They are built on first use: building them, even
+# from numba's cache, takes 0.3-0.5 s, which every lbexp command paid at import (the sweep's
+# parent, `lbexp --help`) although only the reference and the off-trajectory metric use them.
+@functools.cache
+def _ufuncs():
+    act_u = vectorize(["float64(int64, float64)"], cache=True)(_act_elem)
+    dact_u = vectorize(["float64(int64, float64, float64)"], cache=True)(_dact_elem)
+    return act_u, dact_u
+
+
+def _act_elem(code, z):
     return act(code, z)
 
 
-@vectorize(["float64(int64, float64, float64)"], cache=True)
+def _dact_elem(code, z, a):
+    return dact(code, z, a)
+
+
+def act_np(code, z):
+    """phi elementwise on an array (reference path)."""
+    return _ufuncs()[0](code, z)
+
+
 def dact_np(code, z, a):
     """phi' elementwise on an array, given a = phi(z) (reference path)."""
-    return dact(code, z, a)
+    return _ufuncs()[1](code, z, a)
