@@ -4,3 +4,14 @@ __version__ = "0.1.0"
 # Bump when a change alters what a config computes: it enters every run_id and every summary row.
 # 2: lbexp's own tanh (core/simd.py), inner products in 32 lanes (core/projection.py).
 NUMERICS_VERSION = 2
+
+
+def main():
+    """The `lbexp` command.
+
+    The CLI is imported here rather than by the console script itself: every worker of a sweep
+    re-imports the script that started the parent (multiprocessing's rule for __main__), and
+    would otherwise import the whole CLI, Hydra and Typer, for nothing (0.4-0.75 s each).
+    """
+    from .cli import main as cli_main
+    return cli_main()

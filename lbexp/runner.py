@@ -85,12 +85,41 @@ def plan(store, cfgs, force=False, rerun_failed=False, preflight=True):
     return todo, tally
 
 
+def _mp_context():
+    """Workers forked from a fork server that has imported lbexp.worker, where there is one.
+
+    Spawned workers each start an interpreter, re-run the parent's main script and import
+    numba and lbexp, and numba sets itself up on their first run: 1.5-3 s before a worker's
+    first result, at every sweep. The fork server does that once (and prestart starts it while
+    the parent composes the grid); its workers are forks of that single-threaded process, whose
+    numba and LLVM state is safe to fork. It exists on Linux and macOS; elsewhere workers spawn.
+    """
+    if "forkserver" in multiprocessing.get_all_start_methods():
+        ctx = multiprocessing.get_context("forkserver")
+        ctx.set_forkserver_preload(["lbexp.worker"])
+        return ctx
+    return multiprocessing.get_context("spawn")
+
+
+def prestart():
+    """Start the process pool's fork server now, in the background (a no-op without one).
+
+    Called before the grid is composed: the server's imports then overlap the composition. The
+    thread limits are set first, since the server's environment is every worker's.
+    """
+    ctx = _mp_context()
+    if ctx.get_start_method() == "forkserver":
+        single_threaded_env()
+        from multiprocessing import forkserver
+        forkserver.ensure_running()
+
+
 def _executor(kind, workers, address):
     if kind == "serial":
         return None, None
     single_threaded_env()
     if kind == "process":
-        return ProcessPoolExecutor(max_workers=workers, mp_context=multiprocessing.get_context("spawn")), None
+        return ProcessPoolExecutor(max_workers=workers, mp_context=_mp_context()), None
     from dask.distributed import Client, LocalCluster
     if address:
         client = Client(address)
