@@ -262,6 +262,10 @@ def _sweep_peak(n_runs):
             f"r = CliRunner().invoke(app, ['run', '-m', 'horizon=0.5', 'solver.dt=1e-3', 'eval.points=0', "
             f"'seed=range(0,{n_runs})', '--store', '{d}/s', '-q']); assert r.exit_code == 0, r.output;"
             "u = resource.getrusage(resource.RUSAGE_SELF);"
+            # the workers are the pool's fork server's children: only once the server has exited
+            # and been reaped do their peaks count among this process's children (private API)
+            "from multiprocessing import forkserver; fs = forkserver._forkserver;"
+            "fs._stop() if hasattr(fs, '_stop') else None;"
             "print(u.ru_maxrss, resource.getrusage(resource.RUSAGE_CHILDREN).ru_maxrss, u.ru_utime + u.ru_stime)")
     t = time.perf_counter()
     parent, child, cpu = map(float, subprocess.run([sys.executable, "-c", code], capture_output=True, text=True,
