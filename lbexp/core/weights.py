@@ -7,24 +7,28 @@
     dot(a, b):                                                               returns a^T b
     remove(dth, th, c):                       dth = dth - th c       (the projection's step)
 
-Why fused, and why IR: written as loops, each update and the sum of squares after it were two
-passes over the 670 weights, about a quarter of an evaluation (the update alone ran at a
-quarter of the machine's load/store rate); LLVM will not fuse them itself, and when the sum is
-written inside the update loop its vectorisers do not pack it, because the sum's order is fixed
-(below) and reassociating it is not allowed. So the blocks of 32 weights are written here as
-four explicit 8-lane vectors, with a masked last block.
+All arrays are C-contiguous float64 vectors of one length, that of the first (the loop
+allocates them so; the length is not checked); any other layout is a typing error.
 
-dot and remove, the projection's two passes, are written the same way for the same reason
-(theta^T tau and the update took about 0.3 us of an evaluation where the projection acts).
+Why fused, and why IR: written as loops, each update and the sum of squares after it were two
+passes over the 670 weights, about a quarter of an evaluation (the update alone took 2-4x what
+its loads and stores need); LLVM will not fuse them itself, and when the sum is written inside
+the update loop its vectorisers do not pack it, because the sum's order is fixed (below) and
+reassociating it is not allowed. So the blocks of 32 weights are written here as four explicit
+8-lane vectors, with a masked last block (benchmarks/bench.py weights: 1.8-2.2x).
+
+dot and remove, the projection's two passes, are written the same way so that every pass over
+the weights has one definition. That did not measurably change what the projection costs where
+it acts (about 0.3 us of an evaluation), so that cost is not in their arithmetic.
 
 Same bits as the loops they replace, by construction: each weight's arithmetic is the loop's,
 operation for operation (a multiply and an add, never a fused multiply-add), and the terms of a
 sum go to lane i mod 32 in increasing i and are combined by projection.combine's tree, exactly
-as projection.dot (the reference) and codegen's lanes module sum them. Lanes past the end of
-the vector load zeros and add +0.0, which leaves every lane as it was: a lane starts at +0.0,
-so in round-to-nearest it is never -0.0, the one value that adding +0.0 would change.
-tests/test_weights.py checks each function against the loop and the reference bit for bit at
-every length mod 32, and with infinities and NaNs.
+as projection.dot (the reference) sums them. Lanes past the end of the vector load zeros and
+add +0.0, which leaves every lane as it was: a lane starts at +0.0, so in round-to-nearest it
+is never -0.0, the one value that adding +0.0 would change.
+tests/test_weights.py checks each function against numpy's elementwise arithmetic and
+projection.dot bit for bit at every length mod 32, and with infinities and NaNs.
 """
 
 from llvmlite import ir
