@@ -54,12 +54,16 @@ def _cpu_ticks():
     return v[7], sum(v)
 
 
-def _stolen(before):
-    """Share of CPU time the hypervisor took since `before` (a virtual machine's steal time)."""
+def _stolen(before, wall):
+    """The hypervisor's share of the CPU time since `before` (steal time), and the wall time less
+    half the stolen CPU seconds: with both cores busy, to first order what the sweep would have
+    taken had nothing been stolen."""
     after = _cpu_ticks()
     if before is None or after is None or after[1] == before[1]:
         return "steal n/a"
-    return f"the host stole {100 * (after[0] - before[0]) / (after[1] - before[1]):.0f} % of the CPU time"
+    steal = (after[0] - before[0]) / os.sysconf("SC_CLK_TCK")
+    return (f"the host stole {100 * (after[0] - before[0]) / (after[1] - before[1]):.0f} % of the CPU time "
+            f"({steal:.1f} CPU s; the wall less half of that: {wall - steal / 2:.1f} s)")
 
 
 @njit(error_model="numpy")
@@ -246,7 +250,7 @@ def bench_sweep(n_seeds=8):
     _cli(["run", "eval.points=0", "horizon=0.1", "--store", f"{d}/warm"], d)     # warm the JIT cache
     ticks = _cpu_ticks()
     wall = _cli(["run", "-m", f"seed=range(0,{n_seeds})", "runner.workers=2", "--store", f"{d}/s", "-q"], d)
-    stolen = _stolen(ticks)
+    stolen = _stolen(ticks, wall)
     df = pd.read_parquet(f"{d}/s/summary")
     sim = df["wall_s"].sum() / 2
     print(f"{n_seeds} runs in {wall:.1f} s: {n_seeds / wall * 60:.1f} runs/min; simulation {sim:.1f} s per worker, "
@@ -302,7 +306,8 @@ def bench_table1(n_seeds=30):
         out = subprocess.run([sys.executable, "-m", "lbexp", "run", "-m", "experiment=paper_table1",
                               f"seed=range(0,{n_seeds})", "runner.workers=2", "--store", store, "-q"],
                              capture_output=True, text=True, cwd=d, env={**os.environ, **env})
-        wall, stolen = time.perf_counter() - t, _stolen(ticks)
+        wall = time.perf_counter() - t
+        stolen = _stolen(ticks, wall)
         if out.returncode:
             raise SystemExit(out.stderr)
         df = pd.read_parquet(f"{store}/summary")
