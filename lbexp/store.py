@@ -128,10 +128,12 @@ class Store:
         rid = rec["run_id"]
         table = pa.Table.from_arrays([pa.array(np.ascontiguousarray(rec["traj"][:, i])) for i in range(rec["traj"].shape[1])],
                                      names=rec["columns"])
-        # float time series: dictionary encoding and statistics buy nothing; byte-stream-split + zstd
-        # writes 4x faster than pyarrow's defaults and 30 % smaller (measured on a paper run)
+        # float time series: dictionary encoding and statistics buy nothing; byte-stream-split writes
+        # 4x faster than pyarrow's defaults and 30 % smaller (measured on a paper run); lz4 rather
+        # than zstd: 3.9 ms of the parent's CPU a paper run instead of 5.8 ms, for files 2 % larger
+        # (the parent writes every run, on a core the workers need)
         atomic_write(self.root / "trajectories" / f"{rid}.parquet",
-                     lambda p: pq.write_table(table, p, compression="zstd", use_dictionary=False,
+                     lambda p: pq.write_table(table, p, compression="lz4", use_dictionary=False,
                                               write_statistics=False, column_encoding="BYTE_STREAM_SPLIT"))
         _write_bytes(self.root / "configs" / f"{rid}.yaml",
                      yaml.dump(rec["cfg"], Dumper=YAML_DUMPER, sort_keys=True).encode())
