@@ -7,6 +7,8 @@ them instead of paying 1.5-2.5 s at its first run. Nothing here compiles a kerne
 cache that stays the workers' job, side by side under jitcache's locks.
 """
 
+import numpy as np
+
 from .core import activations
 from .record import execute          # the workers' entry point
 from .simulate import simulate       # the numerical core, numba and numpy with it
@@ -14,4 +16,4 @@ from .simulate import simulate       # the numerical core, numba and numpy with 
 __all__ = ["execute", "simulate"]
 
 activations.tanh(0.0)       # a first cached call: numba's target is set up, forks inherit it
-activations._ufuncs()
+activations.dact_np(0, np.zeros(1), activations.act_np(0, np.zeros(1)))   # builds both ufuncs

@@ -2,11 +2,11 @@
 
 Three kinds, all from codegen: the closed loop for the built-in plants (loop), once per
 machine and lbexp version; the network pass, once per network shape and activation (module,
-net_address); the loop for a plant.target, once per plant file
-(user_module). Each text is written to the kernel directory under a name that is the hash of
-the text (so a change in the generator never reuses a stale file), imported, and compiled by
-numba with `cache=True`, whose object cache sits in __pycache__ beside it. A second process,
-or a second worker of a sweep, finds both and compiles nothing.
+net_address); the loop for a plant.target, once per plant file (user_module). Each text is
+written to the kernel directory under a name that is the hash of the text (so a change in the
+generator never reuses a stale file), imported, and compiled by numba with `cache=True`, whose
+object cache sits in __pycache__ beside it. A second process, or a second worker of a sweep,
+finds both and compiles nothing.
 
 This is the compile cache, the same kind of I/O as numba's own; the numerics never touch it.
 The directory is $LBEXP_KERNEL_DIR, else $XDG_CACHE_HOME/lbexp/kernels, else
