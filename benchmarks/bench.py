@@ -321,6 +321,11 @@ SECTIONS = {"rhs": bench_rhs, "weights": bench_weights, "sim": bench_sim, "overh
             "memory": bench_memory, "table1": bench_table1, "compile": bench_compile}
 
 if __name__ == "__main__":
+    if {"-h", "--help"} & set(sys.argv[1:]):
+        raise SystemExit(print(__doc__))
+    unknown = [a for a in sys.argv[1:] if a not in SECTIONS]
+    if unknown:  # checked before anything runs: a typo at the end of the list must not cost the sections before it
+        raise SystemExit(f"error: no section {unknown[0]!r} (allowed: {', '.join(SECTIONS)})")
     for name in sys.argv[1:] or SECTIONS:
         SECTIONS[name]()
         print()
