@@ -1,9 +1,11 @@
 """lbexp benchmarks, measured side by side in one run; medians and ratios (the machines are noisy).
 
     python benchmarks/bench.py            # all sections
-    python benchmarks/bench.py rhs sim    # some of: rhs weights sim overhead sweep memory table1 compile
+    python benchmarks/bench.py rhs sim    # some of: rhs net weights sim overhead sweep memory table1 compile
 
 rhs:      microseconds per right-hand-side evaluation, compiled kernel vs numpy reference
+net:      one right-hand-side evaluation with the network pass applying phi and phi' lane by lane
+          through memory (as before simd.act_block) vs in registers (act_block), alternated
 weights:  an RK4 step's passes over the weights, as loops (the kernel before weights.py) vs the
           vector code that replaced them
 sim:      milliseconds per full paper simulation (10 s) at the default solver and at RK4 dt = 1e-4
@@ -106,6 +108,47 @@ def bench_rhs():
                 closed_loop.evaluate(p, 0.3, p.x0, p.theta0, p.masks[mi], 100.0)
             rs.append((time.perf_counter() - t) / 200 * 1e6)
         print(f"{label:14s} kernel {med(ks):6.2f} us   reference {med(rs):8.1f} us   ratio {med(rs) / med(ks):6.0f}x")
+
+
+def _net_pass(sizes, code, vector_activation):
+    """Address of a network pass generated with or without simd.act_block, compiled here."""
+    import importlib.util
+    from numba import cfunc
+    d = tempfile.mkdtemp()
+    name = f"bench_net_{code}_{int(vector_activation)}"
+    with open(f"{d}/{name}.py", "w") as f:
+        f.write(codegen.source(sizes, code, vector_activation=vector_activation))
+    spec = importlib.util.spec_from_file_location(name, f"{d}/{name}.py")
+    mod = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(mod)
+    with jitcache.slp_vectorize():
+        mod.cf = cfunc(kernel.NET_C_SIG, error_model="numpy")(mod.net_c)
+    return mod.cf
+
+
+def bench_net():
+    print("## net: one right-hand-side evaluation (as `rhs`), the network pass applying phi and phi' lane by")
+    print("##      lane through memory vs in registers (simd.act_block); alternated, median of 15 runs of 100,000")
+    for act in ("tanh", "sigmoid"):
+        cfg = compose(["eval.points=0", f"network.activation={act}"])
+        p = problem.build(cfg, plant_of(cfg))
+        passes = [_net_pass(p.sizes, p.act_code, v) for v in (False, True)]     # kept alive: the addresses
+        th2 = float(p.theta0 @ p.theta0)
+        for label, mi in (("with masks", 0), ("without masks", p.masks.shape[0] - 1)):
+            def args(cf):
+                return (cf.address, 0, 0.3, p.x0, p.theta0, th2, p.masks, mi, 100.0, p.sizes, p.bias, p.ke, p.ks,
+                        p.theta_bar, np.zeros(codegen.buffer_size(p.sizes)))
+            with jitcache.slp_vectorize():
+                same = [_rhs_loop(2000, *args(cf)) for cf in passes]
+            assert same[0] == same[1], same
+            ts = ([], [])
+            for _ in range(15):
+                for cf, acc in zip(passes, ts):
+                    t = time.perf_counter()
+                    _rhs_loop(100_000, *args(cf))
+                    acc.append((time.perf_counter() - t) / 100_000 * 1e6)
+            print(f"{act:8s} {label:14s} lane by lane {med(ts[0]):5.2f} us   act_block {med(ts[1]):5.2f} us   "
+                  f"ratio {med(ts[0]) / med(ts[1]):4.2f}x   (same result: checked)")
 
 
 # The passes over the weights as the kernel wrote them before weights.py: plain loops, and the
@@ -317,7 +360,7 @@ def bench_table1(n_seeds=30):
               f"{wall - sim / 2:.1f} s of the wall is not simulation; {stolen}")
 
 
-SECTIONS = {"rhs": bench_rhs, "weights": bench_weights, "sim": bench_sim, "overhead": bench_overhead, "sweep": bench_sweep,
+SECTIONS = {"rhs": bench_rhs, "net": bench_net, "weights": bench_weights, "sim": bench_sim, "overhead": bench_overhead, "sweep": bench_sweep,
             "memory": bench_memory, "table1": bench_table1, "compile": bench_compile}
 
 if __name__ == "__main__":

@@ -45,6 +45,54 @@ def test_tanh_eight_lanes_equal_one_lane_bit_for_bit():
     assert np.array_equal(a.view(np.int64), b.view(np.int64))
 
 
+@njit
+def _tanh_narrow_all(z, out2, out4):
+    for i in range(0, z.shape[0], 4):
+        simd.tanh2(out2, i, z[i], z[i + 1])
+        simd.tanh2(out2, i + 2, z[i + 2], z[i + 3])
+        simd.tanh4(out4, i, z[i], z[i + 1], z[i + 2], z[i + 3])
+
+
+def test_tanh_two_and_four_lanes_equal_one_lane_bit_for_bit():
+    z = _inputs(np.random.default_rng(2))
+    a, b, c = np.empty_like(z), np.empty_like(z), np.empty_like(z)
+    _tanh_narrow_all(z, a, b)
+    _tanh1_all(z, c)
+    assert np.array_equal(a.view(np.int64), c.view(np.int64))
+    assert np.array_equal(b.view(np.int64), c.view(np.int64))
+
+
+def _act_block_call(code, w):
+    """A compiled call of act_block with constant code and w, as the generated pass makes it."""
+    zs = ", ".join([f"z[{k}]" for k in range(w)] + ["0.0"] * (8 - w))
+    ns = {"simd": simd, "njit": njit}
+    exec(f"@njit\ndef f(buf, aout, dout, masks, mi, j, c0, z):\n"
+         f"    simd.act_block(buf, aout, dout, masks, mi, j, c0, {code}, {w}, {zs})", ns)
+    return ns["f"]
+
+
+@pytest.mark.parametrize("code", simd.VECTOR_CODES)
+def test_act_block_is_the_scalar_activation_masked_and_writes_w_lanes_only(code):
+    rng = np.random.default_rng(code)
+    scale = 0.5 if code == 1 else 1.0    # act_block takes the scaled z: sigmoid's t is tanh(z / 2)
+    for w in range(1, 9):
+        f = _act_block_call(code, w)
+        masks = (rng.random((2, 3, 11)) < 0.5).astype(float)
+        for mi, j, c0 in ((1, 2, 11 - w), (0, 0, 0), (1, 1, 3)):   # the first block ends the masks array
+            z = rng.normal(0, 4, w)
+            buf = np.full(40, 7.0)                # guards: nothing but 2 x w values may change
+            aout, dout = 3, 20
+            f(buf, aout, dout, masks, mi, j, c0, scale * z)
+            m = masks[mi, j, c0:c0 + w]
+            a = np.array([activations.act(code, v) for v in z])
+            da = np.array([activations.dact(code, v, x) for v, x in zip(z, a)])
+            assert np.array_equal(buf[aout + c0:aout + c0 + w], m * a)
+            assert np.array_equal(buf[dout + c0:dout + c0 + w], m * da)
+            rest = np.ones(40, bool)
+            rest[aout + c0:aout + c0 + w] = rest[dout + c0:dout + c0 + w] = False
+            assert (buf[rest] == 7.0).all()
+
+
 def test_tanh_accuracy_against_long_double():
     z = _inputs(np.random.default_rng(1))
     t = np.empty_like(z)

@@ -13,7 +13,7 @@ The generated module (source) defines, for sizes L_0 .. L_{k+1} and one activati
   layer x_a in buf[0:L_0] and the masks R_j = masks[mi], the forward pass (out = Phi) and the
   backward pass dth = Phi'^T delta0. buf (length buffer_size(sizes)) holds the masked layer
   values from 0, phi' from A = sum(sizes), two delta vectors from 2A and 2A + W (W the widest
-  layer) and tanh8's output from 2A + 2W.
+  layer) and, for the activations computed lane by lane, the vector tanh's output from 2A + 2W.
 - net_c: the same with a C signature (kernel.NET_C_SIG: pointers and the masks' shape), which
   jitcache compiles as a numba cfunc; the loop calls it through its address.
 One more module does not depend on the shape: loop_source (simulate_builtin: kernel._simulate
@@ -28,6 +28,7 @@ import hashlib
 from pathlib import Path
 
 from . import network
+from .simd import VECTOR_CODES
 
 _DEPENDS = ("activations.py", "simd.py", "weights.py", "codegen.py", "kernel.py", "closed_loop.py", "projection.py",
             "plants/__init__.py", "plants/paper.py", "plants/second.py", "plants/five_state.py")
@@ -57,7 +58,7 @@ def _starts(sizes):
 
 
 # phi and phi' of each activation (activations.act / dact, expression for expression), from
-# z and t = tanh of the block's scaled pre-activation (simd.tanh8); tests/test_kernel.py checks
+# z and t = tanh of the block's scaled pre-activation (simd.act_block, simd.tanh8); tests/test_codegen.py checks
 # the generated pass against the reference bit for bit for every activation.
 ACT = {
     0: ("{z}", "t", "1.0 - t * t", None),
@@ -67,7 +68,7 @@ ACT = {
 }
 
 
-def _forward_block(j, La, Lb, base, ain, aout, c0, w, hidden, code, ind, A, zb):
+def _forward_block(j, La, Lb, base, ain, aout, c0, w, hidden, code, ind, A, zb, vector_activation):
     """Columns c0 .. c0 + w - 1 of layer j: z = V_j^T acts_j summed over rows in order, then phi."""
     p = " " * ind
     lines = [p + " = ".join(f"z{k}" for k in range(w)) + " = 0.0",
@@ -79,18 +80,12 @@ def _forward_block(j, La, Lb, base, ain, aout, c0, w, hidden, code, ind, A, zb):
         return lines + [p + f"out[{c0} + {k}] = z{k}" for k in range(w)]
     scaled, act, dact, sg = ACT[code]
     # one vector tanh over the block; lanes past w carry 0.0 and are never read
-    zs = [scaled.format(z=f"z{k}") for k in range(w)] + ["0.0"] * (BLOCK - w)
-    lines.append(p + f"tanh8(buf, {zb}, " + ", ".join(zs) + ")")
-    if code in (0, 1):
-        # phi and phi' from t alone: a loop over the block, which LLVM unrolls; numba compiles
-        # each written-out statement separately, so this cuts the pass's compile time by a fifth
-        lines += [p + f"for k in range({w}):",
-                  p + f"    t = buf[{zb} + k]",
-                  p + f"    a = {act}",
-                  p + f"    m = masks[mi, {j}, {c0} + k]",
-                  p + f"    buf[{aout} + {c0} + k] = m * a",
-                  p + f"    buf[{A + aout} + {c0} + k] = m * ({dact})"]
-        return lines
+    if vector_activation and code in VECTOR_CODES:   # phi and phi' from t alone: the block stays in registers
+        zs = [scaled.format(z=f"z{k}") for k in range(w)] + ["0.0"] * (BLOCK - w)
+        return lines + [p + f"act_block(buf, {aout}, {A + aout}, masks, mi, {j}, {c0}, {code}, {w}, " + ", ".join(zs) + ")"]
+    lanes = next(n for n in (2, 4, 8) if n >= w)   # the narrowest vector: zmm division is slow
+    zs = [scaled.format(z=f"z{k}") for k in range(w)] + ["0.0"] * (lanes - w)
+    lines.append(p + f"tanh{lanes}(buf, {zb}, " + ", ".join(zs) + ")")
     for k in range(w):
         col = f"{c0} + {k}"
         lines.append(p + f"t = buf[{zb} + {k}]")
@@ -103,17 +98,18 @@ def _forward_block(j, La, Lb, base, ain, aout, c0, w, hidden, code, ind, A, zb):
     return lines
 
 
-def _forward_layer(j, La, Lb, base, ain, aout, hidden, code, A, zb):
+def _forward_layer(j, La, Lb, base, ain, aout, hidden, code, A, zb, vector_activation):
     lines = [f"    # layer {j}: V_{j} is {La} x {Lb} at theta[{base}:{base + La * Lb}]"]
     full, rest = divmod(Lb, BLOCK)
     if Lb > UNROLL_MAX and full > 1:
         lines.append(f"    for c0 in range(0, {full * BLOCK}, {BLOCK}):")
-        lines += _forward_block(j, La, Lb, base, ain, aout, "c0", BLOCK, hidden, code, 8, A, zb)
+        lines += _forward_block(j, La, Lb, base, ain, aout, "c0", BLOCK, hidden, code, 8, A, zb, vector_activation)
         starts = [full * BLOCK] if rest else []
     else:
         starts = list(range(0, Lb, BLOCK))
     for c0 in starts:
-        lines += _forward_block(j, La, Lb, base, ain, aout, c0, min(BLOCK, Lb - c0), hidden, code, 4, A, zb)
+        lines += _forward_block(j, La, Lb, base, ain, aout, c0, min(BLOCK, Lb - c0), hidden, code, 4, A, zb,
+                                vector_activation)
     return lines
 
 
@@ -173,12 +169,15 @@ def user_source(target, user_file_digest):
 
 
 def buffer_size(sizes):
-    """Length of net()'s scratch buffer: layer values, phi', two delta vectors, tanh8's output."""
+    """Length of net()'s scratch buffer: layer values, phi', two delta vectors, a vector tanh's output."""
     return 2 * sum(sizes) + 2 * max(sizes) + 8
 
 
-def source(sizes, code):
-    """Python source of the specialised module for layer sizes `sizes` and activation `code`."""
+def source(sizes, code, vector_activation=True):
+    """Python source of the specialised module for layer sizes `sizes` and activation `code`.
+
+    vector_activation=False writes phi and phi' lane by lane for every activation, as the pass
+    did before simd.act_block (same bits, slower): benchmarks/bench.py's `net` baseline."""
     sizes = tuple(int(s) for s in sizes)
     off = [int(o) for o in network.offsets(sizes)]
     P = off[-1]
@@ -189,12 +188,13 @@ def source(sizes, code):
     n = sizes[-1]
     lines = ['"""Generated by lbexp.core.codegen for sizes %s, activation code %d; do not edit."""' % (sizes, code),
              f"# sources: {fingerprint()}", "", "import numpy as np", "from numba import carray, njit", "",
-             "from lbexp.core.simd import tanh8", "",
+             "from lbexp.core.simd import act_block, tanh2, tanh4, tanh8", "",
              f"SIZES = {sizes}", f"CODE = {code}", f"P = {P}", "", "",
              "@njit(cache=True, error_model='numpy')",
              "def net(th, dims, buf, masks, mi, delta0, out, dth):"]
     for j in range(nl):
-        lines += _forward_layer(j, sizes[j], sizes[j + 1], off[j], A[j], A[j + 1], j + 1 < nl, code, Atot, zb)
+        lines += _forward_layer(j, sizes[j], sizes[j + 1], off[j], A[j], A[j + 1], j + 1 < nl, code, Atot, zb,
+                                vector_activation)
     bufs = (f"buf[{2 * Atot} + ", f"buf[{2 * Atot + W} + ")
     for i, j in enumerate(range(nl - 1, -1, -1)):
         lines += _backward_layer(j, sizes[j], sizes[j + 1], off[j], A[j], bufs[(i + 1) % 2], bufs[i % 2], i == 0,

@@ -1,10 +1,11 @@
-"""lbexp's tanh, defined once as LLVM IR and emitted for one lane (tanh1) or eight (tanh8).
+"""lbexp's tanh, defined once as LLVM IR and emitted for one lane (tanh1) or a vector (tanh2/4/8,
+act_block).
 
 Why its own tanh: libm's is an opaque call (25 ns, 70 per right-hand side of the paper
 network: most of an evaluation) that the compiler can neither vectorise nor overlap well, and
 LLVM will not vectorise a scalar formula across a layer's columns by itself (too deep for its
 straight-line vectoriser, too short a loop for its loop vectoriser). Why IR: the scalar
-version (activations.tanh, used by the reference) and the eight-lane version (the generated
+version (activations.tanh, used by the reference) and the vector versions (the generated
 kernel) come from the same builder function below, operation for operation, so each lane
 equals the scalar result bit for bit by construction; tests/test_network.py checks it, and
 measures the accuracy against long double (at most 2 ulp).
@@ -105,17 +106,12 @@ def tanh1(typingctx, x):
     return types.float64(types.float64), codegen
 
 
-@intrinsic
-def tanh8(typingctx, dst, j, z0, z1, z2, z3, z4, z5, z6, z7):
-    """dst[j:j+8] = tanh of the eight scalars z0..z7 (one vector; no bounds check)."""
-    if not (isinstance(dst, types.Array) and dst.dtype == types.float64 and dst.ndim == 1):
-        return None
-    sig = types.void(dst, types.intp, *([types.float64] * LANES))
-
+def _tanh_store(lanes):
+    """Codegen for dst[j:j+lanes] = tanh of `lanes` scalars (one vector store; no bounds check)."""
     def codegen(context, builder, signature, args):
-        vt = ir.VectorType(_F64, LANES)
+        vt = ir.VectorType(_F64, lanes)
         v = ir.Constant(vt, ir.Undefined)
-        for lane in range(LANES):
+        for lane in range(lanes):
             v = builder.insert_element(v, args[2 + lane], _I64(lane))
         arrty = signature.args[0]
         ary = context.make_array(arrty)(context, builder, args[0])
@@ -123,5 +119,95 @@ def tanh8(typingctx, dst, j, z0, z1, z2, z3, z4, z5, z6, z7):
                                         cgutils.unpack_tuple(builder, ary.strides), arrty.layout, [args[1]],
                                         wraparound=False, boundscheck=False)
         builder.store(tanh_ir(builder, v), builder.bitcast(ptr, vt.as_pointer()), align=8)
+        return context.get_dummy_value()
+    return codegen
+
+
+def _tanh_sig(dst, lanes):
+    if not (isinstance(dst, types.Array) and dst.dtype == types.float64 and dst.ndim == 1):
+        return None
+    return types.void(dst, types.intp, *([types.float64] * lanes)), _tanh_store(lanes)
+
+
+@intrinsic
+def tanh8(typingctx, dst, j, z0, z1, z2, z3, z4, z5, z6, z7):
+    """dst[j:j+8] = tanh of the eight scalars z0..z7 (one vector; no bounds check)."""
+    return _tanh_sig(dst, 8)
+
+
+@intrinsic
+def tanh4(typingctx, dst, j, z0, z1, z2, z3):
+    """dst[j:j+4] = tanh of z0..z3."""
+    return _tanh_sig(dst, 4)
+
+
+@intrinsic
+def tanh2(typingctx, dst, j, z0, z1):
+    """dst[j:j+2] = tanh of z0, z1."""
+    return _tanh_sig(dst, 2)
+
+
+# Activations whose phi and phi' follow from t = tanh(scaled z) alone (activations.act / dact,
+# operation for operation): 0 tanh (phi = t, phi' = 1 - t^2), 1 sigmoid (phi = 0.5 (1 + t),
+# phi' = phi (1 - phi)).
+VECTOR_CODES = (0, 1)
+
+
+def _phi_dphi(builder, code, t):
+    one = _const(t.type, 1.0)
+    if code == 0:
+        return t, builder.fsub(one, builder.fmul(t, t))
+    a = builder.fmul(_const(t.type, 0.5), builder.fadd(one, t))
+    return a, builder.fmul(a, builder.fsub(one, a))
+
+
+@intrinsic(prefer_literal=True)
+def act_block(typingctx, buf, aout, dout, masks, mi, j, c0, code, w, z0, z1, z2, z3, z4, z5, z6, z7):
+    """One block of a hidden layer, in registers: t = tanh(z), then
+    buf[aout + c0 + k] = R[k] phi and buf[dout + c0 + k] = R[k] phi' for k < w, R = masks[mi, j, c0:].
+
+    z0..z7 are the block's scaled pre-activations (those past w are ignored); code (in
+    VECTOR_CODES) and w (1..8) must be constants. Why: written from scalars, t went through
+    memory (a vector store, then w scalar loads) and phi, phi' and the mask were applied lane by
+    lane, a fifth of the network pass's instructions and a store-to-load wait on every layer's
+    critical path. No bounds check.
+    """
+    if not (isinstance(code, types.IntegerLiteral) and code.literal_value in VECTOR_CODES
+            and isinstance(w, types.IntegerLiteral) and 1 <= w.literal_value <= LANES
+            and isinstance(buf, types.Array) and buf.dtype == types.float64 and buf.ndim == 1
+            and isinstance(masks, types.Array) and masks.dtype == types.float64 and masks.ndim == 3):
+        return None
+    cv, wv = code.literal_value, w.literal_value
+    lanes = next(n for n in (2, 4, 8) if n >= wv)
+    sig = types.void(buf, types.intp, types.intp, masks, types.intp, types.intp, types.intp, code, w,
+                     *([types.float64] * LANES))
+
+    def codegen(context, builder, signature, args):
+        vt = ir.VectorType(_F64, lanes)
+
+        def pointer(arrty, val, idx):
+            ary = context.make_array(arrty)(context, builder, val)
+            return cgutils.get_item_pointer2(context, builder, ary.data, cgutils.unpack_tuple(builder, ary.shape),
+                                             cgutils.unpack_tuple(builder, ary.strides), arrty.layout, idx,
+                                             wraparound=False, boundscheck=False)
+        v = ir.Constant(vt, ir.Undefined)
+        for lane in range(lanes):
+            v = builder.insert_element(v, args[9 + lane], _I64(lane))
+        phi, dphi = _phi_dphi(builder, cv, tanh_ir(builder, v))
+        mp = pointer(signature.args[3], args[3], [args[4], args[5], args[6]])
+        if wv == lanes:
+            m = builder.load(builder.bitcast(mp, vt.as_pointer()), align=8)
+        else:   # lanes past w may lie past the end of masks: load only the w that exist
+            m = ir.Constant(vt, [0.0] * lanes)
+            for lane in range(wv):
+                m = builder.insert_element(m, builder.load(builder.gep(mp, [_I64(lane)])), _I64(lane))
+        c0 = args[6]
+        for off, val in ((args[1], builder.fmul(m, phi)), (args[2], builder.fmul(m, dphi))):
+            p = pointer(signature.args[0], args[0], [builder.add(off, c0)])
+            if wv == lanes:
+                builder.store(val, builder.bitcast(p, vt.as_pointer()), align=8)
+            else:
+                for lane in range(wv):
+                    builder.store(builder.extract_element(val, _I64(lane)), builder.gep(p, [_I64(lane)]))
         return context.get_dummy_value()
     return sig, codegen
