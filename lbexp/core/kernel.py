@@ -118,7 +118,8 @@ def _simulate(f_fn, xd_fn, xdd_fn, net, pid, sizes, bias, x0, theta0, masks,
     delta0, out = np.empty(n), np.empty(n)
     xd, xdd, fx, e, u = np.empty(n), np.empty(n), np.empty(n), np.empty(n), np.empty(n)
     x, xs, dx, kx = x0.copy(), np.empty(n), np.empty(n), np.empty(n)
-    th, ths, dth, kth = theta0.copy(), np.empty(P), np.empty(P), np.empty(P)
+    th, ths, dth, kth = weights.empty(P), weights.empty(P), weights.empty(P), weights.empty(P)
+    th[:] = theta0
     last_mask = masks.shape[0] - 1
     th2 = weights.dot(th, th)
     max_abs_u, proj_steps, evals, status, stop = 0.0, 0, 0, OK, n_steps

@@ -6,6 +6,7 @@
     euler_step(th, dth, dt):                  th = th + dt dth;              returns ||th||^2
     dot(a, b):                                                               returns a^T b
     remove(dth, th, c):                       dth = dth - th c       (the projection's step)
+    empty(n):                                 a vector for them, on a cache-line boundary
 
 All arrays are C-contiguous float64 vectors of one length, that of the first (the loop
 allocates them so; the length is not checked); any other layout is a typing error.
@@ -29,10 +30,16 @@ add +0.0, which leaves every lane as it was: a lane starts at +0.0, so in round-
 is never -0.0, the one value that adding +0.0 would change.
 tests/test_weights.py checks each function against numpy's elementwise arithmetic and
 projection.dot bit for bit at every length mod 32, and with infinities and NaNs.
+
+Why empty(): numba aligns arrays to 32 bytes (numpy to 16), so an 8-lane access (64 bytes)
+usually spans two cache lines, which the core pays as two accesses; on 64-byte boundaries an
+RK4 stage took 109 ns rather than 160 (32-byte offset) or 197 (48). Alignment changes no bits:
+the lanes of a sum are fixed by the index, not the address.
 """
 
+import numpy as np
 from llvmlite import ir
-from numba import types
+from numba import njit, types
 from numba.core import cgutils
 from numba.extending import intrinsic
 
@@ -210,3 +217,11 @@ def remove(typingctx, dth, th, c):
         _fused(context, builder, signature, args, 2, (0, 1), body)
         return context.get_dummy_value()
     return sig, codegen
+
+
+@njit(cache=True, inline="always")
+def empty(n):
+    """An uninitialised float64 vector of length n whose data starts on a 64-byte boundary."""
+    raw = np.empty(n + 8)
+    off = (-raw.ctypes.data % 64) // 8
+    return raw[off:off + n]
