@@ -68,6 +68,26 @@ def _stolen(before, wall):
             f"({steal:.1f} CPU s; the wall less half of that: {wall - steal / 2:.1f} s)")
 
 
+@njit
+def _imul_chain(n, x):
+    for _ in range(n):
+        x = x * x          # odd times odd stays odd: never zero, never simplified away
+    return x
+
+
+def _clock():
+    """The core's clock now, from a chain of dependent 64-bit integer multiplies (3 cycles each on
+    every x86 core since 2008): on these VMs it moved between 2.0 and 2.5 GHz within an hour, with
+    no steal time, and every figure here moves with it."""
+    _imul_chain(10, 3)
+    ts = []
+    for _ in range(5):
+        t = time.perf_counter()
+        _imul_chain(20_000_000, 3)
+        ts.append(time.perf_counter() - t)
+    return f"core clock {3 * 20_000_000 / min(ts) / 1e9:.2f} GHz"
+
+
 @njit(error_model="numpy")
 def _rhs_loop(reps, net, pid, t, x, th, th2, masks, mi, gamma, sizes, bias, ke, ks, theta_bar, buf):
     n, P = x.shape[0], th.shape[0]
@@ -84,6 +104,7 @@ def _rhs_loop(reps, net, pid, t, x, th, th2, masks, mi, gamma, sizes, bias, ke, 
 def bench_rhs():
     print("## rhs: one right-hand-side evaluation of the paper network (670 weights): plant, network forward and")
     print("##      backward, control law, projection; median of 7 runs of 200,000 (kernel) or 200 (reference)")
+    print(f"##      ({_clock()})")
     cfg = compose(["eval.points=0"])
     p = problem.build(cfg, plant_of(cfg))
     net = jitcache.net_address(p.sizes, p.act_code)
@@ -219,7 +240,7 @@ def bench_weights():
 
 
 def bench_sim():
-    print("## sim: one full paper simulation (10 s, Dropout DNN, seed 0), wall_s of the loop")
+    print(f"## sim: one full paper simulation (10 s, Dropout DNN, seed 0), wall_s of the loop ({_clock()})")
     for label, ov in (("default (rk4, dt=1e-4)", []), ("rk4, dt=1e-4", ["solver=rk4", "solver.dt=1e-4"]),
                       ("euler, dt=1e-4", ["solver=euler", "solver.dt=1e-4"])):
         cfg = compose(["eval.points=0"] + ov)
@@ -353,6 +374,7 @@ def bench_table1(n_seeds=30):
         stolen = _stolen(ticks, wall)
         if out.returncode:
             raise SystemExit(out.stderr)
+        stolen += f"; {_clock()} after"
         df = pd.read_parquet(f"{store}/summary")
         sim = df["wall_s"].sum()
         print(f"{label}: {len(df)} runs in {wall:5.1f} s ({len(df) / wall * 60:.0f} runs/min); simulation "
