@@ -5,6 +5,7 @@
     DIR/configs/<run_id>.yaml       the resolved config
     DIR/failures/<run_id>.json      runs that raised: error and traceback (not in summary)
     DIR/claims/<run_id>             a run in flight (pid@host), so two sweeps never run one twice
+    DIR/.lock-claims                held while a claim of a dead process is removed
 
 Every file is written to '.tmp-<pid>-<uuid>-<name>' in its directory, flushed, fsynced and
 renamed; readers skip dot-files; temporaries of dead processes are removed when a writer opens
@@ -33,6 +34,8 @@ SUBDIRS = ("summary", "trajectories", "configs", "failures", "claims")
 MARKER = "LBEXP_STORE"
 TMP = ".tmp-"
 HOST = socket.gethostname()
+CLAIMS_LOCK = ".lock-claims"   # held only while removing stale claims
+CLAIM_WRITE_S = 60.0           # an unwritten claim older than this was left by a process that died
 YAML_DUMPER = getattr(yaml, "CSafeDumper", yaml.SafeDumper)   # libyaml when PyYAML has it
 
 
@@ -92,31 +95,52 @@ class Store:
                 if not _pid_alive(pid):
                     p.unlink(missing_ok=True)
         for p in (self.root / "claims").glob("*"):
-            if not p.name.startswith(TMP) and self._claim_stale(p):
-                p.unlink(missing_ok=True)
+            if not p.name.startswith(TMP):
+                self._remove_if_stale(p)
 
-    def _claim_stale(self, path):
+    def _claim_state(self, path):
+        """'gone', 'stale' (its owner is a dead process of this host) or 'live'."""
         try:
-            pid, host = path.read_text().split("@", 1)
-        except (OSError, ValueError):
-            return True
-        return host == HOST and not _pid_alive(int(pid))
+            text = path.read_text()
+            age = time.time() - path.stat().st_mtime
+        except FileNotFoundError:
+            return "gone"
+        except OSError:
+            return "live"
+        pid, at, host = text.partition("@")
+        if not at or not pid.isdigit():
+            # created (O_EXCL) but its owner not yet written in: a claim in the making, unless
+            # it has stayed so far longer than any owner takes to write a line
+            return "stale" if age > CLAIM_WRITE_S else "live"
+        return "stale" if host == HOST and not _pid_alive(int(pid)) else "live"
+
+    def _remove_if_stale(self, path):
+        """Remove a stale claim; True if `path` is now free.
+
+        Only a stale claim is removed, and under a lock: a claim can be created only where none
+        exists, so the stale file read here is still the one removed, unless a second remover
+        removed it and a third process claimed the run meanwhile (the lock rules that out). A
+        claim found gone is left to whoever creates it first (O_EXCL)."""
+        with open(self.root / CLAIMS_LOCK, "a+") as fh:
+            fcntl.flock(fh, fcntl.LOCK_EX)
+            state = self._claim_state(path)
+            if state == "stale":
+                path.unlink(missing_ok=True)
+            return state != "live"
+
+    def _create_claim(self, path):
+        try:
+            fd = os.open(path, os.O_CREAT | os.O_EXCL | os.O_WRONLY)
+        except FileExistsError:
+            return False
+        with os.fdopen(fd, "w") as fh:
+            fh.write(f"{os.getpid()}@{HOST}")
+        return True
 
     def claim(self, rid):
         """True if this process now owns run `rid` (no other live process is running it)."""
         path = self.root / "claims" / rid
-        for _ in range(2):
-            try:
-                fd = os.open(path, os.O_CREAT | os.O_EXCL | os.O_WRONLY)
-            except FileExistsError:
-                if self._claim_stale(path):
-                    path.unlink(missing_ok=True)
-                    continue
-                return False
-            with os.fdopen(fd, "w") as fh:
-                fh.write(f"{os.getpid()}@{HOST}")
-            return True
-        return False
+        return self._create_claim(path) or (self._remove_if_stale(path) and self._create_claim(path))
 
     def release(self, rids):
         for rid in rids:
