@@ -11,6 +11,7 @@ import pytest
 from typer.testing import CliRunner
 
 from lbexp.cli import app
+from lbexp.config.compose import compose
 from lbexp.config.sweep import expand
 from lbexp.store import Store
 
@@ -48,6 +49,14 @@ def test_experiment_grid_and_seed_applied_after_composition():
     assert {c["study"] for c, _ in jobs} == {"paper_table1"}
     dnn = [c for c, _ in jobs if c["variant"] == "dnn"]
     assert dnn[0]["dropout"]["period"] is None and dnn[0]["gains"]["gamma"] == [100.0]
+
+
+@pytest.mark.parametrize("overrides", [["seed=range(0,3)", "horizon=2"], ["horizon=2", "seed=0,2", "dropout.keep=3"],
+                                       ["dropout.keep=3,4", "seed=range(0,2)"]])
+def test_each_job_is_the_composition_of_its_overrides(overrides):
+    # a sweep over seeds alone reuses the grid's own composition: it must be the same config
+    for cfg, ov in expand(overrides):
+        assert cfg == compose(ov)
 
 
 def test_a_misspelt_variant_in_a_sweep_fails_before_anything_runs(tmp_path):

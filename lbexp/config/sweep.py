@@ -2,8 +2,8 @@
 
 The grid is the cartesian product of the swept keys (an experiment may add its own through
 hydra.sweeper.params; command-line values win). Every grid point is composed once; seeds are
-applied to the composed config afterwards, since composition costs ~35 ms and a seed changes
-nothing Hydra resolves.
+applied to the composed config afterwards, since a composition costs 130-250 ms and a seed
+changes nothing Hydra resolves.
 """
 
 from collections import OrderedDict
@@ -27,7 +27,7 @@ def _parse(parser, overrides):
 
 
 def grid(overrides, config_dir=None):
-    """(list of override lists, the config of the first plain composition) for a sweep."""
+    """(list of override lists, the config of the plain overrides, those overrides) for a sweep."""
     with hydra_context(config_dir):
         parser = OverridesParser.create(config_loader=GlobalHydra.instance().config_loader())
         parsed = _parse(parser, overrides)
@@ -46,7 +46,7 @@ def grid(overrides, config_dir=None):
     for o in parsed:
         if o.is_sweep_override() and not list(o.sweep_string_iterator()):
             raise UserError(f"the sweep {o.input_line!r} has no values", o.get_key_element())
-    return points, base
+    return points, base, plain
 
 
 def expand(overrides, config_dir=None, max_jobs=None, force_size=False):
@@ -55,7 +55,7 @@ def expand(overrides, config_dir=None, max_jobs=None, force_size=False):
     Raises UserError before anything runs: bad expression, unknown key, empty sweep, a grid
     larger than runner.max_jobs without force_size.
     """
-    points, base = grid(overrides, config_dir)
+    points, base, plain = grid(overrides, config_dir)
     limit = max_jobs if max_jobs is not None else base["runner"]["max_jobs"]
     if not points:
         raise UserError("the sweep has no jobs")
@@ -70,7 +70,8 @@ def expand(overrides, config_dir=None, max_jobs=None, force_size=False):
     jobs = []
     with hydra_context(config_dir):
         for rest, members in groups.items():
-            cfg = to_dict(compose_raw(list(rest), config_dir))
+            # a sweep over seeds alone has one grid point, the plain overrides grid() composed
+            cfg = base if list(rest) == plain else to_dict(compose_raw(list(rest), config_dir))
             for i, (seed, ov) in enumerate(members):
                 c = cfg if seed is None else with_seed(cfg, _seed(seed))
                 if i == 0:
