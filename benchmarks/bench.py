@@ -77,7 +77,7 @@ def _imul_chain(n, x):
 
 def _clock():
     """The core's clock now, from a chain of dependent 64-bit integer multiplies (3 cycles each on
-    every x86 core since 2008): on these VMs it moved between 2.0 and 2.5 GHz within an hour, with
+    every x86 core since 2008): on these VMs it moved between 2.0 and 3.4 GHz within minutes, with
     no steal time, and every figure here moves with it."""
     _imul_chain(10, 3)
     ts = []
@@ -132,19 +132,10 @@ def bench_rhs():
 
 
 def _net_pass(sizes, code, vector_activation):
-    """Address of a network pass generated with or without simd.act_block, compiled here."""
-    import importlib.util
-    from numba import cfunc
-    d = tempfile.mkdtemp()
-    name = f"bench_net_{code}_{int(vector_activation)}"
-    with open(f"{d}/{name}.py", "w") as f:
-        f.write(codegen.source(sizes, code, vector_activation=vector_activation))
-    spec = importlib.util.spec_from_file_location(name, f"{d}/{name}.py")
-    mod = importlib.util.module_from_spec(spec)
-    spec.loader.exec_module(mod)
-    with jitcache.slp_vectorize():
-        mod.cf = cfunc(kernel.NET_C_SIG, error_model="numpy")(mod.net_c)
-    return mod.cf
+    """A network pass generated with or without simd.act_block, compiled as the kernel's is."""
+    mod = jitcache.net_module(codegen.source(sizes, code, vector_activation=vector_activation))
+    jitcache.build([jitcache.net_task(mod)])
+    return mod._net_cfunc
 
 
 def bench_net():

@@ -1,7 +1,7 @@
 """Compose resolved configs from override strings with Hydra's compose API.
 
-A composition costs 130-250 ms (Hydra's, on this config), so callers compose once per grid point; a seed is
-applied afterwards by `with_seed` (it touches nothing Hydra resolves).
+A composition costs 130-250 ms (Hydra's, on this config), so callers compose once per grid
+point; a seed is applied afterwards by `with_seed` (it touches nothing Hydra resolves).
 """
 
 import contextlib
@@ -36,6 +36,11 @@ def conf_dir():
         return str(Path(__file__).resolve().parents[2] / "conf")
 
 
+# group options found in the current hydra_context: asking Hydra builds a config repository each
+# time (about a third of a composition), and a sweep asks for every grid point
+_known_options = {}
+
+
 @contextlib.contextmanager
 def hydra_context(config_dir=None):
     """Initialise Hydra on the packaged configs, plus a user's `config_dir` searched first."""
@@ -61,11 +66,6 @@ def _searchpath(config_dir):
 OPTIONAL_GROUPS = ("variant", "experiment")
 
 
-# group options found in the current hydra_context: asking Hydra builds a config repository each
-# time (about a third of a composition), and a sweep asks for every grid point
-_known_options = {}
-
-
 def group_options(group, config_dir=None):
     """The options of a config group: the packaged ones and a --config-dir's (schemas are not options)."""
     key = (group, config_dir)
@@ -73,7 +73,7 @@ def group_options(group, config_dir=None):
         names = set(GlobalHydra.instance().config_loader().get_group_options(group))
         if config_dir and os.path.isdir(os.path.join(config_dir, group)):
             names |= {f[:-5] for f in os.listdir(os.path.join(config_dir, group)) if f.endswith(".yaml")}
-        _known_options[key] = sorted(n for n in names if not n.endswith("_schema"))
+        _known_options[key] = sorted(n for n in names if not schema.is_schema(n))
     return list(_known_options[key])
 
 
@@ -130,7 +130,7 @@ def one_line(exc):
     missing = re.search(r"Could not find '([\w.-]+)/([^']*)'", msg)
     if missing:                         # a group option that does not exist: name the group and its options
         opts = [o for o in _options([line.strip() for line in msg.splitlines()]).split(", ")
-                if o and not o.endswith("_schema")]
+                if o and not schema.is_schema(o)]
         return f"{missing.group(1)}: no option {missing.group(2)!r} (allowed: {', '.join(opts)})"
     cause = exc.__cause__ or exc.__context__
     if cause is not None and str(cause) and str(cause) not in msg:

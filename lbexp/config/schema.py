@@ -97,10 +97,18 @@ class Config:
     runner: RunnerConfig = field(default_factory=RunnerConfig)
 
 
+SCHEMA_SUFFIX = "_schema"
+
+
+def is_schema(name):
+    """Whether a group option's name is one of the schema nodes register() adds (not an option)."""
+    return name.endswith(SCHEMA_SUFFIX)
+
+
 def register():
     cs = ConfigStore.instance()
     cs.store(name="lbexp_schema", node=Config)
     for group, node in (("plant", PlantConfig), ("network", NetworkConfig), ("dropout", DropoutConfig),
                         ("gains", GainsConfig), ("projection", ProjectionConfig), ("solver", SolverConfig),
                         ("runner", RunnerConfig)):
-        cs.store(group=group, name=f"{group}_schema", node=node)
+        cs.store(group=group, name=group + SCHEMA_SUFFIX, node=node)

@@ -15,6 +15,7 @@ from hydra.errors import HydraException
 from omegaconf import OmegaConf
 
 from ..errors import UserError
+from . import schema
 from .compose import compose_raw, hydra_context, one_line, to_dict, with_seed
 from .validate import validate
 
@@ -42,7 +43,7 @@ def grid(overrides, config_dir=None):
         except HydraException as exc:
             raise UserError(f"bad sweep expression: {one_line(exc)}") from None
     # glob() also matches the schema nodes registered in each group's ConfigStore; they are not options
-    points = [pt for pt in points if not any(o.endswith("_schema") for o in pt)]
+    points = [pt for pt in points if not any(schema.is_schema(o) for o in pt)]
     for o in parsed:
         if o.is_sweep_override() and not list(o.sweep_string_iterator()):
             raise UserError(f"the sweep {o.input_line!r} has no values", o.get_key_element())

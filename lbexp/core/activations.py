@@ -5,7 +5,7 @@ scalar functions serve the kernel and (vectorised with numpy) the reference, so 
 definition of every function.
 
 tanh is lbexp's own (simd.py): the reference calls the one-lane version and the compiled
-kernel the eight-lane one, both built from one IR definition, so they agree to the bit.
+kernel the vector ones, all built from one IR definition, so they agree to the bit.
 """
 
 import functools

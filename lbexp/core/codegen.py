@@ -28,7 +28,7 @@ import hashlib
 from pathlib import Path
 
 from . import network
-from .simd import VECTOR_CODES
+from .simd import VECTOR_CODES, lanes_for
 
 _DEPENDS = ("activations.py", "simd.py", "weights.py", "codegen.py", "kernel.py", "closed_loop.py", "projection.py",
             "plants/__init__.py", "plants/paper.py", "plants/second.py", "plants/five_state.py")
@@ -58,8 +58,9 @@ def _starts(sizes):
 
 
 # phi and phi' of each activation (activations.act / dact, expression for expression), from
-# z and t = tanh of the block's scaled pre-activation (simd.act_block, simd.tanh8); tests/test_codegen.py checks
-# the generated pass against the reference bit for bit for every activation.
+# z and t = tanh of the block's scaled pre-activation (simd.act_block, simd.tanh8);
+# tests/test_codegen.py checks the generated pass against the reference bit for bit for every
+# activation.
 ACT = {
     0: ("{z}", "t", "1.0 - t * t", None),
     1: ("0.5 * {z}", "0.5 * (1.0 + t)", "a * (1.0 - a)", None),
@@ -83,7 +84,7 @@ def _forward_block(j, La, Lb, base, ain, aout, c0, w, hidden, code, ind, A, zb, 
     if vector_activation and code in VECTOR_CODES:   # phi and phi' from t alone: the block stays in registers
         zs = [scaled.format(z=f"z{k}") for k in range(w)] + ["0.0"] * (BLOCK - w)
         return lines + [p + f"act_block(buf, {aout}, {A + aout}, masks, mi, {j}, {c0}, {code}, {w}, " + ", ".join(zs) + ")"]
-    lanes = next(n for n in (2, 4, 8) if n >= w)   # the narrowest vector: zmm division is slow
+    lanes = lanes_for(w)
     zs = [scaled.format(z=f"z{k}") for k in range(w)] + ["0.0"] * (lanes - w)
     lines.append(p + f"tanh{lanes}(buf, {zb}, " + ", ".join(zs) + ")")
     for k in range(w):

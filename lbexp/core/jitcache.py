@@ -161,9 +161,13 @@ def module(sizes, code):
     """The generated module for layer sizes `sizes` and activation `code` (imported once per process)."""
     key = (tuple(int(s) for s in sizes), int(code))
     if key not in _loaded:
-        text = codegen.source(*key)
-        _loaded[key] = _load("lbexp_net_" + hashlib.sha256(text.encode()).hexdigest()[:16], text)
+        _loaded[key] = net_module(codegen.source(*key))
     return _loaded[key]
+
+
+def net_module(text):
+    """A network pass's module from its generated text (codegen.source), named by its hash."""
+    return _load("lbexp_net_" + hashlib.sha256(text.encode()).hexdigest()[:16], text)
 
 
 def net_task(mod):

@@ -106,25 +106,43 @@ def tanh1(typingctx, x):
     return types.float64(types.float64), codegen
 
 
+def lanes_for(w):
+    """The narrowest vector (2, 4 or 8 lanes) for a block of w <= 8 columns: a division of
+    eight lanes is slower than one of two, and a layer's last block is often short."""
+    return next(n for n in (2, 4, 8) if n >= w)
+
+
+def _is_f64_array(a, ndim):
+    return isinstance(a, types.Array) and a.dtype == types.float64 and a.ndim == ndim
+
+
+def _pointer(context, builder, arrty, val, idx):
+    """Address of val[idx] (no bounds check)."""
+    ary = context.make_array(arrty)(context, builder, val)
+    return cgutils.get_item_pointer2(context, builder, ary.data, cgutils.unpack_tuple(builder, ary.shape),
+                                     cgutils.unpack_tuple(builder, ary.strides), arrty.layout, idx,
+                                     wraparound=False, boundscheck=False)
+
+
+def _vector(builder, scalars):
+    v = ir.Constant(ir.VectorType(_F64, len(scalars)), ir.Undefined)
+    for lane, x in enumerate(scalars):
+        v = builder.insert_element(v, x, _I64(lane))
+    return v
+
+
 def _tanh_store(lanes):
     """Codegen for dst[j:j+lanes] = tanh of `lanes` scalars (one vector store; no bounds check)."""
     def codegen(context, builder, signature, args):
-        vt = ir.VectorType(_F64, lanes)
-        v = ir.Constant(vt, ir.Undefined)
-        for lane in range(lanes):
-            v = builder.insert_element(v, args[2 + lane], _I64(lane))
-        arrty = signature.args[0]
-        ary = context.make_array(arrty)(context, builder, args[0])
-        ptr = cgutils.get_item_pointer2(context, builder, ary.data, cgutils.unpack_tuple(builder, ary.shape),
-                                        cgutils.unpack_tuple(builder, ary.strides), arrty.layout, [args[1]],
-                                        wraparound=False, boundscheck=False)
-        builder.store(tanh_ir(builder, v), builder.bitcast(ptr, vt.as_pointer()), align=8)
+        v = _vector(builder, args[2:2 + lanes])
+        ptr = _pointer(context, builder, signature.args[0], args[0], [args[1]])
+        builder.store(tanh_ir(builder, v), builder.bitcast(ptr, v.type.as_pointer()), align=8)
         return context.get_dummy_value()
     return codegen
 
 
 def _tanh_sig(dst, lanes):
-    if not (isinstance(dst, types.Array) and dst.dtype == types.float64 and dst.ndim == 1):
+    if not _is_f64_array(dst, 1):
         return None
     return types.void(dst, types.intp, *([types.float64] * lanes)), _tanh_store(lanes)
 
@@ -174,27 +192,18 @@ def act_block(typingctx, buf, aout, dout, masks, mi, j, c0, code, w, z0, z1, z2,
     """
     if not (isinstance(code, types.IntegerLiteral) and code.literal_value in VECTOR_CODES
             and isinstance(w, types.IntegerLiteral) and 1 <= w.literal_value <= LANES
-            and isinstance(buf, types.Array) and buf.dtype == types.float64 and buf.ndim == 1
-            and isinstance(masks, types.Array) and masks.dtype == types.float64 and masks.ndim == 3):
+            and _is_f64_array(buf, 1) and _is_f64_array(masks, 3)):
         return None
     cv, wv = code.literal_value, w.literal_value
-    lanes = next(n for n in (2, 4, 8) if n >= wv)
+    lanes = lanes_for(wv)
     sig = types.void(buf, types.intp, types.intp, masks, types.intp, types.intp, types.intp, code, w,
                      *([types.float64] * LANES))
 
     def codegen(context, builder, signature, args):
-        vt = ir.VectorType(_F64, lanes)
-
-        def pointer(arrty, val, idx):
-            ary = context.make_array(arrty)(context, builder, val)
-            return cgutils.get_item_pointer2(context, builder, ary.data, cgutils.unpack_tuple(builder, ary.shape),
-                                             cgutils.unpack_tuple(builder, ary.strides), arrty.layout, idx,
-                                             wraparound=False, boundscheck=False)
-        v = ir.Constant(vt, ir.Undefined)
-        for lane in range(lanes):
-            v = builder.insert_element(v, args[9 + lane], _I64(lane))
+        v = _vector(builder, args[9:9 + lanes])
+        vt = v.type
         phi, dphi = _phi_dphi(builder, cv, tanh_ir(builder, v))
-        mp = pointer(signature.args[3], args[3], [args[4], args[5], args[6]])
+        mp = _pointer(context, builder, signature.args[3], args[3], [args[4], args[5], args[6]])
         if wv == lanes:
             m = builder.load(builder.bitcast(mp, vt.as_pointer()), align=8)
         else:   # lanes past w may lie past the end of masks: load only the w that exist
@@ -203,7 +212,7 @@ def act_block(typingctx, buf, aout, dout, masks, mi, j, c0, code, w, z0, z1, z2,
                 m = builder.insert_element(m, builder.load(builder.gep(mp, [_I64(lane)])), _I64(lane))
         c0 = args[6]
         for off, val in ((args[1], builder.fmul(m, phi)), (args[2], builder.fmul(m, dphi))):
-            p = pointer(signature.args[0], args[0], [builder.add(off, c0)])
+            p = _pointer(context, builder, signature.args[0], args[0], [builder.add(off, c0)])
             if wv == lanes:
                 builder.store(val, builder.bitcast(p, vt.as_pointer()), align=8)
             else:
