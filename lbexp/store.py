@@ -121,8 +121,7 @@ class Store:
         exists, so the stale file read here is still the one removed, unless a second remover
         removed it and a third process claimed the run meanwhile (the lock rules that out). A
         claim found gone is left to whoever creates it first (O_EXCL)."""
-        with open(self.root / CLAIMS_LOCK, "a+") as fh:
-            fcntl.flock(fh, fcntl.LOCK_EX)
+        with self.lock(CLAIMS_LOCK):
             state = self._claim_state(path)
             if state == "stale":
                 path.unlink(missing_ok=True)
@@ -179,9 +178,10 @@ class Store:
     def _new_part_path(self, suffix=""):
         return self.root / "summary" / f"part-{time.strftime('%Y%m%dT%H%M%S')}-{uuid.uuid4().hex[:12]}{suffix}.parquet"
 
-    def lock(self):
-        """An exclusive lock on the store for rewrites (compact, delete)."""
-        fh = open(self.root / ".lock", "a+")
+    def lock(self, name=".lock"):
+        """An exclusive lock, held while the returned file is open: the store's, for rewrites
+        (compact, delete), or another one by name (CLAIMS_LOCK)."""
+        fh = open(self.root / name, "a+")
         fcntl.flock(fh, fcntl.LOCK_EX)
         return fh
 
