@@ -260,21 +260,53 @@ def bench_overhead():
         t = time.perf_counter()
         pickle.loads(pickle.dumps(rec, protocol=pickle.HIGHEST_PROTOCOL))
         tp.append((time.perf_counter() - t) * 1e3)
-    st = Store(tempfile.mkdtemp() + "/s").open_for_writing()
     prov = static_provenance()
-    tw, rows = [], []
-    for i in range(20):
-        r = dict(rec, run_id=f"{i:016x}")
+    tw, tf = [], []
+    for rep in range(3):
+        st = Store(tempfile.mkdtemp() + "/s").open_for_writing()
+        rows = []
+        for i in range(32):
+            r = dict(rec, run_id=f"{rep:04x}{i:012x}")
+            t = time.perf_counter()
+            st.write_run_files(r)
+            rows.append(summary_row(r, prov))
+            tw.append((time.perf_counter() - t) * 1e3)
         t = time.perf_counter()
-        st.write_run_files(r)
-        rows.append(summary_row(r, prov))
-        tw.append((time.perf_counter() - t) * 1e3)
-    t = time.perf_counter()
-    st.write_summary(rows)
-    tf = (time.perf_counter() - t) * 1e3 / len(rows)
+        st.write_summary(rows)          # includes the os.sync() that makes the 32 runs' files durable
+        tf.append((time.perf_counter() - t) * 1e3 / len(rows))
     print(f"pickling a record (to a worker and back): {med(tp):6.2f} ms   ({len(pickle.dumps(rec)) / 1e6:.1f} MB)")
     print(f"trajectory + config files:                {med(tw):6.2f} ms")
-    print(f"summary row, flushed in a batch:          {tf:6.2f} ms")
+    print(f"summary row and sync, flushed in a batch: {med(tf):6.2f} ms")
+    _bench_commit(rec, prov)
+
+
+def _bench_commit(rec, prov, n=32, reps=5):
+    """Files + summary of n runs, fsync per file (the store before group commit) vs one os.sync()
+    per summary part, alternated."""
+    import lbexp.store as store_mod
+    from lbexp.record import summary_row
+    from lbexp.store import Store
+    group = store_mod.atomic_write
+    per_file = lambda path, write, fsync=True: group(path, write, True)   # noqa: E731
+    out = {"fsync per file": [], "group commit": []}
+    for rep in range(reps):
+        for label, aw in (("fsync per file", per_file), ("group commit", group)):
+            store_mod.atomic_write = aw
+            try:
+                st = Store(tempfile.mkdtemp() + "/s").open_for_writing()
+                t = time.perf_counter()
+                rows = []
+                for i in range(n):
+                    r = dict(rec, run_id=f"{rep:04x}{i:012x}")
+                    st.write_run_files(r)
+                    rows.append(summary_row(r, prov))
+                st.write_summary(rows)
+                out[label].append((time.perf_counter() - t) * 1e3 / n)
+            finally:
+                store_mod.atomic_write = group
+    a, b = med(out["fsync per file"]), med(out["group commit"])
+    print(f"store writes of a run, {n} runs a part (median of {reps}): fsync per file {a:.2f} ms, "
+          f"group commit {b:.2f} ms, ratio {a / b:.2f}x")
 
 
 def _cli(args, cwd, env=None):

@@ -7,11 +7,17 @@
     DIR/claims/<run_id>             a run in flight (pid@host), so two sweeps never run one twice
     DIR/.lock-claims                held while a claim of a dead process is removed
 
-Every file is written to '.tmp-<pid>-<uuid>-<name>' in its directory, flushed, fsynced and
-renamed; readers skip dot-files; temporaries of dead processes are removed when a writer opens
-the store. A summary row is written only after its trajectory and config, so a row never
-points at nothing; a kill loses at most runs whose rows were not yet flushed, and a rerun
-redoes exactly those.
+Every file is written to '.tmp-<pid>-<uuid>-<name>' in its directory and renamed; readers skip
+dot-files; temporaries of dead processes are removed when a writer opens the store. A summary
+row is written only after its trajectory and config, so a row never points at nothing; a kill
+loses at most runs whose rows were not yet flushed, and a rerun redoes exactly those.
+
+Durability against a crash of the machine (not only of lbexp) is committed in groups, as a
+database does: a run's trajectory and config are renamed into place unsynced (a kill cannot
+tear them: the rename is atomic and the data is in the page cache), and one os.sync() before
+each summary part makes every file written so far durable before the part that points at them;
+the part itself, failures and rewrites are fsynced one by one. One fsync per file cost 2.5-3 ms
+each here, two per run; one sync per part of up to 64 runs, about 0.7 ms a file.
 """
 
 import fcntl
@@ -49,28 +55,30 @@ def _pid_alive(pid):
     return True
 
 
-def atomic_write(path, write):
-    """Call write(tmp_path), fsync, rename onto `path`."""
+def atomic_write(path, write, fsync=True):
+    """Call write(tmp_path), fsync (unless the caller syncs later), rename onto `path`."""
     path = Path(path)
     tmp = path.with_name(f"{TMP}{os.getpid()}-{uuid.uuid4().hex[:8]}-{path.name}")
     try:
         write(tmp)
-        with open(tmp, "rb+") as fh:
-            os.fsync(fh.fileno())
+        if fsync:
+            with open(tmp, "rb+") as fh:
+                os.fsync(fh.fileno())
         os.replace(tmp, path)
     finally:
         if tmp.exists():
             tmp.unlink()
 
 
-def _write_bytes(path, data):
-    atomic_write(path, lambda p: Path(p).write_bytes(data))
+def _write_bytes(path, data, fsync=True):
+    atomic_write(path, lambda p: Path(p).write_bytes(data), fsync)
 
 
 class Store:
     def __init__(self, root):
         self.root = Path(root)
         self._seen_parts, self._finished = set(), {}
+        self._unsynced = False        # run files written since the last os.sync()
         if self.root.exists() and not self.root.is_dir():
             raise UserError(f"{root} exists and is not a directory", "--store")
         if self.root.is_dir() and any(self.root.iterdir()) and not (self.root / MARKER).exists():
@@ -146,20 +154,22 @@ class Store:
             (self.root / "claims" / rid).unlink(missing_ok=True)
 
     def write_run_files(self, rec):
-        """Trajectory and config of a finished run (before its summary row)."""
+        """Trajectory and config of a finished run (before its summary row, which syncs them)."""
         import numpy as np
         rid = rec["run_id"]
-        table = pa.Table.from_arrays([pa.array(np.ascontiguousarray(rec["traj"][:, i])) for i in range(rec["traj"].shape[1])],
-                                     names=rec["columns"])
+        columns = np.ascontiguousarray(rec["traj"].T)     # one transpose, not a copy per column
+        table = pa.Table.from_arrays([pa.array(c) for c in columns], names=rec["columns"])
         # float time series: dictionary encoding and statistics buy nothing; byte-stream-split writes
         # 4x faster than pyarrow's defaults and 30 % smaller (measured on a paper run); lz4 rather
         # than zstd: 3.9 ms of the parent's CPU a paper run instead of 5.8 ms, for files 2 % larger
         # (the parent writes every run, on a core the workers need)
         atomic_write(self.root / "trajectories" / f"{rid}.parquet",
                      lambda p: pq.write_table(table, p, compression="lz4", use_dictionary=False,
-                                              write_statistics=False, column_encoding="BYTE_STREAM_SPLIT"))
+                                              write_statistics=False, column_encoding="BYTE_STREAM_SPLIT"),
+                     fsync=False)
         _write_bytes(self.root / "configs" / f"{rid}.yaml",
-                     yaml.dump(rec["cfg"], Dumper=YAML_DUMPER, sort_keys=True).encode())
+                     yaml.dump(rec["cfg"], Dumper=YAML_DUMPER, sort_keys=True).encode(), fsync=False)
+        self._unsynced = True
 
     def write_failure(self, rec):
         body = {k: rec.get(k) for k in ("run_id", "error", "traceback", "started_at", "host")}
@@ -170,6 +180,9 @@ class Store:
         """Append rows as one new part file (the commit point of those runs)."""
         if not rows:
             return
+        if self._unsynced:            # the rows' run files are durable before the rows are
+            os.sync()
+            self._unsynced = False
         table = pa.Table.from_pylist(rows, schema=summary_schema())
         atomic_write(self._new_part_path(), lambda p: pq.write_table(table, p, compression="zstd"))
         for r in rows:

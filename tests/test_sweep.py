@@ -244,3 +244,34 @@ def test_a_stale_plan_skips_runs_another_sweep_stored_meanwhile(tmp_path):
     # the incremental finished-id cache survives a compaction of the parts it has read
     assert R.invoke(app, ["compact", "--store", str(store)]).exit_code == 0
     assert set(st.finished_ids()) == {r for r, _ in todo}
+
+
+def test_run_files_are_synced_before_the_summary_part_that_points_at_them(tmp_path, monkeypatch):
+    """Group commit: run files are renamed in unsynced, and one os.sync() precedes each summary
+    part, so after a machine crash no summary row points at a file that was never written out."""
+    from lbexp import runner
+    from lbexp import store as store_mod
+    st = Store(tmp_path / "runs").open_for_writing()
+    cfgs = [c for c, _ in expand(TINY + ["seed=range(0,3)", "eval.points=0"])]
+    todo, tally = runner.plan(st, cfgs)
+    events, fsynced = [], []
+    real_fsync = os.fsync
+
+    def fsync(fd):
+        fsynced.append(os.readlink(f"/proc/self/fd/{fd}") if os.path.exists("/proc/self/fd") else "?")
+        real_fsync(fd)
+
+    def sync():
+        events.append(("sync", len(list((st.root / "trajectories").glob("*.parquet"))),
+                       len(list((st.root / "configs").glob("*.yaml"))), len(st.parts())))
+    monkeypatch.setattr(store_mod.os, "fsync", fsync)
+    monkeypatch.setattr(store_mod.os, "sync", sync)
+    runner.run(st, todo, tally, executor="serial")
+    assert len(st.summary()) == 3 and len(st.parts()) == 1
+    # one sync, after all three runs' files were in place and before the part existed
+    assert events == [("sync", 3, 3, 0)]
+    if fsynced[0] != "?":      # only the summary part was fsynced on its own
+        assert len(fsynced) == 1 and "summary" in fsynced[0]
+    assert not st.verify()
+    st.write_summary([])      # nothing written, nothing to sync
+    assert len(events) == 1
