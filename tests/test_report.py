@@ -1,6 +1,7 @@
 """Reports: numbers against an independent computation on a hand-built store; figures; end to end."""
 
 import math
+import warnings
 
 import numpy as np
 import pandas as pd
@@ -11,7 +12,7 @@ from typer.testing import CliRunner
 
 from lbexp.cli import app
 from lbexp.report.paper import ROWS, tables
-from lbexp.report.stats import mean_ci, paired_improvement
+from lbexp.report.stats import mean_ci, median_ci, paired_improvement
 
 R = CliRunner()
 
@@ -64,6 +65,13 @@ def test_stats_edge_cases():
     m, lo, hi = mean_ci([2.0])
     assert m == 2.0 and math.isnan(lo)
     assert paired_improvement([], [])["n"] == 0
+    # a NaN (offtraj with eval.points=0, a diverged seed) makes the median undefined: NaNs, no warning
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")
+        assert all(math.isnan(v) for v in median_ci([1.0, math.nan, 2.0]))
+        p = paired_improvement([1.0, math.nan, 2.0], [0.5, 1.0, 1.0])
+        assert math.isnan(p["median"]) and math.isnan(p["lo"]) and math.isnan(p["hi"])
+        assert math.isnan(paired_improvement([0.0, 1.0], [0.0, 0.5])["median"])   # 0/0 is undefined
 
 
 def test_report_end_to_end_and_byte_identical(tmp_path):

@@ -22,9 +22,10 @@ def mean_ci(x, level=0.95):
 
 
 def median_ci(x, level=0.95):
-    """(median, lo, hi): bootstrap percentile interval of the median; NaNs where fewer than 2 values."""
+    """(median, lo, hi): bootstrap percentile interval of the median; NaNs where fewer than 2 values,
+    and where any value is NaN (the median is undefined then; scipy would warn and say the same)."""
     x = np.asarray(x, dtype=float)
-    if len(x) == 0:
+    if len(x) == 0 or np.isnan(x).any():
         return math.nan, math.nan, math.nan
     if len(x) < 2:
         return float(x[0]), math.nan, math.nan
@@ -40,7 +41,8 @@ def paired_improvement(base, other, level=0.95):
     signed-rank, two-sided, on base - other), share (fraction of seeds that improve).
     """
     base, other = np.asarray(base, float), np.asarray(other, float)
-    pct = 100.0 * (base - other) / base
+    with np.errstate(divide="ignore", invalid="ignore"):    # a zero base: the improvement is undefined (inf, NaN)
+        pct = 100.0 * (base - other) / base
     out = {"n": len(pct), "median": float(np.median(pct)) if len(pct) else math.nan,
            "share": float(np.mean(pct > 0)) if len(pct) else math.nan, "lo": math.nan, "hi": math.nan, "p": math.nan}
     if len(pct) >= 2:
