@@ -77,7 +77,7 @@ def _run(overrides, multirun, store_dir, print_cfg, force, rerun_failed, fail_fa
     st = Store(store_dir)                      # a bad --store fails before anything runs
     if multirun:
         if not print_cfg:
-            runner.prestart()                  # the workers' fork server warms up meanwhile
+            runner.prestart(overrides)         # the workers' fork server warms up meanwhile
         jobs = [c for c, _ in expand(overrides, cdir, force_size=yes)]
     else:
         jobs = [compose(overrides, cdir)]

@@ -101,12 +101,17 @@ def _mp_context():
     return multiprocessing.get_context("spawn")
 
 
-def prestart():
+def prestart(overrides=()):
     """Start the process pool's fork server now, in the background (a no-op without one).
 
     Called before the grid is composed: the server's imports then overlap the composition. The
-    thread limits are set first, since the server's environment is every worker's.
+    thread limits are set first, since the server's environment is every worker's. Skipped when
+    the overrides choose another executor (a config file that does so still gets a server,
+    which costs a second of one core and nothing else).
     """
+    if any(o.replace(" ", "") in ("runner=dask", "runner.executor=dask", "runner.executor=serial")
+           for o in overrides):
+        return
     ctx = _mp_context()
     if ctx.get_start_method() == "forkserver":
         single_threaded_env()

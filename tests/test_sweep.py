@@ -275,3 +275,12 @@ def test_run_files_are_synced_before_the_summary_part_that_points_at_them(tmp_pa
     assert not st.verify()
     st.write_summary([])      # nothing written, nothing to sync
     assert len(events) == 1
+
+
+@pytest.mark.parametrize("overrides, started", [([], True), (["runner.executor=serial"], False),
+                                                (["runner=dask"], False)])
+def test_the_fork_server_is_started_only_for_the_process_pool(overrides, started):
+    code = ("import sys; from multiprocessing import forkserver; from lbexp import runner; "
+            f"runner.prestart({overrides!r}); sys.exit(0 if (forkserver._forkserver._forkserver_pid is not None) "
+            f"== {started} else 1)")
+    assert subprocess.run([sys.executable, "-c", code]).returncode == 0
