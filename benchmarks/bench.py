@@ -345,6 +345,18 @@ def bench_sweep(n_seeds=8):
           f"composition, worker spawn, pickling, store writes); {stolen}")
 
 
+# A process's own peak resident set, in KiB. Not ru_maxrss: Linux carries the maximum of the image
+# a process replaced at exec into it, and subprocess execs from a copy of this benchmark process,
+# so after the other sections had grown it, ru_maxrss reported this process's size (164 MiB for
+# one run read as 283 after `rhs` and `net`). VmHWM is the peak of the new image alone.
+_PEAK_KIB = ("import resource\n"
+             "def peak():\n"
+             "    try:\n"
+             "        return next(int(l.split()[1]) for l in open('/proc/self/status') if l.startswith('VmHWM:'))\n"
+             "    except OSError:\n"
+             "        return resource.getrusage(resource.RUSAGE_SELF).ru_maxrss\n")
+
+
 def _sweep_peak(n_runs):
     """(wall s, parent MiB, largest worker MiB, rows stored, parent CPU s) of a short-horizon sweep."""
     import pandas as pd
@@ -352,12 +364,12 @@ def _sweep_peak(n_runs):
     code = ("import resource, sys; from typer.testing import CliRunner; from lbexp.cli import app;"
             f"r = CliRunner().invoke(app, ['run', '-m', 'horizon=0.5', 'solver.dt=1e-3', 'eval.points=0', "
             f"'seed=range(0,{n_runs})', '--store', '{d}/s', '-q']); assert r.exit_code == 0, r.output;"
-            "u = resource.getrusage(resource.RUSAGE_SELF);"
+            "u = resource.getrusage(resource.RUSAGE_SELF);" + _PEAK_KIB +
             # the workers are the pool's fork server's children: only once the server has exited
             # and been reaped do their peaks count among this process's children (private API)
             "from multiprocessing import forkserver; fs = forkserver._forkserver;"
             "fs._stop() if hasattr(fs, '_stop') else None;"
-            "print(u.ru_maxrss, resource.getrusage(resource.RUSAGE_CHILDREN).ru_maxrss, u.ru_utime + u.ru_stime)")
+            "print(peak(), resource.getrusage(resource.RUSAGE_CHILDREN).ru_maxrss, u.ru_utime + u.ru_stime)")
     t = time.perf_counter()
     parent, child, cpu = map(float, subprocess.run([sys.executable, "-c", code], capture_output=True, text=True,
                                             check=True).stdout.split())
@@ -368,8 +380,7 @@ def _sweep_peak(n_runs):
 
 def bench_memory():
     print("## memory: peak resident set size; per-run cost of a long sweep")
-    code = ("import resource, lbexp.api as a; a.simulate(a.compose(['eval.points=0']));"
-            "print(resource.getrusage(resource.RUSAGE_SELF).ru_maxrss)")
+    code = ("import lbexp.api as a; a.simulate(a.compose(['eval.points=0']));" + _PEAK_KIB + "print(peak())")
     one = int(subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True).stdout)
     print(f"one paper run (10 s, 1 ms samples), whole process: {one / 1024:.0f} MiB")
     res = {n: _sweep_peak(n) for n in (100, 500)}
