@@ -13,6 +13,7 @@ import time
 from concurrent.futures import FIRST_COMPLETED, ProcessPoolExecutor, wait
 from dataclasses import dataclass, field
 
+from .errors import UserError
 from .record import execute, static_provenance, summary_row
 from .simulate import prepare, run_id
 
@@ -140,25 +141,33 @@ def run(store, todo, tally, executor="process", workers=2, address=None, fail_fa
     rows, claimed_rows, last_flush = [], [], time.perf_counter()
     finished = store.finished_ids() if force else {}
     progress = progress or Progress(tally, quiet=True)
+    held = set()        # claimed by this sweep and not yet released (committed, failed or given up)
+
+    def release(rids):
+        store.release(rids)
+        held.difference_update(rids)
 
     def flush():
         nonlocal rows, claimed_rows, last_flush
         if rows:
-            if force:
-                store.delete_rows([r["run_id"] for r in rows if r["run_id"] in finished])
-            store.write_summary(rows)
-            store.release(claimed_rows)
+            with store.writing():
+                if force:
+                    store.delete_rows([r["run_id"] for r in rows if r["run_id"] in finished])
+                store.write_summary(rows)
+                release(claimed_rows)
         rows, claimed_rows, last_flush = [], [], time.perf_counter()
 
     def handle(rec):
         st = rec["status"]
         if st == "failed":
-            store.write_failure(rec)
-            store.release([rec["run_id"]])
+            with store.writing():
+                store.write_failure(rec)
+                release([rec["run_id"]])
             tally.failed += 1
             tally.failures.append((rec["run_id"], rec["error"]))
         else:
-            store.write_run_files(rec)
+            with store.writing():
+                store.write_run_files(rec)
             rows.append(summary_row(rec, prov))
             claimed_rows.append(rec["run_id"])
             if st == "diverged":
@@ -172,38 +181,56 @@ def run(store, todo, tally, executor="process", workers=2, address=None, fail_fa
 
     def take(rid):
         """Claim `rid` for this process, unless another sweep runs it or has stored it since planning."""
-        if not store.claim(rid):
-            tally.busy += 1
-            return False
-        if not force and store.done(rid, count_failed=not rerun_failed):
-            store.release([rid])
-            tally.busy += 1
-            return False
+        with store.writing():
+            if not store.claim(rid):
+                tally.busy += 1
+                return False
+            held.add(rid)
+            if not force and store.done(rid, count_failed=not rerun_failed):
+                release([rid])
+                tally.busy += 1
+                return False
         return True
 
     pool, cluster = _executor(executor, workers, address)
     queue = (job for job in todo if take(job[0]))
+    ok = False
     try:
         if pool is None:
             for rid, cfg in queue:
                 if handle(execute((rid, cfg))):
                     break
         else:
-            _drive(pool, executor, queue, handle, 2 * workers, store)
+            _drive(pool, executor, queue, handle, 2 * workers, release)
+        ok = True
     finally:
-        flush()
-        if pool is not None:
-            if executor == "process":
-                pool.shutdown(wait=True, cancel_futures=True)
-            else:
-                pool.close()
-        if cluster is not None:
-            cluster.close()
-        progress.update(final=True)
+        try:
+            flush()
+        except UserError:
+            if ok:              # else the store failed already, and that first error is the one to report
+                raise
+        finally:
+            _close(pool, cluster, executor)
+            if held:            # stopped by an error: what this sweep still claims is free again
+                try:
+                    release(list(held))
+                except OSError:
+                    pass        # the store is what failed; the claims go stale when this process exits
+            progress.update(final=True)
     return tally
 
 
-def _drive(pool, kind, queue, handle, window, store):
+def _close(pool, cluster, executor):
+    if pool is not None:
+        if executor == "process":
+            pool.shutdown(wait=True, cancel_futures=True)
+        else:
+            pool.close()
+    if cluster is not None:
+        cluster.close()
+
+
+def _drive(pool, kind, queue, handle, window, release):
     """Keep `window` jobs of `queue` (claimed as drawn) in flight; on fail-fast start nothing new,
     cancel and release what is queued, and record what is already running."""
     pending, stop = {}, False
@@ -238,7 +265,7 @@ def _drive(pool, kind, queue, handle, window, store):
                 elif not fut.cancel():
                     running.append(fut)
                     continue
-                store.release([rid])
+                release([rid])
             pending.clear()
             for fut in running:
                 handle(fut.result())

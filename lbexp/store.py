@@ -20,6 +20,7 @@ the part itself, failures and rewrites are fsynced one by one. One fsync per fil
 each here, two per run; one sync per part of up to 64 runs, about 0.7 ms a file.
 """
 
+import contextlib
 import fcntl
 import json
 import os
@@ -143,6 +144,17 @@ class Store:
         with os.fdopen(fd, "w") as fh:
             fh.write(f"{os.getpid()}@{HOST}")
         return True
+
+    @contextlib.contextmanager
+    def writing(self):
+        """An OSError inside (the store deleted or unmounted under a sweep, the disk full) becomes
+        one line naming --store and the file, not a traceback."""
+        try:
+            yield
+        except OSError as exc:
+            what = exc.strerror or str(exc).splitlines()[0]
+            where = f" ({exc.filename})" if exc.filename else ""
+            raise UserError(f"cannot write to the store at {self.root}: {what}{where}", "--store") from None
 
     def claim(self, rid):
         """True if this process now owns run `rid` (no other live process is running it)."""

@@ -284,3 +284,29 @@ def test_the_fork_server_is_started_only_for_the_process_pool(overrides, started
             f"runner.prestart({overrides!r}); sys.exit(0 if (forkserver._forkserver._forkserver_pid is not None) "
             f"== {started} else 1)")
     assert subprocess.run([sys.executable, "-c", code]).returncode == 0
+
+
+@pytest.mark.parametrize("executor", ["serial", "process"])
+def test_a_store_that_fails_under_a_sweep_is_one_line_not_a_traceback(tmp_path, monkeypatch, executor):
+    """The store deleted (or its disk full) while a sweep writes: one line naming --store, exit 2."""
+    real, calls = Store.write_run_files, []
+
+    def failing(self, rec):
+        calls.append(rec["run_id"])
+        if len(calls) == 2:
+            raise FileNotFoundError(2, "No such file or directory", str(self.root / "trajectories" / "x.parquet"))
+        return real(self, rec)
+    monkeypatch.setattr(Store, "write_run_files", failing)
+    store = tmp_path / "runs"
+    r = R.invoke(app, ["run", "-m", *TINY, "seed=range(0,6)", f"runner.executor={executor}", "--store", str(store),
+                       "-q"])
+    assert r.exit_code == 2, r.output
+    assert "Traceback" not in r.output and isinstance(r.exception, SystemExit)
+    assert f"--store: cannot write to the store at {store}: No such file or directory" in r.output
+    assert len(calls) == 2                       # the sweep stopped at the failure
+    # what was written whole is kept: the first run, committed on the way out; the store is sound
+    assert list(Store(store).summary()["run_id"]) == calls[:1]
+    assert R.invoke(app, ["verify", "--store", str(store)]).exit_code == 0
+    assert not [c for c in (store / "claims").iterdir() if not c.name.startswith(".")]   # all released
+    again = R.invoke(app, ["run", "-m", *TINY, "seed=range(0,6)", "runner.executor=serial", "--store", str(store), "-q"])
+    assert again.exit_code == 0 and len(Store(store).summary()) == 6
