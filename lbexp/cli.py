@@ -195,8 +195,9 @@ def show(run_id: Annotated[str, typer.Argument(help="The run_id (a unique prefix
             typer.echo(yaml.safe_dump({"config": body.get("cfg")}, sort_keys=False))
             return
         row = df[df["run_id"] == ids[0]].iloc[0]
+        cfg = st.config(ids[0])            # read before anything is printed: a corrupt file is one line
         typer.echo(f"run_id: {ids[0]}\nstatus: {row['status']}")
-        typer.echo(yaml.safe_dump({"config": st.config(ids[0])}, sort_keys=False))
+        typer.echo(yaml.safe_dump({"config": cfg}, sort_keys=False))
         typer.echo(yaml.safe_dump({"metrics": {k: _py(row[k]) for k in METRICS}}, sort_keys=False))
         typer.echo(yaml.safe_dump({"provenance": {k: _py(row[k]) for k in PROVENANCE}}, sort_keys=False))
     guard(go)

@@ -24,6 +24,7 @@ import contextlib
 import fcntl
 import json
 import os
+import re
 import socket
 import time
 import uuid
@@ -73,6 +74,27 @@ def atomic_write(path, write, fsync=True):
 
 def _write_bytes(path, data, fsync=True):
     atomic_write(path, lambda p: Path(p).write_bytes(data), fsync)
+
+
+def _unreadable(path, exc, what):
+    first = str(exc).splitlines()[0] if str(exc) else type(exc).__name__
+    first = re.sub(r"Could not open Parquet input source '[^']*': ", "", first)    # the path, said already
+    fix = ("restore it, or move it out of the store and the next sweep runs its runs again" if what == "summary part"
+           else "restore it, or run the sweep that made it again with --force")
+    return UserError(f"{path} is not a readable {what} ({type(exc).__name__}: {first}); `lbexp verify` lists "
+                     f"every such file: {fix}", "--store")
+
+
+def read_part(path, columns=None):
+    """A summary part as a pyarrow Table; a corrupt part is a UserError naming it (never skipped
+    silently: its rows would vanish from every report). A part gone meanwhile stays
+    FileNotFoundError, which readers racing a compaction handle."""
+    try:
+        return pq.read_table(path, columns=columns)
+    except FileNotFoundError:
+        raise
+    except (pa.ArrowException, OSError) as exc:
+        raise _unreadable(path, exc, "summary part") from None
 
 
 class Store:
@@ -217,7 +239,7 @@ class Store:
             return
         with self.lock():
             for part in self.parts():
-                t = pq.read_table(part)
+                t = read_part(part)
                 keep = [r not in rids for r in t.column("run_id").to_pylist()]
                 if all(keep):
                     continue
@@ -239,7 +261,7 @@ class Store:
         if not parts:
             return pd.DataFrame({f.name: pd.Series(dtype=f.type.to_pandas_dtype()) for f in summary_schema()})
         # parts written before a column was added lack it: those rows read as null there
-        return pa.concat_tables([pq.read_table(p, columns=columns) for p in parts],
+        return pa.concat_tables([read_part(p, columns=columns) for p in parts],
                                 promote_options="default").to_pandas()
 
     def current(self):
@@ -268,7 +290,7 @@ class Store:
             self._seen_parts, self._finished = set(), {}
         for p in sorted(parts - self._seen_parts):
             try:
-                t = pq.read_table(p, columns=["run_id", "status"])
+                t = read_part(p, columns=["run_id", "status"])
             except FileNotFoundError:              # compacted away between listing and reading
                 return self.finished_ids()
             self._finished.update(zip(t.column("run_id").to_pylist(), t.column("status").to_pylist()))
@@ -294,13 +316,22 @@ class Store:
         path = self.root / "trajectories" / f"{rid}.parquet"
         if not path.exists():
             raise UserError(f"no trajectory stored for run {rid}", "run_id")
-        return pd.read_parquet(path)
+        try:
+            return pd.read_parquet(path)
+        except (pa.ArrowException, OSError) as exc:
+            raise _unreadable(path, exc, "trajectory") from None
 
     def config(self, rid):
         path = self.root / "configs" / f"{rid}.yaml"
         if not path.exists():
             raise UserError(f"no config stored for run {rid}", "run_id")
-        return yaml.safe_load(path.read_text())
+        try:
+            cfg = yaml.safe_load(path.read_text())
+        except (yaml.YAMLError, OSError, UnicodeDecodeError) as exc:
+            raise _unreadable(path, exc, "config") from None
+        if not isinstance(cfg, dict):
+            raise _unreadable(path, ValueError("not a mapping"), "config")
+        return cfg
 
     # -- maintenance ----------------------------------------------------------------------------
     def verify(self):
@@ -354,7 +385,7 @@ class Store:
             parts = self.parts()
             if len(parts) <= 1:
                 return len(parts), len(parts)
-            table = pa.concat_tables([pq.read_table(p) for p in parts])
+            table = pa.concat_tables([read_part(p) for p in parts])
             atomic_write(self._new_part_path("-compact"), lambda p: pq.write_table(table, p, compression="zstd"))
             for p in parts:
                 p.unlink()

@@ -310,3 +310,33 @@ def test_a_store_that_fails_under_a_sweep_is_one_line_not_a_traceback(tmp_path, 
     assert not [c for c in (store / "claims").iterdir() if not c.name.startswith(".")]   # all released
     again = R.invoke(app, ["run", "-m", *TINY, "seed=range(0,6)", "runner.executor=serial", "--store", str(store), "-q"])
     assert again.exit_code == 0 and len(Store(store).summary()) == 6
+
+
+def test_corrupt_store_files_are_one_line_errors_and_nothing_is_written(tmp_path):
+    store = tmp_path / "runs"
+    base = ["run", "-m", "horizon=0.3", "solver.dt=1e-3", "eval.points=0", "experiment=paper_table1", "seed=0",
+            "runner.executor=serial", "--store", str(store), "-q"]
+    assert R.invoke(app, base).exit_code == 0
+    rid = sorted(p.stem for p in (store / "trajectories").glob("*.parquet"))[0]
+
+    def listing():
+        return sorted((str(p.relative_to(store)), p.stat().st_size) for p in store.rglob("*") if p.is_file())
+
+    def one_line(r, *words):
+        assert r.exit_code == 2 and isinstance(r.exception, SystemExit), r.output
+        lines = [l for l in r.output.splitlines() if l.strip()]
+        assert len(lines) == 1 and lines[0].startswith("error: --store: ") and all(w in lines[0] for w in words), r.output
+
+    (store / "trajectories" / f"{rid}.parquet").write_bytes(b"junk")
+    one_line(R.invoke(app, ["report", "paper", "--store", str(store), "--out", str(tmp_path / "rep")]),
+             f"{rid}.parquet is not a readable trajectory", "--force")
+    (store / "configs" / f"{rid}.yaml").write_text("[unclosed")
+    one_line(R.invoke(app, ["show", rid, "--store", str(store)]), f"{rid}.yaml is not a readable config")
+    part = next((store / "summary").glob("part-*.parquet"))
+    part.write_bytes(b"PAR1 torn")
+    before = listing()
+    for args in (["ls", "--store", str(store)], base + ["seed=1"],
+                 ["report", "paper", "--store", str(store), "--out", str(tmp_path / "rep2")]):
+        one_line(R.invoke(app, args), f"{part.name} is not a readable summary part", "move it out of the store")
+    assert listing() == before                     # a refused run wrote nothing, not even a claim
+    assert R.invoke(app, ["verify", "--store", str(store)]).exit_code == 1
