@@ -145,3 +145,15 @@ def test_installed_entry_point(tmp_path, short):
                          cwd=tmp_path)
     assert out.returncode == 0, out.stderr
     assert "status  ok" in out.stdout
+
+
+def test_a_config_file_that_is_not_yaml_is_one_line(tmp_path, short):
+    (tmp_path / "conf" / "variant").mkdir(parents=True)
+    bad = tmp_path / "conf" / "variant" / "bad.yaml"
+    bad.write_text("defaults:\n  - override /dropout: none\nvariant: [unclosed\n")
+    store = tmp_path / "runs"
+    for args in (["run", *short, "variant=bad"], ["run", "-m", *short, "variant=dropout,bad"]):
+        r = invoke(*args, "--config-dir", tmp_path / "conf", "--store", store)
+        assert r.exit_code == 2, r.output
+        assert r.output == f"error: {bad}: not valid YAML at line 4, column 1: expected ',' or ']', but got '<stream end>'\n"
+    assert not store.exists()

@@ -10,6 +10,8 @@ import re
 from pathlib import Path
 from importlib import resources
 
+import yaml
+
 from hydra import compose as hydra_compose
 from hydra import initialize_config_dir
 from hydra.core.global_hydra import GlobalHydra
@@ -94,8 +96,17 @@ def compose_raw(overrides, config_dir=None, with_hydra=False):
     try:
         return hydra_compose(CONFIG_NAME, overrides=list(overrides) + _searchpath(config_dir),
                              return_hydra_config=with_hydra)
+    except yaml.YAMLError as exc:      # a config file (the user's, usually) that is not YAML
+        raise UserError(_yaml_error(exc)) from None
     except (HydraException, MissingConfigException, OmegaConfBaseException, ValueError) as exc:
         raise UserError(one_line(exc)) from None
+
+
+def _yaml_error(exc):
+    mark = getattr(exc, "problem_mark", None)
+    if mark is None:
+        return f"a config file is not valid YAML: {one_line(exc)}"
+    return f"{mark.name}: not valid YAML at line {mark.line + 1}, column {mark.column + 1}: {exc.problem}"
 
 
 def to_dict(cfg):
