@@ -164,3 +164,17 @@ def test_runs_of_an_earlier_numerics_version_are_left_out(tmp_path):
         ["numerics"]), store / "summary" / "part-old-c.parquet")
     rep = R.invoke(app, grid + ["--study", "old"])
     assert rep.exit_code == 2 and "earlier numerics version" in rep.output and rep.output.count("\n") == 1, rep.output
+
+
+def test_an_out_that_cannot_be_written_is_one_line(tmp_path):
+    store = tmp_path / "runs"
+    r = R.invoke(app, ["run", "-m", "horizon=0.3", "solver.dt=1e-3", "eval.points=0", "experiment=paper_table1",
+                       "seed=0", "runner.executor=serial", "--store", str(store), "-q"])
+    assert r.exit_code == 0, r.output
+    blocker = tmp_path / "file"
+    blocker.write_text("x")
+    for args in (["report", "paper"], ["report", "grid", "--study", "paper_table1", "--x", "variant", "--metric", "e_rms"]):
+        rep = R.invoke(app, [*args, "--store", str(store), "--out", str(blocker / "rep")])
+        assert rep.exit_code == 2 and rep.output == f"error: --out: cannot create {blocker / 'rep'}: Not a directory\n", \
+            rep.output
+    assert blocker.read_text() == "x"

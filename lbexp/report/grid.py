@@ -5,13 +5,13 @@ seeds and a bootstrap 95 % interval of the median. Cells with no finished run st
 in the CSV, a gap in a line, a marked square in a heatmap); nothing is interpolated.
 """
 
-from pathlib import Path
 
 import numpy as np
 
 from ..errors import UserError
 from ..store import stale_note
 from ..record import METRICS, config_columns
+from . import output_dir
 from .stats import median_ci
 
 KEYS = [k for k, _ in config_columns()]
@@ -81,8 +81,7 @@ def write_grid_report(store, study, x, y, metric, heatmap, out_dir, where=()):
         raise UserError(f"no runs in study {study!r} match {' '.join(where)}{older}", "--where")
     _check(df, study, x, y, metric)
     table = pd.DataFrame(cells(df, x, y, metric))
-    out = Path(out_dir)
-    out.mkdir(parents=True, exist_ok=True)
+    out = output_dir(out_dir)
     stem = f"{study}_{metric}_{x}" + (f"_{y}" if y else "") + "".join(f"_{w}" for w in where) \
         + ("_heatmap" if heatmap else "")
     csv = out / f"{stem}.csv"

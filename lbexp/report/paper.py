@@ -1,12 +1,12 @@
 """`lbexp report paper`: Table I over seeds beside the paper's values, paired claims, Figures 2-4."""
 
 import math
-from pathlib import Path
 
 import numpy as np
 
 from ..errors import UserError
 from ..store import stale_note
+from . import output_dir
 from .stats import mean_ci, paired_improvement
 
 # Table I of the paper, one realisation each (NOTES.md, "Table I rows"); control is lbexp's own row.
@@ -116,8 +116,7 @@ def write_paper_report(store, study, out_dir):
         what = f"lacks rows {', '.join(missing)}" if len(df) else "has no runs"
         raise UserError(f"study {study!r} {what}; run: lbexp run --multirun experiment=paper_table1 "
                         f"'seed=range(0,N)'" + (f" --study {study}" if study != "paper_table1" else ""), "--study")
-    out = Path(out_dir)
-    out.mkdir(parents=True, exist_ok=True)
+    out = output_dir(out_dir)
     rows, paired, verdicts = tables(df)
     (out / "table1.md").write_text(_markdown(rows, paired, verdicts, study))
     pd.DataFrame(rows).to_csv(out / "table1.csv", index=False, float_format="%.6g")
