@@ -90,7 +90,6 @@ def _run(overrides, multirun, store_dir, print_cfg, force, rerun_failed, fail_fa
     r0 = jobs[0]["runner"]
     if not multirun and not todo:
         return _show_existing(st, jobs[0])
-    st.open_for_writing()
     progress = runner.Progress(tally, quiet=quiet or not multirun)
     executor = "serial" if not multirun else r0["executor"]
     tally = runner.run(st, todo, tally, executor=executor, workers=r0["workers"], address=r0["address"],

@@ -128,7 +128,11 @@ def _executor(kind, workers, address):
         return ProcessPoolExecutor(max_workers=workers, mp_context=_mp_context()), None
     from dask.distributed import Client, LocalCluster
     if address:
-        client = Client(address)
+        try:
+            client = Client(address)
+        except (OSError, TimeoutError) as exc:
+            raise UserError(f"cannot reach a Dask scheduler at {address} ({str(exc).splitlines()[0]})",
+                            "runner.address") from None
         return client, None
     cluster = LocalCluster(n_workers=workers, threads_per_worker=1, processes=True, dashboard_address=None)
     return Client(cluster), cluster
@@ -192,10 +196,11 @@ def run(store, todo, tally, executor="process", workers=2, address=None, fail_fa
                 return False
         return True
 
-    pool, cluster = _executor(executor, workers, address)
-    queue = (job for job in todo if take(job[0]))
+    pool, cluster = _executor(executor, workers, address)   # before the store is touched: a scheduler
+    queue = (job for job in todo if take(job[0]))           # that cannot be reached writes nothing
     ok = False
     try:
+        store.open_for_writing()
         if pool is None:
             for rid, cfg in queue:
                 if handle(execute((rid, cfg))):

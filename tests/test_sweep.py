@@ -340,3 +340,17 @@ def test_corrupt_store_files_are_one_line_errors_and_nothing_is_written(tmp_path
         one_line(R.invoke(app, args), f"{part.name} is not a readable summary part", "move it out of the store")
     assert listing() == before                     # a refused run wrote nothing, not even a claim
     assert R.invoke(app, ["verify", "--store", str(store)]).exit_code == 1
+
+
+def test_an_unreachable_dask_scheduler_is_one_line_and_writes_nothing(tmp_path, monkeypatch):
+    import dask.distributed
+
+    def unreachable(address, *a, **k):      # what Client raises after its connect timeout (30 s)
+        raise OSError(f"Timed out trying to connect to {address} after 30 s")
+    monkeypatch.setattr(dask.distributed, "Client", unreachable)
+    store = tmp_path / "runs"
+    r = R.invoke(app, ["run", "-m", *TINY, "seed=0,1", "runner=dask", "runner.address=tcp://127.0.0.1:1",
+                       "--store", str(store), "-q"])
+    assert r.exit_code == 2 and r.output == ("error: runner.address: cannot reach a Dask scheduler at tcp://127.0.0.1:1 "
+                                             "(Timed out trying to connect to tcp://127.0.0.1:1 after 30 s)\n"), r.output
+    assert not store.exists()
