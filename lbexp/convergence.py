@@ -9,6 +9,7 @@ import numpy as np
 
 from . import runner
 from .config.sweep import expand
+from .errors import UserError
 from .simulate import run_id
 from .store import Store
 
@@ -16,6 +17,8 @@ METRICS = ("e_rms", "ferr_rms", "u_rms", "u_paper")
 
 
 def study(overrides, seeds, store_dir, quiet=False, factors=(1, 2, 4)):
+    if seeds < 1:
+        raise UserError(f"must be >= 1, got {seeds}", "--seeds")
     base = expand(overrides)[0][0]
     dt0 = base["solver"]["dt"]
     dts = [dt0 / f for f in factors]

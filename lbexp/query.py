@@ -26,5 +26,10 @@ def select(df, study=None, where=()):
                 target = yaml.safe_load(val)
             except yaml.YAMLError:
                 raise UserError(f"cannot parse value {val!r} for column {key}", "--where") from None
+            kind = "bool" if col.dtype == bool else "number"
+            # a value of the wrong type matches nothing, which would read as "no such runs"
+            if (kind == "bool") != isinstance(target, bool) or not isinstance(target, (bool, int, float)):
+                raise UserError(f"{key} holds a {kind}; {val!r} is not one"
+                                + (" (allowed: true, false)" if kind == "bool" else ""), "--where")
             df = df[col == target]
     return df

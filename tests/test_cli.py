@@ -157,3 +157,9 @@ def test_a_config_file_that_is_not_yaml_is_one_line(tmp_path, short):
         assert r.exit_code == 2, r.output
         assert r.output == f"error: {bad}: not valid YAML at line 4, column 1: expected ',' or ']', but got '<stream end>'\n"
     assert not store.exists()
+
+
+def test_converge_with_no_seeds_is_one_line(tmp_path, short):
+    r = invoke("converge", "--seeds", "0", "--store", tmp_path / "runs", *short)
+    assert r.exit_code == 2 and r.output == "error: --seeds: must be >= 1, got 0\n", r.output
+    assert not (tmp_path / "runs").exists()

@@ -173,6 +173,13 @@ def test_where_on_bool_and_float_columns(tmp_path):
         assert len(rows) == 1 and bool(rows["network.bias"][0]) is want
     r = R.invoke(app, ["ls", "--store", str(store), "--where", "solver.dt=0.001", "--format", "csv"])
     assert r.exit_code == 0 and r.output.count("\n") == 3
+    # a value of the wrong type is an error, not an empty list that reads as "no such runs"
+    for cond, msg in (("seed=abc", "seed holds a number; 'abc' is not one"),
+                      ("network.bias=maybe", "network.bias holds a bool; 'maybe' is not one (allowed: true, false)"),
+                      ("network.bias=1", "network.bias holds a bool"), ("seed=true", "seed holds a number")):
+        r = R.invoke(app, ["ls", "--store", str(store), "--where", cond])
+        assert r.exit_code == 2 and r.output.startswith(f"error: --where: {msg}") and r.output.count("\n") == 1, \
+            r.output
 
 
 def test_progress_line_on_a_terminal(monkeypatch):
