@@ -68,7 +68,18 @@ def run(
     raise typer.Exit(code)
 
 
-def _run(overrides, multirun, store_dir, print_cfg, force, rerun_failed, fail_fast, yes, quiet, cdir):
+def _run(*args):
+    import signal
+    # `kill PID` stops a sweep as Ctrl-C does: finished runs are committed, claims released and
+    # the workers shut down, instead of Python's default of dying on the spot
+    before = signal.signal(signal.SIGTERM, signal.default_int_handler)
+    try:
+        return _run_job(*args)
+    finally:
+        signal.signal(signal.SIGTERM, before)
+
+
+def _run_job(overrides, multirun, store_dir, print_cfg, force, rerun_failed, fail_fast, yes, quiet, cdir):
     from . import runner
     from .config.compose import compose
     from .config.sweep import expand
@@ -155,9 +166,9 @@ def ls(
         st = _load_summary(store)
         df = st.summary()
         fails = st.failures()
-        if fails:
-            fdf = pd.DataFrame([{"run_id": k, "status": "failed", "study": v.get("cfg", {}).get("study"),
-                                 "variant": v.get("cfg", {}).get("variant"), "seed": v.get("cfg", {}).get("seed"),
+        if fails:       # failed runs have no summary row; their configs still give every config column
+            from .record import flatten
+            fdf = pd.DataFrame([{"run_id": k, "status": "failed", **flatten(v.get("cfg") or {}),
                                  "error": v.get("error")} for k, v in fails.items()])
             df = pd.concat([df, fdf], ignore_index=True)
         df = select(df, study, where or [])

@@ -1,6 +1,8 @@
 """Selecting runs from a summary table by study and KEY=VALUE filters."""
 
+import numpy as np
 import yaml
+from pandas.api import types as pdt
 
 from .errors import UserError
 
@@ -18,18 +20,27 @@ def select(df, study=None, where=()):
         if key not in df.columns:
             raise UserError(f"unknown column {key!r} (allowed: {', '.join(df.columns)})", "--where")
         col = df[key]
-        if col.dtype == object:
-            df = df[col.astype(str) == val]
-        else:
-            # bool("false") is True: parse as YAML, as Hydra parses override values
-            try:
-                target = yaml.safe_load(val)
-            except yaml.YAMLError:
-                raise UserError(f"cannot parse value {val!r} for column {key}", "--where") from None
-            kind = "bool" if col.dtype == bool else "number"
+        try:
+            target = yaml.safe_load(val)       # bool("false") is True: parse as Hydra parses override values
+        except yaml.YAMLError:
+            target = val
+        if pdt.is_bool_dtype(col) or pdt.is_numeric_dtype(col):
+            kind = "bool" if pdt.is_bool_dtype(col) else "number"
             # a value of the wrong type matches nothing, which would read as "no such runs"
             if (kind == "bool") != isinstance(target, bool) or not isinstance(target, (bool, int, float)):
                 raise UserError(f"{key} holds a {kind}; {val!r} is not one"
                                 + (" (allowed: true, false)" if kind == "bool" else ""), "--where")
             df = df[col == target]
+        else:   # text, or values of mixed types (a column the failures' rows fill too)
+            match = col.astype(str) == val
+            if isinstance(target, (bool, int, float)):
+                match |= col.apply(lambda v, t=target: _same(v, t))
+            df = df[match]
     return df
+
+
+def _same(v, t):
+    """v == t, and of the same kind (a bool is not the number 1), numpy's scalars included."""
+    if isinstance(t, bool):
+        return isinstance(v, (bool, np.bool_)) and bool(v) == t
+    return isinstance(v, (int, float, np.integer, np.floating)) and not isinstance(v, (bool, np.bool_)) and v == t

@@ -125,7 +125,9 @@ def _executor(kind, workers, address):
         return None, None
     single_threaded_env()
     if kind == "process":
-        return ProcessPoolExecutor(max_workers=workers, mp_context=_mp_context()), None
+        from .worker import watch_parent
+        return ProcessPoolExecutor(max_workers=workers, mp_context=_mp_context(), initializer=watch_parent,
+                                   initargs=(os.getpid(),)), None
     from dask.distributed import Client, LocalCluster
     if address:
         try:

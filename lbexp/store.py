@@ -85,6 +85,12 @@ def _unreadable(path, exc, what):
                      f"every such file: {fix}", "--store")
 
 
+def _files(directory, pattern):
+    """The store's files in `directory`, sorted: not its temporaries (pathlib's glob, unlike a
+    shell's, matches dot-files), which a writer killed mid-write leaves until the next one."""
+    return sorted(p for p in directory.glob(pattern) if not p.name.startswith("."))
+
+
 def read_part(path, columns=None):
     """A summary part as a pyarrow Table; a corrupt part is a UserError naming it (never skipped
     silently: its rows would vanish from every report). A part gone meanwhile stays
@@ -304,7 +310,7 @@ class Store:
     def failures(self):
         out = {}
         if self.exists():
-            for p in (self.root / "failures").glob("*.json"):
+            for p in _files(self.root / "failures", "*.json"):
                 try:
                     out[p.stem] = json.loads(p.read_text())
                 except (OSError, ValueError):
@@ -361,18 +367,18 @@ class Store:
                 problems.append(f"run {r}: trajectory missing ({tp})")
             if not cp.exists():
                 problems.append(f"run {r}: config missing ({cp})")
-        for tp in sorted((self.root / "trajectories").glob("*.parquet")):
+        for tp in _files(self.root / "trajectories", "*.parquet"):
             try:
                 pq.read_metadata(tp)
             except Exception as exc:
                 problems.append(f"{tp}: unreadable ({type(exc).__name__})")
-        for cp in sorted((self.root / "configs").glob("*.yaml")):
+        for cp in _files(self.root / "configs", "*.yaml"):
             try:
                 if not isinstance(yaml.safe_load(cp.read_text()), dict):
                     problems.append(f"{cp}: not a config mapping")
             except Exception as exc:
                 problems.append(f"{cp}: unreadable ({type(exc).__name__})")
-        for fp in sorted((self.root / "failures").glob("*.json")):
+        for fp in _files(self.root / "failures", "*.json"):
             try:
                 json.loads(fp.read_text())
             except Exception:

@@ -7,13 +7,53 @@ them instead of paying 1.5-2.5 s at its first run. Nothing here compiles a kerne
 cache that stays the workers' job, side by side under jitcache's locks.
 """
 
+import os
+import threading
+import time
+
 import numpy as np
 
 from .core import activations
 from .record import execute          # the workers' entry point
 from .simulate import simulate       # the numerical core, numba and numpy with it
 
-__all__ = ["execute", "simulate"]
+__all__ = ["execute", "simulate", "watch_parent"]
+
+PARENT_POLL_S = 0.5
+
+
+def watch_parent(pid):
+    """The pool's initializer: exit this worker once the sweep's process `pid` is gone.
+
+    Why: a worker waits for jobs on a queue whose writing end every worker holds too, and the
+    fork server waits for its workers, so when the sweep is killed outright (SIGKILL, or a
+    crash) neither ever sees an end: they would sleep forever, about 190 MiB each. A thread
+    that looks every half second costs nothing; while a simulation runs it waits for the GIL,
+    so a worker notices between runs or while idle.
+    """
+    def watch():
+        while _alive(pid):
+            time.sleep(PARENT_POLL_S)
+        os._exit(1)
+    threading.Thread(target=watch, name="lbexp-watch-parent", daemon=True).start()
+
+
+def _alive(pid):
+    """Whether process `pid` runs: not gone, and not a zombie that its own parent has yet to reap
+    (a killed sweep whose launcher waits for its output first would otherwise wait forever)."""
+    try:
+        with open(f"/proc/{pid}/stat") as f:
+            return f.read().rsplit(")", 1)[1].split()[0] != "Z"
+    except FileNotFoundError:
+        return False
+    except OSError:                  # no /proc (macOS): ask the kernel
+        try:
+            os.kill(pid, 0)
+        except ProcessLookupError:
+            return False
+        except PermissionError:      # the pid now belongs to another user's process
+            return False
+        return True
 
 activations.tanh(0.0)       # a first cached call: numba's target is set up, forks inherit it
 activations.dact_np(0, np.zeros(1), activations.act_np(0, np.zeros(1)))   # builds both ufuncs

@@ -118,6 +118,10 @@ def test_planted_failure_is_recorded_and_the_rest_finish(tmp_path):
     assert "planted failure" in fail["error"] and "Traceback" in fail["traceback"]
     ls = R.invoke(app, ["ls", "--store", str(store), "--where", "status=failed", "--format", "csv"])
     assert ls.exit_code == 0 and ls.output.count("failed") == 2
+    # the failures' rows make columns of mixed types; --where still compares values, not their text
+    for cond, n in (("network.bias=true", 4), ("network.bias=false", 0), ("seed=1", 2), ("status=ok", 2)):
+        ls = R.invoke(app, ["ls", "--store", str(store), "--where", cond, "--format", "csv"])
+        assert ls.exit_code == 0 and ls.output.count("\n") == n + 1, (cond, ls.output)
     again = R.invoke(app, ["run", "-m", *TINY, "plant=paper,raising", "seed=0,1", "runner.executor=serial",
                            "--config-dir", os.path.join(TESTS, "conf"), "--store", str(store), "-q", "--rerun-failed"])
     assert again.exit_code == 1 and "0 skipped" not in again.output
@@ -284,12 +288,11 @@ def test_run_files_are_synced_before_the_summary_part_that_points_at_them(tmp_pa
     assert len(events) == 1
 
 
-@pytest.mark.parametrize("overrides, started", [([], True), (["runner.executor=serial"], False),
-                                                (["runner=dask"], False)])
-def test_the_fork_server_is_started_only_for_the_process_pool(overrides, started):
-    code = ("import sys; from multiprocessing import forkserver; from lbexp import runner; "
-            f"runner.prestart({overrides!r}); sys.exit(0 if (forkserver._forkserver._forkserver_pid is not None) "
-            f"== {started} else 1)")
+def test_the_fork_server_is_started_only_for_the_process_pool():
+    code = ("import sys; from multiprocessing import forkserver; from lbexp import runner\n"
+            "def started(): return forkserver._forkserver._forkserver_pid is not None\n"
+            "runner.prestart(['runner.executor=serial']); runner.prestart(['runner=dask']); a = started()\n"
+            "runner.prestart([]); sys.exit(0 if (a, started()) == (False, True) else 1)")
     assert subprocess.run([sys.executable, "-c", code]).returncode == 0
 
 
@@ -361,3 +364,43 @@ def test_an_unreachable_dask_scheduler_is_one_line_and_writes_nothing(tmp_path, 
     assert r.exit_code == 2 and r.output == ("error: runner.address: cannot reach a Dask scheduler at tcp://127.0.0.1:1 "
                                              "(Timed out trying to connect to tcp://127.0.0.1:1 after 30 s)\n"), r.output
     assert not store.exists()
+
+
+def test_a_killed_sweep_leaves_no_process_behind(tmp_path):
+    """`kill PID` (SIGTERM) stops a sweep as Ctrl-C does: committed, claims released, exit 130. Even
+    SIGKILL of the parent alone leaves no worker or fork server asleep: each worker watches it
+    (here the killed parent stays a zombie until its output is read, which they must see through)."""
+    procs = {}
+    for sig in (signal.SIGTERM, signal.SIGKILL):
+        store = tmp_path / sig.name
+        args = [sys.executable, "-m", "lbexp", "run", "-m", *TINY, "horizon=0.5", "seed=range(0,200)",
+                "runner.workers=2", "--store", str(store), "-q"]
+        procs[sig] = (store, subprocess.Popen(args, stdout=subprocess.DEVNULL, stderr=subprocess.PIPE,
+                                              start_new_session=True))
+    deadline = time.time() + 120
+    for sig, (store, proc) in procs.items():
+        while time.time() < deadline and len(list((store / "trajectories").glob("*.parquet"))) < 4:
+            time.sleep(0.05)
+        proc.send_signal(sig)
+    for sig, (store, proc) in procs.items():
+        err = proc.communicate(timeout=60)[1].decode()
+
+        def group():
+            return subprocess.run(["pgrep", "-g", str(proc.pid)], capture_output=True, text=True).stdout.split()
+        deadline = time.time() + 20
+        while group() and time.time() < deadline:
+            time.sleep(0.1)
+        assert not group(), sig
+        if sig == signal.SIGTERM:
+            assert proc.returncode == 130 and "Traceback" not in err, err
+            assert not [c for c in (store / "claims").iterdir() if not c.name.startswith(".")]
+        assert R.invoke(app, ["verify", "--store", str(store)]).exit_code == 0
+
+
+def test_temporaries_of_a_killed_writer_are_not_store_files(tmp_path):
+    st = Store(tmp_path / "runs").open_for_writing()
+    for d, name in (("failures", ".tmp-999999-abcd1234-0123456789abcdef.json"),
+                    ("trajectories", ".tmp-999999-abcd1234-0123456789abcdef.parquet"),
+                    ("configs", ".tmp-999999-abcd1234-0123456789abcdef.yaml")):
+        (st.root / d / name).write_text("half writ")      # pathlib's glob matches dot-files
+    assert st.failures() == {} and st.verify() == []
