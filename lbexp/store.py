@@ -34,7 +34,7 @@ import pyarrow as pa
 import pyarrow.parquet as pq
 import yaml
 
-from . import NUMERICS_VERSION
+from . import NUMERICS_VERSION, pids
 from .errors import UserError
 from .record import STATUSES, summary_schema
 
@@ -45,16 +45,6 @@ HOST = socket.gethostname()
 CLAIMS_LOCK = ".lock-claims"   # held only while removing stale claims
 CLAIM_WRITE_S = 60.0           # an unwritten claim older than this was left by a process that died
 YAML_DUMPER = getattr(yaml, "CSafeDumper", yaml.SafeDumper)   # libyaml when PyYAML has it
-
-
-def _pid_alive(pid):
-    try:
-        os.kill(pid, 0)
-    except ProcessLookupError:
-        return False
-    except PermissionError:
-        return True
-    return True
 
 
 def atomic_write(path, write, fsync=True):
@@ -129,7 +119,7 @@ class Store:
         for d in SUBDIRS:
             for p in (self.root / d).glob(f"{TMP}*"):
                 pid = int(p.name[len(TMP):].split("-", 1)[0])
-                if not _pid_alive(pid):
+                if not pids.alive(pid):
                     p.unlink(missing_ok=True)
         for p in (self.root / "claims").glob("*"):
             if not p.name.startswith(TMP):
@@ -149,7 +139,7 @@ class Store:
             # created (O_EXCL) but its owner not yet written in: a claim in the making, unless
             # it has stayed so far longer than any owner takes to write a line
             return "stale" if age > CLAIM_WRITE_S else "live"
-        return "stale" if host == HOST and not _pid_alive(int(pid)) else "live"
+        return "stale" if host == HOST and not pids.alive(int(pid)) else "live"
 
     def _remove_if_stale(self, path):
         """Remove a stale claim; True if `path` is now free.

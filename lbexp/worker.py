@@ -13,6 +13,7 @@ import time
 
 import numpy as np
 
+from . import pids
 from .core import activations
 from .record import execute          # the workers' entry point
 from .simulate import simulate       # the numerical core, numba and numpy with it
@@ -29,31 +30,15 @@ def watch_parent(pid):
     fork server waits for its workers, so when the sweep is killed outright (SIGKILL, or a
     crash) neither ever sees an end: they would sleep forever, about 190 MiB each. A thread
     that looks every half second costs nothing; while a simulation runs it waits for the GIL,
-    so a worker notices between runs or while idle.
+    so a worker notices between runs or while idle. A zombie sweep counts as gone: a
+    launcher that reads its output before reaping it would otherwise wait for the workers forever.
     """
     def watch():
-        while _alive(pid):
+        while pids.alive(pid) and not pids.zombie(pid):
             time.sleep(PARENT_POLL_S)
         os._exit(1)
     threading.Thread(target=watch, name="lbexp-watch-parent", daemon=True).start()
 
-
-def _alive(pid):
-    """Whether process `pid` runs: not gone, and not a zombie that its own parent has yet to reap
-    (a killed sweep whose launcher waits for its output first would otherwise wait forever)."""
-    try:
-        with open(f"/proc/{pid}/stat") as f:
-            return f.read().rsplit(")", 1)[1].split()[0] != "Z"
-    except FileNotFoundError:
-        return False
-    except OSError:                  # no /proc (macOS): ask the kernel
-        try:
-            os.kill(pid, 0)
-        except ProcessLookupError:
-            return False
-        except PermissionError:      # the pid now belongs to another user's process
-            return False
-        return True
 
 activations.tanh(0.0)       # a first cached call: numba's target is set up, forks inherit it
 activations.dact_np(0, np.zeros(1), activations.act_np(0, np.zeros(1)))   # builds both ufuncs

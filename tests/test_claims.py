@@ -83,3 +83,18 @@ def test_a_live_claim_is_kept_and_a_dead_one_taken(tmp_path):
     other = st.root / "claims" / "other"
     other.write_text(f"{_dead_pid()}@another-host")   # another host's process: cannot be checked, kept
     assert not st.claim("other")
+
+
+
+def test_pids_running_reaped_zombie_and_without_proc(monkeypatch):
+    from lbexp import pids
+    assert pids.alive(os.getpid()) and not pids.zombie(os.getpid()) and not pids.alive(_dead_pid())
+    child = subprocess.Popen([sys.executable, "-c", "pass"])
+    deadline = time.time() + 30
+    while not pids.zombie(child.pid) and time.time() < deadline:    # exited, not yet reaped
+        time.sleep(0.05)
+    assert pids.zombie(child.pid) and pids.alive(child.pid)         # claims stay live until reaped
+    assert child.wait() == 0 and not pids.alive(child.pid)
+    # without /proc (macOS) zombie() cannot tell, and says no rather than guessing dead
+    monkeypatch.setattr("builtins.open", lambda *a, **k: (_ for _ in ()).throw(FileNotFoundError(a[0])))
+    assert not pids.zombie(os.getpid())
