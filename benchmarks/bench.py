@@ -243,8 +243,7 @@ def bench_sim():
 
 def bench_overhead():
     from lbexp.config.sweep import expand
-    from lbexp.record import execute, static_provenance, summary_row
-    from lbexp.store import Store
+    from lbexp.record import execute, static_provenance
     print("## overhead: per-run cost outside the simulation (paper config, 10 s horizon)")
     for seeds in (30, 300):
         ts = []
@@ -263,29 +262,37 @@ def bench_overhead():
     prov = static_provenance()
     tw, tf = [], []
     for rep in range(3):
-        st = Store(tempfile.mkdtemp() + "/s").open_for_writing()
-        rows = []
-        for i in range(32):
-            r = dict(rec, run_id=f"{rep:04x}{i:012x}")
-            t = time.perf_counter()
-            st.write_run_files(r)
-            rows.append(summary_row(r, prov))
-            tw.append((time.perf_counter() - t) * 1e3)
-        t = time.perf_counter()
-        st.write_summary(rows)          # includes the os.sync() that makes the 32 runs' files durable
-        tf.append((time.perf_counter() - t) * 1e3 / len(rows))
+        files, summary = _store_writes(rec, prov, f"{rep:04x}")
+        tw += files
+        tf.append(summary)
     print(f"pickling a record (to a worker and back): {med(tp):6.2f} ms   ({len(pickle.dumps(rec)) / 1e6:.1f} MB)")
     print(f"trajectory + config files:                {med(tw):6.2f} ms")
     print(f"summary row and sync, flushed in a batch: {med(tf):6.2f} ms")
     _bench_commit(rec, prov)
 
 
-def _bench_commit(rec, prov, n=32, reps=5):
-    """Files + summary of n runs, fsync per file (the store before group commit) vs one os.sync()
-    per summary part, alternated."""
-    import lbexp.store as store_mod
+def _store_writes(rec, prov, tag, n=32):
+    """A fresh store's writes of n runs as a sweep's parent makes them: (ms of each run's files and
+    summary row, ms a run of the summary part that commits them, its os.sync() included)."""
     from lbexp.record import summary_row
     from lbexp.store import Store
+    st = Store(tempfile.mkdtemp() + "/s").open_for_writing()
+    files, rows = [], []
+    for i in range(n):
+        r = dict(rec, run_id=f"{tag}{i:012x}")
+        t = time.perf_counter()
+        st.write_run_files(r)
+        rows.append(summary_row(r, prov))
+        files.append((time.perf_counter() - t) * 1e3)
+    t = time.perf_counter()
+    st.write_summary(rows)
+    return files, (time.perf_counter() - t) * 1e3 / n
+
+
+def _bench_commit(rec, prov, n=32, reps=5):
+    """A run's store writes, fsync per file (the store before group commit) vs one os.sync() per
+    summary part, alternated."""
+    import lbexp.store as store_mod
     group = store_mod.atomic_write
     per_file = lambda path, write, fsync=True: group(path, write, True)   # noqa: E731
     out = {"fsync per file": [], "group commit": []}
@@ -293,15 +300,8 @@ def _bench_commit(rec, prov, n=32, reps=5):
         for label, aw in (("fsync per file", per_file), ("group commit", group)):
             store_mod.atomic_write = aw
             try:
-                st = Store(tempfile.mkdtemp() + "/s").open_for_writing()
-                t = time.perf_counter()
-                rows = []
-                for i in range(n):
-                    r = dict(rec, run_id=f"{rep:04x}{i:012x}")
-                    st.write_run_files(r)
-                    rows.append(summary_row(r, prov))
-                st.write_summary(rows)
-                out[label].append((time.perf_counter() - t) * 1e3 / n)
+                files, summary = _store_writes(rec, prov, f"{rep:04x}", n)
+                out[label].append(sum(files) / n + summary)
             finally:
                 store_mod.atomic_write = group
     a, b = med(out["fsync per file"]), med(out["group commit"])

@@ -5,7 +5,6 @@ seeds and a bootstrap 95 % interval of the median. Cells with no finished run st
 in the CSV, a gap in a line, a marked square in a heatmap); nothing is interpolated.
 """
 
-
 import numpy as np
 
 from ..errors import UserError
