@@ -37,7 +37,7 @@ for v in ("OMP_NUM_THREADS", "OPENBLAS_NUM_THREADS", "MKL_NUM_THREADS", "NUMBA_N
 import numpy as np  # noqa: E402
 from numba import njit  # noqa: E402
 
-from lbexp.api import compose, run_id, simulate  # noqa: E402
+from lbexp.api import compose, simulate  # noqa: E402
 from lbexp.config.validate import plant_of  # noqa: E402
 from lbexp.core import closed_loop, codegen, jitcache, kernel, plants, problem, weights  # noqa: E402
 
@@ -243,7 +243,8 @@ def bench_sim():
 
 def bench_overhead():
     from lbexp.config.sweep import expand
-    from lbexp.record import execute, static_provenance
+    from lbexp.job import execute
+    from lbexp.runner import jobs
     print("## overhead: per-run cost outside the simulation (paper config, 10 s horizon)")
     for seeds in (30, 300):
         ts = []
@@ -253,13 +254,13 @@ def bench_overhead():
             ts.append((time.perf_counter() - t) / seeds * 1e3)
         print(f"composition+validation, one grid point x {seeds} seeds: {med(ts):6.2f} ms a run")
     cfg = compose(["eval.points=0"])
-    rec = execute((run_id(cfg), cfg))
+    rec = execute(jobs([cfg])[0])
     tp = []
     for _ in range(20):
         t = time.perf_counter()
         pickle.loads(pickle.dumps(rec, protocol=pickle.HIGHEST_PROTOCOL))
         tp.append((time.perf_counter() - t) * 1e3)
-    prov = static_provenance()
+    prov = "lbexp sweep"          # the command line recorded with each row
     tw, tf = [], []
     for rep in range(3):
         files, summary = _store_writes(rec, prov, f"{rep:04x}")
@@ -274,7 +275,7 @@ def bench_overhead():
 def _store_writes(rec, prov, tag, n=32):
     """A fresh store's writes of n runs as a sweep's parent makes them: (ms of each run's files and
     summary row, ms a run of the summary part that commits them, its os.sync() included)."""
-    from lbexp.record import summary_row
+    from lbexp.columns import summary_row
     from lbexp.store import Store
     st = Store(tempfile.mkdtemp() + "/s").open_for_writing()
     files, rows = [], []

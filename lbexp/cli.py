@@ -52,34 +52,62 @@ def run(
     multirun: Annotated[bool, typer.Option("--multirun", "-m", help="Expand sweeps (a,b  range()  choice()  glob()) and run the grid.")] = False,
     store: StoreOpt = DEFAULT_STORE,
     cfg: Annotated[bool, typer.Option("--cfg", help="Print the composed config and exit.")] = False,
-    study: Annotated[Optional[str], typer.Option("--study", help="Study name stored with each run.")] = None,
+    study: Annotated[Optional[str], typer.Option("--study", help="Study the runs are recorded in (a label: not hashed).")] = None,
+    tag: Annotated[Optional[List[str]], typer.Option("--tag", help="KEY=VALUE label for every run (repeatable).")] = None,
+    note: Annotated[Optional[str], typer.Option("--note", help="Free text recorded with every run (tag note).")] = None,
     force: Annotated[bool, typer.Option("--force", help="Rerun runs already in the store.")] = False,
     rerun_failed: Annotated[bool, typer.Option("--rerun-failed", help="Rerun runs recorded as failed.")] = False,
     fail_fast: Annotated[bool, typer.Option("--fail-fast", help="Stop the sweep at the first failed run.")] = False,
-    yes: Annotated[bool, typer.Option("--yes", help="Allow a grid larger than runner.max_jobs.")] = False,
+    yes: Annotated[bool, typer.Option("--yes", help="Allow a grid beyond runner.max_jobs, a run beyond runner.max_steps, "
+                                                    "a sweep beyond runner.max_sweep_steps.")] = False,
     quiet: Annotated[bool, typer.Option("--quiet", "-q", help="No progress line.")] = False,
     config_dir: Annotated[Optional[Path], typer.Option("--config-dir", help="Your own config directory, searched first.")] = None,
 ):
+    import shlex
     overrides = list(overrides or [])
     if study is not None:
         overrides.append(f"study={study}")
     cdir = str(config_dir) if config_dir else None
-    code = guard(lambda: _run(overrides, multirun, store, cfg, force, rerun_failed, fail_fast, yes, quiet, cdir))
-    raise typer.Exit(code)
+    # the command as lbexp understood it (recorded with each run): what was run, not how it was spelt
+    flags = [f for f, on in (("--multirun", multirun), ("--force", force), ("--rerun-failed", rerun_failed),
+                             ("--fail-fast", fail_fast), ("--yes", yes)) if on]
+    extra = [a for t in (tag or []) for a in ("--tag", t)] + (["--note", note] if note is not None else []) \
+        + (["--config-dir", cdir] if cdir else [])
+    command = shlex.join(["lbexp", "run", *flags, *overrides, *extra])
+
+    def go():
+        tags = parse_tags(tag or [], "--tag") + ([("note", note)] if note is not None else [])
+        return _run(overrides, multirun, store, cfg, yes, quiet, cdir,
+                    dict(force=force, rerun_failed=rerun_failed, fail_fast=fail_fast, yes=yes, tags=tuple(tags),
+                         command=command))
+    raise typer.Exit(guard(go))
+
+
+def parse_tags(items, key):
+    out = []
+    for item in items:
+        k, eq, v = item.partition("=")
+        if not eq or not k.strip() or k != k.strip():
+            raise UserError(f"must be KEY=VALUE, got {item!r}", key)
+        out.append((k, v))
+    return out
 
 
 def _run(*args):
     import signal
-    # `kill PID` stops a sweep as Ctrl-C does: finished runs are committed, claims released and
-    # the workers shut down, instead of Python's default of dying on the spot
+    # `kill PID` stops a run or sweep as Ctrl-C does: finished runs are committed, claims released
+    # and the workers' runs stopped, instead of Python's default of dying on the spot
     before = signal.signal(signal.SIGTERM, signal.default_int_handler)
     try:
         return _run_job(*args)
+    except KeyboardInterrupt:
+        typer.echo("interrupted: finished runs are stored; the unfinished ones are not", err=True)
+        return 130
     finally:
         signal.signal(signal.SIGTERM, before)
 
 
-def _run_job(overrides, multirun, store_dir, print_cfg, force, rerun_failed, fail_fast, yes, quiet, cdir):
+def _run_job(overrides, multirun, store_dir, print_cfg, yes, quiet, cdir, opts):
     from . import runner
     from .config.compose import compose
     from .config.sweep import expand
@@ -89,47 +117,40 @@ def _run_job(overrides, multirun, store_dir, print_cfg, force, rerun_failed, fai
     if multirun:
         if not print_cfg:
             runner.prestart(overrides)         # the workers' fork server warms up meanwhile
-        jobs = [c for c, _ in expand(overrides, cdir, force_size=yes)]
+        cfgs = [c for c, _ in expand(overrides, cdir, force_size=yes)]
     else:
-        jobs = [compose(overrides, cdir)]
+        cfgs = [compose(overrides, cdir)]
     if print_cfg:
         import yaml
-        for c in jobs:
+        for c in cfgs:
             typer.echo(yaml.safe_dump(c, sort_keys=False))
         return 0
-    todo, tally = runner.plan(st, jobs, force=force, rerun_failed=rerun_failed)
-    r0 = jobs[0]["runner"]
-    if not multirun and not todo:
-        return _show_existing(st, jobs[0])
-    progress = runner.Progress(tally, quiet=quiet or not multirun)
-    executor = "serial" if not multirun else r0["executor"]
-    tally = runner.run(st, todo, tally, executor=executor, workers=r0["workers"], address=r0["address"],
-                       fail_fast=fail_fast, force=force, rerun_failed=rerun_failed, progress=progress)
+    r0 = cfgs[0]["runner"]
+    options = runner.Options(executor=r0["executor"] if multirun else "serial", workers=r0["workers"],
+                             address=r0["address"], quiet=quiet or not multirun, **opts)
+    tally = runner.sweep(st, cfgs, options)
+    for rid, err in tally.refused:
+        typer.echo(f"error: run {rid}: {err}", err=True)
     if not multirun:
-        return _show_single(st, todo[0][0], tally)
+        return 2 if tally.refused else _show_single(st, tally.run_ids[0], tally)
     typer.echo(f"{tally.total} jobs: {tally.done} ok, {tally.diverged} diverged, {tally.failed} failed, "
-               f"{tally.skipped} skipped (already stored), {tally.busy} run by another sweep; store {st.root}")
+               f"{tally.skipped} skipped (already stored), {tally.busy} run by another sweep"
+               + (f", {len(tally.refused)} refused" if tally.refused else "") + f"; store {st.root}")
     for rid, err in tally.failures[:10]:
         typer.echo(f"failed {rid}: {err}", err=True)
-    return 1 if tally.failed else 0
-
-
-def _show_existing(st, cfg):
-    from .simulate import run_id
-    rid = run_id(cfg)
-    if rid in st.failures():
-        typer.echo(f"run {rid}: failed earlier (lbexp show {rid}; --rerun-failed to retry)")
-        return 1
-    typer.echo(f"run {rid}: already in {st.root} (use --force to rerun)")
-    _print_metrics(st, rid)
-    return 0
+    return 2 if tally.refused else 1 if tally.failed else 0
 
 
 def _show_single(st, rid, tally):
-    if tally.failed:
+    if tally.skipped:
+        if rid in st.failures():
+            typer.echo(f"run {rid}: failed earlier (lbexp show {rid}; --rerun-failed to retry)")
+            return 1
+        typer.echo(f"run {rid}: already in {st.root} (use --force to rerun)")
+    elif tally.failed:
         typer.echo(f"run {rid}: failed: {tally.failures[0][1]}", err=True)
         return 1
-    if tally.busy:
+    elif tally.busy:
         typer.echo(f"run {rid}: run by another lbexp process (see lbexp show {rid})")
         return 0
     _print_metrics(st, rid)
@@ -152,7 +173,7 @@ def _load_summary(store):
     return st
 
 
-@app.command("ls", help="List runs in the store.")
+@app.command("ls", help="List runs in the store: one row per run and study it belongs to.")
 def ls(
     store: StoreOpt = DEFAULT_STORE,
     study: Annotated[Optional[str], typer.Option(help="Only this study.")] = None,
@@ -161,17 +182,9 @@ def ls(
     columns: Annotated[Optional[str], typer.Option(help="Comma-separated columns to show.")] = None,
 ):
     def go():
-        import pandas as pd
         from .query import select
         st = _load_summary(store)
-        df = st.summary()
-        fails = st.failures()
-        if fails:       # failed runs have no summary row; their configs still give every config column
-            from .record import flatten
-            fdf = pd.DataFrame([{"run_id": k, "status": "failed", **flatten(v.get("cfg") or {}),
-                                 "error": v.get("error")} for k, v in fails.items()])
-            df = pd.concat([df, fdf], ignore_index=True)
-        df = select(df, study, where or [])
+        df = select(st.runs(with_failures=True), study, where or [])
         cols = columns.split(",") if columns else ["run_id", "study", "variant", "seed", "status", "e_rms", "ferr_rms", "u_paper"]
         bad = [c for c in cols if c not in df.columns]
         if bad:
@@ -192,24 +205,60 @@ def ls(
 def show(run_id: Annotated[str, typer.Argument(help="The run_id (a unique prefix will do).")], store: StoreOpt = DEFAULT_STORE):
     def go():
         import yaml
-        from .record import METRICS, PROVENANCE
+        from .columns import DIGEST_COLUMNS, METRICS, PROVENANCE
         st = _load_summary(store)
         df = st.summary()
-        ids = [r for r in df["run_id"] if r.startswith(run_id)]
-        fails = {k: v for k, v in st.failures().items() if k.startswith(run_id)}
-        if len(ids) + len(fails) != 1:
-            raise UserError(f"{'no run' if not ids and not fails else 'more than one run'} matches {run_id!r}", "run_id")
-        if fails:
-            rid, body = next(iter(fails.items()))
+        rid = st.resolve(run_id)
+        labels = _labels_of(st, rid)
+        fails = st.failures()
+        if rid in fails:
+            body = fails[rid]
             typer.echo(f"run_id: {rid}\nstatus: failed\nerror: {body.get('error')}\n\n{body.get('traceback', '')}")
-            typer.echo(yaml.safe_dump({"config": body.get("cfg")}, sort_keys=False))
+            typer.echo(yaml.safe_dump({"config": body.get("cfg"), **labels}, sort_keys=False))
             return
-        row = df[df["run_id"] == ids[0]].iloc[0]
-        cfg = st.config(ids[0])            # read before anything is printed: a corrupt file is one line
-        typer.echo(f"run_id: {ids[0]}\nstatus: {row['status']}")
-        typer.echo(yaml.safe_dump({"config": cfg}, sort_keys=False))
+        row = df[df["run_id"] == rid].iloc[0]
+        cfg = st.config(rid)               # read before anything is printed: a corrupt file is one line
+        typer.echo(f"run_id: {rid}\nstatus: {row['status']}")
+        typer.echo(yaml.safe_dump({"config": cfg, **labels}, sort_keys=False))
+        typer.echo(yaml.safe_dump({"digests": {k: _py(row[k]) for k in DIGEST_COLUMNS}}, sort_keys=False))
         typer.echo(yaml.safe_dump({"metrics": {k: _py(row[k]) for k in METRICS}}, sort_keys=False))
         typer.echo(yaml.safe_dump({"provenance": {k: _py(row[k]) for k in PROVENANCE}}, sort_keys=False))
+    guard(go)
+
+
+def _labels_of(st, rid):
+    lab = st.labels()
+    lab = lab[lab["run_id"] == rid]
+    tags = st.tags()
+    tags = tags[tags["run_id"] == rid]
+    return {"studies": [{"study": s, "variant": v} for s, v in zip(lab["study"], lab["variant"])],
+            "tags": dict(zip(tags["key"], tags["value"]))}
+
+
+@app.command(help="Label stored runs: lbexp tag RUN_ID... KEY=VALUE... (a later value of a key replaces the earlier).")
+def tag(
+    items: Annotated[List[str], typer.Argument(help="Run ids (or unique prefixes), then KEY=VALUE labels.")],
+    store: StoreOpt = DEFAULT_STORE,
+):
+    def go():
+        st = _load_summary(store)
+        rids = [st.resolve(i) for i in items if "=" not in i]
+        tags = parse_tags([i for i in items if "=" in i], "KEY=VALUE")
+        if not rids or not tags:
+            raise UserError("needs at least one run id and one KEY=VALUE", "tag")
+        st.open_for_writing()
+        with st.writing():
+            st.add_tags([(r, k, v) for r in rids for k, v in tags])
+        typer.echo(f"tagged {len(rids)} run(s): {', '.join(f'{k}={v}' for k, v in tags)}")
+    guard(go)
+
+
+@app.command(help="Convert a store of an earlier layout to this release's, keeping every row and file.")
+def migrate(store: StoreOpt = DEFAULT_STORE):
+    def go():
+        from .migrate import migrate as convert
+        for line in convert(store):
+            typer.echo(line)
     guard(go)
 
 

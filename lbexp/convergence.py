@@ -10,13 +10,12 @@ import numpy as np
 from . import runner
 from .config.sweep import expand
 from .errors import UserError
-from .simulate import run_id
 from .store import Store
 
 METRICS = ("e_rms", "ferr_rms", "u_rms", "u_paper")
 
 
-def study(overrides, seeds, store_dir, quiet=False, factors=(1, 2, 4)):
+def study(overrides, seeds, store_dir, quiet=False, factors=(1, 2, 4), command=""):
     if seeds < 1:
         raise UserError(f"must be >= 1, got {seeds}", "--seeds")
     base = expand(overrides)[0][0]
@@ -27,17 +26,17 @@ def study(overrides, seeds, store_dir, quiet=False, factors=(1, 2, 4)):
         jobs = expand(list(overrides) + [f"solver.dt={dt!r}", f"seed=range(0,{seeds})", "study=convergence"])
         cfgs += [c for c, _ in jobs]
     st = Store(store_dir)
-    todo, tally = runner.plan(st, cfgs)
-    st.open_for_writing()
     r = base["runner"]
-    runner.run(st, todo, tally, executor=r["executor"], workers=r["workers"], address=r["address"],
-               progress=runner.Progress(tally, quiet=quiet))
+    tally = runner.sweep(st, cfgs, runner.Options(executor=r["executor"], workers=r["workers"], address=r["address"],
+                                                   quiet=quiet, command=command))
+    if tally.refused:
+        raise UserError(tally.refused[0][1])
     df = st.summary().set_index("run_id")
     lines = [f"step-size study: {' '.join(overrides) or '(defaults)'}, {seeds} seeds, solver.method={base['solver']['method']}",
              "| solver.dt | diverged | " + " | ".join(f"{m} median [IQR]" for m in METRICS) + " | wall_s median |",
              "|---" * (3 + len(METRICS)) + "|"]
     for dt in dts:
-        ids = [run_id(c) for c in cfgs if c["solver"]["dt"] == dt]
+        ids = [rid for rid, c in zip(tally.run_ids, cfgs) if c["solver"]["dt"] == dt]
         sub = df.loc[[i for i in ids if i in df.index]]
         ok = sub[sub["status"] == "ok"]
         cells = []

@@ -7,3 +7,11 @@ class UserError(Exception):
     def __init__(self, message, key=None):
         self.key = key
         super().__init__(f"{key}: {message}" if key else message)
+
+
+class InputChanged(UserError):
+    """A file the config names is no longer the one its run_id was computed from."""
+
+    def __init__(self, key):
+        super().__init__("changed on disk after the run was composed (its run_id names the earlier content); "
+                         "run the command again", key)

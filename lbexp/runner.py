@@ -1,21 +1,28 @@
-"""Jobs -> executor (serial, process pool, Dask) -> records -> store.
+"""Configs -> jobs -> executor (serial, process pool, Dask) -> records -> store: `sweep`.
 
-The parent composes every config, claims each run before submitting it, and is the only
-writer; workers get plain dicts and return records. At most 2 x workers jobs are in flight, and
-records are written as they arrive, so memory stays flat however long the sweep.
+Every command that runs simulations (run, run --multirun, converge) calls sweep(). The parent
+composes every config, records the grid's labels, claims each run before submitting it, and is
+the only writer; workers get plain data (run_id, config, input digests) and return records. At
+most 2 x workers jobs are in flight, and records are written as they arrive, so memory stays
+flat however long the sweep.
 """
 
 import math
 import multiprocessing
 import os
+import signal
 import sys
 import time
 from concurrent.futures import FIRST_COMPLETED, ProcessPoolExecutor, wait
 from dataclasses import dataclass, field
 
+from . import cost
+from .columns import summary_row, summary_table
 from .errors import UserError
-from .record import execute, static_provenance, summary_row
-from .simulate import prepare, run_id
+from .identity import digests as file_digests
+from .identity import run_id
+from .job import execute
+from .simulate import prepare
 
 # One thread per run: parallelism is across runs. Set before any worker starts.
 THREAD_VARS = ("OMP_NUM_THREADS", "OPENBLAS_NUM_THREADS", "MKL_NUM_THREADS", "NUMBA_NUM_THREADS",
@@ -38,6 +45,8 @@ class Tally:
     busy: int = 0        # being run, or stored meanwhile, by another sweep on the same store
     started: float = field(default_factory=time.perf_counter)
     failures: list = field(default_factory=list)
+    refused: list = field(default_factory=list)    # (run_id, message): an input file changed; not stored
+    run_ids: list = field(default_factory=list)    # of every config, in grid order
 
     def line(self):
         n = self.done + self.diverged + self.failed
@@ -67,12 +76,44 @@ class Progress:
             self.last = now
 
 
-def plan(store, cfgs, force=False, rerun_failed=False, preflight=True):
-    """(to run, tally): drop runs already stored unless forced. Checks theta_hat(0) in the parent."""
-    finished, failed = store.finished_ids(), set(store.failures())
-    tally, todo, seen = Tally(total=len(cfgs)), [], set()
+@dataclass
+class Options:
+    """How a sweep runs (none of it enters a run_id)."""
+    executor: str = "process"
+    workers: int = 2
+    address: str = None
+    fail_fast: bool = False
+    force: bool = False
+    rerun_failed: bool = False
+    yes: bool = False             # run beyond runner.max_steps / runner.max_sweep_steps
+    tags: tuple = ()              # (key, value) recorded for every run of the grid
+    command: str = ""             # the command line, recorded with each run
+    quiet: bool = True            # no progress line
+
+
+def jobs(cfgs):
+    """[(run_id, cfg, digests)] for configs in grid order; the input files are read once per
+    distinct set of files, not once per seed."""
+    out, cache = [], {}
     for cfg in cfgs:
-        rid = run_id(cfg)
+        key = (cfg["network"]["init_file"], cfg["plant"]["name"], cfg["plant"]["target"],
+               tuple(cfg["plant"]["depends"]))
+        if key not in cache:
+            cache[key] = file_digests(cfg)
+        out.append((run_id(cfg, cache[key]), cfg, cache[key]))
+    return out
+
+
+def plan(store, cfgs, force=False, rerun_failed=False, preflight=True):
+    """(jobs to run, tally, labels): drop runs already stored unless forced; labels are the
+    memberships (run_id, study, variant) of every config, stored or not. Checks theta_hat(0) in
+    the parent."""
+    finished, failed = store.finished_ids(), set(store.failures())
+    all_jobs = jobs(cfgs)
+    tally, todo, seen = Tally(total=len(cfgs)), [], set()
+    labels = sorted({(rid, cfg["study"], cfg["variant"]) for rid, cfg, _ in all_jobs})
+    for rid, cfg, dg in all_jobs:
+        tally.run_ids.append(rid)
         if rid in seen:            # the same config twice in one grid
             tally.skipped += 1
             continue
@@ -82,8 +123,19 @@ def plan(store, cfgs, force=False, rerun_failed=False, preflight=True):
             continue
         if preflight and cfg["projection"]["theta_bar"] is not None:
             prepare(cfg)           # raises UserError on theta_hat(0) outside the ball
-        todo.append((rid, cfg))
-    return todo, tally
+        todo.append((rid, cfg, dg))
+    return todo, tally, labels
+
+
+def sweep(store, cfgs, options=None):
+    """Run every config of `cfgs` not yet in `store` and record the labels of all: the one path
+    by which lbexp runs simulations. Returns the Tally (run_ids in grid order)."""
+    o = options or Options()
+    todo, tally, labels = plan(store, cfgs, force=o.force, rerun_failed=o.rerun_failed)
+    from .config.validate import plant_of
+    cost.check_time([cfg for _, cfg, _ in todo], lambda c: plant_of(c).n, cfgs[0]["runner"] if cfgs else {}, o.yes)
+    tags = [(rid, k, v) for rid in dict.fromkeys(tally.run_ids) for k, v in o.tags]
+    return run(store, todo, tally, o, labels, tags, Progress(tally, quiet=o.quiet))
 
 
 def _mp_context():
@@ -125,8 +177,8 @@ def _executor(kind, workers, address):
         return None, None
     single_threaded_env()
     if kind == "process":
-        from .worker import watch_parent
-        return ProcessPoolExecutor(max_workers=workers, mp_context=_mp_context(), initializer=watch_parent,
+        from .worker import init_worker
+        return ProcessPoolExecutor(max_workers=workers, mp_context=_mp_context(), initializer=init_worker,
                                    initargs=(os.getpid(),)), None
     from dask.distributed import Client, LocalCluster
     if address:
@@ -140,10 +192,11 @@ def _executor(kind, workers, address):
     return Client(cluster), cluster
 
 
-def run(store, todo, tally, executor="process", workers=2, address=None, fail_fast=False, force=False,
-        rerun_failed=False, progress=None):
-    """Run `todo` [(run_id, cfg)], writing each record as it arrives. Returns the tally."""
-    prov = static_provenance()
+def run(store, todo, tally, options=None, labels=(), tags=(), progress=None):
+    """Run `todo` [(run_id, cfg, digests)], writing each record as it arrives; `labels` and `tags`
+    are written first. Returns the tally."""
+    o = options or Options()
+    force, rerun_failed, fail_fast = o.force, o.rerun_failed, o.fail_fast
     rows, claimed_rows, last_flush = [], [], time.perf_counter()
     finished = store.finished_ids() if force else {}
     progress = progress or Progress(tally, quiet=True)
@@ -165,16 +218,22 @@ def run(store, todo, tally, executor="process", workers=2, address=None, fail_fa
 
     def handle(rec):
         st = rec["status"]
-        if st == "failed":
+        if st == "refused":          # an input file changed since composition: nothing is stored
+            with store.writing():
+                release([rec["run_id"]])
+            tally.refused.append((rec["run_id"], rec["error"]))
+        elif st == "failed":
             with store.writing():
                 store.write_failure(rec)
                 release([rec["run_id"]])
             tally.failed += 1
             tally.failures.append((rec["run_id"], rec["error"]))
         else:
+            row = summary_row(rec, o.command)
+            summary_table([row])     # a row the schema cannot hold fails before any file is written
             with store.writing():
                 store.write_run_files(rec)
-            rows.append(summary_row(rec, prov))
+            rows.append(row)
             claimed_rows.append(rec["run_id"])
             if st == "diverged":
                 tally.diverged += 1
@@ -183,7 +242,7 @@ def run(store, todo, tally, executor="process", workers=2, address=None, fail_fa
         if len(rows) >= FLUSH_ROWS or time.perf_counter() - last_flush > FLUSH_SECONDS:
             flush()
         progress.update()
-        return st == "failed" and fail_fast
+        return st in ("failed", "refused") and fail_fast
 
     def take(rid):
         """Claim `rid` for this process, unless another sweep runs it or has stored it since planning."""
@@ -198,18 +257,25 @@ def run(store, todo, tally, executor="process", workers=2, address=None, fail_fa
                 return False
         return True
 
-    pool, cluster = _executor(executor, workers, address)   # before the store is touched: a scheduler
-    queue = (job for job in todo if take(job[0]))           # that cannot be reached writes nothing
+    executor = o.executor
+    pool, cluster = _executor(executor, o.workers, o.address)   # before the store is touched: a scheduler
+    queue = (job for job in todo if take(job[0]))               # that cannot be reached writes nothing
     ok = False
     try:
         store.open_for_writing()
+        with store.writing():
+            store.add_labels(labels)
+            store.add_tags(tags)
         if pool is None:
-            for rid, cfg in queue:
-                if handle(execute((rid, cfg))):
+            for job in queue:
+                if handle(execute(job)):
                     break
         else:
-            _drive(pool, executor, queue, handle, 2 * workers, release)
+            _drive(pool, executor, queue, handle, 2 * o.workers, release)
         ok = True
+    except KeyboardInterrupt:
+        _interrupt(pool, executor)
+        raise
     finally:
         try:
             flush()
@@ -225,6 +291,19 @@ def run(store, todo, tally, executor="process", workers=2, address=None, fail_fa
                     pass        # the store is what failed; the claims go stale when this process exits
             progress.update(final=True)
     return tally
+
+
+def _interrupt(pool, executor):
+    """Stop the runs the pool's workers are computing: a compiled loop returns to Python only
+    when told (kernel.simulate polls a flag that SIGINT sets), and a worker has not seen a
+    SIGTERM sent to the sweep alone. The unfinished runs store nothing."""
+    if pool is None or executor != "process":
+        return
+    for proc in list(getattr(pool, "_processes", {}).values()):
+        try:
+            os.kill(proc.pid, signal.SIGINT)
+        except (OSError, AttributeError):
+            pass
 
 
 def _close(pool, cluster, executor):
@@ -243,9 +322,9 @@ def _drive(pool, kind, queue, handle, window, release):
     pending, stop = {}, False
 
     def submit_next():
-        for rid, cfg in queue:
-            fut = pool.submit(execute, (rid, cfg), pure=False) if kind == "dask" else pool.submit(execute, (rid, cfg))
-            pending[fut] = rid
+        for job in queue:
+            fut = pool.submit(execute, job, pure=False) if kind == "dask" else pool.submit(execute, job)
+            pending[fut] = job[0]
             return True
         return False
 

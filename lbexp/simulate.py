@@ -7,8 +7,6 @@ No I/O beyond reading a user's network.init_file; usable from a notebook:
     res = api.simulate(cfg)        # res.metrics (dict), res.trajectories (pandas DataFrame)
 """
 
-import hashlib
-import json
 import math
 from dataclasses import dataclass
 
@@ -17,20 +15,7 @@ import numpy as np
 from .config.validate import load_init_file, plant_of
 from .core import closed_loop, kernel, metrics, network, problem
 from .core.generalisation import offtraj
-from . import NUMERICS_VERSION
 from .errors import UserError
-
-# Keys that say how a run is executed, not what it computes: left out of run_id.
-NOT_HASHED = ("runner",)
-
-
-def run_id(cfg):
-    """Stable content hash: sha256 of the canonical JSON of the config (all keys but runner.*), seed
-    included, plus NUMERICS_VERSION; the first 16 hex digits."""
-    body = {k: v for k, v in cfg.items() if k not in NOT_HASHED}
-    text = json.dumps({"numerics": NUMERICS_VERSION, "config": body}, sort_keys=True, separators=(",", ":"),
-                      allow_nan=True)
-    return hashlib.sha256(text.encode()).hexdigest()[:16]
 
 
 @dataclass
@@ -45,14 +30,17 @@ class Result:
         return pd.DataFrame(self.traj, columns=self.columns)
 
 
-def prepare(cfg):
-    """The Problem for a validated config; checks theta_hat(0) against the projection ball."""
+def prepare(cfg, file_digests=None):
+    """The Problem for a validated config; checks theta_hat(0) against the projection ball.
+
+    With `file_digests` (identity.digests when the run_id was computed), network.init_file must
+    still hold the bytes its digest names."""
     plant = plant_of(cfg)
     net = cfg["network"]
     init = None
     if net["init_file"] is not None:
         sizes = network.layer_sizes(plant.n, plant.n, net["depth"], net["width"], net["bias"])
-        init = load_init_file(net["init_file"], sizes)
+        init = load_init_file(net["init_file"], sizes, (file_digests or {}).get("init_file"))
     p = problem.build(cfg, plant, init)
     norm0 = float(np.linalg.norm(p.theta0))
     if norm0 > p.theta_bar:
@@ -61,9 +49,9 @@ def prepare(cfg):
     return p
 
 
-def simulate(cfg, p=None):
+def simulate(cfg, p=None, file_digests=None):
     """Run one config (validated dict); never raises on divergence (status 'diverged')."""
-    p = p or prepare(cfg)
+    p = p or prepare(cfg, file_digests)
     sim = kernel.simulate if cfg["solver"]["backend"] == "kernel" else closed_loop.simulate
     raw = sim(p)
     m = metrics.summarize(raw, p.plant.n, p.dt, float(cfg["metrics"]["paper_dt"]))

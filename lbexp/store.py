@@ -1,11 +1,19 @@
 """The run store: Parquet tables, content-addressed by run_id, safe against kills and neighbours.
 
+    DIR/LBEXP_STORE                 marks a store; holds its layout version (LAYOUT)
     DIR/summary/part-*.parquet      one row per finished run (ok or diverged); the commit point
     DIR/trajectories/<run_id>.parquet
-    DIR/configs/<run_id>.yaml       the resolved config
+    DIR/configs/<run_id>.yaml       the physics config and the input files' digests
     DIR/failures/<run_id>.json      runs that raised: error and traceback (not in summary)
+    DIR/labels/part-*.parquet       membership: (run_id, study, variant), one row per study a run is in
+    DIR/tags/part-*.parquet         free-form labels: (run_id, key, value, at); the latest value wins
     DIR/claims/<run_id>             a run in flight (pid@host), so two sweeps never run one twice
     DIR/.lock-claims                held while a claim of a dead process is removed
+
+Labels are outside the run_id (identity.py): a sweep records the membership of every run of its
+grid, those it skips as already stored too, so a run is computed once and may belong to any
+number of studies. Labels are written before the runs they name (a kill leaves at most a
+membership of a run not yet stored, which no join shows), and read back deduplicated.
 
 Every file is written to '.tmp-<pid>-<uuid>-<name>' in its directory and renamed; readers skip
 dot-files; temporaries of dead processes are removed when a writer opens the store. A summary
@@ -16,11 +24,12 @@ Durability against a crash of the machine (not only of lbexp) is committed in gr
 database does: a run's trajectory and config are renamed into place unsynced (a kill cannot
 tear them: the rename is atomic and the data is in the page cache), and one os.sync() before
 each summary part makes every file written so far durable before the part that points at them;
-the part itself, failures and rewrites are fsynced one by one. One fsync per file cost 2.5-3 ms
-each here, two per run; one sync per part of up to 64 runs, about 0.7 ms a file.
+the part itself, failures, labels and rewrites are fsynced one by one (benchmarks/README.md,
+`overhead`, compares the two schemes).
 """
 
 import contextlib
+import datetime
 import fcntl
 import json
 import os
@@ -35,11 +44,16 @@ import pyarrow.parquet as pq
 import yaml
 
 from . import NUMERICS_VERSION, pids
+from .columns import STATUSES, summary_schema, summary_table
 from .errors import UserError
-from .record import STATUSES, summary_schema
+from .identity import physics
 
-SUBDIRS = ("summary", "trajectories", "configs", "failures", "claims")
+SUBDIRS = ("summary", "trajectories", "configs", "failures", "labels", "tags", "claims")
 MARKER = "LBEXP_STORE"
+LAYOUT = 2          # 1: study and variant hashed into run ids, files by path (before lbexp migrate)
+LABEL_SCHEMA = pa.schema([("run_id", pa.string()), ("study", pa.string()), ("variant", pa.string())])
+TAG_SCHEMA = pa.schema([("run_id", pa.string()), ("key", pa.string()), ("value", pa.string()),
+                        ("at", pa.string())])
 TMP = ".tmp-"
 HOST = socket.gethostname()
 CLAIMS_LOCK = ".lock-claims"   # held only while removing stale claims
@@ -93,8 +107,14 @@ def read_part(path, columns=None):
         raise _unreadable(path, exc, "summary part") from None
 
 
+def layout(root):
+    """The layout version of the store at `root` (1 for a marker written before versions)."""
+    text = (Path(root) / MARKER).read_text().strip()
+    return int(text.split()[-1]) if text else 1
+
+
 class Store:
-    def __init__(self, root):
+    def __init__(self, root, any_layout=False):
         self.root = Path(root)
         self._seen_parts, self._finished = set(), {}
         self._unsynced = False        # run files written since the last os.sync()
@@ -102,13 +122,25 @@ class Store:
             raise UserError(f"{root} exists and is not a directory", "--store")
         if self.root.is_dir() and any(self.root.iterdir()) and not (self.root / MARKER).exists():
             raise UserError(f"{root} is a non-empty directory that is not an lbexp store", "--store")
+        if not any_layout and self.exists():
+            try:
+                have = layout(self.root)
+            except (OSError, ValueError):
+                raise UserError(f"{self.root / MARKER} is not a store marker lbexp can read", "--store") from None
+            if have < LAYOUT:
+                raise UserError(f"{root} is a store of an earlier lbexp (layout {have}, this release reads "
+                                f"{LAYOUT}); convert it with `lbexp migrate --store {root}`", "--store")
+            if have > LAYOUT:
+                raise UserError(f"{root} was written by a newer lbexp (layout {have}, this release reads "
+                                f"{LAYOUT}); upgrade lbexp", "--store")
 
     # -- writing --------------------------------------------------------------------------------
     def open_for_writing(self):
         try:
             for d in SUBDIRS:
                 (self.root / d).mkdir(parents=True, exist_ok=True)
-            (self.root / MARKER).touch()
+            if not (self.root / MARKER).exists():
+                _write_bytes(self.root / MARKER, f"lbexp store layout {LAYOUT}\n".encode())
         except OSError as exc:
             raise UserError(f"cannot create the store at {self.root}: {exc.strerror}", "--store") from None
         self.clean_orphans()
@@ -198,28 +230,50 @@ class Store:
                                               write_statistics=False, column_encoding="BYTE_STREAM_SPLIT"),
                      fsync=False)
         _write_bytes(self.root / "configs" / f"{rid}.yaml",
-                     yaml.dump(rec["cfg"], Dumper=YAML_DUMPER, sort_keys=True).encode(), fsync=False)
+                     yaml.dump(config_text(rec["cfg"], rec["digests"]), Dumper=YAML_DUMPER, sort_keys=True).encode(),
+                     fsync=False)
         self._unsynced = True
 
     def write_failure(self, rec):
-        body = {k: rec.get(k) for k in ("run_id", "error", "traceback", "started_at", "host")}
-        body["cfg"] = rec["cfg"]
+        body = {k: rec.get(k) for k in ("run_id", "error", "traceback")}
+        body.update(started_at=rec["provenance"]["started_at"], host=rec["provenance"]["host"])
+        body["cfg"] = physics(rec["cfg"])
+        body["digests"] = rec["digests"]
         _write_bytes(self.root / "failures" / f"{rec['run_id']}.json", json.dumps(body, indent=1).encode())
 
     def write_summary(self, rows):
         """Append rows as one new part file (the commit point of those runs)."""
         if not rows:
             return
+        table = summary_table(rows)
         if self._unsynced:            # the rows' run files are durable before the rows are
             os.sync()
             self._unsynced = False
-        table = pa.Table.from_pylist(rows, schema=summary_schema())
         atomic_write(self._new_part_path(), lambda p: pq.write_table(table, p, compression="zstd"))
         for r in rows:
             (self.root / "failures" / f"{r['run_id']}.json").unlink(missing_ok=True)
 
-    def _new_part_path(self, suffix=""):
-        return self.root / "summary" / f"part-{time.strftime('%Y%m%dT%H%M%S')}-{uuid.uuid4().hex[:12]}{suffix}.parquet"
+    def _new_part_path(self, suffix="", table="summary"):
+        return self.root / table / f"part-{time.strftime('%Y%m%dT%H%M%S')}-{uuid.uuid4().hex[:12]}{suffix}.parquet"
+
+    def add_labels(self, rows):
+        """Record memberships [(run_id, study, variant)] not recorded yet; returns how many were new."""
+        have = set(map(tuple, self.labels().itertuples(index=False)))
+        new = sorted(set(rows) - have)
+        if new:
+            table = pa.Table.from_pylist([dict(zip(LABEL_SCHEMA.names, r)) for r in new], schema=LABEL_SCHEMA)
+            atomic_write(self._new_part_path(table="labels"), lambda p: pq.write_table(table, p))
+        return len(new)
+
+    def add_tags(self, rows):
+        """Record tags [(run_id, key, value)]; a later value of the same key replaces an earlier one."""
+        if not rows:
+            return
+        # microseconds: two tag commands within a second must still order (the latest value wins)
+        at = datetime.datetime.now(datetime.timezone.utc).isoformat(timespec="microseconds")
+        table = pa.Table.from_pylist([{"run_id": r, "key": k, "value": v, "at": at} for r, k, v in rows],
+                                     schema=TAG_SCHEMA)
+        atomic_write(self._new_part_path(table="tags"), lambda p: pq.write_table(table, p))
 
     def lock(self, name=".lock"):
         """An exclusive lock, held while the returned file is open: the store's, for rewrites
@@ -248,8 +302,46 @@ class Store:
     def exists(self):
         return (self.root / MARKER).exists()
 
-    def parts(self):
-        return sorted(p for p in (self.root / "summary").glob("part-*.parquet"))
+    def parts(self, table="summary"):
+        return sorted(p for p in (self.root / table).glob("part-*.parquet"))
+
+    def _read_table(self, table, schema):
+        import pandas as pd
+        parts = self.parts(table) if self.exists() else []
+        if not parts:
+            return pd.DataFrame({f.name: pd.Series(dtype=object) for f in schema})
+        return pa.concat_tables([read_part(p).cast(schema) for p in parts]).to_pandas()
+
+    def labels(self):
+        """Every membership (run_id, study, variant), once each."""
+        return self._read_table("labels", LABEL_SCHEMA).drop_duplicates(ignore_index=True)
+
+    def tags(self):
+        """(run_id, key, value, at): the latest value of each key of each run."""
+        t = self._read_table("tags", TAG_SCHEMA).sort_values("at", kind="stable")
+        return t.drop_duplicates(["run_id", "key"], keep="last", ignore_index=True)
+
+    def runs(self, with_failures=False):
+        """The summary joined with the labels: one row per (run, study membership), with the
+        columns study and variant, and a column tag.KEY per tag key. A run in no study (made
+        through the API) appears once, with study and variant null. with_failures adds the failed
+        runs (status 'failed', their config columns and error)."""
+        import pandas as pd
+        df = self.summary()
+        if with_failures:
+            fails = self.failures()
+            if fails:   # failed runs have no summary row; their configs still give every config column
+                from .columns import flatten
+                fdf = pd.DataFrame([{"run_id": k, "status": "failed", **flatten(v.get("cfg") or {}),
+                                     "error": v.get("error")} for k, v in fails.items()])
+                df = pd.concat([df, fdf], ignore_index=True)
+        df = df.merge(self.labels(), on="run_id", how="left")
+        tags = self.tags()
+        if len(tags):
+            wide = tags.pivot(index="run_id", columns="key", values="value")
+            wide.columns = [f"tag.{k}" for k in wide.columns]
+            df = df.merge(wide, left_on="run_id", right_index=True, how="left")
+        return df
 
     def summary(self, columns=None):
         import pandas as pd
@@ -261,14 +353,12 @@ class Store:
                                 promote_options="default").to_pandas()
 
     def current(self):
-        """(summary rows of this NUMERICS_VERSION, number of rows of earlier versions left out).
+        """(runs() rows of this NUMERICS_VERSION, number of rows of earlier versions left out).
 
         An upgrade that changes the numerics changes every run_id, so a sweep run again beside old
         results stores each configuration twice; reports must not pool the two.
         """
-        df = self.summary()
-        if "numerics" not in df:                   # every part predates the column: version 1
-            return df.iloc[:0], len(df)
+        df = self.runs()
         keep = df["numerics"] == str(NUMERICS_VERSION)
         return df[keep], int((~keep).sum())
 
@@ -292,6 +382,14 @@ class Store:
             self._finished.update(zip(t.column("run_id").to_pylist(), t.column("status").to_pylist()))
             self._seen_parts.add(p)
         return dict(self._finished)
+
+    def resolve(self, prefix):
+        """The run id (of a finished or failed run) that `prefix` starts, if exactly one does."""
+        ids = {r for r in self.finished_ids() if r.startswith(prefix)}
+        ids |= {r for r in self.failures() if r.startswith(prefix)}
+        if len(ids) != 1:
+            raise UserError(f"{'no run' if not ids else f'{len(ids)} runs'} match {prefix!r}", "run_id")
+        return ids.pop()
 
     def done(self, rid, count_failed=True):
         """Whether run `rid` is stored now (finished, or failed when count_failed)."""
@@ -368,6 +466,14 @@ class Store:
                     problems.append(f"{cp}: not a config mapping")
             except Exception as exc:
                 problems.append(f"{cp}: unreadable ({type(exc).__name__})")
+        # run files with no summary row: a sweep killed between writing them and its next commit
+        # left them (harmless: a rerun of the run replaces them), unless a live sweep is about to commit
+        for d, suffix in (("trajectories", ".parquet"), ("configs", ".yaml")):
+            for fp in _files(self.root / d, f"*{suffix}"):
+                rid = fp.name[:-len(suffix)]
+                if rid not in seen and self._claim_state(self.root / "claims" / rid) != "live":
+                    problems.append(f"{fp}: orphan, no summary row names run {rid} (left by a killed sweep; "
+                                    f"rerunning its configuration replaces it, or delete the file)")
         for fp in _files(self.root / "failures", "*.json"):
             try:
                 json.loads(fp.read_text())
@@ -386,6 +492,11 @@ class Store:
             for p in parts:
                 p.unlink()
             return len(parts), 1
+
+
+def config_text(cfg, digests):
+    """What configs/<run_id>.yaml holds: the physics config and the digests of its input files."""
+    return {**physics(cfg), "digests": dict(digests)}
 
 
 def stale_note(n):

@@ -8,19 +8,30 @@ cache that stays the workers' job, side by side under jitcache's locks.
 """
 
 import os
+import signal
 import threading
 import time
 
 import numpy as np
 
-from . import pids
-from .core import activations
-from .record import execute          # the workers' entry point
+from . import pids, provenance
+from .core import activations, kernel
+from .job import execute             # the workers' entry point
 from .simulate import simulate       # the numerical core, numba and numpy with it
 
-__all__ = ["execute", "simulate", "watch_parent"]
+__all__ = ["execute", "simulate", "init_worker"]
 
 PARENT_POLL_S = 0.5
+
+
+def init_worker(pid):
+    """The pool's initializer: SIGINT and SIGTERM stop this worker's runs (kernel.request_halt:
+    the run in progress stops within milliseconds and stores nothing, later ones do not start;
+    a worker waiting for a job is not disturbed and exits when the pool shuts down), and the
+    worker exits once the sweep's process `pid` is gone."""
+    for sig in (signal.SIGINT, signal.SIGTERM):
+        signal.signal(sig, lambda *_: kernel.request_halt())
+    watch_parent(pid)
 
 
 def watch_parent(pid):
@@ -40,5 +51,6 @@ def watch_parent(pid):
     threading.Thread(target=watch, name="lbexp-watch-parent", daemon=True).start()
 
 
+provenance.static()         # git, the CPU: once in the fork server, not once per worker
 activations.tanh(0.0)       # a first cached call: numba's target is set up, forks inherit it
 activations.dact_np(0, np.zeros(1), activations.act_np(0, np.zeros(1)))   # builds both ufuncs

@@ -85,6 +85,15 @@ BAD = [
     (["seed=-1"], "seed"),
     (["solver.method=rk45"], "solver"),
     (["dropout=none", "dropout.period=0.1"], "dropout.keep"),
+    # inputs that broke lbexp: a seed beyond the store's int64 column (a pyarrow traceback and orphan
+    # files), hours of silent compilation or a MemoryError
+    (["seed=99999999999999999999"], "seed: must be an integer from 0 to 2^63 - 1"),
+    (["solver.dt=1e-12"], "solver.dt: 2e+11 steps (horizon / solver.dt) is more than runner.max_steps = 1e+08; "
+                          "estimated"),
+    (["network.depth=10000"], "network.depth: a run needs about"),
+    (["network.width=100000"], "network.width: a run needs about"),
+    (["network.depth=300", "runner.max_compile_s=600"], "network.depth: compiling the kernel for 300 hidden layers"),
+    (["runner.max_steps=0"], "runner.max_steps"),
 ]
 
 
@@ -131,7 +140,8 @@ def test_store_path_that_is_a_file(tmp_path, short):
 
 def test_bad_sweeps_fail_before_running(tmp_path, short):
     store = tmp_path / "runs"
-    for args in (["seed=range(0,0)"], ["network.width=range(1,3"], ["nokey=1,2"], ["seed=range(0,50)", "runner.max_jobs=10"]):
+    for args in (["seed=range(0,0)"], ["network.width=range(1,3"], ["nokey=1,2"], ["seed=range(0,50)", "runner.max_jobs=10"],
+                 ["seed=0,99999999999999999999"], ["seed=range(0,20)", "runner.max_sweep_steps=1000"]):
         r = invoke("run", "-m", *short, *args, "--store", store)
         assert r.exit_code == 2, (args, r.output)
         assert r.output.startswith("error: ") and r.output.count("\n") == 1, r.output

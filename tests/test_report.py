@@ -13,6 +13,7 @@ from typer.testing import CliRunner
 from lbexp.cli import app
 from lbexp.report.paper import ROWS, tables
 from lbexp.report.stats import mean_ci, median_ci, paired_improvement
+from lbexp.store import Store
 
 R = CliRunner()
 
@@ -143,10 +144,18 @@ def test_runs_of_an_earlier_numerics_version_are_left_out(tmp_path):
                        "seed=range(0,2)", "--store", str(store), "-q"])
     assert r.exit_code == 0, r.output
     # the same configurations as an older lbexp stored them: other run_ids, older numerics, no
-    # numerics column at all in the oldest parts
+    # numerics column at all in the oldest parts; members of the same study
+    st = Store(store)
     t = pa.concat_tables([pq.read_table(p) for p in sorted((store / "summary").glob("part-*.parquet"))])
-    old = t.set_column(0, "run_id", pa.array([f"{i:016x}" for i in range(len(t))]))
-    pq.write_table(old.drop(["numerics"]), store / "summary" / "part-old-a.parquet")
+    lab = st.labels().set_index("run_id")
+
+    def older(offset, study=None):
+        ids = [f"{offset + i:016x}" for i in range(len(t))]
+        st.add_labels([(n, study or lab.loc[o, "study"], lab.loc[o, "variant"])
+                       for o, n in zip(t.column("run_id").to_pylist(), ids)])
+        return t.set_column(0, "run_id", pa.array(ids))
+    pq.write_table(older(0).drop(["numerics"]), store / "summary" / "part-old-a.parquet")
+    old = older(1000)
     pq.write_table(old.set_column(old.schema.get_field_index("numerics"), "numerics", pa.array(["1"] * len(t))),
                    store / "summary" / "part-old-b.parquet")
     rep = R.invoke(app, ["report", "paper", "--store", str(store), "--out", str(tmp_path / "rep")])
@@ -160,8 +169,7 @@ def test_runs_of_an_earlier_numerics_version_are_left_out(tmp_path):
     cells = pd.read_csv(tmp_path / "g" / "paper_table1_e_rms_variant.csv")
     assert set(cells["n_ok"] + cells["n_diverged"]) == {2}          # this version's two seeds, not six
     # a study whose runs are all of an older version: the error says why nothing matched
-    pq.write_table(old.set_column(old.schema.get_field_index("study"), "study", pa.array(["old"] * len(t))).drop(
-        ["numerics"]), store / "summary" / "part-old-c.parquet")
+    pq.write_table(older(2000, "old").drop(["numerics"]), store / "summary" / "part-old-c.parquet")
     rep = R.invoke(app, grid + ["--study", "old"])
     assert rep.exit_code == 2 and "earlier numerics version" in rep.output and rep.output.count("\n") == 1, rep.output
 

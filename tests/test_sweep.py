@@ -245,16 +245,16 @@ def test_a_stale_plan_skips_runs_another_sweep_stored_meanwhile(tmp_path):
     store = tmp_path / "runs"
     cfgs = [c for c, _ in expand(TINY + ["seed=range(0,3)"])]
     st = Store(store)
-    todo, tally = runner.plan(st, cfgs)          # planned while nothing is stored
+    todo, tally, _ = runner.plan(st, cfgs)       # planned while nothing is stored
     assert len(todo) == 3
     assert R.invoke(app, ["run", "-m", *TINY, "seed=range(0,3)", "--store", str(store), "-q"]).exit_code == 0
     st.open_for_writing()
     before = st.parts()
-    tally = runner.run(st, todo, tally, executor="serial")
+    tally = runner.run(st, todo, tally, runner.Options(executor="serial"))
     assert tally.busy == 3 and tally.done == 0 and st.parts() == before
     # the incremental finished-id cache survives a compaction of the parts it has read
     assert R.invoke(app, ["compact", "--store", str(store)]).exit_code == 0
-    assert set(st.finished_ids()) == {r for r, _ in todo}
+    assert set(st.finished_ids()) == {r for r, _, _ in todo}
 
 
 def test_run_files_are_synced_before_the_summary_part_that_points_at_them(tmp_path, monkeypatch):
@@ -264,7 +264,7 @@ def test_run_files_are_synced_before_the_summary_part_that_points_at_them(tmp_pa
     from lbexp import store as store_mod
     st = Store(tmp_path / "runs").open_for_writing()
     cfgs = [c for c, _ in expand(TINY + ["seed=range(0,3)", "eval.points=0"])]
-    todo, tally = runner.plan(st, cfgs)
+    todo, tally, _ = runner.plan(st, cfgs)
     events, fsynced = [], []
     real_fsync = os.fsync
 
@@ -277,7 +277,7 @@ def test_run_files_are_synced_before_the_summary_part_that_points_at_them(tmp_pa
                        len(list((st.root / "configs").glob("*.yaml"))), len(st.parts())))
     monkeypatch.setattr(store_mod.os, "fsync", fsync)
     monkeypatch.setattr(store_mod.os, "sync", sync)
-    runner.run(st, todo, tally, executor="serial")
+    runner.run(st, todo, tally, runner.Options(executor="serial"))
     assert len(st.summary()) == 3 and len(st.parts()) == 1
     # one sync, after all three runs' files were in place and before the part existed
     assert events == [("sync", 3, 3, 0)]
@@ -394,7 +394,12 @@ def test_a_killed_sweep_leaves_no_process_behind(tmp_path):
         if sig == signal.SIGTERM:
             assert proc.returncode == 130 and "Traceback" not in err, err
             assert not [c for c in (store / "claims").iterdir() if not c.name.startswith(".")]
-        assert R.invoke(app, ["verify", "--store", str(store)]).exit_code == 0
+        v = R.invoke(app, ["verify", "--store", str(store)])
+        if sig == signal.SIGTERM:
+            assert v.exit_code == 0, v.output
+        else:       # what SIGKILL can leave: run files whose summary row was not yet written, listed as orphans
+            problems = v.output.strip().splitlines()[:-1] if v.exit_code else []
+            assert all("orphan" in line for line in problems), v.output
 
 
 def test_temporaries_of_a_killed_writer_are_not_store_files(tmp_path):

@@ -3,14 +3,13 @@
 from dataclasses import dataclass, field
 from typing import List, Optional
 
-from hydra.core.config_store import ConfigStore
-
 
 @dataclass
 class PlantConfig:
     name: str = "paper"                 # a built-in plant (lbexp/core/plants) or "custom"
     x0: Optional[List[float]] = None    # None: the plant's own x(0)
     target: Optional[str] = None        # "pkg.module:prefix" of a user plant (with plant.name=custom)
+    depends: List[str] = field(default_factory=list)   # the user plant's other source files (paths, globs)
 
 
 @dataclass
@@ -77,6 +76,9 @@ class RunnerConfig:
     executor: str = "process"           # process | dask | serial
     address: Optional[str] = None       # dask scheduler, e.g. tcp://host:8786
     max_jobs: int = 5000
+    max_steps: int = 100_000_000        # a run of more steps asks for --yes (lbexp/cost.py)
+    max_sweep_steps: int = 10_000_000_000
+    max_compile_s: float = 600.0        # a network pass whose compilation would take longer asks for --yes
 
 
 @dataclass
@@ -106,6 +108,9 @@ def is_schema(name):
 
 
 def register():
+    # imported here, not at module level: the store, the reports and the workers read these
+    # dataclasses for the column schema and must not load Hydra for it
+    from hydra.core.config_store import ConfigStore
     cs = ConfigStore.instance()
     cs.store(name="lbexp_schema", node=Config)
     for group, node in (("plant", PlantConfig), ("network", NetworkConfig), ("dropout", DropoutConfig),

@@ -17,7 +17,7 @@ from omegaconf import OmegaConf
 from ..errors import UserError
 from . import schema
 from .compose import compose_raw, hydra_context, one_line, to_dict, with_seed
-from .validate import validate
+from .validate import check_seed, validate
 
 
 def _parse(parser, overrides):
@@ -77,8 +77,8 @@ def expand(overrides, config_dir=None, max_jobs=None, force_size=False):
                 c = cfg if seed is None else with_seed(cfg, _seed(seed))
                 if i == 0:
                     validate(c)     # seeds change nothing validate looks at, but the seed itself
-                elif c["seed"] < 0:
-                    raise UserError(f"must be a non-negative integer, got {c['seed']}", "seed")
+                else:
+                    check_seed(c["seed"])
                 jobs.append((c, ov))
     return jobs
 

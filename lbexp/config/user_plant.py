@@ -5,6 +5,7 @@ and numba-jitted f(x, out), xd(t, out), xd_dot(t, out). MODULE is imported from 
 with the working directory first, so a file my_plant.py beside the command is found.
 """
 
+import hashlib
 import importlib
 import os
 import sys
@@ -25,6 +26,7 @@ def load(target):
         sys.path.insert(0, os.getcwd())
     try:
         mod = importlib.import_module(mod_name)
+        mod = _current(mod)
         obj = getattr(mod, attr) if attr else mod
     except (ImportError, AttributeError) as exc:
         raise UserError(f"cannot load {target}: {exc}", KEY) from None
@@ -37,3 +39,17 @@ def load(target):
     if len(obj.X0) != obj.N:
         raise UserError(f"{target}: len(X0) = {len(obj.X0)} but N = {obj.N}", KEY)
     return Plant(f"custom:{target}", int(obj.N), tuple(float(v) for v in obj.X0), obj.f, obj.xd, obj.xd_dot)
+
+
+def _current(mod):
+    """`mod`, re-imported if its file changed since it was imported in this process (a notebook
+    that edits my_plant.py between runs): the code run is the code the run_id's digest names."""
+    path = getattr(mod, "__file__", None)
+    if not path or not os.path.isfile(path):
+        return mod
+    with open(path, "rb") as fh:
+        digest = hashlib.sha256(fh.read()).hexdigest()
+    if getattr(mod, "_lbexp_digest", digest) != digest:
+        mod = importlib.reload(mod)
+    mod._lbexp_digest = digest
+    return mod

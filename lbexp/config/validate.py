@@ -4,14 +4,17 @@ Everything here runs before anything is written: a bad value never reaches a wor
 """
 
 import dataclasses
+import hashlib
+import io
 import math
 import os
 import typing
 
 import numpy as np
 
+from .. import cost
 from ..core import activations, integrate, network, plants
-from ..errors import UserError
+from ..errors import InputChanged, UserError
 from .schema import Config
 
 INITS = ("normal", "uniform")
@@ -52,13 +55,23 @@ def plant_of(cfg):
     return plants.get(p["name"])
 
 
-def load_init_file(path, sizes):
-    """theta_hat(0) from an .npz holding V0 .. Vk with shapes (L_j, L_{j+1})."""
+def load_init_file(path, sizes, digest=None):
+    """theta_hat(0) from an .npz holding V0 .. Vk with shapes (L_j, L_{j+1}).
+
+    The file is read once; with `digest` (its sha256 when the run_id was computed) the bytes
+    read must be those, else InputChanged: a run never mixes one file's id with another's weights."""
     key = "network.init_file"
     if not os.path.isfile(path):
         raise UserError(f"no such file: {path}", key)
     try:
-        with np.load(path) as z:
+        with open(path, "rb") as fh:
+            data = fh.read()
+    except OSError as exc:
+        raise UserError(f"cannot read {path} ({exc.strerror})", key) from None
+    if digest is not None and hashlib.sha256(data).hexdigest() != digest:
+        raise InputChanged(key)
+    try:
+        with np.load(io.BytesIO(data)) as z:
             arrays = {name: z[name] for name in z.files}
     except Exception as exc:  # any unreadable file is the user's to fix
         raise UserError(f"cannot read {path} as .npz ({type(exc).__name__})", key) from None
@@ -87,11 +100,18 @@ def _check_keys(cfg, schema=Config, prefix=""):
             _check_keys(v, hints[k], f"{prefix}{k}.")
 
 
+SEED_MAX = 2 ** 63 - 1     # the store's seed column is int64
+
+
+def check_seed(seed):
+    if isinstance(seed, bool) or not isinstance(seed, int) or not 0 <= seed <= SEED_MAX:
+        raise UserError(f"must be an integer from 0 to 2^63 - 1 = {SEED_MAX}, got {seed!r}", "seed")
+
+
 def validate(cfg):
     """Raise UserError(key) on the first value that makes no run."""
     _check_keys(cfg)
-    if isinstance(cfg["seed"], bool) or not isinstance(cfg["seed"], int) or cfg["seed"] < 0:
-        raise UserError(f"must be a non-negative integer, got {cfg['seed']!r}", "seed")
+    check_seed(cfg["seed"])
     _finite("horizon", cfg["horizon"], 0)
     plant = plant_of(cfg)
     if cfg["plant"]["x0"] is not None:
@@ -174,6 +194,8 @@ def validate(cfg):
     for v in g["gamma_switch"]:
         if v < horizon:
             _steps("gains.gamma_switch", v, dt)
+    # at or beyond the horizon the whole run is transient and the *_steady metrics are NaN, by
+    # definition (docs/metrics.md): so they are for every run shorter than the default 2 s
     if 0 < cfg["metrics"]["transient_end"] < horizon:
         _steps("metrics.transient_end", cfg["metrics"]["transient_end"], dt)
 
@@ -186,8 +208,13 @@ def validate(cfg):
     _choice("runner.executor", r["executor"], EXECUTORS)
     if r["workers"] < 1:
         raise UserError(f"must be >= 1, got {r['workers']}", "runner.workers")
-    if r["max_jobs"] < 1:
-        raise UserError(f"must be >= 1, got {r['max_jobs']}", "runner.max_jobs")
+    for key in ("max_jobs", "max_steps", "max_sweep_steps"):
+        if r[key] < 1:
+            raise UserError(f"must be >= 1, got {r[key]}", f"runner.{key}")
+    _finite("runner.max_compile_s", r["max_compile_s"], 0)
+    if cfg["plant"]["name"] != "custom" and cfg["plant"]["depends"]:
+        raise UserError("only used with plant.name=custom", "plant.depends")
+    cost.check_memory(cfg, plant.n)
     if net["init_file"] is not None:
         sizes = network.layer_sizes(plant.n, plant.n, net["depth"], net["width"], net["bias"])
         load_init_file(net["init_file"], sizes)

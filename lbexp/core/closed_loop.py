@@ -14,8 +14,8 @@ from .controller import control
 from .integrate import STEP, METHODS
 from .projection import dot, project
 
-OK, DIVERGED = 0, 1
-STATUS = ("ok", "diverged")
+OK, DIVERGED, INTERRUPTED = 0, 1, 2
+STATUS = ("ok", "diverged", "interrupted")
 
 
 @dataclass

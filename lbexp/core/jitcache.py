@@ -29,11 +29,32 @@ import sys
 import tempfile
 from pathlib import Path
 
+from numba import types
 from numba.core import config
 
 from . import codegen
 
 _loaded = {}
+
+# The C signature of a generated network pass (codegen's net_c): theta, layer sizes, scratch
+# buffer, masks and the masks' three dimensions, mask index, delta0, out, dtheta.
+_F64P = types.CPointer(types.float64)
+NET_C_SIG = types.void(_F64P, types.CPointer(types.int64), _F64P, _F64P, types.intp, types.intp, types.intp,
+                       types.intp, _F64P, _F64P, _F64P)
+# Estimated one-time compilation of the shape-independent loop (lbexp/cost.py has the network pass's)
+LOOP_COMPILE_S = 10
+
+
+def _cached(mod, fn_name):
+    """Whether numba's on-disk cache holds `fn_name` of generated module `mod` (its index file)."""
+    return any((Path(mod.__file__).parent / "__pycache__").glob(f"{mod.__name__}.{fn_name}-*.nbi"))
+
+
+def _say(text):
+    # the one thing the compile cache prints: a compilation is a pause of seconds to minutes, and
+    # a silent one reads as a hang (stderr: a sweep's progress and results stay on stdout)
+    sys.stderr.write(text + "\n")
+    sys.stderr.flush()
 
 
 def kernel_dir():
@@ -175,9 +196,21 @@ def net_task(mod):
     def action():
         if not hasattr(mod, "_net_cfunc"):
             from numba import cfunc
-            from .kernel import NET_C_SIG
+            if not _cached(mod, "net_c"):
+                lines = Path(mod.__file__).read_text().count("\n")
+                _say(f"compiling the kernel for this network shape (one-time, about "
+                     f"{codegen.compile_seconds(lines):.0f} s)")
             mod._net_cfunc = cfunc(NET_C_SIG, cache=True, error_model="numpy")(mod.net_c)
     return mod, action
+
+
+def loop_task(mod, fn_name, action):
+    """(module, action) for build(): `action` compiles or loads `fn_name` of module `mod` (a loop)."""
+    def run():
+        if not _cached(mod, fn_name):
+            _say(f"compiling the closed loop (one-time per machine and lbexp version, about {LOOP_COMPILE_S} s)")
+        action()
+    return mod, run
 
 
 def net_address(sizes, code):

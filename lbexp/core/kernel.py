@@ -18,6 +18,7 @@ the same way. Only a Plant built in Python without a source file is compiled per
 """
 
 import math
+import threading
 import time
 
 import numpy as np
@@ -26,14 +27,10 @@ from numba import njit, types
 from numba.core import cgutils
 from numba.extending import intrinsic
 
-from .closed_loop import DIVERGED, OK, RawResult, n_samples, traj_columns
+from .closed_loop import DIVERGED, INTERRUPTED, OK, RawResult, n_samples, traj_columns
 from . import codegen, jitcache, plants, weights
 
-# The C signature of a generated network pass (codegen's net_c): theta, layer sizes, scratch
-# buffer, masks and the masks' three dimensions, mask index, delta0, out, dtheta.
-_F64P = types.CPointer(types.float64)
-NET_C_SIG = types.void(_F64P, types.CPointer(types.int64), _F64P, _F64P, types.intp, types.intp, types.intp,
-                       types.intp, _F64P, _F64P, _F64P)
+NET_C_SIG = jitcache.NET_C_SIG
 
 
 @intrinsic
@@ -96,6 +93,48 @@ def _rhs(f_fn, xd_fn, xdd_fn, net, pid, t, new_t, x, th, th2, masks, mi, gamma, 
     return active
 
 
+# The loop looks at its halt flag every HALT_POLL steps: a few ms at the paper's size, and a
+# load every 1024 steps costs nothing measurable.
+HALT_POLL = 1024
+_halting = False        # set by request_halt(): this process stops every run, now and later
+
+
+def request_halt():
+    """Stop the run in progress and refuse later ones (a pool worker's SIGINT / SIGTERM handler:
+    its sweep is stopping). Safe to call from a signal handler."""
+    global _halting
+    _halting = True
+
+
+def _run_halting(fn, args, halt):
+    """fn(*args) in a thread (the loops release the GIL), so that this thread can take a Ctrl-C,
+    a SIGTERM (the CLI makes it a KeyboardInterrupt) or request_halt() and tell the loop to
+    stop: a compiled loop never returns to Python by itself. KeyboardInterrupt if it was stopped."""
+    out, err = [], []
+
+    def target():
+        try:
+            out.append(fn(*args))
+        except BaseException as exc:            # a user plant's raise surfaces here: re-raised below
+            err.append(exc)
+    th = threading.Thread(target=target, name="lbexp-kernel", daemon=True)
+    th.start()
+    try:
+        while th.is_alive():
+            th.join(0.02)
+            if _halting:
+                halt[0] = 1
+    except KeyboardInterrupt:
+        halt[0] = 1
+        th.join()
+        raise
+    if err:
+        raise err[0]
+    if out[0][0] == INTERRUPTED:
+        raise KeyboardInterrupt
+    return out[0]
+
+
 # Scalars travel packed: a call with more than 30 arguments compiles to CALL_FUNCTION_EX, which
 # numba cannot inline.
 FPAR = ("ke", "ks", "theta_bar", "dt", "max_state")
@@ -108,8 +147,9 @@ IPAR = ("period_steps", "window_steps", "n_steps", "method", "record_every", "tr
 # globals"). The network pass arrives as an address (call_net), not as a dispatcher.
 @njit(cache=True, inline="always", error_model="numpy")
 def _simulate(f_fn, xd_fn, xdd_fn, net, pid, sizes, bias, x0, theta0, masks,
-              gamma_values, gamma_steps, fpar, ipar, buf, traj, sums, counts):
-    """The loop; buf is net()'s scratch, codegen.buffer_size(sizes) long."""
+              gamma_values, gamma_steps, fpar, ipar, buf, traj, sums, counts, halt):
+    """The loop; buf is net()'s scratch, codegen.buffer_size(sizes) long; it returns as
+    INTERRUPTED at the first multiple of HALT_POLL steps after halt[0] is set."""
     ke, ks, theta_bar, dt, max_state = fpar[0], fpar[1], fpar[2], fpar[3], fpar[4]
     period_steps, window_steps, n_steps, method, record_every, transient_steps = \
         ipar[0], ipar[1], ipar[2], ipar[3], ipar[4], ipar[5]
@@ -126,6 +166,9 @@ def _simulate(f_fn, xd_fn, xdd_fn, net, pid, sizes, bias, x0, theta0, masks,
     gi = 0
     ncols = traj.shape[1]
     for k in range(n_steps + 1):
+        if k % HALT_POLL == 0 and halt[0] != 0:
+            status, stop = INTERRUPTED, k
+            break
         t = k * dt
         mi = k // period_steps if k < window_steps else last_mask
         if k == n_steps:
@@ -193,11 +236,11 @@ def _simulate(f_fn, xd_fn, xdd_fn, net, pid, sizes, bias, x0, theta0, masks,
     return status, stop, max_abs_u, proj_steps, evals, x, th, math.sqrt(ef)
 
 
-@njit(error_model="numpy")
+@njit(nogil=True, error_model="numpy")
 def _user_simulate(f_fn, xd_fn, xdd_fn, net, pid, sizes, bias, x0, theta0, masks,
-                   gamma_values, gamma_steps, fpar, ipar, buf, traj, sums, counts):
+                   gamma_values, gamma_steps, fpar, ipar, buf, traj, sums, counts, halt):
     return _simulate(f_fn, xd_fn, xdd_fn, net, pid, sizes, bias, x0, theta0, masks,
-                     gamma_values, gamma_steps, fpar, ipar, buf, traj, sums, counts)
+                     gamma_values, gamma_steps, fpar, ipar, buf, traj, sums, counts, halt)
 
 
 def _user_wrappers(plant):
@@ -216,8 +259,9 @@ def simulate(p):
     fpar = np.array([float(getattr(p, name)) for name in FPAR])
     ipar = np.array([max(p.period_steps, 1)] + [int(getattr(p, name)) for name in IPAR[1:]], dtype=np.int64)
     buf = np.zeros(codegen.buffer_size(p.sizes))
+    halt = np.zeros(1, dtype=np.int64)
     args = (p.sizes, p.bias, p.x0, p.theta0, p.masks, p.gamma_values, p.gamma_steps, fpar, ipar, buf, traj, sums,
-            counts)
+            counts, halt)
     user = None if pid >= 0 else jitcache.user_module(p.plant)
     if pid >= 0:
         loop = jitcache.loop()
@@ -228,7 +272,9 @@ def simulate(p):
         fn = lock = None
     # the loop and the network pass compile (or load) under their own locks, side by side when
     # two workers start on a cold cache; the address is typed as an int before it exists
-    tasks = [jitcache.net_task(gen)] + ([(lock, _compile_task(fn, (0, pid) + args))] if fn is not None else [])
+    tasks = [jitcache.net_task(gen)]
+    if fn is not None:
+        tasks.append(jitcache.loop_task(lock, fn.__name__, _compile_task(fn, (0, pid) + args)))
     jitcache.build(tasks)
     net = jitcache.net_address(p.sizes, p.act_code)
     if fn is not None:
@@ -237,8 +283,10 @@ def simulate(p):
         fn, args = _user_simulate, _user_wrappers(p.plant) + (net, 0) + args
         with jitcache.slp_vectorize():
             _compile_task(fn, args)()    # outside the timed region, so wall_s excludes JIT
+    if _halting:
+        raise KeyboardInterrupt
     t0 = time.perf_counter()
-    status, stop, mau, ps, ev, x, th, ef = fn(*args)
+    status, stop, mau, ps, ev, x, th, ef = _run_halting(fn, args, halt)
     wall = time.perf_counter() - t0
     return RawResult(int(status), int(stop), sums, counts, float(mau), int(ps), int(ev), x, th, float(ef), traj, wall)
 

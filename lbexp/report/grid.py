@@ -9,11 +9,11 @@ import numpy as np
 
 from ..errors import UserError
 from ..store import stale_note
-from ..record import METRICS, config_columns
+from ..columns import METRICS, config_columns
 from . import output_dir
 from .stats import median_ci
 
-KEYS = [k for k, _ in config_columns()]
+KEYS = ["variant"] + [k for k, _ in config_columns()]     # the study's variant label, then the physics
 
 
 def _check(df, study, x, y, metric):

@@ -1,0 +1,115 @@
+"""What a run will cost before it starts: steps, seconds, memory, the kernel's compilation.
+
+Used to refuse, before anything is written, what would not fit in memory, and to ask for
+--yes before what would run for hours (usually a mistyped solver.dt or network.depth). The
+constants are estimates fitted on this project's benchmark machines (2-3.5 GHz x86 cores;
+benchmarks/README.md): good to a factor of two, which is all a refusal needs.
+"""
+
+from .errors import UserError
+
+# one evaluation of the closed loop, per weight: the paper network's 670 weights take about 1.1 us
+SECONDS_PER_WEIGHT_EVAL = 1.6e-9
+# compiling a generated network pass takes about c MiB a line above an interpreter's d MiB
+# (fitted at depth 7 to 56, width 10: 434 to 3227 lines; its time: codegen.compile_seconds)
+COMPILE_MIB_PER_LINE, BASE_MIB = 0.14, 150.0
+WEIGHT_COPIES = 5           # theta_hat(0), theta_hat, an RK4 stage's, dtheta and the RK4 sum
+
+
+def steps(cfg):
+    return round(cfg["horizon"] / cfg["solver"]["dt"])
+
+
+def _sizes(cfg, n):
+    from .core import network
+    net = cfg["network"]
+    return tuple(network.layer_sizes(n, n, net["depth"], net["width"], net["bias"]))
+
+
+def run_seconds(cfg, n):
+    """Estimated seconds of the simulation loop of `cfg` for a plant of n states."""
+    from .core import network
+    evals = 4 if cfg["solver"]["method"] == "rk4" else 1
+    return steps(cfg) * evals * network.n_weights(_sizes(cfg, n)) * SECONDS_PER_WEIGHT_EVAL
+
+
+def code_lines(sizes, code=0):
+    from .core import codegen
+    return codegen.source(sizes, code).count("\n")
+
+
+def memory_bytes(cfg, n):
+    """(bytes, what dominates as a config key): weights, masks, trajectory, and the compiler's
+    memory for the network pass (as if not cached)."""
+    from .core import network
+    sizes = _sizes(cfg, n)
+    P = network.n_weights(sizes)
+    weights = WEIGHT_COPIES * 8 * P
+    d = cfg["dropout"]
+    periods = 0 if d["period"] is None else min(d["until"], cfg["horizon"]) / d["period"]
+    masks = 8 * (periods + 1) * cfg["network"]["depth"] * cfg["network"]["width"]
+    samples = cfg["horizon"] / cfg["record"]["interval"] + 1
+    traj = 8 * samples * (6 * n + 3)
+    width = cfg["network"]["width"]
+    # the pass's text grows with depth for narrow layers; wide ones loop (no faster growth)
+    lines = code_lines(sizes) if P < 1e8 else 0
+    compiler = (BASE_MIB + COMPILE_MIB_PER_LINE * lines) * 2 ** 20
+    parts = {"network.width" if width > cfg["network"]["depth"] else "network.depth": weights + masks + compiler,
+             "record.interval": traj}
+    key = max(parts, key=parts.get)
+    return sum(parts.values()), key
+
+
+def available_bytes():
+    import psutil
+    return psutil.virtual_memory().available
+
+
+def human_bytes(b):
+    for unit, s in (("TiB", 2 ** 40), ("GiB", 2 ** 30), ("MiB", 2 ** 20)):
+        if b >= s:
+            return f"{b / s:.1f} {unit}"
+    return f"{b:.0f} B"
+
+
+def human_seconds(seconds):
+    for unit, s in (("days", 86400), ("hours", 3600), ("minutes", 60)):
+        if seconds >= s:
+            return f"{seconds / s:.1f} {unit}"
+    return f"{seconds:.0f} s"
+
+
+def check_memory(cfg, n):
+    """UserError naming the key when one run of `cfg` would not fit in this machine's memory."""
+    need, key = memory_bytes(cfg, n)
+    have = available_bytes()
+    if need > have:
+        raise UserError(f"a run needs about {human_bytes(need)} of memory (network weights, masks, trajectory and "
+                        f"the kernel's compilation), more than the {human_bytes(have)} available here", key)
+
+
+def check_time(cfgs, n_of, limits, yes):
+    """A run of more than runner.max_steps steps, a sweep of more than runner.max_sweep_steps,
+    or a network pass whose compilation would take more than runner.max_compile_s, states its
+    estimated time and needs --yes."""
+    if yes or not cfgs:
+        return
+    counts = [steps(c) for c in cfgs]
+    i = max(range(len(cfgs)), key=counts.__getitem__)
+    if counts[i] > limits["max_steps"]:
+        raise UserError(f"{counts[i]:.3g} steps (horizon / solver.dt) is more than runner.max_steps = "
+                        f"{limits['max_steps']:.3g}; estimated {human_seconds(run_seconds(cfgs[i], n_of(cfgs[i])))} "
+                        "on one core: pass --yes to run it", "solver.dt")
+    if sum(counts) > limits["max_sweep_steps"]:
+        total = sum(run_seconds(c, n_of(c)) for c in cfgs)
+        raise UserError(f"the sweep's {len(cfgs)} runs take {sum(counts):.3g} steps, more than "
+                        f"runner.max_sweep_steps = {limits['max_sweep_steps']:.3g}; estimated {human_seconds(total)} "
+                        "on one core: pass --yes to run it", "runner.max_sweep_steps")
+    shapes = {(_sizes(c, n_of(c)), c["network"]["activation"]): c for c in cfgs}
+    for (sizes, _), c in shapes.items():
+        from .core.codegen import compile_seconds
+        secs = compile_seconds(code_lines(sizes))
+        if secs > limits["max_compile_s"]:
+            raise UserError(f"compiling the kernel for {len(sizes) - 2} hidden layers of {c['network']['width']} "
+                            f"would take about {human_seconds(secs)} (more than runner.max_compile_s = "
+                            f"{limits['max_compile_s']:g} s): pass --yes to compile it", "network.depth")

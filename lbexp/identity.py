@@ -1,0 +1,98 @@
+"""What a run is: its run_id, and the content digests of the files its config names.
+
+run_id = the first 16 hex digits of sha256 over the canonical JSON of
+    {numerics: NUMERICS_VERSION, config: the physics config, digests: the input files' digests}
+where the physics config is everything that can change a number: not `runner.*` (how a run is
+executed) and not the labels (`study`, `variant`), which the store records as membership so
+that one stored run can belong to several studies. A file the config names enters by its
+content (sha256 of its bytes), not its path: overwrite it and the run_id changes; move it and
+the run_id stays.
+
+The files: `network.init_file`; for a user plant (`plant.name=custom`) the file of the module
+`plant.target` names; and `plant.depends`, a list of paths or globs of the plant's other
+source files. No I/O beyond reading those files.
+"""
+
+import glob
+import hashlib
+import importlib.util
+import json
+import os
+import sys
+
+from . import NUMERICS_VERSION
+from .errors import UserError
+
+NOT_HASHED = ("runner",)          # how a run is executed
+LABELS = ("study", "variant")     # membership, recorded beside the run (store.py), never hashed
+DIGESTS = ("init_file", "plant", "depends")   # columns digest.<name>
+
+
+def sha256_file(path, key):
+    try:
+        with open(path, "rb") as fh:
+            return hashlib.sha256(fh.read()).hexdigest()
+    except OSError as exc:
+        raise UserError(f"cannot read {path} ({exc.strerror})", key) from None
+
+
+def plant_file(target):
+    """The source file of the module a plant.target names (found as user_plant.load imports it:
+    the working directory first), without importing it."""
+    mod_name = target.partition(":")[0]
+    if os.getcwd() not in sys.path:
+        sys.path.insert(0, os.getcwd())
+    try:
+        spec = importlib.util.find_spec(mod_name)
+    except (ImportError, ValueError) as exc:
+        raise UserError(f"cannot find module {mod_name!r}: {exc}", "plant.target") from None
+    if spec is None or not spec.origin or not os.path.isfile(spec.origin):
+        raise UserError(f"cannot find the source file of module {mod_name!r}", "plant.target")
+    return spec.origin
+
+
+def depends_files(patterns):
+    """The files plant.depends names, sorted; a pattern that matches no file is an error."""
+    out = set()
+    for pat in patterns:
+        hits = [p for p in glob.glob(pat, recursive=True) if os.path.isfile(p)]
+        if not hits:
+            raise UserError(f"{pat!r} matches no file", "plant.depends")
+        out.update(os.path.normpath(p) for p in hits)
+    return sorted(out)
+
+
+def digests(cfg):
+    """{name: sha256 hex or None} of the files `cfg` names (None where it names none)."""
+    out = dict.fromkeys(DIGESTS)
+    init_file = cfg["network"]["init_file"]
+    if init_file is not None:
+        out["init_file"] = sha256_file(init_file, "network.init_file")
+    plant = cfg["plant"]
+    if plant["name"] == "custom" and plant["target"]:
+        out["plant"] = sha256_file(plant_file(plant["target"]), "plant.target")
+    if plant.get("depends"):
+        h = hashlib.sha256()
+        for path in depends_files(plant["depends"]):
+            h.update(path.encode() + b"\0" + sha256_file(path, "plant.depends").encode() + b"\0")
+        out["depends"] = h.hexdigest()
+    return out
+
+
+def physics(cfg):
+    """The config less what cannot change a number: runner.* and the labels."""
+    return {k: v for k, v in cfg.items() if k not in NOT_HASHED and k not in LABELS}
+
+
+def run_id(cfg, file_digests=None, numerics=NUMERICS_VERSION):
+    """The run's content address. `file_digests` as digests(cfg) gives them (computed if None).
+
+    Paths of the files the digests cover (network.init_file, plant.depends) are not hashed:
+    the content is what a run reads."""
+    file_digests = digests(cfg) if file_digests is None else file_digests
+    body = physics(cfg)
+    body["network"] = {**body["network"], "init_file": None}
+    body["plant"] = {**body["plant"], "depends": []}
+    text = json.dumps({"numerics": int(numerics), "config": body, "digests": file_digests}, sort_keys=True,
+                      separators=(",", ":"), allow_nan=True)
+    return hashlib.sha256(text.encode()).hexdigest()[:16]

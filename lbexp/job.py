@@ -1,0 +1,42 @@
+"""One job of a sweep, as a worker runs it: (run_id, cfg, digests) -> record. Plain data, picklable.
+
+A record is a dict: run_id, cfg, digests, provenance, status ('ok', 'diverged', 'failed', or
+'refused' when an input file changed after the sweep was composed: that run is not stored),
+and the result (metrics, traj, columns) or the error and traceback.
+"""
+
+import datetime
+import traceback
+
+from . import provenance
+from .errors import InputChanged, UserError
+from .identity import digests as file_digests
+
+
+def execute(job):
+    """Run one job; never raises for a run that fails: a failure is a record."""
+    from .simulate import simulate
+    rid, cfg, want = job
+    started = datetime.datetime.now(datetime.timezone.utc).isoformat(timespec="seconds")
+    rec = {"run_id": rid, "cfg": cfg, "digests": want, "provenance": {**provenance.static(), "started_at": started}}
+    try:
+        _check_inputs(cfg, want)
+        res = simulate(cfg, file_digests=want)
+        _check_inputs(cfg, want)       # a plant file edited while the run was computing
+        rec.update(status=res.metrics["status"], metrics=res.metrics, traj=res.traj, columns=res.columns)
+    except InputChanged as exc:
+        rec.update(status="refused", error=str(exc))
+    except Exception as exc:  # recorded, never lost: the sweep goes on
+        rec.update(status="failed", error=f"{type(exc).__name__}: {exc}", traceback=traceback.format_exc())
+    return rec
+
+
+def _check_inputs(cfg, want):
+    try:
+        have = file_digests(cfg)
+    except UserError as exc:            # deleted or unreadable since
+        raise InputChanged(exc.key) from None
+    for name, digest in want.items():
+        if have.get(name) != digest:
+            key = {"init_file": "network.init_file", "plant": "plant.target", "depends": "plant.depends"}[name]
+            raise InputChanged(key)

@@ -1,0 +1,58 @@
+"""Golden values: a few short pinned runs, their metrics as float.hex, per NUMERICS_VERSION.
+
+A change that moves any bit of these fails tests/test_golden.py until NUMERICS_VERSION is
+bumped (lbexp/__init__.py) and the new values recorded with
+
+    python -m tests.golden
+
+which writes tests/golden/numerics_<N>.json for the current version (never over an existing
+file: values once recorded for a version are that version's definition).
+"""
+
+import hashlib
+import json
+import sys
+from pathlib import Path
+
+SHORT = ["horizon=0.2", "dropout.period=0.02", "dropout.until=0.1", "gains.gamma_switch=[0.1]",
+         "metrics.transient_end=0.1", "solver.dt=1e-3", "eval.points=50"]
+CASES = {
+    "paper_rk4_masks": SHORT,
+    "paper_euler": SHORT + ["solver=euler"],
+    "dnn_no_dropout": ["horizon=0.2", "metrics.transient_end=0.1", "solver.dt=1e-3", "eval.points=50", "variant=dnn"],
+    "projection_acting": SHORT + ["projection.margin=1.05"],
+    "user_plant": SHORT + ["plant.name=custom", "plant.target=tests.user_plants:pendulum", "network.depth=2",
+                           "network.width=4", "dropout.keep=2"],
+}
+SKIP = ("wall_s",)          # not a number the numerics define
+DIR = Path(__file__).parent
+
+
+def path(version):
+    return DIR / f"numerics_{version}.json"
+
+
+def compute(overrides):
+    """{metric: float.hex or int}, plus the sha256 of the trajectory's bytes, for one case."""
+    import numpy as np
+    from lbexp.api import compose, simulate
+    res = simulate(compose(overrides))
+    out = {}
+    for k, v in sorted(res.metrics.items()):
+        if k in SKIP or k == "status":
+            continue
+        out[k] = float(v).hex() if isinstance(v, float) else int(v)
+    out["status"] = res.metrics["status"]
+    out["traj_sha256"] = hashlib.sha256(np.ascontiguousarray(res.traj).tobytes()).hexdigest()
+    return out
+
+
+def record():
+    from lbexp import NUMERICS_VERSION
+    p = path(NUMERICS_VERSION)
+    if p.exists():
+        sys.exit(f"{p} exists: the golden values of NUMERICS_VERSION {NUMERICS_VERSION} are recorded already; "
+                 "bump NUMERICS_VERSION if the numerics changed")
+    values = {name: {"overrides": ov, "values": compute(ov)} for name, ov in CASES.items()}
+    p.write_text(json.dumps(values, indent=1, sort_keys=True) + "\n")
+    print(f"wrote {p}")

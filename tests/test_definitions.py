@@ -1,0 +1,142 @@
+"""Numerics checked from their definitions, by formulas written out here, not by the code under test:
+the network with masks and bias, the closed loop's right-hand side at one point, every summary
+metric recomputed from a trajectory recorded at every step, and the projection's invariant."""
+
+import math
+
+import numpy as np
+import pytest
+
+from lbexp.api import compose, simulate
+from lbexp.config.validate import plant_of
+from lbexp.core import activations, closed_loop, network, problem
+
+SHORT = ["horizon=0.2", "dropout.period=0.02", "dropout.until=0.1", "gains.gamma_switch=[0.1]",
+         "metrics.transient_end=0.1", "solver.dt=1e-3", "eval.points=0"]
+
+
+def _tiny(theta_bar=None):
+    ov = SHORT + ["network.depth=2", "network.width=3", "dropout.keep=2"]
+    if theta_bar is not None:
+        ov.append(f"projection.theta_bar={theta_bar}")
+    cfg = compose(ov)
+    p = problem.build(cfg, plant_of(cfg))
+    return cfg, p
+
+
+def test_forward_with_masks_and_bias_is_the_written_out_formula():
+    _, p = _tiny()
+    rng = np.random.default_rng(3)
+    theta = rng.normal(0, 0.7, network.n_weights(tuple(p.sizes)))
+    x = np.array([0.3, -1.2, 0.8])
+    masks = np.array([[1.0, 0.0, 1.0], [0.0, 1.0, 1.0]])
+    # Phi = V2^T R2 tanh(V1^T R1 tanh(V0^T [x; 1])), V0: 4 x 3, V1: 3 x 3, V2: 3 x 3, stacked row by row
+    V0, V1, V2 = theta[:12].reshape(4, 3), theta[12:21].reshape(3, 3), theta[21:30].reshape(3, 3)
+    xa = [x[0], x[1], x[2], 1.0]
+    a1 = [masks[0][k] * math.tanh(sum(V0[i][k] * xa[i] for i in range(4))) for k in range(3)]
+    a2 = [masks[1][k] * math.tanh(sum(V1[i][k] * a1[i] for i in range(3))) for k in range(3)]
+    phi = [sum(V2[i][m] * a2[i] for i in range(3)) for m in range(3)]
+    got = network.phi(network.augment(x, True), theta, tuple(p.sizes), masks, activations.CODE["tanh"])
+    np.testing.assert_allclose(got, phi, rtol=1e-14, atol=1e-15)
+
+
+def _hand_rhs(p, t, x, theta, masks, gamma):
+    """The paper's closed loop at one point, every quantity written out (depth 2, width 3, tanh)."""
+    x1, x2, x3 = x
+    f = np.array([x1 * x2 * x2 * math.tanh(x2) + math.sin(x1) ** 2,
+                  math.cos(x1 + x2 + x3) ** 3 - math.exp(x2) ** 2 + x1 * x2,
+                  x3 * x3 * math.log(1.0 + abs(x1 - x2))])
+    xd = np.array([math.sin(2 * t), -math.cos(t), math.sin(3 * t) + math.cos(-2 * t)])
+    xdd = np.array([2 * math.cos(2 * t), math.sin(t), 3 * math.cos(3 * t) - 2 * math.sin(2 * t)])
+    e = x - xd
+    V0, V1, V2 = theta[:12].reshape(4, 3), theta[12:21].reshape(3, 3), theta[21:30].reshape(3, 3)
+    xa = np.array([x1, x2, x3, 1.0])
+    t1 = np.tanh(V0.T @ xa)
+    a1 = masks[0] * t1
+    t2 = np.tanh(V1.T @ a1)
+    a2 = masks[1] * t2
+    phi = V2.T @ a2
+    u = xdd - phi - p.ke * e - p.ks * np.sign(e)
+    # tau = Gamma Phi'^T e: dPhi/dV2[k, m] = a2_k (output m); chain rule through R2, tanh', V1, R1, tanh', V0
+    ge = gamma * e
+    g2 = np.outer(a2, ge)
+    d2 = masks[1] * (1 - t2 ** 2) * (V2 @ ge)
+    g1 = np.outer(a1, d2)
+    d1 = masks[0] * (1 - t1 ** 2) * (V1 @ d2)
+    g0 = np.outer(xa, d1)
+    tau = np.concatenate([g0.ravel(), g1.ravel(), g2.ravel()])
+    if theta @ theta >= p.theta_bar ** 2 and theta @ tau > 0:
+        tau = tau - theta * (theta @ tau) / (theta @ theta)
+    return f + u, tau, e, f, phi, u
+
+
+@pytest.mark.parametrize("theta_bar", [None, 0.5])
+def test_the_closed_loop_right_hand_side_at_one_point(theta_bar):
+    _, p = _tiny(theta_bar)
+    rng = np.random.default_rng(5)
+    theta = rng.normal(0, 0.8, network.n_weights(tuple(p.sizes)))
+    x, t, gamma = np.array([0.4, 0.2, -0.7]), 0.37, 100.0
+    masks = p.masks[0]
+    dx, dth, e, f, ph, u, active = closed_loop.evaluate(p, t, x, theta, masks, gamma)
+    want = _hand_rhs(p, t, x, theta, masks, gamma)
+    for got, w in zip((dx, dth, e, f, ph, u), want):
+        np.testing.assert_allclose(got, w, rtol=1e-12, atol=1e-12)
+    assert active == (theta_bar is not None and theta @ theta >= 0.25)
+
+
+def _every_step(extra=()):
+    cfg = compose(SHORT + ["record.interval=1e-3", *extra])
+    res = simulate(cfg)
+    return cfg, res.metrics, res.trajectories
+
+
+def _seq_sum(v):
+    """Left-to-right sum, the order in which the loop accumulates over steps."""
+    return float(np.cumsum(v)[-1]) if len(v) else 0.0
+
+
+@pytest.mark.parametrize("extra", [[], ["solver=euler"], ["variant=dnn", "dropout=none", "gains=constant"]],
+                         ids=["rk4", "euler", "dnn"])
+def test_summary_metrics_recomputed_from_a_trajectory_of_every_step(extra):
+    cfg, m, tr = _every_step(extra)
+    n, dt = 3, cfg["solver"]["dt"]
+    steps = tr.iloc[:-1]                          # the row at t = T starts no step
+    tr_end = round(cfg["metrics"]["transient_end"] / dt)
+    assert len(steps) == round(cfg["horizon"] / dt)
+    q = {"e": steps[[f"e{i}" for i in range(1, 4)]].to_numpy(),
+         "ferr": (steps[[f"f{i}" for i in range(1, 4)]].to_numpy() - steps[[f"phi_hat{i}" for i in range(1, 4)]].to_numpy()),
+         "u": steps[[f"u{i}" for i in range(1, 4)]].to_numpy()}
+    for name, v in q.items():
+        sq = v * v
+        tr_sums = [_seq_sum(sq[:tr_end, i]) for i in range(n)]
+        st_sums = [_seq_sum(sq[tr_end:, i]) for i in range(n)]
+        total = [a + b for a, b in zip(tr_sums, st_sums)]
+        # definition: sqrt(sum_i mean_t q_i(t)^2), over all steps, the transient and the steady ones
+        assert m[f"{name}_rms"] == math.sqrt((total[0] + total[1] + total[2]) / len(steps))
+        assert m[f"{name}_rms_transient"] == math.sqrt((tr_sums[0] + tr_sums[1] + tr_sums[2]) / tr_end)
+        assert m[f"{name}_rms_steady"] == math.sqrt((st_sums[0] + st_sums[1] + st_sums[2]) / (len(steps) - tr_end))
+    # the paper's convention: sqrt(sum_t (1/n) sum_i u_i^2) over its 0.01 s grid = u_rms sqrt(N_paper / n)
+    n_paper = cfg["horizon"] / cfg["metrics"]["paper_dt"]
+    assert m["u_paper"] == pytest.approx(m["u_rms"] * math.sqrt(n_paper / n), rel=1e-14)
+    assert m["u_paper_transient"] == pytest.approx(
+        m["u_rms_transient"] * math.sqrt(cfg["metrics"]["transient_end"] / cfg["metrics"]["paper_dt"] / n), rel=1e-14)
+    assert m["u_max"] == np.max(np.abs(q["u"]))
+    last = tr.iloc[-1]
+    assert m["e_final"] == pytest.approx(math.sqrt(sum(last[f"e{i}"] ** 2 for i in range(1, 4))), rel=1e-14)
+    assert m["theta0_norm"] == pytest.approx(tr["theta_norm"].iloc[0], rel=1e-14)
+    assert math.isnan(m["diverged_at"]) and m["status"] == "ok"
+    # the projection's shares: acting needs ||theta_hat|| on or outside the ball at t_n
+    outside = (steps["theta_norm"] >= m["theta_bar"] * (1 - 1e-12)).mean()
+    assert 0.0 <= m["proj_active"] <= outside + 1e-15
+    assert m["rhs_evals"] == len(steps) * (1 if extra == ["solver=euler"] else 4)
+
+
+def test_a_diverged_run_stops_where_its_trajectory_ends():
+    cfg, m, tr = _every_step(["solver=euler", "solver.dt=0.01", "horizon=2", "record.interval=0.01",
+                              "metrics.transient_end=1", "dropout.period=0.1", "dropout.until=1",
+                              "gains.gamma_switch=[1.0]", "seed=1"])
+    assert m["status"] == "diverged"
+    finite = np.isfinite(tr[["x1", "x2", "x3"]].to_numpy()).all(axis=1)
+    first_missing = int(np.argmin(finite))      # rows are written up to the step that left the bound
+    assert not finite[first_missing:].any()
+    assert first_missing > 0 and m["diverged_at"] == pytest.approx(tr["t"].iloc[first_missing - 1] + 0.01, abs=1e-12)

@@ -1,0 +1,35 @@
+"""Pinned runs give their recorded bits: a change of numerics fails here until NUMERICS_VERSION is
+bumped and the new values recorded (python -m tests.golden; see tests/golden/__init__.py)."""
+
+import json
+
+import pytest
+
+from lbexp import NUMERICS_VERSION
+from tests import golden
+
+
+def _recorded():
+    p = golden.path(NUMERICS_VERSION)
+    if not p.exists():
+        pytest.fail(f"no golden values for NUMERICS_VERSION {NUMERICS_VERSION}: record them with "
+                    "`python -m tests.golden` once the numerics are final")
+    return json.loads(p.read_text())
+
+
+@pytest.mark.parametrize("name", sorted(golden.CASES))
+def test_pinned_runs_give_their_recorded_bits(name):
+    rec = _recorded()[name]
+    assert rec["overrides"] == golden.CASES[name], "a case's overrides changed: record under a new version"
+    got = golden.compute(rec["overrides"])
+    diff = {k: (rec["values"].get(k), v) for k, v in got.items() if rec["values"].get(k) != v}
+    assert not diff, (f"{name}: these values moved without a NUMERICS_VERSION bump (recorded, now): {diff}")
+    assert set(got) == set(rec["values"])
+
+
+def test_every_version_recorded_is_distinct():
+    # two versions with identical golden values mean a bump without a change of numerics, or a
+    # change of numerics that these cases do not see
+    files = sorted(golden.DIR.glob("numerics_*.json"))
+    values = [json.dumps({k: v["values"] for k, v in json.loads(f.read_text()).items()}, sort_keys=True) for f in files]
+    assert len(set(values)) == len(values), [f.name for f in files]

@@ -1,0 +1,219 @@
+"""Run ids cover every input: file contents (not paths), NUMERICS_VERSION; labels stay outside."""
+
+import os
+import sys
+import textwrap
+
+import numpy as np
+import pandas as pd
+import pytest
+from typer.testing import CliRunner
+
+from lbexp import NUMERICS_VERSION, runner
+from lbexp.cli import app
+from lbexp.config.compose import compose
+from lbexp.core import network
+from lbexp.errors import UserError
+from lbexp.identity import digests, run_id
+from lbexp.store import Store
+
+R = CliRunner()
+
+
+def invoke(*args):
+    return R.invoke(app, [str(a) for a in args])
+
+
+def _weights(path, scale, seed=0):
+    sizes = network.layer_sizes(3, 3, 7, 10, True)
+    rng = np.random.default_rng(seed)
+    np.savez(path, **{f"V{j}": rng.normal(0, scale, (sizes[j], sizes[j + 1])) for j in range(8)})
+
+
+def test_labels_and_runner_are_not_hashed_numerics_is(short):
+    a = compose(short)
+    b = compose(short + ["study=elsewhere", "runner.workers=1", "runner=dask"])
+    b["variant"] = "another"
+    assert run_id(a) == run_id(b)
+    assert run_id(a) != run_id(a, numerics=NUMERICS_VERSION + 1)
+    assert run_id(a) != run_id(compose(short + ["seed=1"]))
+
+
+def test_init_file_is_hashed_by_content_not_path(tmp_path, short):
+    f = tmp_path / "w.npz"
+    _weights(f, 0.3)
+    cfg = compose(short + [f"network.init_file={f}"])
+    first = run_id(cfg)
+    _weights(f, 0.5)                                  # overwritten with other weights
+    assert run_id(cfg) != first
+    moved = tmp_path / "elsewhere.npz"
+    os.rename(f, moved)
+    assert run_id(compose(short + [f"network.init_file={moved}"])) == run_id(cfg | {"network": {
+        **cfg["network"], "init_file": str(moved)}})
+    _weights(moved, 0.3)
+    assert run_id(compose(short + [f"network.init_file={moved}"])) == first
+
+
+def test_a_rewritten_init_file_is_run_not_served_from_the_store(tmp_path, short):
+    f, store = tmp_path / "w.npz", tmp_path / "runs"
+    _weights(f, 0.3)
+    r1 = invoke("run", *short, f"network.init_file={f}", "--store", store)
+    assert r1.exit_code == 0, r1.output
+    _weights(f, 0.5)
+    r2 = invoke("run", *short, f"network.init_file={f}", "--store", store)
+    assert r2.exit_code == 0 and "already in" not in r2.output, r2.output
+    df = Store(store).summary()
+    assert len(df) == 2 and df["e_rms"].nunique() == 2 and df["digest.init_file"].nunique() == 2
+    # the stored theta0 norm is that of each file's weights: the file was used, not only read
+    for _, row in df.iterrows():
+        assert row["theta0_norm"] > 0 and len(row["digest.init_file"]) == 64
+
+
+PLANT = """
+import math
+from numba import njit
+
+N = 2
+X0 = (1.0, -1.0)
+
+@njit(cache=True)
+def f(x, out):
+    out[0] = -x[0] + x[1] ** 2
+    out[1] = math.sin(x[0]) - {damping} * x[1]
+
+@njit(cache=True)
+def xd(t, out):
+    out[0] = math.sin(t)
+    out[1] = math.cos(2.0 * t)
+
+@njit(cache=True)
+def xd_dot(t, out):
+    out[0] = math.cos(t)
+    out[1] = -2.0 * math.sin(2.0 * t)
+"""
+
+
+@pytest.fixture
+def plant_dir(tmp_path, monkeypatch):
+    monkeypatch.chdir(tmp_path)
+    monkeypatch.syspath_prepend(str(tmp_path))
+    yield tmp_path
+    sys.modules.pop("idplant", None)
+
+
+def test_an_edited_user_plant_gets_a_new_run_id_and_runs(plant_dir, short):
+    (plant_dir / "idplant.py").write_text(PLANT.format(damping=0.5))
+    ov = short + ["plant.name=custom", "plant.target=idplant", "network.depth=2", "network.width=4",
+                  "dropout.keep=2"]
+    store = plant_dir / "runs"
+    r1 = invoke("run", *ov, "--store", store)
+    assert r1.exit_code == 0, r1.output
+    (plant_dir / "idplant.py").write_text(PLANT.format(damping=5.0))
+    r2 = invoke("run", *ov, "--store", store)          # the same process: the module must be re-imported
+    assert r2.exit_code == 0 and "already in" not in r2.output, r2.output
+    df = Store(store).summary()
+    assert len(df) == 2 and df["digest.plant"].nunique() == 2 and df["e_rms"].nunique() == 2
+
+
+def test_plant_depends_enter_the_run_id(plant_dir, short):
+    (plant_dir / "idplant.py").write_text(PLANT.format(damping=0.5))
+    (plant_dir / "lib").mkdir()
+    (plant_dir / "lib" / "a.py").write_text("A = 1\n")
+    ov = short + ["plant.name=custom", "plant.target=idplant", "network.depth=2", "network.width=4",
+                  "dropout.keep=2", "plant.depends=[lib/*.py]"]
+    cfg = compose(ov)
+    before = run_id(cfg)
+    (plant_dir / "lib" / "a.py").write_text("A = 2\n")
+    assert run_id(cfg) != before
+    with pytest.raises(UserError, match="plant.depends: 'nothing/\\*.py' matches no file"):
+        digests(compose(ov[:-1] + ["plant.depends=[nothing/*.py]"]))
+    r = invoke("run", *short, "plant.depends=[lib/a.py]", "--store", plant_dir / "runs")
+    assert r.exit_code == 2 and "plant.depends: only used with plant.name=custom" in r.output, r.output
+
+
+def test_a_file_changed_between_composing_and_running_is_refused_and_nothing_stored(tmp_path, short):
+    f, store = tmp_path / "w.npz", Store(tmp_path / "runs")
+    _weights(f, 0.3)
+    cfgs = [compose(short + [f"network.init_file={f}", f"seed={s}"]) for s in (0, 1)]
+    todo, tally, labels = runner.plan(store, cfgs)
+    _weights(f, 0.5)                                 # changed after the run ids were computed
+    tally = runner.run(store, todo, tally, runner.Options(executor="serial"), labels)
+    assert len(tally.refused) == 2 and tally.done == 0
+    assert all("network.init_file: changed on disk" in msg for _, msg in tally.refused)
+    assert len(store.summary()) == 0 and not store.failures()
+    assert not list((store.root / "trajectories").iterdir()) and not list((store.root / "claims").iterdir())
+
+
+def test_the_cli_refuses_a_changed_file_with_exit_2(tmp_path, short, monkeypatch):
+    f = tmp_path / "w.npz"
+    _weights(f, 0.3)
+    real = runner.plan
+
+    def plan_then_edit(*args, **kw):
+        out = real(*args, **kw)
+        _weights(f, 0.5)
+        return out
+    monkeypatch.setattr(runner, "plan", plan_then_edit)
+    r = invoke("run", *short, f"network.init_file={f}", "--store", tmp_path / "runs")
+    assert r.exit_code == 2 and "network.init_file: changed on disk" in r.output, r.output
+    assert len(Store(tmp_path / "runs").summary()) == 0
+
+
+def test_studies_share_runs_and_reports_of_one_do_not_change(tmp_path, short):
+    store = tmp_path / "runs"
+    r = invoke("run", "-m", *short, "seed=range(0,2)", "dropout.keep=3,5", "--store", store, "-q", "--study", "alpha")
+    assert r.exit_code == 0, r.output
+    alpha_before = Store(store).runs().query("study == 'alpha'").reset_index(drop=True)
+    r = invoke("run", "-m", *short, "seed=range(0,3)", "dropout.keep=5", "--store", store, "-q", "--study", "beta")
+    assert r.exit_code == 0 and "1 ok" in r.output and "2 skipped" in r.output, r.output
+    runs = Store(store).runs()
+    assert len(Store(store).summary()) == 5                  # 4 + 1 new: shared runs are stored once
+    beta = runs[runs["study"] == "beta"]
+    assert len(beta) == 3 and set(beta["seed"]) == {0, 1, 2}
+    alpha_after = runs.query("study == 'alpha'").reset_index(drop=True)
+    pd.testing.assert_frame_equal(alpha_before, alpha_after, check_exact=True)
+    ls = invoke("ls", "--store", store, "--study", "beta", "--format", "csv", "--columns", "run_id,study,seed")
+    assert ls.exit_code == 0 and ls.output.count("beta") == 3, ls.output
+
+
+def test_tags_and_notes(tmp_path, short):
+    store = tmp_path / "runs"
+    r = invoke("run", *short, "--store", store, "--tag", "owner=ana", "--note", "first look")
+    assert r.exit_code == 0, r.output
+    rid = Store(store).summary()["run_id"][0]
+    assert invoke("tag", rid[:6], "owner=ben", "batch=b1", "--store", store).exit_code == 0
+    runs = Store(store).runs()
+    assert runs.loc[0, "tag.owner"] == "ben" and runs.loc[0, "tag.note"] == "first look" and runs.loc[0, "tag.batch"] == "b1"
+    ls = invoke("ls", "--store", store, "--where", "tag.owner=ben", "--columns", "run_id,tag.owner")
+    assert ls.exit_code == 0 and rid in ls.output, ls.output
+    show = invoke("show", rid, "--store", store)
+    assert "owner: ben" in show.output and "study: default" in show.output, show.output
+    for bad in (["tag", rid, "--store", store], ["tag", "nosuchrun", "a=b", "--store", store],
+                ["run", *short, "--tag", "novalue", "--store", store]):
+        out = invoke(*bad)
+        assert out.exit_code == 2 and out.output.startswith("error: ") and out.output.count("\n") == 1, out.output
+
+
+def test_provenance_columns(tmp_path, short):
+    store = tmp_path / "runs"
+    assert invoke("run", *short, "--store", store).exit_code == 0
+    row = Store(store).summary().iloc[0]
+    for col in ("numpy", "numba", "llvmlite", "scipy", "pyarrow", "hydra_core", "omegaconf", "cpu", "cpu_target",
+                "source_digest", "python", "host"):
+        assert isinstance(row[col], str) and row[col], col
+    assert row["vector_bits"] in (128, 256, 512)
+    assert row["command"].startswith("lbexp run ") and "horizon=0.2" in row["command"]
+    assert row["numerics"] == str(NUMERICS_VERSION)
+    if row["git_commit"]:                 # run from a source checkout
+        assert row["git_describe"] and row["dirty"] == row["git_describe"].endswith("-dirty")
+
+
+def test_verify_lists_orphans_a_crash_leaves(tmp_path, short):
+    store = tmp_path / "runs"
+    assert invoke("run", *short, "--store", store).exit_code == 0
+    assert invoke("verify", "--store", store).exit_code == 0
+    (store / "trajectories" / "deadbeefdeadbeef.parquet").write_bytes(
+        next((store / "trajectories").iterdir()).read_bytes())
+    (store / "configs" / "deadbeefdeadbeef.yaml").write_text("seed: 0\n")
+    v = invoke("verify", "--store", store)
+    assert v.exit_code == 1 and v.output.count(": orphan,") == 2 and "deadbeefdeadbeef" in v.output, v.output

@@ -1,0 +1,77 @@
+"""A store of the earlier layout: refused with the command that converts it; `lbexp migrate` keeps every row and file."""
+
+import shutil
+from pathlib import Path
+
+import numpy as np
+import pyarrow.parquet as pq
+from typer.testing import CliRunner
+
+from lbexp.cli import app
+from lbexp.config.compose import compose
+from lbexp.identity import run_id
+from lbexp.store import Store
+
+R = CliRunner()
+OLD = Path(__file__).parent / "data" / "store_layout1"      # written by lbexp at 2a26aae (data/README.md)
+S = ["horizon=0.2", "dropout.period=0.02", "dropout.until=0.1", "gains.gamma_switch=[0.1]", "metrics.transient_end=0.1",
+     "solver.dt=1e-3", "eval.points=50", "record.interval=0.01"]
+
+
+def invoke(*args):
+    return R.invoke(app, [str(a) for a in args])
+
+
+def _copy(tmp_path):
+    store = tmp_path / "runs"
+    shutil.copytree(OLD, store)
+    for d in ("claims", "failures"):
+        (store / d).mkdir(exist_ok=True)
+    return store
+
+
+def test_an_old_store_is_one_line_naming_migrate(tmp_path):
+    store = _copy(tmp_path)
+    before = sorted(p.relative_to(store) for p in store.rglob("*"))
+    for args in (["ls"], ["show", "573c"], ["verify"], ["report", "paper"], ["run", *S]):
+        r = invoke(*args, "--store", store)
+        assert r.exit_code == 2 and r.output.count("\n") == 1, (args, r.output)
+        assert f"convert it with `lbexp migrate --store {store}`" in r.output, r.output
+    assert sorted(p.relative_to(store) for p in store.rglob("*")) == before
+
+
+def test_migrate_keeps_every_result_and_recomputes_ids(tmp_path):
+    store = _copy(tmp_path)
+    old_rows = pq.read_table(store / "summary").to_pandas()
+    r = invoke("migrate", "--store", store)
+    assert r.exit_code == 0, r.output
+    assert "5 summary rows -> 4 runs (1 merged" in r.output and "5 memberships" in r.output, r.output
+    backup = tmp_path / "runs.layout1"
+    assert backup.is_dir() and len(list((backup / "trajectories").iterdir())) == 5
+    st = Store(store)
+    assert invoke("verify", "--store", store).exit_code == 0
+    runs = st.runs()
+    assert sorted(runs["study"]) == ["alpha"] * 4 + ["beta"]
+    # every old row's metrics are there, bit for bit, under the id this release computes for its config
+    for _, old in old_rows.iterrows():
+        ov = S + [f"seed={old['seed']}", f"dropout.keep={old['dropout.keep']}", "variant=dropout"]
+        rid = run_id(compose(ov))
+        new = runs[(runs["run_id"] == rid) & (runs["study"] == old["study"])]
+        assert len(new) == 1, (old["run_id"], rid)
+        for m in ("e_rms", "ferr_rms", "u_paper", "offtraj_rms"):
+            assert np.array_equal(new[m].to_numpy(), [old[m]]), m
+        assert st.trajectory(rid).equals(pq.read_table(backup / "trajectories" / f"{old['run_id']}.parquet").to_pandas())
+    # and so a sweep of the same grid recomputes nothing
+    r = invoke("run", "-m", *S, "variant=dropout", "dropout.keep=3,5", "seed=0,1", "--study", "alpha", "--store", store,
+               "-q")
+    assert r.exit_code == 0 and "0 ok" in r.output and "4 skipped" in r.output, r.output
+    again = invoke("migrate", "--store", store)
+    assert again.exit_code == 0 and "nothing to do" in again.output
+
+
+def test_migrate_refuses_when_a_backup_exists(tmp_path):
+    store = _copy(tmp_path)
+    (tmp_path / "runs.layout1").mkdir()
+    r = invoke("migrate", "--store", store)
+    assert r.exit_code == 2 and "runs.layout1 exists" in r.output, r.output
+    assert invoke("ls", "--store", store).exit_code == 2          # unchanged: still the old layout
