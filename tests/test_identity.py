@@ -2,7 +2,6 @@
 
 import os
 import sys
-import textwrap
 
 import numpy as np
 import pandas as pd
