@@ -21,7 +21,8 @@ from .identity import DIGESTS, LABELS, NOT_HASHED
 METRICS = {
     "e_rms": pa.float64(), "ferr_rms": pa.float64(), "u_rms": pa.float64(), "u_paper": pa.float64(),
     **{f"{m}_{ph}": pa.float64() for ph in ("transient", "steady") for m in ("e_rms", "ferr_rms", "u_rms", "u_paper")},
-    "u_max": pa.float64(), "e_final": pa.float64(), "proj_active": pa.float64(), "diverged_at": pa.float64(),
+    "u_max": pa.float64(), "e_final": pa.float64(), "proj_active": pa.float64(),
+    "proj_rescaled": pa.float64(), "proj_overshoot": pa.float64(), "diverged_at": pa.float64(),
     "offtraj_rms": pa.float64(), "offtraj_max": pa.float64(), "theta_bar": pa.float64(),
     "theta0_norm": pa.float64(), "rhs_evals": pa.int64(), "wall_s": pa.float64(),
 }

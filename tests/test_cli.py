@@ -9,6 +9,7 @@ import pytest
 from typer.testing import CliRunner
 
 from lbexp.cli import app
+from tests.exact import assert_same_results
 
 runner = CliRunner()
 
@@ -38,8 +39,7 @@ def test_same_config_same_bits(tmp_path, short):
     a, b = tmp_path / "a", tmp_path / "b"
     for s in (a, b):
         assert invoke("run", *short, "dropout.keep=3", "--store", s).exit_code == 0
-    da, db = (pd.read_parquet(s / "summary").drop(columns=["wall_s", "started_at"]) for s in (a, b))
-    pd.testing.assert_frame_equal(da, db)
+    assert_same_results(a, b)
 
 
 def test_print_config(short):

@@ -65,15 +65,16 @@ def _hand_rhs(p, t, x, theta, masks, gamma):
     d1 = masks[0] * (1 - t1 ** 2) * (V1 @ d2)
     g0 = np.outer(xa, d1)
     tau = np.concatenate([g0.ravel(), g1.ravel(), g2.ravel()])
-    if theta @ theta >= p.theta_bar ** 2 and theta @ tau > 0:
+    acts = bool(theta @ theta >= p.theta_bar ** 2 and theta @ tau > 0)
+    if acts:
         tau = tau - theta * (theta @ tau) / (theta @ theta)
-    return f + u, tau, e, f, phi, u
+    return f + u, tau, e, f, phi, u, acts
 
 
 @pytest.mark.parametrize("theta_bar", [None, 0.5])
 def test_the_closed_loop_right_hand_side_at_one_point(theta_bar):
     _, p = _tiny(theta_bar)
-    rng = np.random.default_rng(5)
+    rng = np.random.default_rng(1)                  # a point where theta^T tau > 0
     theta = rng.normal(0, 0.8, network.n_weights(tuple(p.sizes)))
     x, t, gamma = np.array([0.4, 0.2, -0.7]), 0.37, 100.0
     masks = p.masks[0]
@@ -81,7 +82,7 @@ def test_the_closed_loop_right_hand_side_at_one_point(theta_bar):
     want = _hand_rhs(p, t, x, theta, masks, gamma)
     for got, w in zip((dx, dth, e, f, ph, u), want):
         np.testing.assert_allclose(got, w, rtol=1e-12, atol=1e-12)
-    assert active == (theta_bar is not None and theta @ theta >= 0.25)
+    assert active == want[-1] == (theta_bar is not None)
 
 
 def _every_step(extra=()):
@@ -95,7 +96,9 @@ def _seq_sum(v):
     return float(np.cumsum(v)[-1]) if len(v) else 0.0
 
 
-@pytest.mark.parametrize("extra", [[], ["solver=euler"], ["variant=dnn", "dropout=none", "gains=constant"]],
+@pytest.mark.parametrize("extra", [[], ["solver=euler"], ["variant=dnn", "dropout.period=null", "dropout.keep=null",
+                                                          "dropout.until=null", "gains=constant",
+                                                          "gains.gamma_switch=[]"]],
                          ids=["rk4", "euler", "dnn"])
 def test_summary_metrics_recomputed_from_a_trajectory_of_every_step(extra):
     cfg, m, tr = _every_step(extra)
@@ -132,9 +135,11 @@ def test_summary_metrics_recomputed_from_a_trajectory_of_every_step(extra):
 
 
 def test_a_diverged_run_stops_where_its_trajectory_ends():
-    cfg, m, tr = _every_step(["solver=euler", "solver.dt=0.01", "horizon=2", "record.interval=0.01",
-                              "metrics.transient_end=1", "dropout.period=0.1", "dropout.until=1",
-                              "gains.gamma_switch=[1.0]", "seed=1"])
+    # the authors' Euler step, without the projection (whose discrete form keeps theta_hat bounded)
+    cfg = compose(["variant=dnn", "solver=euler", "solver.dt=0.01", "horizon=2", "record.interval=0.01",
+                   "metrics.transient_end=1", "eval.points=0", "projection=none", "seed=0"])
+    res = simulate(cfg)
+    m, tr = res.metrics, res.trajectories
     assert m["status"] == "diverged"
     finite = np.isfinite(tr[["x1", "x2", "x3"]].to_numpy()).all(axis=1)
     first_missing = int(np.argmin(finite))      # rows are written up to the step that left the bound

@@ -33,3 +33,15 @@ def test_every_version_recorded_is_distinct():
     files = sorted(golden.DIR.glob("numerics_*.json"))
     values = [json.dumps({k: v["values"] for k, v in json.loads(f.read_text()).items()}, sort_keys=True) for f in files]
     assert len(set(values)) == len(values), [f.name for f in files]
+
+
+def test_a_version_bump_moves_only_what_it_says():
+    """NUMERICS_VERSION 3 added the discrete projection: a case in which theta_hat never left the
+    ball (proj_rescaled = 0) must keep version 2's bits in every metric version 2 had."""
+    old, new = (json.loads(golden.path(v).read_text()) for v in (2, 3))
+    kept = 0
+    for name in sorted(set(old) & set(new)):
+        if float.fromhex(new[name]["values"]["proj_rescaled"]) == 0.0:
+            assert {k: new[name]["values"][k] for k in old[name]["values"]} == old[name]["values"], name
+            kept += 1
+    assert kept >= 1

@@ -1,4 +1,5 @@
-"""The compiled kernel against the numpy reference, where the dynamics are well-conditioned."""
+"""The compiled kernel against the numpy reference: the same operations in the same order, so the
+same bits (numpy.array_equal), where the dynamics are well-conditioned and beyond."""
 
 import numpy as np
 import pytest
@@ -25,11 +26,12 @@ def test_kernel_matches_reference(method, extra):
     base = [o for o in WELL if not (o.startswith(("dropout.", "gains.")) and "dropout=none" in extra)]
     p, a, b = _both(base + [f"solver={method}"] + [o for o in extra if o != "dropout.period=0.01"])
     assert a.status == b.status == 0
-    np.testing.assert_allclose(a.traj, b.traj, rtol=1e-12, atol=1e-12 * np.nanmax(np.abs(b.traj)))
-    np.testing.assert_allclose(a.theta_final, b.theta_final, rtol=1e-12, atol=1e-14)
+    assert np.array_equal(a.traj, b.traj, equal_nan=True)          # the same operations in the same order
+    assert np.array_equal(a.theta_final, b.theta_final)
     ma, mb = (metrics.summarize(r, p.plant.n, p.dt, 0.01) for r in (a, b))
-    for k in ("e_rms", "ferr_rms", "u_rms", "u_paper", "u_max", "proj_active", "e_final"):
-        assert ma[k] == pytest.approx(mb[k], rel=1e-12), k
+    for k in ("e_rms", "ferr_rms", "u_rms", "u_paper", "u_max", "proj_active", "proj_rescaled", "proj_overshoot",
+              "e_final"):
+        assert ma[k] == mb[k], k
 
 
 def test_projection_is_exercised_and_matches():
@@ -38,7 +40,9 @@ def test_projection_is_exercised_and_matches():
 
 
 def test_divergence_is_a_status_not_an_exception():
-    p, a, b = _both(["horizon=1", "solver=euler", "solver.dt=0.05", "record.interval=0.05", "dropout.period=0.1", "solver.max_state=20", "eval.points=0"])
+    # without the projection: the discrete one keeps theta_hat bounded, which can keep such a run alive
+    p, a, b = _both(["horizon=1", "solver=euler", "solver.dt=0.05", "record.interval=0.05", "dropout.period=0.1",
+                     "solver.max_state=20", "eval.points=0", "projection=none"])
     assert a.status == closed_loop.DIVERGED == b.status
     assert a.stop_step == b.stop_step and 0 < a.stop_step <= p.n_steps
 
@@ -50,7 +54,7 @@ def test_one_compiled_loop_serves_every_shape():
     addrs = set()
     for width in (2, 3):
         p, a, b = _both(tiny + [f"network.width={width}"])
-        np.testing.assert_allclose(a.traj, b.traj, rtol=1e-12, atol=1e-12 * np.nanmax(np.abs(b.traj)))
+        assert np.array_equal(a.traj, b.traj, equal_nan=True)          # the same operations in the same order
         addrs.add(jitcache.net_address(p.sizes, p.act_code))
     assert len(addrs) == 2
     assert len(jitcache.loop().simulate_builtin.overloads) == 1

@@ -7,6 +7,7 @@ import numpy as np
 import pyarrow.parquet as pq
 from typer.testing import CliRunner
 
+from lbexp import NUMERICS_VERSION
 from lbexp.cli import app
 from lbexp.config.compose import compose
 from lbexp.identity import run_id
@@ -55,16 +56,19 @@ def test_migrate_keeps_every_result_and_recomputes_ids(tmp_path):
     # every old row's metrics are there, bit for bit, under the id this release computes for its config
     for _, old in old_rows.iterrows():
         ov = S + [f"seed={old['seed']}", f"dropout.keep={old['dropout.keep']}", "variant=dropout"]
-        rid = run_id(compose(ov))
+        rid = run_id(compose(ov), numerics=int(old["numerics"]))     # the version that computed it
         new = runs[(runs["run_id"] == rid) & (runs["study"] == old["study"])]
         assert len(new) == 1, (old["run_id"], rid)
         for m in ("e_rms", "ferr_rms", "u_paper", "offtraj_rms"):
             assert np.array_equal(new[m].to_numpy(), [old[m]]), m
         assert st.trajectory(rid).equals(pq.read_table(backup / "trajectories" / f"{old['run_id']}.parquet").to_pandas())
-    # and so a sweep of the same grid recomputes nothing
+    # a sweep of the same grid finds them: it skips them at their NUMERICS_VERSION, else computes
+    # this version's runs beside them, and reports pool only the current version's
+    current = int(old_rows["numerics"].iloc[0]) == NUMERICS_VERSION
     r = invoke("run", "-m", *S, "variant=dropout", "dropout.keep=3,5", "seed=0,1", "--study", "alpha", "--store", store,
                "-q")
-    assert r.exit_code == 0 and "0 ok" in r.output and "4 skipped" in r.output, r.output
+    assert r.exit_code == 0 and ("4 skipped" if current else "4 ok") in r.output, r.output
+    assert Store(store).current()[1] == (0 if current else 5)
     again = invoke("migrate", "--store", store)
     assert again.exit_code == 0 and "nothing to do" in again.output
 

@@ -37,8 +37,8 @@ def test_kernel_matches_reference_for_every_plant_and_activation(plant, activati
     p = problem.build(cfg, plant_of(cfg))
     a, b = kernel.simulate(p), closed_loop.simulate(p)
     assert a.status == b.status == 0
-    np.testing.assert_allclose(a.traj, b.traj, rtol=1e-12, atol=1e-12 * np.nanmax(np.abs(b.traj)))
-    np.testing.assert_allclose(a.theta_final, b.theta_final, rtol=1e-12, atol=1e-14)
+    assert np.array_equal(a.traj, b.traj, equal_nan=True)          # the same operations in the same order
+    assert np.array_equal(a.theta_final, b.theta_final)
 
 
 @pytest.mark.parametrize("plant, activation", PAIRS + CROSS)
@@ -125,7 +125,7 @@ def test_compiled_point_loops_equal_the_plant_called_point_by_point(plant):
 
 
 def test_readme_user_plant_example_runs(tmp_path):
-    text = README.read_text()
+    text = (README.parent / "docs" / "configuration.md").read_text()
     code = re.search(r"Save this as `my_plant.py`.*?```python\n(.*?)```", text, re.S).group(1)
     cmd = re.search(r"then `lbexp run (plant.name=custom [^`]*)`", text).group(1).split()
     (tmp_path / "my_plant.py").write_text(code)
@@ -150,5 +150,5 @@ def test_a_plant_built_in_python_runs_on_the_uncached_path():
     p.plant = dataclasses.replace(p.plant, name="pendulum, built in Python", f=user_plants._f)
     a, b = kernel.simulate(p), closed_loop.simulate(p)
     assert a.status == b.status == 0
-    np.testing.assert_allclose(a.traj, b.traj, rtol=1e-12, atol=1e-12 * np.nanmax(np.abs(b.traj)))
-    np.testing.assert_allclose(a.theta_final, b.theta_final, rtol=1e-12, atol=1e-14)
+    assert np.array_equal(a.traj, b.traj, equal_nan=True)          # the same operations in the same order
+    assert np.array_equal(a.theta_final, b.theta_final)

@@ -186,3 +186,37 @@ def test_an_out_that_cannot_be_written_is_one_line(tmp_path):
         assert rep.exit_code == 2 and rep.output == f"error: --out: cannot create {blocker / 'rep'}: Not a directory\n", \
             rep.output
     assert blocker.read_text() == "x"
+
+
+def test_a_study_with_two_runs_of_one_seed_in_a_variant_is_refused(tmp_path):
+    store = tmp_path / "runs"
+    r = R.invoke(app, ["run", "-m", "horizon=0.3,0.5", "solver.dt=1e-3", "eval.points=0", "experiment=paper_table1",
+                       "seed=0", "--store", str(store), "-q"])
+    assert r.exit_code == 0, r.output
+    rep = R.invoke(app, ["report", "paper", "--store", str(store), "--out", str(tmp_path / "rep")])
+    assert rep.exit_code == 2 and rep.output.count("\n") == 1, rep.output
+    assert "has 2 runs of variant" in rep.output and "differ in horizon" in rep.output, rep.output
+    assert not (tmp_path / "rep").exists()
+
+
+def test_diverged_runs_end_to_end(tmp_path):
+    """The authors' Euler step without the projection: runs diverge, are stored with their status
+    and time, counted in Table I, and the sweep still exits 0 (divergence is a result)."""
+    store = tmp_path / "runs"
+    r = R.invoke(app, ["run", "-m", "horizon=2", "solver=euler", "solver.dt=0.01", "record.interval=0.01",
+                       "metrics.transient_end=1", "eval.points=10",
+                       "projection=none", "experiment=paper_table1", "seed=range(0,4)", "--store", str(store), "-q"])
+    assert r.exit_code == 0, r.output
+    runs = Store(store).runs()
+    div = runs[runs["status"] == "diverged"]
+    assert len(div) > 0 and "diverged" in r.output and f"{len(div)} diverged" in r.output, r.output
+    assert (div["diverged_at"] > 0).all() and (div["diverged_at"] <= 2).all() and div["offtraj_rms"].isna().all()
+    assert runs[runs["status"] == "ok"]["diverged_at"].isna().all()
+    rep = R.invoke(app, ["report", "paper", "--store", str(store), "--out", str(tmp_path / "rep")])
+    assert rep.exit_code == 0, rep.output
+    table = pd.read_csv(tmp_path / "rep" / "table1.csv").set_index("variant")
+    counts = div.groupby("variant").size()
+    for var in table.index:
+        assert table.loc[var, "diverged"] == counts.get(var, 0), var
+    ls = R.invoke(app, ["ls", "--store", str(store), "--where", "status=diverged", "--format", "csv"])
+    assert ls.exit_code == 0 and ls.output.count("diverged") == len(div), ls.output

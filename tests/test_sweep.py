@@ -14,12 +14,12 @@ from lbexp.cli import app
 from lbexp.config.compose import compose
 from lbexp.config.sweep import expand
 from lbexp.store import Store
+from tests.exact import assert_same_results
 
 R = CliRunner()
 TINY = ["horizon=0.05", "dropout.period=0.01", "dropout.until=0.03", "gains.gamma_switch=[0.02]",
         "metrics.transient_end=0.02", "solver.dt=1e-3", "eval.points=10"]
 TESTS = os.path.dirname(__file__)
-METRIC_COLS = ["run_id", "status", "e_rms", "ferr_rms", "u_rms", "u_paper", "u_max", "e_final", "offtraj_rms"]
 
 
 def _ov(jobs):
@@ -71,17 +71,15 @@ def test_a_misspelt_variant_in_a_sweep_fails_before_anything_runs(tmp_path):
 def _sweep(store, *args):
     r = R.invoke(app, ["run", "-m", *TINY, "seed=range(0,4)", "dropout.keep=2,5", *args, "--store", str(store), "-q"])
     assert r.exit_code == 0, r.output
-    return pd.read_parquet(store / "summary")[METRIC_COLS].sort_values("run_id").reset_index(drop=True)
+    return store
 
 
 def test_serial_process_and_dask_give_identical_bits(tmp_path):
     serial = _sweep(tmp_path / "s", "runner.executor=serial")
-    pool = _sweep(tmp_path / "p", "runner.workers=2")
-    one = _sweep(tmp_path / "o", "runner.workers=1")
-    dask = _sweep(tmp_path / "d", "runner=dask")
-    assert len(serial) == 8
-    for other in (pool, one, dask):
-        pd.testing.assert_frame_equal(serial, other)
+    assert len(Store(serial).summary()) == 8
+    for other in (_sweep(tmp_path / "p", "runner.workers=2"), _sweep(tmp_path / "o", "runner.workers=1"),
+                  _sweep(tmp_path / "d", "runner=dask")):
+        assert_same_results(serial, other)
 
 
 def test_resume_after_sigkill(tmp_path):
@@ -97,13 +95,11 @@ def test_resume_after_sigkill(tmp_path):
     assert subprocess.run(args, capture_output=True).returncode == 0
     v = R.invoke(app, ["verify", "--store", str(store)])
     assert v.exit_code == 0, v.output
-    resumed = pd.read_parquet(store / "summary")[METRIC_COLS].sort_values("run_id").reset_index(drop=True)
     clean = tmp_path / "clean"
     r = R.invoke(app, ["run", "-m", *TINY, "horizon=0.5", "seed=range(0,24)", "runner.executor=serial", "--store",
                        str(clean), "-q"])
     assert r.exit_code == 0
-    ref = pd.read_parquet(clean / "summary")[METRIC_COLS].sort_values("run_id").reset_index(drop=True)
-    pd.testing.assert_frame_equal(resumed, ref)
+    assert_same_results(store, clean)
     assert not list(store.rglob(".tmp-*"))
 
 

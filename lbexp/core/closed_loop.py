@@ -12,7 +12,7 @@ import numpy as np
 from . import network
 from .controller import control
 from .integrate import STEP, METHODS
-from .projection import dot, project
+from .projection import dot, project, to_ball
 
 OK, DIVERGED, INTERRUPTED = 0, 1, 2
 STATUS = ("ok", "diverged", "interrupted")
@@ -31,7 +31,9 @@ class RawResult:
     sums: np.ndarray
     counts: np.ndarray
     max_abs_u: float
-    proj_steps: int
+    proj_steps: int            # steps at whose start the continuous projection acted
+    rescaled_steps: int        # steps after which the discrete projection scaled theta_hat back
+    overshoot: float           # max of ||theta_hat|| / theta_bar - 1 before those rescalings
     rhs_evals: int
     x_final: np.ndarray
     theta_final: np.ndarray
@@ -82,6 +84,7 @@ def simulate(p):
     sums, counts = np.zeros((3, 2, n)), np.zeros(2)
     traj = np.full((n_samples(p), len(traj_columns(n))), np.nan)
     max_abs_u, proj_steps, evals, status, stop = 0.0, 0, 0, OK, p.n_steps
+    rescaled, overshoot = 0, 0.0
     for k in range(p.n_steps + 1):
         t = k * p.dt
         mi = p.mask_index(k) if k < p.n_steps else p.masks.shape[0] - 1
@@ -113,8 +116,12 @@ def simulate(p):
         if not (np.all(np.isfinite(y)) and np.max(np.abs(xn)) <= p.max_state):
             status, stop = DIVERGED, k + 1
             break
+        acted, excess = to_ball(y[n:], p.theta_bar)      # theta_hat(t_{n+1}) back in the ball
+        if acted:
+            rescaled += 1
+            overshoot = max(overshoot, excess)
     x, theta = y[:n], y[n:]
     xd = np.empty(n)
     p.plant.xd(stop * p.dt, xd)
-    return RawResult(status, stop, sums, counts, max_abs_u, proj_steps, evals, x.copy(), theta.copy(),
+    return RawResult(status, stop, sums, counts, max_abs_u, proj_steps, rescaled, overshoot, evals, x.copy(), theta.copy(),
                      float(np.linalg.norm(x - xd)), traj)

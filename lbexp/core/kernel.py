@@ -29,6 +29,7 @@ from numba.extending import intrinsic
 
 from .closed_loop import DIVERGED, INTERRUPTED, OK, RawResult, n_samples, traj_columns
 from . import codegen, jitcache, plants, weights
+from .projection import ON_SPHERE
 
 NET_C_SIG = jitcache.NET_C_SIG
 
@@ -85,7 +86,7 @@ def _rhs(f_fn, xd_fn, xdd_fn, net, pid, t, new_t, x, th, th2, masks, mi, gamma, 
         u[i] = xdd[i] - out[i] - ke * e[i] - ks * sg
         dx[i] = fx[i] + u[i]
     active = False
-    if th2 >= theta_bar * theta_bar:
+    if th2 >= theta_bar * theta_bar * ON_SPHERE:
         ttau = weights.dot(th, dth)
         if ttau > 0.0:
             weights.remove(dth, th, ttau / th2)
@@ -163,6 +164,7 @@ def _simulate(f_fn, xd_fn, xdd_fn, net, pid, sizes, bias, x0, theta0, masks,
     last_mask = masks.shape[0] - 1
     th2 = weights.dot(th, th)
     max_abs_u, proj_steps, evals, status, stop = 0.0, 0, 0, OK, n_steps
+    rescaled, overshoot = 0, 0.0
     gi = 0
     ncols = traj.shape[1]
     for k in range(n_steps + 1):
@@ -229,11 +231,16 @@ def _simulate(f_fn, xd_fn, xdd_fn, net, pid, sizes, bias, x0, theta0, masks,
         if bad:
             status, stop = DIVERGED, k + 1
             break
+        if th2 > theta_bar * theta_bar:     # the discrete projection (projection.to_ball)
+            norm = math.sqrt(th2)
+            th2 = weights.scale(th, theta_bar / norm)
+            rescaled += 1
+            overshoot = max(overshoot, norm / theta_bar - 1.0)
     xd_fn(pid, stop * dt, xd)
     ef = 0.0
     for i in range(n):
         ef += (x[i] - xd[i]) ** 2
-    return status, stop, max_abs_u, proj_steps, evals, x, th, math.sqrt(ef)
+    return status, stop, max_abs_u, proj_steps, rescaled, overshoot, evals, x, th, math.sqrt(ef)
 
 
 @njit(nogil=True, error_model="numpy")
@@ -286,9 +293,10 @@ def simulate(p):
     if _halting:
         raise KeyboardInterrupt
     t0 = time.perf_counter()
-    status, stop, mau, ps, ev, x, th, ef = _run_halting(fn, args, halt)
+    status, stop, mau, ps, rs, ov, ev, x, th, ef = _run_halting(fn, args, halt)
     wall = time.perf_counter() - t0
-    return RawResult(int(status), int(stop), sums, counts, float(mau), int(ps), int(ev), x, th, float(ef), traj, wall)
+    return RawResult(int(status), int(stop), sums, counts, float(mau), int(ps), int(rs), float(ov), int(ev), x, th,
+                     float(ef), traj, wall)
 
 
 def _compile_task(fn, args):

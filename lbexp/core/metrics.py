@@ -1,4 +1,4 @@
-"""Metrics from a RawResult, in the paper's conventions (NOTES.md, "Metrics").
+"""Metrics from a RawResult, in the paper's conventions (docs/paper.md, docs/metrics.md).
 
 - e_rms, ferr_rms, u_rms: sqrt(sum_i mean_t q_i(t)^2), the 2-norm over components of each
   component's time-RMS (time-normalised), over the steps t_n of the run.
@@ -6,6 +6,9 @@
   samples of the authors' 0.01 s grid (metrics.paper_dt), i.e. u_rms * sqrt(N_paper / n) with
   N_paper = duration / paper_dt. It grows with sqrt(N_paper), not with the solver step.
 - *_transient / *_steady: the same over t < metrics.transient_end and over the rest.
+- proj_active: share of steps at whose start the continuous projection acted; proj_rescaled:
+  share of steps after which the discrete projection scaled theta_hat back onto the ball;
+  proj_overshoot: the largest ||theta_hat|| / theta_bar - 1 it removed (0 if it never acted).
 """
 
 import math
@@ -34,6 +37,8 @@ def summarize(raw, n, dt, paper_dt):
     out["u_max"] = raw.max_abs_u
     out["e_final"] = raw.e_final
     out["proj_active"] = raw.proj_steps / max(1.0, float(counts.sum()))
+    out["proj_rescaled"] = raw.rescaled_steps / max(1.0, float(counts.sum()))
+    out["proj_overshoot"] = raw.overshoot
     out["diverged_at"] = raw.stop_step * dt if raw.status != 0 else math.nan
     out["rhs_evals"] = raw.rhs_evals
     out["wall_s"] = raw.wall_s

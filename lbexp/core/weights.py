@@ -6,6 +6,8 @@
     euler_step(th, dth, dt):                  th = th + dt dth;              returns ||th||^2
     dot(a, b):                                                               returns a^T b
     remove(dth, th, c):                       dth = dth - th c       (the projection's step)
+    scale(th, c):                             th = c th;                     returns ||th||^2
+                                              (the discrete projection: back onto the ball)
     empty(n):                                 a vector for them, on a cache-line boundary
 
 All arrays are C-contiguous float64 vectors of one length, that of the first (the loop
@@ -216,6 +218,22 @@ def remove(typingctx, dth, th, c):
     def codegen(context, builder, signature, args):
         _fused(context, builder, signature, args, 2, (0, 1), body)
         return context.get_dummy_value()
+    return sig, codegen
+
+
+@intrinsic
+def scale(typingctx, th, c):
+    """th = c th; returns ||th||^2 (lane order)."""
+    if not (_is_vec(th) and c == types.float64):
+        return None
+    sig = types.float64(th, types.float64)
+
+    def body(bld, v, s):
+        y = bld.fmul(v[0], s[0])
+        return {0: y}, bld.fmul(y, y)
+
+    def codegen(context, builder, signature, args):
+        return _fused(context, builder, signature, args, 1, (0,), body)
     return sig, codegen
 
 

@@ -9,7 +9,7 @@ from ..store import stale_note
 from . import output_dir
 from .stats import mean_ci, paired_improvement
 
-# Table I of the paper, one realisation each (NOTES.md, "Table I rows"); control is lbexp's own row.
+# Table I of the paper, one realisation each (docs/paper.md); control is lbexp's own row.
 ROWS = [("dnn", "DNN"), ("control", "DNN, Gamma 100 then 40 (control)"), ("dropout", "Dropout DNN"),
         ("period_0.2", "Dropout DNN, delta_t = 0.2 s"), ("period_0.05", "Dropout DNN, delta_t = 0.05 s"),
         ("no_deactivation", "Dropout DNN, no dropout deactivation"),
@@ -106,6 +106,21 @@ def _tex(rows):
     return "\n".join(out) + "\n"
 
 
+def _one_run_per_seed(df, study):
+    """Each row of Table I is a distribution over seeds, paired by seed: a variant holding two runs
+    of one seed (a study swept over another key too) has no single value per seed."""
+    from ..columns import config_columns
+    dup = df[df.duplicated(["variant", "seed"], keep=False)]
+    if dup.empty:
+        return
+    var = dup["variant"].iloc[0]
+    sub = dup[dup["variant"] == var]
+    keys = [k for k, _ in config_columns() if k != "seed" and sub[k].nunique(dropna=False) > 1]
+    raise UserError(f"study {study!r} has {len(sub)} runs of variant {var!r} with seed {sub['seed'].iloc[0]} "
+                    f"(they differ in {', '.join(keys) or 'their input files'}); a Table I row needs one run per seed: "
+                    "run the others in a study of their own (--study)", "--study")
+
+
 def write_paper_report(store, study, out_dir):
     import pandas as pd
     from .figures import paper_figures
@@ -116,6 +131,7 @@ def write_paper_report(store, study, out_dir):
         what = f"lacks rows {', '.join(missing)}" if len(df) else "has no runs"
         raise UserError(f"study {study!r} {what}; run: lbexp run --multirun experiment=paper_table1 "
                         f"'seed=range(0,N)'" + (f" --study {study}" if study != "paper_table1" else ""), "--study")
+    _one_run_per_seed(df, study)
     out = output_dir(out_dir)
     rows, paired, verdicts = tables(df)
     (out / "table1.md").write_text(_markdown(rows, paired, verdicts, study))

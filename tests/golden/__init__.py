@@ -23,6 +23,9 @@ CASES = {
     "projection_acting": SHORT + ["projection.margin=1.05"],
     "user_plant": SHORT + ["plant.name=custom", "plant.target=tests.user_plants:pendulum", "network.depth=2",
                            "network.width=4", "dropout.keep=2"],
+    # the default configuration (the paper's Dropout DNN: dt 1e-4, 10 s, the switches at 2 s) and its DNN row
+    "default_seed0": ["seed=0"],
+    "default_dnn_seed0": ["seed=0", "variant=dnn"],
 }
 SKIP = ("wall_s",)          # not a number the numerics define
 DIR = Path(__file__).parent
