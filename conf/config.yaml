@@ -1,4 +1,4 @@
-# The paper's "Dropout DNN" configuration (Section V); NOTES.md fixes what the paper leaves open.
+# The paper's "Dropout DNN" configuration (Section V); docs/paper.md says what lbexp chooses where the paper is silent.
 defaults:
   - lbexp_schema
   - _self_

@@ -1,6 +1,6 @@
 """Step-size study: one configuration over seeds at dt, dt/2, dt/4, compared as distributions.
 
-Per-run metrics do not converge on the paper's plant (NOTES.md, "Sensitivity"); what should
+Per-run metrics do not converge on the paper's plant (docs/paper.md, "Why one run proves little"); what should
 settle as dt shrinks is the distribution over seeds: the median, the quartiles and the share of
 runs that diverge. Runs go through the normal runner and store, so a study resumes too.
 """

@@ -1,6 +1,6 @@
 # @package _global_
 # Initial-weight scale (std) from 0.1 to 10 for both controllers. sigma_w^2 * fan_in = 1 at std 0.316;
-# the paper's sqrt(10) is deep in the chaotic regime of random deep tanh networks (NOTES.md).
+# the paper's sqrt(10) is deep in the chaotic regime of random deep tanh networks (docs/paper.md).
 study: ablate_init
 hydra:
   sweeper:

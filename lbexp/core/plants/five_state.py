@@ -1,4 +1,4 @@
-"""The group's five-state plant (n = 5), NOTES.md "Other plants": f1..f3 are the paper's."""
+"""The group's five-state plant (n = 5), docs/paper.md "The group's other plants": f1..f3 are the paper's."""
 
 import math
 

@@ -1,4 +1,4 @@
-"""The group's second Lb-DDNN plant (n = 3), NOTES.md "Other plants"."""
+"""The group's second Lb-DDNN plant (n = 3), docs/paper.md "The group's other plants"."""
 
 import math
 
