@@ -1,0 +1,28 @@
+#!/usr/bin/env bash
+# Regenerates every figure of docs/findings.md into reports/findings/ (about 10 minutes on 2 cores).
+#   bash reports/findings.sh [STORE]      (default store: runs/)
+set -euo pipefail
+S=${1:-runs}
+OUT=reports/findings
+lbexp run --multirun experiment=paper_table1 'seed=range(0,100)' --store "$S" -q
+for e in ablate_keep ablate_period ablate_window ablate_init ablate_solver; do
+  lbexp run --multirun experiment=$e 'seed=range(0,30)' --store "$S" -q
+done
+lbexp report paper --store "$S" --out "$OUT/paper"
+g() { lbexp report grid --store "$S" --out "$OUT/grid" "$@"; }
+for m in e_rms offtraj_rms; do
+  g --study ablate_keep --x dropout.keep --metric $m
+  g --study ablate_period --x dropout.period --metric $m
+  g --study ablate_window --x dropout.until --metric $m
+  g --study ablate_init --x network.init_std --y variant --metric $m
+done
+for m in e_rms ferr_rms u_paper; do
+  for s in euler rk4; do
+    g --study ablate_solver --x solver.dt --y variant --where solver.method=$s --metric $m
+  done
+done
+lbexp converge variant=dnn eval.points=0 solver.dt=1e-3 --seeds 8 --store "$S" -q > "$OUT/converge_dnn_1e-3.md"
+lbexp converge variant=dnn eval.points=0 solver.dt=2.5e-4 --seeds 8 --store "$S" -q > "$OUT/converge_dnn_2.5e-4.md"
+lbexp converge variant=dropout eval.points=0 solver.dt=1e-3 --seeds 8 --store "$S" -q > "$OUT/converge_dropout_1e-3.md"
+python -c "import lbexp; print('NUMERICS_VERSION', lbexp.NUMERICS_VERSION)" > "$OUT/VERSION"
+git rev-parse HEAD >> "$OUT/VERSION" 2>/dev/null || true
