@@ -1,7 +1,7 @@
 """lbexp benchmarks, measured side by side in one run; medians and ratios (the machines are noisy).
 
     python benchmarks/bench.py            # all sections
-    python benchmarks/bench.py rhs sim    # some of: rhs net weights sim overhead sweep memory table1 compile
+    python benchmarks/bench.py rhs sim    # some of: rhs net weights sim overhead sweep memory table1 compile startup
 
 rhs:      microseconds per right-hand-side evaluation, compiled kernel vs numpy reference
 net:      one right-hand-side evaluation with the network pass applying phi and phi' lane by lane
@@ -19,6 +19,8 @@ table1:   the Table I experiment at 30 seeds (210 runs, 2 workers) from the comm
           both cores are busy, and a sweep's wall time follows it)
 compile:  the one-time compilation: a first run on empty caches, a new network shape, a new
           activation, and the same run with everything cached
+startup:  `lbexp --help`, `lbexp ls` and `lbexp verify` on a 1000-run store, in fresh processes,
+          beside `python -c pass`
 memory:   peak resident memory of one run and of 100- and 500-run sweeps (flat if records stream),
           and the marginal non-simulation cost of a run in a long sweep
 """
@@ -417,8 +419,53 @@ def bench_table1(n_seeds=30):
               f"{wall - sim / 2:.1f} s of the wall is not simulation; {stolen}")
 
 
+def _startup_store(n=1000):
+    """A store of n runs as a sweep writes them (one run's record, n ids, two studies' labels)."""
+    from lbexp.columns import summary_row
+    from lbexp.job import execute
+    from lbexp.runner import jobs
+    from lbexp.store import Store
+    cfg = compose(["horizon=0.05", "solver.dt=1e-3", "dropout.period=0.01", "dropout.until=0.03",
+                   "gains.gamma_switch=[0.02]", "metrics.transient_end=0.02", "eval.points=0"])
+    rec = execute(jobs([cfg])[0])
+    st = Store(tempfile.mkdtemp() + "/s").open_for_writing()
+    rows = []
+    for i in range(n):
+        r = dict(rec, run_id=f"{i:016x}")
+        st.write_run_files(r)
+        rows.append(summary_row(r, "lbexp run"))
+        if len(rows) == 64:
+            st.write_summary(rows)
+            rows = []
+    st.write_summary(rows)
+    st.add_labels([(f"{i:016x}", "paper_table1" if i % 2 else "ablate_init", "dnn") for i in range(n)])
+    return st.root
+
+
+def bench_startup(reps=7):
+    """Wall time of the commands a user types most, in fresh processes, beside `python -c pass`
+    (the interpreter's own start) and `import numba` (what the commands must not pay)."""
+    print("## startup: fresh processes, medians of", reps)
+    store = str(_startup_store())
+    exe = [sys.executable, "-m", "lbexp"]
+    cases = [("python -c pass", [sys.executable, "-c", "pass"]),
+             ("python -c 'import numba'", [sys.executable, "-c", "import numba"]),
+             ("lbexp --help", exe + ["--help"]), ("lbexp run --help", exe + ["run", "--help"]),
+             ("lbexp ls, 1000-run store", exe + ["ls", "--store", store]),
+             ("lbexp verify, 1000-run store", exe + ["verify", "--store", store])]
+    times = {label: [] for label, _ in cases}
+    for _ in range(reps):                      # alternated, so that a busy minute hits every case alike
+        for label, cmd in cases:
+            t = time.perf_counter()
+            subprocess.run(cmd, capture_output=True, check=True)
+            times[label].append(time.perf_counter() - t)
+    base = med(times["python -c pass"])
+    for label, _ in cases:
+        print(f"{label:30s} {med(times[label]):6.3f} s   ({med(times[label]) - base:+.3f} s beside python -c pass)")
+
+
 SECTIONS = {"rhs": bench_rhs, "net": bench_net, "weights": bench_weights, "sim": bench_sim, "overhead": bench_overhead, "sweep": bench_sweep,
-            "memory": bench_memory, "table1": bench_table1, "compile": bench_compile}
+            "memory": bench_memory, "table1": bench_table1, "compile": bench_compile, "startup": bench_startup}
 
 if __name__ == "__main__":
     if {"-h", "--help"} & set(sys.argv[1:]):

@@ -23,7 +23,7 @@ SHOWN_METRICS = ("e_rms", "ferr_rms", "u_rms", "u_paper", "e_rms_transient", "e_
 
 
 def _groups_help():
-    from .config.compose import conf_dir
+    from .config import conf_dir
     root = Path(conf_dir())
     lines = []
     for d in sorted(p for p in root.iterdir() if p.is_dir() and not p.name.startswith("_")):
@@ -205,6 +205,7 @@ def ls(
 def show(run_id: Annotated[str, typer.Argument(help="The run_id (a unique prefix will do).")], store: StoreOpt = DEFAULT_STORE):
     def go():
         import yaml
+
         from .columns import DIGEST_COLUMNS, METRICS, PROVENANCE
         st = _load_summary(store)
         df = st.summary()

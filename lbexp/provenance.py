@@ -71,8 +71,8 @@ def cpu_model():
 
 def cpu_target():
     """(LLVM CPU name, widest vector in bits) that numba compiles the kernel for on this host."""
-    from numba.core import config        # numba is loaded already wherever a kernel runs
     import llvmlite.binding as llvm
+    from numba.core import config  # numba is loaded already wherever a kernel runs
     name = config.CPU_NAME or llvm.get_host_cpu_name()
     feats = config.CPU_FEATURES
     if feats is None:

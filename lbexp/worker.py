@@ -16,8 +16,8 @@ import numpy as np
 
 from . import pids, provenance
 from .core import activations, kernel
-from .job import execute             # the workers' entry point
-from .simulate import simulate       # the numerical core, numba and numpy with it
+from .job import execute  # the workers' entry point
+from .simulate import simulate  # the numerical core, numba and numpy with it
 
 __all__ = ["execute", "simulate", "init_worker"]
 

@@ -122,6 +122,7 @@ def test_bad_init_files(tmp_path, short):
 
 def test_init_file_is_used(tmp_path, short):
     import numpy as np
+
     from lbexp.core import network
     sizes = network.layer_sizes(3, 3, 7, 10, True)
     rng = np.random.default_rng(0)

@@ -1,12 +1,97 @@
-"""The numerical core imports no I/O, config or plotting library."""
+"""What each layer may import: the core no I/O, config or plotting library; Hydra only under
+lbexp/config/; numba not for the commands that only read the store; no module above its layer."""
 
+import ast
 import subprocess
 import sys
+from pathlib import Path
+
+import pytest
+
+PKG = Path(__file__).resolve().parents[1] / "lbexp"
+
+
+def _loaded(modules, code=""):
+    out = subprocess.run([sys.executable, "-c", f"import sys, {', '.join(modules)}\n{code}\n"
+                          "print(','.join(sorted({m.split('.')[0] for m in sys.modules})))"],
+                         capture_output=True, text=True, check=True)
+    return set(out.stdout.strip().split(","))
 
 
 def test_core_imports_nothing_heavy():
-    code = ("import sys, lbexp.core.kernel, lbexp.core.closed_loop, lbexp.core.metrics, lbexp.core.generalisation;"
-            "bad = [m for m in ('hydra', 'omegaconf', 'typer', 'pandas', 'pyarrow', 'matplotlib') if m in sys.modules];"
-            "print(','.join(bad))")
-    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True)
-    assert out.stdout.strip() == ""
+    core = ["lbexp.core.kernel", "lbexp.core.closed_loop", "lbexp.core.metrics", "lbexp.core.generalisation"]
+    assert not _loaded(core) & {"hydra", "omegaconf", "typer", "pandas", "pyarrow", "matplotlib"}
+
+
+@pytest.mark.parametrize("module", ["lbexp.store", "lbexp.report.paper", "lbexp.report.grid", "lbexp.worker",
+                                    "lbexp.job", "lbexp.columns", "lbexp.runner", "lbexp.migrate"])
+def test_hydra_stays_under_config(module):
+    assert not _loaded([module]) & {"hydra", "omegaconf"}, module
+
+
+def test_the_cli_and_its_reading_commands_do_not_load_numba():
+    # building the help text, and what ls, show, verify and the reports import
+    mods = ["lbexp.cli", "lbexp.store", "lbexp.query", "lbexp.report.paper", "lbexp.report.grid"]
+    code = "from lbexp.cli import app; from typer.main import get_command; get_command(app)"
+    assert "numba" not in _loaded(mods, code)
+
+
+# The layers, lowest first: a module may import its own layer and those below, never above.
+LAYERS = [
+    {"lbexp", "lbexp.errors"},
+    {"lbexp.core"},
+    {"lbexp.identity", "lbexp.provenance", "lbexp.cost", "lbexp.pids"},
+    {"lbexp.config"},
+    {"lbexp.columns", "lbexp.simulate"},
+    {"lbexp.job", "lbexp.store"},
+    {"lbexp.migrate", "lbexp.runner", "lbexp.worker", "lbexp.query"},
+    {"lbexp.convergence", "lbexp.report"},
+    {"lbexp.cli", "lbexp.api", "lbexp.__main__"},
+]
+# the console script's entry point, lbexp.main, imports the CLI when it is called (lbexp/__init__.py)
+ENTRY = {("lbexp", "lbexp.cli"), ("lbexp", "lbexp.cli.main")}
+
+
+def _layer(module):
+    parts = module.split(".")
+    for k in range(len(parts), 0, -1):
+        for i, layer in enumerate(LAYERS):
+            if ".".join(parts[:k]) in layer:
+                return i
+    raise AssertionError(f"{module} is in no layer of tests/test_core_purity.py")
+
+
+def _imports(path, module):
+    """Every lbexp module `path` imports, at module level or inside a function."""
+    tree = ast.parse(path.read_text())
+    package = module if path.name == "__init__.py" else module.rpartition(".")[0]
+    out = set()
+    for node in ast.walk(tree):
+        if isinstance(node, ast.Import):
+            out |= {a.name for a in node.names if a.name.startswith("lbexp")}
+        elif isinstance(node, ast.ImportFrom):
+            if node.level:
+                base = package.split(".")
+                base = base[:len(base) - node.level + 1]
+                target = ".".join(base + ([node.module] if node.module else []))
+            else:
+                target = node.module or ""
+            if target.startswith("lbexp"):
+                out |= {target} | {f"{target}.{a.name}" for a in node.names}
+    return out
+
+
+def test_no_module_imports_one_above_it():
+    bad = []
+    for path in sorted(PKG.rglob("*.py")):
+        rel = path.relative_to(PKG.parent).with_suffix("")
+        module = ".".join(rel.parts[:-1] if rel.name == "__init__" else rel.parts)
+        mine = _layer(module)
+        for target in _imports(path, module):
+            try:
+                theirs = _layer(target)
+            except AssertionError:
+                continue                       # an attribute imported from a module already counted
+            if theirs > mine and (module, target) not in ENTRY:
+                bad.append(f"{module} (layer {mine}) imports {target} (layer {theirs})")
+    assert not bad, "\n".join(bad)

@@ -3,8 +3,8 @@
 import numpy as np
 
 from lbexp.api import compose
-from lbexp.core import problem
 from lbexp.config.validate import plant_of
+from lbexp.core import problem
 
 
 def _problem(overrides):

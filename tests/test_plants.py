@@ -144,6 +144,7 @@ def test_a_plant_built_in_python_runs_on_the_uncached_path():
     """A Plant with no plant.target (built in a notebook, say) cannot have a generated module; the
     kernel compiles it in-process and still equals the reference."""
     import dataclasses
+
     from tests import user_plants
     cfg = compose(WELL + ["plant.name=custom", "plant.target=tests.user_plants:pendulum"])
     p = problem.build(cfg, plant_of(cfg))

@@ -184,6 +184,7 @@ def test_where_on_bool_and_float_columns(tmp_path):
 
 def test_progress_line_on_a_terminal(monkeypatch):
     import io
+
     from lbexp.runner import Progress, Tally
 
     class Tty(io.StringIO):
@@ -330,7 +331,7 @@ def test_corrupt_store_files_are_one_line_errors_and_nothing_is_written(tmp_path
 
     def one_line(r, *words):
         assert r.exit_code == 2 and isinstance(r.exception, SystemExit), r.output
-        lines = [l for l in r.output.splitlines() if l.strip()]
+        lines = [line for line in r.output.splitlines() if line.strip()]
         assert len(lines) == 1 and lines[0].startswith("error: --store: ") and all(w in lines[0] for w in words), r.output
 
     (store / "trajectories" / f"{rid}.parquet").write_bytes(b"junk")

@@ -7,11 +7,8 @@ point; a seed is applied afterwards by `with_seed` (it touches nothing Hydra res
 import contextlib
 import os
 import re
-from pathlib import Path
-from importlib import resources
 
 import yaml
-
 from hydra import compose as hydra_compose
 from hydra import initialize_config_dir
 from hydra.core.global_hydra import GlobalHydra
@@ -20,22 +17,9 @@ from omegaconf import OmegaConf
 from omegaconf.errors import OmegaConfBaseException
 
 from ..errors import UserError
-from . import schema
-from .validate import validate
+from . import conf_dir, schema
 
 CONFIG_NAME = "config"
-
-
-def conf_dir():
-    """The packaged config directory (the repo's conf/, installed as lbexp.conf).
-
-    Imported from a source checkout (tests run from the repo root), lbexp.conf does not exist
-    as a package and the repo's conf/ is used directly.
-    """
-    try:
-        return str(resources.files("lbexp.conf"))
-    except ModuleNotFoundError:
-        return str(Path(__file__).resolve().parents[2] / "conf")
 
 
 # group options found in the current hydra_context: asking Hydra builds a config repository each
@@ -123,6 +107,8 @@ def compose(overrides=(), config_dir=None):
 
     >>> cfg = compose(["dropout=none", "horizon=1"])
     """
+    # validation needs the core (numba): imported when a config is composed, not with this module
+    from .validate import validate
     with hydra_context(config_dir):
         cfg = to_dict(compose_raw(overrides, config_dir))
     validate(cfg)
@@ -146,10 +132,10 @@ def one_line(exc):
     cause = exc.__cause__ or exc.__context__
     if cause is not None and str(cause) and str(cause) not in msg:
         msg = f"{msg} {cause}"
-    lines = [l.strip() for l in msg.splitlines() if l.strip()]
-    keep = [l for l in lines if not re.match(r"^(full_key|object_type|reference_type|Available options|"
-                                            r"Use '|Traceback|In '|Key '.*' not in)", l)]
-    extra = [l for l in lines if l.startswith(("Key '", "Available options"))]
+    lines = [line.strip() for line in msg.splitlines() if line.strip()]
+    keep = [line for line in lines if not re.match(r"^(full_key|object_type|reference_type|Available options|"
+                                                  r"Use '|Traceback|In '|Key '.*' not in)", line)]
+    extra = [line for line in lines if line.startswith(("Key '", "Available options"))]
     text = " ".join(keep[:2] + extra[:1])
     opts = _options(lines)
     if opts:
@@ -159,7 +145,7 @@ def one_line(exc):
 
 def _options(lines):
     """'Available options: a, b' as printed by Hydra over several lines."""
-    for i, l in enumerate(lines):
-        if l.startswith("Available options"):
+    for i, line in enumerate(lines):
+        if line.startswith("Available options"):
             return ", ".join(x for x in lines[i + 1:] if re.match(r"^[\w.-]+$", x))
     return ""

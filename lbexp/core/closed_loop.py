@@ -11,7 +11,7 @@ import numpy as np
 
 from . import network
 from .controller import control
-from .integrate import STEP, METHODS
+from .integrate import METHODS, STEP
 from .projection import dot, project, to_ball
 
 OK, DIVERGED, INTERRUPTED = 0, 1, 2

@@ -27,8 +27,8 @@ from numba import njit, types
 from numba.core import cgutils
 from numba.extending import intrinsic
 
-from .closed_loop import DIVERGED, INTERRUPTED, OK, RawResult, n_samples, traj_columns
 from . import codegen, jitcache, plants, weights
+from .closed_loop import DIVERGED, INTERRUPTED, OK, RawResult, n_samples, traj_columns
 from .projection import ON_SPHERE
 
 NET_C_SIG = jitcache.NET_C_SIG

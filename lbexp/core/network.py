@@ -109,8 +109,8 @@ def jacobian_kron(xa, theta, sizes, masks, code):
     blocks = []
     for j in range(k + 1):
         left = np.eye(sizes[k + 1])
-        for l in range(k, j, -1):
-            left = left @ (R[l] @ Vs[l]).T @ dphi[l]
+        for m in range(k, j, -1):
+            left = left @ (R[m] @ Vs[m]).T @ dphi[m]
         # acts[j] already carries R_j: phi_j^T R_j
         blocks.append(left @ np.kron(acts[j][None, :], np.eye(sizes[j + 1])))
     return np.hstack(blocks)

@@ -7,9 +7,9 @@ in the CSV, a gap in a line, a marked square in a heatmap); nothing is interpola
 
 import numpy as np
 
+from ..columns import METRICS, config_columns
 from ..errors import UserError
 from ..store import stale_note
-from ..columns import METRICS, config_columns
 from . import output_dir
 from .stats import median_ci
 
@@ -67,6 +67,7 @@ def write_grid_report(store, study, x, y, metric, heatmap, out_dir, where=()):
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
     import pandas as pd
+
     from ..query import select
     if heatmap and y is None:
         raise UserError("a heatmap needs --y", "--heatmap")

@@ -123,6 +123,7 @@ def _one_run_per_seed(df, study):
 
 def write_paper_report(store, study, out_dir):
     import pandas as pd
+
     from .figures import paper_figures
     summary, stale = store.current()
     df = summary[summary["study"] == study]

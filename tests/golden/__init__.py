@@ -38,6 +38,7 @@ def path(version):
 def compute(overrides):
     """{metric: float.hex or int}, plus the sha256 of the trajectory's bytes, for one case."""
     import numpy as np
+
     from lbexp.api import compose, simulate
     res = simulate(compose(overrides))
     out = {}
