@@ -41,7 +41,8 @@ from numba import njit  # noqa: E402
 
 from lbexp.api import compose, simulate  # noqa: E402
 from lbexp.config.validate import plant_of  # noqa: E402
-from lbexp.core import closed_loop, codegen, jitcache, kernel, plants, problem, weights  # noqa: E402
+from lbexp.core import closed_loop, plants, problem  # noqa: E402
+from lbexp.core.compiled import codegen, jitcache, kernel, weights  # noqa: E402
 
 
 def med(xs):

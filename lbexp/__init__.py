@@ -2,7 +2,7 @@
 
 __version__ = "0.1.0"
 # Bump when a change alters what a config computes: it enters every run_id and every summary row.
-# 2: lbexp's own tanh (core/simd.py), inner products in 32 lanes (core/projection.py).
+# 2: lbexp's own tanh (core/compiled/simd.py), inner products in 32 lanes (core/projection.py).
 # 3: the discrete projection (core/projection.py to_ball): theta_hat scaled back onto the ball
 #    after a step that left it; runs where theta_hat never leaves the ball are unchanged.
 NUMERICS_VERSION = 3

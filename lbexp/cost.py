@@ -34,7 +34,7 @@ def run_seconds(cfg, n):
 
 
 def code_lines(sizes, code=0):
-    from .core import codegen
+    from .core.compiled import codegen
     return codegen.source(sizes, code).count("\n")
 
 
@@ -107,7 +107,7 @@ def check_time(cfgs, n_of, limits, yes):
                         "on one core: pass --yes to run it", "runner.max_sweep_steps")
     shapes = {(_sizes(c, n_of(c)), c["network"]["activation"]): c for c in cfgs}
     for (sizes, _), c in shapes.items():
-        from .core.codegen import compile_seconds
+        from .core.compiled.codegen import compile_seconds
         secs = compile_seconds(code_lines(sizes))
         if secs > limits["max_compile_s"]:
             raise UserError(f"compiling the kernel for {len(sizes) - 2} hidden layers of {c['network']['width']} "

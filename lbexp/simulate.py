@@ -13,7 +13,8 @@ from dataclasses import dataclass
 import numpy as np
 
 from .config.validate import load_init_file, plant_of
-from .core import closed_loop, kernel, metrics, network, problem
+from .core import closed_loop, metrics, network, problem
+from .core.compiled import kernel
 from .core.generalisation import offtraj
 from .errors import UserError
 

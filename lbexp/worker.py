@@ -15,7 +15,8 @@ import time
 import numpy as np
 
 from . import pids, provenance
-from .core import activations, kernel
+from .core import activations
+from .core.compiled import kernel
 from .job import execute  # the workers' entry point
 from .simulate import simulate  # the numerical core, numba and numpy with it
 

@@ -14,7 +14,8 @@ import pytest
 from numba import njit
 from numba.core import config
 
-from lbexp.core import activations, codegen, jitcache, kernel, network, simd
+from lbexp.core import activations, network
+from lbexp.core.compiled import codegen, jitcache, kernel, simd
 
 
 def _inputs(rng):
@@ -177,7 +178,7 @@ def test_generated_module_is_content_addressed_and_written_once(tmp_path, monkey
 def test_unwritable_kernel_dir_is_one_clear_line(tmp_path):
     blocker = tmp_path / "a-file"
     blocker.write_text("")
-    code = "from lbexp.core import jitcache; jitcache.module((3, 4, 2), 0)"
+    code = "from lbexp.core.compiled import jitcache; jitcache.module((3, 4, 2), 0)"
     out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True,
                          env={**os.environ, "LBEXP_KERNEL_DIR": str(blocker / "k")})
     assert out.returncode != 0

@@ -19,7 +19,7 @@ def _loaded(modules, code=""):
 
 
 def test_core_imports_nothing_heavy():
-    core = ["lbexp.core.kernel", "lbexp.core.closed_loop", "lbexp.core.metrics", "lbexp.core.generalisation"]
+    core = ["lbexp.core.compiled.kernel", "lbexp.core.closed_loop", "lbexp.core.metrics", "lbexp.core.generalisation"]
     assert not _loaded(core) & {"hydra", "omegaconf", "typer", "pandas", "pyarrow", "matplotlib"}
 
 

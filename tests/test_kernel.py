@@ -6,7 +6,8 @@ import pytest
 
 from lbexp.api import compose
 from lbexp.config.validate import plant_of
-from lbexp.core import closed_loop, kernel, metrics, problem
+from lbexp.core import closed_loop, metrics, problem
+from lbexp.core.compiled import kernel
 
 WELL = ["network.init_std=0.316", "horizon=0.1", "solver.dt=1e-3", "dropout.period=0.01", "dropout.until=0.05",
         "gains.gamma_switch=[0.05]", "metrics.transient_end=0.05"]
@@ -49,7 +50,7 @@ def test_divergence_is_a_status_not_an_exception():
 
 def test_one_compiled_loop_serves_every_shape():
     # the network pass is called through its address, so a new shape compiles only that pass
-    from lbexp.core import jitcache
+    from lbexp.core.compiled import jitcache
     tiny = ["horizon=0.01", "solver.dt=1e-3", "eval.points=0", "network.depth=1", "dropout=none", "gains=constant"]
     addrs = set()
     for width in (2, 3):

@@ -13,7 +13,8 @@ from typer.testing import CliRunner
 from lbexp.api import compose, simulate
 from lbexp.cli import app
 from lbexp.config.validate import plant_of
-from lbexp.core import activations, closed_loop, kernel, plants, problem
+from lbexp.core import activations, closed_loop, plants, problem
+from lbexp.core.compiled import kernel
 from lbexp.core.generalisation import _f_rows, offtraj
 
 R = CliRunner()

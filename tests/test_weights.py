@@ -10,7 +10,8 @@ import pytest
 from numba import njit
 from numba.core.errors import TypingError
 
-from lbexp.core import projection, weights
+from lbexp.core import projection
+from lbexp.core.compiled import weights
 
 LENGTHS = list(range(0, 70)) + [95, 96, 97, 670, 671, 1000]
 

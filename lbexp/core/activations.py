@@ -4,7 +4,7 @@ Each activation has an integer code so that the compiled kernel can branch on it
 scalar functions serve the kernel and (vectorised with numpy) the reference, so both use one
 definition of every function.
 
-tanh is lbexp's own (simd.py): the reference calls the one-lane version and the compiled
+tanh is lbexp's own (compiled/simd.py): the reference calls the one-lane version and the compiled
 kernel the vector ones, all built from one IR definition, so they agree to the bit.
 """
 
@@ -13,7 +13,7 @@ import functools
 import numpy as np
 from numba import njit, vectorize
 
-from . import simd
+from .compiled import simd
 
 
 @njit(cache=True, error_model="numpy")

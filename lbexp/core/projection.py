@@ -13,7 +13,7 @@ to the continuous operator as dt -> 0 (tests/test_projection.py).
 Inner products are summed in LANES interleaved partial sums (element i into lane i mod LANES),
 then combined by a fixed tree. A single running sum over 670 weights is a chain of 670
 dependent additions, which cost more than the rest of a right-hand side; lanes let the
-compiled kernel (codegen.py) keep four vector accumulators busy, and because the order is
+compiled kernel (compiled/codegen.py) keep four vector accumulators busy, and because the order is
 fixed here, kernel and reference still agree to the bit.
 """
 

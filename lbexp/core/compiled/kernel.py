@@ -27,9 +27,10 @@ from numba import njit, types
 from numba.core import cgutils
 from numba.extending import intrinsic
 
-from . import codegen, jitcache, plants, weights
-from .closed_loop import DIVERGED, INTERRUPTED, OK, RawResult, n_samples, traj_columns
-from .projection import ON_SPHERE
+from .. import plants
+from ..closed_loop import DIVERGED, INTERRUPTED, OK, RawResult, n_samples, traj_columns
+from ..projection import ON_SPHERE
+from . import codegen, jitcache, weights
 
 NET_C_SIG = jitcache.NET_C_SIG
 

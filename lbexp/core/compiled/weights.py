@@ -45,7 +45,7 @@ from numba import njit, types
 from numba.core import cgutils
 from numba.extending import intrinsic
 
-from . import projection
+from .. import projection
 
 W = 8                      # lanes of one vector
 BLOCK = projection.LANES   # weights per block: the 32 lanes of the sum, as four vectors
