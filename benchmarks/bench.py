@@ -108,7 +108,7 @@ def bench_rhs():
     print("## rhs: one right-hand-side evaluation of the paper network (670 weights): plant, network forward and")
     print("##      backward, control law, projection; median of 7 runs of 200,000 (kernel) or 200 (reference)")
     print(f"##      ({_clock()})")
-    cfg = compose(["eval.points=0"])
+    cfg = compose(["offtraj.points=0"])
     p = problem.build(cfg, plant_of(cfg))
     net = jitcache.net_address(p.sizes, p.act_code)
     th2 = float(p.theta0 @ p.theta0)
@@ -145,7 +145,7 @@ def bench_net():
     print("## net: one right-hand-side evaluation (as `rhs`), the network pass applying phi and phi' lane by")
     print("##      lane through memory vs in registers (simd.act_block); alternated, median of 15 runs of 100,000")
     for act in ("tanh", "sigmoid"):
-        cfg = compose(["eval.points=0", f"network.activation={act}"])
+        cfg = compose(["offtraj.points=0", f"network.activation={act}"])
         p = problem.build(cfg, plant_of(cfg))
         passes = [_net_pass(p.sizes, p.act_code, v) for v in (False, True)]     # kept alive: the addresses
         th2 = float(p.theta0 @ p.theta0)
@@ -237,7 +237,7 @@ def bench_sim():
     print(f"## sim: one full paper simulation (10 s, Dropout DNN, seed 0), wall_s of the loop ({_clock()})")
     for label, ov in (("default (rk4, dt=1e-4)", []), ("rk4, dt=1e-4", ["solver=rk4", "solver.dt=1e-4"]),
                       ("euler, dt=1e-4", ["solver=euler", "solver.dt=1e-4"])):
-        cfg = compose(["eval.points=0"] + ov)
+        cfg = compose(["offtraj.points=0"] + ov)
         simulate(cfg)
         ws = [simulate(cfg).metrics["wall_s"] for _ in range(3)]
         m = simulate(cfg).metrics
@@ -253,10 +253,10 @@ def bench_overhead():
         ts = []
         for _ in range(3):
             t = time.perf_counter()
-            expand(["eval.points=0", f"seed=range(0,{seeds})"])
+            expand(["offtraj.points=0", f"seed=range(0,{seeds})"])
             ts.append((time.perf_counter() - t) / seeds * 1e3)
         print(f"composition+validation, one grid point x {seeds} seeds: {med(ts):6.2f} ms a run")
-    cfg = compose(["eval.points=0"])
+    cfg = compose(["offtraj.points=0"])
     rec = execute(jobs([cfg])[0])
     tp = []
     for _ in range(20):
@@ -323,14 +323,14 @@ def _cli(args, cwd, env=None):
 
 
 def bench_compile():
-    print("## compile: wall time of `lbexp run eval.points=0 horizon=0.01` (a 100-step run), in a new process")
+    print("## compile: wall time of `lbexp run offtraj.points=0 horizon=0.01` (a 100-step run), in a new process")
     d = tempfile.mkdtemp()
     env = {"LBEXP_KERNEL_DIR": f"{d}/k", "NUMBA_CACHE_DIR": f"{d}/nc"}
     for label, ov in (("empty caches (the loop, the sums and the paper's network pass compile)", []),
                       ("a new network shape (its pass compiles)", ["network.width=11"]),
                       ("a new activation (its pass compiles)", ["network.activation=sigmoid"]),
                       ("everything cached", ["network.width=11"])):
-        w = _cli(["run", "eval.points=0", "horizon=0.01", *ov, "--store", f"{d}/s"], d, env)
+        w = _cli(["run", "offtraj.points=0", "horizon=0.01", *ov, "--store", f"{d}/s"], d, env)
         print(f"{label:72s} {w:6.1f} s")
 
 
@@ -338,7 +338,7 @@ def bench_sweep(n_seeds=8):
     import pandas as pd
     print(f"## sweep: lbexp run --multirun, paper configuration, {n_seeds} seeds, 2 workers (JIT cache warm)")
     d = tempfile.mkdtemp()
-    _cli(["run", "eval.points=0", "horizon=0.1", "--store", f"{d}/warm"], d)     # warm the JIT cache
+    _cli(["run", "offtraj.points=0", "horizon=0.1", "--store", f"{d}/warm"], d)     # warm the JIT cache
     ticks = _cpu_ticks()
     wall = _cli(["run", "-m", f"seed=range(0,{n_seeds})", "runner.workers=2", "--store", f"{d}/s", "-q"], d)
     stolen = _stolen(ticks, wall)
@@ -366,7 +366,7 @@ def _sweep_peak(n_runs):
     import pandas as pd
     d = tempfile.mkdtemp()
     code = ("import resource, sys; from typer.testing import CliRunner; from lbexp.cli import app;"
-            f"r = CliRunner().invoke(app, ['run', '-m', 'horizon=0.5', 'solver.dt=1e-3', 'eval.points=0', "
+            f"r = CliRunner().invoke(app, ['run', '-m', 'horizon=0.5', 'solver.dt=1e-3', 'offtraj.points=0', "
             f"'seed=range(0,{n_runs})', '--store', '{d}/s', '-q']); assert r.exit_code == 0, r.output;"
             "u = resource.getrusage(resource.RUSAGE_SELF);" + _PEAK_KIB +
             # the workers are the pool's fork server's children: only once the server has exited
@@ -384,7 +384,7 @@ def _sweep_peak(n_runs):
 
 def bench_memory():
     print("## memory: peak resident set size; per-run cost of a long sweep")
-    code = ("import lbexp.api as a; a.simulate(a.compose(['eval.points=0']));" + _PEAK_KIB + "print(peak())")
+    code = ("import lbexp.api as a; a.simulate(a.compose(['offtraj.points=0']));" + _PEAK_KIB + "print(peak())")
     one = int(subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True).stdout)
     print(f"one paper run (10 s, 1 ms samples), whole process: {one / 1024:.0f} MiB")
     res = {n: _sweep_peak(n) for n in (100, 500)}
@@ -402,7 +402,7 @@ def bench_table1(n_seeds=30):
     d = tempfile.mkdtemp()
     for label, env in (("warm cache", {}), ("cold cache", {"LBEXP_KERNEL_DIR": f"{d}/k", "NUMBA_CACHE_DIR": f"{d}/nc"})):
         if not env:
-            _cli(["run", "eval.points=0", "horizon=0.01", "--store", f"{d}/warm"], d)     # warm the caches
+            _cli(["run", "offtraj.points=0", "horizon=0.01", "--store", f"{d}/warm"], d)     # warm the caches
         store = f"{d}/table1-{label[:4]}"
         t, ticks = time.perf_counter(), _cpu_ticks()
         out = subprocess.run([sys.executable, "-m", "lbexp", "run", "-m", "experiment=paper_table1",
@@ -427,7 +427,7 @@ def _startup_store(n=1000):
     from lbexp.runner import jobs
     from lbexp.store import Store
     cfg = compose(["horizon=0.05", "solver.dt=1e-3", "dropout.period=0.01", "dropout.until=0.03",
-                   "gains.gamma_switch=[0.02]", "metrics.transient_end=0.02", "eval.points=0"])
+                   "gains.gamma_switch=[0.02]", "metrics.transient_end=0.02", "offtraj.points=0"])
     rec = execute(jobs([cfg])[0])
     st = Store(tempfile.mkdtemp() + "/s").open_for_writing()
     rows = []

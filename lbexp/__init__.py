@@ -13,7 +13,7 @@ def main():
 
     The CLI is imported here rather than by the console script itself: every worker of a sweep
     re-imports the script that started the parent (multiprocessing's rule for __main__), and
-    would otherwise import the whole CLI, Hydra and Typer, for nothing (0.4-0.75 s each).
+    would otherwise import the whole CLI, Hydra and Typer, for nothing.
     """
     from .cli import main as cli_main
     return cli_main()

@@ -19,7 +19,7 @@ app.add_typer(report_app, name="report")
 StoreOpt = Annotated[Path, typer.Option("--store", help="Run store directory.")]
 DEFAULT_STORE = Path("runs")
 SHOWN_METRICS = ("e_rms", "ferr_rms", "u_rms", "u_paper", "e_rms_transient", "e_rms_steady", "u_max", "e_final",
-                 "proj_active", "offtraj_rms", "rhs_evals", "wall_s")
+                 "proj_active_share", "offtraj_rms", "rhs_evals", "wall_s")
 
 
 def _groups_help():
@@ -128,7 +128,7 @@ def _run_job(overrides, multirun, store_dir, print_cfg, yes, quiet, cdir, opts):
     r0 = cfgs[0]["runner"]
     options = runner.Options(executor=r0["executor"] if multirun else "serial", workers=r0["workers"],
                              address=r0["address"], quiet=quiet or not multirun, **opts)
-    tally = runner.sweep(st, cfgs, options)
+    tally = runner.sweep(cfgs, st, options)
     for rid, err in tally.refused:
         typer.echo(f"error: run {rid}: {err}", err=True)
     if not multirun:
@@ -185,7 +185,8 @@ def ls(
         from .query import select
         st = _load_summary(store)
         df = select(st.runs(with_failures=True), study, where or [])
-        cols = columns.split(",") if columns else ["run_id", "study", "variant", "seed", "status", "e_rms", "ferr_rms", "u_paper"]
+        from .columns import canonical
+        cols = [canonical(c) for c in columns.split(",")] if columns else ["run_id", "study", "variant", "seed", "status", "e_rms", "ferr_rms", "u_paper"]
         bad = [c for c in cols if c not in df.columns]
         if bad:
             raise UserError(f"unknown column {bad[0]!r} (allowed: {', '.join(df.columns)})", "--columns")
@@ -210,7 +211,7 @@ def show(run_id: Annotated[str, typer.Argument(help="The run_id (a unique prefix
         st = _load_summary(store)
         df = st.summary()
         rid = st.resolve(run_id)
-        labels = _labels_of(st, rid)
+        labels = st.labels_of(rid)
         fails = st.failures()
         if rid in fails:
             body = fails[rid]
@@ -225,15 +226,6 @@ def show(run_id: Annotated[str, typer.Argument(help="The run_id (a unique prefix
         typer.echo(yaml.safe_dump({"metrics": {k: _py(row[k]) for k in METRICS}}, sort_keys=False))
         typer.echo(yaml.safe_dump({"provenance": {k: _py(row[k]) for k in PROVENANCE}}, sort_keys=False))
     guard(go)
-
-
-def _labels_of(st, rid):
-    lab = st.labels()
-    lab = lab[lab["run_id"] == rid]
-    tags = st.tags()
-    tags = tags[tags["run_id"] == rid]
-    return {"studies": [{"study": s, "variant": v} for s, v in zip(lab["study"], lab["variant"])],
-            "tags": dict(zip(tags["key"], tags["value"]))}
 
 
 @app.command(help="Label stored runs: lbexp tag RUN_ID... KEY=VALUE... (a later value of a key replaces the earlier).")

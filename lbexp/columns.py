@@ -21,8 +21,8 @@ from .identity import DIGESTS, LABELS, NOT_HASHED
 METRICS = {
     "e_rms": pa.float64(), "ferr_rms": pa.float64(), "u_rms": pa.float64(), "u_paper": pa.float64(),
     **{f"{m}_{ph}": pa.float64() for ph in ("transient", "steady") for m in ("e_rms", "ferr_rms", "u_rms", "u_paper")},
-    "u_max": pa.float64(), "e_final": pa.float64(), "proj_active": pa.float64(),
-    "proj_rescaled": pa.float64(), "proj_overshoot": pa.float64(), "diverged_at": pa.float64(),
+    "u_max": pa.float64(), "e_final": pa.float64(), "proj_active_share": pa.float64(),
+    "proj_rescaled_share": pa.float64(), "proj_overshoot": pa.float64(), "diverged_at": pa.float64(),
     "offtraj_rms": pa.float64(), "offtraj_max": pa.float64(), "theta_bar": pa.float64(),
     "theta0_norm": pa.float64(), "rhs_evals": pa.int64(), "wall_s": pa.float64(),
 }
@@ -30,6 +30,16 @@ PROVENANCE = provenance.COLUMNS
 DIGEST_COLUMNS = tuple(f"digest.{d}" for d in DIGESTS)
 STATUSES = ("ok", "diverged", "failed")
 NOT_COLUMNS = NOT_HASHED + LABELS
+
+
+# columns renamed in this release, accepted under their old names until the next (CHANGELOG.md)
+ALIASES = {"proj_active": "proj_active_share", "proj_rescaled": "proj_rescaled_share",
+           "eval.points": "offtraj.points", "eval.radius": "offtraj.radius"}
+
+
+def canonical(name):
+    """A column's current name, for one given under its old one."""
+    return ALIASES.get(name, name)
 
 
 def _arrow_type(tp):

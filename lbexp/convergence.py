@@ -27,7 +27,7 @@ def study(overrides, seeds, store_dir, quiet=False, factors=(1, 2, 4), command="
         cfgs += [c for c, _ in jobs]
     st = Store(store_dir)
     r = base["runner"]
-    tally = runner.sweep(st, cfgs, runner.Options(executor=r["executor"], workers=r["workers"], address=r["address"],
+    tally = runner.sweep(cfgs, st, runner.Options(executor=r["executor"], workers=r["workers"], address=r["address"],
                                                    quiet=quiet, command=command))
     if tally.refused:
         raise UserError(tally.refused[0][1])

@@ -26,13 +26,14 @@ import pyarrow.parquet as pq
 import yaml
 
 from . import NUMERICS_VERSION
-from .columns import METRICS, summary_schema, summary_table
+from .columns import METRICS, canonical, flatten, summary_schema, summary_table
 from .errors import UserError
 from .identity import DIGESTS, LABELS, NOT_HASHED, run_id
 from .store import LAYOUT, MARKER, Store, config_text, layout, read_part
 
 UNKNOWN = "unknown"
 SCHEMA_DEFAULTS = {"plant": {"depends": []}}     # keys added since layout 1, with their defaults
+RENAMED = {"eval": "offtraj"}                     # config groups renamed since layout 1
 
 
 def _old_digests(cfg):
@@ -45,7 +46,7 @@ def _old_digests(cfg):
 
 
 def _upgrade(cfg):
-    cfg = {k: (dict(v) if isinstance(v, dict) else v) for k, v in cfg.items()}
+    cfg = {RENAMED.get(k, k): (dict(v) if isinstance(v, dict) else v) for k, v in cfg.items()}
     for group, keys in SCHEMA_DEFAULTS.items():
         for k, v in keys.items():
             cfg.setdefault(group, {}).setdefault(k, v)
@@ -109,17 +110,19 @@ def _convert(old, new, rows):
         labels.add((rid, row.get("study") or cfg.get("study"), row.get("variant") or cfg.get("variant")))
         if rid in seen:
             first = seen[rid]
-            same = all(_same(first[m], row.get(m)) for m in metric_names if m != "wall_s")
+            same = all(_same(first[m], row.get(k)) for k, m in ((k, canonical(k)) for k in row)
+                       if m in metric_names and m != "wall_s")
             if not same:
                 raise UserError(f"runs {first['_old']} and {rid0} have one configuration but different metrics; "
                                 "nothing was changed", "--store")
             merged += 1
             continue
-        new_row = {k: row.get(k) for k in summary_schema().names}
+        old_row = {canonical(k): v for k, v in row.items()}
+        new_row = {k: old_row.get(k) for k in summary_schema().names}
+        new_row.update(flatten(cfg))
         new_row["run_id"] = rid
         for k, v in digests.items():
             new_row[f"digest.{k}"] = v
-        new_row["plant.depends"] = json.dumps(cfg["plant"]["depends"])
         new_row["numerics"] = str(numerics)
         new_row["_old"] = rid0
         seen[rid] = new_row

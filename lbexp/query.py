@@ -4,6 +4,7 @@ import numpy as np
 import yaml
 from pandas.api import types as pdt
 
+from .columns import canonical
 from .errors import UserError
 
 
@@ -17,6 +18,7 @@ def select(df, study=None, where=()):
         if "=" not in cond:
             raise UserError(f"must be KEY=VALUE, got {cond!r}", "--where")
         key, val = cond.split("=", 1)
+        key = canonical(key)
         if key not in df.columns:
             raise UserError(f"unknown column {key!r} (allowed: {', '.join(df.columns)})", "--where")
         col = df[key]

@@ -59,20 +59,41 @@ class Tally:
 
 
 class Progress:
+    """The sweep's progress: on a terminal a rich progress bar with the tally and the ETA, redrawn in
+    place; elsewhere (a log file, CI) the tally as one line every 5 s and at the end."""
+
     def __init__(self, tally, stream=None, quiet=False):
         self.t, self.stream, self.quiet = tally, stream or sys.stderr, quiet
         self.tty = hasattr(self.stream, "isatty") and self.stream.isatty()
-        self.last = 0.0
+        self.last, self.bar = 0.0, None
+
+    def _start(self):
+        from rich.console import Console
+        from rich.progress import BarColumn, MofNCompleteColumn, TextColumn, TimeElapsedColumn, TimeRemainingColumn
+        from rich.progress import Progress as Bar
+        self.bar = Bar(TextColumn("{task.description}"), BarColumn(), MofNCompleteColumn(), TimeElapsedColumn(),
+                       TextColumn("ETA"), TimeRemainingColumn(), console=Console(file=self.stream, force_terminal=True),
+                       auto_refresh=False)
+        self.task = self.bar.add_task("", total=self.t.total)
+        self.bar.start()
 
     def update(self, final=False):
         if self.quiet:
             return
-        now = time.perf_counter()
+        t = self.t
         if self.tty:
-            self.stream.write("\r" + self.t.line() + ("\n" if final else ""))
-            self.stream.flush()
-        elif final or now - self.last > 5.0:
-            self.stream.write(self.t.line() + "\n")
+            if self.bar is None:
+                self._start()
+            # runs skipped as stored count as progress, but not into the rate the ETA is taken from
+            self.bar.update(self.task, completed=t.done + t.diverged + t.failed + t.skipped + t.busy,
+                            description=f"done {t.done}  skipped {t.skipped + t.busy}  diverged {t.diverged}  "
+                                        f"failed {t.failed}", refresh=True)
+            if final:
+                self.bar.stop()
+            return
+        now = time.perf_counter()
+        if final or now - self.last > 5.0:
+            self.stream.write(t.line() + "\n")
             self.last = now
 
 
@@ -127,7 +148,7 @@ def plan(store, cfgs, force=False, rerun_failed=False, preflight=True):
     return todo, tally, labels
 
 
-def sweep(store, cfgs, options=None):
+def sweep(cfgs, store, options=None):
     """Run every config of `cfgs` not yet in `store` and record the labels of all: the one path
     by which lbexp runs simulations. Returns the Tally (run_ids in grid order)."""
     o = options or Options()
@@ -142,7 +163,7 @@ def _mp_context():
     """Workers forked from a fork server that has imported lbexp.worker, where there is one.
 
     Spawned workers each start an interpreter, re-run the parent's main script and import
-    numba and lbexp, and numba sets itself up on their first run: 1.5-3 s before a worker's
+    numba and lbexp, and numba sets itself up on their first run: seconds before a worker's
     first result, at every sweep. The fork server does that once (and prestart starts it while
     the parent composes the grid); its workers are forks of that single-threaded process, whose
     numba and LLVM state is safe to fork. It exists on Linux and macOS; elsewhere workers spawn.

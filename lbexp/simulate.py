@@ -15,7 +15,7 @@ import numpy as np
 from .config.validate import load_init_file, plant_of
 from .core import closed_loop, metrics, network, problem
 from .core.compiled import kernel
-from .core.generalisation import offtraj
+from .core.offtraj import offtraj
 from .errors import UserError
 
 
@@ -58,9 +58,9 @@ def simulate(cfg, p=None, file_digests=None):
     m = metrics.summarize(raw, p.plant.n, p.dt, float(cfg["metrics"]["paper_dt"]))
     m["theta_bar"] = p.theta_bar
     m["theta0_norm"] = float(np.linalg.norm(p.theta0))
-    ev = cfg["eval"]
-    if raw.status == closed_loop.OK and ev["points"] > 0:
-        X = problem.eval_points(cfg, p.plant, int(ev["points"]), float(ev["radius"]))
+    ot = cfg["offtraj"]
+    if raw.status == closed_loop.OK and ot["points"] > 0:
+        X = problem.offtraj_points(cfg, p.plant, int(ot["points"]), float(ot["radius"]))
         with np.errstate(all="ignore"):
             m["offtraj_rms"], m["offtraj_max"] = offtraj(p.plant, raw.theta_final, tuple(int(s) for s in p.sizes),
                                                          p.act_code, p.bias, X)

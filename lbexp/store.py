@@ -39,11 +39,12 @@ import time
 import uuid
 from pathlib import Path
 
+import psutil
 import pyarrow as pa
 import pyarrow.parquet as pq
 import yaml
 
-from . import NUMERICS_VERSION, pids
+from . import NUMERICS_VERSION
 from .columns import STATUSES, summary_schema, summary_table
 from .errors import UserError
 from .identity import physics
@@ -151,7 +152,7 @@ class Store:
         for d in SUBDIRS:
             for p in (self.root / d).glob(f"{TMP}*"):
                 pid = int(p.name[len(TMP):].split("-", 1)[0])
-                if not pids.alive(pid):
+                if not psutil.pid_exists(pid):
                     p.unlink(missing_ok=True)
         for p in (self.root / "claims").glob("*"):
             if not p.name.startswith(TMP):
@@ -171,7 +172,8 @@ class Store:
             # created (O_EXCL) but its owner not yet written in: a claim in the making, unless
             # it has stayed so far longer than any owner takes to write a line
             return "stale" if age > CLAIM_WRITE_S else "live"
-        return "stale" if host == HOST and not pids.alive(int(pid)) else "live"
+        # a zombie (exited, not reaped) still exists: its claims stay live until it is reaped
+        return "stale" if host == HOST and not psutil.pid_exists(int(pid)) else "live"
 
     def _remove_if_stale(self, path):
         """Remove a stale claim; True if `path` is now free.
@@ -222,9 +224,9 @@ class Store:
         columns = np.ascontiguousarray(rec["traj"].T)     # one transpose, not a copy per column
         table = pa.Table.from_arrays([pa.array(c) for c in columns], names=rec["columns"])
         # float time series: dictionary encoding and statistics buy nothing; byte-stream-split writes
-        # 4x faster than pyarrow's defaults and 30 % smaller (measured on a paper run); lz4 rather
-        # than zstd: 3.9 ms of the parent's CPU a paper run instead of 5.8 ms, for files 2 % larger
-        # (the parent writes every run, on a core the workers need)
+        # faster than pyarrow's defaults and smaller; lz4 rather than zstd: less of the parent's CPU
+        # for files barely larger (the parent writes every run, on a core the workers need;
+        # benchmarks/results/2026-12-15.md has the measurements)
         atomic_write(self.root / "trajectories" / f"{rid}.parquet",
                      lambda p: pq.write_table(table, p, compression="lz4", use_dictionary=False,
                                               write_statistics=False, column_encoding="BYTE_STREAM_SPLIT"),
@@ -320,6 +322,15 @@ class Store:
         """(run_id, key, value, at): the latest value of each key of each run."""
         t = self._read_table("tags", TAG_SCHEMA).sort_values("at", kind="stable")
         return t.drop_duplicates(["run_id", "key"], keep="last", ignore_index=True)
+
+    def labels_of(self, rid):
+        """{'studies': [{'study', 'variant'}, ...], 'tags': {key: value}} of one run."""
+        lab = self.labels()
+        lab = lab[lab["run_id"] == rid]
+        tags = self.tags()
+        tags = tags[tags["run_id"] == rid]
+        return {"studies": [{"study": s, "variant": v} for s, v in zip(lab["study"], lab["variant"])],
+                "tags": dict(zip(tags["key"], tags["value"]))}
 
     def runs(self, with_failures=False):
         """The summary joined with the labels: one row per (run, study membership), with the

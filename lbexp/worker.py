@@ -1,9 +1,9 @@
 """Imported once by a sweep's fork server (runner.prestart), so that every worker forks warm.
 
-A worker needs lbexp's simulation modules and numba (0.4 s to import), numba's compilation
-target, which numba sets up on its first compiled call by importing its whole library and
-scipy.linalg (about 1 s), and the reference's ufuncs (0.3 s). Done here, each worker inherits
-them instead of paying 1.5-2.5 s at its first run. Nothing here compiles a kernel: on an empty
+A worker needs lbexp's simulation modules and numba, numba's compilation target, which numba
+sets up on its first compiled call by importing its whole library and scipy.linalg, and the
+reference's ufuncs: together seconds. Done here, each worker inherits them instead of paying
+them at its first run (`python benchmarks/bench.py sweep` measures a sweep's start-up). Nothing here compiles a kernel: on an empty
 cache that stays the workers' job, side by side under jitcache's locks.
 """
 
@@ -13,8 +13,9 @@ import threading
 import time
 
 import numpy as np
+import psutil
 
-from . import pids, provenance
+from . import provenance
 from .core import activations
 from .core.compiled import kernel
 from .job import execute  # the workers' entry point
@@ -23,6 +24,17 @@ from .simulate import simulate  # the numerical core, numba and numpy with it
 __all__ = ["execute", "simulate", "init_worker"]
 
 PARENT_POLL_S = 0.5
+
+
+def gone(pid):
+    """Whether process `pid` has exited, a zombie (exited, not yet reaped) included; a process we
+    may not inspect (another user's) is taken as running."""
+    try:
+        return psutil.Process(pid).status() == psutil.STATUS_ZOMBIE
+    except psutil.NoSuchProcess:
+        return True
+    except psutil.AccessDenied:
+        return False
 
 
 def init_worker(pid):
@@ -40,13 +52,13 @@ def watch_parent(pid):
 
     Why: a worker waits for jobs on a queue whose writing end every worker holds too, and the
     fork server waits for its workers, so when the sweep is killed outright (SIGKILL, or a
-    crash) neither ever sees an end: they would sleep forever, about 190 MiB each. A thread
+    crash) neither ever sees an end: they would sleep forever, holding their memory. A thread
     that looks every half second costs nothing; while a simulation runs it waits for the GIL,
     so a worker notices between runs or while idle. A zombie sweep counts as gone: a
     launcher that reads its output before reaping it would otherwise wait for the workers forever.
     """
     def watch():
-        while pids.alive(pid) and not pids.zombie(pid):
+        while not gone(pid):
             time.sleep(PARENT_POLL_S)
         os._exit(1)
     threading.Thread(target=watch, name="lbexp-watch-parent", daemon=True).start()

@@ -21,8 +21,8 @@ for m in e_rms ferr_rms u_paper; do
     g --study ablate_solver --x solver.dt --y variant --where solver.method=$s --metric $m
   done
 done
-lbexp converge variant=dnn eval.points=0 solver.dt=1e-3 --seeds 8 --store "$S" -q > "$OUT/converge_dnn_1e-3.md"
-lbexp converge variant=dnn eval.points=0 solver.dt=2.5e-4 --seeds 8 --store "$S" -q > "$OUT/converge_dnn_2.5e-4.md"
-lbexp converge variant=dropout eval.points=0 solver.dt=1e-3 --seeds 8 --store "$S" -q > "$OUT/converge_dropout_1e-3.md"
+lbexp converge variant=dnn offtraj.points=0 solver.dt=1e-3 --seeds 8 --store "$S" -q > "$OUT/converge_dnn_1e-3.md"
+lbexp converge variant=dnn offtraj.points=0 solver.dt=2.5e-4 --seeds 8 --store "$S" -q > "$OUT/converge_dnn_2.5e-4.md"
+lbexp converge variant=dropout offtraj.points=0 solver.dt=1e-3 --seeds 8 --store "$S" -q > "$OUT/converge_dropout_1e-3.md"
 python -c "import lbexp; print('NUMERICS_VERSION', lbexp.NUMERICS_VERSION)" > "$OUT/VERSION"
 git rev-parse HEAD >> "$OUT/VERSION" 2>/dev/null || true

@@ -8,7 +8,7 @@ for v in ("OMP_NUM_THREADS", "OPENBLAS_NUM_THREADS", "MKL_NUM_THREADS", "NUMBA_N
 
 # short, well-conditioned runs for tests (docs/paper.md, "Why one run proves little")
 SHORT = ["horizon=0.2", "dropout.period=0.02", "dropout.until=0.1", "gains.gamma_switch=[0.1]",
-         "metrics.transient_end=0.1", "solver.dt=1e-3", "eval.points=50"]
+         "metrics.transient_end=0.1", "solver.dt=1e-3", "offtraj.points=50"]
 
 
 @pytest.fixture

@@ -86,15 +86,16 @@ def test_a_live_claim_is_kept_and_a_dead_one_taken(tmp_path):
 
 
 
-def test_pids_running_reaped_zombie_and_without_proc(monkeypatch):
-    from lbexp import pids
-    assert pids.alive(os.getpid()) and not pids.zombie(os.getpid()) and not pids.alive(_dead_pid())
+def test_liveness_running_zombie_and_reaped(tmp_path):
+    """A claim of an exited but unreaped process (a zombie) stays live until it is reaped; a pool
+    worker's watcher takes a zombie sweep for gone (its launcher may never reap it)."""
+    from lbexp.worker import gone
+    st = Store(tmp_path / "runs").open_for_writing()
+    assert not gone(os.getpid()) and gone(_dead_pid())
     child = subprocess.Popen([sys.executable, "-c", "pass"])
+    (st.root / "claims" / "zombie").write_text(f"{child.pid}@{HOST}")
     deadline = time.time() + 30
-    while not pids.zombie(child.pid) and time.time() < deadline:    # exited, not yet reaped
+    while not gone(child.pid) and time.time() < deadline:       # exited, not yet reaped
         time.sleep(0.05)
-    assert pids.zombie(child.pid) and pids.alive(child.pid)         # claims stay live until reaped
-    assert child.wait() == 0 and not pids.alive(child.pid)
-    # without /proc (macOS) zombie() cannot tell, and says no rather than guessing dead
-    monkeypatch.setattr("builtins.open", lambda *a, **k: (_ for _ in ()).throw(FileNotFoundError(a[0])))
-    assert not pids.zombie(os.getpid())
+    assert gone(child.pid) and st._claim_state(st.root / "claims" / "zombie") == "live"
+    assert child.wait() == 0 and st._claim_state(st.root / "claims" / "zombie") == "stale"

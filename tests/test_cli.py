@@ -174,3 +174,15 @@ def test_converge_with_no_seeds_is_one_line(tmp_path, short):
     r = invoke("converge", "--seeds", "0", "--store", tmp_path / "runs", *short)
     assert r.exit_code == 2 and r.output == "error: --seeds: must be >= 1, got 0\n", r.output
     assert not (tmp_path / "runs").exists()
+
+
+def test_renamed_keys_and_columns_still_work_for_one_release(tmp_path, short):
+    store = tmp_path / "runs"
+    old = [o.replace("offtraj.points", "eval.points") for o in short]
+    r = invoke("run", *old, "eval.radius=0.5", "--store", store)
+    assert r.exit_code == 0 and "eval.points is now called offtraj.points" in r.output, r.output
+    from lbexp.store import Store
+    row = Store(store).summary().iloc[0]
+    assert row["offtraj.radius"] == 0.5 and row["offtraj.points"] == 50
+    ls = invoke("ls", "--store", store, "--where", "eval.radius=0.5", "--columns", "run_id,proj_active,eval.radius")
+    assert ls.exit_code == 0 and "proj_active_share" in ls.output, ls.output

@@ -19,7 +19,7 @@ def _loaded(modules, code=""):
 
 
 def test_core_imports_nothing_heavy():
-    core = ["lbexp.core.compiled.kernel", "lbexp.core.closed_loop", "lbexp.core.metrics", "lbexp.core.generalisation"]
+    core = ["lbexp.core.compiled.kernel", "lbexp.core.closed_loop", "lbexp.core.metrics", "lbexp.core.offtraj"]
     assert not _loaded(core) & {"hydra", "omegaconf", "typer", "pandas", "pyarrow", "matplotlib"}
 
 
@@ -40,7 +40,7 @@ def test_the_cli_and_its_reading_commands_do_not_load_numba():
 LAYERS = [
     {"lbexp", "lbexp.errors"},
     {"lbexp.core"},
-    {"lbexp.identity", "lbexp.provenance", "lbexp.cost", "lbexp.pids"},
+    {"lbexp.identity", "lbexp.provenance", "lbexp.cost"},
     {"lbexp.config"},
     {"lbexp.columns", "lbexp.simulate"},
     {"lbexp.job", "lbexp.store"},

@@ -12,7 +12,7 @@ from lbexp.config.validate import plant_of
 from lbexp.core import activations, closed_loop, network, problem
 
 SHORT = ["horizon=0.2", "dropout.period=0.02", "dropout.until=0.1", "gains.gamma_switch=[0.1]",
-         "metrics.transient_end=0.1", "solver.dt=1e-3", "eval.points=0"]
+         "metrics.transient_end=0.1", "solver.dt=1e-3", "offtraj.points=0"]
 
 
 def _tiny(theta_bar=None):
@@ -130,14 +130,14 @@ def test_summary_metrics_recomputed_from_a_trajectory_of_every_step(extra):
     assert math.isnan(m["diverged_at"]) and m["status"] == "ok"
     # the projection's shares: acting needs ||theta_hat|| on or outside the ball at t_n
     outside = (steps["theta_norm"] >= m["theta_bar"] * (1 - 1e-12)).mean()
-    assert 0.0 <= m["proj_active"] <= outside + 1e-15
+    assert 0.0 <= m["proj_active_share"] <= outside + 1e-15
     assert m["rhs_evals"] == len(steps) * (1 if extra == ["solver=euler"] else 4)
 
 
 def test_a_diverged_run_stops_where_its_trajectory_ends():
     # the authors' Euler step, without the projection (whose discrete form keeps theta_hat bounded)
     cfg = compose(["variant=dnn", "solver=euler", "solver.dt=0.01", "horizon=2", "record.interval=0.01",
-                   "metrics.transient_end=1", "eval.points=0", "projection=none", "seed=0"])
+                   "metrics.transient_end=1", "offtraj.points=0", "projection=none", "seed=0"])
     res = simulate(cfg)
     m, tr = res.metrics, res.trajectories
     assert m["status"] == "diverged"

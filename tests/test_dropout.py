@@ -14,10 +14,10 @@ def _problem(overrides):
 
 def test_masks_keep_exactly_n_and_switch_on_schedule(short):
     p = _problem(short + ["dropout.keep=3"])
-    assert p.period_steps == 20 and p.window_steps == 100
+    assert p.period_steps == 20 and p.until_steps == 100
     for k in range(p.n_steps):
         m = p.masks[p.mask_index(k)]
-        if k < p.window_steps:
+        if k < p.until_steps:
             assert np.all(m.sum(axis=1) == 3)
             assert p.mask_index(k) == p.mask_index(k - k % p.period_steps)   # constant within a period
         else:
@@ -38,5 +38,5 @@ def test_same_seed_same_initial_weights_with_and_without_dropout(short):
 
 def test_dropout_over_whole_run(short):
     p = _problem(short + ["dropout.until=inf"])
-    assert p.window_steps == p.n_steps
+    assert p.until_steps == p.n_steps
     assert all(p.masks[p.mask_index(k)].sum() < p.masks.shape[1] * p.masks.shape[2] for k in range(p.n_steps))

@@ -14,7 +14,7 @@ def _recorded():
     if not p.exists():
         pytest.fail(f"no golden values for NUMERICS_VERSION {NUMERICS_VERSION}: record them with "
                     "`python -m tests.golden` once the numerics are final")
-    return json.loads(p.read_text())
+    return golden.load(NUMERICS_VERSION)
 
 
 @pytest.mark.parametrize("name", sorted(golden.CASES))
@@ -37,11 +37,11 @@ def test_every_version_recorded_is_distinct():
 
 def test_a_version_bump_moves_only_what_it_says():
     """NUMERICS_VERSION 3 added the discrete projection: a case in which theta_hat never left the
-    ball (proj_rescaled = 0) must keep version 2's bits in every metric version 2 had."""
-    old, new = (json.loads(golden.path(v).read_text()) for v in (2, 3))
+    ball (proj_rescaled_share = 0) must keep version 2's bits in every metric version 2 had."""
+    old, new = (golden.load(v) for v in (2, 3))
     kept = 0
     for name in sorted(set(old) & set(new)):
-        if float.fromhex(new[name]["values"]["proj_rescaled"]) == 0.0:
+        if float.fromhex(new[name]["values"]["proj_rescaled_share"]) == 0.0:
             assert {k: new[name]["values"][k] for k in old[name]["values"]} == old[name]["values"], name
             kept += 1
     assert kept >= 1

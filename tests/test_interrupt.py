@@ -14,14 +14,14 @@ from lbexp.cli import app
 from lbexp.store import Store
 
 # 1e8 RK4 steps of the paper network: minutes, so a run is surely inside the loop when signalled
-LONG = ["solver.dt=1e-7", "eval.points=10", "--yes"]
+LONG = ["solver.dt=1e-7", "offtraj.points=10", "--yes"]
 STOP_WITHIN_S = 10       # the loop polls every 1024 steps (ms); the bound only says that it stops at all
 
 
 @pytest.fixture(scope="module", autouse=True)
 def warm_cache():
     simulate(compose(["horizon=0.01", "solver.dt=1e-3", "dropout.period=0.005", "dropout.until=0.005",
-                      "gains.gamma_switch=[0.005]", "metrics.transient_end=0.005", "eval.points=1"]))
+                      "gains.gamma_switch=[0.005]", "metrics.transient_end=0.005", "offtraj.points=1"]))
 
 
 def _group(proc):

@@ -30,7 +30,7 @@ def test_kernel_matches_reference(method, extra):
     assert np.array_equal(a.traj, b.traj, equal_nan=True)          # the same operations in the same order
     assert np.array_equal(a.theta_final, b.theta_final)
     ma, mb = (metrics.summarize(r, p.plant.n, p.dt, 0.01) for r in (a, b))
-    for k in ("e_rms", "ferr_rms", "u_rms", "u_paper", "u_max", "proj_active", "proj_rescaled", "proj_overshoot",
+    for k in ("e_rms", "ferr_rms", "u_rms", "u_paper", "u_max", "proj_active_share", "proj_rescaled_share", "proj_overshoot",
               "e_final"):
         assert ma[k] == mb[k], k
 
@@ -43,7 +43,7 @@ def test_projection_is_exercised_and_matches():
 def test_divergence_is_a_status_not_an_exception():
     # without the projection: the discrete one keeps theta_hat bounded, which can keep such a run alive
     p, a, b = _both(["horizon=1", "solver=euler", "solver.dt=0.05", "record.interval=0.05", "dropout.period=0.1",
-                     "solver.max_state=20", "eval.points=0", "projection=none"])
+                     "solver.max_state=20", "offtraj.points=0", "projection=none"])
     assert a.status == closed_loop.DIVERGED == b.status
     assert a.stop_step == b.stop_step and 0 < a.stop_step <= p.n_steps
 
@@ -51,7 +51,7 @@ def test_divergence_is_a_status_not_an_exception():
 def test_one_compiled_loop_serves_every_shape():
     # the network pass is called through its address, so a new shape compiles only that pass
     from lbexp.core.compiled import jitcache
-    tiny = ["horizon=0.01", "solver.dt=1e-3", "eval.points=0", "network.depth=1", "dropout=none", "gains=constant"]
+    tiny = ["horizon=0.01", "solver.dt=1e-3", "offtraj.points=0", "network.depth=1", "dropout=none", "gains=constant"]
     addrs = set()
     for width in (2, 3):
         p, a, b = _both(tiny + [f"network.width={width}"])

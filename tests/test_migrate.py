@@ -16,7 +16,7 @@ from lbexp.store import Store
 R = CliRunner()
 OLD = Path(__file__).parent / "data" / "store_layout1"      # written by lbexp at 2a26aae (data/README.md)
 S = ["horizon=0.2", "dropout.period=0.02", "dropout.until=0.1", "gains.gamma_switch=[0.1]", "metrics.transient_end=0.1",
-     "solver.dt=1e-3", "eval.points=50", "record.interval=0.01"]
+     "solver.dt=1e-3", "offtraj.points=50", "record.interval=0.01"]
 
 
 def invoke(*args):

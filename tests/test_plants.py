@@ -15,13 +15,13 @@ from lbexp.cli import app
 from lbexp.config.validate import plant_of
 from lbexp.core import activations, closed_loop, plants, problem
 from lbexp.core.compiled import kernel
-from lbexp.core.generalisation import _f_rows, offtraj
+from lbexp.core.offtraj import _f_rows, offtraj
 
 R = CliRunner()
 # Well-conditioned: small weights and a small learning gain. At Gamma = 100 the unbounded activations
 # (softplus, and swish on the second plant) blow up within milliseconds at any step, in both codes.
 WELL = ["network.init_std=0.316", "horizon=0.1", "solver.dt=1e-3", "dropout.period=0.01", "dropout.until=0.05",
-        "gains.gamma=[1.0,0.4]", "gains.gamma_switch=[0.05]", "metrics.transient_end=0.05", "eval.points=20"]
+        "gains.gamma=[1.0,0.4]", "gains.gamma_switch=[0.05]", "metrics.transient_end=0.05", "offtraj.points=20"]
 README = Path(__file__).resolve().parents[1] / "README.md"
 
 
@@ -62,7 +62,7 @@ def test_initial_weight_distributions(init):
 @pytest.mark.parametrize("plant", ["second", "five_state"])
 def test_ablations_run_on_other_plants(tmp_path, plant):
     r = R.invoke(app, ["run", "-m", "experiment=ablate_keep", f"plant={plant}", "dropout.keep=2,4", "seed=0",
-                       "horizon=0.2", "solver.dt=1e-3", "eval.points=0", "runner.executor=serial",
+                       "horizon=0.2", "solver.dt=1e-3", "offtraj.points=0", "runner.executor=serial",
                        "--store", str(tmp_path / "runs"), "-q"])
     assert r.exit_code == 0 and "2 ok" in r.output, r.output
 
@@ -83,10 +83,10 @@ def test_plant_derivatives_are_consistent():
 def test_offtraj_matches_a_direct_numpy_evaluation():
     cfg = compose(["network.depth=2", "network.width=3", "network.init_std=0.5", "horizon=0.01", "solver.dt=1e-3",
                    "dropout.keep=2", "dropout.period=0.005", "dropout.until=0.005", "gains.gamma_switch=[0.005]",
-                   "metrics.transient_end=0.005", "eval.points=7", "record.interval=1e-3"])
+                   "metrics.transient_end=0.005", "offtraj.points=7", "record.interval=1e-3"])
     p = problem.build(cfg, plant_of(cfg))
     theta = np.random.default_rng(1).normal(0, 0.5, p.theta0.shape)
-    X = problem.eval_points(cfg, p.plant, 7, 1.0)
+    X = problem.offtraj_points(cfg, p.plant, 7, 1.0)
     # by hand: V0 (4x3), V1 (3x3), V2 (3x3), tanh, bias on the input only
     V0, V1, V2 = theta[:12].reshape(4, 3), theta[12:21].reshape(3, 3), theta[21:].reshape(3, 3)
     errs = []
@@ -100,19 +100,19 @@ def test_offtraj_matches_a_direct_numpy_evaluation():
     rms, mx = offtraj(p.plant, theta, tuple(int(s) for s in p.sizes), p.act_code, p.bias, X)
     assert rms == pytest.approx(math.sqrt(np.mean(np.square(errs))), rel=1e-12)
     assert mx == pytest.approx(max(errs), rel=1e-12)
-    # the points lie within eval.radius of the desired trajectory, and come from their own stream
-    assert np.array_equal(X, problem.eval_points(cfg, p.plant, 7, 1.0))
+    # the points lie within offtraj.radius of the desired trajectory, and come from their own stream
+    assert np.array_equal(X, problem.offtraj_points(cfg, p.plant, 7, 1.0))
     assert simulate(cfg).metrics["offtraj_rms"] > 0
 
 
 @pytest.mark.parametrize("plant", plants.BUILTIN)
 def test_compiled_point_loops_equal_the_plant_called_point_by_point(plant):
-    # eval_points and offtraj loop over the points in compiled code for built-in plants; a user
+    # offtraj_points and offtraj loop over the points in compiled code for built-in plants; a user
     # plant takes the Python loop. Both must give the same bits.
     cfg = compose([f"plant={plant}", "seed=3"])
     pl = plant_of(cfg)
-    X = problem.eval_points(cfg, pl, 50, 1.0)
-    rng = np.random.default_rng(np.random.SeedSequence(3).spawn(3)[problem.STREAM_EVAL])
+    X = problem.offtraj_points(cfg, pl, 50, 1.0)
+    rng = np.random.default_rng(np.random.SeedSequence(3).spawn(3)[problem.STREAM_OFFTRAJ])
     ts, d = rng.uniform(0.0, cfg["horizon"], 50), rng.normal(size=(50, pl.n))
     d /= np.linalg.norm(d, axis=1, keepdims=True)
     r = rng.uniform(size=50) ** (1.0 / pl.n)

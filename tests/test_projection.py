@@ -43,12 +43,12 @@ def test_inward_direction_untouched_outside():
 from lbexp.api import compose, simulate  # noqa: E402
 
 SHORT = ["horizon=0.2", "dropout.period=0.02", "dropout.until=0.1", "gains.gamma_switch=[0.1]",
-         "metrics.transient_end=0.1", "solver.dt=1e-3", "eval.points=0", "record.interval=1e-3"]
+         "metrics.transient_end=0.1", "solver.dt=1e-3", "offtraj.points=0", "record.interval=1e-3"]
 
 
 # the paper's network and gains at margins 1.01 and 1.05, and a well-conditioned one where the
 # projection acts in nearly every step
-MOST = ["horizon=0.2", "dropout=none", "gains=constant", "metrics.transient_end=0.1", "eval.points=0",
+MOST = ["horizon=0.2", "dropout=none", "gains=constant", "metrics.transient_end=0.1", "offtraj.points=0",
         "network.init_std=0.316", "solver.dt=1e-3", "record.interval=1e-3"]
 CASES = {"margin 1.01": (SHORT + ["projection.margin=1.01"], 0.25), "margin 1.05": (SHORT + ["projection.margin=1.05"], 0.25),
          "most steps": (MOST + ["projection.margin=1.0"], 0.6)}
@@ -62,7 +62,7 @@ def test_theta_hat_stays_in_the_ball_at_every_step(case, method, backend):
     res = simulate(compose(overrides + [f"solver.backend={backend}", f"solver={method}"]))
     m, norms = res.metrics, res.trajectories["theta_norm"].to_numpy()
     assert m["status"] == "ok" and len(norms) == 201               # every step recorded
-    assert m["proj_active"] > share and m["proj_rescaled"] > share, (m["proj_active"], m["proj_rescaled"])
+    assert m["proj_active_share"] > share and m["proj_rescaled_share"] > share, (m["proj_active_share"], m["proj_rescaled_share"])
     assert np.max(norms) <= m["theta_bar"] * (1 + 1e-12), np.max(norms) / m["theta_bar"]
 
 
@@ -80,7 +80,7 @@ def test_the_discrete_projection_converges_to_the_continuous_one(method, order):
     the second stage's tangent puts just inside the ball, where the operator, discontinuous at the
     sphere, does not act: its outward component makes the correction order 1. The projection acts
     from the first step on (margin 1: theta_hat(0) on the sphere)."""
-    base = ["horizon=0.05", "dropout=none", "gains=constant", "metrics.transient_end=0.025", "eval.points=0",
+    base = ["horizon=0.05", "dropout=none", "gains=constant", "metrics.transient_end=0.025", "offtraj.points=0",
             "network.init_std=0.316", "projection.margin=1.0", "record.interval=0.005", f"solver={method}"]
     dts = [1e-3, 5e-4, 2.5e-4, 1.25e-4]
     over = [simulate(compose(base + [f"solver.dt={dt}"])).metrics["proj_overshoot"] for dt in dts]

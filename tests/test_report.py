@@ -66,7 +66,7 @@ def test_stats_edge_cases():
     m, lo, hi = mean_ci([2.0])
     assert m == 2.0 and math.isnan(lo)
     assert paired_improvement([], [])["n"] == 0
-    # a NaN (offtraj with eval.points=0, a diverged seed) makes the median undefined: NaNs, no warning
+    # a NaN (offtraj with offtraj.points=0, a diverged seed) makes the median undefined: NaNs, no warning
     with warnings.catch_warnings():
         warnings.simplefilter("error")
         assert all(math.isnan(v) for v in median_ci([1.0, math.nan, 2.0]))
@@ -77,7 +77,7 @@ def test_stats_edge_cases():
 
 def test_report_end_to_end_and_byte_identical(tmp_path):
     store = tmp_path / "runs"
-    r = R.invoke(app, ["run", "-m", "horizon=0.3", "solver.dt=1e-3", "eval.points=0", "experiment=paper_table1",
+    r = R.invoke(app, ["run", "-m", "horizon=0.3", "solver.dt=1e-3", "offtraj.points=0", "experiment=paper_table1",
                        "seed=range(0,3)", "--store", str(store), "-q"])
     assert r.exit_code == 0, r.output
     outs = []
@@ -101,7 +101,7 @@ def test_report_end_to_end_and_byte_identical(tmp_path):
 def test_grid_report_cells_gaps_and_errors(tmp_path):
     store = tmp_path / "runs"
     base = ["run", "-m", "horizon=0.1", "solver.dt=1e-3", "dropout.period=0.01", "dropout.until=0.05",
-            "gains.gamma_switch=[0.05]", "eval.points=0", "seed=range(0,3)", "--study", "g", "--store", str(store), "-q"]
+            "gains.gamma_switch=[0.05]", "offtraj.points=0", "seed=range(0,3)", "--study", "g", "--store", str(store), "-q"]
     assert R.invoke(app, base + ["dropout.keep=1,3", "network.width=6"]).exit_code == 0
     assert R.invoke(app, base + ["dropout.keep=5", "network.width=8"]).exit_code == 0      # (5, 6) and (1|3, 8) empty
     out = tmp_path / "grid"
@@ -140,7 +140,7 @@ def test_runs_of_an_earlier_numerics_version_are_left_out(tmp_path):
     import pyarrow as pa
     import pyarrow.parquet as pq
     store = tmp_path / "runs"
-    r = R.invoke(app, ["run", "-m", "horizon=0.05", "solver.dt=1e-3", "eval.points=0", "experiment=paper_table1",
+    r = R.invoke(app, ["run", "-m", "horizon=0.05", "solver.dt=1e-3", "offtraj.points=0", "experiment=paper_table1",
                        "seed=range(0,2)", "--store", str(store), "-q"])
     assert r.exit_code == 0, r.output
     # the same configurations as an older lbexp stored them: other run_ids, older numerics, no
@@ -176,7 +176,7 @@ def test_runs_of_an_earlier_numerics_version_are_left_out(tmp_path):
 
 def test_an_out_that_cannot_be_written_is_one_line(tmp_path):
     store = tmp_path / "runs"
-    r = R.invoke(app, ["run", "-m", "horizon=0.3", "solver.dt=1e-3", "eval.points=0", "experiment=paper_table1",
+    r = R.invoke(app, ["run", "-m", "horizon=0.3", "solver.dt=1e-3", "offtraj.points=0", "experiment=paper_table1",
                        "seed=0", "runner.executor=serial", "--store", str(store), "-q"])
     assert r.exit_code == 0, r.output
     blocker = tmp_path / "file"
@@ -190,7 +190,7 @@ def test_an_out_that_cannot_be_written_is_one_line(tmp_path):
 
 def test_a_study_with_two_runs_of_one_seed_in_a_variant_is_refused(tmp_path):
     store = tmp_path / "runs"
-    r = R.invoke(app, ["run", "-m", "horizon=0.3,0.5", "solver.dt=1e-3", "eval.points=0", "experiment=paper_table1",
+    r = R.invoke(app, ["run", "-m", "horizon=0.3,0.5", "solver.dt=1e-3", "offtraj.points=0", "experiment=paper_table1",
                        "seed=0", "--store", str(store), "-q"])
     assert r.exit_code == 0, r.output
     rep = R.invoke(app, ["report", "paper", "--store", str(store), "--out", str(tmp_path / "rep")])
@@ -204,7 +204,7 @@ def test_diverged_runs_end_to_end(tmp_path):
     and time, counted in Table I, and the sweep still exits 0 (divergence is a result)."""
     store = tmp_path / "runs"
     r = R.invoke(app, ["run", "-m", "horizon=2", "solver=euler", "solver.dt=0.01", "record.interval=0.01",
-                       "metrics.transient_end=1", "eval.points=10",
+                       "metrics.transient_end=1", "offtraj.points=10",
                        "projection=none", "experiment=paper_table1", "seed=range(0,4)", "--store", str(store), "-q"])
     assert r.exit_code == 0, r.output
     runs = Store(store).runs()

@@ -18,7 +18,7 @@ from tests.exact import assert_same_results
 
 R = CliRunner()
 TINY = ["horizon=0.05", "dropout.period=0.01", "dropout.until=0.03", "gains.gamma_switch=[0.02]",
-        "metrics.transient_end=0.02", "solver.dt=1e-3", "eval.points=10"]
+        "metrics.transient_end=0.02", "solver.dt=1e-3", "offtraj.points=10"]
 TESTS = os.path.dirname(__file__)
 
 
@@ -193,9 +193,27 @@ def test_progress_line_on_a_terminal(monkeypatch):
 
     s = Tty()
     monkeypatch.setattr(sys, "stderr", s)
-    p = Progress(Tally(total=3, done=1))          # the default stream: stderr
+    tally = Tally(total=3, done=1)
+    p = Progress(tally)                           # the default stream: stderr
     p.update()
-    assert s.getvalue().startswith("\r[1/3] done 1")
+    tally.done = 3
+    p.update(final=True)
+    out = s.getvalue()
+    assert "done 1" in out and "1/3" in out and "done 3" in out and "3/3" in out, out
+
+
+def test_progress_off_a_terminal_is_plain_lines():
+    import io
+
+    from lbexp.runner import Progress, Tally
+    s = io.StringIO()
+    tally = Tally(total=3, done=1)
+    p = Progress(tally, stream=s)
+    p.update()
+    tally.done = 3
+    p.update(final=True)
+    lines = [line.split("ETA")[0] for line in s.getvalue().splitlines()]
+    assert lines == ["[1/3] done 1  skipped 0  diverged 0  failed 0  ", "[3/3] done 3  skipped 0  diverged 0  failed 0  "]
 
 
 @pytest.mark.parametrize("executor", ["runner.executor=serial", "runner.workers=1"])
@@ -260,7 +278,7 @@ def test_run_files_are_synced_before_the_summary_part_that_points_at_them(tmp_pa
     from lbexp import runner
     from lbexp import store as store_mod
     st = Store(tmp_path / "runs").open_for_writing()
-    cfgs = [c for c, _ in expand(TINY + ["seed=range(0,3)", "eval.points=0"])]
+    cfgs = [c for c, _ in expand(TINY + ["seed=range(0,3)", "offtraj.points=0"])]
     todo, tally, _ = runner.plan(st, cfgs)
     events, fsynced = [], []
     real_fsync = os.fsync
@@ -321,7 +339,7 @@ def test_a_store_that_fails_under_a_sweep_is_one_line_not_a_traceback(tmp_path, 
 
 def test_corrupt_store_files_are_one_line_errors_and_nothing_is_written(tmp_path):
     store = tmp_path / "runs"
-    base = ["run", "-m", "horizon=0.3", "solver.dt=1e-3", "eval.points=0", "experiment=paper_table1", "seed=0",
+    base = ["run", "-m", "horizon=0.3", "solver.dt=1e-3", "offtraj.points=0", "experiment=paper_table1", "seed=0",
             "runner.executor=serial", "--store", str(store), "-q"]
     assert R.invoke(app, base).exit_code == 0
     rid = sorted(p.stem for p in (store / "trajectories").glob("*.parquet"))[0]

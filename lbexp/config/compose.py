@@ -1,7 +1,7 @@
 """Compose resolved configs from override strings with Hydra's compose API.
 
-A composition costs 130-250 ms (Hydra's, on this config), so callers compose once per grid
-point; a seed is applied afterwards by `with_seed` (it touches nothing Hydra resolves).
+A Hydra composition of this config costs a large part of a second (`bench.py overhead`), so
+callers compose once per grid point; a seed is applied afterwards by `with_seed` (it touches nothing Hydra resolves).
 """
 
 import contextlib
@@ -17,7 +17,7 @@ from omegaconf import OmegaConf
 from omegaconf.errors import OmegaConfBaseException
 
 from ..errors import UserError
-from . import conf_dir, schema
+from . import aliases, conf_dir, schema
 
 CONFIG_NAME = "config"
 
@@ -109,6 +109,7 @@ def compose(overrides=(), config_dir=None):
     """
     # validation needs the core (numba): imported when a config is composed, not with this module
     from .validate import validate
+    overrides = aliases.rewrite(overrides)
     with hydra_context(config_dir):
         cfg = to_dict(compose_raw(overrides, config_dir))
     validate(cfg)

@@ -65,7 +65,7 @@ class MetricsConfig:
 
 
 @dataclass
-class EvalConfig:
+class OfftrajConfig:
     points: int = 1000
     radius: float = 1.0
 
@@ -86,7 +86,7 @@ class Config:
     seed: int = 0
     horizon: float = 10.0
     study: str = "default"
-    variant: str = "custom"
+    variant: str = "default"           # a label (not hashed): the Table I row, or default
     plant: PlantConfig = field(default_factory=PlantConfig)
     network: NetworkConfig = field(default_factory=NetworkConfig)
     dropout: DropoutConfig = field(default_factory=DropoutConfig)
@@ -95,7 +95,7 @@ class Config:
     solver: SolverConfig = field(default_factory=SolverConfig)
     record: RecordConfig = field(default_factory=RecordConfig)
     metrics: MetricsConfig = field(default_factory=MetricsConfig)
-    eval: EvalConfig = field(default_factory=EvalConfig)
+    offtraj: OfftrajConfig = field(default_factory=OfftrajConfig)
     runner: RunnerConfig = field(default_factory=RunnerConfig)
 
 

@@ -2,7 +2,7 @@
 
 The grid is the cartesian product of the swept keys (an experiment may add its own through
 hydra.sweeper.params; command-line values win). Every grid point is composed once; seeds are
-applied to the composed config afterwards, since a composition costs 130-250 ms and a seed
+applied to the composed config afterwards, since a composition is costly (see compose.py) and a seed
 changes nothing Hydra resolves.
 """
 
@@ -15,7 +15,7 @@ from hydra.errors import HydraException
 from omegaconf import OmegaConf
 
 from ..errors import UserError
-from . import schema
+from . import aliases, schema
 from .compose import compose_raw, hydra_context, one_line, to_dict, with_seed
 from .validate import check_seed, validate
 
@@ -56,7 +56,7 @@ def expand(overrides, config_dir=None, max_jobs=None, force_size=False):
     Raises UserError before anything runs: bad expression, unknown key, empty sweep, a grid
     larger than runner.max_jobs without force_size.
     """
-    points, base, plain = grid(overrides, config_dir)
+    points, base, plain = grid(aliases.rewrite(overrides), config_dir)
     limit = max_jobs if max_jobs is not None else base["runner"]["max_jobs"]
     if not points:
         raise UserError("the sweep has no jobs")

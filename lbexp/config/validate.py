@@ -199,10 +199,10 @@ def validate(cfg):
     if 0 < cfg["metrics"]["transient_end"] < horizon:
         _steps("metrics.transient_end", cfg["metrics"]["transient_end"], dt)
 
-    ev = cfg["eval"]
-    if ev["points"] < 0:
-        raise UserError(f"must be >= 0, got {ev['points']}", "eval.points")
-    _finite("eval.radius", ev["radius"], 0, strict=False)
+    ot = cfg["offtraj"]
+    if ot["points"] < 0:
+        raise UserError(f"must be >= 0, got {ot['points']}", "offtraj.points")
+    _finite("offtraj.radius", ot["radius"], 0, strict=False)
 
     r = cfg["runner"]
     _choice("runner.executor", r["executor"], EXECUTORS)

@@ -4,17 +4,7 @@ Masks switch every `period` seconds while t < `until`; each hidden layer keeps e
 neurons, placed uniformly at random; after the window every R_j = I.
 """
 
-import math
-
 import numpy as np
-
-
-def n_mask_periods(period, until, horizon):
-    """How many distinct masks the run uses (0 when dropout is off)."""
-    if period is None:
-        return 0
-    end = min(until, horizon)
-    return max(0, math.ceil(end / period - 1e-9))
 
 
 def draw_masks(rng, n_periods, depth, width, keep):

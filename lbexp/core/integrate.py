@@ -6,7 +6,6 @@ solutions; fixed steps whose boundaries hold every switching instant are the hon
 
 METHODS = ("euler", "rk4")
 CODE = {name: i for i, name in enumerate(METHODS)}
-STAGES = {"euler": 1, "rk4": 4}
 
 
 def euler_step(F, t, y, dt):

@@ -6,7 +6,7 @@
   samples of the authors' 0.01 s grid (metrics.paper_dt), i.e. u_rms * sqrt(N_paper / n) with
   N_paper = duration / paper_dt. It grows with sqrt(N_paper), not with the solver step.
 - *_transient / *_steady: the same over t < metrics.transient_end and over the rest.
-- proj_active: share of steps at whose start the continuous projection acted; proj_rescaled:
+- proj_active_share: share of steps at whose start the continuous projection acted; proj_rescaled_share:
   share of steps after which the discrete projection scaled theta_hat back onto the ball;
   proj_overshoot: the largest ||theta_hat|| / theta_bar - 1 it removed (0 if it never acted).
 """
@@ -36,8 +36,8 @@ def summarize(raw, n, dt, paper_dt):
         out[f"u_paper{suffix}"] = out[f"u_rms{suffix}"] * math.sqrt(n_paper / n) if c > 0 else math.nan
     out["u_max"] = raw.max_abs_u
     out["e_final"] = raw.e_final
-    out["proj_active"] = raw.proj_steps / max(1.0, float(counts.sum()))
-    out["proj_rescaled"] = raw.rescaled_steps / max(1.0, float(counts.sum()))
+    out["proj_active_share"] = raw.proj_steps / max(1.0, float(counts.sum()))
+    out["proj_rescaled_share"] = raw.rescaled_steps / max(1.0, float(counts.sum()))
     out["proj_overshoot"] = raw.overshoot
     out["diverged_at"] = raw.stop_step * dt if raw.status != 0 else math.nan
     out["rhs_evals"] = raw.rhs_evals

@@ -15,7 +15,7 @@ from numba import njit
 from . import activations, dropout, integrate, network, plants
 from .plants.base import Plant
 
-STREAM_INIT, STREAM_MASKS, STREAM_EVAL = 0, 1, 2
+STREAM_INIT, STREAM_MASKS, STREAM_OFFTRAJ = 0, 1, 2
 
 
 @dataclass
@@ -28,7 +28,7 @@ class Problem:
     theta0: np.ndarray         # (P,)
     masks: np.ndarray          # (n_periods + 1, k, width): the last entry is all ones (R = I)
     period_steps: int          # steps per mask period (0 when dropout is off)
-    window_steps: int          # steps during which masks switch (0 when dropout is off)
+    until_steps: int          # steps during which masks switch (0 when dropout is off)
     gamma_values: np.ndarray   # learning gain of each piece
     gamma_steps: np.ndarray    # first step of pieces 1.. (len(gamma_values) - 1)
     ke: float
@@ -43,7 +43,7 @@ class Problem:
 
     def mask_index(self, n):
         """Index into `masks` used during step n (from t_n to t_n + dt)."""
-        if n < self.window_steps:
+        if n < self.until_steps:
             return n // self.period_steps
         return self.masks.shape[0] - 1
 
@@ -76,14 +76,14 @@ def build(cfg, plant, init_weights=None):
 
     depth, width = int(net["depth"]), int(net["width"])
     if drop["period"] is None:
-        period_steps, window_steps, n_periods = 0, 0, 0
+        period_steps, until_steps, n_periods = 0, 0, 0
     else:
         period = float(drop["period"])
         period_steps = integrate.steps_for(period, dt, "dropout.period")
         until = float(drop["until"])
         window = min(until, horizon)
-        window_steps = integrate.steps_for(window, dt, "dropout.until") if until < horizon else n_steps
-        n_periods = -(-window_steps // period_steps)
+        until_steps = integrate.steps_for(window, dt, "dropout.until") if until < horizon else n_steps
+        n_periods = -(-until_steps // period_steps)
     masks = np.ones((n_periods + 1, depth, width))
     if n_periods:
         masks[:n_periods] = dropout.draw_masks(streams[STREAM_MASKS], n_periods, depth, width, int(drop["keep"]))
@@ -102,7 +102,7 @@ def build(cfg, plant, init_weights=None):
     rec = cfg["record"]
     return Problem(
         plant=plant, sizes=sizes, act_code=activations.CODE[net["activation"]], bias=bool(net["bias"]),
-        x0=x0, theta0=theta0, masks=masks, period_steps=period_steps, window_steps=window_steps,
+        x0=x0, theta0=theta0, masks=masks, period_steps=period_steps, until_steps=until_steps,
         gamma_values=gamma_values, gamma_steps=gamma_steps, ke=float(gains["ke"]), ks=float(gains["ks"]),
         theta_bar=theta_bar, dt=dt, n_steps=n_steps, method=integrate.CODE[solver["method"]],
         record_every=integrate.steps_for(float(rec["interval"]), dt, "record.interval"),
@@ -111,21 +111,21 @@ def build(cfg, plant, init_weights=None):
     )
 
 
-def eval_points(cfg, plant, n_points, radius):
+def offtraj_points(cfg, plant, n_points, radius):
     """Off-trajectory evaluation points: x_d(t) + radius * (uniform direction, uniform radius^(1/n)).
 
     t uniform on [0, horizon]; the points fill balls of `radius` around the desired trajectory.
     """
-    rng = np.random.default_rng(np.random.SeedSequence(int(cfg["seed"])).spawn(3)[STREAM_EVAL])
+    rng = np.random.default_rng(np.random.SeedSequence(int(cfg["seed"])).spawn(3)[STREAM_OFFTRAJ])
     n = plant.n
     ts = rng.uniform(0.0, float(cfg["horizon"]), n_points)
     d = rng.normal(size=(n_points, n))
     d /= np.linalg.norm(d, axis=1, keepdims=True)
     r = radius * rng.uniform(size=n_points) ** (1.0 / n)
     out = np.empty((n_points, n))
-    pid = plants.code(plant)
-    if pid >= 0:
-        _around_xd(pid, ts, r, d, out)
+    plant_code = plants.code(plant)
+    if plant_code >= 0:
+        _around_xd(plant_code, ts, r, d, out)
     else:                       # a user plant: the same arithmetic, one call per point from Python
         xd = np.empty(n)
         for i, t in enumerate(ts):
@@ -135,10 +135,10 @@ def eval_points(cfg, plant, n_points, radius):
 
 
 @njit(cache=True, error_model="numpy")
-def _around_xd(pid, ts, r, d, out):
-    """out[i] = x_d(ts[i]) + r[i] d[i] for a built-in plant, compiled: 1000 points cost 4.5 ms from Python."""
+def _around_xd(plant_code, ts, r, d, out):
+    """out[i] = x_d(ts[i]) + r[i] d[i] for a built-in plant, compiled (point by point from Python it cost milliseconds a run)."""
     xd = np.empty(out.shape[1])
     for i in range(ts.shape[0]):
-        plants.xd(pid, ts[i], xd)
+        plants.xd(plant_code, ts[i], xd)
         for j in range(out.shape[1]):
             out[i, j] = xd[j] + r[i] * d[i, j]

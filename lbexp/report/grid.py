@@ -7,7 +7,7 @@ in the CSV, a gap in a line, a marked square in a heatmap); nothing is interpola
 
 import numpy as np
 
-from ..columns import METRICS, config_columns
+from ..columns import METRICS, canonical, config_columns
 from ..errors import UserError
 from ..store import stale_note
 from . import output_dir
@@ -69,6 +69,8 @@ def write_grid_report(store, study, x, y, metric, heatmap, out_dir, where=()):
     import pandas as pd
 
     from ..query import select
+    x, metric = canonical(x), canonical(metric)
+    y = canonical(y) if y is not None else None
     if heatmap and y is None:
         raise UserError("a heatmap needs --y", "--heatmap")
     current, stale = store.current()

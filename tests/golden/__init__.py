@@ -15,11 +15,11 @@ import sys
 from pathlib import Path
 
 SHORT = ["horizon=0.2", "dropout.period=0.02", "dropout.until=0.1", "gains.gamma_switch=[0.1]",
-         "metrics.transient_end=0.1", "solver.dt=1e-3", "eval.points=50"]
+         "metrics.transient_end=0.1", "solver.dt=1e-3", "offtraj.points=50"]
 CASES = {
     "paper_rk4_masks": SHORT,
     "paper_euler": SHORT + ["solver=euler"],
-    "dnn_no_dropout": ["horizon=0.2", "metrics.transient_end=0.1", "solver.dt=1e-3", "eval.points=50", "variant=dnn"],
+    "dnn_no_dropout": ["horizon=0.2", "metrics.transient_end=0.1", "solver.dt=1e-3", "offtraj.points=50", "variant=dnn"],
     "projection_acting": SHORT + ["projection.margin=1.05"],
     "user_plant": SHORT + ["plant.name=custom", "plant.target=tests.user_plants:pendulum", "network.depth=2",
                            "network.width=4", "dropout.keep=2"],
@@ -33,6 +33,15 @@ DIR = Path(__file__).parent
 
 def path(version):
     return DIR / f"numerics_{version}.json"
+
+
+def load(version):
+    """The recorded cases of `version`, metrics under their current names (lbexp.columns.ALIASES)."""
+    from lbexp.columns import canonical
+    cases = json.loads(path(version).read_text())
+    for case in cases.values():
+        case["values"] = {canonical(k): v for k, v in case["values"].items()}
+    return cases
 
 
 def compute(overrides):

@@ -95,7 +95,7 @@ def compile_lock(mod):
     """Serialise the first compilation of a generated module across processes on this machine.
 
     Workers of a sweep start together on a cold cache; without the lock each would compile
-    the same kernel (10-20 s). With it the first compiles and writes numba's cache, and the
+    the same kernel (seconds each). With it the first compiles and writes numba's cache, and the
     others, once they hold the lock, load it from disk.
     """
     with _locked(mod):
@@ -216,7 +216,7 @@ def loop_task(mod, fn_name, action):
 def net_address(sizes, code):
     """Address of the compiled network pass (the module's net_c as a cfunc) for the kernel's loop.
 
-    The first process on a machine compiles it (5-15 s), holding the module's lock; the others
+    The first process on a machine compiles it (seconds: codegen.compile_seconds), holding the module's lock; the others
     load numba's cache.
     """
     mod = module(sizes, code)

@@ -12,7 +12,7 @@ are well-conditioned. Differences from the reference are in how, never in what:
 The loop itself does not depend on the network's shape: it calls the generated pass through
 its address (call_net), so it is compiled once per machine, and a new shape costs only the
 compilation of its network pass. Built-in plants are called through lbexp.core.plants'
-dispatchers by integer code (`pid`); a plant.target gets a generated loop of its own, cached
+dispatchers by integer code (`plant_code`); a plant.target gets a generated loop of its own, cached
 the same way. Only a Plant built in Python without a source file is compiled per process
 (numba cannot cache a kernel keyed on function arguments).
 """
@@ -65,16 +65,16 @@ def call_net(typingctx, addr, th, dims, buf, masks, mi, delta0, out, dth):
 
 
 @njit(cache=True, inline="always", error_model="numpy")
-def _rhs(f_fn, xd_fn, xdd_fn, net, pid, t, new_t, x, th, th2, masks, mi, gamma, sizes, bias, ke, ks, theta_bar,
+def _rhs(f_fn, xd_fn, xdd_fn, net, plant_code, t, new_t, x, th, th2, masks, mi, gamma, sizes, bias, ke, ks, theta_bar,
          buf, delta0, xd, xdd, fx, e, u, out, dx, dth):
     """dx, dth at (t, x, th) with ||th||^2 = th2 given (net: the address of the network pass).
 
     Fills e, fx, u, out = phi_hat; returns whether the projection acted."""
     n = x.shape[0]
     if new_t:       # RK4's stages 2 and 3 share t + h/2: x_d and its derivative are already there
-        xd_fn(pid, t, xd)
-        xdd_fn(pid, t, xdd)
-    f_fn(pid, x, fx)
+        xd_fn(plant_code, t, xd)
+        xdd_fn(plant_code, t, xdd)
+    f_fn(plant_code, x, fx)
     for i in range(n):
         buf[i] = x[i]                 # the input layer x_a
         e[i] = x[i] - xd[i]
@@ -140,7 +140,7 @@ def _run_halting(fn, args, halt):
 # Scalars travel packed: a call with more than 30 arguments compiles to CALL_FUNCTION_EX, which
 # numba cannot inline.
 FPAR = ("ke", "ks", "theta_bar", "dt", "max_state")
-IPAR = ("period_steps", "window_steps", "n_steps", "method", "record_every", "transient_steps")
+IPAR = ("period_steps", "until_steps", "n_steps", "method", "record_every", "transient_steps")
 
 
 # inline="always": numba inlines the loop into the generated simulate_builtin (and each
@@ -148,12 +148,12 @@ IPAR = ("period_steps", "window_steps", "n_steps", "method", "record_every", "tr
 # called, they would be passed as object pointers, which numba refuses to cache ("dynamic
 # globals"). The network pass arrives as an address (call_net), not as a dispatcher.
 @njit(cache=True, inline="always", error_model="numpy")
-def _simulate(f_fn, xd_fn, xdd_fn, net, pid, sizes, bias, x0, theta0, masks,
+def _simulate(f_fn, xd_fn, xdd_fn, net, plant_code, sizes, bias, x0, theta0, masks,
               gamma_values, gamma_steps, fpar, ipar, buf, traj, sums, counts, halt):
     """The loop; buf is net()'s scratch, codegen.buffer_size(sizes) long; it returns as
     INTERRUPTED at the first multiple of HALT_POLL steps after halt[0] is set."""
     ke, ks, theta_bar, dt, max_state = fpar[0], fpar[1], fpar[2], fpar[3], fpar[4]
-    period_steps, window_steps, n_steps, method, record_every, transient_steps = \
+    period_steps, until_steps, n_steps, method, record_every, transient_steps = \
         ipar[0], ipar[1], ipar[2], ipar[3], ipar[4], ipar[5]
     n = x0.shape[0]
     P = theta0.shape[0]
@@ -173,13 +173,13 @@ def _simulate(f_fn, xd_fn, xdd_fn, net, pid, sizes, bias, x0, theta0, masks,
             status, stop = INTERRUPTED, k
             break
         t = k * dt
-        mi = k // period_steps if k < window_steps else last_mask
+        mi = k // period_steps if k < until_steps else last_mask
         if k == n_steps:
             mi = last_mask
         while gi < gamma_steps.shape[0] and k >= gamma_steps[gi]:
             gi += 1
         gamma = gamma_values[gi]
-        active = _rhs(f_fn, xd_fn, xdd_fn, net, pid, t, True, x, th, th2, masks, mi, gamma, sizes, bias, ke, ks,
+        active = _rhs(f_fn, xd_fn, xdd_fn, net, plant_code, t, True, x, th, th2, masks, mi, gamma, sizes, bias, ke, ks,
                       theta_bar, buf, delta0, xd, xdd, fx, e, u, out, dx, dth)
         if k % record_every == 0:
             r = k // record_every
@@ -218,7 +218,7 @@ def _simulate(f_fn, xd_fn, xdd_fn, net, pid, sizes, bias, x0, theta0, masks,
                     kx[i] = dx[i] if st == 0 else kx[i] + 2.0 * dx[i]
                     xs[i] = x[i] + c * dx[i]
                 s2, ts = weights.rk4_stage(th, dth, kth, ths, c, st == 0), t + c
-                _rhs(f_fn, xd_fn, xdd_fn, net, pid, ts, st != 1, xs, ths, s2, masks, mi, gamma, sizes, bias, ke, ks,
+                _rhs(f_fn, xd_fn, xdd_fn, net, plant_code, ts, st != 1, xs, ths, s2, masks, mi, gamma, sizes, bias, ke, ks,
                      theta_bar, buf, delta0, xd, xdd, fx, e, u, out, dx, dth)
             h6 = dt / 6.0
             for i in range(n):
@@ -237,7 +237,7 @@ def _simulate(f_fn, xd_fn, xdd_fn, net, pid, sizes, bias, x0, theta0, masks,
             th2 = weights.scale(th, theta_bar / norm)
             rescaled += 1
             overshoot = max(overshoot, norm / theta_bar - 1.0)
-    xd_fn(pid, stop * dt, xd)
+    xd_fn(plant_code, stop * dt, xd)
     ef = 0.0
     for i in range(n):
         ef += (x[i] - xd[i]) ** 2
@@ -245,16 +245,16 @@ def _simulate(f_fn, xd_fn, xdd_fn, net, pid, sizes, bias, x0, theta0, masks,
 
 
 @njit(nogil=True, error_model="numpy")
-def _user_simulate(f_fn, xd_fn, xdd_fn, net, pid, sizes, bias, x0, theta0, masks,
+def _user_simulate(f_fn, xd_fn, xdd_fn, net, plant_code, sizes, bias, x0, theta0, masks,
                    gamma_values, gamma_steps, fpar, ipar, buf, traj, sums, counts, halt):
-    return _simulate(f_fn, xd_fn, xdd_fn, net, pid, sizes, bias, x0, theta0, masks,
+    return _simulate(f_fn, xd_fn, xdd_fn, net, plant_code, sizes, bias, x0, theta0, masks,
                      gamma_values, gamma_steps, fpar, ipar, buf, traj, sums, counts, halt)
 
 
 def _user_wrappers(plant):
     uf, uxd, uxdd = plant.f, plant.xd, plant.xd_dot
-    return (njit(lambda pid, x, out: uf(x, out)), njit(lambda pid, t, out: uxd(t, out)),
-            njit(lambda pid, t, out: uxdd(t, out)))
+    return (njit(lambda plant_code, x, out: uf(x, out)), njit(lambda plant_code, t, out: uxd(t, out)),
+            njit(lambda plant_code, t, out: uxdd(t, out)))
 
 
 def simulate(p):
@@ -263,30 +263,30 @@ def simulate(p):
     traj = np.full((n_samples(p), len(traj_columns(n))), np.nan)
     sums, counts = np.zeros((3, 2, n)), np.zeros(2)
     gen = jitcache.module(p.sizes, p.act_code)
-    pid = plants.code(p.plant)
+    plant_code = plants.code(p.plant)
     fpar = np.array([float(getattr(p, name)) for name in FPAR])
     ipar = np.array([max(p.period_steps, 1)] + [int(getattr(p, name)) for name in IPAR[1:]], dtype=np.int64)
     buf = np.zeros(codegen.buffer_size(p.sizes))
     halt = np.zeros(1, dtype=np.int64)
     args = (p.sizes, p.bias, p.x0, p.theta0, p.masks, p.gamma_values, p.gamma_steps, fpar, ipar, buf, traj, sums,
             counts, halt)
-    user = None if pid >= 0 else jitcache.user_module(p.plant)
-    if pid >= 0:
+    user = None if plant_code >= 0 else jitcache.user_module(p.plant)
+    if plant_code >= 0:
         loop = jitcache.loop()
         fn, lock = loop.simulate_builtin, loop
     elif user is not None:      # plant.target: a generated loop, cached like the built-in plants'
-        fn, lock, pid = user.simulate_user, user, 0
+        fn, lock, plant_code = user.simulate_user, user, 0
     else:                       # a Plant built in Python (below)
         fn = lock = None
     # the loop and the network pass compile (or load) under their own locks, side by side when
     # two workers start on a cold cache; the address is typed as an int before it exists
     tasks = [jitcache.net_task(gen)]
     if fn is not None:
-        tasks.append(jitcache.loop_task(lock, fn.__name__, _compile_task(fn, (0, pid) + args)))
+        tasks.append(jitcache.loop_task(lock, fn.__name__, _compile_task(fn, (0, plant_code) + args)))
     jitcache.build(tasks)
     net = jitcache.net_address(p.sizes, p.act_code)
     if fn is not None:
-        args = (net, pid) + args
+        args = (net, plant_code) + args
     else:   # compiled in each process, as numba cannot cache function arguments
         fn, args = _user_simulate, _user_wrappers(p.plant) + (net, 0) + args
         with jitcache.slp_vectorize():

@@ -1,8 +1,8 @@
 """lbexp's tanh, defined once as LLVM IR and emitted for one lane (tanh1) or a vector (tanh2/4/8,
 act_block).
 
-Why its own tanh: libm's is an opaque call (25 ns, 70 per right-hand side of the paper
-network: most of an evaluation) that the compiler can neither vectorise nor overlap well, and
+Why its own tanh: libm's is an opaque call (70 of them per right-hand side of the paper
+network, once most of an evaluation) that the compiler can neither vectorise nor overlap well, and
 LLVM will not vectorise a scalar formula across a layer's columns by itself (too deep for its
 straight-line vectoriser, too short a loop for its loop vectoriser). Why IR: the scalar
 version (activations.tanh, used by the reference) and the vector versions (the generated

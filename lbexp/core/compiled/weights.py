@@ -18,11 +18,11 @@ passes over the 670 weights, about a quarter of an evaluation (the update alone 
 its loads and stores need); LLVM will not fuse them itself, and when the sum is written inside
 the update loop its vectorisers do not pack it, because the sum's order is fixed (below) and
 reassociating it is not allowed. So the blocks of 32 weights are written here as four explicit
-8-lane vectors, with a masked last block (benchmarks/bench.py weights: 1.8-2.2x).
+8-lane vectors, with a masked last block (`python benchmarks/bench.py weights` compares the two).
 
 dot and remove, the projection's two passes, are written the same way so that every pass over
 the weights has one definition. That did not measurably change what the projection costs where
-it acts (about 0.3 us of an evaluation), so that cost is not in their arithmetic.
+it acts, so that cost is not in their arithmetic.
 
 Same bits as the loops they replace, by construction: each weight's arithmetic is the loop's,
 operation for operation (a multiply and an add, never a fused multiply-add), and the terms of a
@@ -35,7 +35,7 @@ projection.dot bit for bit at every length mod 32, and with infinities and NaNs.
 
 Why empty(): numba aligns arrays to 32 bytes (numpy to 16), so an 8-lane access (64 bytes)
 usually spans two cache lines, which the core pays as two accesses; on 64-byte boundaries an
-RK4 stage took 109 ns rather than 160 (32-byte offset) or 197 (48). Alignment changes no bits:
+RK4 stage took about two thirds of the time (benchmarks/results/2026-12-15.md). Alignment changes no bits:
 the lanes of a sum are fixed by the index, not the address.
 """
 

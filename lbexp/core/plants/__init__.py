@@ -27,30 +27,30 @@ def code(plant):
 
 
 @njit(cache=True, inline="always")
-def f(pid, x, out):
-    if pid == 0:
+def f(plant_code, x, out):
+    if plant_code == 0:
         paper.f(x, out)
-    elif pid == 1:
+    elif plant_code == 1:
         second.f(x, out)
     else:
         five_state.f(x, out)
 
 
 @njit(cache=True, inline="always")
-def xd(pid, t, out):
-    if pid == 0:
+def xd(plant_code, t, out):
+    if plant_code == 0:
         paper.xd(t, out)
-    elif pid == 1:
+    elif plant_code == 1:
         second.xd(t, out)
     else:
         five_state.xd(t, out)
 
 
 @njit(cache=True, inline="always")
-def xd_dot(pid, t, out):
-    if pid == 0:
+def xd_dot(plant_code, t, out):
+    if plant_code == 0:
         paper.xd_dot(t, out)
-    elif pid == 1:
+    elif plant_code == 1:
         second.xd_dot(t, out)
     else:
         five_state.xd_dot(t, out)

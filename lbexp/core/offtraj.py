@@ -20,9 +20,9 @@ def phi_batch(X, theta, sizes, code, bias):
 def offtraj(plant, theta, sizes, code, bias, X):
     """(rms, max) over the rows of X of ||f(x) - Phi(x, I, theta)||."""
     F = np.empty_like(X)
-    pid = plants.code(plant)
-    if pid >= 0:
-        _f_rows(pid, X, F)
+    plant_code = plants.code(plant)
+    if plant_code >= 0:
+        _f_rows(plant_code, X, F)
     else:                       # a user plant: one call per point from Python
         for i in range(X.shape[0]):
             plant.f(X[i], F[i])
@@ -31,7 +31,7 @@ def offtraj(plant, theta, sizes, code, bias, X):
 
 
 @njit(cache=True, error_model="numpy")
-def _f_rows(pid, X, F):
-    """F[i] = f(X[i]) for a built-in plant, compiled: 1000 points cost 2.8 ms from Python."""
+def _f_rows(plant_code, X, F):
+    """F[i] = f(X[i]) for a built-in plant, compiled (a loop from Python costs more than the run's network evaluation)."""
     for i in range(X.shape[0]):
-        plants.f(pid, X[i], F[i])
+        plants.f(plant_code, X[i], F[i])
