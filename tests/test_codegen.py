@@ -203,3 +203,15 @@ def test_build_takes_a_free_lock_first_and_waits_for_a_held_one(tmp_path):
     holder.close()
     t.join(timeout=10.0)
     assert done == ["b", "a"] and not t.is_alive()
+
+
+def test_a_compilation_says_so_once(tmp_path):
+    """A new network shape is compiled with a one-line note on stderr, and loaded silently after."""
+    run = [sys.executable, "-m", "lbexp", "run", "horizon=0.01", "solver.dt=1e-3", "dropout=none", "gains=constant",
+           "offtraj.points=0", "network.depth=1", "network.width=3", "--store", str(tmp_path / "runs")]
+    env = {**os.environ, "LBEXP_KERNEL_DIR": str(tmp_path / "kernels")}
+    first = subprocess.run(run, capture_output=True, text=True, env=env)
+    assert first.returncode == 0, first.stderr
+    assert "compiling the kernel for this network shape (one-time, about" in first.stderr, first.stderr
+    again = subprocess.run(run + ["--force"], capture_output=True, text=True, env=env)
+    assert again.returncode == 0 and "compiling" not in again.stderr, again.stderr

@@ -145,3 +145,34 @@ def test_a_diverged_run_stops_where_its_trajectory_ends():
     first_missing = int(np.argmin(finite))      # rows are written up to the step that left the bound
     assert not finite[first_missing:].any()
     assert first_missing > 0 and m["diverged_at"] == pytest.approx(tr["t"].iloc[first_missing - 1] + 0.01, abs=1e-12)
+
+
+@pytest.mark.parametrize("method", ["euler", "rk4"])
+def test_projection_shares_counted_by_an_independent_loop(method):
+    """proj_active_share, proj_rescaled_share and proj_overshoot, counted by a loop written here
+    from their definitions around the reference's primitives (the right-hand side, one step, the
+    ball): the share of steps whose start the projection acts at, of steps after which theta_hat is
+    scaled back, and the largest relative excess."""
+    from lbexp.core import integrate
+    from lbexp.core.projection import to_ball
+    cfg = compose(SHORT + ["projection.margin=1.01", f"solver={method}", "network.depth=2", "network.width=3",
+                           "dropout.keep=2"])
+    p = problem.build(cfg, plant_of(cfg))
+    n, y = 3, np.concatenate([p.x0, p.theta0])
+    active = rescaled = 0
+    worst = 0.0
+    for k in range(p.n_steps):
+        masks, gamma = p.masks[p.mask_index(k)], closed_loop.gamma_at(p, k)
+        active += closed_loop.evaluate(p, k * p.dt, y[:n], y[n:], masks, gamma)[-1]
+
+        def F(t, v, m=masks, g=gamma):
+            d = closed_loop.evaluate(p, t, v[:n], v[n:], m, g)
+            return np.concatenate([d[0], d[1]])
+        y = integrate.STEP[method](F, k * p.dt, y, p.dt)
+        acted, excess = to_ball(y[n:], p.theta_bar)
+        rescaled += acted
+        worst = max(worst, excess)
+    m = simulate(cfg).metrics
+    assert active > 0 and rescaled > 0
+    assert m["proj_active_share"] == active / p.n_steps and m["proj_rescaled_share"] == rescaled / p.n_steps
+    assert m["proj_overshoot"] == worst
