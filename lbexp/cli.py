@@ -77,9 +77,9 @@ def run(
 
     def go():
         tags = parse_tags(tag or [], "--tag") + ([("note", note)] if note is not None else [])
-        return _run(overrides, multirun, store, cfg, yes, quiet, cdir,
-                    dict(force=force, rerun_failed=rerun_failed, fail_fast=fail_fast, yes=yes, tags=tuple(tags),
-                         command=command))
+        return _run(overrides, store, multirun=multirun, print_cfg=cfg, quiet=quiet, config_dir=cdir,
+                    sweep=dict(force=force, rerun_failed=rerun_failed, fail_fast=fail_fast, yes=yes,
+                               tags=tuple(tags), command=command))
     raise typer.Exit(guard(go))
 
 
@@ -93,13 +93,13 @@ def parse_tags(items, key):
     return out
 
 
-def _run(*args):
+def _run(*args, **kwargs):
     import signal
     # `kill PID` stops a run or sweep as Ctrl-C does: finished runs are committed, claims released
     # and the workers' runs stopped, instead of Python's default of dying on the spot
     before = signal.signal(signal.SIGTERM, signal.default_int_handler)
     try:
-        return _run_job(*args)
+        return _run_job(*args, **kwargs)
     except KeyboardInterrupt:
         typer.echo("interrupted: finished runs are stored; the unfinished ones are not", err=True)
         return 130
@@ -107,7 +107,8 @@ def _run(*args):
         signal.signal(signal.SIGTERM, before)
 
 
-def _run_job(overrides, multirun, store_dir, print_cfg, yes, quiet, cdir, opts):
+def _run_job(overrides, store_dir, *, multirun, print_cfg, quiet, config_dir, sweep):
+    """Compose, then hand the configs to runner.sweep with `sweep` (runner.Options' fields)."""
     from . import runner
     from .config.compose import compose
     from .config.sweep import expand
@@ -117,9 +118,9 @@ def _run_job(overrides, multirun, store_dir, print_cfg, yes, quiet, cdir, opts):
     if multirun:
         if not print_cfg:
             runner.prestart(overrides)         # the workers' fork server warms up meanwhile
-        cfgs = [c for c, _ in expand(overrides, cdir, force_size=yes)]
+        cfgs = [c for c, _ in expand(overrides, config_dir, force_size=sweep["yes"])]
     else:
-        cfgs = [compose(overrides, cdir)]
+        cfgs = [compose(overrides, config_dir)]
     if print_cfg:
         import yaml
         for c in cfgs:
@@ -127,7 +128,7 @@ def _run_job(overrides, multirun, store_dir, print_cfg, yes, quiet, cdir, opts):
         return 0
     r0 = cfgs[0]["runner"]
     options = runner.Options(executor=r0["executor"] if multirun else "serial", workers=r0["workers"],
-                             address=r0["address"], quiet=quiet or not multirun, **opts)
+                             address=r0["address"], quiet=quiet or not multirun, **sweep)
     tally = runner.sweep(cfgs, st, options)
     for rid, err in tally.refused:
         typer.echo(f"error: run {rid}: {err}", err=True)
