@@ -178,28 +178,57 @@ def _load_summary(store):
 def ls(
     store: StoreOpt = DEFAULT_STORE,
     study: Annotated[Optional[str], typer.Option(help="Only this study.")] = None,
-    where: Annotated[Optional[List[str]], typer.Option(help="KEY=VALUE filter on any column (repeatable).")] = None,
+    where: Annotated[Optional[List[str]], typer.Option(
+        help="A condition on any column (repeatable): KEY=VALUE, KEY!=VALUE, KEY<VALUE (<=, >, >=), KEY=a,b for any "
+             "of them, KEY=null.")] = None,
+    sort: Annotated[Optional[List[str]], typer.Option(help="Sort by this column (repeatable; -KEY descending).")] = None,
+    limit: Annotated[Optional[int], typer.Option(help="At most this many rows.")] = None,
     fmt: Annotated[str, typer.Option("--format", help="table | csv | json")] = "table",
     columns: Annotated[Optional[str], typer.Option(help="Comma-separated columns to show.")] = None,
 ):
     def go():
-        from .query import select
-        st = _load_summary(store)
-        df = select(st.runs(with_failures=True), study, where or [])
         from .columns import canonical
-        cols = [canonical(c) for c in columns.split(",")] if columns else ["run_id", "study", "variant", "seed", "status", "e_rms", "ferr_rms", "u_paper"]
+        from .query import select
+        if fmt not in FORMATS:
+            raise UserError(f"unknown value {fmt!r} (allowed: {', '.join(FORMATS)})", "--format")
+        st = _load_summary(store)
+        df = select(st.runs(with_failures=True), study, where or [], sort or [], limit)
+        cols = [canonical(c) for c in columns.split(",")] if columns else \
+            ["run_id", "study", "variant", "seed", "status", "e_rms", "ferr_rms", "u_paper"]
         bad = [c for c in cols if c not in df.columns]
         if bad:
             raise UserError(f"unknown column {bad[0]!r} (allowed: {', '.join(df.columns)})", "--columns")
-        out = df[cols]
-        if fmt == "csv":
-            typer.echo(out.to_csv(index=False), nl=False)
-        elif fmt == "json":
-            typer.echo(out.to_json(orient="records"))
-        elif fmt == "table":
-            typer.echo(out.to_string(index=False) if len(out) else "(no runs)")
-        else:
-            raise UserError(f"unknown value {fmt!r} (allowed: table, csv, json)", "--format")
+        _print_table(df[cols], fmt)
+    guard(go)
+
+
+FORMATS = ("table", "csv", "json")
+
+
+def _print_table(out, fmt):
+    if fmt == "csv":
+        typer.echo(out.to_csv(index=False), nl=False)
+    elif fmt == "json":
+        # every float as the shortest text that reads back to the same bits (pandas' to_json rounds)
+        import json
+        rows = out.astype(object).where(out.notna(), None).to_dict(orient="records")
+        typer.echo(json.dumps(rows, default=lambda v: v.item() if hasattr(v, "item") else str(v)))
+    else:
+        typer.echo(out.to_string(index=False) if len(out) else "(no runs)")
+
+
+@app.command(help="SQL over the store (DuckDB): the views runs (the summary), labels, tags, failures, and "
+                  "runs_labelled (runs joined with their studies).")
+def query(
+    sql: Annotated[str, typer.Argument(help="A query, e.g. \"select variant, median(e_rms) from runs_labelled group by 1\".")],
+    store: StoreOpt = DEFAULT_STORE,
+    fmt: Annotated[str, typer.Option("--format", help="table | csv | json")] = "table",
+):
+    def go():
+        from .sql import run_query
+        if fmt not in FORMATS:
+            raise UserError(f"unknown value {fmt!r} (allowed: {', '.join(FORMATS)})", "--format")
+        _print_table(run_query(_load_summary(store), sql), fmt)
     guard(go)
 
 

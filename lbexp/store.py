@@ -45,7 +45,7 @@ import pyarrow.parquet as pq
 import yaml
 
 from . import NUMERICS_VERSION
-from .columns import STATUSES, summary_schema, summary_table
+from .columns import STATUSES, canonical, summary_schema, summary_table
 from .errors import UserError
 from .identity import physics
 
@@ -359,9 +359,11 @@ class Store:
         parts = self.parts() if self.exists() else []
         if not parts:
             return pd.DataFrame({f.name: pd.Series(dtype=f.type.to_pandas_dtype()) for f in summary_schema()})
-        # parts written before a column was added lack it: those rows read as null there
-        return pa.concat_tables([read_part(p, columns=columns) for p in parts],
-                                promote_options="default").to_pandas()
+        # parts written before a column was added lack it: those rows read as null there; a part
+        # written before a column was renamed has it under its old name (columns.ALIASES)
+        tables = [read_part(p, columns=columns) for p in parts]
+        tables = [t.rename_columns([canonical(c) for c in t.column_names]) for t in tables]
+        return pa.concat_tables(tables, promote_options="default").to_pandas()
 
     def current(self):
         """(runs() rows of this NUMERICS_VERSION, number of rows of earlier versions left out).

@@ -44,7 +44,7 @@ LAYERS = [
     {"lbexp.config"},
     {"lbexp.columns", "lbexp.simulate"},
     {"lbexp.job", "lbexp.store"},
-    {"lbexp.migrate", "lbexp.runner", "lbexp.worker", "lbexp.query"},
+    {"lbexp.migrate", "lbexp.runner", "lbexp.worker", "lbexp.query", "lbexp.sql"},
     {"lbexp.convergence", "lbexp.report"},
     {"lbexp.cli", "lbexp.api", "lbexp.__main__"},
 ]

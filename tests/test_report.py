@@ -220,3 +220,22 @@ def test_diverged_runs_end_to_end(tmp_path):
         assert table.loc[var, "diverged"] == counts.get(var, 0), var
     ls = R.invoke(app, ["ls", "--store", str(store), "--where", "status=diverged", "--format", "csv"])
     assert ls.exit_code == 0 and ls.output.count("diverged") == len(div), ls.output
+
+
+def test_holm_from_its_definition():
+    from lbexp.report.stats import holm
+    ps = [0.01, 0.04, 0.03, math.nan, 0.005]
+    # sorted: 0.005 (x4), 0.01 (x3), 0.03 (x2), 0.04 (x1), each at least the one before
+    want = [0.03, 0.06, 0.06, math.nan, 0.02]
+    got = holm(ps)
+    assert np.allclose(got, want, equal_nan=True), got
+    assert list(holm([0.5, 0.9])) == [1.0, 1.0] and len(holm([])) == 0
+
+
+def test_the_paired_table_is_holm_corrected_and_leaves_out_u_rms():
+    from lbexp.report.stats import holm
+    rows, paired, verdicts = tables(_hand_built())
+    assert "u_rms" not in {p["metric"] for p in paired}
+    assert np.allclose([p["p_holm"] for p in paired], holm([p["p"] for p in paired]), equal_nan=True)
+    for v in verdicts:
+        assert v["p_holm"] >= v["p"] and v["significant"] == (v["p_holm"] < 0.05 and v["median"] > 0)

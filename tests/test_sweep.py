@@ -178,8 +178,8 @@ def test_where_on_bool_and_float_columns(tmp_path):
                       ("network.bias=maybe", "network.bias holds a bool; 'maybe' is not one (allowed: true, false)"),
                       ("network.bias=1", "network.bias holds a bool"), ("seed=true", "seed holds a number")):
         r = R.invoke(app, ["ls", "--store", str(store), "--where", cond])
-        assert r.exit_code == 2 and r.output.startswith(f"error: --where: {msg}") and r.output.count("\n") == 1, \
-            r.output
+        assert r.exit_code == 2 and r.output.startswith(f"error: --where: {cond!r}: {msg}"), r.output
+        assert r.output.count("\n") == 1, r.output
 
 
 def test_progress_line_on_a_terminal(monkeypatch):

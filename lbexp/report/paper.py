@@ -7,7 +7,7 @@ import numpy as np
 from ..errors import UserError
 from ..store import stale_note
 from . import output_dir
-from .stats import mean_ci, paired_improvement
+from .stats import mean_ci, paired_table
 
 # Table I of the paper, one realisation each (docs/paper.md); control is lbexp's own row.
 ROWS = [("dnn", "DNN"), ("control", "DNN, Gamma 100 then 40 (control)"), ("dropout", "Dropout DNN"),
@@ -19,6 +19,9 @@ PAPER = {"dnn": (1.32, 41.81, 780.19), "dropout": (0.81, 19.44, 386.67), "period
          "deactivation_1s": (0.86, 20.00, 387.32)}
 COLUMNS = ("e_rms", "ferr_rms", "u_paper")          # the paper's three columns, in its conventions
 EXTRA = ("u_rms", "offtraj_rms")                     # time-normalised effort; off-trajectory error (generalisation)
+# the paired table: u_rms is u_paper times a constant of the configuration, so its paired percentages
+# are u_paper's, and a second test of the same thing would only inflate the Holm correction
+PAIRED = COLUMNS + ("offtraj_rms",)
 CLAIMS = (("e_rms", 38.32, "tracking error"), ("ferr_rms", 53.67, "function approximation error"),
           ("u_paper", 50.44, "control effort"))
 ALPHA = 0.05
@@ -43,17 +46,13 @@ def tables(df):
             r[f"{m}_median"] = float(np.median(fin[m])) if len(fin) else math.nan
         rows.append(r)
     base = ok[ok["variant"] == "dnn"].set_index("seed")
-    paired = []
-    for var, label in ROWS[1:]:
-        other = ok[ok["variant"] == var].set_index("seed")
-        seeds = sorted(set(base.index) & set(other.index))
-        for m in COLUMNS + EXTRA:
-            imp = paired_improvement(base.loc[seeds, m].to_numpy(), other.loc[seeds, m].to_numpy())
-            paired.append({"variant": var, "label": label, "metric": m, **imp})
+    paired = paired_table([({"variant": var, "label": label}, base, ok[ok["variant"] == var].set_index("seed"))
+                           for var, label in ROWS[1:]], PAIRED)
     verdicts = []
     for m, claimed, what in CLAIMS:
         imp = next(p for p in paired if p["variant"] == "dropout" and p["metric"] == m)
-        sig = imp["n"] >= 2 and not math.isnan(imp["p"]) and imp["p"] < ALPHA and imp["median"] > 0
+        # significant after Holm's correction across the whole paired table
+        sig = imp["n"] >= 2 and not math.isnan(imp["p_holm"]) and imp["p_holm"] < ALPHA and imp["median"] > 0
         inside = not math.isnan(imp["lo"]) and imp["lo"] <= claimed <= imp["hi"]
         verdicts.append({"metric": m, "what": what, "claimed": claimed, **imp, "significant": sig, "inside": inside})
     return rows, paired, verdicts
@@ -76,19 +75,22 @@ def _markdown(rows, paired, verdicts, study):
         extra = " | ".join(f"{_fmt(r[f'{m}_mean'])} [{_fmt(r[f'{m}_lo'])}, {_fmt(r[f'{m}_hi'])}]" for m in EXTRA)
         out.append(f"| {r['label']}{note} | {r['seeds']} | {r['diverged']} | " + " | ".join(cells) + f" | {extra} |")
     out += ["", "## Paired improvement over the DNN row (same seed)", "",
-            "Median of 100 (DNN - row) / DNN over seeds, bootstrap 95 % CI of the median, Wilcoxon signed-rank p, "
-            "share of seeds that improve.", "",
-            "| row | metric | pairs | median % | 95 % CI | p | improves |", "|---|---|---|---|---|---|---|"]
+            "Median of 100 (DNN - row) / DNN over seeds, bootstrap 95 % CI of the median, Wilcoxon signed-rank p, the "
+            f"same p after Holm's correction across the {len(paired)} tests of this table, share of seeds that improve. "
+            "`u_rms` is left out: it is `u_paper` times a constant, so its percentages are the same.", "",
+            "| row | metric | pairs | median % | 95 % CI | p | p (Holm) | improves |", "|---|---|---|---|---|---|---|---|"]
     for p in paired:
         out.append(f"| {p['label']} | {p['metric']} | {p['n']} | {_fmt(p['median'], 1)} | "
-                   f"[{_fmt(p['lo'], 1)}, {_fmt(p['hi'], 1)}] | {_fmt(p['p'], 4)} | {_fmt(100 * p['share'], 0)} % |")
+                   f"[{_fmt(p['lo'], 1)}, {_fmt(p['hi'], 1)}] | {_fmt(p['p'], 4)} | {_fmt(p['p_holm'], 4)} | "
+                   f"{_fmt(100 * p['share'], 0)} % |")
     out += ["", "## The paper's headline claims (Dropout DNN vs DNN)", ""]
     for v in verdicts:
         holds = "holds" if v["significant"] else "does not hold"
         where = "inside" if v["inside"] else "outside"
         out.append(f"- {v['claimed']:.2f} % lower {v['what']} (`{v['metric']}`): a significant improvement "
                    f"{holds} here (median {_fmt(v['median'], 1)} %, 95 % CI [{_fmt(v['lo'], 1)}, {_fmt(v['hi'], 1)}], "
-                   f"p = {_fmt(v['p'], 4)}, n = {v['n']}); the paper's {v['claimed']:.2f} % lies {where} the interval.")
+                   f"p = {_fmt(v['p'], 4)}, Holm-corrected {_fmt(v['p_holm'], 4)}, n = {v['n']}); the paper's "
+                   f"{v['claimed']:.2f} % lies {where} the interval.")
     return "\n".join(out) + "\n"
 
 

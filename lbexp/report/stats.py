@@ -51,3 +51,32 @@ def paired_improvement(base, other, level=0.95):
         if np.any(d != 0):
             out["p"] = float(stats.wilcoxon(base, other).pvalue)
     return out
+
+
+def holm(ps):
+    """Holm's step-down adjustment of p values for testing them together (family-wise error):
+    sorted ascending, p_(i) -> max over j <= i of min(1, (m - j + 1) p_(j)); NaNs (no test) are
+    left out of m and stay NaN. Returns the adjusted values in the input order."""
+    ps = np.asarray(ps, float)
+    out = np.full(len(ps), math.nan)
+    idx = [i for i in np.argsort(ps, kind="stable") if not math.isnan(ps[i])]
+    m, running = len(idx), 0.0
+    for rank, i in enumerate(idx):
+        running = max(running, min(1.0, (m - rank) * ps[i]))
+        out[i] = running
+    return out
+
+
+def paired_table(pairs, metrics, level=0.95):
+    """Paired improvements for several comparisons and metrics, with Holm's adjustment across
+    the whole table: `pairs` is [(label dict, base frame, other frame)] with frames indexed by the
+    pairing key; returns a list of dicts (label fields, metric, n, median, lo, hi, p, p_holm, share)."""
+    rows = []
+    for label, base, other in pairs:
+        keys = sorted(set(base.index) & set(other.index))
+        for m in metrics:
+            imp = paired_improvement(base.loc[keys, m].to_numpy(), other.loc[keys, m].to_numpy(), level)
+            rows.append({**label, "metric": m, **imp})
+    for r, adj in zip(rows, holm([r["p"] for r in rows])):
+        r["p_holm"] = float(adj)
+    return rows
