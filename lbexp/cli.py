@@ -291,6 +291,71 @@ def _py(v):
     return None if isinstance(v, float) and math.isnan(v) else v
 
 
+@app.command(help="What differs between two runs: config keys, metrics, trajectories (an overlay figure).")
+def diff(
+    a: Annotated[str, typer.Argument(help="A run_id (a unique prefix will do).")],
+    b: Annotated[str, typer.Argument(help="Another run_id.")],
+    store: StoreOpt = DEFAULT_STORE,
+    out: Annotated[Path, typer.Option(help="Directory for the figure and its CSV.")] = Path("reports/diff"),
+    tol: Annotated[float, typer.Option(help="Relative tolerance for where the trajectories first differ.")] = 1e-9,
+):
+    def go():
+        from .report.runs import diff as run_diff
+        if not tol >= 0:
+            raise UserError(f"must be >= 0, got {tol}", "--tol")
+        for line in run_diff(_load_summary(store), a, b, out, tol):
+            typer.echo(line)
+    guard(go)
+
+
+@app.command(help="The trajectories of one or more runs, overlaid: ||e||, ||f - Phi_hat||, ||u||, ||theta_hat||.")
+def plot(
+    run_ids: Annotated[List[str], typer.Argument(help="Run ids (unique prefixes will do).")],
+    store: StoreOpt = DEFAULT_STORE,
+    out: Annotated[Path, typer.Option(help="Directory for the figure and its CSV.")] = Path("reports/plot"),
+):
+    def go():
+        from .report.runs import plot as run_plot
+        for line in run_plot(_load_summary(store), run_ids, out):
+            typer.echo(line)
+    guard(go)
+
+
+@app.command(help="One study against another, paired by seed (and --pair-by keys): per metric the median "
+                  "improvement of the second over the first, bootstrap 95 % CI, Wilcoxon p, Holm-corrected p.")
+def compare(
+    study: Annotated[List[str], typer.Option(help="The two studies, A then B (give --study twice).")],
+    pair_by: Annotated[Optional[List[str]], typer.Option(help="Config keys runs are matched by, besides the seed.")] = None,
+    where: Annotated[Optional[List[str]], typer.Option(help="A condition both sides' runs must meet (as in ls).")] = None,
+    where_a: Annotated[Optional[List[str]], typer.Option(help="A condition on A's runs only.")] = None,
+    where_b: Annotated[Optional[List[str]], typer.Option(help="A condition on B's runs only.")] = None,
+    metric: Annotated[Optional[List[str]], typer.Option(help="Metrics (repeatable; default e_rms ferr_rms u_paper "
+                                                             "offtraj_rms).")] = None,
+    store: StoreOpt = DEFAULT_STORE,
+    fmt: Annotated[str, typer.Option("--format", help="table | csv | json")] = "table",
+):
+    def go():
+        import pandas as pd
+
+        from .report.compare import METRICS
+        from .report.compare import compare as run_compare
+        if fmt not in FORMATS:
+            raise UserError(f"unknown value {fmt!r} (allowed: {', '.join(FORMATS)})", "--format")
+        rows = run_compare(_load_summary(store), study, pair_by or [], where or [], metric or METRICS, where_a or [],
+                           where_b or [])
+        df = pd.DataFrame(rows)[["a", "b", "metric", "n", "median", "lo", "hi", "p", "p_holm", "share"]]
+        if fmt == "table":
+            typer.echo(f"improvement of {study[1]!r} over {study[0]!r}, paired by seed"
+                       + (f" and {', '.join(pair_by)}" if pair_by else "") + ": 100 (A - B) / A per pair")
+            df = df.drop(columns=["a", "b"]).round({"median": 1, "lo": 1, "hi": 1, "share": 2})
+            for c in ("p", "p_holm"):
+                df[c] = df[c].map(lambda v: "n/a" if v != v else f"{v:.2g}")
+            df = df.rename(columns={"median": "median %", "lo": "CI lo", "hi": "CI hi", "p_holm": "p (Holm)",
+                                    "share": "improves"})
+        _print_table(df, fmt)
+    guard(go)
+
+
 @app.command(help="Check the store; exit non-zero on any problem.")
 def verify(store: StoreOpt = DEFAULT_STORE):
     def go():

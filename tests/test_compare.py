@@ -1,0 +1,100 @@
+"""Run against run (diff, plot) and study against study (compare), from the store alone."""
+
+import json
+
+import numpy as np
+import pandas as pd
+import pytest
+from typer.testing import CliRunner
+
+from lbexp.cli import app
+from lbexp.report.stats import paired_improvement
+from lbexp.store import Store
+
+R = CliRunner()
+TINY = ["horizon=0.05", "solver.dt=1e-3", "metrics.transient_end=0.02", "offtraj.points=10"]
+DROP = ["dropout.period=0.01", "dropout.until=0.03", "gains.gamma_switch=[0.02]"]
+
+
+def invoke(*args):
+    return R.invoke(app, [str(a) for a in args])
+
+
+@pytest.fixture(scope="module")
+def store(tmp_path_factory):
+    s = tmp_path_factory.mktemp("c") / "runs"
+    for args in (["variant=dnn"], ["variant=dropout", *DROP]):
+        r = invoke("run", "-m", *TINY, *args, "seed=range(0,4)", "--study", "t", "--store", s, "-q")
+        assert r.exit_code == 0, r.output
+    r = invoke("run", "-m", *TINY, "variant=dropout", *DROP, "dropout.keep=3", "seed=range(0,4)", "--study", "k",
+               "--store", s, "-q")
+    assert r.exit_code == 0, r.output
+    return s
+
+
+def _ids(store, where):
+    runs = Store(store).runs()
+    return list(runs.query(where).sort_values("seed")["run_id"])
+
+
+def test_diff_shows_only_what_differs(store, tmp_path):
+    a, b = _ids(store, "study == 'k'")[0], _ids(store, "study == 't' and variant == 'dropout'")[0]
+    r = invoke("diff", a[:8], b[:8], "--store", store, "--out", tmp_path)
+    assert r.exit_code == 0, r.output
+    config = r.output.split("config (only what differs):")[1].split("metric")[0]
+    assert "dropout.keep" in config and config.count("\n") == 3, config       # keep alone differs
+    assert "e_rms" in r.output and "trajectories first differ" in r.output
+    for ext in ("png", "pdf", "csv"):
+        assert (tmp_path / f"diff_{a[:8]}_{b[:8]}.{ext}").stat().st_size > 0
+    csv = pd.read_csv(tmp_path / f"diff_{a[:8]}_{b[:8]}.csv")
+    tr = Store(store).trajectory(a)
+    e = np.linalg.norm(tr[["e1", "e2", "e3"]].to_numpy(), axis=1)
+    assert np.array_equal(csv["A:e"].to_numpy(), e) and np.array_equal(csv["t"].to_numpy(), tr["t"].to_numpy())
+    same = invoke("diff", a, a, "--store", store, "--out", tmp_path)
+    assert "  (none)" in same.output and "trajectories identical" in same.output, same.output
+
+
+def test_plot_overlays_runs(store, tmp_path):
+    ids = _ids(store, "study == 't' and variant == 'dnn'")
+    r = invoke("plot", *ids[:3], "--store", store, "--out", tmp_path)
+    assert r.exit_code == 0 and r.output.count("wrote") == 3, r.output
+    csv = pd.read_csv(next(tmp_path.glob("plot_*.csv")))
+    assert {f"{i[:8]}:theta_norm" for i in ids[:3]} <= set(csv.columns)
+
+
+def test_compare_pairs_by_seed_with_the_report_statistics(store):
+    r = invoke("compare", "--study", "t", "--study", "k", "--where-a", "variant=dropout", "--store", store,
+               "--format", "json")
+    assert r.exit_code == 0, r.output
+    rows = {row["metric"]: row for row in json.loads(r.output)}
+    runs = Store(store).runs()
+    a = runs.query("study == 't' and variant == 'dropout'").sort_values("seed")
+    b = runs.query("study == 'k'").sort_values("seed")
+    want = paired_improvement(a["e_rms"].to_numpy(), b["e_rms"].to_numpy())
+    assert rows["e_rms"]["median"] == want["median"] and rows["e_rms"]["n"] == 4
+    assert rows["e_rms"]["p_holm"] >= rows["e_rms"]["p"]
+    table = invoke("compare", "--study", "t", "--study", "k", "--where-a", "variant=dropout", "--store", store)
+    assert table.exit_code == 0 and "p (Holm)" in table.output, table.output
+
+
+@pytest.mark.parametrize("args, words", [
+    (["--study", "t", "--study", "k"], ["study 't' has 2 runs", "differ in"]),                 # dnn and dropout
+    (["--study", "t", "--study", "k", "--where-a", "variant=dropout", "--where-b", "seed<2"], ["no partner"]),
+    (["--study", "t"], ["--study: needs exactly two"]),
+    (["--study", "t", "--study", "nope", "--where-a", "variant=dropout"], ["no runs in study 'nope'"]),
+    (["--study", "t", "--study", "k", "--pair-by", "nokey"], ["--pair-by: unknown key 'nokey'"]),
+    (["--study", "t", "--study", "k", "--metric", "nometric"], ["--metric: unknown metric"]),
+])
+def test_a_bad_comparison_is_one_line(store, args, words):
+    r = invoke("compare", *args, "--store", store)
+    assert r.exit_code == 2 and r.output.startswith("error: ") and r.output.count("\n") == 1, r.output
+    assert all(w in r.output for w in words), r.output
+
+
+@pytest.mark.parametrize("cmd", [["diff", "aaaa", "bbbb"], ["plot", "aaaa"], ["compare", "--study", "a", "--study", "b"]])
+def test_new_commands_on_a_missing_or_unknown_store(tmp_path, cmd, store):
+    r = invoke(*cmd, "--store", tmp_path / "nostore")
+    assert r.exit_code == 2 and "--store" in r.output and r.output.count("\n") == 1, r.output
+    if cmd[0] != "compare":
+        r = invoke(*cmd, "--store", store)
+        assert r.exit_code == 2 and "run_id: no run match" in r.output, r.output
