@@ -86,8 +86,9 @@ def test_report_end_to_end_and_byte_identical(tmp_path):
         rep = R.invoke(app, ["report", "paper", "--store", str(store), "--out", str(out)])
         assert rep.exit_code == 0, rep.output
         outs.append(out)
-    for name in ("table1.md", "table1.csv", "table1.tex", "paired.csv"):
+    for name in ("table1.md", "table1.csv", "table1.tex", "paired.csv", "report.html"):
         assert (outs[0] / name).read_bytes() == (outs[1] / name).read_bytes()
+    _check_html(outs[0])
     md = (outs[0] / "table1.md").read_text()
     assert "| DNN | 3 | 0 | 1.32 |" in md and "38.32 %" in md
     for fig in ("fig2", "fig3", "fig4"):
@@ -239,3 +240,66 @@ def test_the_paired_table_is_holm_corrected_and_leaves_out_u_rms():
     assert np.allclose([p["p_holm"] for p in paired], holm([p["p"] for p in paired]), equal_nan=True)
     for v in verdicts:
         assert v["p_holm"] >= v["p"] and v["significant"] == (v["p_holm"] < 0.05 and v["median"] > 0)
+
+
+def _check_html(out):
+    """report.html holds every Table I cell and every figure, and loads nothing from elsewhere."""
+    from html.parser import HTMLParser
+
+    class Page(HTMLParser):
+        def __init__(self):
+            super().__init__()
+            self.cells, self.imgs, self.external, self.tags = [], [], [], set()
+            self._in = False
+
+        def handle_starttag(self, tag, attrs):
+            self.tags.add(tag)
+            a = dict(attrs)
+            if tag == "img":
+                self.imgs.append(a.get("alt"))
+            for key in ("src", "href"):
+                if key in a and not a[key].startswith("data:"):
+                    self.external.append((tag, a[key]))
+            self._in = tag == "td"
+
+        def handle_data(self, data):
+            if self._in:
+                self.cells.append(data)
+    page = Page()
+    page.feed((out / "report.html").read_text())
+    assert not page.external and not {"script", "link", "iframe"} & page.tags, page.external
+    assert sorted(page.imgs) == ["fig2", "fig3", "fig4", "seeds"]
+    # every cell of the markdown Table I (the same numbers, formatted alike) is a cell of the page
+    md = (out / "table1.md").read_text().split("## Paired")[0]
+    rows = [line.strip("|").split(" | ") for line in md.splitlines() if line.startswith("| ") and "---" not in line][1:]
+    assert len(rows) == 7
+    for row in rows:
+        for cell in row:
+            cell = cell.strip().replace(" (none finished)", "")
+            assert cell in page.cells, (row[0], cell)
+    text = (out / "report.html").read_text()
+    for needle in ("Provenance", "numerics", "lbexp run --multirun horizon=0.3", "p (Holm)"):
+        assert needle in text, needle
+
+
+def test_grid_with_a_categorical_x_has_points_not_lines_and_labels_apart(tmp_path, monkeypatch):
+    import matplotlib
+    matplotlib.use("Agg")
+    from matplotlib.figure import Figure
+    store = tmp_path / "runs"
+    r = R.invoke(app, ["run", "-m", "horizon=0.05", "solver.dt=1e-3", "offtraj.points=0", "experiment=paper_table1",
+                       "metrics.transient_end=0.02", "seed=range(0,3)", "--store", str(store), "-q"])
+    assert r.exit_code == 0, r.output
+    figs = []
+    real = Figure.savefig
+    monkeypatch.setattr(Figure, "savefig", lambda self, *a, **k: (figs.append(self), real(self, *a, **k))[1])
+    rep = R.invoke(app, ["report", "grid", "--study", "paper_table1", "--x", "variant", "--metric", "e_rms",
+                         "--store", str(store), "--out", str(tmp_path / "g")])
+    assert rep.exit_code == 0, rep.output
+    ax = figs[0].axes[0]
+    drawn = [ln for ln in ax.lines if len(ln.get_xdata()) > 1 and ln.get_linestyle() not in ("None", "", " ")]
+    assert not drawn, "categories joined by a line"
+    assert ax.containers, "no error bars"
+    figs[0].canvas.draw()
+    boxes = [t.get_window_extent() for t in ax.get_xticklabels()]
+    assert len(boxes) == 7 and not any(a.overlaps(b) for i, a in enumerate(boxes) for b in boxes[i + 1:])

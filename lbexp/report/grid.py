@@ -104,20 +104,30 @@ def write_grid_report(store, study, x, y, metric, heatmap, out_dir, where=()):
         cb.set_label(f"median {metric}", fontsize=7)
         cb.ax.tick_params(labelsize=6)
     else:
-        pos = np.array([float(v) for v in xs]) if numeric else np.arange(len(xs))
-        for yv in (_order(df[y].unique()) if y else [None]):
+        pos = np.array([float(v) for v in xs]) if numeric else np.arange(len(xs), dtype=float)
+        groups = _order(df[y].unique()) if y else [None]
+        for g, yv in enumerate(groups):
             sub = table if yv is None else table[table[y] == yv]
             sub = sub.set_index(x).loc[xs]
             label = None if yv is None else f"{y}={yv}"
-            ax.plot(pos, sub["median"], marker="o", ms=3, lw=1, label=label)
-            ax.fill_between(pos, sub["lo"], sub["hi"], alpha=0.2, lw=0)
+            if numeric:     # a line between ordered values, the CI as a band
+                ax.plot(pos, sub["median"], marker="o", ms=3, lw=1, label=label)
+                ax.fill_between(pos, sub["lo"], sub["hi"], alpha=0.2, lw=0)
+                at = pos
+            else:           # categories have no order between them: points with error bars, side by side
+                at = pos + (g - (len(groups) - 1) / 2) * 0.8 / max(1, len(groups))
+                med = sub["median"].to_numpy()
+                err = np.vstack([med - sub["lo"].to_numpy(), sub["hi"].to_numpy() - med])
+                ax.errorbar(at, med, yerr=np.where(np.isnan(err), 0, err), fmt="o", ms=3, lw=0.8, capsize=2,
+                            label=label)
             empty = sub["n_ok"].to_numpy() == 0
             if empty.any():
-                ax.plot(pos[empty], np.zeros(empty.sum()), "x", color="k", ms=4, transform=ax.get_xaxis_transform())
+                ax.plot(at[empty], np.zeros(empty.sum()), "x", color="k", ms=4, transform=ax.get_xaxis_transform())
         if numeric and min(pos) > 0 and max(pos) / min(pos) > 20:
             ax.set_xscale("log")
-        if not numeric:
-            ax.set_xticks(pos, [str(v) for v in xs], fontsize=6)
+        if not numeric:     # labels upright along their tick, so that long ones cannot overlap
+            ax.set_xticks(pos, [str(v) for v in xs], fontsize=6, rotation=90)
+            ax.set_xlim(-0.6, len(xs) - 0.4)
         ax.set_ylabel(f"{metric} (median, 95 % CI)", fontsize=7)
         if y:
             ax.legend(fontsize=6)

@@ -127,6 +127,7 @@ def write_paper_report(store, study, out_dir):
     import pandas as pd
 
     from .figures import paper_figures
+    from .html import write_html
     summary, stale = store.current()
     df = summary[summary["study"] == study]
     missing = [v for v, _ in ROWS if v not in set(df["variant"])]
@@ -142,5 +143,6 @@ def write_paper_report(store, study, out_dir):
     pd.DataFrame(paired).to_csv(out / "paired.csv", index=False, float_format="%.6g")
     (out / "table1.tex").write_text(_tex(rows))
     figs = paper_figures(store, df, out)
+    page = write_html(store, df, out, study, rows, paired, verdicts, figs, COLUMNS, EXTRA)
     return [f"wrote {out / n}" for n in ("table1.md", "table1.csv", "paired.csv", "table1.tex")] + \
-        [f"wrote {f}" for f in figs] + stale_note(stale)
+        [f"wrote {f}" for f in figs] + [f"wrote {out / 'seeds.png'}", f"wrote {page}"] + stale_note(stale)
