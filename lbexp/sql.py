@@ -48,11 +48,18 @@ def connect(store):
 def run_query(store, sql):
     """The result of `sql` as a pandas DataFrame; a query DuckDB rejects is one line naming it."""
     import duckdb
-    con = connect(store)
+    try:
+        con = connect(store)
+    except duckdb.Error as exc:      # a part DuckDB cannot read: the store's fault, not the query's
+        raise UserError(f"cannot read the store at {store.root} ({_first(exc)}); `lbexp verify` lists every "
+                        "unreadable file", "--store") from None
     try:
         return con.execute(sql).fetchdf()
     except duckdb.Error as exc:
-        first = re.sub(r"\s+", " ", str(exc).strip().splitlines()[0])
-        raise UserError(f"{first} (in: {sql})", "query") from None
+        raise UserError(f"{_first(exc)} (in: {sql})", "query") from None
     finally:
         con.close()
+
+
+def _first(exc):
+    return re.sub(r"\s+", " ", str(exc).strip().splitlines()[0])

@@ -98,3 +98,16 @@ def test_new_commands_on_a_missing_or_unknown_store(tmp_path, cmd, store):
     if cmd[0] != "compare":
         r = invoke(*cmd, "--store", store)
         assert r.exit_code == 2 and "run_id: no run match" in r.output, r.output
+
+
+def test_new_commands_on_a_corrupt_store(store, tmp_path):
+    import shutil
+    bad = tmp_path / "runs"
+    shutil.copytree(store, bad)
+    part = sorted((bad / "summary").glob("part-*.parquet"))[0]
+    part.write_bytes(b"not parquet")
+    rid = Store(store).runs()["run_id"][0]
+    for cmd in (["query", "select count(*) from runs"], ["diff", rid, rid], ["plot", rid],
+                ["compare", "--study", "t", "--study", "k"]):
+        r = invoke(*cmd, "--store", bad)
+        assert r.exit_code == 2 and r.output.startswith("error: ") and r.output.count("\n") == 1, (cmd, r.output)
