@@ -7,11 +7,13 @@ most 2 x workers jobs are in flight, and records are written as they arrive, so 
 flat however long the sweep.
 """
 
+import contextlib
 import math
 import multiprocessing
 import os
 import signal
 import sys
+import threading
 import time
 from concurrent.futures import FIRST_COMPLETED, ProcessPoolExecutor, wait
 from dataclasses import dataclass, field
@@ -229,13 +231,14 @@ def run(store, todo, tally, options=None, labels=(), tags=(), progress=None):
 
     def flush():
         nonlocal rows, claimed_rows, last_flush
-        if rows:
-            with store.writing():
-                if force:
-                    store.delete_rows([r["run_id"] for r in rows if r["run_id"] in finished])
-                store.write_summary(rows)
-                release(claimed_rows)
-        rows, claimed_rows, last_flush = [], [], time.perf_counter()
+        with deferred_signals():     # the part and the bookkeeping that says it is written, together
+            if rows:
+                with store.writing():
+                    if force:
+                        store.delete_rows([r["run_id"] for r in rows if r["run_id"] in finished])
+                    store.write_summary(rows)
+                    release(claimed_rows)
+            rows, claimed_rows, last_flush = [], [], time.perf_counter()
 
     def handle(rec):
         st = rec["status"]
@@ -244,7 +247,7 @@ def run(store, todo, tally, options=None, labels=(), tags=(), progress=None):
                 release([rec["run_id"]])
             tally.refused.append((rec["run_id"], rec["error"]))
         elif st == "failed":
-            with store.writing():
+            with deferred_signals(), store.writing():
                 store.write_failure(rec)
                 release([rec["run_id"]])
             tally.failed += 1
@@ -252,10 +255,13 @@ def run(store, todo, tally, options=None, labels=(), tags=(), progress=None):
         else:
             row = summary_row(rec, o.command)
             summary_table([row])     # a row the schema cannot hold fails before any file is written
-            with store.writing():
-                store.write_run_files(rec)
-            rows.append(row)
-            claimed_rows.append(rec["run_id"])
+            # a run's files and its pending row, together: a signal between them would leave files
+            # no row names (an orphan) or a row naming no file
+            with deferred_signals():
+                with store.writing():
+                    store.write_run_files(rec)
+                rows.append(row)
+                claimed_rows.append(rec["run_id"])
             if st == "diverged":
                 tally.diverged += 1
             else:
@@ -312,6 +318,28 @@ def run(store, todo, tally, options=None, labels=(), tags=(), progress=None):
                     pass        # the store is what failed; the claims go stale when this process exits
             progress.update(final=True)
     return tally
+
+
+@contextlib.contextmanager
+def deferred_signals():
+    """Hold SIGINT and SIGTERM until the block is done, then deliver them to the handlers that
+    were in place: for writes that the store must see whole or not at all. (Blocking the signals
+    with pthread_sigmask would not do: the pool's threads do not block them, and Python runs its
+    handler in the main thread whichever thread the kernel chose.) A no-op off the main thread,
+    where handlers cannot be set."""
+    if threading.current_thread() is not threading.main_thread():
+        yield
+        return
+    held = []
+    signals = (signal.SIGINT, signal.SIGTERM)
+    before = {s: signal.signal(s, lambda signum, frame: held.append(signum)) for s in signals}
+    try:
+        yield
+    finally:
+        for s, handler in before.items():
+            signal.signal(s, handler)
+        if held:
+            signal.raise_signal(held[0])
 
 
 def _interrupt(pool, executor):

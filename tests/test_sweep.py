@@ -424,3 +424,15 @@ def test_temporaries_of_a_killed_writer_are_not_store_files(tmp_path):
                     ("configs", ".tmp-999999-abcd1234-0123456789abcdef.yaml")):
         (st.root / d / name).write_text("half writ")      # pathlib's glob matches dot-files
     assert st.failures() == {} and st.verify() == []
+
+
+def test_signals_wait_for_a_runs_files_and_row(monkeypatch):
+    """SIGINT raised inside deferred_signals() arrives after the block, not within it."""
+    from lbexp.runner import deferred_signals
+    done = []
+    with pytest.raises(KeyboardInterrupt):
+        with deferred_signals():
+            os.kill(os.getpid(), signal.SIGINT)
+            time.sleep(0.05)
+            done.append("after the signal, still inside")
+    assert done == ["after the signal, still inside"]
