@@ -11,11 +11,9 @@ COLORS = ("tab:blue", "tab:red")
 
 def norms(store, rid):
     """(t, ||e(t)||, ||f - Phi_hat(t)||) from a stored trajectory."""
-    tr = store.trajectory(rid)
-    n = sum(1 for c in tr.columns if c.startswith("x") and c[1:].isdigit())
-    e = tr[[f"e{i + 1}" for i in range(n)]].to_numpy()
-    d = tr[[f"f{i + 1}" for i in range(n)]].to_numpy() - tr[[f"phi_hat{i + 1}" for i in range(n)]].to_numpy()
-    return tr["t"].to_numpy(), np.linalg.norm(e, axis=1), np.linalg.norm(d, axis=1)
+    from .runs import trajectory_norms
+    s = trajectory_norms(store.trajectory(rid))
+    return s["t"], s["e"], s["ferr"]
 
 
 def band(store, rids):

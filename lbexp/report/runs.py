@@ -13,7 +13,7 @@ from . import output_dir
 NORMS = (("e", r"$\|e\|$"), ("ferr", r"$\|f - \hat\Phi\|$"), ("u", r"$\|u\|$"), ("theta_norm", r"$\|\hat\theta\|$"))
 
 
-def norms(tr):
+def trajectory_norms(tr):
     """{t, e, ferr, u, theta_norm}: the norms of a stored trajectory, one value per sample."""
     n = sum(1 for c in tr.columns if c.startswith("x") and c[1:].isdigit())
 
@@ -104,7 +104,7 @@ def diff(store, a, b, out_dir, tol=1e-9):
     lines += ["", "trajectories identical within tol" if t is None else
               f"trajectories first differ by more than {tol:g} (relative) at t = {t:g} s"]
     stem = f"diff_{a[:8]}_{b[:8]}"
-    series = [norms(ta), norms(tb)]
+    series = [trajectory_norms(ta), trajectory_norms(tb)]
     written = _figure(series, [f"A {a[:8]}", f"B {b[:8]}"], f"diff A {a[:8]} B {b[:8]}", stem, out)
     written.append(_csv(series, ["A", "B"], stem, out))
     return lines + [""] + [f"wrote {p}" for p in written]
@@ -114,7 +114,7 @@ def plot(store, rids, out_dir):
     """The four norms of each run against time, overlaid (PNG, PDF, CSV); lines for the user."""
     rids = [store.resolve(r) for r in rids]
     out = output_dir(out_dir)
-    series = [norms(store.trajectory(r)) for r in rids]
+    series = [trajectory_norms(store.trajectory(r)) for r in rids]
     stem = "plot_" + "_".join(r[:8] for r in rids[:4]) + (f"_and_{len(rids) - 4}" if len(rids) > 4 else "")
     written = _figure(series, [r[:8] for r in rids], f"{len(rids)} run(s)", stem, out)
     written.append(_csv(series, [r[:8] for r in rids], stem, out))
