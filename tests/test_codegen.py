@@ -205,13 +205,15 @@ def test_build_takes_a_free_lock_first_and_waits_for_a_held_one(tmp_path):
     assert done == ["b", "a"] and not t.is_alive()
 
 
-def test_a_compilation_says_so_once(tmp_path):
-    """A new network shape is compiled with a one-line note on stderr, and loaded silently after."""
-    run = [sys.executable, "-m", "lbexp", "run", "horizon=0.01", "solver.dt=1e-3", "dropout=none", "gains=constant",
-           "offtraj.points=0", "network.depth=1", "network.width=3", "--store", str(tmp_path / "runs")]
-    env = {**os.environ, "LBEXP_KERNEL_DIR": str(tmp_path / "kernels")}
-    first = subprocess.run(run, capture_output=True, text=True, env=env)
-    assert first.returncode == 0, first.stderr
-    assert "compiling the kernel for this network shape (one-time, about" in first.stderr, first.stderr
-    again = subprocess.run(run + ["--force"], capture_output=True, text=True, env=env)
-    assert again.returncode == 0 and "compiling" not in again.stderr, again.stderr
+def test_a_compilation_says_so_once(tmp_path, monkeypatch, capsys):
+    """A network pass compiled for the first time says so on stderr, with an estimate; one found in
+    numba's cache (another process's compilation) is loaded silently."""
+    monkeypatch.setenv("LBEXP_KERNEL_DIR", str(tmp_path / "kernels"))
+    monkeypatch.setattr(jitcache, "_loaded", {})
+    sizes = (3, 2, 2)
+    jitcache.net_address(sizes, 0)
+    err = capsys.readouterr().err
+    assert "compiling the kernel for this network shape (one-time, about" in err, err
+    monkeypatch.setattr(jitcache, "_loaded", {})            # as a fresh process finds the cache
+    jitcache.net_address(sizes, 0)
+    assert "compiling" not in capsys.readouterr().err
