@@ -1,7 +1,7 @@
 """lbexp benchmarks, measured side by side in one run; medians and ratios (the machines are noisy).
 
     python benchmarks/bench.py            # all sections
-    python benchmarks/bench.py rhs sim    # some of: rhs net weights sim overhead sweep memory table1 compile startup
+    python benchmarks/bench.py rhs sim    # some of: rhs net weights sim overhead sweep memory table1 compile startup batch
 
 rhs:      microseconds per right-hand-side evaluation, compiled kernel vs numpy reference
 net:      one right-hand-side evaluation with the network pass applying phi and phi' lane by lane
@@ -19,6 +19,8 @@ table1:   the Table I experiment at 30 seeds (210 runs, 2 workers) from the comm
           both cores are busy, and a sweep's wall time follows it)
 compile:  the one-time compilation: a first run on empty caches, a new network shape, a new
           activation, and the same run with everything cached
+batch:    issue 15's question: the paper network's pass for 4 seeds in lockstep (lanes last, plain
+          numba), each lane against the generated single-seed pass bit for bit, and its cost a seed
 startup:  `lbexp --help`, `lbexp ls` and `lbexp verify` on a 1000-run store, in fresh processes,
           beside `python -c pass`
 memory:   peak resident memory of one run and of 100- and 500-run sweeps (flat if records stream),
@@ -41,7 +43,7 @@ from numba import njit  # noqa: E402
 
 from lbexp.api import compose, simulate  # noqa: E402
 from lbexp.config.validate import plant_of  # noqa: E402
-from lbexp.core import closed_loop, plants, problem  # noqa: E402
+from lbexp.core import activations, closed_loop, plants, problem  # noqa: E402
 from lbexp.core.compiled import codegen, jitcache, kernel, weights  # noqa: E402
 
 
@@ -465,8 +467,126 @@ def bench_startup(reps=7):
         print(f"{label:30s} {med(times[label]):6.3f} s   ({med(times[label]) - base:+.3f} s beside python -c pass)")
 
 
+LANES = 4          # seeds a batch: one AVX2 vector of doubles (issue 15's prototype)
+_SCRATCH = 16      # rows of a batch's delta buffer before the second half (widest layer <= 16)
+
+
+@njit(error_model="numpy")
+def _net_lanes(th, sizes, off, x, masks, delta0, out, dth, acts, dphis, d, zacc):
+    """The network pass for LANES seeds at once, lanes last, in plain numba loops: the generated
+    single-seed pass's operations in its order, lane by lane (forward sums from 0.0 over the
+    inputs, phi = tanh(z) m, phi' = (1 - t t) m; backward dth = a d and the row sums from 0.0)."""
+    nl = len(sizes) - 1
+    for i in range(sizes[0]):
+        for b in range(LANES):
+            acts[0, i, b] = x[i, b]
+    for j in range(nl):
+        La, Lb = sizes[j], sizes[j + 1]
+        for c in range(Lb):
+            for b in range(LANES):
+                zacc[b] = 0.0
+            for a in range(La):
+                r = off[j] + a * Lb + c
+                for b in range(LANES):
+                    zacc[b] += th[r, b] * acts[j, a, b]
+            for b in range(LANES):
+                if j + 1 < nl:
+                    t = activations.tanh(zacc[b])
+                    m = masks[b, j, c]
+                    acts[j + 1, c, b] = t * m
+                    dphis[j + 1, c, b] = (1.0 - t * t) * m
+                else:
+                    out[c, b] = zacc[b]
+    for c in range(sizes[nl]):
+        for b in range(LANES):
+            d[c, b] = delta0[c, b]
+    for j in range(nl - 1, -1, -1):
+        La, Lb = sizes[j], sizes[j + 1]
+        for a in range(La):
+            r = off[j] + a * Lb
+            for b in range(LANES):
+                zacc[b] = 0.0
+            for c in range(Lb):
+                for b in range(LANES):
+                    dth[r + c, b] = acts[j, a, b] * d[c, b]
+                    zacc[b] += th[r + c, b] * d[c, b]
+            for b in range(LANES):
+                d[_SCRATCH + a, b] = dphis[j, a, b] * zacc[b]
+        for a in range(La):
+            for b in range(LANES):
+                d[a, b] = d[_SCRATCH + a, b]
+
+
+@njit(error_model="numpy")
+def _lanes_loop(reps, th, sizes, off, x, masks, delta0, out, dth, acts, dphis, d, zacc):
+    s = 0.0
+    for _ in range(reps):
+        x[0, 0] += 1e-9
+        _net_lanes(th, sizes, off, x, masks, delta0, out, dth, acts, dphis, d, zacc)
+        s += dth[0, 0]
+    return s
+
+
+@njit(error_model="numpy")
+def _single_loop(net, reps, th, dims, buf, masks, mi, delta0, out, dth):
+    s = 0.0
+    for _ in range(reps):
+        buf[0] += 1e-9
+        net(th, dims, buf, masks, mi, delta0, out, dth)
+        s += dth[0]
+    return s
+
+
+def bench_batch(reps=20000):
+    """Issue 15's question before its kernel: does a pass over LANES seeds in lockstep give each
+    seed the single-seed pass's bits, and what does it cost a seed, written in plain numba?"""
+    from lbexp.core import network
+    print(f"## batch: the paper network's pass for {LANES} seeds in lockstep (plain numba) vs the generated pass")
+    sizes = tuple(network.layer_sizes(3, 3, 7, 10, True))
+    P, off, net = network.n_weights(sizes), network.offsets(sizes), jitcache.module(sizes, 0).net
+    rng = np.random.default_rng(0)
+    thB = rng.normal(0, 3.16, (P, LANES))
+    xB = rng.normal(size=(sizes[0], LANES))
+    xB[-1] = 1.0
+    masksB = np.ones((LANES, 7, 10))
+    masksB[:, :, :5] = 0.0
+    dB = rng.normal(size=(3, LANES))
+    outB, dthB = np.empty((3, LANES)), np.empty((P, LANES))
+    acts, dphis = np.zeros((len(sizes), max(sizes), LANES)), np.zeros((len(sizes), max(sizes), LANES))
+    d, zacc, dims = np.zeros((2 * _SCRATCH, LANES)), np.zeros(LANES), np.array(sizes, dtype=np.int64)
+    same = True
+    for b in range(LANES):     # each lane against the single-seed pass at that lane's point
+        buf = np.zeros(codegen.buffer_size(sizes))
+        buf[:sizes[0]] = xB[:, b]
+        out1, dth1 = np.empty(3), np.empty(P)
+        with jitcache.slp_vectorize():
+            net(np.ascontiguousarray(thB[:, b]), dims, buf, masksB[b:b + 1].copy(), 0, np.ascontiguousarray(dB[:, b]),
+                out1, dth1)
+            _net_lanes(thB, dims, off, xB, masksB, dB, outB, dthB, acts, dphis, d, zacc)
+        same &= np.array_equal(outB[:, b], out1) and np.array_equal(dthB[:, b], dth1)
+    print(f"every lane equals the single-seed pass bit for bit: {same}")
+    th1, buf = np.ascontiguousarray(thB[:, 0]), np.zeros(codegen.buffer_size(sizes))
+    buf[:sizes[0]] = xB[:, 0]
+    m1, d01, out1, dth1 = masksB[:1].copy(), np.ascontiguousarray(dB[:, 0]), np.empty(3), np.empty(P)
+    with jitcache.slp_vectorize():
+        _single_loop(net, 10, th1, dims, buf, m1, 0, d01, out1, dth1)
+        _lanes_loop(10, thB, dims, off, xB, masksB, dB, outB, dthB, acts, dphis, d, zacc)
+    t1, tb = [], []
+    for _ in range(7):                         # alternated
+        t = time.perf_counter()
+        _single_loop(net, reps, th1, dims, buf, m1, 0, d01, out1, dth1)
+        t1.append((time.perf_counter() - t) / reps)
+        t = time.perf_counter()
+        _lanes_loop(reps, thB, dims, off, xB, masksB, dB, outB, dthB, acts, dphis, d, zacc)
+        tb.append((time.perf_counter() - t) / reps)
+    a, b = med(t1), med(tb)
+    print(f"single seed {a * 1e6:.3f} us; {LANES} seeds {b * 1e6:.3f} us = {b / LANES * 1e6:.3f} us a seed "
+          f"({b / LANES / a:.2f}x the single-seed pass); {_clock()}")
+
+
 SECTIONS = {"rhs": bench_rhs, "net": bench_net, "weights": bench_weights, "sim": bench_sim, "overhead": bench_overhead, "sweep": bench_sweep,
-            "memory": bench_memory, "table1": bench_table1, "compile": bench_compile, "startup": bench_startup}
+            "memory": bench_memory, "table1": bench_table1, "compile": bench_compile, "startup": bench_startup,
+            "batch": bench_batch}
 
 if __name__ == "__main__":
     if {"-h", "--help"} & set(sys.argv[1:]):
