@@ -10,6 +10,8 @@ import re
 
 from .errors import UserError
 
+READ = ("SELECT", "EXPLAIN")
+
 
 def _parquet(store, table):
     parts = store.parts(table)
@@ -54,6 +56,13 @@ def run_query(store, sql):
         raise UserError(f"cannot read the store at {store.root} ({_first(exc)}); `lbexp verify` lists every "
                         "unreadable file", "--store") from None
     try:
+        statements = con.extract_statements(sql)
+        kinds = [st.type.name for st in statements]
+        # a query reads: the store's files are the views' sources, and COPY ... TO or an ATTACH
+        # could write over them
+        if len(kinds) != 1 or kinds[0] not in READ:
+            raise UserError(f"takes one statement that reads ({', '.join(k.lower() for k in READ)}), got "
+                            f"{', '.join(k.lower() for k in kinds) or 'none'}", "query")
         return con.execute(sql).fetchdf()
     except duckdb.Error as exc:
         raise UserError(f"{_first(exc)} (in: {sql})", "query") from None

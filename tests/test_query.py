@@ -81,7 +81,10 @@ def test_sql_over_the_store(store):
 
 def test_bad_sql_and_stores_are_one_line(store, tmp_path):
     for args in (["query", "select nope from runs", "--store", store], ["query", "select 1", "--store", tmp_path / "no"],
-                 ["query", "select 1", "--store", store, "--format", "xml"]):
+                 ["query", "select 1", "--store", store, "--format", "xml"], ["query", "", "--store", store],
+                 ["query", f"copy (select 1) to '{tmp_path / 'x.csv'}'", "--store", store],
+                 ["query", "select 1; select 2", "--store", store], ["query", "drop view runs", "--store", store]):
         r = invoke(*args)
         assert r.exit_code == 2 and r.output.startswith("error: ") and r.output.count("\n") == 1, r.output
     assert "query: Binder Error" in invoke("query", "select nope from runs", "--store", store).output
+    assert not (tmp_path / "x.csv").exists()                  # a query never writes
