@@ -427,4 +427,19 @@ def report_grid(
 
 
 def main():
-    app()
+    """The console script: a usage error (a missing argument, an unknown option or command) is one
+    line and exit 2, as every other user error is, not click's boxed panel."""
+    import sys
+
+    # the click that typer is built on (typer vendors its own): its usage errors' base class
+    usage_error = next(c for c in typer.BadParameter.__mro__ if c.__name__ == "UsageError")
+    try:
+        code = app(standalone_mode=False)
+    except usage_error as exc:
+        if exc.format_message():             # (a group called bare has printed its help already)
+            where = exc.ctx.command_path if getattr(exc, "ctx", None) is not None else "lbexp"
+            typer.echo(f"error: {exc.format_message()} (see: {where} --help)", err=True)
+        sys.exit(2)
+    except typer.Abort:                      # Ctrl-C outside a run
+        sys.exit(130)
+    sys.exit(code if isinstance(code, int) else 0)

@@ -186,3 +186,14 @@ def test_renamed_keys_and_columns_still_work_for_one_release(tmp_path, short):
     assert row["offtraj.radius"] == 0.5 and row["offtraj.points"] == 50
     ls = invoke("ls", "--store", store, "--where", "eval.radius=0.5", "--columns", "run_id,proj_active,eval.radius")
     assert ls.exit_code == 0 and "proj_active_share" in ls.output, ls.output
+
+
+@pytest.mark.parametrize("args, words", [(["diff", "abc"], "Missing argument 'b'"), (["nosuch"], "No such command"),
+                                         (["ls", "--nope"], "No such option: --nope"),
+                                         (["ls", "--limit", "abc"], "Invalid value for '--limit'")])
+def test_usage_errors_of_the_installed_command_are_one_line(tmp_path, args, words):
+    exe = Path(sys.executable).with_name("lbexp")
+    cmd = [str(exe)] if exe.exists() else [sys.executable, "-m", "lbexp"]
+    out = subprocess.run(cmd + args, capture_output=True, text=True, cwd=tmp_path)
+    assert out.returncode == 2 and out.stdout == "", out
+    assert out.stderr.startswith("error: ") and out.stderr.count("\n") == 1 and words in out.stderr, out.stderr
