@@ -102,8 +102,10 @@ def plant_dir(tmp_path, monkeypatch):
 
 def test_an_edited_user_plant_gets_a_new_run_id_and_runs(plant_dir, short):
     (plant_dir / "idplant.py").write_text(PLANT.format(damping=0.5))
+    # the reference backend: the plant's own njit functions, without compiling a loop for each
+    # version of the file (the compiled path keys its cache on the file too: test_plants.py)
     ov = short + ["plant.name=custom", "plant.target=idplant", "network.depth=2", "network.width=4",
-                  "dropout.keep=2"]
+                  "dropout.keep=2", "solver.backend=reference"]
     store = plant_dir / "runs"
     r1 = invoke("run", *ov, "--store", store)
     assert r1.exit_code == 0, r1.output
