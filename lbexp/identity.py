@@ -25,7 +25,8 @@ from .errors import UserError
 
 NOT_HASHED = ("runner",)          # how a run is executed
 LABELS = ("study", "variant")     # membership, recorded beside the run (store.py), never hashed
-DIGESTS = ("init_file", "plant", "depends")   # columns digest.<name>
+# the files a config can name: digest (column digest.<name>) -> the config key that names it
+DIGESTS = {"init_file": "network.init_file", "plant": "plant.target", "depends": "plant.depends"}
 
 
 def sha256_file(path, key):
@@ -67,14 +68,14 @@ def digests(cfg):
     out = dict.fromkeys(DIGESTS)
     init_file = cfg["network"]["init_file"]
     if init_file is not None:
-        out["init_file"] = sha256_file(init_file, "network.init_file")
+        out["init_file"] = sha256_file(init_file, DIGESTS["init_file"])
     plant = cfg["plant"]
     if plant["name"] == "custom" and plant["target"]:
-        out["plant"] = sha256_file(plant_file(plant["target"]), "plant.target")
+        out["plant"] = sha256_file(plant_file(plant["target"]), DIGESTS["plant"])
     if plant.get("depends"):
         h = hashlib.sha256()
         for path in depends_files(plant["depends"]):
-            h.update(path.encode() + b"\0" + sha256_file(path, "plant.depends").encode() + b"\0")
+            h.update(path.encode() + b"\0" + sha256_file(path, DIGESTS["depends"]).encode() + b"\0")
         out["depends"] = h.hexdigest()
     return out
 

@@ -10,6 +10,7 @@ import traceback
 
 from . import provenance
 from .errors import InputChanged, UserError
+from .identity import DIGESTS
 from .identity import digests as file_digests
 
 
@@ -38,5 +39,4 @@ def _check_inputs(cfg, want):
         raise InputChanged(exc.key) from None
     for name, digest in want.items():
         if have.get(name) != digest:
-            key = {"init_file": "network.init_file", "plant": "plant.target", "depends": "plant.depends"}[name]
-            raise InputChanged(key)
+            raise InputChanged(DIGESTS[name])
