@@ -6,6 +6,8 @@ constants are estimates fitted on this project's benchmark machines (2-3.5 GHz x
 benchmarks/README.md): good to a factor of two, which is all a refusal needs.
 """
 
+from functools import lru_cache
+
 from .errors import UserError
 
 # one evaluation of the closed loop, per weight: the paper network's 670 weights take about 1.1 us
@@ -33,7 +35,10 @@ def run_seconds(cfg, n):
     return steps(cfg) * evals * network.n_weights(_sizes(cfg, n)) * SECONDS_PER_WEIGHT_EVAL
 
 
+@lru_cache(maxsize=64)
 def code_lines(sizes, code=0):
+    """Lines of the generated network pass (written once per shape: validation and the time check
+    both ask)."""
     from .core.compiled import codegen
     return codegen.source(sizes, code).count("\n")
 
@@ -105,9 +110,9 @@ def check_time(cfgs, n_of, limits, yes):
         raise UserError(f"the sweep's {len(cfgs)} runs take {sum(counts):.3g} steps, more than "
                         f"runner.max_sweep_steps = {limits['max_sweep_steps']:.3g}; estimated {human_seconds(total)} "
                         "on one core: pass --yes to run it", "runner.max_sweep_steps")
+    from .core.compiled.codegen import compile_seconds
     shapes = {(_sizes(c, n_of(c)), c["network"]["activation"]): c for c in cfgs}
     for (sizes, _), c in shapes.items():
-        from .core.compiled.codegen import compile_seconds
         secs = compile_seconds(code_lines(sizes))
         if secs > limits["max_compile_s"]:
             raise UserError(f"compiling the kernel for {len(sizes) - 2} hidden layers of {c['network']['width']} "

@@ -235,7 +235,7 @@ def run(store, todo, tally, options=None, labels=(), tags=(), progress=None):
             if rows:
                 with store.writing():
                     if force:
-                        store.delete_rows([r["run_id"] for r in rows if r["run_id"] in finished])
+                        store.delete_rows([rid for rid in claimed_rows if rid in finished])
                     store.write_summary(rows)
                     release(claimed_rows)
             rows, claimed_rows, last_flush = [], [], time.perf_counter()
@@ -253,8 +253,8 @@ def run(store, todo, tally, options=None, labels=(), tags=(), progress=None):
             tally.failed += 1
             tally.failures.append((rec["run_id"], rec["error"]))
         else:
-            row = summary_row(rec, o.command)
-            summary_table([row])     # a row the schema cannot hold fails before any file is written
+            # converted now, so that a row the schema cannot hold fails before any file is written
+            row = summary_table([summary_row(rec, o.command)])
             # a run's files and its pending row, together: a signal between them would leave files
             # no row names (an orphan) or a row naming no file
             with deferred_signals():

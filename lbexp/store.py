@@ -244,16 +244,17 @@ class Store:
         _write_bytes(self.root / "failures" / f"{rec['run_id']}.json", json.dumps(body, indent=1).encode())
 
     def write_summary(self, rows):
-        """Append rows as one new part file (the commit point of those runs)."""
+        """Append rows as one new part file (the commit point of those runs): dicts, or the one-row
+        tables summary_table made of them (a sweep converts each row as it arrives, to check it)."""
         if not rows:
             return
-        table = summary_table(rows)
+        table = pa.concat_tables(rows) if isinstance(rows[0], pa.Table) else summary_table(rows)
         if self._unsynced:            # the rows' run files are durable before the rows are
             os.sync()
             self._unsynced = False
         atomic_write(self._new_part_path(), lambda p: pq.write_table(table, p, compression="zstd"))
-        for r in rows:
-            (self.root / "failures" / f"{r['run_id']}.json").unlink(missing_ok=True)
+        for rid in table.column("run_id").to_pylist():
+            (self.root / "failures" / f"{rid}.json").unlink(missing_ok=True)
 
     def _new_part_path(self, suffix="", table="summary"):
         return self.root / table / f"part-{time.strftime('%Y%m%dT%H%M%S')}-{uuid.uuid4().hex[:12]}{suffix}.parquet"

@@ -1,7 +1,7 @@
 """The compiled closed loop: the maths of closed_loop.py in one numba kernel.
 
-Same Problem in, same RawResult out; tested against the reference to 1e-12 where the dynamics
-are well-conditioned. Differences from the reference are in how, never in what:
+Same Problem in, same RawResult out, bit for bit (numpy.array_equal in tests/test_kernel.py and
+tests/test_plants.py). Differences from the reference are in how, never in what:
 - the network pass is code generated for the network's shape (codegen.py, compiled and cached
   by jitcache.py), and the passes over the weight vector (RK4 stages, sums of squares, the
   projection) are explicit vector code (weights.py), both in the reference's order of
