@@ -189,8 +189,7 @@ def ls(
     def go():
         from .columns import canonical
         from .query import select
-        if fmt not in FORMATS:
-            raise UserError(f"unknown value {fmt!r} (allowed: {', '.join(FORMATS)})", "--format")
+        _check_format(fmt)
         st = _load_summary(store)
         df = select(st.runs(with_failures=True), study, where or [], sort or [], limit)
         cols = [canonical(c) for c in columns.split(",")] if columns else \
@@ -203,6 +202,12 @@ def ls(
 
 
 FORMATS = ("table", "csv", "json")
+
+
+def _check_format(fmt):
+    """Before anything is read: a bad --format is one line, not an error after the work."""
+    if fmt not in FORMATS:
+        raise UserError(f"unknown value {fmt!r} (allowed: {', '.join(FORMATS)})", "--format")
 
 
 def _print_table(out, fmt):
@@ -226,8 +231,7 @@ def query(
 ):
     def go():
         from .sql import run_query
-        if fmt not in FORMATS:
-            raise UserError(f"unknown value {fmt!r} (allowed: {', '.join(FORMATS)})", "--format")
+        _check_format(fmt)
         _print_table(run_query(_load_summary(store), sql), fmt)
     guard(go)
 
@@ -339,8 +343,7 @@ def compare(
 
         from .report.compare import METRICS
         from .report.compare import compare as run_compare
-        if fmt not in FORMATS:
-            raise UserError(f"unknown value {fmt!r} (allowed: {', '.join(FORMATS)})", "--format")
+        _check_format(fmt)
         rows = run_compare(_load_summary(store), study, pair_by or [], where or [], metric or METRICS, where_a or [],
                            where_b or [])
         df = pd.DataFrame(rows)[["a", "b", "metric", "n", "median", "lo", "hi", "p", "p_holm", "share"]]

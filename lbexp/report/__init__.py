@@ -1,9 +1,15 @@
 """Reports: read the store only, never recompute a simulation."""
 
+import math
 import os
 from pathlib import Path
 
 from ..errors import UserError
+
+
+def fmt(v, d=2):
+    """A number as report tables print it: d decimals, "n/a" for a missing or undefined one."""
+    return "n/a" if v is None or (isinstance(v, float) and math.isnan(v)) else f"{v:.{d}f}"
 
 
 def output_dir(out_dir):

@@ -6,6 +6,7 @@ import numpy as np
 
 from ..errors import UserError
 from ..store import stale_note
+from . import fmt as _fmt
 from . import output_dir
 from .stats import mean_ci, paired_table
 
@@ -25,10 +26,6 @@ PAIRED = COLUMNS + ("offtraj_rms",)
 CLAIMS = (("e_rms", 38.32, "tracking error"), ("ferr_rms", 53.67, "function approximation error"),
           ("u_paper", 50.44, "control effort"))
 ALPHA = 0.05
-
-
-def _fmt(v, d=2):
-    return "n/a" if v is None or (isinstance(v, float) and math.isnan(v)) else f"{v:.{d}f}"
 
 
 def tables(df):

@@ -87,11 +87,11 @@ def diff(store, a, b, out_dir, tol=1e-9):
             from ..errors import UserError
             raise UserError(f"run {rid} failed: it has no metrics or trajectory (lbexp show {rid})", "run_id")
     out = output_dir(out_dir)
-    ca, cb = flatten(store.config(a)), flatten(store.config(b))
-    ca.update({f"digest.{k}": v for k, v in (store.config(a).get("digests") or {}).items()})
-    cb.update({f"digest.{k}": v for k, v in (store.config(b).get("digests") or {}).items()})
+    ca, cb = ({**flatten({k: v for k, v in cfg.items() if k != "digests"}),
+               **{f"digest.{k}": v for k, v in (cfg.get("digests") or {}).items()}}
+              for cfg in (store.config(a), store.config(b)))
     lines = [f"A = {a}   B = {b}", "", "config (only what differs):"]
-    keys = sorted(k for k in set(ca) | set(cb) if k != "digests" and ca.get(k) != cb.get(k))
+    keys = sorted(k for k in set(ca) | set(cb) if ca.get(k) != cb.get(k))
     lines += [f"  {k:28s} {ca.get(k)!s:>16}  {cb.get(k)!s:>16}" for k in keys] or ["  (none)"]
     lines += ["", f"  {'metric':28s} {'A':>16}  {'B':>16}  {'B - A':>12}"]
     ra, rb = summary.loc[a], summary.loc[b]
