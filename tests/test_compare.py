@@ -111,3 +111,18 @@ def test_new_commands_on_a_corrupt_store(store, tmp_path):
                 ["compare", "--study", "t", "--study", "k"]):
         r = invoke(*cmd, "--store", bad)
         assert r.exit_code == 2 and r.output.startswith("error: ") and r.output.count("\n") == 1, (cmd, r.output)
+
+
+def test_diff_names_a_changed_input_file_by_its_digest_once(tmp_path):
+    from lbexp.core import network
+    sizes = network.layer_sizes(3, 3, 7, 10, True)
+    store = tmp_path / "runs"
+    for scale in (0.3, 0.5):
+        f = tmp_path / f"w{scale}.npz"
+        rng = np.random.default_rng(0)
+        np.savez(f, **{f"V{j}": rng.normal(0, scale, (sizes[j], sizes[j + 1])) for j in range(8)})
+        assert invoke("run", *TINY, *DROP, f"network.init_file={f}", "--store", store).exit_code == 0
+    a, b = Store(store).summary()["run_id"]
+    r = invoke("diff", a, b, "--store", store, "--out", tmp_path / "d")
+    config = r.output.split("config (only what differs):")[1].split("metric")[0]
+    assert config.count("digest.init_file") == 1 and "digests." not in config, config
