@@ -24,7 +24,7 @@ METRICS = {
     "u_max": pa.float64(), "e_final": pa.float64(), "proj_active_share": pa.float64(),
     "proj_rescaled_share": pa.float64(), "proj_overshoot": pa.float64(), "diverged_at": pa.float64(),
     "offtraj_rms": pa.float64(), "offtraj_max": pa.float64(), "theta_bar": pa.float64(),
-    "theta0_norm": pa.float64(), "rhs_evals": pa.int64(), "wall_s": pa.float64(),
+    "theta0_norm": pa.float64(), "rhs_evals": pa.int64(), "wall_s": pa.float64(), "batch": pa.int64(),
 }
 PROVENANCE = provenance.COLUMNS
 DIGEST_COLUMNS = tuple(f"digest.{d}" for d in DIGESTS)

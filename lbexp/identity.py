@@ -24,6 +24,7 @@ from . import NUMERICS_VERSION
 from .errors import UserError
 
 NOT_HASHED = ("runner",)          # how a run is executed
+NOT_HASHED_KEYS = (("solver", "batch"),)   # also how: a batched run gives the single-seed bits
 LABELS = ("study", "variant")     # membership, recorded beside the run (store.py), never hashed
 # the files a config can name: digest (column digest.<name>) -> the config key that names it
 DIGESTS = {"init_file": "network.init_file", "plant": "plant.target", "depends": "plant.depends"}
@@ -81,8 +82,12 @@ def digests(cfg):
 
 
 def physics(cfg):
-    """The config less what cannot change a number: runner.* and the labels."""
-    return {k: v for k, v in cfg.items() if k not in NOT_HASHED and k not in LABELS}
+    """The config less what cannot change a number: runner.*, solver.batch and the labels."""
+    out = {k: v for k, v in cfg.items() if k not in NOT_HASHED and k not in LABELS}
+    for group, key in NOT_HASHED_KEYS:
+        if isinstance(out.get(group), dict) and key in out[group]:
+            out[group] = {k: v for k, v in out[group].items() if k != key}
+    return out
 
 
 def run_id(cfg, file_digests=None, numerics=NUMERICS_VERSION):

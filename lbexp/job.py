@@ -32,6 +32,36 @@ def execute(job):
     return rec
 
 
+def execute_batch(batch):
+    """Run jobs that differ only in their seed as one batch of lanes; [record], one per job, each
+    as execute() would have made it. A batch that fails as a whole is run again job by job, so
+    that the job at fault gets the failure record and the others their results."""
+    if len(batch) == 1:
+        return [execute(batch[0])]
+    from .simulate import simulate_batch
+    started = datetime.datetime.now(datetime.timezone.utc).isoformat(timespec="seconds")
+    recs, run = [None] * len(batch), []
+    for i, (rid, cfg, want) in enumerate(batch):
+        rec = {"run_id": rid, "cfg": cfg, "digests": want, "provenance": {**provenance.static(), "started_at": started}}
+        try:
+            _check_inputs(cfg, want)
+        except InputChanged as exc:
+            rec.update(status="refused", error=str(exc))
+        else:
+            run.append(i)
+        recs[i] = rec
+    if run:
+        try:
+            results = simulate_batch([batch[i][1] for i in run], file_digests=batch[run[0]][2])
+            for i in run:
+                _check_inputs(batch[i][1], batch[i][2])
+        except Exception:
+            return [recs[i] if i not in run else execute(batch[i]) for i in range(len(batch))]
+        for i, res in zip(run, results):
+            recs[i].update(status=res.metrics["status"], metrics=res.metrics, traj=res.traj, columns=res.columns)
+    return recs
+
+
 def _check_inputs(cfg, want):
     try:
         have = file_digests(cfg)

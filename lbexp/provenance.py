@@ -69,25 +69,12 @@ def cpu_model():
     return platform.processor() or platform.machine()
 
 
-def cpu_target():
-    """(LLVM CPU name, widest vector in bits) that numba compiles the kernel for on this host."""
-    import llvmlite.binding as llvm
-    from numba.core import config  # numba is loaded already wherever a kernel runs
-    name = config.CPU_NAME or llvm.get_host_cpu_name()
-    feats = config.CPU_FEATURES
-    if feats is None:
-        on = {k for k, v in llvm.get_host_cpu_features().items() if v}
-    else:
-        on = {f[1:] for f in feats.split(",") if f.startswith("+")}
-    bits = 512 if "avx512f" in on else 256 if "avx" in on else 128
-    return name, bits
-
-
 @lru_cache(maxsize=1)
 def static():
     """The columns that are the same for every run of this process."""
     commit, describe, dirty = git_state()
-    name, bits = cpu_target()
+    from .core.compiled import jitcache  # numba is loaded already wherever a run is computed
+    name, bits = jitcache.cpu_target()
     out = {"numerics": str(NUMERICS_VERSION), "lbexp_version": __version__, "source_digest": source_digest(),
            "git_commit": commit, "git_describe": describe, "dirty": dirty, "python": platform.python_version(),
            "cpu": cpu_model(), "cpu_target": name, "vector_bits": bits, "host": socket.gethostname()}

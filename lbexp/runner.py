@@ -22,9 +22,9 @@ from . import cost
 from .columns import summary_row, summary_table
 from .errors import UserError
 from .identity import digests as file_digests
-from .identity import run_id
-from .job import execute
-from .simulate import prepare
+from .identity import physics, run_id
+from .job import execute_batch
+from .simulate import lanes, prepare
 
 # One thread per run: parallelism is across runs. Set before any worker starts.
 THREAD_VARS = ("OMP_NUM_THREADS", "OPENBLAS_NUM_THREADS", "MKL_NUM_THREADS", "NUMBA_NUM_THREADS",
@@ -148,6 +148,25 @@ def plan(store, cfgs, force=False, rerun_failed=False, preflight=True):
             prepare(cfg)           # raises UserError on theta_hat(0) outside the ball
         todo.append((rid, cfg, dg))
     return todo, tally, labels
+
+
+def batches(todo):
+    """The jobs of `todo` in batches: the seeds of one grid point, B = simulate.lanes(cfg) at a
+    time, in order of first appearance. A grid point's last seeds that do not fill a batch run
+    one by one: a batch costs about as much as its B lanes whether they are full or not
+    (benchmarks/results), so a part-filled one would be slower than its seeds run singly."""
+    import json
+    groups = {}
+    for job in todo:
+        cfg = physics(job[1])
+        key = json.dumps({**cfg, "seed": None}, sort_keys=True, default=str) + json.dumps(job[2], sort_keys=True)
+        groups.setdefault(key, []).append(job)
+    out = []
+    for group in groups.values():
+        B = lanes(group[0][1])
+        full = len(group) - len(group) % B if B > 1 else 0
+        out += [group[i:i + B] for i in range(0, full, B)] + [[job] for job in group[full:]]
+    return out
 
 
 def sweep(cfgs, store, options=None):
@@ -286,7 +305,8 @@ def run(store, todo, tally, options=None, labels=(), tags=(), progress=None):
 
     executor = o.executor
     pool, cluster = _executor(executor, o.workers, o.address)   # before the store is touched: a scheduler
-    queue = (job for job in todo if take(job[0]))               # that cannot be reached writes nothing
+    # batches are claimed seed by seed as they are drawn: one another sweep took loses that seed only
+    queue = (b for b in ([job for job in batch if take(job[0])] for batch in batches(todo)) if b)
     ok = False
     try:
         store.open_for_writing()
@@ -294,8 +314,8 @@ def run(store, todo, tally, options=None, labels=(), tags=(), progress=None):
             store.add_labels(labels)
             store.add_tags(tags)
         if pool is None:
-            for job in queue:
-                if handle(execute(job)):
+            for batch in queue:
+                if any([handle(rec) for rec in execute_batch(batch)]):
                     break
         else:
             _drive(pool, executor, queue, handle, 2 * o.workers, release)
@@ -371,9 +391,9 @@ def _drive(pool, kind, queue, handle, window, release):
     pending, stop = {}, False
 
     def submit_next():
-        for job in queue:
-            fut = pool.submit(execute, job, pure=False) if kind == "dask" else pool.submit(execute, job)
-            pending[fut] = job[0]
+        for batch in queue:
+            fut = pool.submit(execute_batch, batch, pure=False) if kind == "dask" else pool.submit(execute_batch, batch)
+            pending[fut] = [job[0] for job in batch]
             return True
         return False
 
@@ -386,24 +406,25 @@ def _drive(pool, kind, queue, handle, window, release):
         else:
             done, _ = wait(list(pending), return_when=FIRST_COMPLETED)
         for fut in done:
-            rid = pending.pop(fut)
-            stop = handle(fut.result()) or stop
+            pending.pop(fut)
+            stop = any([handle(rec) for rec in fut.result()]) or stop
         if stop:
             # Nothing new starts. Queued jobs are cancelled and released; a job a worker has
             # already started cannot be (the pool waits for it on shutdown), so its record is
             # kept rather than its work thrown away.
             # (dask's cancel also drops a running task's result, and returns nothing)
             running = []
-            for fut, rid in pending.items():
+            for fut, rids in pending.items():
                 if kind == "dask":
                     fut.cancel()
                 elif not fut.cancel():
                     running.append(fut)
                     continue
-                release([rid])
+                release(rids)
             pending.clear()
             for fut in running:
-                handle(fut.result())
+                for rec in fut.result():
+                    handle(rec)
             break
         while len(pending) < window and submit_next():
             pass

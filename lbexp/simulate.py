@@ -14,7 +14,7 @@ import numpy as np
 
 from .config.validate import load_init_file, plant_of
 from .core import closed_loop, metrics, network, problem
-from .core.compiled import kernel
+from .core.compiled import batched, jitcache, kernel
 from .core.offtraj import offtraj
 from .errors import UserError
 
@@ -54,8 +54,32 @@ def simulate(cfg, p=None, file_digests=None):
     """Run one config (validated dict); never raises on divergence (status 'diverged')."""
     p = p or prepare(cfg, file_digests)
     sim = kernel.simulate if cfg["solver"]["backend"] == "kernel" else closed_loop.simulate
-    raw = sim(p)
+    return _result(cfg, p, sim(p), 1)
+
+
+def lanes(cfg):
+    """Seeds one batch of this config carries: solver.batch, `auto` being the host's vector width
+    (1 for the reference backend, which has no batched path)."""
+    b = str(cfg["solver"]["batch"])
+    if cfg["solver"]["backend"] != "kernel":
+        return 1
+    return jitcache.host_lanes() if b == "auto" else int(b)
+
+
+def simulate_batch(cfgs, file_digests=None):
+    """Run configs that differ only in their seed (and labels) as one batch of lanes(cfgs[0])
+    lanes: [Result], each with the bits simulate(cfg) gives it (batched.py)."""
+    B = lanes(cfgs[0])
+    if B == 1 or len(cfgs) == 1:
+        return [simulate(cfg, file_digests=file_digests) for cfg in cfgs]
+    ps = [prepare(cfg, file_digests) for cfg in cfgs]
+    raws = batched.simulate(ps, B)
+    return [_result(cfg, p, raw, len(cfgs)) for cfg, p, raw in zip(cfgs, ps, raws)]
+
+
+def _result(cfg, p, raw, batch):
     m = metrics.summarize(raw, p.plant.n, p.dt, float(cfg["metrics"]["paper_dt"]))
+    m["batch"] = batch
     m["theta_bar"] = p.theta_bar
     m["theta0_norm"] = float(np.linalg.norm(p.theta0))
     ot = cfg["offtraj"]

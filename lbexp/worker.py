@@ -18,7 +18,7 @@ import psutil
 from . import provenance
 from .core import activations
 from .core.compiled import kernel
-from .job import execute  # the workers' entry point
+from .job import execute, execute_batch  # noqa: F401  the workers' entry points
 from .simulate import simulate  # the numerical core, numba and numpy with it
 
 __all__ = ["execute", "simulate", "init_worker"]

@@ -5,7 +5,7 @@ import numpy as np
 from lbexp.columns import METRICS
 from lbexp.store import Store
 
-NOT_BITS = ("wall_s",)          # a measurement, not a result
+NOT_BITS = ("wall_s", "batch")          # a measurement and how the run was executed, not results
 
 
 def assert_same_results(a, b):

@@ -51,6 +51,7 @@ class SolverConfig:
     dt: float = 1e-4
     max_state: float = 1e6              # |x_i| beyond this ends the run as diverged
     backend: str = "kernel"             # kernel (compiled) | reference (numpy, slow)
+    batch: str = "auto"                 # seeds per vector lane group: auto (the host's width) | 1 | 2 | 4 | 8; not hashed
 
 
 @dataclass

@@ -20,6 +20,7 @@ from .schema import Config
 INITS = ("normal", "uniform")
 PROJECTIONS = ("ball", "none")
 BACKENDS = ("kernel", "reference")
+BATCH = ("auto", "1", "2", "4", "8")   # solver.batch: seeds advanced together (lbexp/core/compiled/batched.py)
 EXECUTORS = ("process", "dask", "serial")
 
 
@@ -176,6 +177,7 @@ def validate(cfg):
     s = cfg["solver"]
     _choice("solver.method", s["method"], integrate.METHODS)
     _choice("solver.backend", s["backend"], BACKENDS)
+    _choice("solver.batch", str(s["batch"]), BATCH)
     _finite("solver.dt", s["dt"], 0)
     _finite("solver.max_state", s["max_state"], 0)
     _finite("record.interval", cfg["record"]["interval"], 0)

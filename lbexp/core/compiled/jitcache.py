@@ -41,8 +41,29 @@ _loaded = {}
 _F64P = types.CPointer(types.float64)
 NET_C_SIG = types.void(_F64P, types.CPointer(types.int64), _F64P, _F64P, types.intp, types.intp, types.intp,
                        types.intp, _F64P, _F64P, _F64P)
+# The batched pass's (codegen.batch_netb_c): theta, buffer, masks, number of masks, mask offset,
+# delta0, out, dtheta, all lanes last
+NETB_C_SIG = types.void(_F64P, _F64P, _F64P, types.intp, types.intp, _F64P, _F64P, _F64P)
 # Estimated one-time compilation of the shape-independent loop (lbexp/cost.py has the network pass's)
 LOOP_COMPILE_S = 10
+
+
+def cpu_target():
+    """(LLVM CPU name, widest vector in bits) that numba compiles the kernel for on this host."""
+    import llvmlite.binding as llvm
+    name = config.CPU_NAME or llvm.get_host_cpu_name()
+    feats = config.CPU_FEATURES
+    if feats is None:
+        on = {k for k, v in llvm.get_host_cpu_features().items() if v}
+    else:
+        on = {f[1:] for f in feats.split(",") if f.startswith("+")}
+    bits = 512 if "avx512f" in on else 256 if "avx" in on else 128
+    return name, bits
+
+
+def host_lanes():
+    """Doubles in the widest vector numba compiles for here: solver.batch=auto's lane count."""
+    return cpu_target()[1] // 64
 
 
 def _cached(mod, fn_name):
@@ -223,3 +244,54 @@ def net_address(sizes, code):
     if not hasattr(mod, "_net_cfunc"):
         build([net_task(mod)])
     return mod._net_cfunc.address
+
+
+def batch_loop(B):
+    """The batched closed loop for the built-in plants, B lanes (simulate_builtin_b)."""
+    key = ("batch_loop", B)
+    if key not in _loaded:
+        text = codegen.batch_loop_source(B)
+        _loaded[key] = _load("lbexp_bloop_" + hashlib.sha256(text.encode()).hexdigest()[:16], text)
+    return _loaded[key]
+
+
+def user_batch_module(plant, B):
+    """The batched loop for a user's plant.target, B lanes; None for other plants."""
+    if not plant.name.startswith("custom:"):
+        return None
+    target = plant.name[len("custom:"):]
+    src = getattr(sys.modules.get(target.partition(":")[0]), "__file__", None)
+    if not src:
+        return None
+    key = (target, Path(src).read_bytes(), B)
+    if key not in _loaded:
+        text = codegen.user_batch_source(target, hashlib.sha256(key[1]).hexdigest()[:16], B)
+        _loaded[key] = _load("lbexp_buser_" + hashlib.sha256(text.encode()).hexdigest()[:16], text)
+    return _loaded[key]
+
+
+def batch_module(sizes, code, B):
+    """The generated batched pass for `sizes`, activation `code`, B lanes."""
+    key = ("batch", tuple(int(s) for s in sizes), int(code), int(B))
+    if key not in _loaded:
+        text = codegen.batch_source(*key[1:])
+        _loaded[key] = _load("lbexp_netb_" + hashlib.sha256(text.encode()).hexdigest()[:16], text)
+    return _loaded[key]
+
+
+def netb_task(mod):
+    """(module, action) for build(): compile (or load) the batched pass's netb_c as a cfunc."""
+    def action():
+        if not hasattr(mod, "_netb_cfunc"):
+            from numba import cfunc
+            if not _cached(mod, "netb_c"):
+                _say(f"compiling the batched kernel for this network shape, {mod.B} lanes (one-time, a few seconds)")
+            mod._netb_cfunc = cfunc(NETB_C_SIG, cache=True, error_model="numpy")(mod.netb_c)
+    return mod, action
+
+
+def netb_address(sizes, code, B):
+    mod = batch_module(sizes, code, B)
+    if not hasattr(mod, "_netb_cfunc"):
+        build([netb_task(mod)])
+    return mod._netb_cfunc.address

@@ -1,0 +1,387 @@
+"""The batched closed loop: B seeds of one configuration in lockstep, one seed per vector lane.
+
+What differs between the seeds of one grid point is theta_hat(0), the dropout masks and the
+projection radius (margin x ||theta_hat(0)||); everything else (plant, gains, schedule, solver)
+is shared. So the network pass and the passes over the weights run for all B seeds at once as
+vector code (lanes.py, codegen.batch_source), with arrays stored lanes last, while the plant,
+the control law, the metrics and every decision (projection acting, divergence) stay per seed,
+in the single-seed kernel's scalar code and order. Each seed therefore gets exactly the bits the
+single-seed kernel gives it (tests/test_batch.py, numpy.array_equal).
+
+A seed that diverges stops at its own step: its status, step, final state and e_final are
+taken there, as kernel._simulate takes them, and its lane is then set to zero and ignored (no
+more plant calls, samples or sums) while the others go on. x_d is shared: it depends on t alone.
+"""
+
+import math
+import time
+
+import numpy as np
+from llvmlite import ir
+from numba import njit, types
+from numba.extending import intrinsic
+
+from .. import plants
+from ..closed_loop import DIVERGED, INTERRUPTED, OK, RawResult, n_samples, traj_columns
+from ..projection import ON_SPHERE
+from . import codegen, jitcache, lanes
+
+NETB_C_SIG = jitcache.NETB_C_SIG
+
+
+@intrinsic
+def call_netb(typingctx, addr, th, buf, masks, n_masks, mo, delta0, out, dth):
+    """netb_c at address `addr` (a generated batched pass) on these C-contiguous arrays."""
+    arrays = (th, buf, masks, delta0, out, dth)
+    if not isinstance(addr, types.Integer) or not all(isinstance(a, types.Array) and a.layout == "C" for a in arrays):
+        return None
+    sig = types.void(types.intp, th, buf, masks, types.intp, types.intp, delta0, out, dth)
+
+    def codegen_(context, builder, signature, args):
+        fnty = ir.FunctionType(ir.VoidType(), [context.get_value_type(t) for t in NETB_C_SIG.args])
+        vals = []
+        for ty, v in zip(signature.args[1:], args[1:]):
+            if isinstance(ty, types.Array):
+                vals.append(builder.bitcast(context.make_array(ty)(context, builder, v).data, fnty.args[len(vals)]))
+            else:
+                vals.append(v)
+        builder.call(builder.inttoptr(args[0], fnty.as_pointer()), vals)
+        return context.get_dummy_value()
+    return sig, codegen_
+
+
+@njit(cache=True, inline="always", error_model="numpy")
+def _rhs(f_fn, xd_fn, xdd_fn, net, plant_code, t, new_t, x, th, th2, masks, n_masks, mo, gamma, bias, ke, ks,
+         theta_bar, live, scratch, B):
+    """kernel._rhs for the live seeds of a batch: dx (B, n), dth (P B, lanes last); active[s] set
+    where the projection acted. scratch: the arrays it fills, packed (a call of more than 30
+    arguments is one numba cannot inline)."""
+    buf, delta0, xd, xdd, fx, e, u, out, dx, dth, ttau, coef, keep, active = scratch
+    n = x.shape[1]
+    if new_t:
+        xd_fn(plant_code, t, xd)
+        xdd_fn(plant_code, t, xdd)
+    for s in range(B):
+        if not live[s]:
+            continue
+        f_fn(plant_code, x[s], fx[s])
+        for i in range(n):
+            buf[i * B + s] = x[s, i]
+            e[s, i] = x[s, i] - xd[i]
+            delta0[i * B + s] = gamma * e[s, i]
+        if bias:
+            buf[n * B + s] = 1.0
+    call_netb(net, th, buf, masks, n_masks, mo, delta0, out, dth)
+    on = False
+    for s in range(B):
+        active[s] = False
+        if not live[s]:
+            continue
+        for i in range(n):
+            ei = e[s, i]
+            sg = 1.0 if ei > 0.0 else (-1.0 if ei < 0.0 else 0.0)
+            u[s, i] = xdd[i] - out[i * B + s] - ke * ei - ks * sg
+            dx[s, i] = fx[s, i] + u[s, i]
+        if th2[s] >= theta_bar[s] * theta_bar[s] * ON_SPHERE:
+            on = True
+    if on:
+        lanes.dot(th, dth, ttau, B)
+        acting = False
+        for s in range(B):
+            keep[s] = 0.0
+            coef[s] = 0.0
+            if live[s] and th2[s] >= theta_bar[s] * theta_bar[s] * ON_SPHERE and ttau[s] > 0.0:
+                keep[s] = 1.0
+                coef[s] = ttau[s] / th2[s]
+                active[s] = True
+                acting = True
+        if acting:
+            lanes.remove(dth, th, coef, keep, B)
+
+
+HALT_POLL = 1024
+
+
+@njit(cache=True, inline="always", error_model="numpy")
+def _simulate(f_fn, xd_fn, xdd_fn, net, plant_code, sizes, bias, x0, theta0, masks, theta_bar,
+              gamma_values, gamma_steps, fpar, ipar, buf, traj, sums, counts, halt, ires, fres, x_out, th_out, B):
+    """kernel._simulate for B seeds. theta0 and masks lanes last (flat); x0 (B, n); theta_bar (B,).
+    Per seed s: ires[s] = status, stop, proj_steps, rescaled, evals; fres[s] = max|u|, overshoot,
+    e_final; x_out[s], th_out (lanes last) the final state."""
+    ke, ks, dt, max_state = fpar[0], fpar[1], fpar[3], fpar[4]
+    period_steps, until_steps, n_steps, method, record_every, transient_steps = \
+        ipar[0], ipar[1], ipar[2], ipar[3], ipar[4], ipar[5]
+    n = x0.shape[1]
+    PB = theta0.shape[0]
+    P = PB // B
+    depth, width = sizes.shape[0] - 2, sizes[1]
+    n_masks = masks.shape[0] // (depth * width * B)
+    last_mask = n_masks - 1
+    delta0, out = np.empty(n * B), np.empty(n * B)
+    xd, xdd = np.empty(n), np.empty(n)
+    fx, e, u = np.empty((B, n)), np.empty((B, n)), np.empty((B, n))
+    x, xs, dx, kx = x0.copy(), np.empty((B, n)), np.empty((B, n)), np.empty((B, n))
+    th, ths, dth, kth = lanes_empty(PB), lanes_empty(PB), lanes_empty(PB), lanes_empty(PB)
+    th[:] = theta0
+    th2, s2, ttau = np.empty(B), np.empty(B), np.empty(B)
+    coef, keep = np.zeros(B), np.zeros(B)
+    active, live = np.zeros(B, np.bool_), np.ones(B, np.bool_)
+    lanes.dot(th, th, th2, B)
+    max_abs_u, overshoot = np.zeros(B), np.zeros(B)
+    proj_steps, rescaled, evals = np.zeros(B, np.int64), np.zeros(B, np.int64), np.zeros(B, np.int64)
+    scratch = (buf, delta0, xd, xdd, fx, e, u, out, dx, dth, ttau, coef, keep, active)
+    n_live = B
+    gi = 0
+    ncols = traj.shape[2]
+    for k in range(n_steps + 1):
+        if k % HALT_POLL == 0 and halt[0] != 0:
+            for s in range(B):
+                if live[s]:
+                    ires[s, 0], ires[s, 1] = INTERRUPTED, k
+            return
+        t = k * dt
+        mi = k // period_steps if k < until_steps else last_mask
+        if k == n_steps:
+            mi = last_mask
+        mo = mi * depth * width * B
+        while gi < gamma_steps.shape[0] and k >= gamma_steps[gi]:
+            gi += 1
+        gamma = gamma_values[gi]
+        _rhs(f_fn, xd_fn, xdd_fn, net, plant_code, t, True, x, th, th2, masks, n_masks, mo, gamma, bias, ke, ks,
+             theta_bar, live, scratch, B)
+        if k % record_every == 0:
+            r = k // record_every
+            for s in range(B):
+                if not live[s]:
+                    continue
+                traj[s, r, 0] = t
+                for i in range(n):
+                    traj[s, r, 1 + i] = x[s, i]
+                    traj[s, r, 1 + n + i] = xd[i]
+                    traj[s, r, 1 + 2 * n + i] = e[s, i]
+                    traj[s, r, 1 + 3 * n + i] = fx[s, i]
+                    traj[s, r, 1 + 4 * n + i] = out[i * B + s]
+                    traj[s, r, 1 + 5 * n + i] = u[s, i]
+                traj[s, r, ncols - 2] = math.sqrt(th2[s])
+                traj[s, r, ncols - 1] = mi if mi < last_mask else -1
+        if k == n_steps:
+            break
+        phase = 0 if k < transient_steps else 1
+        for s in range(B):
+            if not live[s]:
+                continue
+            for i in range(n):
+                sums[s, 0, phase, i] += e[s, i] * e[s, i]
+                d = fx[s, i] - out[i * B + s]
+                sums[s, 1, phase, i] += d * d
+                sums[s, 2, phase, i] += u[s, i] * u[s, i]
+                max_abs_u[s] = max(max_abs_u[s], abs(u[s, i]))
+            counts[s, phase] += 1.0
+            if active[s]:
+                proj_steps[s] += 1
+        if method == 0:  # forward Euler
+            for s in range(B):
+                if live[s]:
+                    for i in range(n):
+                        x[s, i] += dt * dx[s, i]
+                    evals[s] += 1
+            lanes.euler_step(th, dth, th2, dt, B)
+        else:  # classical RK4: k1 is the evaluation above
+            h2 = 0.5 * dt
+            for st in range(3):
+                c = dt if st == 2 else h2
+                for s in range(B):
+                    for i in range(n):
+                        kx[s, i] = dx[s, i] if st == 0 else kx[s, i] + 2.0 * dx[s, i]
+                        xs[s, i] = x[s, i] + c * dx[s, i]
+                lanes.rk4_stage(th, dth, kth, ths, s2, c, st == 0, B)
+                _rhs(f_fn, xd_fn, xdd_fn, net, plant_code, t + c, st != 1, xs, ths, s2, masks, n_masks, mo, gamma,
+                     bias, ke, ks, theta_bar, live, scratch, B)
+            h6 = dt / 6.0
+            for s in range(B):
+                if live[s]:
+                    for i in range(n):
+                        x[s, i] += h6 * (kx[s, i] + dx[s, i])
+                    evals[s] += 4
+            lanes.rk4_final(th, kth, dth, th2, h6, B)
+        scaling = False
+        for s in range(B):
+            if not live[s]:
+                continue
+            bad = not math.isfinite(th2[s])
+            for i in range(n):
+                if not (abs(x[s, i]) <= max_state):   # also catches NaN
+                    bad = True
+            if bad:
+                ires[s, 0], ires[s, 1] = DIVERGED, k + 1
+                _finish(xd_fn, plant_code, (k + 1) * dt, x, th, s, B, P, xd, x_out, th_out, fres)
+                live[s] = False
+                n_live -= 1
+                for i in range(n):            # a silent lane: finite, and no plant call sees it again
+                    x[s, i] = 0.0
+                for i in range(P):
+                    th[i * B + s] = 0.0
+                th2[s] = 0.0
+                continue
+            keep[s] = 0.0
+            if th2[s] > theta_bar[s] * theta_bar[s]:     # the discrete projection (projection.to_ball)
+                norm = math.sqrt(th2[s])
+                coef[s] = theta_bar[s] / norm
+                keep[s] = 1.0
+                scaling = True
+                rescaled[s] += 1
+                overshoot[s] = max(overshoot[s], norm / theta_bar[s] - 1.0)
+        if scaling:
+            lanes.scale(th, s2, coef, keep, B)
+            for s in range(B):
+                if keep[s] != 0.0:
+                    th2[s] = s2[s]
+        if n_live == 0:
+            break
+    for s in range(B):
+        if live[s]:
+            ires[s, 0], ires[s, 1] = OK, n_steps
+            _finish(xd_fn, plant_code, n_steps * dt, x, th, s, B, P, xd, x_out, th_out, fres)
+    for s in range(B):
+        ires[s, 2], ires[s, 3], ires[s, 4] = proj_steps[s], rescaled[s], evals[s]
+        fres[s, 0], fres[s, 1] = max_abs_u[s], overshoot[s]
+
+
+@njit(cache=True, inline="always", error_model="numpy")
+def _finish(xd_fn, plant_code, t, x, th, s, B, P, xd, x_out, th_out, fres):
+    """Seed s's final state and e_final at time t, as kernel._simulate computes them."""
+    xd_fn(plant_code, t, xd)
+    ef = 0.0
+    for i in range(x.shape[1]):
+        x_out[s, i] = x[s, i]
+        ef += (x[s, i] - xd[i]) ** 2
+    fres[s, 2] = math.sqrt(ef)
+    for i in range(P):
+        th_out[i * B + s] = th[i * B + s]
+
+
+@njit(cache=True, inline="always")
+def lanes_empty(n):
+    """An uninitialised float64 vector of length n on a 64-byte boundary (weights.empty's reason)."""
+    raw = np.empty(n + 8)
+    off = (-raw.ctypes.data % 64) // 8
+    return raw[off:off + n]
+
+
+def aligned(a):
+    """A copy of `a`, flattened, starting on a 64-byte boundary."""
+    a = np.ascontiguousarray(a, dtype=float).ravel()
+    raw = np.empty(a.size + 8)
+    off = (-raw.ctypes.data % 64) // 8
+    out = raw[off:off + a.size]
+    out[:] = a
+    return out
+
+
+# What may differ between the Problems of one batch (the rest must be equal)
+PER_SEED = ("theta0", "masks", "theta_bar", "x0")
+
+
+def batchable(a, b):
+    """Whether Problems a and b can share a batch: equal in everything but PER_SEED."""
+    for name in a.__dataclass_fields__:
+        if name in PER_SEED:
+            continue
+        va, vb = getattr(a, name), getattr(b, name)
+        if isinstance(va, np.ndarray):
+            if not np.array_equal(va, vb):
+                return False
+        elif name == "plant":
+            if va.name != vb.name:
+                return False
+        elif va != vb:
+            return False
+    return a.masks.shape == b.masks.shape and a.theta0.shape == b.theta0.shape
+
+
+def simulate(problems, B):
+    """Integrate up to B batchable Problems at once; [RawResult], each with wall_s the batch's loop
+    wall divided by the number of problems. Lanes past len(problems) carry a copy of the last one,
+    whose results are discarded."""
+    from . import kernel
+    m = len(problems)
+    if not 1 <= m <= B:
+        raise ValueError(f"a batch of {B} lanes cannot carry {m} problems")
+    lane_p = list(problems) + [problems[-1]] * (B - m)
+    p = problems[0]
+    for q in problems[1:]:
+        if not batchable(p, q):
+            raise ValueError("problems of one batch differ in more than their seed")
+    n = p.plant.n
+    sizes = p.sizes
+    P = p.theta0.shape[0]
+    ns, nc = n_samples(p), len(traj_columns(n))
+    traj = np.full((B, ns, nc), np.nan)
+    sums, counts = np.zeros((B, 3, 2, n)), np.zeros((B, 2))
+    theta0 = aligned(np.stack([q.theta0 for q in lane_p], axis=1))
+    masks = aligned(np.stack([q.masks for q in lane_p], axis=-1))
+    theta_bar = np.array([q.theta_bar for q in lane_p])
+    x0 = np.array([q.x0 for q in lane_p], dtype=float)
+    fpar = np.array([float(getattr(p, name)) for name in kernel.FPAR])
+    ipar = np.array([max(p.period_steps, 1)] + [int(getattr(p, name)) for name in kernel.IPAR[1:]], dtype=np.int64)
+    buf = aligned(np.zeros(codegen.batch_buffer_rows(sizes) * B))
+    halt = np.zeros(1, dtype=np.int64)
+    ires, fres = np.zeros((B, 5), dtype=np.int64), np.zeros((B, 3))
+    x_out, th_out = np.zeros((B, n)), np.zeros(P * B)
+    args = (p.sizes, p.bias, x0, theta0, masks, theta_bar, p.gamma_values, p.gamma_steps, fpar, ipar, buf, traj,
+            sums, counts, halt, ires, fres, x_out, th_out)
+    plant_code = plants.code(p.plant)
+    gen = jitcache.batch_module(sizes, p.act_code, B)
+    user = None if plant_code >= 0 else jitcache.user_module(p.plant)
+    if plant_code >= 0:
+        mod = jitcache.batch_loop(B)
+        fn, lock = mod.simulate_builtin_b, mod
+    elif user is not None:
+        mod = jitcache.user_batch_module(p.plant, B)
+        fn, lock, plant_code = mod.simulate_user_b, mod, 0
+    else:
+        fn = lock = None
+    tasks = [jitcache.netb_task(gen)]
+    if fn is not None:
+        tasks.append(jitcache.loop_task(lock, fn.__name__, kernel._compile_task(fn, (0, plant_code) + args)))
+    jitcache.build(tasks)
+    net = jitcache.netb_address(sizes, p.act_code, B)
+    if fn is not None:
+        args = (net, plant_code) + args
+    else:       # a Plant built in Python: compiled in each process (kernel.simulate says why)
+        fn, args = _user_loop(B), kernel._user_wrappers(p.plant) + (net, 0) + args
+        with jitcache.slp_vectorize():
+            kernel._compile_task(fn, args)()
+    if kernel._halting:
+        raise KeyboardInterrupt
+    t0 = time.perf_counter()
+    kernel._run_halting(_returning(fn), args, halt)
+    wall = time.perf_counter() - t0
+    if (ires[:m, 0] == INTERRUPTED).any():
+        raise KeyboardInterrupt
+    th_lanes = th_out.reshape(P, B)
+    return [RawResult(int(ires[s, 0]), int(ires[s, 1]), sums[s], counts[s], float(fres[s, 0]), int(ires[s, 2]),
+                      int(ires[s, 3]), float(fres[s, 1]), int(ires[s, 4]), x_out[s].copy(),
+                      np.ascontiguousarray(th_lanes[:, s]), float(fres[s, 2]), traj[s], wall / m)
+            for s in range(m)]
+
+
+def _returning(fn):
+    """fn as kernel._run_halting wants it: returning a tuple whose first entry is a status."""
+    def call(*args):
+        fn(*args)
+        return (OK,)
+    return call
+
+
+_user_loops = {}
+
+
+def _user_loop(B):
+    """The batched loop for a Plant built in Python (no source file), for B lanes."""
+    if B not in _user_loops:
+        src = codegen.user_batch_wrapper(B)
+        ns = {}
+        exec(compile(src, f"<lbexp batched user loop, {B} lanes>", "exec"), ns)
+        _user_loops[B] = ns["simulate_user_b"]
+    return _user_loops[B]

@@ -1,0 +1,334 @@
+"""The batched kernel's vector operations: B seeds of one configuration, one seed per lane.
+
+Every array of a batch is stored lanes last: element i of seed l sits at i * B + l, so the B
+seeds' copies of one weight, one neuron's value or one delta are one <B x double> vector, and
+each operation of the single-seed pass becomes one full-width vector operation. Written as
+LLVM IR because numba's loops over lanes do not become vector code (benchmarks/bench.py batch:
+2.9x slower a seed than the single-seed pass, written in plain numba).
+
+Same bits per lane as the single-seed kernel, by construction:
+- fwd_layer / bwd_layer are codegen's forward block and backward layer, operation for operation
+  (z starts at 0.0 and adds th * v over the rows in order; phi and phi' from simd.tanh_ir and
+  simd._phi_dphi, then times the mask; dth = v d, acc starts at 0.0 and adds th d over the
+  columns in order, delta = phi' acc);
+- the weight passes are weights.py's, with the 32 lanes of each seed's sum held as 32 vectors
+  (one per lane of projection.dot, all seeds at once) and reduced by projection.combine's tree.
+tests/test_batch.py checks whole runs lane by lane against the single-seed kernel with
+numpy.array_equal.
+
+All integer arguments but the mask offset are compile-time constants (literals in the
+generated source): each layer's IR is specialised to its shape. No bounds checks.
+"""
+
+from llvmlite import ir
+from numba import types
+from numba.core import cgutils
+from numba.extending import intrinsic
+
+from .simd import VECTOR_CODES, _phi_dphi, tanh_ir
+
+_F64 = ir.DoubleType()
+_I64 = ir.IntType(64)
+COLUMNS = 12          # forward accumulators kept in registers at once (16 vector registers)
+SUM_LANES = 32        # projection.LANES
+GROUP = 8             # sum lanes a weight pass accumulates at once
+
+
+def _vt(B):
+    return ir.VectorType(_F64, B)
+
+
+def _const(B, v):
+    return ir.Constant(_vt(B), [v] * B)
+
+
+def _is_vec(a):
+    return isinstance(a, types.Array) and a.dtype == types.float64 and a.ndim == 1 and a.layout == "C"
+
+
+def _lit(*xs):
+    return all(isinstance(x, types.IntegerLiteral) for x in xs)
+
+
+def _data(context, builder, ty, val):
+    return context.make_array(ty)(context, builder, val).data
+
+
+class _Rows:
+    """Row r of a lanes-last array (a <B x double> at element r * B)."""
+
+    def __init__(self, builder, data, B):
+        self.b, self.data, self.B = builder, data, B
+
+    def ptr(self, r):
+        r = r if isinstance(r, ir.Value) else _I64(r)
+        off = self.b.mul(r, _I64(self.B))
+        return self.b.bitcast(self.b.gep(self.data, [off]), _vt(self.B).as_pointer())
+
+    def load(self, r):
+        return self.b.load(self.ptr(r), align=8)
+
+    def store(self, v, r):
+        self.b.store(v, self.ptr(r), align=8)
+
+
+def _add(builder, r, k):
+    return builder.add(r, _I64(k)) if k else r
+
+
+@intrinsic(prefer_literal=True)
+def fwd_layer(typingctx, th, buf, masks, mo, out, base, La, Lb, ain, aout, dout, mrow, code, kind, B):
+    """Forward pass of one layer for B seeds: z_c = sum over rows a (in order) of th[base + a Lb + c] v_a,
+    v_a = buf row ain + a. Then by kind:
+      0: a hidden layer of an activation in simd.VECTOR_CODES: buf row aout + c = m phi(z_c), row
+         dout + c = m phi'(z_c), m = masks row mo / B + mrow + c (mo: the mask's element offset);
+      1: another hidden activation: buf row aout + c = z_c, row dout + c = tanh of its scaled
+         z_c (codegen finishes phi and phi' lane by lane, as the single-seed pass does);
+      2: the output layer: out row c = z_c.
+    """
+    if not (_is_vec(th) and _is_vec(buf) and _is_vec(masks) and _is_vec(out) and isinstance(mo, types.Integer)
+            and _lit(base, La, Lb, ain, aout, dout, mrow, code, kind, B)):
+        return None
+    sig = types.void(th, buf, masks, types.intp, out, base, La, Lb, ain, aout, dout, mrow, code, kind, B)
+    base_, La_, Lb_, ain_, aout_, dout_, mrow_, code_, kind_, B_ = (
+        x.literal_value for x in (base, La, Lb, ain, aout, dout, mrow, code, kind, B))
+
+    def codegen(context, builder, signature, args):
+        T, U, M, Out = (_Rows(builder, _data(context, builder, signature.args[i], args[i]), B_) for i in (0, 1, 2, 4))
+        mrow0 = builder.add(builder.sdiv(args[3], _I64(B_)), _I64(mrow_))
+        zero = _const(B_, 0.0)
+        for c0 in range(0, Lb_, COLUMNS):
+            w = min(COLUMNS, Lb_ - c0)
+            accs = [cgutils.alloca_once_value(builder, zero) for _ in range(w)]
+            with cgutils.for_range(builder, _I64(La_)) as loop:
+                a = loop.index
+                v = U.load(builder.add(a, _I64(ain_)))
+                r = builder.add(builder.mul(a, _I64(Lb_)), _I64(base_ + c0))
+                for k in range(w):
+                    z = builder.load(accs[k])
+                    builder.store(builder.fadd(z, builder.fmul(T.load(_add(builder, r, k)), v)), accs[k])
+            for k in range(w):
+                c = c0 + k
+                z = builder.load(accs[k])
+                if kind_ == 2:
+                    Out.store(z, c)
+                    continue
+                scaled = z if code_ == 0 else builder.fmul(_const(B_, 0.5), z)   # codegen.ACT's scaled z
+                t = tanh_ir(builder, scaled)
+                if kind_ == 1:
+                    U.store(z, aout_ + c)
+                    U.store(t, dout_ + c)
+                    continue
+                phi, dphi = _phi_dphi(builder, code_, t)
+                m = M.load(builder.add(mrow0, _I64(c)))
+                U.store(builder.fmul(m, phi), aout_ + c)
+                U.store(builder.fmul(m, dphi), dout_ + c)
+        return context.get_dummy_value()
+    if kind_ == 0 and code_ not in VECTOR_CODES:
+        return None
+    return sig, codegen
+
+
+@intrinsic(prefer_literal=True)
+def bwd_layer(typingctx, th, buf, dcur, dnext, dth, base, La, Lb, ain, dphi, cur, nxt, B):
+    """Backward pass of one layer for B seeds: with d_b = row cur + b of dcur, and v_a = buf row ain + a,
+    dth row base + a Lb + b = v_a d_b; if nxt >= 0, dnext row nxt + a = (buf row dphi + a) acc_a,
+    acc_a = sum over b (in order, from 0.0) of th row base + a Lb + b times d_b."""
+    if not (all(_is_vec(x) for x in (th, buf, dcur, dnext, dth)) and _lit(base, La, Lb, ain, dphi, cur, nxt, B)):
+        return None
+    sig = types.void(th, buf, dcur, dnext, dth, base, La, Lb, ain, dphi, cur, nxt, B)
+    base_, La_, Lb_, ain_, dphi_, cur_, nxt_, B_ = (x.literal_value for x in (base, La, Lb, ain, dphi, cur, nxt, B))
+
+    def codegen(context, builder, signature, args):
+        T, U, D, N, G = (_Rows(builder, _data(context, builder, signature.args[i], args[i]), B_) for i in range(5))
+        small = Lb_ <= COLUMNS
+        ds = [D.load(cur_ + b) for b in range(Lb_)] if small else None
+        with cgutils.for_range(builder, _I64(La_)) as loop:
+            a = loop.index
+            v = U.load(builder.add(a, _I64(ain_)))
+            r = builder.add(builder.mul(a, _I64(Lb_)), _I64(base_))
+            acc = _const(B_, 0.0)
+            for b in range(Lb_):
+                d = ds[b] if small else D.load(cur_ + b)
+                G.store(builder.fmul(v, d), _add(builder, r, b))
+                if nxt_ >= 0:
+                    acc = builder.fadd(acc, builder.fmul(T.load(_add(builder, r, b)), d))
+            if nxt_ >= 0:
+                N.store(builder.fmul(U.load(builder.add(a, _I64(dphi_))), acc), builder.add(a, _I64(nxt_)))
+        return context.get_dummy_value()
+    return sig, codegen
+
+
+# --- passes over the B weight vectors (weights.py's, lane by lane) ---------------------------
+
+def _splat(builder, v, B):
+    out = ir.Constant(_vt(B), ir.Undefined)
+    for k in range(B):
+        out = builder.insert_element(out, v, _I64(k))
+    return out
+
+
+def _wpass(context, builder, sig, args, n_arrays, reads, body, B, sums=None, lane_scalars=(), select=None):
+    """For each weight i (the B seeds' copies: one vector), load the arrays numbered in `reads`,
+    body(builder, vectors, scalars) -> ({array number: vector to store}, term to sum or None).
+    Terms go to sum lane i mod 32 and are reduced per seed by projection.combine's tree into
+    the length-B array `sums`. `lane_scalars` are indices of B-long arrays among args, loaded
+    as vectors (per-seed coefficients); `select`, the index of a B-long array: only seeds where
+    it is nonzero take the stores (the others keep their values; their sums are not meaningful)."""
+    intp = context.get_value_type(types.intp)
+    rows = [_Rows(builder, _data(context, builder, sig.args[k], args[k]), B) for k in range(n_arrays)]
+    n_el = cgutils.unpack_tuple(builder, context.make_array(sig.args[0])(context, builder, args[0]).shape)[0]
+    n = builder.sdiv(n_el, intp(B))
+    def lane_vector(k):
+        return _Rows(builder, _data(context, builder, sig.args[k], args[k]), B).load(0)
+    scal = [lane_vector(k) if k in lane_scalars else _splat(builder, args[k], B)
+            for k in range(n_arrays, len(args)) if k not in (sums, select)]
+    keep = None
+    if select is not None:
+        keep = builder.fcmp_ordered("!=", lane_vector(select), _const(B, 0.0))
+    zero = _const(B, 0.0)
+    accs = [cgutils.alloca_once_value(builder, zero) for _ in range(SUM_LANES)]
+    summed = [False]
+
+    def weight(i, q):
+        vals = [rows[k].load(i) if k in reads else None for k in range(n_arrays)]
+        stores, term = body(builder, vals, scal)
+        for k, v in stores.items():
+            if keep is not None:
+                v = builder.select(keep, v, vals[k] if vals[k] is not None else rows[k].load(i))
+            rows[k].store(v, i)
+        if term is not None:
+            builder.store(builder.fadd(builder.load(accs[q]), term), accs[q])
+            summed[0] = True
+
+    # A pass for each GROUP of sum lanes, over the weights that go to them: 32 lanes x B seeds of
+    # accumulators would not fit the 16 vector registers, and the spills cost more than the pass.
+    # Each weight is still visited once, and each lane's terms still arrive in increasing i.
+    full = builder.sub(n, builder.srem(n, intp(SUM_LANES)))
+    for g in range(0, SUM_LANES, GROUP):
+        with cgutils.for_range_slice(builder, intp(0), full, intp(SUM_LANES), intp) as (i0, _):
+            for q in range(g, g + GROUP):
+                weight(builder.add(i0, intp(q)), q)
+        for q in range(g, g + GROUP):                  # the last, partial block
+            i = builder.add(full, intp(q))
+            with builder.if_then(builder.icmp_signed("<", i, n)):
+                weight(i, q)
+    if sums is None or not summed[0]:
+        return
+    s = [builder.load(a) for a in accs]
+    t = [builder.fadd(builder.fadd(s[k], s[8 + k]), builder.fadd(s[16 + k], s[24 + k])) for k in range(8)]
+    u = [builder.fadd(t[k], t[4 + k]) for k in range(4)]
+    w = [builder.fadd(u[k], u[2 + k]) for k in range(2)]
+    _Rows(builder, _data(context, builder, sig.args[sums], args[sums]), B).store(builder.fadd(w[0], w[1]), 0)
+
+
+@intrinsic(prefer_literal=True)
+def rk4_stage(typingctx, th, dth, kth, ths, sums, c, first, B):
+    """Per seed: kth = dth if first else kth + 2 dth; ths = th + c dth; sums = ||ths||^2."""
+    if not (all(_is_vec(a) for a in (th, dth, kth, ths, sums)) and c == types.float64 and first == types.boolean
+            and _lit(B)):
+        return None
+    B_ = B.literal_value
+    sig = types.void(th, dth, kth, ths, sums, types.float64, types.boolean, B)
+
+    def codegen(context, builder, signature, args):
+        def body(first_stage):
+            def f(bld, v, s):                     # v: th, dth, kth, ths, sums; s: c
+                k = v[1] if first_stage else bld.fadd(v[2], bld.fmul(_const(B_, 2.0), v[1]))
+                y = bld.fadd(v[0], bld.fmul(s[0], v[1]))
+                return {2: k, 3: y}, bld.fmul(y, y)
+            return f
+        with builder.if_else(args[6]) as (then, otherwise):
+            with then:
+                _wpass(context, builder, signature, args[:6], 4, (0, 1), body(True), B_, sums=4)
+            with otherwise:
+                _wpass(context, builder, signature, args[:6], 4, (0, 1, 2), body(False), B_, sums=4)
+        return context.get_dummy_value()
+    return sig, codegen
+
+
+def _typed(arrays, floats, lane_vectors, B):
+    return (all(_is_vec(a) for a in arrays + lane_vectors) and all(f == types.float64 for f in floats) and _lit(B))
+
+
+@intrinsic(prefer_literal=True)
+def rk4_final(typingctx, th, kth, dth, sums, h6, B):
+    """Per seed: th = th + h6 (kth + dth); sums = ||th||^2."""
+    if not _typed((th, kth, dth, sums), (h6,), (), B):
+        return None
+    B_ = B.literal_value
+
+    def body(bld, v, s):
+        y = bld.fadd(v[0], bld.fmul(s[0], bld.fadd(v[1], v[2])))
+        return {0: y}, bld.fmul(y, y)
+
+    def codegen(context, builder, signature, args):
+        _wpass(context, builder, signature, args[:5], 3, (0, 1, 2), body, B_, sums=3)
+        return context.get_dummy_value()
+    return types.void(th, kth, dth, sums, types.float64, B), codegen
+
+
+@intrinsic(prefer_literal=True)
+def euler_step(typingctx, th, dth, sums, dt, B):
+    """Per seed: th = th + dt dth; sums = ||th||^2."""
+    if not _typed((th, dth, sums), (dt,), (), B):
+        return None
+    B_ = B.literal_value
+
+    def body(bld, v, s):
+        y = bld.fadd(v[0], bld.fmul(s[0], v[1]))
+        return {0: y}, bld.fmul(y, y)
+
+    def codegen(context, builder, signature, args):
+        _wpass(context, builder, signature, args[:4], 2, (0, 1), body, B_, sums=2)
+        return context.get_dummy_value()
+    return types.void(th, dth, sums, types.float64, B), codegen
+
+
+@intrinsic(prefer_literal=True)
+def dot(typingctx, a, b, sums, B):
+    """Per seed: sums = a^T b (projection.dot's order)."""
+    if not _typed((a, b, sums), (), (), B):
+        return None
+    B_ = B.literal_value
+
+    def body(bld, v, s):
+        return {}, bld.fmul(v[0], v[1])
+
+    def codegen(context, builder, signature, args):
+        _wpass(context, builder, signature, args[:3], 2, (0, 1), body, B_, sums=2)
+        return context.get_dummy_value()
+    return types.void(a, b, sums, B), codegen
+
+
+@intrinsic(prefer_literal=True)
+def remove(typingctx, dth, th, c, keep, B):
+    """Per seed with keep != 0: dth = dth - th c (c and keep: one value a seed)."""
+    if not _typed((dth, th), (), (c, keep), B):
+        return None
+    B_ = B.literal_value
+
+    def body(bld, v, s):
+        return {0: bld.fsub(v[0], bld.fmul(v[1], s[0]))}, None
+
+    def codegen(context, builder, signature, args):
+        _wpass(context, builder, signature, args[:4], 2, (0, 1), body, B_, lane_scalars=(2,), select=3)
+        return context.get_dummy_value()
+    return types.void(dth, th, c, keep, B), codegen
+
+
+@intrinsic(prefer_literal=True)
+def scale(typingctx, th, sums, c, keep, B):
+    """Per seed with keep != 0: th = c th and sums = ||th||^2 (sums of the other seeds: not set)."""
+    if not _typed((th, sums), (), (c, keep), B):
+        return None
+    B_ = B.literal_value
+
+    def body(bld, v, s):
+        y = bld.fmul(v[0], s[0])
+        return {0: y}, bld.fmul(y, y)
+
+    def codegen(context, builder, signature, args):
+        _wpass(context, builder, signature, args[:4], 1, (0,), body, B_, sums=1, lane_scalars=(2,), select=3)
+        return context.get_dummy_value()
+    return types.void(th, sums, c, keep, B), codegen
