@@ -3,7 +3,9 @@
     python benchmarks/bench.py            # all sections
     python benchmarks/bench.py rhs sim    # some of: rhs net weights sim overhead sweep memory table1 compile startup batch
 
-rhs:      microseconds per right-hand-side evaluation, compiled kernel vs numpy reference
+rhs:      microseconds per right-hand-side evaluation, compiled kernel vs numpy reference; then per
+          evaluation and seed over whole runs, seed-batched kernel vs single-seed, and the share of
+          the core's double-precision peak that each reaches
 net:      one right-hand-side evaluation with the network pass applying phi and phi' lane by lane
           through memory (as before simd.act_block) vs in registers (act_block), alternated
 weights:  an RK4 step's passes over the weights, as loops (the kernel before weights.py) vs the
@@ -13,8 +15,9 @@ overhead: per-run cost outside the simulation: composition, pickling, store writ
 sweep:    runs per minute of `lbexp run --multirun` on 2 workers, paper configuration, and the
           wall time that is not simulation
 table1:   the Table I experiment at 30 seeds (210 runs, 2 workers) from the command to the last
-          record stored, with the compile caches warm and then empty (LBEXP_KERNEL_DIR and
-          NUMBA_CACHE_DIR pointed at fresh directories), and how much CPU time the hypervisor took
+          record stored: seed-batched and single-seed with warm caches, batched with the compile
+          caches empty (LBEXP_KERNEL_DIR and NUMBA_CACHE_DIR pointed at fresh directories) and
+          batched at 100 seeds; and how much CPU time the hypervisor took
           meanwhile (steal time in /proc/stat: on these shared 2-vCPU machines it reaches 30 % when
           both cores are busy, and a sweep's wall time follows it)
 compile:  the one-time compilation: a first run on empty caches, a new network shape, a new
@@ -80,9 +83,9 @@ def _imul_chain(n, x):
     return x
 
 
-def _clock():
-    """The core's clock now, from a chain of dependent 64-bit integer multiplies (3 cycles each on
-    every x86 core since 2008): on these VMs it moved between 2.0 and 3.4 GHz within minutes, with
+def _clock_hz():
+    """The core's clock now, in Hz, from a chain of dependent 64-bit integer multiplies (3 cycles each
+    on every x86 core since 2008): on these VMs it moved between 2.0 and 3.4 GHz within minutes, with
     no steal time, and every figure here moves with it."""
     _imul_chain(10, 3)
     ts = []
@@ -90,7 +93,11 @@ def _clock():
         t = time.perf_counter()
         _imul_chain(20_000_000, 3)
         ts.append(time.perf_counter() - t)
-    return f"core clock {3 * 20_000_000 / min(ts) / 1e9:.2f} GHz"
+    return 3 * 20_000_000 / min(ts)
+
+
+def _clock():
+    return f"core clock {_clock_hz() / 1e9:.2f} GHz"
 
 
 @njit(error_model="numpy")
@@ -134,6 +141,55 @@ def bench_rhs():
                 closed_loop.evaluate(p, 0.3, p.x0, p.theta0, p.masks[mi], 100.0)
             rs.append((time.perf_counter() - t) / 200 * 1e6)
         print(f"{label:14s} kernel {med(ks):6.2f} us   reference {med(rs):8.1f} us   ratio {med(rs) / med(ks):6.0f}x")
+    _rhs_batched()
+
+
+def _flops(p):
+    """Double-precision operations of one evaluation, counted from the pass (an estimate of the
+    useful work: forward th v and its sum, 2P; backward v d, th d and its sum, 3P; lbexp's tanh,
+    about 40 a neuron; the weight update and its sum of squares, about 4P for RK4 per stage)."""
+    P = int(p.theta0.shape[0])
+    hidden = int(sum(p.sizes[1:-1]))
+    return 2 * P + 3 * P + 40 * hidden + 4 * P
+
+
+def _peak(clock_hz):
+    """The core's double-precision peak: two FMA ports, vector_bits / 64 lanes, 2 operations an FMA."""
+    return 2 * (jitcache.cpu_target()[1] // 64) * 2 * clock_hz
+
+
+def _rhs_batched(reps=5):
+    from lbexp.core.compiled import batched
+    B = jitcache.host_lanes()
+    print("## rhs, seed-batched (issue 15): a whole run (paper network, RK4, 1 s) per evaluation and seed, the")
+    print(f"##      batched kernel ({B} seeds, one a lane) vs the single-seed kernel on the same seeds, alternated,")
+    print(f"##      median of {reps}; every lane checked against its single-seed run bit for bit")
+    hz = _clock_hz()
+    # a user plant (plant.target): its scalar functions are called lane by lane
+    user = ["plant.name=custom", "plant.target=tests.user_plants:pendulum", "dropout.until=1"]
+    for label, extra in (("with masks", ["dropout.until=1"]), ("without masks", ["dropout=none"]),
+                         ("user plant", user)):
+        ps = []
+        for s in range(B):
+            cfg = compose(["horizon=1", "offtraj.points=0", f"seed={s}"] + extra)
+            ps.append(problem.build(cfg, plant_of(cfg)))
+        batched.simulate(ps, B)
+        kernel.simulate(ps[0])
+        tb, t1, same = [], [], True
+        for _ in range(reps):
+            rb = batched.simulate(ps, B)
+            tb.append(rb[0].wall_s / rb[0].rhs_evals)
+            singles = [kernel.simulate(p) for p in ps]
+            t1.append(sum(r.wall_s for r in singles) / sum(r.rhs_evals for r in singles))
+            same &= all(np.array_equal(a.traj, b.traj, equal_nan=True) and np.array_equal(a.theta_final, b.theta_final)
+                        for a, b in zip(rb, singles))
+        a, b = med(t1), med(tb)
+        fl = _flops(ps[0])
+        print(f"{label:14s} single {a * 1e6:5.3f} us   batched {b * 1e6:5.3f} us a seed   ratio {b / a:4.2f}x   "
+              f"peak share {fl / a / _peak(hz) * 100:4.1f} % vs {fl / b / _peak(hz) * 100:4.1f} %   "
+              f"(same bits: {same})")
+    print(f"##      peak: {_peak(hz) / 1e9:.1f} GFLOP/s ({jitcache.cpu_target()[1]}-bit vectors, two FMA ports, "
+          f"{hz / 1e9:.2f} GHz); {_flops(ps[0])} operations an evaluation (bench.py _flops)")
 
 
 def _net_pass(sizes, code, vector_activation):
@@ -398,28 +454,39 @@ def bench_memory():
           f"writes; runs 101..500): {per_run:.1f} ms")
 
 
-def bench_table1(n_seeds=30):
+def _table1(d, label, n_seeds, extra=(), env=None):
     import pandas as pd
-    print(f"## table1: lbexp run --multirun experiment=paper_table1 'seed=range(0,{n_seeds})', 2 workers")
+    store = f"{d}/table1-{label}"
+    t, ticks = time.perf_counter(), _cpu_ticks()
+    out = subprocess.run([sys.executable, "-m", "lbexp", "run", "-m", "experiment=paper_table1",
+                          f"seed=range(0,{n_seeds})", "runner.workers=2", *extra, "--store", store, "-q"],
+                         capture_output=True, text=True, cwd=d, env={**os.environ, **(env or {})})
+    wall = time.perf_counter() - t
+    if out.returncode:
+        raise SystemExit(out.stderr)
+    stolen = _stolen(ticks, wall) + f"; {_clock()} after"
+    df = pd.read_parquet(f"{store}/summary")
+    sim = df["wall_s"].sum()
+    print(f"{label}: {len(df)} runs in {wall:5.1f} s ({len(df) / wall * 60:.0f} runs/min); simulation "
+          f"{sim / len(df):.2f} s a run, {sim / df['rhs_evals'].sum() * 1e6:.2f} us per evaluation and seed; "
+          f"{wall - sim / 2:.1f} s of the wall is not simulation; {stolen}")
+    return wall, df
+
+
+def bench_table1(n_seeds=30, big=100):
+    print(f"## table1: lbexp run --multirun experiment=paper_table1 'seed=range(0,{n_seeds})', 2 workers: seed-batched")
+    print("##         (solver.batch=auto) and single-seed (solver.batch=1), warm caches, then batched on empty caches,")
+    print(f"##         and batched at {big} seeds")
     d = tempfile.mkdtemp()
-    for label, env in (("warm cache", {}), ("cold cache", {"LBEXP_KERNEL_DIR": f"{d}/k", "NUMBA_CACHE_DIR": f"{d}/nc"})):
-        if not env:
-            _cli(["run", "offtraj.points=0", "horizon=0.01", "--store", f"{d}/warm"], d)     # warm the caches
-        store = f"{d}/table1-{label[:4]}"
-        t, ticks = time.perf_counter(), _cpu_ticks()
-        out = subprocess.run([sys.executable, "-m", "lbexp", "run", "-m", "experiment=paper_table1",
-                              f"seed=range(0,{n_seeds})", "runner.workers=2", "--store", store, "-q"],
-                             capture_output=True, text=True, cwd=d, env={**os.environ, **env})
-        wall = time.perf_counter() - t
-        stolen = _stolen(ticks, wall)
-        if out.returncode:
-            raise SystemExit(out.stderr)
-        stolen += f"; {_clock()} after"
-        df = pd.read_parquet(f"{store}/summary")
-        sim = df["wall_s"].sum()
-        print(f"{label}: {len(df)} runs in {wall:5.1f} s ({len(df) / wall * 60:.0f} runs/min); simulation "
-              f"{sim / len(df):.2f} s a run, {sim / df['rhs_evals'].sum() * 1e6:.2f} us per evaluation; "
-              f"{wall - sim / 2:.1f} s of the wall is not simulation; {stolen}")
+    _cli(["run", "offtraj.points=0", "horizon=0.01", "--store", f"{d}/warm"], d)     # warm the caches
+    _cli(["run", "-m", "offtraj.points=0", "horizon=0.01", "seed=range(0,8)", "--store", f"{d}/warm"], d)
+    wb, _ = _table1(d, "batched, warm", n_seeds)
+    w1, df1 = _table1(d, "single-seed, warm", n_seeds, ["solver.batch=1"])
+    ideal = len(df1) * float(df1["wall_s"].median()) / 2
+    print(f"batched wall / single-seed wall = {wb / w1:.2f}; batched wall / (runs x median single-seed wall_s / 2 "
+          f"workers = {ideal:.1f} s) = {wb / ideal:.2f} (issue 15's target: 0.30)")
+    _table1(d, "batched, cold cache", n_seeds, env={"LBEXP_KERNEL_DIR": f"{d}/k", "NUMBA_CACHE_DIR": f"{d}/nc"})
+    _table1(d, f"batched, warm, {big} seeds", big)
 
 
 def _startup_store(n=1000):

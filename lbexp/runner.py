@@ -150,16 +150,19 @@ def plan(store, cfgs, force=False, rerun_failed=False, preflight=True):
     return todo, tally, labels
 
 
-def batches(todo):
+def batches(todo, alone=False):
     """The jobs of `todo` in batches: the seeds of one grid point, B = simulate.lanes(cfg) at a
     time, in order of first appearance. A grid point's last seeds that do not fill a batch run
     one by one: a batch costs about as much as its B lanes whether they are full or not
-    (benchmarks/results), so a part-filled one would be slower than its seeds run singly."""
+    (benchmarks/results), so a part-filled one would be slower than its seeds run singly.
+    alone: every job its own batch (--fail-fast, which must stop at the first failing run)."""
+    if alone:
+        return [[job] for job in todo]
     import json
     groups = {}
     for job in todo:
-        cfg = physics(job[1])
-        key = json.dumps({**cfg, "seed": None}, sort_keys=True, default=str) + json.dumps(job[2], sort_keys=True)
+        cfg = {**physics(job[1]), "solver": job[1]["solver"], "seed": None}     # solver.batch included
+        key = json.dumps(cfg, sort_keys=True, default=str) + json.dumps(job[2], sort_keys=True)
         groups.setdefault(key, []).append(job)
     out = []
     for group in groups.values():
@@ -306,7 +309,7 @@ def run(store, todo, tally, options=None, labels=(), tags=(), progress=None):
     executor = o.executor
     pool, cluster = _executor(executor, o.workers, o.address)   # before the store is touched: a scheduler
     # batches are claimed seed by seed as they are drawn: one another sweep took loses that seed only
-    queue = (b for b in ([job for job in batch if take(job[0])] for batch in batches(todo)) if b)
+    queue = (b for b in ([job for job in batch if take(job[0])] for batch in batches(todo, fail_fast)) if b)
     ok = False
     try:
         store.open_for_writing()

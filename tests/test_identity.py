@@ -218,3 +218,9 @@ def test_verify_lists_orphans_a_crash_leaves(tmp_path, short):
     (store / "configs" / "deadbeefdeadbeef.yaml").write_text("seed: 0\n")
     v = invoke("verify", "--store", store)
     assert v.exit_code == 1 and v.output.count(": orphan,") == 2 and "deadbeefdeadbeef" in v.output, v.output
+
+
+def test_solver_batch_does_not_enter_the_run_id():
+    from lbexp.identity import run_id
+    ids = {run_id(compose([f"solver.batch={b}"]), {}) for b in ("auto", "1", "4", "8")}
+    assert len(ids) == 1

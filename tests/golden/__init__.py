@@ -27,7 +27,7 @@ CASES = {
     "default_seed0": ["seed=0"],
     "default_dnn_seed0": ["seed=0", "variant=dnn"],
 }
-SKIP = ("wall_s",)          # not a number the numerics define
+SKIP = ("wall_s", "batch")  # not numbers the numerics define: a measurement, how the run was executed
 DIR = Path(__file__).parent
 
 
