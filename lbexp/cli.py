@@ -83,6 +83,66 @@ def run(
     raise typer.Exit(guard(go))
 
 
+@app.command(help="Tune config values with Optuna: OVERRIDES fix the configuration, SEARCH arguments "
+                  "(KEY=interval(a,b), tag(log, interval(a,b)), int(interval(a,b)), choice(..), range(..), a,b) "
+                  "span the space; trials are sweeps over tune.seeds tuning seeds, stored like any run. "
+                  "experiment=fair_table1 tunes each controller and compares them on held-out seeds.")
+def tune(
+    args: Annotated[Optional[List[str]], typer.Argument(help="Overrides and KEY=DISTRIBUTION search expressions.")] = None,
+    store: StoreOpt = DEFAULT_STORE,
+    yes: Annotated[bool, typer.Option("--yes", help="Allow runs beyond runner.max_steps / max_sweep_steps.")] = False,
+    quiet: Annotated[bool, typer.Option("--quiet", "-q", help="No line per trial.")] = False,
+    config_dir: Annotated[Optional[Path], typer.Option("--config-dir", help="Your own config directory, searched first.")] = None,
+):
+    import shlex
+    args = list(args or [])
+    cdir = str(config_dir) if config_dir else None
+    command = shlex.join(["lbexp", "tune", *args])
+
+    def go():
+        from . import runner
+        from . import tune as tn
+        from .config.compose import compose
+        from .store import Store
+        st = Store(store)
+        search = dict(a.split("=", 1) for a in args if tn.is_search(a))
+        overrides = [a for a in args if not tn.is_search(a)]
+        cfg = compose(overrides, cdir)
+        r0 = cfg["runner"]
+        options = runner.Options(executor=r0["executor"], workers=r0["workers"], address=r0["address"], yes=yes,
+                                 command=command, quiet=True)
+        say = (lambda s: None) if quiet else (lambda s: typer.echo(s, err=True))
+        runner.prestart(overrides)
+        if cfg["tune"]["controllers"]:
+            plan = tn.fair(st, overrides, search, cdir, options, say)
+            typer.echo(f"fair comparison {plan['study']!r} stored; lbexp report fair --study {plan['study']}")
+            return 0
+        space, exprs = tn.space_of(cfg, search)
+        tn.check(cfg, space)
+        name = tn.study_name(cfg, exprs, overrides)
+        say(f"study {name}: {len(space)} parameters, {cfg['tune']['trials']} trials of {cfg['tune']['seeds']} seeds")
+        study = tn.tune(st, cfg, space, name, options, progress=tn._say_trial(say))
+        objs = cfg["tune"]["objectives"]
+        for tr in sorted(tn.pareto(study), key=lambda tr: tr.values):
+            typer.echo(f"{'best' if len(objs) == 1 else 'pareto'} trial {tr.number}: {tn._fmt_params(tr.params)} -> "
+                       + ", ".join(f"{m} {v:.4g}" for m, v in zip(objs, tr.values)))
+        typer.echo(f"study {name} in {st.root / 'tune' / tn.DB}; its runs: lbexp ls --where tag.tune.study={name}")
+        return 0
+    raise typer.Exit(guard(lambda: _interruptible(go)))
+
+
+def _interruptible(fn):
+    import signal
+    before = signal.signal(signal.SIGTERM, signal.default_int_handler)
+    try:
+        return fn()
+    except KeyboardInterrupt:
+        typer.echo("interrupted: finished runs and trials are stored; the same command resumes", err=True)
+        return 130
+    finally:
+        signal.signal(signal.SIGTERM, before)
+
+
 def parse_tags(items, key):
     out = []
     for item in items:
@@ -406,6 +466,20 @@ def report_paper(
         from .report.paper import write_paper_report
         st = _load_summary(store)
         for line in write_paper_report(st, study, out):
+            typer.echo(line)
+    guard(go)
+
+
+@report_app.command("fair", help="The fair comparison (lbexp tune experiment=fair_table1): paper vs tuned gains.")
+def report_fair(
+    store: StoreOpt = DEFAULT_STORE,
+    study: Annotated[str, typer.Option(help="Study of the comparison.")] = "fair_table1",
+    out: Annotated[Path, typer.Option(help="Output directory.")] = Path("reports/fair"),
+):
+    def go():
+        from .report.fair import write_fair_report
+        st = _load_summary(store)
+        for line in write_fair_report(st, study, out):
             typer.echo(line)
     guard(go)
 

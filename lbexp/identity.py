@@ -23,7 +23,7 @@ import sys
 from . import NUMERICS_VERSION
 from .errors import UserError
 
-NOT_HASHED = ("runner",)          # how a run is executed
+NOT_HASHED = ("runner", "tune")  # how a run is executed; how `lbexp tune` chooses runs
 NOT_HASHED_KEYS = (("solver", "batch"),)   # also how: a batched run gives the single-seed bits
 LABELS = ("study", "variant")     # membership, recorded beside the run (store.py), never hashed
 # the files a config can name: digest (column digest.<name>) -> the config key that names it

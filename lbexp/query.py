@@ -84,7 +84,7 @@ def _equal(col, key, val, cond):
                             + (" (allowed: true, false)" if kind == "bool" else ""), "--where")
         return (col == target).to_numpy()
     # text, or values of mixed types (a column the failures' rows fill too)
-    match = (col.astype(str) == val).to_numpy()
+    match = (col.astype(str) == val).to_numpy().copy()     # to_numpy() can be a read-only view
     if isinstance(target, (bool, int, float)):
         match |= col.apply(lambda v, t=target: _same(v, t)).to_numpy(bool)
     return match

@@ -45,7 +45,7 @@ LAYERS = [
     {"lbexp.columns", "lbexp.simulate"},
     {"lbexp.job", "lbexp.store"},
     {"lbexp.migrate", "lbexp.runner", "lbexp.worker", "lbexp.query", "lbexp.sql"},
-    {"lbexp.convergence", "lbexp.report"},
+    {"lbexp.convergence", "lbexp.report", "lbexp.tune"},
     {"lbexp.cli", "lbexp.api", "lbexp.__main__"},
 ]
 # the console script's entry point, lbexp.main, imports the CLI when it is called (lbexp/__init__.py)

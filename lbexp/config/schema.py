@@ -1,7 +1,7 @@
 """Structured-config schemas: a typo, a wrong type or a missing value fails at composition."""
 
 from dataclasses import dataclass, field
-from typing import List, Optional
+from typing import Dict, List, Optional
 
 
 @dataclass
@@ -83,6 +83,24 @@ class RunnerConfig:
 
 
 @dataclass
+class TuneConfig:
+    """`lbexp tune` (lbexp/tune.py); not hashed: a trial's runs are ordinary runs."""
+    trials: int = 20                    # completed trials to reach (a resumed study counts those it has)
+    timeout: Optional[float] = None     # seconds after which no new trial starts
+    seeds: int = 8                      # tuning seeds: seed_base .. seed_base + seeds - 1
+    seed_base: int = 1000               # away from the held-out seeds 0 .. heldout - 1
+    objectives: List[str] = field(default_factory=lambda: ["e_rms"])   # one: TPE; several: NSGA-II (Pareto)
+    statistic: str = "median"           # over the tuning seeds: median | mean | max
+    sampler_seed: int = 0
+    name: Optional[str] = None          # the Optuna study; default: a digest of what defines it
+    search: Dict[str, str] = field(default_factory=dict)    # key -> distribution, as on the command line
+    # the fair comparison (experiment=fair_table1): controller (its paper-gain variant) -> the
+    # variant tuned for it; each is tuned alone, then all are judged on the held-out seeds
+    controllers: Dict[str, str] = field(default_factory=dict)
+    heldout: int = 30                   # held-out seeds of the comparison: 0 .. heldout - 1
+
+
+@dataclass
 class Config:
     seed: int = 0
     horizon: float = 10.0
@@ -98,6 +116,7 @@ class Config:
     metrics: MetricsConfig = field(default_factory=MetricsConfig)
     offtraj: OfftrajConfig = field(default_factory=OfftrajConfig)
     runner: RunnerConfig = field(default_factory=RunnerConfig)
+    tune: TuneConfig = field(default_factory=TuneConfig)
 
 
 SCHEMA_SUFFIX = "_schema"

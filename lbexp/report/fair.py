@@ -1,0 +1,169 @@
+"""`lbexp report fair`: the fair comparison (lbexp tune experiment=fair_table1), from the store.
+
+Reads the plan `STORE/tune/fair-STUDY.json` (which trial each controller is judged at), the
+Optuna studies beside it (every trial, for the Pareto fronts) and the held-out runs (labels
+STUDY / CONTROLLER_paper, CONTROLLER_tuned). Writes fair.md, fair.csv, paired.csv, pareto.png.
+"""
+
+import json
+import math
+
+import numpy as np
+
+from ..errors import UserError
+from . import fmt, output_dir
+from .stats import median_ci, paired_table
+
+METRICS = ("e_rms", "ferr_rms", "u_paper")
+WHAT = {"e_rms": "tracking error", "ferr_rms": "function approximation error", "u_paper": "control effort"}
+ALPHA = 0.05
+
+
+def _plan(store, study):
+    from ..tune import plan_path
+    path = plan_path(store, study)
+    if not path.exists():
+        raise UserError(f"no fair comparison {study!r} in {store.root}; run: lbexp tune experiment=fair_table1",
+                        "--study")
+    try:
+        return json.loads(path.read_text())
+    except (OSError, ValueError) as exc:
+        raise UserError(f"{path} is not a readable plan ({exc}); run lbexp tune experiment=fair_table1 again",
+                        "--study") from None
+
+
+def _trials(store, name):
+    """[(number, params, median e_rms, median u_paper, state)] of a tuning study, from its runs."""
+    import optuna
+    from optuna.trial import TrialState
+
+    from ..tune import storage_url
+    optuna.logging.set_verbosity(optuna.logging.WARNING)
+    study = optuna.load_study(study_name=name, storage=storage_url(store))
+    return [tr for tr in study.get_trials(deepcopy=False) if tr.state == TrialState.COMPLETE]
+
+
+def _front(points):
+    """Indices of the points (x, y) that no other point dominates (both lower or equal, one lower)."""
+    out = []
+    for i, (x, y) in enumerate(points):
+        if not any((a <= x and b <= y) and (a < x or b < y) for j, (a, b) in enumerate(points) if j != i):
+            out.append(i)
+    return out
+
+
+def write_fair_report(store, study, out_dir):
+    import pandas as pd
+    plan = _plan(store, study)
+    runs, _ = store.current()
+    df = runs[runs["study"] == study]
+    ctls = list(plan["controllers"])
+    rows, frames = [], {}
+    for ctl in ctls:
+        for kind in ("paper", "tuned"):
+            sub = df[df["variant"] == f"{ctl}_{kind}"]
+            if sub.empty:
+                raise UserError(f"study {study!r} has no runs of {ctl}_{kind}; run lbexp tune experiment=fair_table1",
+                                "--study")
+            ok = sub[sub["status"] == "ok"].set_index("seed")
+            frames[(ctl, kind)] = ok
+            g = plan["controllers"][ctl][kind]
+            r = {"controller": ctl, "gains": kind, "ke": g["ke"], "ks": g["ks"], "gamma": g["gamma"],
+                 "seeds": len(sub), "diverged": int((sub["status"] == "diverged").sum())}
+            for m in METRICS:
+                med, lo, hi = median_ci(ok[m].to_numpy()) if len(ok) >= 2 else (math.nan,) * 3
+                r[f"{m}_median"], r[f"{m}_lo"], r[f"{m}_hi"] = med, lo, hi
+            rows.append(r)
+    base, other = ctls[0], ctls[-1]
+    pairs = [({"comparison": f"{other} vs {base}, tuned gains"}, frames[(base, "tuned")], frames[(other, "tuned")]),
+             ({"comparison": f"{other} vs {base}, paper gains"}, frames[(base, "paper")], frames[(other, "paper")])]
+    pairs += [({"comparison": f"{c}: tuned vs paper gains"}, frames[(c, "paper")], frames[(c, "tuned")]) for c in ctls]
+    paired = paired_table(pairs, METRICS)
+    out = output_dir(out_dir)
+    lines = _markdown(plan, rows, paired, base, other)
+    (out / "fair.md").write_text("\n".join(lines) + "\n")
+    pd.DataFrame(rows).to_csv(out / "fair.csv", index=False, float_format="%.6g")
+    pd.DataFrame(paired).to_csv(out / "paired.csv", index=False, float_format="%.6g")
+    fig = _pareto_figure(store, plan, frames, out)
+    return [f"wrote {out / n}" for n in ("fair.md", "fair.csv", "paired.csv")] + [f"wrote {fig}"] + \
+        [line for line in lines if line.startswith("- **")]
+
+
+def _markdown(plan, rows, paired, base, other):
+    t0, t1 = plan["tuning_seeds"]
+    h0, h1 = plan["heldout_seeds"]
+    objs = " and ".join(f"{plan['statistic']} {m}" for m in plan["objectives"])
+    b = plan["budget"]
+    out = [f"# A fair comparison (study `{plan['study']}`)", "",
+           f"Each controller's gains were tuned alone with the same budget: {plan['trials']} Optuna trials on {objs} "
+           f"over the tuning seeds {t0}..{t1}. "
+           + (f"With two objectives, each controller is judged at the Pareto trial of lowest {plan['objectives'][0]} whose "
+              f"{b['objective']} does not exceed the {b['controller']}'s at the paper gains on the tuning seeds "
+              f"({b['value']:.4g}). " if len(plan["objectives"]) > 1 else "")
+           + f"All are judged on the held-out seeds {h0}..{h1}, which the tuning never saw, paired by seed.", "",
+           "| controller | gains | k_e | k_s | Gamma | seeds | diverged | " + " | ".join(
+               f"{m} median [95 % CI]" for m in METRICS) + " |",
+           "|---|---|---|---|---|---|---|" + "---|" * len(METRICS)]
+    for r in rows:
+        gam = " then ".join(f"{g:.4g}" for g in r["gamma"])
+        out.append(f"| {r['controller']} | {r['gains']} | {r['ke']:.4g} | {r['ks']:.4g} | {gam} | {r['seeds']} | "
+                   f"{r['diverged']} | " + " | ".join(
+                       f"{fmt(r[f'{m}_median'], 3)} [{fmt(r[f'{m}_lo'], 3)}, {fmt(r[f'{m}_hi'], 3)}]" for m in METRICS)
+                   + " |")
+    out += ["", "Paired improvements (percent of the first named's value, positive = the second is lower), "
+            "bootstrap 95 % CI of the median, Wilcoxon p, Holm-corrected over the whole table:", "",
+            "| comparison | metric | n | median % [95 % CI] | p | p (Holm) |", "|---|---|---|---|---|---|"]
+    for p in paired:
+        out.append(f"| {p['comparison']} | {p['metric']} | {p['n']} | {fmt(p['median'], 1)} "
+                   f"[{fmt(p['lo'], 1)}, {fmt(p['hi'], 1)}] | {p['p']:.2g} | {p['p_holm']:.2g} |")
+    out += ["", "## Verdicts: tuned against tuned", ""]
+    for m in METRICS:
+        p = next(q for q in paired if q["comparison"].endswith("tuned gains") and q["metric"] == m)
+        sig = p["n"] >= 2 and not math.isnan(p["p_holm"]) and p["p_holm"] < ALPHA
+        if sig:
+            better = other if p["median"] > 0 else base
+            verdict = f"{better} is significantly better"
+        else:
+            verdict = "no significant difference"
+        out.append(f"- **{WHAT[m]} ({m})**: {verdict}: {other} vs {base} {p['median']:+.1f} % "
+                   f"[{fmt(p['lo'], 1)}, {fmt(p['hi'], 1)}], Holm-corrected p = {p['p_holm']:.2g} (n = {p['n']}).")
+    out += ["", "Figure: `pareto.png`, each controller's trials (tuning seeds) in e_rms against u_paper, its front, "
+            "its paper-gain point and the trial it is judged at."]
+    return out
+
+
+def _pareto_figure(store, plan, frames, out):
+    import matplotlib
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+    fig, ax = plt.subplots(figsize=(6.5, 4.5))
+    for (ctl, entry), color in zip(plan["controllers"].items(), ("tab:blue", "tab:orange", "tab:green")):
+        trials = _trials(store, entry["study"])
+        pts = []
+        for tr in trials:
+            ps = tr.user_attrs.get("per_seed", {})
+            if "e_rms" in ps and "u_paper" in ps:
+                pts.append((float(np.median(ps["e_rms"])), float(np.median(ps["u_paper"]))))
+        pts = [p for p in pts if all(math.isfinite(v) for v in p)]
+        if pts:
+            xs, ys = zip(*pts)
+            ax.scatter(xs, ys, s=10, alpha=0.35, color=color, label=f"{ctl}: trials")
+            front = sorted(pts[i] for i in _front(pts))
+            ax.plot(*zip(*front), color=color, lw=1.5, label=f"{ctl}: Pareto front")
+        pv = entry["paper_on_tuning_seeds"]
+        if len(pv) >= 2:
+            ax.scatter([pv[0]], [pv[1]], marker="s", s=50, color=color, edgecolor="k", label=f"{ctl}: paper gains")
+        if len(entry.get("values", [])) >= 2:
+            ax.scatter([entry["values"][0]], [entry["values"][1]], marker="*", s=150, color=color, edgecolor="k",
+                       label=f"{ctl}: judged at")
+    ax.set_xscale("log")
+    ax.set_yscale("log")
+    ax.set_xlabel(f"{plan['statistic']} e_rms over the tuning seeds")
+    ax.set_ylabel(f"{plan['statistic']} u_paper over the tuning seeds")
+    ax.legend(fontsize=7)
+    ax.set_title("Tuning trials and Pareto fronts")
+    fig.tight_layout()
+    path = out / "pareto.png"
+    fig.savefig(path, dpi=130)
+    plt.close(fig)
+    return path

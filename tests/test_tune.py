@@ -1,0 +1,169 @@
+"""`lbexp tune`: the search grammar, trials as stored sweeps, resume after SIGKILL, reproducibility
+with a fixed sampler seed, held-out seeds disjoint from the tuning seeds, the fair comparison."""
+
+import math
+import os
+import signal
+import subprocess
+import sys
+import time
+
+import pytest
+from typer.testing import CliRunner
+
+from lbexp import tune as tn
+from lbexp.cli import app
+from lbexp.config.compose import compose
+from lbexp.errors import UserError
+from lbexp.store import Store
+
+optuna = pytest.importorskip("optuna")
+R = CliRunner()
+TINY = ["horizon=0.2", "offtraj.points=0", "tune.seeds=2"]
+SEARCH = ["gains.ke=tag(log, interval(1, 100))", "gains.ks=interval(0, 5)"]
+
+
+@pytest.mark.parametrize("expr, kind, attrs", [
+    ("interval(0, 5)", "FloatDistribution", {"low": 0.0, "high": 5.0, "log": False}),
+    ("tag(log, interval(1, 100))", "FloatDistribution", {"low": 1.0, "high": 100.0, "log": True}),  # floats, as in Hydra
+    ("tag(log, interval(1.0, 100.0))", "FloatDistribution", {"low": 1.0, "high": 100.0, "log": True}),
+    ("int(interval(2, 9))", "IntDistribution", {"low": 2, "high": 9}),
+    ("choice(tanh, sigmoid)", "CategoricalDistribution", {"choices": ("tanh", "sigmoid")}),
+    ("tanh,sigmoid", "CategoricalDistribution", {"choices": ("tanh", "sigmoid")}),
+    ("range(2, 11, 2)", "IntDistribution", {"low": 2, "high": 10, "step": 2}),
+    ("range(0.1, 0.4, 0.1)", "CategoricalDistribution", {}),
+])
+def test_the_grammar_is_the_hydra_optuna_sweepers(expr, kind, attrs):
+    d = tn.distribution("k", expr)
+    assert type(d).__name__ == kind
+    for k, v in attrs.items():
+        assert getattr(d, k) == v
+    assert tn.is_search(f"k={expr}")
+
+
+@pytest.mark.parametrize("expr, says", [("interval(1", "cannot parse"), ("3", "a value, not a distribution"),
+                                        ("interval(5, 1)", "empty"), ("tag(log, interval(0, 1))", "low > 0")])
+def test_a_bad_expression_is_one_line_naming_it(expr, says):
+    with pytest.raises(UserError, match=says) as exc:
+        tn.distribution("gains.ke", expr)
+    assert exc.value.key == "gains.ke" and "\n" not in str(exc.value)
+
+
+def test_overrides_and_search_are_told_apart():
+    assert not tn.is_search("gains.ke=3") and not tn.is_search("variant=dnn") and tn.is_search("gains.ke=interval(1")
+
+
+def test_keys_may_index_lists_and_are_checked():
+    cfg = compose([])
+    assert tn.set_key(cfg, "gains.gamma.1", 7.0)["gains"]["gamma"] == [100.0, 7.0]
+    for bad in ("gains.gamma.5", "gains.kx", "gains"):
+        with pytest.raises(UserError):
+            tn.set_key(cfg, bad, 1.0)
+
+
+def test_settings_are_checked_before_anything_runs(tmp_path):
+    for extra, key in ((["tune.seed_base=10"], "tune.seed_base"), (["tune.objectives=[nope]"], "tune.objectives"),
+                       (["tune.statistic=mode"], "tune.statistic"), (["tune.trials=0"], "tune.trials"),
+                       (["gains.ke=interval(-5, 1)"], "gains.ke")):
+        r = subprocess.run([sys.executable, "-m", "lbexp", "tune", *TINY, *SEARCH[1:], *extra, "--store",
+                            str(tmp_path / "s")], capture_output=True, text=True)
+        assert r.returncode == 2 and key in r.stderr and r.stderr.count("\n") == 1, (extra, r.stderr)
+    assert not (tmp_path / "s").exists()                   # nothing written
+
+
+def _study(store, name):
+    db = store / "tune" / tn.DB                   # read only: creates nothing in the store
+    s = optuna.load_study(study_name=name, storage=f"sqlite:///{db}")
+    return [(t.params, t.values) for t in s.trials if t.state.name == "COMPLETE"]
+
+
+def _tune(store, *extra):
+    r = R.invoke(app, ["tune", *TINY, *SEARCH, "tune.name=t", *extra, "--store", str(store), "-q"])
+    assert r.exit_code == 0, r.output
+    return r
+
+
+def test_a_tiny_tune_end_to_end_stores_its_trials_runs(tmp_path):
+    r = _tune(tmp_path / "a", "tune.trials=3")
+    assert "best trial" in r.output
+    trials = _study(tmp_path / "a", "t")
+    assert len(trials) == 3 and all(math.isfinite(v[0]) for _, v in trials)
+    st = Store(tmp_path / "a")
+    runs = st.runs()
+    assert set(runs["seed"]) == {1000, 1001}                # the tuning seeds
+    ls = R.invoke(app, ["ls", "--store", str(tmp_path / "a"), "--where", "tag.tune.study=t", "--format", "csv"])
+    assert ls.exit_code == 0 and ls.output.count("\n") == 1 + len(runs)
+    _tune(tmp_path / "a", "tune.trials=3")                 # complete already: no new trial, no new run
+    assert len(_study(tmp_path / "a", "t")) == 3 and len(Store(tmp_path / "a").runs()) == len(runs)
+
+
+def test_a_fixed_sampler_seed_reproduces_the_trials(tmp_path):
+    _tune(tmp_path / "a", "tune.trials=4")
+    _tune(tmp_path / "b", "tune.trials=4")
+    assert _study(tmp_path / "a", "t") == _study(tmp_path / "b", "t")
+    _tune(tmp_path / "c", "tune.trials=4", "tune.sampler_seed=1")
+    assert _study(tmp_path / "c", "t") != _study(tmp_path / "a", "t")
+
+
+def test_two_objectives_give_a_pareto_front(tmp_path):
+    r = _tune(tmp_path / "a", "tune.trials=4", "tune.objectives=[e_rms,u_paper]")
+    assert "pareto trial" in r.output
+    assert all(len(v) == 2 for _, v in _study(tmp_path / "a", "t"))
+
+
+def test_a_diverged_run_is_the_worst_value_recorded_not_raised(tmp_path):
+    r = R.invoke(app, ["tune", "horizon=0.8", "solver=euler", "solver.dt=0.05", "record.interval=0.05",
+                       "offtraj.points=0", "projection=none", "solver.max_state=40", "tune.seeds=2", "tune.trials=2",
+                       "tune.name=d", "gains.ks=interval(0, 1)", "--store", str(tmp_path / "d"), "-q"])
+    assert r.exit_code == 0, r.output
+    s = optuna.load_study(study_name="d", storage=tn.storage_url(Store(tmp_path / "d")))
+    done = [t for t in s.trials if t.state.name == "COMPLETE"]
+    assert len(done) == 2 and any(t.user_attrs["diverged"] for t in done)
+    assert any(math.isinf(x) for t in done for x in t.user_attrs["per_seed"]["e_rms"])
+
+
+def test_resume_after_sigkill_gives_the_uninterrupted_sequence(tmp_path):
+    args = [sys.executable, "-m", "lbexp", "tune", *TINY, *SEARCH, "tune.name=k", "tune.trials=6", "-q"]
+    killed = tmp_path / "killed"
+    proc = subprocess.Popen(args + ["--store", str(killed)], stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL,
+                            start_new_session=True)
+    deadline = time.time() + 180
+    while time.time() < deadline:
+        time.sleep(0.2)
+        if (killed / "tune" / tn.DB).exists():
+            try:
+                if len(_study(killed, "k")) >= 2:
+                    break
+            except KeyError:            # the study is not in it yet
+                pass
+    os.killpg(proc.pid, signal.SIGKILL)
+    proc.wait()
+    assert 2 <= len(_study(killed, "k")) < 6
+    assert subprocess.run(args + ["--store", str(killed)], capture_output=True).returncode == 0
+    clean = tmp_path / "clean"
+    assert subprocess.run(args + ["--store", str(clean)], capture_output=True).returncode == 0
+    assert _study(killed, "k") == _study(clean, "k")
+    s = optuna.load_study(study_name="k", storage=f"sqlite:///{killed / 'tune' / tn.DB}")
+    assert all(t.user_attrs.get("error") == "interrupted" for t in s.trials if t.state.name == "FAIL")
+    v = R.invoke(app, ["verify", "--store", str(killed)])
+    assert v.exit_code == 0, v.output
+
+
+def test_the_fair_comparison_end_to_end(tmp_path):
+    store = tmp_path / "f"
+    r = R.invoke(app, ["tune", "experiment=fair_table1", "horizon=0.2", "offtraj.points=0", "tune.trials=3",
+                       "tune.seeds=2", "tune.heldout=3", "--store", str(store), "-q"])
+    assert r.exit_code == 0, r.output
+    runs = Store(store).runs()
+    judged = runs[runs["study"] == "fair_table1"]
+    assert sorted(set(judged["variant"])) == ["dnn_paper", "dnn_tuned", "dropout_paper", "dropout_tuned"]
+    assert set(judged["seed"]) == {0, 1, 2}                 # the held-out seeds
+    tuning = runs[runs["study"].str.startswith("tune-")]
+    assert set(tuning["seed"]) == {1000, 1001} and not set(tuning["seed"]) & set(judged["seed"])
+    out = tmp_path / "rep"
+    rep = R.invoke(app, ["report", "fair", "--store", str(store), "--out", str(out)])
+    assert rep.exit_code == 0, rep.output
+    text = (out / "fair.md").read_text()
+    assert "Verdicts" in text and text.count("- **") == 3 and (out / "pareto.png").stat().st_size > 0
+    missing = R.invoke(app, ["report", "fair", "--store", str(store), "--study", "nope"])
+    assert missing.exit_code == 2
