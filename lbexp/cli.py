@@ -100,6 +100,7 @@ def tune(
     command = shlex.join(["lbexp", "tune", *args])
 
     def go():
+        _need_optuna()
         from . import runner
         from . import tune as tn
         from .config.compose import compose
@@ -129,6 +130,14 @@ def tune(
         typer.echo(f"study {name} in {st.root / 'tune' / tn.DB}; its runs: lbexp ls --where tag.tune.study={name}")
         return 0
     raise typer.Exit(guard(lambda: _interruptible(go)))
+
+
+def _need_optuna():
+    try:
+        import optuna  # noqa: F401
+    except ImportError:
+        raise UserError("needs optuna, which the default install leaves out: pip install 'lbexp[tune]'",
+                        "lbexp tune") from None
 
 
 def _interruptible(fn):
@@ -477,6 +486,7 @@ def report_fair(
     out: Annotated[Path, typer.Option(help="Output directory.")] = Path("reports/fair"),
 ):
     def go():
+        _need_optuna()
         from .report.fair import write_fair_report
         st = _load_summary(store)
         for line in write_fair_report(st, study, out):

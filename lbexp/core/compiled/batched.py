@@ -332,13 +332,12 @@ def simulate(problems, B):
             sums, counts, halt, ires, fres, x_out, th_out)
     plant_code = plants.code(p.plant)
     gen = jitcache.batch_module(sizes, p.act_code, B)
-    user = None if plant_code >= 0 else jitcache.user_module(p.plant)
+    user = None if plant_code >= 0 else jitcache.user_module(p.plant, B)
     if plant_code >= 0:
         mod = jitcache.batch_loop(B)
         fn, lock = mod.simulate_builtin_b, mod
     elif user is not None:
-        mod = jitcache.user_batch_module(p.plant, B)
-        fn, lock, plant_code = mod.simulate_user_b, mod, 0
+        fn, lock, plant_code = user.simulate_user_b, user, 0
     else:
         fn = lock = None
     tasks = [jitcache.netb_task(gen)]

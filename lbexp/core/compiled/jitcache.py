@@ -184,18 +184,21 @@ def loop():
     return _loaded["loop"]
 
 
-def user_module(plant):
-    """The generated loop for a user's plant (Plant named custom:TARGET); None for other plants."""
+def user_module(plant, B=1):
+    """The generated loop for a user's plant (Plant named custom:TARGET), single-seed or batched
+    over B lanes; None for other plants."""
     if not plant.name.startswith("custom:"):
         return None
     target = plant.name[len("custom:"):]
     src = getattr(sys.modules.get(target.partition(":")[0]), "__file__", None)
     if not src:
         return None
-    key = (target, Path(src).read_bytes())
+    key = (target, Path(src).read_bytes(), B)
     if key not in _loaded:
-        text = codegen.user_source(target, hashlib.sha256(key[1]).hexdigest()[:16])
-        _loaded[key] = _load("lbexp_user_" + hashlib.sha256(text.encode()).hexdigest()[:16], text)
+        digest = hashlib.sha256(key[1]).hexdigest()[:16]
+        text = codegen.user_source(target, digest) if B == 1 else codegen.user_batch_source(target, digest, B)
+        prefix = "lbexp_user_" if B == 1 else "lbexp_buser_"
+        _loaded[key] = _load(prefix + hashlib.sha256(text.encode()).hexdigest()[:16], text)
     return _loaded[key]
 
 
@@ -252,21 +255,6 @@ def batch_loop(B):
     if key not in _loaded:
         text = codegen.batch_loop_source(B)
         _loaded[key] = _load("lbexp_bloop_" + hashlib.sha256(text.encode()).hexdigest()[:16], text)
-    return _loaded[key]
-
-
-def user_batch_module(plant, B):
-    """The batched loop for a user's plant.target, B lanes; None for other plants."""
-    if not plant.name.startswith("custom:"):
-        return None
-    target = plant.name[len("custom:"):]
-    src = getattr(sys.modules.get(target.partition(":")[0]), "__file__", None)
-    if not src:
-        return None
-    key = (target, Path(src).read_bytes(), B)
-    if key not in _loaded:
-        text = codegen.user_batch_source(target, hashlib.sha256(key[1]).hexdigest()[:16], B)
-        _loaded[key] = _load("lbexp_buser_" + hashlib.sha256(text.encode()).hexdigest()[:16], text)
     return _loaded[key]
 
 
