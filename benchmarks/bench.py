@@ -390,6 +390,13 @@ def bench_compile():
                       ("everything cached", ["network.width=11"])):
         w = _cli(["run", "offtraj.points=0", "horizon=0.01", *ov, "--store", f"{d}/s"], d, env)
         print(f"{label:72s} {w:6.1f} s")
+    # the seed-batched kernel's own compilation: a sweep of one full batch (its loop and pass), then again
+    B = jitcache.host_lanes()
+    for label, s0 in ((f"the batched kernel, {B} lanes (its loop and the paper's batched pass compile)", 100),
+                      ("the batched kernel, cached", 100 + B)):
+        w = _cli(["run", "-m", "offtraj.points=0", "horizon=0.01", f"seed=range({s0},{s0 + B})", "--store",
+                  f"{d}/s"], d, env)
+        print(f"{label:72s} {w:6.1f} s")
 
 
 def bench_sweep(n_seeds=8):

@@ -24,5 +24,8 @@ done
 lbexp converge variant=dnn offtraj.points=0 solver.dt=1e-3 --seeds 8 --store "$S" -q > "$OUT/converge_dnn_1e-3.md"
 lbexp converge variant=dnn offtraj.points=0 solver.dt=2.5e-4 --seeds 8 --store "$S" -q > "$OUT/converge_dnn_2.5e-4.md"
 lbexp converge variant=dropout offtraj.points=0 solver.dt=1e-3 --seeds 8 --store "$S" -q > "$OUT/converge_dropout_1e-3.md"
+# the fair comparison (needs the tune extra: pip install '.[tune]'; about 3 minutes)
+lbexp tune experiment=fair_table1 --store "$S" -q
+lbexp report fair --store "$S" --out "$OUT/fair"
 python -c "import lbexp; print('NUMERICS_VERSION', lbexp.NUMERICS_VERSION)" > "$OUT/VERSION"
 git rev-parse HEAD >> "$OUT/VERSION" 2>/dev/null || true

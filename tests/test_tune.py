@@ -167,3 +167,8 @@ def test_the_fair_comparison_end_to_end(tmp_path):
     assert "Verdicts" in text and text.count("- **") == 3 and (out / "pareto.png").stat().st_size > 0
     missing = R.invoke(app, ["report", "fair", "--store", str(store), "--study", "nope"])
     assert missing.exit_code == 2
+
+
+def test_a_timeout_bounds_the_study(tmp_path):
+    _tune(tmp_path / "a", "tune.trials=50", "tune.timeout=1.5")
+    assert 1 <= len(_study(tmp_path / "a", "t")) < 50        # no trial starts after the timeout
