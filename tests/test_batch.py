@@ -44,7 +44,8 @@ CASES = [pytest.param(a, m, k, marks=() if (a, m, k) in IN_CI else pytest.mark.s
 
 @pytest.mark.parametrize("act, method, masks", CASES)
 def test_every_lane_is_the_single_seed_run(act, method, masks):
-    extra = [f"solver={method}", f"network.activation={act}", "network.depth=2", "network.width=5"]
+    # the paper's network: the single-seed passes are those tests/test_plants.py compiles anyway
+    extra = [f"solver={method}", f"network.activation={act}"]
     base = SHORT + ["dropout.keep=3"] if masks else [o for o in SHORT if not o.startswith("dropout.")] + ["dropout=none"]
     _same_as_single(_problems(base + extra))
 
@@ -80,11 +81,14 @@ def test_a_batch_with_fewer_seeds_than_lanes():
     assert len(got) == 2
 
 
-@pytest.mark.parametrize("lanes", [pytest.param(2, marks=pytest.mark.slow), 8])   # 8: AVX-512's width
+# 8 is AVX-512's width; each lane count is a loop compiled afresh (15 s on an empty cache)
+@pytest.mark.slow
+@pytest.mark.parametrize("lanes", [2, 8])
 def test_other_lane_counts(lanes):
     _same_as_single(_problems(SHORT, seeds=range(lanes)), lanes)
 
 
+@pytest.mark.slow      # 25 s on an empty cache: the batched loop generated for the plant compiles
 def test_a_user_plant_by_target():
     _same_as_single(_problems(SHORT + ["plant.name=custom", "plant.target=tests.user_plants:pendulum"]))
 

@@ -65,9 +65,8 @@ def test_settings_are_checked_before_anything_runs(tmp_path):
     for extra, key in ((["tune.seed_base=10"], "tune.seed_base"), (["tune.objectives=[nope]"], "tune.objectives"),
                        (["tune.statistic=mode"], "tune.statistic"), (["tune.trials=0"], "tune.trials"),
                        (["gains.ke=interval(-5, 1)"], "gains.ke")):
-        r = subprocess.run([sys.executable, "-m", "lbexp", "tune", *TINY, *SEARCH[1:], *extra, "--store",
-                            str(tmp_path / "s")], capture_output=True, text=True)
-        assert r.returncode == 2 and key in r.stderr and r.stderr.count("\n") == 1, (extra, r.stderr)
+        r = R.invoke(app, ["tune", *TINY, *SEARCH[1:], *extra, "--store", str(tmp_path / "s")])
+        assert r.exit_code == 2 and key in r.output and r.output.count("\n") == 1, (extra, r.output)
     assert not (tmp_path / "s").exists()                   # nothing written
 
 

@@ -29,6 +29,7 @@ from .simd import VECTOR_CODES, _phi_dphi, tanh_ir
 
 _F64 = ir.DoubleType()
 _I64 = ir.IntType(64)
+_I32 = ir.IntType(32)
 COLUMNS = 12          # forward accumulators kept in registers at once (16 vector registers)
 SUM_LANES = 32        # projection.LANES
 GROUP = 8             # sum lanes a weight pass accumulates at once
@@ -190,7 +191,7 @@ def _wpass(context, builder, sig, args, n_arrays, reads, body, B, sums=None, lan
     accs = [cgutils.alloca_once_value(builder, zero) for _ in range(SUM_LANES)]
     summed = [False]
 
-    def weight(i, q):
+    def weight(i, acc):
         vals = [rows[k].load(i) if k in reads else None for k in range(n_arrays)]
         stores, term = body(builder, vals, scal)
         for k, v in stores.items():
@@ -198,7 +199,7 @@ def _wpass(context, builder, sig, args, n_arrays, reads, body, B, sums=None, lan
                 v = builder.select(keep, v, vals[k] if vals[k] is not None else rows[k].load(i))
             rows[k].store(v, i)
         if term is not None:
-            builder.store(builder.fadd(builder.load(accs[q]), term), accs[q])
+            builder.store(builder.fadd(builder.load(acc), term), acc)
             summed[0] = True
 
     # A pass for each GROUP of sum lanes, over the weights that go to them: 32 lanes x B seeds of
@@ -208,11 +209,17 @@ def _wpass(context, builder, sig, args, n_arrays, reads, body, B, sums=None, lan
     for g in range(0, SUM_LANES, GROUP):
         with cgutils.for_range_slice(builder, intp(0), full, intp(SUM_LANES), intp) as (i0, _):
             for q in range(g, g + GROUP):
-                weight(builder.add(i0, intp(q)), q)
-        for q in range(g, g + GROUP):                  # the last, partial block
-            i = builder.add(full, intp(q))
-            with builder.if_then(builder.icmp_signed("<", i, n)):
-                weight(i, q)
+                weight(builder.add(i0, intp(q)), accs[q])
+    # the last, partial block: weight full + q goes to lane q. One rolled loop over an array of the
+    # accumulators (indexed at run time) instead of 32 guarded copies of the body: a fifth of the
+    # batched loop's IR, and seconds of its compilation
+    table = cgutils.alloca_once(builder, ir.ArrayType(_vt(B), SUM_LANES))
+    for q in range(SUM_LANES):
+        builder.store(builder.load(accs[q]), builder.gep(table, [_I32(0), _I32(q)]))
+    with cgutils.for_range_slice(builder, full, n, intp(1), intp) as (i, _):
+        weight(i, builder.gep(table, [_I32(0), builder.trunc(builder.sub(i, full), ir.IntType(32))]))
+    for q in range(SUM_LANES):
+        builder.store(builder.load(builder.gep(table, [_I32(0), _I32(q)])), accs[q])
     if sums is None or not summed[0]:
         return
     s = [builder.load(a) for a in accs]
