@@ -22,8 +22,8 @@ table1:   the Table I experiment at 30 seeds (210 runs, 2 workers) from the comm
           both cores are busy, and a sweep's wall time follows it)
 compile:  the one-time compilation: a first run on empty caches, a new network shape, a new
           activation, and the same run with everything cached
-batch:    issue 15's question: the paper network's pass for 4 seeds in lockstep (lanes last, plain
-          numba), each lane against the generated single-seed pass bit for bit, and its cost a seed
+batch:    where the seed-batched kernel's time goes: its network pass and an RK4 stage's pass over the
+          weights (at 160 and at 670 weights) per seed, against the single-seed kernel's
 startup:  `lbexp --help`, `lbexp ls` and `lbexp verify` on a 1000-run store, in fresh processes,
           beside `python -c pass`
 memory:   peak resident memory of one run and of 100- and 500-run sweeps (flat if records stream),
@@ -46,8 +46,8 @@ from numba import njit  # noqa: E402
 
 from lbexp.api import compose, simulate  # noqa: E402
 from lbexp.config.validate import plant_of  # noqa: E402
-from lbexp.core import activations, closed_loop, plants, problem  # noqa: E402
-from lbexp.core.compiled import codegen, jitcache, kernel, weights  # noqa: E402
+from lbexp.core import closed_loop, plants, problem  # noqa: E402
+from lbexp.core.compiled import codegen, jitcache, kernel, lanes, weights  # noqa: E402
 
 
 def med(xs):
@@ -541,63 +541,13 @@ def bench_startup(reps=7):
         print(f"{label:30s} {med(times[label]):6.3f} s   ({med(times[label]) - base:+.3f} s beside python -c pass)")
 
 
-LANES = 4          # seeds a batch: one AVX2 vector of doubles (issue 15's prototype)
-_SCRATCH = 16      # rows of a batch's delta buffer before the second half (widest layer <= 16)
-
-
 @njit(error_model="numpy")
-def _net_lanes(th, sizes, off, x, masks, delta0, out, dth, acts, dphis, d, zacc):
-    """The network pass for LANES seeds at once, lanes last, in plain numba loops: the generated
-    single-seed pass's operations in its order, lane by lane (forward sums from 0.0 over the
-    inputs, phi = tanh(z) m, phi' = (1 - t t) m; backward dth = a d and the row sums from 0.0)."""
-    nl = len(sizes) - 1
-    for i in range(sizes[0]):
-        for b in range(LANES):
-            acts[0, i, b] = x[i, b]
-    for j in range(nl):
-        La, Lb = sizes[j], sizes[j + 1]
-        for c in range(Lb):
-            for b in range(LANES):
-                zacc[b] = 0.0
-            for a in range(La):
-                r = off[j] + a * Lb + c
-                for b in range(LANES):
-                    zacc[b] += th[r, b] * acts[j, a, b]
-            for b in range(LANES):
-                if j + 1 < nl:
-                    t = activations.tanh(zacc[b])
-                    m = masks[b, j, c]
-                    acts[j + 1, c, b] = t * m
-                    dphis[j + 1, c, b] = (1.0 - t * t) * m
-                else:
-                    out[c, b] = zacc[b]
-    for c in range(sizes[nl]):
-        for b in range(LANES):
-            d[c, b] = delta0[c, b]
-    for j in range(nl - 1, -1, -1):
-        La, Lb = sizes[j], sizes[j + 1]
-        for a in range(La):
-            r = off[j] + a * Lb
-            for b in range(LANES):
-                zacc[b] = 0.0
-            for c in range(Lb):
-                for b in range(LANES):
-                    dth[r + c, b] = acts[j, a, b] * d[c, b]
-                    zacc[b] += th[r + c, b] * d[c, b]
-            for b in range(LANES):
-                d[_SCRATCH + a, b] = dphis[j, a, b] * zacc[b]
-        for a in range(La):
-            for b in range(LANES):
-                d[a, b] = d[_SCRATCH + a, b]
-
-
-@njit(error_model="numpy")
-def _lanes_loop(reps, th, sizes, off, x, masks, delta0, out, dth, acts, dphis, d, zacc):
+def _batched_pass_loop(reps, netb, th, buf, masks, mo, delta0, out, dth):
     s = 0.0
     for _ in range(reps):
-        x[0, 0] += 1e-9
-        _net_lanes(th, sizes, off, x, masks, delta0, out, dth, acts, dphis, d, zacc)
-        s += dth[0, 0]
+        buf[0] += 1e-9
+        netb(th, buf, masks, mo, delta0, out, dth)
+        s += dth[0]
     return s
 
 
@@ -611,51 +561,70 @@ def _single_loop(net, reps, th, dims, buf, masks, mi, delta0, out, dth):
     return s
 
 
+@njit(error_model="numpy")
+def _stage_batched(reps, th, dth, kth, ths, sums, B):
+    for _ in range(reps):
+        lanes.rk4_stage(th, dth, kth, ths, sums, 0.001, reps < 0, 4)
+
+
+@njit(error_model="numpy")
+def _stage_single(reps, th, dth, kth, ths):
+    x = 0.0
+    for _ in range(reps):
+        x += weights.rk4_stage(th, dth, kth, ths, 0.001, reps < 0)
+    return x
+
+
 def bench_batch(reps=20000):
-    """Issue 15's question before its kernel: does a pass over LANES seeds in lockstep give each
-    seed the single-seed pass's bits, and what does it cost a seed, written in plain numba?"""
+    """Where the seed-batched kernel's time goes: its network pass and one RK4 stage's pass over
+    the weights, per seed, against the single-seed kernel's, alternated (4 lanes)."""
     from lbexp.core import network
-    print(f"## batch: the paper network's pass for {LANES} seeds in lockstep (plain numba) vs the generated pass")
+    from lbexp.core.compiled import batched
+    B = 4
+    print(f"## batch: the paper network's pass and an RK4 stage over the weights, {B} seeds a batch vs one; "
+          f"median of 7, alternated ({_clock()})")
     sizes = tuple(network.layer_sizes(3, 3, 7, 10, True))
-    P, off, net = network.n_weights(sizes), network.offsets(sizes), jitcache.module(sizes, 0).net
+    P, dims = network.n_weights(sizes), np.array(sizes, dtype=np.int64)
     rng = np.random.default_rng(0)
-    thB = rng.normal(0, 3.16, (P, LANES))
-    xB = rng.normal(size=(sizes[0], LANES))
-    xB[-1] = 1.0
-    masksB = np.ones((LANES, 7, 10))
-    masksB[:, :, :5] = 0.0
-    dB = rng.normal(size=(3, LANES))
-    outB, dthB = np.empty((3, LANES)), np.empty((P, LANES))
-    acts, dphis = np.zeros((len(sizes), max(sizes), LANES)), np.zeros((len(sizes), max(sizes), LANES))
-    d, zacc, dims = np.zeros((2 * _SCRATCH, LANES)), np.zeros(LANES), np.array(sizes, dtype=np.int64)
-    same = True
-    for b in range(LANES):     # each lane against the single-seed pass at that lane's point
-        buf = np.zeros(codegen.buffer_size(sizes))
-        buf[:sizes[0]] = xB[:, b]
-        out1, dth1 = np.empty(3), np.empty(P)
-        with jitcache.slp_vectorize():
-            net(np.ascontiguousarray(thB[:, b]), dims, buf, masksB[b:b + 1].copy(), 0, np.ascontiguousarray(dB[:, b]),
-                out1, dth1)
-            _net_lanes(thB, dims, off, xB, masksB, dB, outB, dthB, acts, dphis, d, zacc)
-        same &= np.array_equal(outB[:, b], out1) and np.array_equal(dthB[:, b], dth1)
-    print(f"every lane equals the single-seed pass bit for bit: {same}")
-    th1, buf = np.ascontiguousarray(thB[:, 0]), np.zeros(codegen.buffer_size(sizes))
-    buf[:sizes[0]] = xB[:, 0]
-    m1, d01, out1, dth1 = masksB[:1].copy(), np.ascontiguousarray(dB[:, 0]), np.empty(3), np.empty(P)
+    netb = jitcache.batch_module(sizes, 0, B).netb
+    net = jitcache.module(sizes, 0).net
+    masks = (rng.uniform(size=(2, 7, 10, B)) < 0.5).astype(float)
+    a = [batched.aligned(rng.normal(0, 1, P * B)), batched.aligned(np.zeros(codegen.batch_buffer_rows(sizes) * B)),
+         batched.aligned(masks), 0, batched.aligned(rng.normal(size=3 * B)), np.empty(3 * B), batched.aligned(np.zeros(P * B))]
+    a[1][:sizes[0] * B] = rng.normal(size=sizes[0] * B)
+    one = [batched.aligned(a[0][::B]), dims, np.zeros(codegen.buffer_size(sizes)),
+           np.ascontiguousarray(masks[..., 0]), 0, batched.aligned(a[4][::B]), np.empty(3), batched.aligned(np.zeros(P))]
+    one[2][:sizes[0]] = a[1][:sizes[0] * B:B]
     with jitcache.slp_vectorize():
-        _single_loop(net, 10, th1, dims, buf, m1, 0, d01, out1, dth1)
-        _lanes_loop(10, thB, dims, off, xB, masksB, dB, outB, dthB, acts, dphis, d, zacc)
-    t1, tb = [], []
-    for _ in range(7):                         # alternated
+        _batched_pass_loop(10, netb, *a)
+        _single_loop(net, 10, *one)
+    tb, t1 = [], []
+    for _ in range(7):
         t = time.perf_counter()
-        _single_loop(net, reps, th1, dims, buf, m1, 0, d01, out1, dth1)
+        _batched_pass_loop(reps, netb, *a)
+        tb.append((time.perf_counter() - t) / reps / B)
+        t = time.perf_counter()
+        _single_loop(net, reps, *one)
         t1.append((time.perf_counter() - t) / reps)
-        t = time.perf_counter()
-        _lanes_loop(reps, thB, dims, off, xB, masksB, dB, outB, dthB, acts, dphis, d, zacc)
-        tb.append((time.perf_counter() - t) / reps)
-    a, b = med(t1), med(tb)
-    print(f"single seed {a * 1e6:.3f} us; {LANES} seeds {b * 1e6:.3f} us = {b / LANES * 1e6:.3f} us a seed "
-          f"({b / LANES / a:.2f}x the single-seed pass); {_clock()}")
+    print(f"network pass      single {med(t1) * 1e6:.3f} us   batched {med(tb) * 1e6:.3f} us a seed   "
+          f"ratio {med(tb) / med(t1):.2f}x")
+    for n_w in (160, P):   # the weight vectors of 4 seeds fit the 32 KiB L1 cache at 160, not at 670
+        A = [batched.aligned(rng.uniform(0, 1e-3, n_w * B)) for _ in range(4)]
+        S = [batched.aligned(rng.uniform(0, 1e-3, n_w)) for _ in range(4)]
+        sums = np.zeros(B)
+        _stage_batched(10, *A, sums, B)
+        _stage_single(10, *S)
+        n = int(4e6 / n_w)
+        tb, t1 = [], []
+        for _ in range(7):
+            t = time.perf_counter()
+            _stage_batched(n, *A, sums, B)
+            tb.append((time.perf_counter() - t) / n / B)
+            t = time.perf_counter()
+            _stage_single(n, *S)
+            t1.append((time.perf_counter() - t) / n)
+        print(f"RK4 stage, {n_w:4d} weights  single {med(t1) * 1e6:.3f} us   batched {med(tb) * 1e6:.3f} us a seed   "
+              f"ratio {med(tb) / med(t1):.2f}x   ({4 * n_w * B * 8 / 1024:.0f} KiB of weight vectors a batch)")
 
 
 SECTIONS = {"rhs": bench_rhs, "net": bench_net, "weights": bench_weights, "sim": bench_sim, "overhead": bench_overhead, "sweep": bench_sweep,

@@ -27,14 +27,21 @@ README = Path(__file__).resolve().parents[1] / "README.md"
 
 # Every plant with tanh, every activation on the paper's plant: each (shape, activation) is a
 # kernel compiled afresh on a clean machine, and the activations' arithmetic is checked bit for
-# bit on every shape class in test_codegen.py. The full cross is marked slow.
+# bit on every shape class in test_codegen.py. The full cross is marked slow. The other
+# activations run on a smaller network (SMALL, which tests/test_batch.py shares): at the paper's
+# size each cost 12-19 s of compilation on an empty cache, and the shape is not what they test.
 PAIRS = [(p, "tanh") for p in plants.BUILTIN] + [("paper", a) for a in activations.NAMES[1:]]
 CROSS = [pytest.param(p, a, marks=pytest.mark.slow) for p in plants.BUILTIN[1:] for a in activations.NAMES[1:]]
+SMALL = ["network.depth=3", "network.width=6"]
+
+
+def _net(activation):
+    return [] if activation == "tanh" else SMALL
 
 
 @pytest.mark.parametrize("plant, activation", PAIRS + CROSS)
 def test_kernel_matches_reference_for_every_plant_and_activation(plant, activation):
-    cfg = compose(WELL + [f"plant={plant}", f"network.activation={activation}"])
+    cfg = compose(WELL + [f"plant={plant}", f"network.activation={activation}"] + _net(activation))
     p = problem.build(cfg, plant_of(cfg))
     a, b = kernel.simulate(p), closed_loop.simulate(p)
     assert a.status == b.status == 0
@@ -44,7 +51,7 @@ def test_kernel_matches_reference_for_every_plant_and_activation(plant, activati
 
 @pytest.mark.parametrize("plant, activation", PAIRS + CROSS)
 def test_every_plant_and_activation_runs_through_the_cli(tmp_path, plant, activation):
-    r = R.invoke(app, ["run", *WELL, f"plant={plant}", f"network.activation={activation}",
+    r = R.invoke(app, ["run", *WELL, f"plant={plant}", f"network.activation={activation}", *_net(activation),
                        "--store", str(tmp_path / "runs")])
     assert r.exit_code == 0 and "status  ok" in r.output, r.output
 
