@@ -44,8 +44,9 @@ CASES = [pytest.param(a, m, k, marks=() if (a, m, k) in IN_CI else pytest.mark.s
 
 @pytest.mark.parametrize("act, method, masks", CASES)
 def test_every_lane_is_the_single_seed_run(act, method, masks):
-    # the paper's network: the single-seed passes are those tests/test_plants.py compiles anyway
-    extra = [f"solver={method}", f"network.activation={act}"]
+    # the networks of tests/test_plants.py, whose single-seed passes it compiles anyway
+    from tests.test_plants import _net
+    extra = [f"solver={method}", f"network.activation={act}"] + _net(act)
     base = SHORT + ["dropout.keep=3"] if masks else [o for o in SHORT if not o.startswith("dropout.")] + ["dropout=none"]
     _same_as_single(_problems(base + extra))
 
