@@ -132,6 +132,7 @@ def _simulate(f_fn, xd_fn, xdd_fn, net, plant_code, sizes, bias, x0, theta0, mas
     scratch = (buf, delta0, xd, xdd, fx, e, u, out, dx, dth, ttau, coef, keep, active)
     n_live = B
     gi = 0
+    h2 = 0.5 * dt
     ncols = traj.shape[2]
     for k in range(n_steps + 1):
         if k % HALT_POLL == 0 and halt[0] != 0:
@@ -147,38 +148,56 @@ def _simulate(f_fn, xd_fn, xdd_fn, net, plant_code, sizes, bias, x0, theta0, mas
         while gi < gamma_steps.shape[0] and k >= gamma_steps[gi]:
             gi += 1
         gamma = gamma_values[gi]
-        _rhs(f_fn, xd_fn, xdd_fn, net, plant_code, t, True, x, th, th2, masks, n_masks, mo, gamma, bias, ke, ks,
-             theta_bar, live, scratch, B)
-        if k % record_every == 0:
-            r = k // record_every
+        # One call site of _rhs for RK4's four stages (Euler's one): it is inlined, plant dispatch
+        # and all, so a second site would double the loop's code and its compilation. Stage 0 is
+        # the evaluation at t_n, which also gives the step's samples and sums.
+        for st in range(1 if method == 0 else 4):
+            if st == 0:
+                X, TH, T2, ts, new_t = x, th, th2, t, True
+            else:
+                c = dt if st == 3 else h2
+                for s in range(B):
+                    for i in range(n):
+                        kx[s, i] = dx[s, i] if st == 1 else kx[s, i] + 2.0 * dx[s, i]
+                        xs[s, i] = x[s, i] + c * dx[s, i]
+                lanes.rk4_stage(th, dth, kth, ths, s2, c, st == 1, B)
+                X, TH, T2, ts, new_t = xs, ths, s2, t + c, st != 2     # stages 1 and 2 share t + h/2
+            _rhs(f_fn, xd_fn, xdd_fn, net, plant_code, ts, new_t, X, TH, T2, masks, n_masks, mo, gamma, bias, ke, ks,
+                 theta_bar, live, scratch, B)
+            if st > 0:
+                continue
+            if k % record_every == 0:
+                r = k // record_every
+                for s in range(B):
+                    if not live[s]:
+                        continue
+                    traj[s, r, 0] = t
+                    for i in range(n):
+                        traj[s, r, 1 + i] = x[s, i]
+                        traj[s, r, 1 + n + i] = xd[i]
+                        traj[s, r, 1 + 2 * n + i] = e[s, i]
+                        traj[s, r, 1 + 3 * n + i] = fx[s, i]
+                        traj[s, r, 1 + 4 * n + i] = out[i * B + s]
+                        traj[s, r, 1 + 5 * n + i] = u[s, i]
+                    traj[s, r, ncols - 2] = math.sqrt(th2[s])
+                    traj[s, r, ncols - 1] = mi if mi < last_mask else -1
+            if k == n_steps:
+                break
+            phase = 0 if k < transient_steps else 1
             for s in range(B):
                 if not live[s]:
                     continue
-                traj[s, r, 0] = t
                 for i in range(n):
-                    traj[s, r, 1 + i] = x[s, i]
-                    traj[s, r, 1 + n + i] = xd[i]
-                    traj[s, r, 1 + 2 * n + i] = e[s, i]
-                    traj[s, r, 1 + 3 * n + i] = fx[s, i]
-                    traj[s, r, 1 + 4 * n + i] = out[i * B + s]
-                    traj[s, r, 1 + 5 * n + i] = u[s, i]
-                traj[s, r, ncols - 2] = math.sqrt(th2[s])
-                traj[s, r, ncols - 1] = mi if mi < last_mask else -1
+                    sums[s, 0, phase, i] += e[s, i] * e[s, i]
+                    d = fx[s, i] - out[i * B + s]
+                    sums[s, 1, phase, i] += d * d
+                    sums[s, 2, phase, i] += u[s, i] * u[s, i]
+                    max_abs_u[s] = max(max_abs_u[s], abs(u[s, i]))
+                counts[s, phase] += 1.0
+                if active[s]:
+                    proj_steps[s] += 1
         if k == n_steps:
             break
-        phase = 0 if k < transient_steps else 1
-        for s in range(B):
-            if not live[s]:
-                continue
-            for i in range(n):
-                sums[s, 0, phase, i] += e[s, i] * e[s, i]
-                d = fx[s, i] - out[i * B + s]
-                sums[s, 1, phase, i] += d * d
-                sums[s, 2, phase, i] += u[s, i] * u[s, i]
-                max_abs_u[s] = max(max_abs_u[s], abs(u[s, i]))
-            counts[s, phase] += 1.0
-            if active[s]:
-                proj_steps[s] += 1
         if method == 0:  # forward Euler
             for s in range(B):
                 if live[s]:
@@ -186,17 +205,7 @@ def _simulate(f_fn, xd_fn, xdd_fn, net, plant_code, sizes, bias, x0, theta0, mas
                         x[s, i] += dt * dx[s, i]
                     evals[s] += 1
             lanes.euler_step(th, dth, th2, dt, B)
-        else:  # classical RK4: k1 is the evaluation above
-            h2 = 0.5 * dt
-            for st in range(3):
-                c = dt if st == 2 else h2
-                for s in range(B):
-                    for i in range(n):
-                        kx[s, i] = dx[s, i] if st == 0 else kx[s, i] + 2.0 * dx[s, i]
-                        xs[s, i] = x[s, i] + c * dx[s, i]
-                lanes.rk4_stage(th, dth, kth, ths, s2, c, st == 0, B)
-                _rhs(f_fn, xd_fn, xdd_fn, net, plant_code, t + c, st != 1, xs, ths, s2, masks, n_masks, mo, gamma,
-                     bias, ke, ks, theta_bar, live, scratch, B)
+        else:  # classical RK4: k1 was stage 0
             h6 = dt / 6.0
             for s in range(B):
                 if live[s]:

@@ -3,8 +3,8 @@
 Every array of a batch is stored lanes last: element i of seed l sits at i * B + l, so the B
 seeds' copies of one weight, one neuron's value or one delta are one <B x double> vector, and
 each operation of the single-seed pass becomes one full-width vector operation. Written as
-LLVM IR because numba's loops over lanes do not become vector code (benchmarks/bench.py batch:
-2.9x slower a seed than the single-seed pass, written in plain numba).
+LLVM IR because numba's loops over lanes do not become vector code (a lockstep pass in plain
+numba was 2.9x slower a seed than the single-seed pass: benchmarks/results/2026-12-16.md).
 
 Same bits per lane as the single-seed kernel, by construction:
 - fwd_layer / bwd_layer are codegen's forward block and backward layer, operation for operation
