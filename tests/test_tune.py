@@ -92,6 +92,9 @@ def test_a_tiny_tune_end_to_end_stores_its_trials_runs(tmp_path):
     assert set(runs["seed"]) == {1000, 1001}                # the tuning seeds
     ls = R.invoke(app, ["ls", "--store", str(tmp_path / "a"), "--where", "tag.tune.study=t", "--format", "csv"])
     assert ls.exit_code == 0 and ls.output.count("\n") == 1 + len(runs)
+    # a number-like tag value (this once failed on a read-only array in query.py)
+    one = R.invoke(app, ["ls", "--store", str(tmp_path / "a"), "--where", "tag.tune.trial=0", "--format", "csv"])
+    assert one.exit_code == 0 and one.output.count("\n") == 1 + 2, one.output
     _tune(tmp_path / "a", "tune.trials=3")                 # complete already: no new trial, no new run
     assert len(_study(tmp_path / "a", "t")) == 3 and len(Store(tmp_path / "a").runs()) == len(runs)
 
