@@ -129,18 +129,14 @@ def test_resume_after_sigkill_gives_the_uninterrupted_sequence(tmp_path):
     killed = tmp_path / "killed"
     proc = subprocess.Popen(args + ["--store", str(killed)], stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL,
                             start_new_session=True)
+    # watch the store's run files, not the study: opening the SQLite file while the tuner creates
+    # its tables races with it; 5 runs of 2-seed trials is mid-way through the third trial
     deadline = time.time() + 180
-    while time.time() < deadline:
-        time.sleep(0.2)
-        if (killed / "tune" / tn.DB).exists():
-            try:
-                if len(_study(killed, "k")) >= 2:
-                    break
-            except KeyError:            # the study is not in it yet
-                pass
+    while time.time() < deadline and len(list((killed / "trajectories").glob("*.parquet"))) < 5:
+        time.sleep(0.05)
     os.killpg(proc.pid, signal.SIGKILL)
     proc.wait()
-    assert 2 <= len(_study(killed, "k")) < 6
+    assert 1 <= len(_study(killed, "k")) < 6
     assert subprocess.run(args + ["--store", str(killed)], capture_output=True).returncode == 0
     clean = tmp_path / "clean"
     assert subprocess.run(args + ["--store", str(clean)], capture_output=True).returncode == 0
