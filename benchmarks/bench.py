@@ -196,7 +196,7 @@ def _net_pass(sizes, code, vector_activation):
     """A network pass generated with or without simd.act_block, compiled as the kernel's is."""
     mod = jitcache.net_module(codegen.source(sizes, code, vector_activation=vector_activation))
     jitcache.build([jitcache.net_task(mod)])
-    return mod._net_cfunc
+    return mod._cfunc
 
 
 def bench_net():

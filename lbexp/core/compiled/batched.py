@@ -21,10 +21,9 @@ from llvmlite import ir
 from numba import njit, types
 from numba.extending import intrinsic
 
-from .. import plants
 from ..closed_loop import DIVERGED, INTERRUPTED, OK, RawResult, n_samples, traj_columns
 from ..projection import ON_SPHERE
-from . import codegen, jitcache, lanes
+from . import codegen, jitcache, kernel, lanes, weights
 
 NETB_C_SIG = jitcache.NETB_C_SIG
 
@@ -99,9 +98,6 @@ def _rhs(f_fn, xd_fn, xdd_fn, net, plant_code, t, new_t, x, th, th2, masks, n_ma
             lanes.remove(dth, th, coef, keep, B)
 
 
-HALT_POLL = 1024
-
-
 @njit(cache=True, inline="always", error_model="numpy")
 def _simulate(f_fn, xd_fn, xdd_fn, net, plant_code, sizes, bias, x0, theta0, masks, theta_bar,
               gamma_values, gamma_steps, fpar, ipar, buf, traj, sums, counts, halt, ires, fres, x_out, th_out, B):
@@ -121,7 +117,7 @@ def _simulate(f_fn, xd_fn, xdd_fn, net, plant_code, sizes, bias, x0, theta0, mas
     xd, xdd = np.empty(n), np.empty(n)
     fx, e, u = np.empty((B, n)), np.empty((B, n)), np.empty((B, n))
     x, xs, dx, kx = x0.copy(), np.empty((B, n)), np.empty((B, n)), np.empty((B, n))
-    th, ths, dth, kth = lanes_empty(PB), lanes_empty(PB), lanes_empty(PB), lanes_empty(PB)
+    th, ths, dth, kth = weights.empty(PB), weights.empty(PB), weights.empty(PB), weights.empty(PB)
     th[:] = theta0
     th2, s2, ttau = np.empty(B), np.empty(B), np.empty(B)
     coef, keep = np.zeros(B), np.zeros(B)
@@ -135,7 +131,7 @@ def _simulate(f_fn, xd_fn, xdd_fn, net, plant_code, sizes, bias, x0, theta0, mas
     h2 = 0.5 * dt
     ncols = traj.shape[2]
     for k in range(n_steps + 1):
-        if k % HALT_POLL == 0 and halt[0] != 0:
+        if k % kernel.HALT_POLL == 0 and halt[0] != 0:
             for s in range(B):
                 if live[s]:
                     ires[s, 0], ires[s, 1] = INTERRUPTED, k
@@ -269,14 +265,6 @@ def _finish(xd_fn, plant_code, t, x, th, s, B, P, xd, x_out, th_out, fres):
         th_out[i * B + s] = th[i * B + s]
 
 
-@njit(cache=True, inline="always")
-def lanes_empty(n):
-    """An uninitialised float64 vector of length n on a 64-byte boundary (weights.empty's reason)."""
-    raw = np.empty(n + 8)
-    off = (-raw.ctypes.data % 64) // 8
-    return raw[off:off + n]
-
-
 def aligned(a):
     """A copy of `a`, flattened, starting on a 64-byte boundary."""
     a = np.ascontiguousarray(a, dtype=float).ravel()
@@ -312,7 +300,6 @@ def simulate(problems, B):
     """Integrate up to B batchable Problems at once; [RawResult], each with wall_s the batch's loop
     wall divided by the number of problems. Lanes past len(problems) carry a copy of the last one,
     whose results are discarded."""
-    from . import kernel
     m = len(problems)
     if not 1 <= m <= B:
         raise ValueError(f"a batch of {B} lanes cannot carry {m} problems")
@@ -331,37 +318,15 @@ def simulate(problems, B):
     masks = aligned(np.stack([q.masks for q in lane_p], axis=-1))
     theta_bar = np.array([q.theta_bar for q in lane_p])
     x0 = np.array([q.x0 for q in lane_p], dtype=float)
-    fpar = np.array([float(getattr(p, name)) for name in kernel.FPAR])
-    ipar = np.array([max(p.period_steps, 1)] + [int(getattr(p, name)) for name in kernel.IPAR[1:]], dtype=np.int64)
+    fpar, ipar = kernel.params(p)
     buf = aligned(np.zeros(codegen.batch_buffer_rows(sizes) * B))
     halt = np.zeros(1, dtype=np.int64)
     ires, fres = np.zeros((B, 5), dtype=np.int64), np.zeros((B, 3))
     x_out, th_out = np.zeros((B, n)), np.zeros(P * B)
     args = (p.sizes, p.bias, x0, theta0, masks, theta_bar, p.gamma_values, p.gamma_steps, fpar, ipar, buf, traj,
             sums, counts, halt, ires, fres, x_out, th_out)
-    plant_code = plants.code(p.plant)
-    gen = jitcache.batch_module(sizes, p.act_code, B)
-    user = None if plant_code >= 0 else jitcache.user_module(p.plant, B)
-    if plant_code >= 0:
-        mod = jitcache.batch_loop(B)
-        fn, lock = mod.simulate_builtin_b, mod
-    elif user is not None:
-        fn, lock, plant_code = user.simulate_user_b, user, 0
-    else:
-        fn = lock = None
-    tasks = [jitcache.netb_task(gen)]
-    if fn is not None:
-        tasks.append(jitcache.loop_task(lock, fn.__name__, kernel._compile_task(fn, (0, plant_code) + args)))
-    jitcache.build(tasks)
-    net = jitcache.netb_address(sizes, p.act_code, B)
-    if fn is not None:
-        args = (net, plant_code) + args
-    else:       # a Plant built in Python: compiled in each process (kernel.simulate says why)
-        fn, args = _user_loop(B), kernel._user_wrappers(p.plant) + (net, 0) + args
-        with jitcache.slp_vectorize():
-            kernel._compile_task(fn, args)()
-    if kernel._halting:
-        raise KeyboardInterrupt
+    fn, args = kernel.bind(p, args, B, jitcache.netb_task(jitcache.batch_module(sizes, p.act_code, B)),
+                           lambda: jitcache.netb_address(sizes, p.act_code, B), _user_loop(B))
     t0 = time.perf_counter()
     kernel._run_halting(_returning(fn), args, halt)
     wall = time.perf_counter() - t0
@@ -391,5 +356,5 @@ def _user_loop(B):
         src = codegen.user_batch_wrapper(B)
         ns = {}
         exec(compile(src, f"<lbexp batched user loop, {B} lanes>", "exec"), ns)
-        _user_loops[B] = ns["simulate_user_b"]
+        _user_loops[B] = ns["simulate_user"]
     return _user_loops[B]

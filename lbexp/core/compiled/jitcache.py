@@ -177,11 +177,13 @@ def _load(name, text):
     return mod
 
 
-def loop():
-    """The shape-independent closed loop for the built-in plants (simulate_builtin)."""
-    if "loop" not in _loaded:
-        _loaded["loop"] = _load(codegen.loop_name(), codegen.loop_source())
-    return _loaded["loop"]
+def loop(B=1):
+    """The shape-independent closed loop for the built-in plants (simulate_builtin), single-seed or
+    batched over B lanes."""
+    key = ("loop", B)
+    if key not in _loaded:
+        _loaded[key] = _load(codegen.loop_name(B), codegen.loop_source(B))
+    return _loaded[key]
 
 
 def user_module(plant, B=1):
@@ -195,8 +197,7 @@ def user_module(plant, B=1):
         return None
     key = (target, Path(src).read_bytes(), B)
     if key not in _loaded:
-        digest = hashlib.sha256(key[1]).hexdigest()[:16]
-        text = codegen.user_source(target, digest) if B == 1 else codegen.user_batch_source(target, digest, B)
+        text = codegen.user_source(target, hashlib.sha256(key[1]).hexdigest()[:16], B)
         prefix = "lbexp_user_" if B == 1 else "lbexp_buser_"
         _loaded[key] = _load(prefix + hashlib.sha256(text.encode()).hexdigest()[:16], text)
     return _loaded[key]
@@ -215,17 +216,31 @@ def net_module(text):
     return _load("lbexp_net_" + hashlib.sha256(text.encode()).hexdigest()[:16], text)
 
 
-def net_task(mod):
-    """(module, action) for build(): compile (or load) the module's net_c as a cfunc."""
+def _cfunc_task(mod, name, sig, message):
+    """(module, action) for build(): compile (or load) the generated module's pass `name` as a cfunc
+    of signature `sig` (mod._cfunc), saying message() first when numba's cache does not hold it."""
     def action():
-        if not hasattr(mod, "_net_cfunc"):
+        if not hasattr(mod, "_cfunc"):
             from numba import cfunc
-            if not _cached(mod, "net_c"):
-                lines = Path(mod.__file__).read_text().count("\n")
-                _say(f"compiling the kernel for this network shape (one-time, about "
-                     f"{codegen.compile_seconds(lines):.0f} s)")
-            mod._net_cfunc = cfunc(NET_C_SIG, cache=True, error_model="numpy")(mod.net_c)
+            if not _cached(mod, name):
+                _say(message())
+            mod._cfunc = cfunc(sig, cache=True, error_model="numpy")(getattr(mod, name))
     return mod, action
+
+
+def _address(mod, task):
+    """Address of a generated module's cfunc, built under its lock by the first process to need it."""
+    if not hasattr(mod, "_cfunc"):
+        build([task(mod)])
+    return mod._cfunc.address
+
+
+def net_task(mod):
+    """(module, action) for build(): a network pass's net_c as a cfunc."""
+    def message():
+        lines = Path(mod.__file__).read_text().count("\n")
+        return f"compiling the kernel for this network shape (one-time, about {codegen.compile_seconds(lines):.0f} s)"
+    return _cfunc_task(mod, "net_c", NET_C_SIG, message)
 
 
 def loop_task(mod, fn_name, action):
@@ -243,19 +258,7 @@ def net_address(sizes, code):
     The first process on a machine compiles it (seconds: codegen.compile_seconds), holding the module's lock; the others
     load numba's cache.
     """
-    mod = module(sizes, code)
-    if not hasattr(mod, "_net_cfunc"):
-        build([net_task(mod)])
-    return mod._net_cfunc.address
-
-
-def batch_loop(B):
-    """The batched closed loop for the built-in plants, B lanes (simulate_builtin_b)."""
-    key = ("batch_loop", B)
-    if key not in _loaded:
-        text = codegen.batch_loop_source(B)
-        _loaded[key] = _load("lbexp_bloop_" + hashlib.sha256(text.encode()).hexdigest()[:16], text)
-    return _loaded[key]
+    return _address(module(sizes, code), net_task)
 
 
 def batch_module(sizes, code, B):
@@ -268,18 +271,10 @@ def batch_module(sizes, code, B):
 
 
 def netb_task(mod):
-    """(module, action) for build(): compile (or load) the batched pass's netb_c as a cfunc."""
-    def action():
-        if not hasattr(mod, "_netb_cfunc"):
-            from numba import cfunc
-            if not _cached(mod, "netb_c"):
-                _say(f"compiling the batched kernel for this network shape, {mod.B} lanes (one-time, a few seconds)")
-            mod._netb_cfunc = cfunc(NETB_C_SIG, cache=True, error_model="numpy")(mod.netb_c)
-    return mod, action
+    """(module, action) for build(): a batched pass's netb_c as a cfunc."""
+    return _cfunc_task(mod, "netb_c", NETB_C_SIG, lambda: f"compiling the batched kernel for this network shape, "
+                       f"{mod.B} lanes (one-time, a few seconds)")
 
 
 def netb_address(sizes, code, B):
-    mod = batch_module(sizes, code, B)
-    if not hasattr(mod, "_netb_cfunc"):
-        build([netb_task(mod)])
-    return mod._netb_cfunc.address
+    return _address(batch_module(sizes, code, B), netb_task)

@@ -263,41 +263,56 @@ def simulate(p):
     traj = np.full((n_samples(p), len(traj_columns(n))), np.nan)
     sums, counts = np.zeros((3, 2, n)), np.zeros(2)
     gen = jitcache.module(p.sizes, p.act_code)
-    plant_code = plants.code(p.plant)
-    fpar = np.array([float(getattr(p, name)) for name in FPAR])
-    ipar = np.array([max(p.period_steps, 1)] + [int(getattr(p, name)) for name in IPAR[1:]], dtype=np.int64)
+    fpar, ipar = params(p)
     buf = np.zeros(codegen.buffer_size(p.sizes))
     halt = np.zeros(1, dtype=np.int64)
     args = (p.sizes, p.bias, p.x0, p.theta0, p.masks, p.gamma_values, p.gamma_steps, fpar, ipar, buf, traj, sums,
             counts, halt)
-    user = None if plant_code >= 0 else jitcache.user_module(p.plant)
-    if plant_code >= 0:
-        loop = jitcache.loop()
-        fn, lock = loop.simulate_builtin, loop
-    elif user is not None:      # plant.target: a generated loop, cached like the built-in plants'
-        fn, lock, plant_code = user.simulate_user, user, 0
-    else:                       # a Plant built in Python (below)
-        fn = lock = None
-    # the loop and the network pass compile (or load) under their own locks, side by side when
-    # two workers start on a cold cache; the address is typed as an int before it exists
-    tasks = [jitcache.net_task(gen)]
-    if fn is not None:
-        tasks.append(jitcache.loop_task(lock, fn.__name__, _compile_task(fn, (0, plant_code) + args)))
-    jitcache.build(tasks)
-    net = jitcache.net_address(p.sizes, p.act_code)
-    if fn is not None:
-        args = (net, plant_code) + args
-    else:   # compiled in each process, as numba cannot cache function arguments
-        fn, args = _user_simulate, _user_wrappers(p.plant) + (net, 0) + args
-        with jitcache.slp_vectorize():
-            _compile_task(fn, args)()    # outside the timed region, so wall_s excludes JIT
-    if _halting:
-        raise KeyboardInterrupt
+    fn, args = bind(p, args, 1, jitcache.net_task(gen), lambda: jitcache.net_address(p.sizes, p.act_code),
+                    _user_simulate)
     t0 = time.perf_counter()
     status, stop, mau, ps, rs, ov, ev, x, th, ef = _run_halting(fn, args, halt)
     wall = time.perf_counter() - t0
     return RawResult(int(status), int(stop), sums, counts, float(mau), int(ps), int(rs), float(ov), int(ev), x, th,
                      float(ef), traj, wall)
+
+
+def params(p):
+    """(fpar, ipar): Problem p's scalars as the loops take them (FPAR, IPAR)."""
+    fpar = np.array([float(getattr(p, name)) for name in FPAR])
+    ipar = np.array([max(p.period_steps, 1)] + [int(getattr(p, name)) for name in IPAR[1:]], dtype=np.int64)
+    return fpar, ipar
+
+
+def bind(p, args, B, net_task, net_address, in_process):
+    """(loop, its arguments) ready to run for Problem p: the cached loop (single-seed, or batched
+    over B lanes) for a built-in plant or a plant.target, compiled or loaded, with the network
+    pass's address and the plant code before `args`; for a Plant built in Python, `in_process`,
+    compiled here. Raises KeyboardInterrupt if this process is halting.
+
+    The loop and the network pass (net_task) compile or load under their own locks, side by side
+    when two workers start on a cold cache; the address is typed as an int before it exists."""
+    plant_code = plants.code(p.plant)
+    if plant_code >= 0:
+        mod = jitcache.loop(B)
+        fn = mod.simulate_builtin
+    else:                       # plant.target: a generated loop, cached like the built-in plants'
+        mod, plant_code = jitcache.user_module(p.plant, B), 0
+        fn = None if mod is None else mod.simulate_user
+    tasks = [net_task]
+    if fn is not None:
+        tasks.append(jitcache.loop_task(mod, fn.__name__, _compile_task(fn, (0, plant_code) + args)))
+    jitcache.build(tasks)
+    net = net_address()
+    if fn is not None:
+        args = (net, plant_code) + args
+    else:   # compiled in each process, as numba cannot cache function arguments
+        fn, args = in_process, _user_wrappers(p.plant) + (net, 0) + args
+        with jitcache.slp_vectorize():
+            _compile_task(fn, args)()    # outside the timed region, so wall_s excludes JIT
+    if _halting:
+        raise KeyboardInterrupt
+    return fn, args
 
 
 def _compile_task(fn, args):

@@ -26,6 +26,7 @@ from numba.core import cgutils
 from numba.extending import intrinsic
 
 from .simd import VECTOR_CODES, _phi_dphi, tanh_ir
+from .weights import _is_vec
 
 _F64 = ir.DoubleType()
 _I64 = ir.IntType(64)
@@ -41,10 +42,6 @@ def _vt(B):
 
 def _const(B, v):
     return ir.Constant(_vt(B), [v] * B)
-
-
-def _is_vec(a):
-    return isinstance(a, types.Array) and a.dtype == types.float64 and a.ndim == 1 and a.layout == "C"
 
 
 def _lit(*xs):
