@@ -129,7 +129,7 @@ def tune(
                        + ", ".join(f"{m} {v:.4g}" for m, v in zip(objs, tr.values)))
         typer.echo(f"study {name} in {st.root / 'tune' / tn.DB}; its runs: lbexp ls --where tag.tune.study={name}")
         return 0
-    raise typer.Exit(guard(lambda: _interruptible(go)))
+    raise typer.Exit(guard(lambda: _interruptible(go, "finished runs and trials are stored; the same command resumes")))
 
 
 def _need_optuna():
@@ -140,13 +140,16 @@ def _need_optuna():
                         "lbexp tune") from None
 
 
-def _interruptible(fn):
+def _interruptible(fn, kept):
+    """fn(), with `kill PID` stopping it as Ctrl-C does: finished runs are committed, claims
+    released and the workers' runs stopped, instead of Python's default of dying on the spot.
+    An interruption says what was kept and exits 130."""
     import signal
     before = signal.signal(signal.SIGTERM, signal.default_int_handler)
     try:
         return fn()
     except KeyboardInterrupt:
-        typer.echo("interrupted: finished runs and trials are stored; the same command resumes", err=True)
+        typer.echo(f"interrupted: {kept}", err=True)
         return 130
     finally:
         signal.signal(signal.SIGTERM, before)
@@ -163,17 +166,7 @@ def parse_tags(items, key):
 
 
 def _run(*args, **kwargs):
-    import signal
-    # `kill PID` stops a run or sweep as Ctrl-C does: finished runs are committed, claims released
-    # and the workers' runs stopped, instead of Python's default of dying on the spot
-    before = signal.signal(signal.SIGTERM, signal.default_int_handler)
-    try:
-        return _run_job(*args, **kwargs)
-    except KeyboardInterrupt:
-        typer.echo("interrupted: finished runs are stored; the unfinished ones are not", err=True)
-        return 130
-    finally:
-        signal.signal(signal.SIGTERM, before)
+    return _interruptible(lambda: _run_job(*args, **kwargs), "finished runs are stored; the unfinished ones are not")
 
 
 def _run_job(overrides, store_dir, *, multirun, print_cfg, quiet, config_dir, sweep):
@@ -376,8 +369,7 @@ def diff(
         from .report.runs import diff as run_diff
         if not tol >= 0:
             raise UserError(f"must be >= 0, got {tol}", "--tol")
-        for line in run_diff(_load_summary(store), a, b, out, tol):
-            typer.echo(line)
+        _echo_report(store, run_diff, a, b, out, tol)
     guard(go)
 
 
@@ -389,8 +381,7 @@ def plot(
 ):
     def go():
         from .report.runs import plot as run_plot
-        for line in run_plot(_load_summary(store), run_ids, out):
-            typer.echo(line)
+        _echo_report(store, run_plot, run_ids, out)
     guard(go)
 
 
@@ -465,6 +456,12 @@ def converge(
     guard(go)
 
 
+def _echo_report(store, write, *args):
+    """A report writer on the store, each line it returns (what it wrote) on stdout."""
+    for line in write(_load_summary(store), *args):
+        typer.echo(line)
+
+
 @report_app.command("paper", help="Table I and Figures 2-4 over seeds, from the store.")
 def report_paper(
     store: StoreOpt = DEFAULT_STORE,
@@ -473,9 +470,7 @@ def report_paper(
 ):
     def go():
         from .report.paper import write_paper_report
-        st = _load_summary(store)
-        for line in write_paper_report(st, study, out):
-            typer.echo(line)
+        _echo_report(store, write_paper_report, study, out)
     guard(go)
 
 
@@ -488,9 +483,7 @@ def report_fair(
     def go():
         _need_optuna()
         from .report.fair import write_fair_report
-        st = _load_summary(store)
-        for line in write_fair_report(st, study, out):
-            typer.echo(line)
+        _echo_report(store, write_fair_report, study, out)
     guard(go)
 
 
@@ -507,9 +500,7 @@ def report_grid(
 ):
     def go():
         from .report.grid import write_grid_report
-        st = _load_summary(store)
-        for line in write_grid_report(st, study, x, y, metric, heatmap, out, where or []):
-            typer.echo(line)
+        _echo_report(store, write_grid_report, study, x, y, metric, heatmap, out, where or [])
     guard(go)
 
 

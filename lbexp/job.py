@@ -17,14 +17,13 @@ from .identity import digests as file_digests
 def execute(job):
     """Run one job; never raises for a run that fails: a failure is a record."""
     from .simulate import simulate
-    rid, cfg, want = job
-    started = datetime.datetime.now(datetime.timezone.utc).isoformat(timespec="seconds")
-    rec = {"run_id": rid, "cfg": cfg, "digests": want, "provenance": {**provenance.static(), "started_at": started}}
+    _, cfg, want = job
+    rec = _record(job, _now())
     try:
         _check_inputs(cfg, want)
         res = simulate(cfg, file_digests=want)
         _check_inputs(cfg, want)       # a plant file edited while the run was computing
-        rec.update(status=res.metrics["status"], metrics=res.metrics, traj=res.traj, columns=res.columns)
+        _finished(rec, res)
     except InputChanged as exc:
         rec.update(status="refused", error=str(exc))
     except Exception as exc:  # recorded, never lost: the sweep goes on
@@ -39,10 +38,11 @@ def execute_batch(batch):
     if len(batch) == 1:
         return [execute(batch[0])]
     from .simulate import simulate_batch
-    started = datetime.datetime.now(datetime.timezone.utc).isoformat(timespec="seconds")
+    started = _now()
     recs, run = [None] * len(batch), []
-    for i, (rid, cfg, want) in enumerate(batch):
-        rec = {"run_id": rid, "cfg": cfg, "digests": want, "provenance": {**provenance.static(), "started_at": started}}
+    for i, job in enumerate(batch):
+        _, cfg, want = job
+        rec = _record(job, started)
         try:
             _check_inputs(cfg, want)
         except InputChanged as exc:
@@ -58,8 +58,21 @@ def execute_batch(batch):
         except Exception:
             return [recs[i] if i not in run else execute(batch[i]) for i in range(len(batch))]
         for i, res in zip(run, results):
-            recs[i].update(status=res.metrics["status"], metrics=res.metrics, traj=res.traj, columns=res.columns)
+            _finished(recs[i], res)
     return recs
+
+
+def _now():
+    return datetime.datetime.now(datetime.timezone.utc).isoformat(timespec="seconds")
+
+
+def _record(job, started):
+    rid, cfg, want = job
+    return {"run_id": rid, "cfg": cfg, "digests": want, "provenance": {**provenance.static(), "started_at": started}}
+
+
+def _finished(rec, res):
+    rec.update(status=res.metrics["status"], metrics=res.metrics, traj=res.traj, columns=res.columns)
 
 
 def _check_inputs(cfg, want):
