@@ -26,6 +26,8 @@ METRICS = {
     "offtraj_rms": pa.float64(), "offtraj_max": pa.float64(), "theta_bar": pa.float64(),
     "theta0_norm": pa.float64(), "rhs_evals": pa.int64(), "wall_s": pa.float64(), "batch": pa.int64(),
 }
+# metric columns that are not results: a measurement, and how the run was executed
+MEASUREMENTS = ("wall_s", "batch")
 PROVENANCE = provenance.COLUMNS
 DIGEST_COLUMNS = tuple(f"digest.{d}" for d in DIGESTS)
 STATUSES = ("ok", "diverged", "failed")

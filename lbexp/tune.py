@@ -19,6 +19,7 @@ derived from tune.sampler_seed and the number of completed trials, so the sequen
 depends on the completed history alone, not on how often the tuner was interrupted.
 """
 
+import dataclasses
 import hashlib
 import json
 import math
@@ -126,7 +127,7 @@ def point(base, params):
 
 def check(cfg, space):
     """One-line errors for the tune.* settings and the search space, before anything runs."""
-    from .columns import METRICS
+    from .columns import MEASUREMENTS, METRICS
     t = cfg["tune"]
     for k in ("trials", "seeds", "heldout"):
         if t[k] < 1:
@@ -138,9 +139,9 @@ def check(cfg, space):
         raise UserError(f"must be > 0 seconds, got {t['timeout']}", "tune.timeout")
     if t["statistic"] not in STATISTICS:
         raise UserError(f"unknown value {t['statistic']!r} (allowed: {', '.join(STATISTICS)})", "tune.statistic")
-    bad = [m for m in t["objectives"] if m not in METRICS or m in ("wall_s", "batch", "rhs_evals")]
+    allowed = [m for m in METRICS if m not in MEASUREMENTS + ("rhs_evals",)]   # what a controller achieves
+    bad = [m for m in t["objectives"] if m not in allowed]
     if bad or not t["objectives"]:
-        allowed = [m for m in METRICS if m not in ("wall_s", "batch", "rhs_evals")]
         raise UserError(f"unknown metric {bad[0] if bad else None!r} (allowed: {', '.join(allowed)})", "tune.objectives")
     if not space:
         raise UserError("nothing to search: give KEY=DISTRIBUTION, e.g. 'gains.ke=tag(log, interval(1, 100))'",
@@ -207,9 +208,7 @@ def evaluate(store, cfg, params, t, tags, options):
     base = point(cfg, params)
     seeds = range(t["seed_base"], t["seed_base"] + t["seeds"])
     cfgs = [with_seed(base, s) for s in seeds]
-    o = runner.Options(executor=options.executor, workers=options.workers, address=options.address, yes=options.yes,
-                       tags=tuple(tags), command=options.command, quiet=True)
-    tally = runner.sweep(cfgs, store, o)
+    tally = runner.sweep(cfgs, store, dataclasses.replace(options, tags=tuple(tags), quiet=True))
     if tally.refused:
         raise UserError(f"an input file changed while tuning: {tally.refused[0][1]}")
     df = store.summary(columns=["run_id", "status"] + list(t["objectives"])).set_index("run_id")
@@ -289,7 +288,7 @@ def fair(store, overrides, cli_search, config_dir, options, say=print):
     plan = {"study": label, "objectives": t["objectives"], "statistic": t["statistic"], "trials": t["trials"],
             "tuning_seeds": [t["seed_base"], t["seed_base"] + t["seeds"] - 1], "heldout_seeds": [0, t["heldout"] - 1],
             "controllers": {}}
-    paper_on_tuning, setups = {}, {}
+    paper_on_tuning, setups, studies = {}, {}, {}
     for ctl, tuned_variant in t["controllers"].items():     # every check before anything is written
         cfg = compose(list(overrides) + [f"variant={tuned_variant}"], config_dir)
         space, exprs = space_of(cfg, cli_search)
@@ -299,7 +298,7 @@ def fair(store, overrides, cli_search, config_dir, options, say=print):
         cfg, space, exprs, paper = setups[ctl]
         name = f"{study_name(cfg, exprs, list(overrides))}-{ctl}" if not t["name"] else f"{t['name']}-{ctl}"
         say(f"{ctl}: tuning {', '.join(space)} of variant {tuned_variant} ({t['trials']} trials, study {name})")
-        study = tune(store, cfg, space, name, options, progress=_say_trial(say))
+        studies[ctl] = tune(store, cfg, space, name, options, progress=_say_trial(say))
         # the paper's gains on the tuning seeds: the budget of the choice
         values, _ = evaluate(store, {**paper, "study": name, "variant": "paper"}, {}, t,
                              (("tune.study", name), ("tune.trial", "paper")), options)
@@ -309,20 +308,16 @@ def fair(store, overrides, cli_search, config_dir, options, say=print):
     first = next(iter(t["controllers"]))
     budget = paper_on_tuning[first][1] if len(t["objectives"]) > 1 else math.inf
     plan["budget"] = {"controller": first, "objective": t["objectives"][-1], "value": budget}
-    o = runner.Options(executor=options.executor, workers=options.workers, address=options.address, yes=options.yes,
-                       command=options.command, quiet=options.quiet)
     for ctl, entry in plan["controllers"].items():
-        import optuna
-        study = optuna.load_study(study_name=entry["study"], storage=storage_url(store))
-        best = choose(study, t, budget)
-        tuned = point(compose(list(overrides) + [f"variant={entry['tuned_variant']}"], config_dir), best.params)
-        paper = compose(list(overrides) + [f"variant={ctl}"], config_dir)
+        cfg, _, _, paper = setups[ctl]
+        best = choose(studies[ctl], t, budget)
+        tuned = point(cfg, best.params)
         entry.update(trial=best.number, params=best.params, values=best.values, tuned=_gains(tuned))
         say(f"{ctl}: judged at trial {best.number} {_fmt_params(best.params)} -> "
             + ", ".join(f"{m} {v:.4g}" for m, v in zip(t["objectives"], best.values)))
         cfgs = [with_seed({**paper, "study": label, "variant": f"{ctl}_paper"}, s) for s in heldout]
         cfgs += [with_seed({**tuned, "study": label, "variant": f"{ctl}_tuned"}, s) for s in heldout]
-        runner.sweep(cfgs, store, o)
+        runner.sweep(cfgs, store, dataclasses.replace(options, tags=()))
     path = plan_path(store, label)
     path.write_text(json.dumps(plan, indent=1, default=float) + "\n")
     return plan

@@ -2,10 +2,9 @@
 
 import numpy as np
 
+from lbexp.columns import MEASUREMENTS as NOT_BITS  # not results: no bits are claimed
 from lbexp.columns import METRICS
 from lbexp.store import Store
-
-NOT_BITS = ("wall_s", "batch")          # a measurement and how the run was executed, not results
 
 
 def assert_same_results(a, b):

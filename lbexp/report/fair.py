@@ -33,7 +33,7 @@ def _plan(store, study):
 
 
 def _trials(store, name):
-    """[(number, params, median e_rms, median u_paper, state)] of a tuning study, from its runs."""
+    """The completed trials of a tuning study."""
     import optuna
     from optuna.trial import TrialState
 

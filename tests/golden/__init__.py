@@ -14,6 +14,8 @@ import json
 import sys
 from pathlib import Path
 
+from lbexp.columns import MEASUREMENTS
+
 SHORT = ["horizon=0.2", "dropout.period=0.02", "dropout.until=0.1", "gains.gamma_switch=[0.1]",
          "metrics.transient_end=0.1", "solver.dt=1e-3", "offtraj.points=50"]
 CASES = {
@@ -27,7 +29,7 @@ CASES = {
     "default_seed0": ["seed=0"],
     "default_dnn_seed0": ["seed=0", "variant=dnn"],
 }
-SKIP = ("wall_s", "batch")  # not numbers the numerics define: a measurement, how the run was executed
+SKIP = MEASUREMENTS          # not numbers the numerics define
 DIR = Path(__file__).parent
 
 
