@@ -27,7 +27,15 @@ NOT_HASHED = ("runner", "tune")  # how a run is executed; how `lbexp tune` choos
 NOT_HASHED_KEYS = (("solver", "batch"),)   # also how: a batched run gives the single-seed bits
 LABELS = ("study", "variant")     # membership, recorded beside the run (store.py), never hashed
 # the files a config can name: digest (column digest.<name>) -> the config key that names it
-DIGESTS = {"init_file": "network.init_file", "plant": "plant.target", "depends": "plant.depends"}
+DIGESTS = {"init_file": "network.init_file", "plant": "plant.target", "depends": "plant.depends",
+           "masks_file": "dropout.masks_file"}
+# Keys (and digests) added after the store's first runs at NUMERICS_VERSION 3, with the value that
+# leaves the numbers as they were: at that value a key is left out of the hashed text, so that
+# every run stored before it keeps its run_id; any other value is hashed as usual.
+NEUTRAL = {("dropout", "policy"): "random", ("dropout", "masks_file"): None, ("network", "init_low"): None,
+           ("network", "init_high"): None, ("deviation", "xd5_dot"): False, ("deviation", "dphi_point"): False,
+           ("deviation", "xd1_dot_sign"): False, ("deviation", "offtraj_at_state"): False}
+NEUTRAL_DIGESTS = ("masks_file",)
 
 
 def sha256_file(path, key):
@@ -70,6 +78,9 @@ def digests(cfg):
     init_file = cfg["network"]["init_file"]
     if init_file is not None:
         out["init_file"] = sha256_file(init_file, DIGESTS["init_file"])
+    masks_file = (cfg.get("dropout") or {}).get("masks_file")
+    if masks_file is not None:
+        out["masks_file"] = sha256_file(masks_file, DIGESTS["masks_file"])
     plant = cfg["plant"]
     if plant["name"] == "custom" and plant["target"]:
         out["plant"] = sha256_file(plant_file(plant["target"]), DIGESTS["plant"])
@@ -99,6 +110,13 @@ def run_id(cfg, file_digests=None, numerics=NUMERICS_VERSION):
     body = physics(cfg)
     body["network"] = {**body["network"], "init_file": None}
     body["plant"] = {**body["plant"], "depends": []}
+    if isinstance(body.get("dropout"), dict) and "masks_file" in body["dropout"]:
+        body["dropout"] = {**body["dropout"], "masks_file": None}
+    for (group, key), neutral in NEUTRAL.items():
+        if isinstance(body.get(group), dict) and key in body[group] and body[group][key] == neutral:
+            body[group] = {k: v for k, v in body[group].items() if k != key}
+    body = {k: v for k, v in body.items() if v != {}}          # a group left empty (deviation, all off)
+    file_digests = {k: v for k, v in file_digests.items() if not (k in NEUTRAL_DIGESTS and v is None)}
     text = json.dumps({"numerics": int(numerics), "config": body, "digests": file_digests}, sort_keys=True,
                       separators=(",", ":"), allow_nan=True)
     return hashlib.sha256(text.encode()).hexdigest()[:16]

@@ -12,7 +12,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from .config.validate import load_init_file, plant_of
+from .config.validate import load_init_file, load_masks_file, plant_of
 from .core import closed_loop, metrics, network, problem
 from .core.compiled import batched, jitcache, kernel
 from .core.offtraj import offtraj
@@ -42,7 +42,12 @@ def prepare(cfg, file_digests=None):
     if net["init_file"] is not None:
         sizes = network.layer_sizes(plant.n, plant.n, net["depth"], net["width"], net["bias"])
         init = load_init_file(net["init_file"], sizes, (file_digests or {}).get("init_file"))
-    p = problem.build(cfg, plant, init)
+    masks = None
+    drop = cfg["dropout"]
+    if drop.get("policy") == "file":
+        masks = load_masks_file(drop["masks_file"], int(net["depth"]), int(net["width"]),
+                                (file_digests or {}).get("masks_file"))
+    p = problem.build(cfg, plant, init, masks)
     norm0 = float(np.linalg.norm(p.theta0))
     if norm0 > p.theta_bar:
         raise UserError(f"{p.theta_bar:g} is smaller than ||theta_hat(0)|| = {norm0:g} for seed {cfg['seed']}",
@@ -61,8 +66,8 @@ def lanes(cfg):
     """Seeds one batch of this config carries: solver.batch, `auto` being the host's vector width
     (1 for the reference backend, which has no batched path)."""
     b = str(cfg["solver"]["batch"])
-    if cfg["solver"]["backend"] != "kernel":
-        return 1
+    if cfg["solver"]["backend"] != "kernel" or (cfg.get("deviation") or {}).get("dphi_point"):
+        return 1    # the authors' slope point has a single-seed pass only (codegen.source's slope_lag)
     return jitcache.host_lanes() if b == "auto" else int(b)
 
 
@@ -86,8 +91,9 @@ def _result(cfg, p, raw, batch):
     if raw.status == closed_loop.OK and ot["points"] > 0:
         X = problem.offtraj_points(cfg, p.plant, int(ot["points"]), float(ot["radius"]))
         with np.errstate(all="ignore"):
+            at = raw.x_final if (cfg.get("deviation") or {}).get("offtraj_at_state") else None
             m["offtraj_rms"], m["offtraj_max"] = offtraj(p.plant, raw.theta_final, tuple(int(s) for s in p.sizes),
-                                                         p.act_code, p.bias, X)
+                                                         p.act_code, p.bias, X, at)
     else:
         m["offtraj_rms"] = m["offtraj_max"] = math.nan
     return Result(m, raw.traj, closed_loop.traj_columns(p.plant.n))

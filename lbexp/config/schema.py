@@ -18,8 +18,10 @@ class NetworkConfig:
     width: int = 10
     activation: str = "tanh"
     bias: bool = True
-    init: str = "normal"
+    init: str = "normal"                # normal | uniform | authors (the authors' MATLAB stream)
     init_std: float = 3.1622776601683795   # sqrt(10): the paper's N(0, 10) read as variance 10
+    init_low: Optional[float] = None    # uniform / authors: U[init_low, init_high); None: uniform on +-sqrt(3) init_std,
+    init_high: Optional[float] = None   # authors [0, 10)
     init_file: Optional[str] = None
 
 
@@ -28,6 +30,18 @@ class DropoutConfig:
     period: Optional[float] = 0.1
     keep: Optional[int] = 5
     until: Optional[float] = 2.0
+    policy: str = "random"              # random | authors | keep_last | file (lbexp/core/dropout.py)
+    masks_file: Optional[str] = None    # policy=file: an .npz with `masks` (P, depth, width) of 0/1
+
+
+@dataclass
+class DeviationConfig:
+    """The authors' code's departures from the mathematics, each reproducible on request and off
+    in every experiment of lbexp's own (docs/authors-code.md names the file and line of each)."""
+    xd5_dot: bool = False               # five_state: d/dt x_d5 without its chain-rule factor cos t
+    dphi_point: bool = False            # phi' of hidden layers 2..k taken after phi is overwritten
+    xd1_dot_sign: bool = False          # second: the sign of d/dt x_d1 flipped
+    offtraj_at_state: bool = False      # off-trajectory error with Phi_hat at the state, not at the test point
 
 
 @dataclass
@@ -109,6 +123,7 @@ class Config:
     plant: PlantConfig = field(default_factory=PlantConfig)
     network: NetworkConfig = field(default_factory=NetworkConfig)
     dropout: DropoutConfig = field(default_factory=DropoutConfig)
+    deviation: DeviationConfig = field(default_factory=DeviationConfig)
     gains: GainsConfig = field(default_factory=GainsConfig)
     projection: ProjectionConfig = field(default_factory=ProjectionConfig)
     solver: SolverConfig = field(default_factory=SolverConfig)

@@ -13,11 +13,11 @@ import typing
 import numpy as np
 
 from .. import cost
-from ..core import activations, integrate, network, plants
+from ..core import activations, dropout, integrate, network, plants
 from ..errors import InputChanged, UserError
 from .schema import Config
 
-INITS = ("normal", "uniform")
+INITS = ("normal", "uniform", "authors")
 PROJECTIONS = ("ball", "none")
 BACKENDS = ("kernel", "reference")
 BATCH = ("auto", "1", "2", "4", "8")   # solver.batch: seeds advanced together (lbexp/core/compiled/batched.py)
@@ -53,15 +53,42 @@ def plant_of(cfg):
     _choice("plant.name", p["name"], plants.BUILTIN + ("custom",))
     if p["target"] is not None:
         raise UserError("only used with plant.name=custom", "plant.target")
-    return plants.get(p["name"])
+    dev = cfg.get("deviation") or {}
+    for key, plant in DEVIATED_PLANT.items():
+        if dev.get(key) and p["name"] != plant:
+            raise UserError(f"applies to plant {plant} only, not {p['name']}", f"deviation.{key}")
+    on = [key for key in DEVIATED_PLANT if dev.get(key)]
+    return plants.get(p["name"], on[0] if on else None)
 
 
-def load_init_file(path, sizes, digest=None):
-    """theta_hat(0) from an .npz holding V0 .. Vk with shapes (L_j, L_{j+1}).
+# the deviations that change x_d's derivative, and the plant each applies to (plants.DEVIATED)
+DEVIATED_PLANT = {"xd5_dot": "five_state", "xd1_dot_sign": "second"}
 
-    The file is read once; with `digest` (its sha256 when the run_id was computed) the bytes
-    read must be those, else InputChanged: a run never mixes one file's id with another's weights."""
-    key = "network.init_file"
+
+def load_masks_file(path, depth, width, digest=None):
+    """The masks of dropout.masks_file: an .npz with an array `masks` of 0/1, shape (P, depth, width).
+
+    Read once; with `digest` (its sha256 when the run_id was computed) the bytes read must be those."""
+    key = "dropout.masks_file"
+    data = _read_bytes(path, key, digest)
+    try:
+        with np.load(io.BytesIO(data)) as z:
+            if "masks" not in z.files:
+                raise UserError(f"{path} lacks an array named masks (has: {', '.join(z.files) or 'none'})", key)
+            masks = np.asarray(z["masks"])
+    except UserError:
+        raise
+    except Exception as exc:  # any unreadable file is the user's to fix
+        raise UserError(f"cannot read {path} as .npz ({type(exc).__name__})", key) from None
+    if masks.ndim != 3 or masks.shape[0] < 1 or masks.shape[1:] != (depth, width):
+        raise UserError(f"masks in {path} has shape {masks.shape}, needs (P >= 1, network.depth = {depth}, "
+                        f"network.width = {width})", key)
+    if not np.isin(masks, (0, 1)).all():
+        raise UserError(f"masks in {path} holds values other than 0 and 1", key)
+    return masks.astype(float)
+
+
+def _read_bytes(path, key, digest):
     if not os.path.isfile(path):
         raise UserError(f"no such file: {path}", key)
     try:
@@ -71,6 +98,16 @@ def load_init_file(path, sizes, digest=None):
         raise UserError(f"cannot read {path} ({exc.strerror})", key) from None
     if digest is not None and hashlib.sha256(data).hexdigest() != digest:
         raise InputChanged(key)
+    return data
+
+
+def load_init_file(path, sizes, digest=None):
+    """theta_hat(0) from an .npz holding V0 .. Vk with shapes (L_j, L_{j+1}).
+
+    The file is read once; with `digest` (its sha256 when the run_id was computed) the bytes
+    read must be those, else InputChanged: a run never mixes one file's id with another's weights."""
+    key = "network.init_file"
+    data = _read_bytes(path, key, digest)
     try:
         with np.load(io.BytesIO(data)) as z:
             arrays = {name: z[name] for name in z.files}
@@ -109,6 +146,48 @@ def check_seed(seed):
         raise UserError(f"must be an integer from 0 to 2^63 - 1 = {SEED_MAX}, got {seed!r}", "seed")
 
 
+def _check_init_bounds(cfg):
+    net = cfg["network"]
+    lo, hi = net.get("init_low"), net.get("init_high")
+    if lo is None and hi is None:
+        return
+    if net["init"] not in ("uniform", "authors"):
+        raise UserError(f"only used with network.init=uniform or authors, not {net['init']}",
+                        "network.init_low" if lo is not None else "network.init_high")
+    if (lo is None) != (hi is None):
+        raise UserError("network.init_low and network.init_high go together", 
+                        "network.init_high" if hi is None else "network.init_low")
+    _finite("network.init_low", lo)
+    _finite("network.init_high", hi)
+    if not hi > lo:
+        raise UserError(f"must be > network.init_low = {lo}, got {hi}", "network.init_high")
+    if net["init"] == "authors" and cfg["seed"] >= 2 ** 32:
+        raise UserError(f"must be below 2^32 with network.init=authors (MATLAB's rng(seed)), got {cfg['seed']}", "seed")
+
+
+def _check_policy(cfg):
+    d, net = cfg["dropout"], cfg["network"]
+    policy, masks_file = d.get("policy", "random"), d.get("masks_file")
+    _choice("dropout.policy", policy, dropout.POLICIES)
+    if policy != "random" and d["period"] is None:
+        raise UserError(f"{policy} has no effect with dropout=none (set dropout=paper)", "dropout.policy")
+    if policy == "file":
+        if masks_file is None:
+            raise UserError("dropout.policy=file needs dropout.masks_file=PATH.npz", "dropout.masks_file")
+        load_masks_file(masks_file, int(net["depth"]), int(net["width"]))
+    elif masks_file is not None:
+        raise UserError(f"only used with dropout.policy=file, not {policy}", "dropout.masks_file")
+    if policy == "authors" and d["period"] is not None:
+        _steps("dropout.period", d["period"], cfg["solver"]["dt"])
+        if integrate.steps_for(d["period"], cfg["solver"]["dt"], "dropout.period") < 2:
+            raise UserError("dropout.policy=authors needs a cycle of at least 2 steps (one mask step, then zeros)",
+                            "dropout.period")
+    dev = cfg.get("deviation") or {}
+    if dev.get("dphi_point") and net["depth"] < 2:
+        raise UserError("needs network.depth >= 2 (it moves the slope point of hidden layers 2..k)",
+                        "deviation.dphi_point")
+
+
 def validate(cfg):
     """Raise UserError(key) on the first value that makes no run."""
     _check_keys(cfg)
@@ -128,8 +207,10 @@ def validate(cfg):
     _choice("network.activation", net["activation"], activations.NAMES)
     _choice("network.init", net["init"], INITS)
     _finite("network.init_std", net["init_std"], 0)
+    _check_init_bounds(cfg)
 
     d = cfg["dropout"]
+    _check_policy(cfg)
     if d["period"] is None:
         for key in ("keep", "until"):
             if d[key] is not None:

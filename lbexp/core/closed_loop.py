@@ -70,7 +70,8 @@ def evaluate(p, t, x, theta, masks, gamma):
     p.plant.f(x, f)
     e = x - xd
     # tau = Gamma Phi'^T e = Phi'^T (gamma e) for Gamma = gamma I
-    phi_hat, tau = network.grad_e_phi(network.augment(x, p.bias), theta, sizes, masks, p.act_code, gamma * e)
+    phi_hat, tau = network.grad_e_phi(network.augment(x, p.bias), theta, sizes, masks, p.act_code, gamma * e,
+                                          p.slope_lag)
     u = control(xdd, phi_hat, e, p.ke, p.ks)
     dtheta, active = project(theta, tau, p.theta_bar)
     return f + u, dtheta, e, f, phi_hat, u, active
@@ -123,5 +124,8 @@ def simulate(p):
     x, theta = y[:n], y[n:]
     xd = np.empty(n)
     p.plant.xd(stop * p.dt, xd)
+    ef = 0.0
+    for v in x - xd:            # summed in order, as the kernel does (np.linalg.norm's BLAS order varies by build)
+        ef += v * v
     return RawResult(status, stop, sums, counts, max_abs_u, proj_steps, rescaled, overshoot, evals, x.copy(), theta.copy(),
-                     float(np.linalg.norm(x - xd)), traj)
+                     float(np.sqrt(ef)), traj)

@@ -1,10 +1,24 @@
-"""Dropout mask schedule: which neurons of each hidden layer are kept, and when.
+"""Dropout mask schedules: which neurons of each hidden layer are kept, and when.
 
-Masks switch every `period` seconds while t < `until`; each hidden layer keeps exactly `keep`
-neurons, placed uniformly at random; after the window every R_j = I.
+A schedule is a table of distinct masks and, for each step of the dropout window, the index of
+the mask in force (`sched`); after the window the table's last mask holds. Policies
+(dropout.policy):
+
+- random (the paper's, the default): a fresh mask every `period` while t < `until`, each hidden
+  layer keeping exactly `keep` neurons placed uniformly at random; then R_j = I.
+- keep_last: as random, but after the window the last mask stays (the authors' Sparse-DNN
+  branch, RDNN_func_PA.m).
+- authors: what the authors' RDNN_func.m does (main branch, lines 24-87): `period` is a cycle of
+  c steps; the full network for the first c - 1 steps, then at steps c - 1, 2c - 1, ... a fresh
+  mask for one step, all-zero masks (Phi_hat = 0, no adaptation) for the c - 1 steps between;
+  R_j = I after the window.
+- file: masks given by the user (P, depth, width); mask p holds during the p-th period; no
+  dropout after P periods or after `until`, whichever is first.
 """
 
 import numpy as np
+
+POLICIES = ("random", "authors", "keep_last", "file")
 
 
 def draw_masks(rng, n_periods, depth, width, keep):
@@ -14,3 +28,30 @@ def draw_masks(rng, n_periods, depth, width, keep):
         for j in range(depth):
             masks[p, j, rng.choice(width, size=keep, replace=False)] = 1.0
     return masks
+
+
+def schedule(policy, rng, period_steps, until_steps, depth, width, keep, file_masks=None):
+    """(masks, sched, until_steps): the mask table (its last entry the mask after the window), the
+    index in force at each step of the window, and the window's length in steps (file: at most P
+    periods). until_steps = 0 means no dropout."""
+    ones = np.ones((1, depth, width))
+    if until_steps == 0:
+        return ones, np.zeros(1, dtype=np.int64), 0
+    steps = np.arange(until_steps, dtype=np.int64)
+    if policy == "authors":
+        c = period_steps
+        fresh = np.arange(c - 1, until_steps, c)             # the steps that draw a fresh mask
+        drawn = draw_masks(rng, len(fresh), depth, width, keep)
+        zeros, last = len(fresh), len(fresh) + 1
+        sched = np.full(until_steps, zeros, dtype=np.int64)
+        sched[: c - 1] = last                                  # the full network before the first mask
+        sched[fresh] = np.arange(len(fresh))
+        return np.concatenate([drawn, np.zeros((1, depth, width)), ones]), sched, until_steps
+    if policy == "file":
+        until_steps = min(until_steps, file_masks.shape[0] * period_steps)
+        steps = steps[:until_steps]
+        drawn = np.asarray(file_masks, dtype=float)
+    else:
+        drawn = draw_masks(rng, -(-until_steps // period_steps), depth, width, keep)
+    after = drawn[-1:] if policy == "keep_last" else ones
+    return np.concatenate([drawn, after]), steps // period_steps, until_steps

@@ -59,18 +59,23 @@ def matvec(V, d):
     return z
 
 
-def forward(xa, theta, sizes, masks, code):
+def forward(xa, theta, sizes, masks, code, slope_lag=False):
     """Phi and the layer values needed by the backward pass.
 
-    Returns (out, zs, acts): zs[j] is the pre-activation of hidden layer j+1 (shape (L_{j+1},)),
-    acts[j] the (masked) input to V_j, acts[0] = xa.
+    Returns (out, zs, acts): zs[j] is the point at which hidden layer j+1's slope phi' is taken
+    (shape (L_{j+1},)): its pre-activation; acts[j] the (masked) input to V_j, acts[0] = xa.
+
+    slope_lag (deviation.dphi_point, off in lbexp's own experiments): for hidden layers 2..k the
+    slope is taken at V_{j-1}^T (R_{j-1} phi_j) instead, as the authors' blockgrads_DNN.m (line 39)
+    and blockgrads_RDNN.m (line 37) do by evaluating sech2 after phi has been overwritten.
     """
     Vs = unpack(theta, sizes)
     acts, zs = [xa], []
     h = matvec_t(Vs[0], xa)
     for j in range(1, len(Vs)):
-        zs.append(h)
-        a = act_np(code, h) * masks[j - 1, : sizes[j]]
+        phi_j = act_np(code, h)
+        zs.append(matvec_t(Vs[j - 1], masks[j - 2, : sizes[j]] * phi_j) if slope_lag and j >= 2 else h)
+        a = phi_j * masks[j - 1, : sizes[j]]
         acts.append(a)
         h = matvec_t(Vs[j], a)
     return h, zs, acts
@@ -80,10 +85,10 @@ def phi(xa, theta, sizes, masks, code):
     return forward(xa, theta, sizes, masks, code)[0]
 
 
-def grad_e_phi(xa, theta, sizes, masks, code, e):
+def grad_e_phi(xa, theta, sizes, masks, code, e, slope_lag=False):
     """Phi'^T e, the gradient of e^T Phi with respect to theta, by one backward pass."""
     Vs = unpack(theta, sizes)
-    out, zs, acts = forward(xa, theta, sizes, masks, code)
+    out, zs, acts = forward(xa, theta, sizes, masks, code, slope_lag)
     g = np.empty(n_weights(sizes))
     off = offsets(sizes)
     delta = np.asarray(e, dtype=float)
@@ -95,7 +100,7 @@ def grad_e_phi(xa, theta, sizes, masks, code, e):
     return out, g
 
 
-def jacobian_kron(xa, theta, sizes, masks, code):
+def jacobian_kron(xa, theta, sizes, masks, code, slope_lag=False):
     """Phi' (shape (L_{k+1}, len(theta))) from the paper's Kronecker-product formula.
 
     Phi'_j = (prod_{l=k}^{j+1} (R_l V_l)^T phi_l') ((phi_j^T R_j) kron I_{L_{j+1}}); the test
@@ -103,7 +108,7 @@ def jacobian_kron(xa, theta, sizes, masks, code):
     """
     Vs = unpack(theta, sizes)
     k = len(Vs) - 1
-    _, zs, acts = forward(xa, theta, sizes, masks, code)
+    _, zs, acts = forward(xa, theta, sizes, masks, code, slope_lag)
     R = [np.eye(sizes[0])] + [np.diag(masks[j - 1, : sizes[j]]) for j in range(1, k + 1)]
     dphi = [None] + [np.diag(dact_np(code, zs[j - 1], act_np(code, zs[j - 1]))) for j in range(1, k + 1)]
     blocks = []

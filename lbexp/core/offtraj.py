@@ -17,8 +17,11 @@ def phi_batch(X, theta, sizes, code, bias):
     return H
 
 
-def offtraj(plant, theta, sizes, code, bias, X):
-    """(rms, max) over the rows of X of ||f(x) - Phi(x, I, theta)||."""
+def offtraj(plant, theta, sizes, code, bias, X, at=None):
+    """(rms, max) over the rows of X of ||f(x) - Phi(x, I, theta)||.
+
+    at (deviation.offtraj_at_state): Phi taken at this one state for every point, f at the point,
+    as the authors' Off-Trajectory branch does (DNN_eval.m and RDNN_eval.m pass the current state)."""
     F = np.empty_like(X)
     plant_code = plants.code(plant)
     if plant_code >= 0:
@@ -26,7 +29,8 @@ def offtraj(plant, theta, sizes, code, bias, X):
     else:                       # a user plant: one call per point from Python
         for i in range(X.shape[0]):
             plant.f(X[i], F[i])
-    err = np.linalg.norm(F - phi_batch(X, theta, sizes, code, bias), axis=1)
+    Y = X if at is None else np.broadcast_to(np.asarray(at, dtype=float), X.shape)
+    err = np.linalg.norm(F - phi_batch(Y, theta, sizes, code, bias), axis=1)
     return float(np.sqrt(np.mean(err ** 2))), float(np.max(err))
 
 

@@ -26,7 +26,8 @@ class Problem:
     bias: bool
     x0: np.ndarray             # (n,)
     theta0: np.ndarray         # (P,)
-    masks: np.ndarray          # (n_periods + 1, k, width): the last entry is all ones (R = I)
+    masks: np.ndarray          # (n_masks, k, width): the distinct masks; the last holds after the window
+    sched: np.ndarray          # (max(until_steps, 1),) int64: the mask in force at each step of the window
     period_steps: int          # steps per mask period (0 when dropout is off)
     until_steps: int          # steps during which masks switch (0 when dropout is off)
     gamma_values: np.ndarray   # learning gain of each piece
@@ -40,27 +41,49 @@ class Problem:
     record_every: int          # steps between trajectory samples
     transient_steps: int
     max_state: float
+    slope_lag: bool = False    # deviation.dphi_point: the authors' phi' evaluation point (network.forward)
 
     def mask_index(self, n):
         """Index into `masks` used during step n (from t_n to t_n + dt)."""
         if n < self.until_steps:
-            return n // self.period_steps
+            return int(self.sched[n])
         return self.masks.shape[0] - 1
 
 
-def draw_theta0(rng, n, init, std):
+# MATLAB's default stream at start-up is the Mersenne Twister seeded 5489 (rng(0) maps to it);
+# rng(s) seeds it with s. numpy's legacy RandomState seeds MT19937 the same way (init_genrand) and
+# random_sample draws 53-bit doubles as MATLAB's rand does (genrand_res53), number for number.
+MATLAB_DEFAULT_SEED = 5489
+
+
+def authors_stream(seed):
+    """The generator the authors' script draws from: MATLAB's default stream for seed 0, rng(seed) else."""
+    return np.random.RandomState(MATLAB_DEFAULT_SEED if seed == 0 else seed)
+
+
+def draw_theta0(rng, n, init, std, low=None, high=None, seed=0):
+    """theta_hat(0): N(0, std^2); uniform on [low, high) (on [-a, a] with standard deviation std
+    when no bounds are given); or `authors`, as the authors' Comparison.m line 22 draws it,
+    10*rand(L_vec,1): low + (high - low) * rand from authors_stream(seed), bounds [0, 10) by default,
+    in the authors' order, which is lbexp's flat theta (docs/authors-code.md)."""
     if init == "normal":
         return rng.normal(0.0, std, n)
+    if init == "authors":
+        lo, hi = (0.0 if low is None else float(low)), (10.0 if high is None else float(high))
+        return lo + (hi - lo) * authors_stream(int(seed)).random_sample(n)
+    if low is not None:
+        return rng.uniform(float(low), float(high), n)
     # uniform on [-a, a] with the same standard deviation
     a = std * math.sqrt(3.0)
     return rng.uniform(-a, a, n)
 
 
-def build(cfg, plant, init_weights=None):
+def build(cfg, plant, init_weights=None, file_masks=None):
     """Problem from a resolved config dict (see lbexp.config.schema) and a Plant.
 
-    `init_weights` is an optional theta_hat(0) already loaded (from network.init_file).
-    Raises ValueError with the offending key on values that make no run.
+    `init_weights` is an optional theta_hat(0) already loaded (from network.init_file), `file_masks`
+    the masks of dropout.masks_file (policy file). Raises ValueError with the offending key on
+    values that make no run.
     """
     net, drop, gains, proj, solver = cfg["network"], cfg["dropout"], cfg["gains"], cfg["projection"], cfg["solver"]
     dt, horizon = float(solver["dt"]), float(cfg["horizon"])
@@ -70,23 +93,23 @@ def build(cfg, plant, init_weights=None):
     streams = [np.random.default_rng(s) for s in np.random.SeedSequence(int(cfg["seed"])).spawn(3)]
 
     if init_weights is None:
-        theta0 = draw_theta0(streams[STREAM_INIT], n_theta, net["init"], float(net["init_std"]))
+        theta0 = draw_theta0(streams[STREAM_INIT], n_theta, net["init"], float(net["init_std"]),
+                             net.get("init_low"), net.get("init_high"), int(cfg["seed"]))
     else:
         theta0 = np.asarray(init_weights, dtype=float)
 
     depth, width = int(net["depth"]), int(net["width"])
     if drop["period"] is None:
-        period_steps, until_steps, n_periods = 0, 0, 0
+        period_steps, until_steps = 0, 0
     else:
         period = float(drop["period"])
         period_steps = integrate.steps_for(period, dt, "dropout.period")
         until = float(drop["until"])
         window = min(until, horizon)
         until_steps = integrate.steps_for(window, dt, "dropout.until") if until < horizon else n_steps
-        n_periods = -(-until_steps // period_steps)
-    masks = np.ones((n_periods + 1, depth, width))
-    if n_periods:
-        masks[:n_periods] = dropout.draw_masks(streams[STREAM_MASKS], n_periods, depth, width, int(drop["keep"]))
+    masks, sched, until_steps = dropout.schedule(
+        drop.get("policy") or "random", streams[STREAM_MASKS], period_steps, until_steps, depth, width,
+        int(drop["keep"] or 0), file_masks)
 
     gamma_values = np.array(gains["gamma"], dtype=float)
     gamma_steps = np.array([integrate.steps_for(s, dt, "gains.gamma_switch") for s in gains["gamma_switch"]], dtype=np.int64)
@@ -102,12 +125,12 @@ def build(cfg, plant, init_weights=None):
     rec = cfg["record"]
     return Problem(
         plant=plant, sizes=sizes, act_code=activations.CODE[net["activation"]], bias=bool(net["bias"]),
-        x0=x0, theta0=theta0, masks=masks, period_steps=period_steps, until_steps=until_steps,
+        x0=x0, theta0=theta0, masks=masks, sched=sched, period_steps=period_steps, until_steps=until_steps,
         gamma_values=gamma_values, gamma_steps=gamma_steps, ke=float(gains["ke"]), ks=float(gains["ks"]),
         theta_bar=theta_bar, dt=dt, n_steps=n_steps, method=integrate.CODE[solver["method"]],
         record_every=integrate.steps_for(float(rec["interval"]), dt, "record.interval"),
         transient_steps=min(n_steps, integrate.steps_for(float(cfg["metrics"]["transient_end"]), dt, "metrics.transient_end")),
-        max_state=float(solver["max_state"]),
+        max_state=float(solver["max_state"]), slope_lag=bool((cfg.get("deviation") or {}).get("dphi_point", False)),
     )
 
 

@@ -99,7 +99,7 @@ def _rhs(f_fn, xd_fn, xdd_fn, net, plant_code, t, new_t, x, th, th2, masks, n_ma
 
 
 @njit(cache=True, inline="always", error_model="numpy")
-def _simulate(f_fn, xd_fn, xdd_fn, net, plant_code, sizes, bias, x0, theta0, masks, theta_bar,
+def _simulate(f_fn, xd_fn, xdd_fn, net, plant_code, sizes, bias, x0, theta0, masks, sched, theta_bar,
               gamma_values, gamma_steps, fpar, ipar, buf, traj, sums, counts, halt, ires, fres, x_out, th_out, B):
     """kernel._simulate for B seeds. theta0 and masks lanes last (flat); x0 (B, n); theta_bar (B,).
     Per seed s: ires[s] = status, stop, proj_steps, rescaled, evals; fres[s] = max|u|, overshoot,
@@ -137,7 +137,7 @@ def _simulate(f_fn, xd_fn, xdd_fn, net, plant_code, sizes, bias, x0, theta0, mas
                     ires[s, 0], ires[s, 1] = INTERRUPTED, k
             return
         t = k * dt
-        mi = k // period_steps if k < until_steps else last_mask
+        mi = sched[k] if k < until_steps else last_mask
         if k == n_steps:
             mi = last_mask
         mo = mi * depth * width * B
@@ -323,7 +323,7 @@ def simulate(problems, B):
     halt = np.zeros(1, dtype=np.int64)
     ires, fres = np.zeros((B, 5), dtype=np.int64), np.zeros((B, 3))
     x_out, th_out = np.zeros((B, n)), np.zeros(P * B)
-    args = (p.sizes, p.bias, x0, theta0, masks, theta_bar, p.gamma_values, p.gamma_steps, fpar, ipar, buf, traj,
+    args = (p.sizes, p.bias, x0, theta0, masks, p.sched, theta_bar, p.gamma_values, p.gamma_steps, fpar, ipar, buf, traj,
             sums, counts, halt, ires, fres, x_out, th_out)
     fn, args = kernel.bind(p, args, B, jitcache.netb_task(jitcache.batch_module(sizes, p.act_code, B)),
                            lambda: jitcache.netb_address(sizes, p.act_code, B), _user_loop(B))

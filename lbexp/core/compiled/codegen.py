@@ -47,9 +47,9 @@ def fingerprint():
 BLOCK = 8            # columns kept in registers at once (one AVX-512 vector, two AVX2)
 UNROLL_MAX = 16      # layers up to this width are unrolled; wider ones loop over blocks
 # the arguments of kernel._simulate after the plant, network and sum functions and plant_code
-SIM_ARGS = "sizes, bias, x0, theta0, masks, gamma_values, gamma_steps, fpar, ipar, buf, traj, sums, counts, halt"
+SIM_ARGS = "sizes, bias, x0, theta0, masks, sched, gamma_values, gamma_steps, fpar, ipar, buf, traj, sums, counts, halt"
 # the same of batched._simulate, before B
-BSIM_ARGS = ("sizes, bias, x0, theta0, masks, theta_bar, gamma_values, gamma_steps, fpar, ipar, buf, traj, sums, "
+BSIM_ARGS = ("sizes, bias, x0, theta0, masks, sched, theta_bar, gamma_values, gamma_steps, fpar, ipar, buf, traj, sums, "
              "counts, halt, ires, fres, x_out, th_out")
 
 
@@ -74,8 +74,10 @@ ACT = {
 }
 
 
-def _forward_block(j, La, Lb, base, ain, aout, c0, w, hidden, code, ind, A, zb, vector_activation):
-    """Columns c0 .. c0 + w - 1 of layer j: z = V_j^T acts_j summed over rows in order, then phi."""
+def _forward_block(j, La, Lb, base, ain, aout, c0, w, hidden, code, ind, A, zb, vector_activation, store_phi=False):
+    """Columns c0 .. c0 + w - 1 of layer j: z = V_j^T acts_j summed over rows in order, then phi.
+
+    store_phi: leave the unmasked phi in the phi' slots (the authors' slope point, _slope_lag_layer)."""
     p = " " * ind
     lines = [p + " = ".join(f"z{k}" for k in range(w)) + " = 0.0",
              p + f"for a in range(dims[{j}]):     # = {La}; a runtime bound keeps the loop rolled",
@@ -100,23 +102,45 @@ def _forward_block(j, La, Lb, base, ain, aout, c0, w, hidden, code, ind, A, zb, 
         lines += [p + f"a = {act.format(z=f'z{k}')}",
                   p + f"m = masks[mi, {j}, {col}]",
                   p + f"buf[{aout} + {col}] = m * a",
-                  p + f"buf[{A + aout} + {col}] = m * ({dact.format(z=f'z{k}')})"]
+                  p + (f"buf[{A + aout} + {col}] = a" if store_phi else
+                       f"buf[{A + aout} + {col}] = m * ({dact.format(z=f'z{k}')})")]
     return lines
 
 
-def _forward_layer(j, La, Lb, base, ain, aout, hidden, code, A, zb, vector_activation):
+def _forward_layer(j, La, Lb, base, ain, aout, hidden, code, A, zb, vector_activation, slope_lag=False):
     lines = [f"    # layer {j}: V_{j} is {La} x {Lb} at theta[{base}:{base + La * Lb}]"]
+    lag = slope_lag and hidden and j >= 1
+    vector_activation = vector_activation and not lag
     full, rest = divmod(Lb, BLOCK)
     if Lb > UNROLL_MAX and full > 1:
         lines.append(f"    for c0 in range(0, {full * BLOCK}, {BLOCK}):")
-        lines += _forward_block(j, La, Lb, base, ain, aout, "c0", BLOCK, hidden, code, 8, A, zb, vector_activation)
+        lines += _forward_block(j, La, Lb, base, ain, aout, "c0", BLOCK, hidden, code, 8, A, zb, vector_activation, lag)
         starts = [full * BLOCK] if rest else []
     else:
         starts = list(range(0, Lb, BLOCK))
     for c0 in starts:
         lines += _forward_block(j, La, Lb, base, ain, aout, c0, min(BLOCK, Lb - c0), hidden, code, 4, A, zb,
-                                vector_activation)
+                                vector_activation, lag)
+    if lag:
+        lines += _slope_lag_layer(j, Lb, base, aout, A)
     return lines
+
+
+def _slope_lag_layer(j, Lb, base, aout, A):
+    """deviation.dphi_point: phi' of hidden layer j+1 taken at V_j^T (R_j phi_{j+1}) instead of at its
+    pre-activation, as the authors' blockgrads files do (sech2 evaluated after phi is overwritten);
+    network.forward's slope_lag, operation for operation. The unmasked phi_{j+1} sits in the phi'
+    slots (store_phi), the points go through the first delta vector, free during the forward pass."""
+    Atot2 = 2 * A
+    return [f"    # layer {j}: the authors' slope point",
+            f"    for c in range({Lb}):",
+            "        s = 0.0",
+            f"        for a in range(dims[{j}]):",
+            f"            s += th[{base} + a * {Lb} + c] * (masks[mi, {j - 1}, a] * buf[{A + aout} + a])",
+            f"        buf[{Atot2} + c] = s",
+            f"    for c in range({Lb}):",
+            f"        s = buf[{Atot2} + c]",
+            f"        buf[{A + aout} + c] = masks[mi, {j}, c] * dact(CODE, s, act(CODE, s))"]
 
 
 def _backward_layer(j, La, Lb, base, ain, dcur, dnext, first, A):
@@ -201,11 +225,12 @@ def buffer_size(sizes):
     return 2 * sum(sizes) + 2 * max(sizes) + 8
 
 
-def source(sizes, code, vector_activation=True):
+def source(sizes, code, vector_activation=True, slope_lag=False):
     """Python source of the specialised module for layer sizes `sizes` and activation `code`.
 
     vector_activation=False writes phi and phi' lane by lane for every activation, as the pass
-    did before simd.act_block (same bits, slower): benchmarks/bench.py's `net` baseline."""
+    did before simd.act_block (same bits, slower): benchmarks/bench.py's `net` baseline.
+    slope_lag: the authors' phi' evaluation point (deviation.dphi_point, _slope_lag_layer)."""
     sizes = tuple(int(s) for s in sizes)
     off = [int(o) for o in network.offsets(sizes)]
     P = off[-1]
@@ -216,13 +241,14 @@ def source(sizes, code, vector_activation=True):
     n = sizes[-1]
     lines = ['"""Generated by lbexp.core.compiled.codegen for sizes %s, activation code %d; do not edit."""' % (sizes, code),
              f"# sources: {fingerprint()}", "", "import numpy as np", "from numba import carray, njit", "",
-             "from lbexp.core.compiled.simd import act_block, tanh2, tanh4, tanh8", "",
+             "from lbexp.core.compiled.simd import act_block, tanh2, tanh4, tanh8"] + \
+            (["from lbexp.core.activations import act, dact"] if slope_lag else []) + ["",
              f"SIZES = {sizes}", f"CODE = {code}", f"P = {P}", "", "",
              "@njit(cache=True, error_model='numpy')",
              "def net(th, dims, buf, masks, mi, delta0, out, dth):"]
     for j in range(nl):
         lines += _forward_layer(j, sizes[j], sizes[j + 1], off[j], A[j], A[j + 1], j + 1 < nl, code, Atot, zb,
-                                vector_activation)
+                                vector_activation, slope_lag)
     bufs = (f"buf[{2 * Atot} + ", f"buf[{2 * Atot + W} + ")
     for i, j in enumerate(range(nl - 1, -1, -1)):
         lines += _backward_layer(j, sizes[j], sizes[j + 1], off[j], A[j], bufs[(i + 1) % 2], bufs[i % 2], i == 0,

@@ -203,11 +203,12 @@ def user_module(plant, B=1):
     return _loaded[key]
 
 
-def module(sizes, code):
-    """The generated module for layer sizes `sizes` and activation `code` (imported once per process)."""
-    key = (tuple(int(s) for s in sizes), int(code))
+def module(sizes, code, slope_lag=False):
+    """The generated module for layer sizes `sizes` and activation `code` (imported once per process);
+    slope_lag: the authors' phi' evaluation point (deviation.dphi_point)."""
+    key = (tuple(int(s) for s in sizes), int(code), bool(slope_lag))
     if key not in _loaded:
-        _loaded[key] = net_module(codegen.source(*key))
+        _loaded[key] = net_module(codegen.source(key[0], key[1], slope_lag=key[2]))
     return _loaded[key]
 
 
@@ -252,13 +253,13 @@ def loop_task(mod, fn_name, action):
     return mod, run
 
 
-def net_address(sizes, code):
+def net_address(sizes, code, slope_lag=False):
     """Address of the compiled network pass (the module's net_c as a cfunc) for the kernel's loop.
 
     The first process on a machine compiles it (seconds: codegen.compile_seconds), holding the module's lock; the others
     load numba's cache.
     """
-    return _address(module(sizes, code), net_task)
+    return _address(module(sizes, code, slope_lag), net_task)
 
 
 def batch_module(sizes, code, B):

@@ -148,7 +148,7 @@ IPAR = ("period_steps", "until_steps", "n_steps", "method", "record_every", "tra
 # called, they would be passed as object pointers, which numba refuses to cache ("dynamic
 # globals"). The network pass arrives as an address (call_net), not as a dispatcher.
 @njit(cache=True, inline="always", error_model="numpy")
-def _simulate(f_fn, xd_fn, xdd_fn, net, plant_code, sizes, bias, x0, theta0, masks,
+def _simulate(f_fn, xd_fn, xdd_fn, net, plant_code, sizes, bias, x0, theta0, masks, sched,
               gamma_values, gamma_steps, fpar, ipar, buf, traj, sums, counts, halt):
     """The loop; buf is net()'s scratch, codegen.buffer_size(sizes) long; it returns as
     INTERRUPTED at the first multiple of HALT_POLL steps after halt[0] is set."""
@@ -173,7 +173,7 @@ def _simulate(f_fn, xd_fn, xdd_fn, net, plant_code, sizes, bias, x0, theta0, mas
             status, stop = INTERRUPTED, k
             break
         t = k * dt
-        mi = k // period_steps if k < until_steps else last_mask
+        mi = sched[k] if k < until_steps else last_mask
         if k == n_steps:
             mi = last_mask
         while gi < gamma_steps.shape[0] and k >= gamma_steps[gi]:
@@ -245,9 +245,9 @@ def _simulate(f_fn, xd_fn, xdd_fn, net, plant_code, sizes, bias, x0, theta0, mas
 
 
 @njit(nogil=True, error_model="numpy")
-def _user_simulate(f_fn, xd_fn, xdd_fn, net, plant_code, sizes, bias, x0, theta0, masks,
+def _user_simulate(f_fn, xd_fn, xdd_fn, net, plant_code, sizes, bias, x0, theta0, masks, sched,
                    gamma_values, gamma_steps, fpar, ipar, buf, traj, sums, counts, halt):
-    return _simulate(f_fn, xd_fn, xdd_fn, net, plant_code, sizes, bias, x0, theta0, masks,
+    return _simulate(f_fn, xd_fn, xdd_fn, net, plant_code, sizes, bias, x0, theta0, masks, sched,
                      gamma_values, gamma_steps, fpar, ipar, buf, traj, sums, counts, halt)
 
 
@@ -262,13 +262,13 @@ def simulate(p):
     n = p.plant.n
     traj = np.full((n_samples(p), len(traj_columns(n))), np.nan)
     sums, counts = np.zeros((3, 2, n)), np.zeros(2)
-    gen = jitcache.module(p.sizes, p.act_code)
+    gen = jitcache.module(p.sizes, p.act_code, p.slope_lag)
     fpar, ipar = params(p)
     buf = np.zeros(codegen.buffer_size(p.sizes))
     halt = np.zeros(1, dtype=np.int64)
-    args = (p.sizes, p.bias, p.x0, p.theta0, p.masks, p.gamma_values, p.gamma_steps, fpar, ipar, buf, traj, sums,
-            counts, halt)
-    fn, args = bind(p, args, 1, jitcache.net_task(gen), lambda: jitcache.net_address(p.sizes, p.act_code),
+    args = (p.sizes, p.bias, p.x0, p.theta0, p.masks, p.sched, p.gamma_values, p.gamma_steps, fpar, ipar, buf, traj,
+            sums, counts, halt)
+    fn, args = bind(p, args, 1, jitcache.net_task(gen), lambda: jitcache.net_address(p.sizes, p.act_code, p.slope_lag),
                     _user_simulate)
     t0 = time.perf_counter()
     status, stop, mau, ps, rs, ov, ev, x, th, ef = _run_halting(fn, args, halt)

@@ -35,3 +35,13 @@ def xd_dot(t, out):
     out[3] = 2.0 * math.sin(t) * math.cos(t)
     s2, c2 = math.sin(2.0 * t), math.cos(2.0 * t)
     out[4] = -(4.0 * s2 * c2 * math.cos(t) - s2 * s2 * math.sin(t))
+
+
+@njit(cache=True)
+def xd_dot_authors(t, out):
+    """deviation.xd5_dot: x_d's derivative as the authors' code writes it (DNN_func.m line 10,
+    RDNN_func.m line 48, every five-state branch): d/dt x_d5 lacks the chain-rule factor cos t of
+    its second term, sin(2t)^2 sin(t) - 4 sin(2t) cos(2t)."""
+    xd_dot(t, out)
+    s2, c2 = math.sin(2.0 * t), math.cos(2.0 * t)
+    out[4] = s2 * s2 * math.sin(t) - 4.0 * s2 * c2

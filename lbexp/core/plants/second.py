@@ -29,3 +29,11 @@ def xd_dot(t, out):
     out[1] = 2.0 * math.cos(2.0 * t)
     s, c = math.sin(t), math.cos(t)
     out[2] = -(-s * s * s + 2.0 * s * c * c)
+
+
+@njit(cache=True)
+def xd_dot_authors(t, out):
+    """deviation.xd1_dot_sign: x_d's derivative as the authors' Second-Dynamics branch writes it
+    (DNN_func.m and RDNN_func.m, the xdi_dot line): -cos(0.5t) sin(-0.5t), the sign of d/dt x_d1 flipped."""
+    xd_dot(t, out)
+    out[0] = -math.cos(0.5 * t) * math.sin(-0.5 * t)
