@@ -40,3 +40,47 @@ def test_dropout_over_whole_run(short):
     p = _problem(short + ["dropout.until=inf"])
     assert p.until_steps == p.n_steps
     assert all(p.masks[p.mask_index(k)].sum() < p.masks.shape[1] * p.masks.shape[2] for k in range(p.n_steps))
+
+
+def test_keep_last_holds_the_last_mask_after_the_window(short):
+    p = _problem(short + ["dropout.keep=3", "dropout.policy=keep_last"])
+    r = _problem(short + ["dropout.keep=3"])
+    last = p.masks[p.mask_index(p.until_steps - 1)]
+    assert np.array_equal(p.masks[:-1], r.masks[:-1])            # the same draws as random
+    for k in range(p.until_steps, p.n_steps):
+        assert np.array_equal(p.masks[p.mask_index(k)], last)
+    assert np.all(r.masks[r.mask_index(p.until_steps)] == 1.0)
+
+
+def test_file_masks_hold_a_period_each_then_no_dropout(short, tmp_path):
+    # 3 masks of 20 steps each, the second all zero; until = 100 steps, so dropout ends after 60
+    rng = np.random.default_rng(1)
+    masks = (rng.uniform(size=(3, 7, 10)) < 0.5).astype(float)
+    masks[1] = 0.0
+    path = tmp_path / "m.npz"
+    np.savez(path, masks=masks)
+    from lbexp.simulate import prepare
+    p = prepare(compose(short + ["dropout.policy=file", f"dropout.masks_file={path}"]))
+    assert p.until_steps == 60
+    for k in range(p.n_steps):
+        want = masks[k // 20] if k < 60 else np.ones((7, 10))
+        assert np.array_equal(p.masks[p.mask_index(k)], want), k
+
+
+def test_authors_cycle_at_any_period(short):
+    # a cycle of 5 steps (dt 1e-3, period 0.005): full for steps 0..3, a mask at 4, 9, 14, ..., zeros between
+    p = _problem(short + ["dropout.keep=3", "dropout.policy=authors", "dropout.period=0.005"])
+    kept = [p.masks[p.mask_index(k)].sum() for k in range(p.n_steps)]
+    for k in range(p.n_steps):
+        want = 70 if k < 4 or k >= p.until_steps else (21 if (k - 4) % 5 == 0 else 0)
+        assert kept[k] == want, k
+
+
+def test_authors_init_is_uniform_on_its_bounds_from_matlabs_stream():
+    from lbexp.core.problem import draw_theta0
+    a = draw_theta0(None, 1000, "authors", 1.0, seed=0)
+    assert np.array_equal(a, 10.0 * np.random.RandomState(5489).random_sample(1000))
+    b = draw_theta0(None, 1000, "authors", 1.0, -1.0, 1.0, seed=3)
+    assert np.array_equal(b, -1.0 + 2.0 * np.random.RandomState(3).random_sample(1000))
+    u = draw_theta0(np.random.default_rng(0), 100_000, "uniform", 1.0, 2.0, 5.0)
+    assert u.min() >= 2.0 and u.max() < 5.0 and abs(u.mean() - 3.5) < 0.02

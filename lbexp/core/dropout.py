@@ -48,6 +48,8 @@ def schedule(policy, rng, period_steps, until_steps, depth, width, keep, file_ma
         sched[fresh] = np.arange(len(fresh))
         return np.concatenate([drawn, np.zeros((1, depth, width)), ones]), sched, until_steps
     if policy == "file":
+        if file_masks is None:
+            raise ValueError("dropout.policy=file: the masks of dropout.masks_file were not given (simulate.prepare reads them)")
         until_steps = min(until_steps, file_masks.shape[0] * period_steps)
         steps = steps[:until_steps]
         drawn = np.asarray(file_masks, dtype=float)
