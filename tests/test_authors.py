@@ -143,7 +143,7 @@ def test_kernel_and_reference_agree_bit_for_bit_with_the_switches(variant):
     assert not np.array_equal(a.theta_final, c.theta_final)
 
 
-def _bad_masks(tmp_path, name, **arrays):
+def _bad_masks(tmp_path, name, arrays):
     path = tmp_path / f"{name}.npz"
     if arrays:
         np.savez(path, **arrays)

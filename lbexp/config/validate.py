@@ -148,6 +148,8 @@ def check_seed(seed):
 
 def _check_init_bounds(cfg):
     net = cfg["network"]
+    if net["init"] == "authors" and cfg["seed"] >= 2 ** 32:
+        raise UserError(f"must be below 2^32 with network.init=authors (MATLAB's rng(seed)), got {cfg['seed']}", "seed")
     lo, hi = net.get("init_low"), net.get("init_high")
     if lo is None and hi is None:
         return
@@ -155,14 +157,12 @@ def _check_init_bounds(cfg):
         raise UserError(f"only used with network.init=uniform or authors, not {net['init']}",
                         "network.init_low" if lo is not None else "network.init_high")
     if (lo is None) != (hi is None):
-        raise UserError("network.init_low and network.init_high go together", 
+        raise UserError("network.init_low and network.init_high go together",
                         "network.init_high" if hi is None else "network.init_low")
     _finite("network.init_low", lo)
     _finite("network.init_high", hi)
     if not hi > lo:
         raise UserError(f"must be > network.init_low = {lo}, got {hi}", "network.init_high")
-    if net["init"] == "authors" and cfg["seed"] >= 2 ** 32:
-        raise UserError(f"must be below 2^32 with network.init=authors (MATLAB's rng(seed)), got {cfg['seed']}", "seed")
 
 
 def _check_policy(cfg):
