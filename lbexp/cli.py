@@ -474,6 +474,20 @@ def report_paper(
     guard(go)
 
 
+@report_app.command("ladder", help="The attribution ladder (experiment=authors_ladder): the authors' code to lbexp's "
+                                    "defaults, one change per rung.")
+def report_ladder(
+    store: StoreOpt = DEFAULT_STORE,
+    study: Annotated[str, typer.Option(help="Study holding the authors_ladder runs.")] = "authors_ladder",
+    out: Annotated[Path, typer.Option(help="Output directory.")] = Path("reports/ladder"),
+    select: Annotated[Optional[int], typer.Option(help="Also the improvement a best-of-N-seeds protocol reports.")] = None,
+):
+    def go():
+        from .report.ladder import write_ladder_report
+        _echo_report(store, write_ladder_report, study, out, select)
+    guard(go)
+
+
 @report_app.command("fair", help="The fair comparison (lbexp tune experiment=fair_table1): paper vs tuned gains.")
 def report_fair(
     store: StoreOpt = DEFAULT_STORE,

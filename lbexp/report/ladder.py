@@ -1,0 +1,199 @@
+"""`lbexp report ladder`: the attribution ladder, from the authors' code to lbexp's defaults.
+
+experiment=authors_ladder runs, for each rung, a DNN arm and a Dropout DNN arm (variants
+ladder_rN_dnn, ladder_rN_dropout), each rung one change away from the rung before (its variant
+files say which; docs/authors-code.md says why in this order). Per rung and metric: the paired
+improvement of the Dropout DNN over the DNN, 100 (DNN - Dropout DNN) / DNN per seed (median,
+bootstrap 95 % CI, Wilcoxon p, Holm's adjustment across the whole ladder: report/stats), over
+the seeds where both arms finished; and, with --select N, the improvement a best-of-N protocol
+would report: each arm keeps, in each block of N consecutive seeds, the run of lowest
+e_rms^2 + 0.01 u_rms^2 (the cost the authors' Comparison.m computes, lines 38-39), and the
+median over blocks of the improvement between the two kept runs is `select_pct`. No new runs.
+"""
+
+import math
+import re
+
+import numpy as np
+
+from ..errors import UserError
+from ..store import stale_note
+from . import fmt, output_dir
+from .paper import CLAIMS
+from .stats import paired_table
+
+METRICS = tuple(m for m, _, _ in CLAIMS)          # e_rms, ferr_rms, u_paper: the paper's columns
+ARMS = ("dnn", "dropout")
+SELECT_COST_U = 0.01                                 # Comparison.m: cost = e_rms^2 + 0.01 u_rms^2
+
+
+def rungs():
+    """[(rung number, what it changes)] from the ladder's variant files (conf/variant/ladder_rN_dropout.yaml,
+    whose third line says what the rung changes), in order."""
+    from pathlib import Path
+
+    from ..config import conf_dir
+    out = []
+    for path in Path(conf_dir(), "variant").glob("ladder_r*_dropout.yaml"):
+        n = int(re.match(r"ladder_r(\d+)_dropout", path.stem).group(1))
+        line = path.read_text().splitlines()[2]
+        out.append((n, line.lstrip("# ").rstrip(".")))
+    return sorted(out)
+
+
+def variant(n, arm):
+    return f"ladder_r{n}_{arm}"
+
+
+def select_improvement(base, other, N):
+    """Median over blocks of N consecutive seeds of 100 (b - o) / b, b and o each arm's run of lowest
+    e_rms^2 + 0.01 u_rms^2 in the block; per metric. base, other: frames indexed by seed. Only whole
+    blocks count (a last partial block is left out); NaN where there is none."""
+    seeds = sorted(set(base.index) | set(other.index))
+    out = {m: [] for m in METRICS}
+    for b0 in range(0, len(seeds) - N + 1, N):
+        block = seeds[b0:b0 + N]
+        kept = []
+        for side in (base, other):
+            sub = side.loc[[s for s in block if s in side.index]]
+            if sub.empty:
+                break
+            cost = sub["e_rms"] ** 2 + SELECT_COST_U * sub["u_rms"] ** 2
+            kept.append(sub.loc[cost.idxmin()])
+        if len(kept) < 2:
+            continue
+        for m in METRICS:
+            out[m].append(100.0 * (kept[0][m] - kept[1][m]) / kept[0][m])
+    return {m: (float(np.median(v)) if v else math.nan, len(v)) for m, v in out.items()}
+
+
+def tables(df, select=None):
+    """(rows, counts): one row per rung and metric (rung, change, metric, n, median_pct, ci_low, ci_high,
+    p, p_holm, share, and select_pct / select_blocks with --select); counts: runs and diverged per rung and arm."""
+    ladder = rungs()
+    pairs, counts = [], []
+    for n, change in ladder:
+        sides = []
+        for arm in ARMS:
+            sub = df[df["variant"] == variant(n, arm)]
+            counts.append({"rung": n, "arm": arm, "runs": len(sub), "diverged": int((sub["status"] == "diverged").sum())})
+            sides.append(sub[sub["status"] == "ok"].set_index("seed"))
+        pairs.append(({"rung": n, "change": change}, sides[0], sides[1]))
+    rows = paired_table(pairs, list(METRICS))
+    out = []
+    for r in rows:
+        out.append({"rung": r["rung"], "change": r["change"], "metric": r["metric"], "n": r["n"], "median_pct": r["median"],
+                    "ci_low": r["lo"], "ci_high": r["hi"], "p": r["p"], "p_holm": r["p_holm"], "share": r["share"]})
+    if select:
+        for (label, base, other) in pairs:
+            sel = select_improvement(base, other, select)
+            for r in out:
+                if r["rung"] == label["rung"]:
+                    r["select_pct"], r["select_blocks"] = sel[r["metric"]]
+    return out, counts
+
+
+def sentences(rows):
+    """One sentence per rung: how the paired median improvement moved against the rung before, as
+    points and as a share of the paper's claim, per metric."""
+    claim = {m: c for m, c, _ in CLAIMS}
+    by = {}
+    for r in rows:
+        by.setdefault(r["rung"], {})[r["metric"]] = r
+    out, prev = [], None
+    for n in sorted(by):
+        cur = by[n]
+        change = cur[METRICS[0]]["change"]
+        if prev is None:
+            parts = [f"`{m}` {fmt(cur[m]['median_pct'], 1)} % (paper {claim[m]:.2f} %)" for m in METRICS]
+            out.append(f"Rung {n} ({change}): the Dropout DNN improves on the DNN by " + ", ".join(parts) + ".")
+        else:
+            parts = []
+            for m in METRICS:
+                a, b = prev[m]["median_pct"], cur[m]["median_pct"]
+                d = b - a
+                share = "n/a" if math.isnan(d) else f"{100 * d / claim[m]:+.0f} % of the claimed {claim[m]:.2f} %"
+                parts.append(f"`{m}` {fmt(a, 1)} -> {fmt(b, 1)} % ({'n/a' if math.isnan(d) else f'{d:+.1f}'} points, {share})")
+            out.append(f"Rung {n} ({change}): " + "; ".join(parts) + ".")
+        prev = cur
+    return out
+
+
+def _markdown(rows, counts, study, select):
+    out = [f"# The attribution ladder (study `{study}`)", "",
+           "From the authors' code as it runs (rung 0) to lbexp's defaults (rung 10), one change per rung; rung 11 "
+           "goes one step beyond. Per rung: the paired improvement of the Dropout DNN over the DNN, 100 (DNN - "
+           "Dropout DNN) / DNN per seed, over the seeds where both arms finished: median, bootstrap 95 % CI, "
+           f"Wilcoxon signed-rank p, and p after Holm's correction across the {len(rows)} tests of the ladder.", ""]
+    if select:
+        out += [f"`select %`: the improvement a best-of-{select} protocol reports (each arm keeps the lowest "
+                "e_rms^2 + 0.01 u_rms^2 in each block of "
+                f"{select} consecutive seeds, as the authors' Comparison.m computes its cost; median over blocks).", ""]
+    head = "| rung | change | metric | pairs | median % | 95 % CI | p | p (Holm) |" + (" select % |" if select else "")
+    out += [head, "|---|---|---|---|---|---|---|---|" + ("---|" if select else "")]
+    for r in rows:
+        line = (f"| {r['rung']} | {r['change']} | {r['metric']} | {r['n']} | {fmt(r['median_pct'], 1)} | "
+                f"[{fmt(r['ci_low'], 1)}, {fmt(r['ci_high'], 1)}] | {fmt(r['p'], 4)} | {fmt(r['p_holm'], 4)} |")
+        if select:
+            line += f" {fmt(r['select_pct'], 1)} |"
+        out.append(line)
+    out += ["", "## Runs", "", "| rung | DNN runs | DNN diverged | Dropout DNN runs | Dropout DNN diverged |",
+            "|---|---|---|---|---|"]
+    by = {(c["rung"], c["arm"]): c for c in counts}
+    for n in sorted({c["rung"] for c in counts}):
+        d, r = by[(n, "dnn")], by[(n, "dropout")]
+        out.append(f"| {n} | {d['runs']} | {d['diverged']} | {r['runs']} | {r['diverged']} |")
+    out += ["", "## Rung by rung", ""] + [f"- {s}" for s in sentences(rows)]
+    return "\n".join(out) + "\n"
+
+
+def _figure(rows, path, select):
+    import matplotlib
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+    fig, axes = plt.subplots(1, len(METRICS), figsize=(11, 3.6), sharex=True, constrained_layout=True)
+    for ax, (m, claimed, what) in zip(axes, CLAIMS):
+        sub = sorted((r for r in rows if r["metric"] == m), key=lambda r: r["rung"])
+        x = np.array([r["rung"] for r in sub])
+        y = np.array([r["median_pct"] for r in sub])
+        lo = np.array([r["ci_low"] for r in sub])
+        hi = np.array([r["ci_high"] for r in sub])
+        ax.errorbar(x, y, yerr=[np.nan_to_num(y - lo), np.nan_to_num(hi - y)], fmt="o-", color="tab:blue", capsize=3,
+                    label="all seeds: median, 95 % CI")
+        if select:
+            ax.plot(x, [r["select_pct"] for r in sub], "s", color="tab:orange", mfc="none", label=f"best of {select}")
+        ax.axhline(claimed, color="tab:red", ls="--", lw=1, label=f"paper's claim {claimed:.2f} %")
+        ax.axhline(0.0, color="0.5", lw=0.8)
+        ax.set_title(f"{what} ({m})", fontsize=9)
+        ax.set_xlabel("rung")
+        ax.set_xticks(x)
+    axes[0].set_ylabel("Dropout DNN improvement over DNN, %")
+    axes[0].legend(fontsize=7, loc="best")
+    fig.savefig(path, dpi=130)
+    plt.close(fig)
+
+
+def write_ladder_report(store, study, out_dir, select=None):
+    import pandas as pd
+    if select is not None and select < 1:
+        raise UserError(f"must be >= 1, got {select}", "--select")
+    summary, stale = store.current()
+    df = summary[summary["study"] == study]
+    want = {variant(n, a) for n, _ in rungs() for a in ARMS}
+    missing = sorted(want - set(df["variant"]), key=lambda v: (int(re.search(r"\d+", v).group()), v))
+    if missing:
+        what = f"lacks variants {', '.join(missing[:4])}{' ...' if len(missing) > 4 else ''}" if len(df) else "has no runs"
+        raise UserError(f"study {study!r} {what}; run: lbexp run --multirun experiment=authors_ladder 'seed=range(0,N)'"
+                        + (f" --study {study}" if study != "authors_ladder" else ""), "--study")
+    dup = df[df.duplicated(["variant", "seed"], keep=False)]
+    if len(dup):
+        raise UserError(f"study {study!r} has {len(dup)} runs sharing a variant and a seed; a rung needs one run per "
+                        "seed and arm: run the others in a study of their own (--study)", "--study")
+    out = output_dir(out_dir)
+    rows, counts = tables(df, select)
+    (out / "ladder.md").write_text(_markdown(rows, counts, study, select))
+    cols = ["rung", "change", "metric", "n", "median_pct", "ci_low", "ci_high", "p", "p_holm"] + \
+        (["select_pct"] if select else [])
+    pd.DataFrame(rows)[cols].to_csv(out / "ladder.csv", index=False, float_format="%.6g")
+    _figure(rows, out / "ladder.png", select)
+    return [f"wrote {out / n}" for n in ("ladder.md", "ladder.csv", "ladder.png")] + stale_note(stale)
