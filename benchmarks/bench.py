@@ -1,7 +1,7 @@
 """lbexp benchmarks, measured side by side in one run; medians and ratios (the machines are noisy).
 
     python benchmarks/bench.py            # all sections
-    python benchmarks/bench.py rhs sim    # some of: rhs net weights sim overhead sweep memory table1 compile startup batch
+    python benchmarks/bench.py rhs sim    # some of: rhs net weights sim overhead sweep memory table1 compile startup batch ladder
 
 rhs:      microseconds per right-hand-side evaluation, compiled kernel vs numpy reference; then per
           evaluation and seed over whole runs, seed-batched kernel vs single-seed, and the share of
@@ -26,6 +26,8 @@ batch:    where the seed-batched kernel's time goes: its network pass and an RK4
           weights (at 160 and at 670 weights) per seed, against the single-seed kernel's
 startup:  `lbexp --help`, `lbexp ls` and `lbexp verify` on a 1000-run store, in fresh processes,
           beside `python -c pass`
+ladder:   the attribution ladder at 100 seeds and its report with --select 10, warm caches, from the command
+          to the report written, and the per-run wall that is not simulation
 memory:   peak resident memory of one run and of 100- and 500-run sweeps (flat if records stream),
           and the marginal non-simulation cost of a run in a long sweep
 """
@@ -496,6 +498,28 @@ def bench_table1(n_seeds=30, big=100):
     _table1(d, f"batched, warm, {big} seeds", big)
 
 
+def bench_ladder(n_seeds=100, select=10):
+    """The attribution ladder as the README runs it (issue 22's budget: 5 minutes on 2 cores, warm caches),
+    and what of its wall is not simulation: most of its runs take milliseconds."""
+    import pandas as pd
+    print(f"## ladder: lbexp run --multirun experiment=authors_ladder 'seed=range(0,{n_seeds})' && "
+          f"lbexp report ladder --select {select}, 2 workers, warm caches")
+    d = tempfile.mkdtemp()
+    _cli(["run", "-m", "experiment=authors_ladder", "seed=0", "--store", f"{d}/warm", "-q"], d)    # warm every shape
+    t, ticks = time.perf_counter(), _cpu_ticks()
+    run = _cli(["run", "-m", "experiment=authors_ladder", f"seed=range(0,{n_seeds})", "--store", f"{d}/s", "-q"], d)
+    rep = _cli(["report", "ladder", "--select", str(select), "--store", f"{d}/s", "--out", f"{d}/r"], d)
+    wall = time.perf_counter() - t
+    stolen = _stolen(ticks, wall) + f"; {_clock()} after"
+    df = pd.read_parquet(f"{d}/s/summary")
+    sim = df["wall_s"].sum()
+    short = df[df["solver.dt"] >= 1e-3]
+    print(f"sweep {run:5.1f} s + report {rep:4.1f} s = {wall:5.1f} s for {len(df)} distinct runs (the rest shared between "
+          f"rungs); simulation {sim:.1f} s over 2 workers, so {1e3 * (run - sim / 2) / len(df):.1f} ms a run is not "
+          f"simulation; the {len(short)} runs at dt >= 1e-3 simulate in {1e3 * short['wall_s'].median():.1f} ms (median); "
+          f"{stolen}")
+
+
 def _startup_store(n=1000):
     """A store of n runs as a sweep writes them (one run's record, n ids, two studies' labels)."""
     from lbexp.columns import summary_row
@@ -629,7 +653,7 @@ def bench_batch(reps=20000):
 
 SECTIONS = {"rhs": bench_rhs, "net": bench_net, "weights": bench_weights, "sim": bench_sim, "overhead": bench_overhead, "sweep": bench_sweep,
             "memory": bench_memory, "table1": bench_table1, "compile": bench_compile, "startup": bench_startup,
-            "batch": bench_batch}
+            "batch": bench_batch, "ladder": bench_ladder}
 
 if __name__ == "__main__":
     if {"-h", "--help"} & set(sys.argv[1:]):

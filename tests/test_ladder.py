@@ -1,0 +1,128 @@
+"""The attribution ladder: its rungs are one change apart and end at lbexp's defaults, and its
+report's statistics are the definitions (recomputed here with scipy, on seed-sorted arrays)."""
+
+import math
+
+import numpy as np
+import pandas as pd
+import pytest
+from scipy import stats
+from typer.testing import CliRunner
+
+from lbexp.api import compose
+from lbexp.cli import app
+from lbexp.columns import flatten
+from lbexp.identity import physics, run_id
+from lbexp.report import ladder
+
+RUNGS = ladder.rungs()
+
+
+def _flat(variant):
+    return flatten(physics(compose([f"variant={variant}"])))
+
+
+def test_each_rung_changes_what_it_says_and_only_that():
+    # what each rung may change, by config key (the variant files' text says it in words)
+    allowed = {1: {"deviation.xd5_dot"}, 2: {"deviation.dphi_point"}, 3: {"dropout.policy"}, 4: {"gains.gamma"},
+               5: {"solver.method", "solver.dt"}, 6: {"gains.ke", "gains.ks"}, 7: {"dropout.period", "dropout.keep"},
+               8: {"plant.name", "network.depth", "network.bias", "network.init"},
+               9: {"solver.dt", "record.interval"}, 10: {"projection.kind", "projection.margin"},
+               11: {"gains.gamma", "gains.gamma_switch"}}
+    dropout_only = {3, 4, 7, 11}
+    assert [n for n, _ in RUNGS] == list(range(12))
+    for arm in ladder.ARMS:
+        prev = _flat(ladder.variant(0, arm))
+        assert prev == _flat(f"authors_{arm}")
+        for n, _ in RUNGS[1:]:
+            cur = _flat(ladder.variant(n, arm))
+            changed = {k for k in set(prev) | set(cur) if prev.get(k) != cur.get(k)}
+            assert changed == (set() if arm == "dnn" and n in dropout_only else allowed[n]), (arm, n, changed)
+            prev = cur
+
+
+def test_rung_10_is_lbexps_defaults_with_the_same_run_ids():
+    for arm in ladder.ARMS:
+        assert run_id(compose([f"variant={ladder.variant(10, arm)}"])) == run_id(compose([f"variant={arm}"]))
+
+
+def _synthetic(seeds, rng, missing=()):
+    rows = []
+    for n, _ in RUNGS:
+        for arm in ladder.ARMS:
+            for s in seeds:
+                status = "diverged" if (n, arm, s) in missing else "ok"
+                rows.append({"variant": ladder.variant(n, arm), "seed": s, "status": status,
+                             **{m: float(rng.lognormal(0, 0.5)) for m in ("e_rms", "ferr_rms", "u_paper", "u_rms")}})
+    return pd.DataFrame(rows).sample(frac=1.0, random_state=3).reset_index(drop=True)     # any row order
+
+
+def _holm(ps):
+    # Holm's definition, written out: the i-th smallest p times (m - i + 1), made monotone, capped at 1
+    order = np.argsort(ps)
+    m, adj, out = len(ps), 0.0, np.empty(len(ps))
+    for i, j in enumerate(order):
+        adj = max(adj, (m - i) * ps[j])
+        out[j] = min(1.0, adj)
+    return out
+
+
+def test_every_field_is_its_definition():
+    rng = np.random.default_rng(5)
+    seeds = [3, 0, 7, 1, 5, 2, 6, 4, 9, 8, 11, 10]
+    df = _synthetic(seeds, rng, missing={(4, "dnn", 7), (4, "dropout", 2)})
+    rows, counts = ladder.tables(df, select=4)
+    assert len(rows) == 3 * len(RUNGS)
+    ps = []
+    for r in rows:
+        ok = df[df["status"] == "ok"]
+        a = ok[ok["variant"] == ladder.variant(r["rung"], "dnn")].set_index("seed")
+        b = ok[ok["variant"] == ladder.variant(r["rung"], "dropout")].set_index("seed")
+        keys = sorted(set(a.index) & set(b.index))
+        x, y = a.loc[keys, r["metric"]].to_numpy(), b.loc[keys, r["metric"]].to_numpy()
+        pct = 100 * (x - y) / x
+        assert r["n"] == len(keys) == (10 if r["rung"] == 4 else 12)
+        assert r["median_pct"] == pytest.approx(np.median(pct), rel=1e-12)
+        assert r["p"] == pytest.approx(stats.wilcoxon(x, y).pvalue, rel=1e-12)
+        assert r["ci_low"] <= r["median_pct"] <= r["ci_high"]
+        ps.append(r["p"])
+        # best of 4: in each block of 4 consecutive seeds, each arm's run of lowest e_rms^2 + 0.01 u_rms^2
+        imps = []
+        for b0 in (0, 4, 8):
+            block = [s for s in range(b0, b0 + 4)]
+            ka, kb = (side.loc[[s for s in block if s in side.index]] for side in (a, b))
+            pa = ka.loc[(ka["e_rms"] ** 2 + 0.01 * ka["u_rms"] ** 2).idxmin()]
+            pb = kb.loc[(kb["e_rms"] ** 2 + 0.01 * kb["u_rms"] ** 2).idxmin()]
+            imps.append(100 * (pa[r["metric"]] - pb[r["metric"]]) / pa[r["metric"]])
+        assert r["select_pct"] == pytest.approx(np.median(imps), rel=1e-12)
+    assert np.allclose([r["p_holm"] for r in rows], _holm(np.array(ps)), rtol=1e-12)
+    assert {(c["rung"], c["arm"]): c["diverged"] for c in counts}[(4, "dnn")] == 1
+
+
+def test_sentences_carry_each_rungs_share_of_the_claim():
+    rows = [{"rung": n, "change": c, "metric": m, "median_pct": v}
+            for n, c in RUNGS[:2] for m, v in zip(ladder.METRICS, (10.0, 20.0, 30.0) if n == 0 else (29.16, 20.0, 5.0))]
+    s = ladder.sentences(rows)
+    assert len(s) == 2
+    # e_rms 10 -> 29.16: +19.2 points, half of the paper's 38.32 %
+    assert "+19.2 points, +50 % of the claimed 38.32 %" in s[1]
+    assert "-25.0 points, -50 % of the claimed 50.44 %" in s[1]
+
+
+def test_report_ladder_from_a_store(tmp_path):
+    r = CliRunner()
+    store = tmp_path / "runs"
+    out = r.invoke(app, ["run", "-m", "experiment=authors_ladder", "seed=range(0,2)", "horizon=0.05", "offtraj.points=0",
+                         "solver.batch=1", "--store", str(store), "-q"])
+    assert out.exit_code == 0, out.output
+    rep = r.invoke(app, ["report", "ladder", "--select", "2", "--store", str(store), "--out", str(tmp_path / "r")])
+    assert rep.exit_code == 0, rep.output
+    csv = pd.read_csv(tmp_path / "r" / "ladder.csv")
+    assert list(csv.columns) == ["rung", "change", "metric", "n", "median_pct", "ci_low", "ci_high", "p", "p_holm",
+                                 "select_pct"]
+    assert len(csv) == 36 and (tmp_path / "r" / "ladder.png").stat().st_size > 0
+    assert (tmp_path / "r" / "ladder.md").read_text().count("- Rung ") == 12
+    bad = r.invoke(app, ["report", "ladder", "--study", "nope", "--store", str(store), "--out", str(tmp_path / "x")])
+    assert bad.exit_code == 2 and "--study" in bad.output and not (tmp_path / "x").exists()
+    bad = r.invoke(app, ["report", "ladder", "--select", "0", "--store", str(store), "--out", str(tmp_path / "y")])
+    assert bad.exit_code == 2 and "--select" in bad.output and not (tmp_path / "y").exists()
