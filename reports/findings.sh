@@ -1,5 +1,5 @@
 #!/usr/bin/env bash
-# Regenerates every figure of docs/findings.md into reports/findings/ (about 12 minutes on 2 cores;
+# Regenerates every figure of docs/findings.md into reports/findings/ (about 14 minutes on 2 cores;
 # the fair comparison at the end needs the tune extra: pip install '.[tune]').
 #   bash reports/findings.sh [STORE]      (default store: runs/)
 set -euo pipefail
@@ -25,6 +25,13 @@ done
 lbexp converge variant=dnn offtraj.points=0 solver.dt=1e-3 --seeds 8 --store "$S" -q > "$OUT/converge_dnn_1e-3.md"
 lbexp converge variant=dnn offtraj.points=0 solver.dt=2.5e-4 --seeds 8 --store "$S" -q > "$OUT/converge_dnn_2.5e-4.md"
 lbexp converge variant=dropout offtraj.points=0 solver.dt=1e-3 --seeds 8 --store "$S" -q > "$OUT/converge_dropout_1e-3.md"
+# the authors' experiment (seed 0 is the authors' own run) and the attribution ladder (docs/authors-code.md)
+lbexp run --multirun experiment=authors_main 'seed=range(0,100)' --store "$S" -q
+mkdir -p "$OUT/authors"
+lbexp ls --study authors_main --where seed=0 --columns variant,seed,status,e_rms,ferr_rms,u_paper --store "$S" \
+  > "$OUT/authors/seed0.txt"
+lbexp run --multirun experiment=authors_ladder 'seed=range(0,100)' --store "$S" -q
+lbexp report ladder --select 10 --store "$S" --out "$OUT/ladder"
 # the fair comparison (needs the tune extra: pip install '.[tune]'; about 3 minutes)
 lbexp tune experiment=fair_table1 --store "$S" -q
 lbexp report fair --store "$S" --out "$OUT/fair"
