@@ -1,7 +1,6 @@
 """The attribution ladder: its rungs are one change apart and end at lbexp's defaults, and its
 report's statistics are the definitions (recomputed here with scipy, on seed-sorted arrays)."""
 
-import math
 
 import numpy as np
 import pandas as pd

@@ -105,7 +105,7 @@ def _simulate(f_fn, xd_fn, xdd_fn, net, plant_code, sizes, bias, x0, theta0, mas
     Per seed s: ires[s] = status, stop, proj_steps, rescaled, evals; fres[s] = max|u|, overshoot,
     e_final; x_out[s], th_out (lanes last) the final state."""
     ke, ks, dt, max_state = fpar[0], fpar[1], fpar[3], fpar[4]
-    period_steps, until_steps, n_steps, method, record_every, transient_steps = \
+    _, until_steps, n_steps, method, record_every, transient_steps = \
         ipar[0], ipar[1], ipar[2], ipar[3], ipar[4], ipar[5]
     n = x0.shape[1]
     PB = theta0.shape[0]

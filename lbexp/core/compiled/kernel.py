@@ -153,7 +153,7 @@ def _simulate(f_fn, xd_fn, xdd_fn, net, plant_code, sizes, bias, x0, theta0, mas
     """The loop; buf is net()'s scratch, codegen.buffer_size(sizes) long; it returns as
     INTERRUPTED at the first multiple of HALT_POLL steps after halt[0] is set."""
     ke, ks, theta_bar, dt, max_state = fpar[0], fpar[1], fpar[2], fpar[3], fpar[4]
-    period_steps, until_steps, n_steps, method, record_every, transient_steps = \
+    _, until_steps, n_steps, method, record_every, transient_steps = \
         ipar[0], ipar[1], ipar[2], ipar[3], ipar[4], ipar[5]
     n = x0.shape[0]
     P = theta0.shape[0]
