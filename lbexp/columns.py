@@ -24,7 +24,8 @@ METRICS = {
     "u_max": pa.float64(), "e_final": pa.float64(), "proj_active_share": pa.float64(),
     "proj_rescaled_share": pa.float64(), "proj_overshoot": pa.float64(), "diverged_at": pa.float64(),
     "offtraj_rms": pa.float64(), "offtraj_max": pa.float64(), "theta_bar": pa.float64(),
-    "theta0_norm": pa.float64(), "rhs_evals": pa.int64(), "wall_s": pa.float64(), "batch": pa.int64(),
+    "theta0_norm": pa.float64(), "theta_moved": pa.float64(), "learn_layers": pa.int64(), "sat_share": pa.float64(),
+    "rhs_evals": pa.int64(), "wall_s": pa.float64(), "batch": pa.int64(),
 }
 # metric columns that are not results: a measurement, and how the run was executed
 MEASUREMENTS = ("wall_s", "batch")

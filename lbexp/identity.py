@@ -34,7 +34,8 @@ DIGESTS = {"init_file": "network.init_file", "plant": "plant.target", "depends":
 # every run stored before it keeps its run_id; any other value is hashed as usual.
 NEUTRAL = {("dropout", "policy"): "random", ("dropout", "masks_file"): None, ("network", "init_low"): None,
            ("network", "init_high"): None, ("deviation", "xd5_dot"): False, ("deviation", "dphi_point"): False,
-           ("deviation", "xd1_dot_sign"): False, ("deviation", "offtraj_at_state"): False}
+           ("deviation", "xd1_dot_sign"): False, ("deviation", "offtraj_at_state"): False,
+           ("network", "enabled"): True}
 NEUTRAL_DIGESTS = ("masks_file",)
 
 

@@ -72,7 +72,8 @@ def _record(job, started):
 
 
 def _finished(rec, res):
-    rec.update(status=res.metrics["status"], metrics=res.metrics, traj=res.traj, columns=res.columns)
+    rec.update(status=res.metrics["status"], metrics=res.metrics, traj=res.traj, columns=res.columns,
+               layers=res.layers, layer_columns=res.layer_columns)
 
 
 def _check_inputs(cfg, want):

@@ -13,7 +13,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from .config.validate import load_init_file, load_masks_file, plant_of
-from .core import closed_loop, metrics, network, problem
+from .core import closed_loop, learning, metrics, network, problem
 from .core.compiled import batched, jitcache, kernel
 from .core.offtraj import offtraj
 from .errors import UserError
@@ -24,6 +24,8 @@ class Result:
     metrics: dict
     traj: np.ndarray
     columns: list
+    layers: np.ndarray = None          # the learning diagnostics' per-layer table (core/learning.py)
+    layer_columns: list = None
 
     @property
     def trajectories(self):
@@ -84,6 +86,7 @@ def simulate_batch(cfgs, file_digests=None):
 
 def _result(cfg, p, raw, batch):
     m = metrics.summarize(raw, p.plant.n, p.dt, float(cfg["metrics"]["paper_dt"]))
+    m.update(learning.summary(p, raw))
     m["batch"] = batch
     m["theta_bar"] = p.theta_bar
     m["theta0_norm"] = float(np.linalg.norm(p.theta0))
@@ -96,4 +99,5 @@ def _result(cfg, p, raw, batch):
                                                          p.act_code, p.bias, X, at)
     else:
         m["offtraj_rms"] = m["offtraj_max"] = math.nan
-    return Result(m, raw.traj, closed_loop.traj_columns(p.plant.n))
+    layers, layer_columns = learning.layer_table(p, raw, closed_loop.snap_every(p))
+    return Result(m, raw.traj, closed_loop.traj_columns(p.plant.n), layers, layer_columns)

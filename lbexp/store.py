@@ -3,6 +3,7 @@
     DIR/LBEXP_STORE                 marks a store; holds its layout version (LAYOUT)
     DIR/summary/part-*.parquet      one row per finished run (ok or diverged); the commit point
     DIR/trajectories/<run_id>.parquet
+    DIR/layers/<run_id>.parquet     per weight layer over time: ||d Phi / d V_j||, relative change (core/learning.py)
     DIR/configs/<run_id>.yaml       the physics config and the input files' digests
     DIR/failures/<run_id>.json      runs that raised: error and traceback (not in summary)
     DIR/labels/part-*.parquet       membership: (run_id, study, variant), one row per study a run is in
@@ -49,7 +50,7 @@ from .columns import STATUSES, canonical, summary_schema, summary_table
 from .errors import UserError
 from .identity import physics
 
-SUBDIRS = ("summary", "trajectories", "configs", "failures", "labels", "tags", "claims")
+SUBDIRS = ("summary", "trajectories", "layers", "configs", "failures", "labels", "tags", "claims")
 MARKER = "LBEXP_STORE"
 LAYOUT = 2          # 1: study and variant hashed into run ids, files by path (before lbexp migrate)
 LABEL_SCHEMA = pa.schema([("run_id", pa.string()), ("study", pa.string()), ("variant", pa.string())])
@@ -231,6 +232,11 @@ class Store:
                      lambda p: pq.write_table(table, p, compression="lz4", use_dictionary=False,
                                               write_statistics=False, column_encoding="BYTE_STREAM_SPLIT"),
                      fsync=False)
+        if rec.get("layers") is not None:
+            lt = pa.Table.from_arrays([pa.array(c) for c in np.ascontiguousarray(rec["layers"].T)],
+                                      names=rec["layer_columns"])
+            atomic_write(self.root / "layers" / f"{rid}.parquet", lambda p: pq.write_table(lt, p, compression="lz4"),
+                         fsync=False)
         _write_bytes(self.root / "configs" / f"{rid}.yaml",
                      yaml.dump(config_text(rec["cfg"], rec["digests"]), Dumper=YAML_DUMPER, sort_keys=True).encode(),
                      fsync=False)
@@ -429,6 +435,18 @@ class Store:
         except (pa.ArrowException, OSError) as exc:
             raise _unreadable(path, exc, "trajectory") from None
 
+    def layers(self, rid):
+        """The run's per-layer learning table (core/learning.py); runs stored before it have none."""
+        import pandas as pd
+        path = self.root / "layers" / f"{rid}.parquet"
+        if not path.exists():
+            raise UserError(f"no layer table stored for run {rid} (runs stored before lbexp had them: "
+                            "rerun with --force)", "run_id")
+        try:
+            return pd.read_parquet(path)
+        except (pa.ArrowException, OSError) as exc:
+            raise _unreadable(path, exc, "layer table") from None
+
     def config(self, rid):
         path = self.root / "configs" / f"{rid}.yaml"
         if not path.exists():
@@ -469,7 +487,7 @@ class Store:
                 problems.append(f"run {r}: trajectory missing ({tp})")
             if not cp.exists():
                 problems.append(f"run {r}: config missing ({cp})")
-        for tp in _files(self.root / "trajectories", "*.parquet"):
+        for tp in _files(self.root / "trajectories", "*.parquet") + _files(self.root / "layers", "*.parquet"):
             try:
                 pq.read_metadata(tp)
             except Exception as exc:
@@ -482,7 +500,7 @@ class Store:
                 problems.append(f"{cp}: unreadable ({type(exc).__name__})")
         # run files with no summary row: a sweep killed between writing them and its next commit
         # left them (harmless: a rerun of the run replaces them), unless a live sweep is about to commit
-        for d, suffix in (("trajectories", ".parquet"), ("configs", ".yaml")):
+        for d, suffix in (("trajectories", ".parquet"), ("layers", ".parquet"), ("configs", ".yaml")):
             for fp in _files(self.root / d, f"*{suffix}"):
                 rid = fp.name[:-len(suffix)]
                 if rid not in seen and self._claim_state(self.root / "claims" / rid) != "live":

@@ -11,7 +11,7 @@ from lbexp.core.compiled import batched, jitcache, kernel
 from lbexp.errors import UserError
 
 FIELDS = ("status", "stop_step", "sums", "counts", "max_abs_u", "proj_steps", "rescaled_steps", "overshoot",
-          "rhs_evals", "x_final", "theta_final", "e_final", "traj")
+          "rhs_evals", "x_final", "theta_final", "e_final", "traj", "snap", "sat_sum", "sat_steps")
 SHORT = ["network.init_std=0.316", "horizon=0.04", "solver.dt=1e-3", "dropout.period=0.01", "dropout.until=0.03",
          "gains.gamma_switch=[0.02]", "metrics.transient_end=0.02", "offtraj.points=0"]
 B = 4

@@ -23,6 +23,7 @@ class NetworkConfig:
     init_low: Optional[float] = None    # uniform / authors: U[init_low, init_high); None: uniform on +-sqrt(3) init_std,
     init_high: Optional[float] = None   # authors [0, 10)
     init_file: Optional[str] = None
+    enabled: bool = True                # false: no network (Phi_hat = 0, no update law): the feedback baseline
 
 
 @dataclass

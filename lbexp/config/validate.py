@@ -182,6 +182,8 @@ def _check_policy(cfg):
         if integrate.steps_for(d["period"], cfg["solver"]["dt"], "dropout.period") < 2:
             raise UserError("dropout.policy=authors needs a cycle of at least 2 steps (one mask step, then zeros)",
                             "dropout.period")
+    if not net.get("enabled", True) and d["period"] is not None:
+        raise UserError("has no effect without a network (network.enabled=false): set dropout=none", "dropout.period")
     dev = cfg.get("deviation") or {}
     if dev.get("dphi_point") and net["depth"] < 2:
         raise UserError("needs network.depth >= 2 (it moves the slope point of hidden layers 2..k)",
@@ -232,7 +234,7 @@ def validate(cfg):
     if not g["gamma"]:
         raise UserError("needs at least one value", "gains.gamma")
     for v in g["gamma"]:
-        _finite("gains.gamma", v, 0)
+        _finite("gains.gamma", v, 0, strict=False)       # 0: the frozen baseline, theta_hat stays theta_hat(0)
     if len(g["gamma_switch"]) != len(g["gamma"]) - 1:
         raise UserError(f"needs len(gains.gamma) - 1 = {len(g['gamma']) - 1} switch times, got {len(g['gamma_switch'])}",
                         "gains.gamma_switch")

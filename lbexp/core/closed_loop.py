@@ -40,6 +40,9 @@ class RawResult:
     e_final: float
     traj: np.ndarray
     wall_s: float = 0.0
+    snap: np.ndarray = None    # (n_snaps, P): theta_hat every snap_every steps (NaN after a divergence)
+    sat_sum: float = 0.0       # sum over steps of the share of hidden neurons in force with a flat slope
+    sat_steps: int = 0         # steps counted in sat_sum (those with a network and a neuron in force)
 
 
 def traj_columns(n):
@@ -51,6 +54,26 @@ def traj_columns(n):
 
 def n_samples(p):
     return p.n_steps // p.record_every + 1
+
+
+# the learning diagnostics' grid: at most this many intervals, on trajectory samples
+SNAP_INTERVALS = 100
+# a hidden neuron is saturated where |phi'| is below this share of the activation's largest slope
+SAT_SHARE_OF_MAX = 1e-6
+MAX_SLOPE = {0: 1.0, 1: 0.25, 2: 1.0, 3: 1.0998393194474665}     # tanh, sigmoid, softplus (sup), swish
+
+
+def snap_every(p):
+    """Steps between theta_hat snapshots: every m-th trajectory sample, at most SNAP_INTERVALS intervals."""
+    return p.record_every * max(1, -(-(n_samples(p) - 1) // SNAP_INTERVALS))
+
+
+def n_snaps(p):
+    return p.n_steps // snap_every(p) + 1
+
+
+def sat_threshold(code):
+    return SAT_SHARE_OF_MAX * MAX_SLOPE[int(code)]
 
 
 def gamma_at(p, n):
@@ -69,12 +92,26 @@ def evaluate(p, t, x, theta, masks, gamma):
     p.plant.xd_dot(t, xdd)
     p.plant.f(x, f)
     e = x - xd
-    # tau = Gamma Phi'^T e = Phi'^T (gamma e) for Gamma = gamma I
-    phi_hat, tau = network.grad_e_phi(network.augment(x, p.bias), theta, sizes, masks, p.act_code, gamma * e,
+    if p.net_on:
+        # tau = Gamma Phi'^T e = Phi'^T (gamma e) for Gamma = gamma I
+        phi_hat, tau = network.grad_e_phi(network.augment(x, p.bias), theta, sizes, masks, p.act_code, gamma * e,
                                           p.slope_lag)
+    else:                       # the feedback baseline: no network
+        phi_hat, tau = np.zeros(n), np.zeros(len(theta))
     u = control(xdd, phi_hat, e, p.ke, p.ks)
-    dtheta, active = project(theta, tau, p.theta_bar)
+    dtheta, active = project(theta, tau, p.theta_bar) if p.net_on else (tau, False)
     return f + u, dtheta, e, f, phi_hat, u, active
+
+
+def flat_share(p, x, theta, masks):
+    """(hidden neurons in force, those whose |phi'| is below sat_threshold) at (x, theta)."""
+    sizes = tuple(int(s) for s in p.sizes)
+    kept = flat = 0
+    for j, sl in enumerate(network.slopes(network.augment(x, p.bias), theta, sizes, masks, p.act_code, p.slope_lag)):
+        on = masks[j, : sizes[j + 1]] != 0.0
+        kept += int(on.sum())
+        flat += int((on & (np.abs(sl) < sat_threshold(p.act_code))).sum())
+    return kept, flat
 
 
 def simulate(p):
@@ -86,12 +123,16 @@ def simulate(p):
     traj = np.full((n_samples(p), len(traj_columns(n))), np.nan)
     max_abs_u, proj_steps, evals, status, stop = 0.0, 0, 0, OK, p.n_steps
     rescaled, overshoot = 0, 0.0
+    snap = np.full((n_snaps(p), len(p.theta0)), np.nan)
+    every, sat_sum, sat_steps = snap_every(p), 0.0, 0
     for k in range(p.n_steps + 1):
         t = k * p.dt
         mi = p.mask_index(k) if k < p.n_steps else p.masks.shape[0] - 1
         masks, gamma = p.masks[mi], gamma_at(p, k)
         x, theta = y[:n], y[n:]
         dx, dth, e, f, ph, u, active = evaluate(p, t, x, theta, masks, gamma)
+        if k % every == 0:
+            snap[k // every] = theta
         if k % p.record_every == 0:
             xd = np.empty(n)
             p.plant.xd(t, xd)
@@ -99,6 +140,11 @@ def simulate(p):
                 [[t], x, xd, e, f, ph, u, [np.sqrt(dot(theta, theta))], [mi if mi < p.masks.shape[0] - 1 else -1]])
         if k == p.n_steps:
             break
+        if p.net_on:
+            kept, flat = flat_share(p, x, theta, masks)
+            if kept > 0:
+                sat_sum += flat / kept
+                sat_steps += 1
         phase = 0 if k < p.transient_steps else 1
         sums[0, phase] += e * e
         sums[1, phase] += (f - ph) ** 2
@@ -128,4 +174,4 @@ def simulate(p):
     for v in x - xd:            # summed in order, as the kernel does (np.linalg.norm's BLAS order varies by build)
         ef += v * v
     return RawResult(status, stop, sums, counts, max_abs_u, proj_steps, rescaled, overshoot, evals, x.copy(), theta.copy(),
-                     float(np.sqrt(ef)), traj)
+                     float(np.sqrt(ef)), traj, 0.0, snap, sat_sum, sat_steps)

@@ -100,6 +100,31 @@ def grad_e_phi(xa, theta, sizes, masks, code, e, slope_lag=False):
     return out, g
 
 
+def slopes(xa, theta, sizes, masks, code, slope_lag=False):
+    """[R_j phi_j'] for hidden layers j = 1..k: the masked slopes the backward pass multiplies by."""
+    _, zs, _ = forward(xa, theta, sizes, masks, code, slope_lag)
+    return [masks[j, : sizes[j + 1]] * dact_np(code, z, act_np(code, z)) for j, z in enumerate(zs)]
+
+
+def layer_jacobian_norms(xa, theta, sizes, masks, code, slope_lag=False):
+    """||d Phi / d V_j||_F for j = 0..k, without forming the Jacobian.
+
+    Phi'_j[i, (a, b)] = acts_j[a] G_j[i, b] with G_j = d Phi / d z_{j+1} (z_{k+1} = Phi), so its
+    Frobenius norm is ||acts_j|| ||G_j||_F; G_k = I and G_{j-1} = (G_j V_j^T) R_j phi_j'. Matrix
+    products (numpy's order): a diagnostic, compared with jacobian_kron to rounding, not to the bit."""
+    Vs = unpack(theta, sizes)
+    _, zs, acts = forward(xa, theta, sizes, masks, code, slope_lag)
+    k = len(Vs) - 1
+    G = np.eye(sizes[-1])
+    out = np.empty(k + 1)
+    for j in range(k, -1, -1):
+        out[j] = np.linalg.norm(acts[j]) * np.linalg.norm(G)
+        if j > 0:
+            z = zs[j - 1]
+            G = (G @ Vs[j].T) * (masks[j - 1, : sizes[j]] * dact_np(code, z, act_np(code, z)))[None, :]
+    return out
+
+
 def jacobian_kron(xa, theta, sizes, masks, code, slope_lag=False):
     """Phi' (shape (L_{k+1}, len(theta))) from the paper's Kronecker-product formula.
 

@@ -42,6 +42,7 @@ class Problem:
     transient_steps: int
     max_state: float
     slope_lag: bool = False    # deviation.dphi_point: the authors' phi' evaluation point (network.forward)
+    net_on: bool = True        # network.enabled: false is the feedback baseline (Phi_hat = 0, no update law)
 
     def mask_index(self, n):
         """Index into `masks` used during step n (from t_n to t_n + dt)."""
@@ -131,6 +132,7 @@ def build(cfg, plant, init_weights=None, file_masks=None):
         record_every=integrate.steps_for(float(rec["interval"]), dt, "record.interval"),
         transient_steps=min(n_steps, integrate.steps_for(float(cfg["metrics"]["transient_end"]), dt, "metrics.transient_end")),
         max_state=float(solver["max_state"]), slope_lag=bool((cfg.get("deviation") or {}).get("dphi_point", False)),
+        net_on=bool(net.get("enabled", True)),
     )
 
 

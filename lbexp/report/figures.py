@@ -67,3 +67,49 @@ def paper_figures(store, df, out):
             written.append(path)
         plt.close(fig)
     return written
+
+
+def layer_figure(store, df, out, variants, name="layers"):
+    """Per weight layer against time, the median over a variant's finished seeds of log10 ||d Phi / d V_j||
+    (the learning diagnostics' layer table, core/learning.py): one heat map per variant, on one colour
+    scale. Runs stored without a layer table are left out; [] if no run has one."""
+    import matplotlib
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+    from ..errors import UserError
+    maps = []
+    for var in variants:
+        sub = df[(df["variant"] == var) & (df["status"] == "ok")] if "variant" in df else df[df["status"] == "ok"]
+        tabs = []
+        for rid in sub["run_id"]:
+            try:
+                tabs.append(store.layers(rid))
+            except UserError:
+                continue
+        if not tabs:
+            continue
+        cols = [c for c in tabs[0].columns if c.startswith("jac_")]
+        with np.errstate(divide="ignore"):
+            stack = np.stack([np.log10(t[cols].to_numpy()) for t in tabs])
+        maps.append((var, len(tabs), tabs[0]["t"].to_numpy(), np.median(stack, axis=0).T))
+    if not maps:
+        return []
+    finite = np.concatenate([m[3][np.isfinite(m[3])] for m in maps])
+    lo, hi = (float(finite.min()), float(finite.max())) if finite.size else (-1.0, 1.0)
+    fig, axes = plt.subplots(1, len(maps), figsize=(3.6 * len(maps), 3.0), squeeze=False, constrained_layout=True)
+    for ax, (var, n, t, img) in zip(axes[0], maps):
+        im = ax.imshow(np.where(np.isfinite(img), img, lo), aspect="auto", origin="lower", vmin=lo, vmax=hi,
+                       extent=(t[0], t[-1], -0.5, img.shape[0] - 0.5), cmap="viridis", interpolation="nearest")
+        ax.set_title(f"{var} (n={n})", fontsize=8)
+        ax.set_xlabel("t (s)", fontsize=8)
+        ax.set_ylabel("weight layer j (0: input)", fontsize=8)
+        ax.tick_params(labelsize=7)
+    fig.colorbar(im, ax=axes[0].tolist(), shrink=0.9).set_label(r"median $\log_{10}\|\partial\Phi/\partial V_j\|_F$",
+                                                                fontsize=8)
+    written = []
+    for ext in ("png", "pdf"):
+        path = Path(out) / f"{name}.{ext}"
+        fig.savefig(path, dpi=150, metadata={"CreationDate": None} if ext == "pdf" else {"Software": None})
+        written.append(path)
+    plt.close(fig)
+    return written

@@ -68,7 +68,7 @@ def provenance(df):
     return out, commands
 
 
-def write_html(store, df, out, study, rows, paired, verdicts, figures, columns, extra):
+def write_html(store, df, out, study, rows, paired, verdicts, figures, columns, extra, nulls=()):
     """Write out/report.html; returns its path."""
     parts = [f"<!DOCTYPE html><html><head><meta charset='utf-8'><title>lbexp: Table I, study {html.escape(study)}"
              f"</title><style>{STYLE}</style></head><body>",
@@ -94,6 +94,9 @@ def write_html(store, df, out, study, rows, paired, verdicts, figures, columns, 
                      f"significant improvement {holds} here: median {_fmt(v['median'], 1)} %, 95 % CI "
                      f"[{_fmt(v['lo'], 1)}, {_fmt(v['hi'], 1)}], p = {_fmt(v['p'], 4)}, Holm-corrected "
                      f"{_fmt(v['p_holm'], 4)}, n = {v['n']}.</li>")
+    if nulls:
+        parts.append("</ul><h2>Against the null baselines (does the network learn?)</h2><ul>")
+        parts += [f"<li>{html.escape(line)}</li>" for line in nulls]
     parts.append("</ul><h2>Paired improvement over the DNN row (same seed)</h2>"
                  f"<p>Median of 100 (DNN - row) / DNN; p by Wilcoxon signed-rank, and after Holm's correction across "
                  f"the {len(paired)} tests.</p>")
@@ -101,7 +104,7 @@ def write_html(store, df, out, study, rows, paired, verdicts, figures, columns, 
                         [[p["label"], p["metric"], p["n"], _fmt(p["median"], 1),
                           f"[{_fmt(p['lo'], 1)}, {_fmt(p['hi'], 1)}]", _fmt(p["p"], 4), _fmt(p["p_holm"], 4),
                           f"{_fmt(100 * p['share'], 0)} %"] for p in paired]))
-    parts.append("<h2>Figures 2-4: median and interquartile band over seeds</h2>")
+    parts.append("<h2>Figures 2-4: median and interquartile band over seeds; the layers' Jacobian norms</h2>")
     parts += [_img(f, Path(f).stem) for f in figures if str(f).endswith(".png")]
     parts.append("<h2>Each seed</h2><p>Which seeds drive a median: every seed's tracking error, DNN against "
                  "Dropout DNN.</p>")

@@ -14,7 +14,11 @@ from .stats import mean_ci, paired_table
 ROWS = [("dnn", "DNN"), ("control", "DNN, Gamma 100 then 40 (control)"), ("dropout", "Dropout DNN"),
         ("period_0.2", "Dropout DNN, delta_t = 0.2 s"), ("period_0.05", "Dropout DNN, delta_t = 0.05 s"),
         ("no_deactivation", "Dropout DNN, no dropout deactivation"),
-        ("deactivation_1s", "Dropout DNN, dropout deactivation after 1 s")]
+        ("deactivation_1s", "Dropout DNN, dropout deactivation after 1 s"),
+        ("frozen", "Frozen network, Gamma = 0 (null baseline)"), ("feedback", "Feedback alone, no network (null baseline)")]
+# the null baselines each learning controller must beat (docs/findings.md, "Does the network learn?")
+NULLS = ("frozen", "feedback")
+CONTROLLERS = (("dnn", "DNN"), ("dropout", "Dropout DNN"))
 PAPER = {"dnn": (1.32, 41.81, 780.19), "dropout": (0.81, 19.44, 386.67), "period_0.2": (0.88, 23.87, 461.83),
          "period_0.05": (0.90, 22.64, 430.79), "no_deactivation": (0.78, 20.40, 399.93),
          "deactivation_1s": (0.86, 20.00, 387.32)}
@@ -28,11 +32,11 @@ CLAIMS = (("e_rms", 38.32, "tracking error"), ("ferr_rms", 53.67, "function appr
 ALPHA = 0.05
 
 
-def tables(df):
+def tables(df, with_nulls=True):
     """(table rows, paired rows, verdicts) as lists of dicts from a summary DataFrame of one study."""
     ok = df[df["status"] == "ok"]
     rows = []
-    for var, label in ROWS:
+    for var, label in (ROWS if with_nulls else [r for r in ROWS if r[0] not in NULLS]):
         sub = df[df["variant"] == var]
         fin = ok[ok["variant"] == var]
         r = {"variant": var, "label": label, "seeds": len(sub), "diverged": int((sub["status"] == "diverged").sum())}
@@ -44,7 +48,7 @@ def tables(df):
         rows.append(r)
     base = ok[ok["variant"] == "dnn"].set_index("seed")
     paired = paired_table([({"variant": var, "label": label}, base, ok[ok["variant"] == var].set_index("seed"))
-                           for var, label in ROWS[1:]], PAIRED)
+                           for var, label in ROWS[1:] if with_nulls or var not in NULLS], PAIRED)
     verdicts = []
     for m, claimed, what in CLAIMS:
         imp = next(p for p in paired if p["variant"] == "dropout" and p["metric"] == m)
@@ -55,7 +59,29 @@ def tables(df):
     return rows, paired, verdicts
 
 
-def _markdown(rows, paired, verdicts, study):
+def null_verdicts(df):
+    """Per claim metric, for the DNN and the Dropout DNN: do they beat each null baseline? The paired
+    improvement of the controller over the baseline (100 (null - controller) / null), Holm across these tests."""
+    ok = df[df["status"] == "ok"]
+    side = {v: ok[ok["variant"] == v].set_index("seed") for v in NULLS + tuple(c for c, _ in CONTROLLERS)}
+    pairs = [({"controller": c, "clabel": cl, "null": nv}, side[nv], side[c]) for c, cl in CONTROLLERS for nv in NULLS]
+    rows = paired_table(pairs, list(COLUMNS))
+    out = []
+    for m, _, what in CLAIMS:
+        for c, cl in CONTROLLERS:
+            parts = []
+            for nv in NULLS:
+                r = next(x for x in rows if x["controller"] == c and x["null"] == nv and x["metric"] == m)
+                beats = r["n"] >= 2 and not math.isnan(r["p_holm"]) and r["p_holm"] < ALPHA and r["median"] > 0
+                worse = r["n"] >= 2 and not math.isnan(r["p_holm"]) and r["p_holm"] < ALPHA and r["median"] < 0
+                verdict = "beats" if beats else ("is worse than" if worse else "does not significantly beat")
+                parts.append(f"{verdict} the {nv} baseline ({_fmt(r['median'], 1)} %, Holm p {_fmt(r['p_holm'], 4)}, "
+                             f"n = {r['n']})")
+            out.append(f"{what} (`{m}`): the {cl} " + "; it ".join(parts) + ".")
+    return rows, out
+
+
+def _markdown(rows, paired, verdicts, study, nulls=()):
     out = [f"# Table I over seeds (study `{study}`)", "",
            "Each cell: paper (one realisation) | lbexp mean [95 % CI] (median) over finished seeds. "
            "`u_paper` is the paper's control-effort convention on its 0.01 s grid; `u_rms` is time-normalised.", "",
@@ -88,6 +114,11 @@ def _markdown(rows, paired, verdicts, study):
                    f"{holds} here (median {_fmt(v['median'], 1)} %, 95 % CI [{_fmt(v['lo'], 1)}, {_fmt(v['hi'], 1)}], "
                    f"p = {_fmt(v['p'], 4)}, Holm-corrected {_fmt(v['p_holm'], 4)}, n = {v['n']}); the paper's "
                    f"{v['claimed']:.2f} % lies {where} the interval.")
+    if nulls:
+        out += ["", "## Against the null baselines (does the network learn?)", "",
+                "Paired improvement of each controller over each baseline of the same seed, 100 (baseline - "
+                "controller) / baseline, Holm-corrected across these tests (alpha 0.05).", ""]
+        out += [f"- {line}" for line in nulls]
     return "\n".join(out) + "\n"
 
 
@@ -127,19 +158,25 @@ def write_paper_report(store, study, out_dir):
     from .html import write_html
     summary, stale = store.current()
     df = summary[summary["study"] == study]
-    missing = [v for v, _ in ROWS if v not in set(df["variant"])]
+    required = [v for v, _ in ROWS if v not in NULLS]       # a store from before the null baselines still reports
+    missing = [v for v in required if v not in set(df["variant"])]
     if missing:
         what = f"lacks rows {', '.join(missing)}" if len(df) else "has no runs"
         raise UserError(f"study {study!r} {what}; run: lbexp run --multirun experiment=paper_table1 "
                         f"'seed=range(0,N)'" + (f" --study {study}" if study != "paper_table1" else ""), "--study")
     _one_run_per_seed(df, study)
     out = output_dir(out_dir)
-    rows, paired, verdicts = tables(df)
-    (out / "table1.md").write_text(_markdown(rows, paired, verdicts, study))
+    has_nulls = all(v in set(df["variant"]) for v in NULLS)
+    rows, paired, verdicts = tables(df, has_nulls)
+    nulls = null_verdicts(df)[1] if has_nulls else []
+    (out / "table1.md").write_text(_markdown(rows, paired, verdicts, study, nulls))
     pd.DataFrame(rows).to_csv(out / "table1.csv", index=False, float_format="%.6g")
     pd.DataFrame(paired).to_csv(out / "paired.csv", index=False, float_format="%.6g")
     (out / "table1.tex").write_text(_tex(rows))
     figs = paper_figures(store, df, out)
-    page = write_html(store, df, out, study, rows, paired, verdicts, figs, COLUMNS, EXTRA)
+    from .figures import layer_figure
+    heat = layer_figure(store, df, out, ("dnn", "dropout"))
+    figs = figs + heat
+    page = write_html(store, df, out, study, rows, paired, verdicts, figs, COLUMNS, EXTRA, nulls)
     return [f"wrote {out / n}" for n in ("table1.md", "table1.csv", "paired.csv", "table1.tex")] + \
         [f"wrote {f}" for f in figs] + [f"wrote {out / 'seeds.png'}", f"wrote {page}"] + stale_note(stale)

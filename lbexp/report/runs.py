@@ -118,4 +118,10 @@ def plot(store, rids, out_dir):
     stem = "plot_" + "_".join(r[:8] for r in rids[:4]) + (f"_and_{len(rids) - 4}" if len(rids) > 4 else "")
     written = _figure(series, [r[:8] for r in rids], f"{len(rids)} run(s)", stem, out)
     written.append(_csv(series, [r[:8] for r in rids], stem, out))
+    # each run's layers' Jacobian norms against time (the learning diagnostics), where stored
+    import pandas as pd
+
+    from .figures import layer_figure
+    one = pd.DataFrame({"run_id": rids, "status": "ok", "variant": [r[:8] for r in rids]})
+    written += layer_figure(store, one, out, [r[:8] for r in rids], name=stem + "_layers")
     return [f"wrote {p}" for p in written]

@@ -3,7 +3,7 @@
 A change that moves any bit of these fails tests/test_golden.py until NUMERICS_VERSION is
 bumped (lbexp/__init__.py) and the new values recorded with
 
-    python -m tests.golden
+    python -m tests.golden            (--extend: add metrics added since, moving nothing recorded)
 
 which writes tests/golden/numerics_<N>.json for the current version (never over an existing
 file: values once recorded for a version are that version's definition).
@@ -60,6 +60,22 @@ def compute(overrides):
     out["status"] = res.metrics["status"]
     out["traj_sha256"] = hashlib.sha256(np.ascontiguousarray(res.traj).tobytes()).hexdigest()
     return out
+
+
+def extend():
+    """Add to this version's file the metrics added since it was recorded (a new column is no change of
+    numerics); refuses if any recorded value moved, which needs a NUMERICS_VERSION bump instead."""
+    from lbexp import NUMERICS_VERSION
+    p = path(NUMERICS_VERSION)
+    cases = json.loads(p.read_text())
+    for name, case in cases.items():
+        got = compute(case["overrides"])
+        moved = {k: v for k, v in case["values"].items() if got.get(k) != v}
+        if moved:
+            sys.exit(f"{name}: recorded values moved ({sorted(moved)}): bump NUMERICS_VERSION and record anew")
+        case["values"].update({k: v for k, v in got.items() if k not in case["values"]})
+    p.write_text(json.dumps(cases, indent=1, sort_keys=True) + "\n")
+    print(f"extended {p}")
 
 
 def record():

@@ -21,7 +21,7 @@ from llvmlite import ir
 from numba import njit, types
 from numba.extending import intrinsic
 
-from ..closed_loop import DIVERGED, INTERRUPTED, OK, RawResult, n_samples, traj_columns
+from ..closed_loop import DIVERGED, INTERRUPTED, OK, RawResult, n_samples, n_snaps, traj_columns
 from ..projection import ON_SPHERE
 from . import codegen, jitcache, kernel, lanes, weights
 
@@ -51,7 +51,7 @@ def call_netb(typingctx, addr, th, buf, masks, n_masks, mo, delta0, out, dth):
 
 @njit(cache=True, inline="always", error_model="numpy")
 def _rhs(f_fn, xd_fn, xdd_fn, net, plant_code, t, new_t, x, th, th2, masks, n_masks, mo, gamma, bias, ke, ks,
-         theta_bar, live, scratch, B):
+         theta_bar, live, scratch, net_on, B):
     """kernel._rhs for the live seeds of a batch: dx (B, n), dth (P B, lanes last); active[s] set
     where the projection acted. scratch: the arrays it fills, packed (a call of more than 30
     arguments is one numba cannot inline)."""
@@ -70,7 +70,11 @@ def _rhs(f_fn, xd_fn, xdd_fn, net, plant_code, t, new_t, x, th, th2, masks, n_ma
             delta0[i * B + s] = gamma * e[s, i]
         if bias:
             buf[n * B + s] = 1.0
-    call_netb(net, th, buf, masks, n_masks, mo, delta0, out, dth)
+    if net_on:
+        call_netb(net, th, buf, masks, n_masks, mo, delta0, out, dth)
+    else:               # the feedback baseline: no network, Phi_hat = 0, dth stays zero
+        for i in range(n * B):
+            out[i] = 0.0
     on = False
     for s in range(B):
         active[s] = False
@@ -81,7 +85,7 @@ def _rhs(f_fn, xd_fn, xdd_fn, net, plant_code, t, new_t, x, th, th2, masks, n_ma
             sg = 1.0 if ei > 0.0 else (-1.0 if ei < 0.0 else 0.0)
             u[s, i] = xdd[i] - out[i * B + s] - ke * ei - ks * sg
             dx[s, i] = fx[s, i] + u[s, i]
-        if th2[s] >= theta_bar[s] * theta_bar[s] * ON_SPHERE:
+        if net_on and th2[s] >= theta_bar[s] * theta_bar[s] * ON_SPHERE:
             on = True
     if on:
         lanes.dot(th, dth, ttau, B)
@@ -100,13 +104,14 @@ def _rhs(f_fn, xd_fn, xdd_fn, net, plant_code, t, new_t, x, th, th2, masks, n_ma
 
 @njit(cache=True, inline="always", error_model="numpy")
 def _simulate(f_fn, xd_fn, xdd_fn, net, plant_code, sizes, bias, x0, theta0, masks, sched, theta_bar,
-              gamma_values, gamma_steps, fpar, ipar, buf, traj, sums, counts, halt, ires, fres, x_out, th_out, B):
+              gamma_values, gamma_steps, fpar, ipar, buf, traj, sums, counts, halt, ires, fres, x_out, th_out, snap, B):
     """kernel._simulate for B seeds. theta0 and masks lanes last (flat); x0 (B, n); theta_bar (B,).
     Per seed s: ires[s] = status, stop, proj_steps, rescaled, evals; fres[s] = max|u|, overshoot,
-    e_final; x_out[s], th_out (lanes last) the final state."""
-    ke, ks, dt, max_state = fpar[0], fpar[1], fpar[3], fpar[4]
-    _, until_steps, n_steps, method, record_every, transient_steps = \
-        ipar[0], ipar[1], ipar[2], ipar[3], ipar[4], ipar[5]
+    e_final, and kernel._simulate's diag; x_out[s], th_out (lanes last) the final state; snap the
+    theta_hat snapshots, each lanes last."""
+    ke, ks, dt, max_state, sat_thr = fpar[0], fpar[1], fpar[3], fpar[4], fpar[5]
+    _, until_steps, n_steps, method, record_every, transient_steps, net_on, snap_every = \
+        ipar[0], ipar[1], ipar[2], ipar[3], ipar[4], ipar[5], ipar[6] != 0, ipar[7]
     n = x0.shape[1]
     PB = theta0.shape[0]
     P = PB // B
@@ -119,6 +124,11 @@ def _simulate(f_fn, xd_fn, xdd_fn, net, plant_code, sizes, bias, x0, theta0, mas
     x, xs, dx, kx = x0.copy(), np.empty((B, n)), np.empty((B, n)), np.empty((B, n))
     th, ths, dth, kth = weights.empty(PB), weights.empty(PB), weights.empty(PB), weights.empty(PB)
     th[:] = theta0
+    dth[:] = 0.0                       # stays zero without a network
+    slopes = 0                         # the row where the hidden layers' phi' start in buf
+    for j in range(sizes.shape[0]):
+        slopes += sizes[j]
+    slopes += sizes[0]
     th2, s2, ttau = np.empty(B), np.empty(B), np.empty(B)
     coef, keep = np.zeros(B), np.zeros(B)
     active, live = np.zeros(B, np.bool_), np.ones(B, np.bool_)
@@ -159,9 +169,15 @@ def _simulate(f_fn, xd_fn, xdd_fn, net, plant_code, sizes, bias, x0, theta0, mas
                 lanes.rk4_stage(th, dth, kth, ths, s2, c, st == 1, B)
                 X, TH, T2, ts, new_t = xs, ths, s2, t + c, st != 2     # stages 1 and 2 share t + h/2
             _rhs(f_fn, xd_fn, xdd_fn, net, plant_code, ts, new_t, X, TH, T2, masks, n_masks, mo, gamma, bias, ke, ks,
-                 theta_bar, live, scratch, B)
+                 theta_bar, live, scratch, net_on, B)
             if st > 0:
                 continue
+            if k % snap_every == 0:
+                r0 = (k // snap_every) * PB
+                for i in range(P):
+                    for s in range(B):
+                        if live[s]:
+                            snap[r0 + i * B + s] = th[i * B + s]
             if k % record_every == 0:
                 r = k // record_every
                 for s in range(B):
@@ -183,6 +199,18 @@ def _simulate(f_fn, xd_fn, xdd_fn, net, plant_code, sizes, bias, x0, theta0, mas
             for s in range(B):
                 if not live[s]:
                     continue
+                if net_on:          # kernel._simulate's share of flat slopes, lane by lane
+                    kept, flat, off = 0, 0, slopes
+                    for j in range(1, sizes.shape[0] - 1):
+                        for c in range(sizes[j]):
+                            if masks[mo + ((j - 1) * width + c) * B + s] != 0.0:
+                                kept += 1
+                                if abs(buf[(off + c) * B + s]) < sat_thr:
+                                    flat += 1
+                        off += sizes[j]
+                    if kept > 0:
+                        fres[s, 3] += flat / kept
+                        fres[s, 4] += 1.0
                 for i in range(n):
                     sums[s, 0, phase, i] += e[s, i] * e[s, i]
                     d = fx[s, i] - out[i * B + s]
@@ -321,10 +349,12 @@ def simulate(problems, B):
     fpar, ipar = kernel.params(p)
     buf = aligned(np.zeros(codegen.batch_buffer_rows(sizes) * B))
     halt = np.zeros(1, dtype=np.int64)
-    ires, fres = np.zeros((B, 5), dtype=np.int64), np.zeros((B, 3))
+    ires, fres = np.zeros((B, 5), dtype=np.int64), np.zeros((B, 5))
     x_out, th_out = np.zeros((B, n)), np.zeros(P * B)
+    ns_ = n_snaps(p)
+    snap = np.full(ns_ * P * B, np.nan)
     args = (p.sizes, p.bias, x0, theta0, masks, p.sched, theta_bar, p.gamma_values, p.gamma_steps, fpar, ipar, buf, traj,
-            sums, counts, halt, ires, fres, x_out, th_out)
+            sums, counts, halt, ires, fres, x_out, th_out, snap)
     fn, args = kernel.bind(p, args, B, jitcache.netb_task(jitcache.batch_module(sizes, p.act_code, B)),
                            lambda: jitcache.netb_address(sizes, p.act_code, B), _user_loop(B))
     t0 = time.perf_counter()
@@ -333,9 +363,11 @@ def simulate(problems, B):
     if (ires[:m, 0] == INTERRUPTED).any():
         raise KeyboardInterrupt
     th_lanes = th_out.reshape(P, B)
+    snaps = snap.reshape(ns_, P, B)
     return [RawResult(int(ires[s, 0]), int(ires[s, 1]), sums[s], counts[s], float(fres[s, 0]), int(ires[s, 2]),
                       int(ires[s, 3]), float(fres[s, 1]), int(ires[s, 4]), x_out[s].copy(),
-                      np.ascontiguousarray(th_lanes[:, s]), float(fres[s, 2]), traj[s], wall / m)
+                      np.ascontiguousarray(th_lanes[:, s]), float(fres[s, 2]), traj[s], wall / m,
+                      np.ascontiguousarray(snaps[:, :, s]), float(fres[s, 3]), int(fres[s, 4]))
             for s in range(m)]
 
 

@@ -28,7 +28,7 @@ from numba.core import cgutils
 from numba.extending import intrinsic
 
 from .. import plants
-from ..closed_loop import DIVERGED, INTERRUPTED, OK, RawResult, n_samples, traj_columns
+from ..closed_loop import DIVERGED, INTERRUPTED, OK, RawResult, n_samples, n_snaps, sat_threshold, snap_every, traj_columns
 from ..projection import ON_SPHERE
 from . import codegen, jitcache, weights
 
@@ -66,10 +66,11 @@ def call_net(typingctx, addr, th, dims, buf, masks, mi, delta0, out, dth):
 
 @njit(cache=True, inline="always", error_model="numpy")
 def _rhs(f_fn, xd_fn, xdd_fn, net, plant_code, t, new_t, x, th, th2, masks, mi, gamma, sizes, bias, ke, ks, theta_bar,
-         buf, delta0, xd, xdd, fx, e, u, out, dx, dth):
+         buf, delta0, xd, xdd, fx, e, u, out, dx, dth, net_on):
     """dx, dth at (t, x, th) with ||th||^2 = th2 given (net: the address of the network pass).
 
-    Fills e, fx, u, out = phi_hat; returns whether the projection acted."""
+    Fills e, fx, u, out = phi_hat; returns whether the projection acted. net_on False (the
+    feedback baseline, network.enabled=false): no network, Phi_hat = 0 and dth left as it is (zero)."""
     n = x.shape[0]
     if new_t:       # RK4's stages 2 and 3 share t + h/2: x_d and its derivative are already there
         xd_fn(plant_code, t, xd)
@@ -81,13 +82,17 @@ def _rhs(f_fn, xd_fn, xdd_fn, net, plant_code, t, new_t, x, th, th2, masks, mi, 
         delta0[i] = gamma * e[i]      # dth = Phi'^T (gamma e), which is Gamma Phi'^T e for Gamma = gamma I
     if bias:
         buf[n] = 1.0
-    call_net(net, th, sizes, buf, masks, mi, delta0, out, dth)
+    if net_on:
+        call_net(net, th, sizes, buf, masks, mi, delta0, out, dth)
+    else:
+        for i in range(n):
+            out[i] = 0.0
     for i in range(n):
         sg = 1.0 if e[i] > 0.0 else (-1.0 if e[i] < 0.0 else 0.0)
         u[i] = xdd[i] - out[i] - ke * e[i] - ks * sg
         dx[i] = fx[i] + u[i]
     active = False
-    if th2 >= theta_bar * theta_bar * ON_SPHERE:
+    if net_on and th2 >= theta_bar * theta_bar * ON_SPHERE:
         ttau = weights.dot(th, dth)
         if ttau > 0.0:
             weights.remove(dth, th, ttau / th2)
@@ -139,8 +144,8 @@ def _run_halting(fn, args, halt):
 
 # Scalars travel packed: a call with more than 30 arguments compiles to CALL_FUNCTION_EX, which
 # numba cannot inline.
-FPAR = ("ke", "ks", "theta_bar", "dt", "max_state")
-IPAR = ("period_steps", "until_steps", "n_steps", "method", "record_every", "transient_steps")
+FPAR = ("ke", "ks", "theta_bar", "dt", "max_state", "sat_threshold")
+IPAR = ("period_steps", "until_steps", "n_steps", "method", "record_every", "transient_steps", "net_on", "snap_every")
 
 
 # inline="always": numba inlines the loop into the generated simulate_builtin (and each
@@ -149,12 +154,14 @@ IPAR = ("period_steps", "until_steps", "n_steps", "method", "record_every", "tra
 # globals"). The network pass arrives as an address (call_net), not as a dispatcher.
 @njit(cache=True, inline="always", error_model="numpy")
 def _simulate(f_fn, xd_fn, xdd_fn, net, plant_code, sizes, bias, x0, theta0, masks, sched,
-              gamma_values, gamma_steps, fpar, ipar, buf, traj, sums, counts, halt):
+              gamma_values, gamma_steps, fpar, ipar, buf, traj, sums, counts, halt, snap, diag):
     """The loop; buf is net()'s scratch, codegen.buffer_size(sizes) long; it returns as
-    INTERRUPTED at the first multiple of HALT_POLL steps after halt[0] is set."""
-    ke, ks, theta_bar, dt, max_state = fpar[0], fpar[1], fpar[2], fpar[3], fpar[4]
-    _, until_steps, n_steps, method, record_every, transient_steps = \
-        ipar[0], ipar[1], ipar[2], ipar[3], ipar[4], ipar[5]
+    INTERRUPTED at the first multiple of HALT_POLL steps after halt[0] is set. snap[r] takes
+    theta_hat at every snap_every-th step; diag = (sum over steps of the share of the hidden
+    neurons in force whose slope is below sat_threshold, the number of those steps)."""
+    ke, ks, theta_bar, dt, max_state, sat_thr = fpar[0], fpar[1], fpar[2], fpar[3], fpar[4], fpar[5]
+    _, until_steps, n_steps, method, record_every, transient_steps, net_on, snap_every = \
+        ipar[0], ipar[1], ipar[2], ipar[3], ipar[4], ipar[5], ipar[6] != 0, ipar[7]
     n = x0.shape[0]
     P = theta0.shape[0]
     delta0, out = np.empty(n), np.empty(n)
@@ -162,7 +169,12 @@ def _simulate(f_fn, xd_fn, xdd_fn, net, plant_code, sizes, bias, x0, theta0, mas
     x, xs, dx, kx = x0.copy(), np.empty(n), np.empty(n), np.empty(n)
     th, ths, dth, kth = weights.empty(P), weights.empty(P), weights.empty(P), weights.empty(P)
     th[:] = theta0
+    dth[:] = 0.0                       # stays zero without a network
     last_mask = masks.shape[0] - 1
+    slopes = 0                         # where the hidden layers' phi' start in buf (codegen.source)
+    for j in range(sizes.shape[0]):
+        slopes += sizes[j]
+    slopes += sizes[0]
     th2 = weights.dot(th, th)
     max_abs_u, proj_steps, evals, status, stop = 0.0, 0, 0, OK, n_steps
     rescaled, overshoot = 0, 0.0
@@ -180,7 +192,11 @@ def _simulate(f_fn, xd_fn, xdd_fn, net, plant_code, sizes, bias, x0, theta0, mas
             gi += 1
         gamma = gamma_values[gi]
         active = _rhs(f_fn, xd_fn, xdd_fn, net, plant_code, t, True, x, th, th2, masks, mi, gamma, sizes, bias, ke, ks,
-                      theta_bar, buf, delta0, xd, xdd, fx, e, u, out, dx, dth)
+                      theta_bar, buf, delta0, xd, xdd, fx, e, u, out, dx, dth, net_on)
+        if k % snap_every == 0:
+            r = k // snap_every
+            for i in range(P):
+                snap[r, i] = th[i]
         if k % record_every == 0:
             r = k // record_every
             traj[r, 0] = t
@@ -195,6 +211,18 @@ def _simulate(f_fn, xd_fn, xdd_fn, net, plant_code, sizes, bias, x0, theta0, mas
             traj[r, ncols - 1] = mi if mi < last_mask else -1
         if k == n_steps:
             break
+        if net_on:
+            kept, flat, off = 0, 0, slopes
+            for j in range(1, sizes.shape[0] - 1):
+                for c in range(sizes[j]):
+                    if masks[mi, j - 1, c] != 0.0:
+                        kept += 1
+                        if abs(buf[off + c]) < sat_thr:
+                            flat += 1
+                off += sizes[j]
+            if kept > 0:
+                diag[0] += flat / kept
+                diag[1] += 1.0
         phase = 0 if k < transient_steps else 1
         for i in range(n):
             sums[0, phase, i] += e[i] * e[i]
@@ -219,7 +247,7 @@ def _simulate(f_fn, xd_fn, xdd_fn, net, plant_code, sizes, bias, x0, theta0, mas
                     xs[i] = x[i] + c * dx[i]
                 s2, ts = weights.rk4_stage(th, dth, kth, ths, c, st == 0), t + c
                 _rhs(f_fn, xd_fn, xdd_fn, net, plant_code, ts, st != 1, xs, ths, s2, masks, mi, gamma, sizes, bias, ke, ks,
-                     theta_bar, buf, delta0, xd, xdd, fx, e, u, out, dx, dth)
+                     theta_bar, buf, delta0, xd, xdd, fx, e, u, out, dx, dth, net_on)
             h6 = dt / 6.0
             for i in range(n):
                 x[i] += h6 * (kx[i] + dx[i])
@@ -246,9 +274,9 @@ def _simulate(f_fn, xd_fn, xdd_fn, net, plant_code, sizes, bias, x0, theta0, mas
 
 @njit(nogil=True, error_model="numpy")
 def _user_simulate(f_fn, xd_fn, xdd_fn, net, plant_code, sizes, bias, x0, theta0, masks, sched,
-                   gamma_values, gamma_steps, fpar, ipar, buf, traj, sums, counts, halt):
+                   gamma_values, gamma_steps, fpar, ipar, buf, traj, sums, counts, halt, snap, diag):
     return _simulate(f_fn, xd_fn, xdd_fn, net, plant_code, sizes, bias, x0, theta0, masks, sched,
-                     gamma_values, gamma_steps, fpar, ipar, buf, traj, sums, counts, halt)
+                     gamma_values, gamma_steps, fpar, ipar, buf, traj, sums, counts, halt, snap, diag)
 
 
 def _user_wrappers(plant):
@@ -266,21 +294,23 @@ def simulate(p):
     fpar, ipar = params(p)
     buf = np.zeros(codegen.buffer_size(p.sizes))
     halt = np.zeros(1, dtype=np.int64)
+    snap, diag = np.full((n_snaps(p), p.theta0.shape[0]), np.nan), np.zeros(2)
     args = (p.sizes, p.bias, p.x0, p.theta0, p.masks, p.sched, p.gamma_values, p.gamma_steps, fpar, ipar, buf, traj,
-            sums, counts, halt)
+            sums, counts, halt, snap, diag)
     fn, args = bind(p, args, 1, jitcache.net_task(gen), lambda: jitcache.net_address(p.sizes, p.act_code, p.slope_lag),
                     _user_simulate)
     t0 = time.perf_counter()
     status, stop, mau, ps, rs, ov, ev, x, th, ef = _run_halting(fn, args, halt)
     wall = time.perf_counter() - t0
     return RawResult(int(status), int(stop), sums, counts, float(mau), int(ps), int(rs), float(ov), int(ev), x, th,
-                     float(ef), traj, wall)
+                     float(ef), traj, wall, snap, diag[0], int(diag[1]))
 
 
 def params(p):
     """(fpar, ipar): Problem p's scalars as the loops take them (FPAR, IPAR)."""
-    fpar = np.array([float(getattr(p, name)) for name in FPAR])
-    ipar = np.array([max(p.period_steps, 1)] + [int(getattr(p, name)) for name in IPAR[1:]], dtype=np.int64)
+    fpar = np.array([float(getattr(p, name)) for name in FPAR[:-1]] + [sat_threshold(p.act_code)])
+    ipar = np.array([max(p.period_steps, 1)] + [int(getattr(p, name)) for name in IPAR[1:-2]] +
+                    [int(p.net_on), snap_every(p)], dtype=np.int64)
     return fpar, ipar
 
 

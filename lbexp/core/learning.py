@@ -1,0 +1,64 @@
+"""Does the network learn? Diagnostics of a run's weights, from what the kernel and the reference
+both return (theta_hat(0), theta_hat(T), snapshots of theta_hat, the share of flat slopes), so
+they are the same for either backend and for batched runs.
+
+- theta_moved: ||theta_hat(T) - theta_hat(0)|| / ||theta_hat(0)||.
+- learn_layers: the weight layers V_j whose relative change ||V_j(T) - V_j(0)|| / ||V_j(0)||
+  exceeds LEARN_THRESHOLD.
+- sat_share: the time average, over the steps with a network and a hidden neuron in force, of
+  the share of hidden neurons in force whose |phi'| is below 1e-6 of the activation's largest
+  slope (closed_loop.sat_threshold): saturated neurons pass no gradient to the layers before them.
+- the layer table, on the snapshot grid (closed_loop.snap_every: every m-th trajectory sample, at
+  most 101 rows): per weight layer j, jac_j = ||d Phi / d V_j||_F at (x(t), theta_hat(t), the masks
+  in force) and moved_j = ||V_j(t) - V_j(0)|| / ||V_j(0)||.
+"""
+
+import math
+
+import numpy as np
+
+from . import network
+
+LEARN_THRESHOLD = 1e-6
+
+
+def _rel(a, b):
+    nb = float(np.linalg.norm(b))
+    return float(np.linalg.norm(a - b)) / nb if nb > 0 else (0.0 if not np.any(a - b) else math.inf)
+
+
+def summary(p, raw):
+    """theta_moved, learn_layers, sat_share for Problem p's RawResult."""
+    sizes = tuple(int(s) for s in p.sizes)
+    moved = [_rel(a, b) for a, b in zip(network.unpack(raw.theta_final, sizes), network.unpack(p.theta0, sizes))]
+    return {"theta_moved": _rel(raw.theta_final, p.theta0),
+            "learn_layers": int(sum(m > LEARN_THRESHOLD for m in moved)),
+            "sat_share": raw.sat_sum / raw.sat_steps if raw.sat_steps else math.nan}
+
+
+def layer_columns(p):
+    k1 = len(p.sizes) - 1
+    return ["t"] + [f"jac_{j}" for j in range(k1)] + [f"moved_{j}" for j in range(k1)]
+
+
+def layer_table(p, raw, every):
+    """(rows, layer_columns(p)) on the snapshot grid; rows after a divergence are NaN."""
+    sizes = tuple(int(s) for s in p.sizes)
+    n, k1 = p.plant.n, len(sizes) - 1
+    V0 = network.unpack(p.theta0, sizes)
+    out = np.full((raw.snap.shape[0], 1 + 2 * k1), np.nan)
+    for r, theta in enumerate(raw.snap):
+        k = r * every
+        out[r, 0] = k * p.dt
+        if not np.all(np.isfinite(theta)):
+            continue
+        row = raw.traj[k // p.record_every]
+        x = row[1:1 + n]
+        mi = p.mask_index(k) if k < p.n_steps else p.masks.shape[0] - 1
+        if p.net_on:
+            out[r, 1:1 + k1] = network.layer_jacobian_norms(network.augment(x, p.bias), theta, sizes, p.masks[mi],
+                                                            p.act_code, p.slope_lag)
+        else:
+            out[r, 1:1 + k1] = 0.0
+        out[r, 1 + k1:] = [_rel(a, b) for a, b in zip(network.unpack(theta, sizes), V0)]
+    return out, layer_columns(p)

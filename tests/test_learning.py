@@ -1,0 +1,140 @@
+"""Does the network learn? The null baselines (frozen: Gamma = 0; feedback: no network) and the
+learning diagnostics (theta_moved, learn_layers, sat_share, the per-layer table), in the kernel, the
+reference and the batched kernel alike, checked against their definitions."""
+
+import numpy as np
+import pytest
+
+from lbexp import simulate as S
+from lbexp.api import compose
+from lbexp.core import closed_loop, learning, network
+from lbexp.core.compiled import batched, kernel
+
+SHORT = ["network.init_std=0.316", "horizon=0.2", "solver.dt=1e-3", "metrics.transient_end=0.1", "offtraj.points=0"]
+
+
+def _all(over, seeds=range(4)):
+    """(problems, kernel results, reference results, batched results) for seeds."""
+    cfgs = [compose(SHORT + over + [f"seed={s}"]) for s in seeds]
+    ps = [S.prepare(c) for c in cfgs]
+    return ps, [kernel.simulate(p) for p in ps], [closed_loop.simulate(p) for p in ps], batched.simulate(ps, len(ps))
+
+
+@pytest.mark.parametrize("method", ["rk4", "euler"])
+def test_frozen_leaves_theta_bit_for_bit_and_theta_moved_exactly_zero(method):
+    ps, ks, rs, bs = _all(["variant=frozen", f"solver={method}"])
+    for p, *runs in zip(ps, ks, rs, bs):
+        for r in runs:
+            assert np.array_equal(r.theta_final, p.theta0)
+            assert np.array_equal(r.snap, np.broadcast_to(p.theta0, r.snap.shape))
+            m = learning.summary(p, r)
+            assert m["theta_moved"] == 0.0 and m["learn_layers"] == 0
+        assert np.array_equal(runs[0].traj, runs[1].traj, equal_nan=True)
+        assert np.array_equal(runs[0].traj, runs[2].traj, equal_nan=True)
+
+
+def test_feedback_has_no_network_at_any_step():
+    ps, ks, rs, bs = _all(["variant=feedback"])
+    for p, *runs in zip(ps, ks, rs, bs):
+        n = p.plant.n
+        for r in runs:
+            phi = r.traj[:, 1 + 4 * n:1 + 5 * n]
+            assert np.all(phi == 0.0)
+            # u = dx_d/dt - k_e e - k_s sgn(e) alone, recomputed from the trajectory
+            for row in r.traj:
+                t, e, u = row[0], row[1 + 2 * n:1 + 3 * n], row[1 + 5 * n:1 + 6 * n]
+                xdd = np.empty(n)
+                p.plant.xd_dot(t, xdd)
+                assert np.array_equal(u, xdd - 0.0 - p.ke * e - p.ks * np.sign(e))
+            assert np.array_equal(r.theta_final, p.theta0) and r.sat_steps == 0
+        assert np.array_equal(runs[0].traj, runs[1].traj) and np.array_equal(runs[0].traj, runs[2].traj)
+
+
+def test_diagnostics_agree_bit_for_bit_across_kernel_reference_and_batch():
+    ps, ks, rs, bs = _all(["dropout.period=0.02", "dropout.until=0.1", "gains.gamma_switch=[0.1]"])
+    for p, k, r, b in zip(ps, ks, rs, bs):
+        assert k.sat_steps == r.sat_steps == b.sat_steps == p.n_steps
+        assert k.sat_sum == r.sat_sum == b.sat_sum
+        for x in (r, b):
+            assert np.array_equal(k.snap, x.snap)
+            ta, _ = learning.layer_table(p, k, closed_loop.snap_every(p))
+            tb, _ = learning.layer_table(p, x, closed_loop.snap_every(p))
+            assert np.array_equal(ta, tb)
+
+
+def test_sat_share_and_learn_layers_at_the_authors_initialisation_and_at_the_papers():
+    # the authors' U[0, 10) weights: hidden layers 2..25 at tanh = +-1, only the output layer adapts
+    res = S.simulate(compose(["variant=authors_dnn", "horizon=1.0", "offtraj.points=0"]))
+    assert res.metrics["sat_share"] > 0.8 and res.metrics["learn_layers"] <= 2
+    jac = res.layers[:, 1:27]
+    assert np.all(jac[:, :24] < 1e-20) and np.all(jac[:, 25] > 1e-3)
+    # the paper's N(0, 10) weights: every one of the 8 weight layers moves
+    res = S.simulate(compose(["variant=dnn", "horizon=0.1", "offtraj.points=0"]))
+    assert res.metrics["learn_layers"] == 8 and res.metrics["theta_moved"] > 0
+
+
+def test_sat_share_is_its_definition():
+    # the reference's count, recomputed at every step's start from theta_hat snapshots taken each step
+    cfg = compose(SHORT + ["horizon=0.02", "record.interval=1e-3", "network.init_std=3.0",
+                           "dropout.period=0.005", "dropout.until=0.01", "gains.gamma_switch=[0.01]"])
+    p = S.prepare(cfg)
+    r = kernel.simulate(p)
+    assert closed_loop.snap_every(p) == 1
+    sizes = tuple(int(s) for s in p.sizes)
+    shares = []
+    for k in range(p.n_steps):
+        x = r.traj[k, 1:4]
+        m = p.masks[p.mask_index(k)]
+        h = np.concatenate([x, [1.0]]) @ network.unpack(r.snap[k], sizes)[0]
+        kept = flat = 0
+        for j in range(1, len(sizes) - 1):
+            a = np.tanh(h)
+            slope = 1.0 - a * a
+            on = m[j - 1] != 0
+            kept += on.sum()
+            flat += (on & (slope < 1e-6)).sum()
+            h = (a * m[j - 1]) @ network.unpack(r.snap[k], sizes)[j]
+        shares.append(flat / kept)
+    # np.tanh is not lbexp's tanh: a slope within rounding of the threshold could count differently
+    assert r.sat_sum / r.sat_steps == pytest.approx(np.mean(shares), abs=1e-9)
+    assert 0.05 < np.mean(shares) < 0.95          # a case where saturation is neither none nor total
+
+
+def test_layer_norms_are_the_jacobians_blocks():
+    rng = np.random.default_rng(3)
+    sizes = (4, 6, 6, 6, 3)
+    theta = rng.normal(0, 0.7, network.n_weights(sizes))
+    xa = np.array([0.3, -0.5, 0.8, 1.0])
+    masks = (rng.uniform(size=(3, 6)) < 0.6).astype(float)
+    for code in (0, 1, 3):
+        norms = network.layer_jacobian_norms(xa, theta, sizes, masks, code)
+        J = network.jacobian_kron(xa, theta, sizes, masks, code)
+        off = network.offsets(sizes)
+        kron = [np.linalg.norm(J[:, off[j]:off[j + 1]]) for j in range(len(sizes) - 1)]
+        assert np.allclose(norms, kron, rtol=1e-12)
+        # and by central differences of Phi
+        h = 1e-6
+        fd = np.empty((sizes[-1], len(theta)))
+        for i in range(len(theta)):
+            d = np.zeros_like(theta)
+            d[i] = h
+            fd[:, i] = (network.phi(xa, theta + d, sizes, masks, code) - network.phi(xa, theta - d, sizes, masks, code)) / (2 * h)
+        fdn = [np.linalg.norm(fd[:, off[j]:off[j + 1]]) for j in range(len(sizes) - 1)]
+        assert np.allclose(norms, fdn, rtol=1e-6)
+
+
+def test_the_summary_columns_reach_the_cli(tmp_path):
+    from typer.testing import CliRunner
+
+    from lbexp.cli import app
+    r = CliRunner()
+    store = tmp_path / "runs"
+    out = r.invoke(app, ["run", "-m", *SHORT, "variant=frozen,feedback,dnn", "--store", str(store), "-q"])
+    assert out.exit_code == 0, out.output
+    ls = r.invoke(app, ["ls", "--store", str(store), "--columns", "variant,theta_moved,learn_layers,sat_share",
+                        "--format", "csv"])
+    assert ls.exit_code == 0 and "theta_moved" in ls.output, ls.output
+    rows = {line.split(",")[0]: line.split(",") for line in ls.output.strip().splitlines()[1:]}
+    assert float(rows["frozen"][1]) == 0.0 and float(rows["dnn"][1]) > 0
+    q = r.invoke(app, ["query", "select count(*) from runs where learn_layers = 0", "--store", str(store)])
+    assert q.exit_code == 0 and "2" in q.output, q.output
