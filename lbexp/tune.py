@@ -152,9 +152,33 @@ def check(cfg, space):
             point(cfg, {k: v})
 
 
-def space_of(cfg, cli_search):
-    exprs = {**cfg["tune"]["search"], **cli_search}
+def space_of(cfg, cli_search, fixed=()):
+    exprs = {k: v for k, v in {**cfg["tune"]["search"], **cli_search}.items() if k not in fixed}
     return {k: distribution(k, str(v)) for k, v in exprs.items()}, exprs
+
+
+# a chosen trial this close to a bound of its search range (a share of the range, on the log scale
+# for a log range) is flagged: the search space, not the controller, may be deciding the verdict
+BOUND_SHARE = 0.01
+
+
+def at_bounds(space, params):
+    """[(key, 'lower' | 'upper', value)] for the chosen params within BOUND_SHARE of a range's end."""
+    out = []
+    for k, v in params.items():
+        d = space.get(k)
+        if d is None or not hasattr(d, "low") or not isinstance(v, (int, float)):
+            continue
+        log = bool(getattr(d, "log", False))
+        f = (lambda z: math.log(z)) if log else (lambda z: z)
+        span = f(d.high) - f(d.low)
+        if span <= 0:
+            continue
+        if (f(v) - f(d.low)) / span < BOUND_SHARE:
+            out.append((k, "lower", v))
+        elif (f(d.high) - f(v)) / span < BOUND_SHARE:
+            out.append((k, "upper", v))
+    return out
 
 
 def study_name(cfg, exprs, overrides):
@@ -289,9 +313,12 @@ def fair(store, overrides, cli_search, config_dir, options, say=print):
             "tuning_seeds": [t["seed_base"], t["seed_base"] + t["seeds"] - 1], "heldout_seeds": [0, t["heldout"] - 1],
             "controllers": {}}
     paper_on_tuning, setups, studies = {}, {}, {}
+    for ctl in t["fixed"]:
+        if ctl not in t["controllers"]:
+            raise UserError(f"names {ctl!r}, not one of tune.controllers ({', '.join(t['controllers'])})", "tune.fixed")
     for ctl, tuned_variant in t["controllers"].items():     # every check before anything is written
         cfg = compose(list(overrides) + [f"variant={tuned_variant}"], config_dir)
-        space, exprs = space_of(cfg, cli_search)
+        space, exprs = space_of(cfg, cli_search, t["fixed"].get(ctl, ()))
         check(cfg, space)
         setups[ctl] = cfg, space, exprs, compose(list(overrides) + [f"variant={ctl}"], config_dir)
     for ctl, tuned_variant in t["controllers"].items():
@@ -312,9 +339,14 @@ def fair(store, overrides, cli_search, config_dir, options, say=print):
         cfg, _, _, paper = setups[ctl]
         best = choose(studies[ctl], t, budget)
         tuned = point(cfg, best.params)
-        entry.update(trial=best.number, params=best.params, values=best.values, tuned=_gains(tuned))
+        bounds = at_bounds(setups[ctl][1], best.params)
+        entry.update(trial=best.number, params=best.params, values=best.values, tuned=_gains(tuned),
+                     at_bounds=[list(b) for b in bounds])
         say(f"{ctl}: judged at trial {best.number} {_fmt_params(best.params)} -> "
             + ", ".join(f"{m} {v:.4g}" for m, v in zip(t["objectives"], best.values)))
+        for k, side, v in bounds:
+            say(f"{ctl}: warning: {k} = {v:.4g} is within {100 * BOUND_SHARE:g} % of its search range's {side} "
+                "bound: the range, not the controller, may be what the verdict reflects")
         cfgs = [with_seed({**paper, "study": label, "variant": f"{ctl}_paper"}, s) for s in heldout]
         cfgs += [with_seed({**tuned, "study": label, "variant": f"{ctl}_tuned"}, s) for s in heldout]
         runner.sweep(cfgs, store, dataclasses.replace(options, tags=()))

@@ -30,6 +30,8 @@ lbexp run --multirun experiment=authors_main 'seed=range(0,100)' --store "$S" -q
 mkdir -p "$OUT/authors"
 lbexp ls --study authors_main --where seed=0 --columns variant,seed,status,e_rms,ferr_rms,u_paper --store "$S" \
   > "$OUT/authors/seed0.txt"
+lbexp query "select variant, count(*) as runs, count(*) filter (where status = 'ok') as ok, median(e_rms) filter (where status = 'ok') as e_rms, median(ferr_rms) filter (where status = 'ok') as ferr_rms, median(u_paper) filter (where status = 'ok') as u_paper, median(theta_moved) as theta_moved, median(learn_layers) as learn_layers, median(sat_share) as sat_share from runs_labelled where study = 'authors_main' group by 1 order by 1" \
+  --store "$S" > "$OUT/authors/medians.txt"
 lbexp run --multirun experiment=authors_ladder 'seed=range(0,100)' --store "$S" -q
 lbexp report ladder --select 10 --store "$S" --out "$OUT/ladder"
 # the fair comparison (needs the tune extra: pip install '.[tune]'; about 3 minutes)

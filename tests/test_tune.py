@@ -154,7 +154,9 @@ def test_the_fair_comparison_end_to_end(tmp_path):
     assert r.exit_code == 0, r.output
     runs = Store(store).runs()
     judged = runs[runs["study"] == "fair_table1"]
-    assert sorted(set(judged["variant"])) == ["dnn_paper", "dnn_tuned", "dropout_paper", "dropout_tuned"]
+    assert sorted(set(judged["variant"])) == ["dnn_paper", "dnn_tuned", "dropout_paper", "dropout_tuned",
+                                              "feedback_paper", "feedback_tuned", "frozen_paper", "frozen_tuned"]
+    assert (runs[runs["variant"] == "frozen_tuned"]["gains.gamma"] == "[0.0]").all()       # no Gamma searched
     assert set(judged["seed"]) == {0, 1, 2}                 # the held-out seeds
     tuning = runs[runs["study"].str.startswith("tune-")]
     assert set(tuning["seed"]) == {1000, 1001} and not set(tuning["seed"]) & set(judged["seed"])
@@ -162,7 +164,9 @@ def test_the_fair_comparison_end_to_end(tmp_path):
     rep = R.invoke(app, ["report", "fair", "--store", str(store), "--out", str(out)])
     assert rep.exit_code == 0, rep.output
     text = (out / "fair.md").read_text()
-    assert "Verdicts" in text and text.count("- **") == 3 and (out / "pareto.png").stat().st_size > 0
+    # three verdicts, then each controller against the two null baselines on each metric
+    assert "Verdicts" in text and text.count("- **") == 3 + 2 * 3 and (out / "pareto.png").stat().st_size > 0
+    assert "Against the null baselines" in text
     missing = R.invoke(app, ["report", "fair", "--store", str(store), "--study", "nope"])
     assert missing.exit_code == 2
 
@@ -170,3 +174,13 @@ def test_the_fair_comparison_end_to_end(tmp_path):
 def test_a_timeout_bounds_the_study(tmp_path):
     _tune(tmp_path / "a", "tune.trials=50", "tune.timeout=1.5")
     assert 1 <= len(_study(tmp_path / "a", "t")) < 50        # no trial starts after the timeout
+
+
+def test_a_chosen_trial_at_a_search_bound_is_flagged():
+    space = {"a": tn.distribution("a", "tag(log, interval(0.001, 1000.0))"), "b": tn.distribution("b", "interval(0.0, 5.0)")}
+    # 1 % of the log range [1e-3, 1e3] is a factor 10^0.06 = 1.148 from the lower end
+    assert tn.at_bounds(space, {"a": 0.00114, "b": 2.5}) == [("a", "lower", 0.00114)]
+    assert tn.at_bounds(space, {"a": 0.00116, "b": 2.5}) == []
+    assert tn.at_bounds(space, {"a": 1.0, "b": 4.96}) == [("b", "upper", 4.96)]
+    assert tn.at_bounds(space, {"a": 1.0, "b": 4.94}) == []
+    assert tn.at_bounds(space, {"a": 1.0, "b": 0.04}) == [("b", "lower", 0.04)]

@@ -112,6 +112,8 @@ class TuneConfig:
     # the fair comparison (experiment=fair_table1): controller (its paper-gain variant) -> the
     # variant tuned for it; each is tuned alone, then all are judged on the held-out seeds
     controllers: Dict[str, str] = field(default_factory=dict)
+    # controller -> search keys it does not have (a null baseline has no Gamma to tune): left out of its search
+    fixed: Dict[str, List[str]] = field(default_factory=dict)
     heldout: int = 30                   # held-out seeds of the comparison: 0 .. heldout - 1
 
 

@@ -74,22 +74,36 @@ def write_fair_report(store, study, out_dir):
                 med, lo, hi = median_ci(ok[m].to_numpy()) if len(ok) >= 2 else (math.nan,) * 3
                 r[f"{m}_median"], r[f"{m}_lo"], r[f"{m}_hi"] = med, lo, hi
             rows.append(r)
-    base, other = ctls[0], ctls[-1]
+    # the first two controllers are the comparison; any further ones are null baselines both must beat
+    base, other = ctls[0], ctls[1] if len(ctls) > 1 else ctls[0]
+    nulls = ctls[2:]
     pairs = [({"comparison": f"{other} vs {base}, tuned gains"}, frames[(base, "tuned")], frames[(other, "tuned")]),
              ({"comparison": f"{other} vs {base}, paper gains"}, frames[(base, "paper")], frames[(other, "paper")])]
     pairs += [({"comparison": f"{c}: tuned vs paper gains"}, frames[(c, "paper")], frames[(c, "tuned")]) for c in ctls]
+    pairs += [({"comparison": f"{c} vs {nv}, tuned gains"}, frames[(nv, "tuned")], frames[(c, "tuned")])
+              for c in (base, other) for nv in nulls]
     paired = paired_table(pairs, METRICS)
     out = output_dir(out_dir)
-    lines = _markdown(plan, rows, paired, base, other)
+    lines = _markdown(plan, rows, paired, base, other, nulls)
     (out / "fair.md").write_text("\n".join(lines) + "\n")
     pd.DataFrame(rows).to_csv(out / "fair.csv", index=False, float_format="%.6g")
     pd.DataFrame(paired).to_csv(out / "paired.csv", index=False, float_format="%.6g")
     fig = _pareto_figure(store, plan, frames, out)
     return [f"wrote {out / n}" for n in ("fair.md", "fair.csv", "paired.csv")] + [f"wrote {fig}"] + \
-        [line for line in lines if line.startswith("- **")]
+        [line for line in lines if line.startswith(("- **", "- warning"))]
 
 
-def _markdown(plan, rows, paired, base, other):
+def _bounds(plan):
+    """Lines flagging each chosen trial's parameters within 1 % of a search bound (tune.at_bounds)."""
+    out = []
+    for ctl, entry in plan["controllers"].items():
+        for k, side, v in entry.get("at_bounds", []):
+            out.append(f"- warning: {ctl}'s chosen {k} = {v:.4g} sits at the {side} bound of its search range (within "
+                       "1 % of the range): the range, not the controller, may be deciding its verdicts")
+    return out
+
+
+def _markdown(plan, rows, paired, base, other, nulls=()):
     t0, t1 = plan["tuning_seeds"]
     h0, h1 = plan["heldout_seeds"]
     objs = " and ".join(f"{plan['statistic']} {m}" for m in plan["objectives"])
@@ -127,6 +141,21 @@ def _markdown(plan, rows, paired, base, other):
             verdict = "no significant difference"
         out.append(f"- **{WHAT[m]} ({m})**: {verdict}: {other} vs {base} {p['median']:+.1f} % "
                    f"[{fmt(p['lo'], 1)}, {fmt(p['hi'], 1)}], Holm-corrected p = {p['p_holm']:.2g} (n = {p['n']}).")
+    if nulls:
+        out += ["", "## Against the null baselines, each at its own tuned k_e, k_s", ""]
+        for c in (base, other):
+            for m in METRICS:
+                parts = []
+                for nv in nulls:
+                    p = next(q for q in paired if q["comparison"] == f"{c} vs {nv}, tuned gains" and q["metric"] == m)
+                    sig = p["n"] >= 2 and not math.isnan(p["p_holm"]) and p["p_holm"] < ALPHA
+                    word = ("beats" if p["median"] > 0 else "is worse than") if sig else "does not significantly beat"
+                    parts.append(f"{word} {nv} ({p['median']:+.1f} % [{fmt(p['lo'], 1)}, {fmt(p['hi'], 1)}], "
+                                 f"Holm p = {p['p_holm']:.2g})")
+                out.append(f"- **{c}, {WHAT[m]} ({m})**: " + "; ".join(parts) + ".")
+    bounds = _bounds(plan)
+    if bounds:
+        out += ["", "## Chosen trials at a search bound", ""] + bounds
     out += ["", "Figure: `pareto.png`, each controller's trials (tuning seeds) in e_rms against u_paper, its front, "
             "its paper-gain point and the trial it is judged at."]
     return out
@@ -137,7 +166,7 @@ def _pareto_figure(store, plan, frames, out):
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
     fig, ax = plt.subplots(figsize=(6.5, 4.5))
-    for (ctl, entry), color in zip(plan["controllers"].items(), ("tab:blue", "tab:orange", "tab:green")):
+    for (ctl, entry), color in zip(plan["controllers"].items(), ("tab:blue", "tab:orange", "tab:green", "tab:red", "tab:purple")):
         trials = _trials(store, entry["study"])
         pts = []
         for tr in trials:
