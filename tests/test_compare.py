@@ -57,7 +57,7 @@ def test_diff_shows_only_what_differs(store, tmp_path):
 def test_plot_overlays_runs(store, tmp_path):
     ids = _ids(store, "study == 't' and variant == 'dnn'")
     r = invoke("plot", *ids[:3], "--store", store, "--out", tmp_path)
-    assert r.exit_code == 0 and r.output.count("wrote") == 3, r.output
+    assert r.exit_code == 0 and r.output.count("wrote") == 5, r.output         # norms png, pdf, csv; layers png, pdf
     csv = pd.read_csv(next(tmp_path.glob("plot_*.csv")))
     assert {f"{i[:8]}:theta_norm" for i in ids[:3]} <= set(csv.columns)
 

@@ -224,3 +224,23 @@ def test_solver_batch_does_not_enter_the_run_id():
     from lbexp.identity import run_id
     ids = {run_id(compose([f"solver.batch={b}"]), {}) for b in ("auto", "1", "4", "8")}
     assert len(ids) == 1
+
+
+# run ids of lbexp before the keys of identity.NEUTRAL existed (commit 616a177), as literals
+LEGACY = {(): "e1b5b04d7040fc32", ("variant=dnn",): "d34a3787d9f55bd6", ("plant=five_state", "seed=3"): "8eef3909249ee5b5"}
+
+
+def test_runs_stored_before_the_neutral_keys_keep_their_ids():
+    from lbexp.api import compose
+    for over, rid in LEGACY.items():
+        assert run_id(compose(list(over))) == rid
+
+
+@pytest.mark.parametrize("changed, base", [
+    (["dropout.policy=keep_last"], []), (["network.init=uniform"], []), (["deviation.dphi_point=true"], []),
+    (["dropout=none", "network.enabled=false"], ["dropout=none"]),
+    (["network.init=uniform", "network.init_low=-1.0", "network.init_high=1.0"], ["network.init=uniform"]),
+    (["variant=authors_dropout", "deviation.xd5_dot=false"], ["variant=authors_dropout"])])
+def test_each_neutral_key_is_hashed_away_from_its_neutral_value(changed, base):
+    from lbexp.api import compose
+    assert run_id(compose(changed)) != run_id(compose(base))

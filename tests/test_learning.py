@@ -138,3 +138,27 @@ def test_the_summary_columns_reach_the_cli(tmp_path):
     assert float(rows["frozen"][1]) == 0.0 and float(rows["dnn"][1]) > 0
     q = r.invoke(app, ["query", "select count(*) from runs where learn_layers = 0", "--store", str(store)])
     assert q.exit_code == 0 and "2" in q.output, q.output
+
+
+def test_null_verdicts_are_paired_by_seed_one_line_per_claim():
+    import pandas as pd
+
+    from lbexp.report.paper import null_verdicts
+    rng = np.random.default_rng(2)
+    seeds = list(rng.permutation(20))
+    rows = []
+    for v, scale in (("dnn", 0.5), ("dropout", 1.0), ("frozen", 1.0), ("feedback", 2.0)):
+        for s in (seeds if v != "feedback" else seeds[::-1]):             # any row order
+            base = 1.0 + 0.1 * s
+            rows.append({"variant": v, "seed": s, "status": "ok",
+                         **{m: base * scale * (1 + 0.01 * rng.normal()) for m in ("e_rms", "ferr_rms", "u_paper")}})
+    df = pd.DataFrame(rows)
+    table, lines = null_verdicts(df)
+    assert len(lines) == 3 and all(line.count("frozen") == 2 and line.count("feedback") == 2 for line in lines)
+    by = {v: df[df["variant"] == v].set_index("seed").sort_index() for v in ("dnn", "dropout", "frozen", "feedback")}
+    for r in table:
+        null, ctl = by[r["null"]][r["metric"]], by[r["controller"]][r["metric"]]
+        assert r["median"] == pytest.approx(np.median(100 * (null - ctl) / null), rel=1e-12)
+    # the DNN (half the baselines' values) beats both; the Dropout DNN only feedback (twice its values)
+    assert lines[0].startswith("tracking error (`e_rms`): the DNN beats frozen (49.") and "and beats feedback (7" in lines[0]
+    assert "the Dropout DNN does not significantly beat frozen" in lines[0] and "and beats feedback (50." in lines[0]

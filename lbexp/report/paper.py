@@ -67,17 +67,17 @@ def null_verdicts(df):
     pairs = [({"controller": c, "clabel": cl, "null": nv}, side[nv], side[c]) for c, cl in CONTROLLERS for nv in NULLS]
     rows = paired_table(pairs, list(COLUMNS))
     out = []
-    for m, _, what in CLAIMS:
+    for m, _, what in CLAIMS:          # one line per claim
+        parts = []
         for c, cl in CONTROLLERS:
-            parts = []
+            said = []
             for nv in NULLS:
                 r = next(x for x in rows if x["controller"] == c and x["null"] == nv and x["metric"] == m)
-                beats = r["n"] >= 2 and not math.isnan(r["p_holm"]) and r["p_holm"] < ALPHA and r["median"] > 0
-                worse = r["n"] >= 2 and not math.isnan(r["p_holm"]) and r["p_holm"] < ALPHA and r["median"] < 0
-                verdict = "beats" if beats else ("is worse than" if worse else "does not significantly beat")
-                parts.append(f"{verdict} the {nv} baseline ({_fmt(r['median'], 1)} %, Holm p {_fmt(r['p_holm'], 4)}, "
-                             f"n = {r['n']})")
-            out.append(f"{what} (`{m}`): the {cl} " + "; it ".join(parts) + ".")
+                sig = r["n"] >= 2 and not math.isnan(r["p_holm"]) and r["p_holm"] < ALPHA
+                verdict = ("beats" if r["median"] > 0 else "is worse than") if sig else "does not significantly beat"
+                said.append(f"{verdict} {nv} ({_fmt(r['median'], 1)} %, Holm p {_fmt(r['p_holm'], 4)}, n = {r['n']})")
+            parts.append(f"the {cl} " + " and ".join(said))
+        out.append(f"{what} (`{m}`): " + "; ".join(parts) + ".")
     return rows, out
 
 
