@@ -302,4 +302,4 @@ def test_grid_with_a_categorical_x_has_points_not_lines_and_labels_apart(tmp_pat
     assert ax.containers, "no error bars"
     figs[0].canvas.draw()
     boxes = [t.get_window_extent() for t in ax.get_xticklabels()]
-    assert len(boxes) == 7 and not any(a.overlaps(b) for i, a in enumerate(boxes) for b in boxes[i + 1:])
+    assert len(boxes) == 9 and not any(a.overlaps(b) for i, a in enumerate(boxes) for b in boxes[i + 1:])
