@@ -268,11 +268,11 @@ def _check_html(out):
     page = Page()
     page.feed((out / "report.html").read_text())
     assert not page.external and not {"script", "link", "iframe"} & page.tags, page.external
-    assert sorted(page.imgs) == ["fig2", "fig3", "fig4", "seeds"]
+    assert sorted(page.imgs) == ["fig2", "fig3", "fig4", "layers", "seeds"]
     # every cell of the markdown Table I (the same numbers, formatted alike) is a cell of the page
     md = (out / "table1.md").read_text().split("## Paired")[0]
     rows = [line.strip("|").split(" | ") for line in md.splitlines() if line.startswith("| ") and "---" not in line][1:]
-    assert len(rows) == 7
+    assert len(rows) == 9
     for row in rows:
         for cell in row:
             cell = cell.strip().replace(" (none finished)", "")

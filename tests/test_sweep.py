@@ -43,9 +43,10 @@ def test_grammar(expr, expected):
 
 def test_experiment_grid_and_seed_applied_after_composition():
     jobs = expand(["horizon=0.2", "solver.dt=1e-3", "experiment=paper_table1", "seed=range(0,2)"])
-    assert len(jobs) == 14
+    assert len(jobs) == 18                # nine rows x two seeds
     assert sorted({c["variant"] for c, _ in jobs}) == sorted(
-        ["dnn", "control", "dropout", "period_0.2", "period_0.05", "no_deactivation", "deactivation_1s"])
+        ["dnn", "control", "dropout", "period_0.2", "period_0.05", "no_deactivation", "deactivation_1s", "frozen",
+         "feedback"])
     assert {c["study"] for c, _ in jobs} == {"paper_table1"}
     dnn = [c for c, _ in jobs if c["variant"] == "dnn"]
     assert dnn[0]["dropout"]["period"] is None and dnn[0]["gains"]["gamma"] == [100.0]
