@@ -76,6 +76,7 @@ def layer_figure(store, df, out, variants, name="layers"):
     import matplotlib
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
+
     from ..errors import UserError
     maps = []
     for var in variants:

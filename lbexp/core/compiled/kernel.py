@@ -28,7 +28,17 @@ from numba.core import cgutils
 from numba.extending import intrinsic
 
 from .. import plants
-from ..closed_loop import DIVERGED, INTERRUPTED, OK, RawResult, n_samples, n_snaps, sat_threshold, snap_every, traj_columns
+from ..closed_loop import (
+    DIVERGED,
+    INTERRUPTED,
+    OK,
+    RawResult,
+    n_samples,
+    n_snaps,
+    sat_threshold,
+    snap_every,
+    traj_columns,
+)
 from ..projection import ON_SPHERE
 from . import codegen, jitcache, weights
 
