@@ -17,6 +17,8 @@ def mean_ci(x, level=0.95):
     m = float(np.mean(x))
     if len(x) < 2:
         return m, math.nan, math.nan
+    if np.all(x == x[0]):       # no spread (the feedback baseline: every seed the same run): the interval is the point
+        return m, m, m
     lo, hi = stats.t.interval(level, len(x) - 1, loc=m, scale=stats.sem(x))
     return m, float(lo), float(hi)
 
