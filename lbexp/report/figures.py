@@ -107,10 +107,17 @@ def layer_figure(store, df, out, variants, name="layers"):
         ax.tick_params(labelsize=7)
     fig.colorbar(im, ax=axes[0].tolist(), shrink=0.9).set_label(r"median $\log_{10}\|\partial\Phi/\partial V_j\|_F$",
                                                                 fontsize=8)
+    return save_png_pdf(fig, out, name, 150)
+
+
+def save_png_pdf(fig, out, stem, dpi):
+    """fig as out/stem.png and .pdf, without the timestamps that would make a regenerated report
+    differ byte for byte; closes it; returns the two paths."""
+    import matplotlib.pyplot as plt
     written = []
     for ext in ("png", "pdf"):
-        path = Path(out) / f"{name}.{ext}"
-        fig.savefig(path, dpi=150, metadata={"CreationDate": None} if ext == "pdf" else {"Software": None})
+        path = Path(out) / f"{stem}.{ext}"
+        fig.savefig(path, dpi=dpi, metadata={"CreationDate": None} if ext == "pdf" else {"Software": None})
         written.append(path)
     plt.close(fig)
     return written

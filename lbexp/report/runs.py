@@ -55,13 +55,8 @@ def _figure(series, labels, title, stem, out):
     axes[0].legend(fontsize=6, loc="upper right")
     axes[-1].set_xlabel("t (s)", fontsize=8)
     fig.suptitle(title, fontsize=8)
-    written = []
-    for ext in ("png", "pdf"):
-        path = Path(out) / f"{stem}.{ext}"
-        fig.savefig(path, dpi=200, metadata={"CreationDate": None} if ext == "pdf" else {"Software": None})
-        written.append(path)
-    plt.close(fig)
-    return written
+    from .figures import save_png_pdf
+    return save_png_pdf(fig, out, stem, 200)
 
 
 def _csv(series, labels, stem, out):
