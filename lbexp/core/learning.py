@@ -45,20 +45,23 @@ def layer_table(p, raw, every):
     """(rows, layer_columns(p)) on the snapshot grid; rows after a divergence are NaN."""
     sizes = tuple(int(s) for s in p.sizes)
     n, k1 = p.plant.n, len(sizes) - 1
-    V0 = network.unpack(p.theta0, sizes)
     out = np.full((raw.snap.shape[0], 1 + 2 * k1), np.nan)
-    for r, theta in enumerate(raw.snap):
-        k = r * every
-        out[r, 0] = k * p.dt
-        if not np.all(np.isfinite(theta)):
-            continue
-        row = raw.traj[k // p.record_every]
-        x = row[1:1 + n]
-        mi = p.mask_index(k) if k < p.n_steps else p.masks.shape[0] - 1
-        if p.net_on:
-            out[r, 1:1 + k1] = network.layer_jacobian_norms(network.augment(x, p.bias), theta, sizes, p.masks[mi],
-                                                            p.act_code, p.slope_lag)
-        else:
-            out[r, 1:1 + k1] = 0.0
-        out[r, 1 + k1:] = [_rel(a, b) for a, b in zip(network.unpack(theta, sizes), V0)]
+    steps = np.arange(raw.snap.shape[0]) * every
+    out[:, 0] = steps * p.dt
+    good = np.all(np.isfinite(raw.snap), axis=1)
+    if not good.any():
+        return out, layer_columns(p)
+    TH, ks = raw.snap[good], steps[good]
+    X = raw.traj[ks // p.record_every, 1:1 + n]
+    if p.net_on:
+        XA = np.hstack([X, np.ones((len(ks), 1))]) if p.bias else X
+        mi = [p.mask_index(k) if k < p.n_steps else p.masks.shape[0] - 1 for k in ks]
+        out[good, 1:1 + k1] = network.layer_jacobian_norms_many(XA, TH, sizes, p.masks[mi], p.act_code, p.slope_lag)
+    else:
+        out[good, 1:1 + k1] = 0.0
+    off = network.offsets(sizes)
+    for j in range(k1):
+        d0 = float(np.linalg.norm(p.theta0[off[j]:off[j + 1]]))
+        diff = np.linalg.norm(TH[:, off[j]:off[j + 1]] - p.theta0[off[j]:off[j + 1]], axis=1)
+        out[good, 1 + k1 + j] = diff / d0 if d0 > 0 else np.where(diff > 0, np.inf, 0.0)
     return out, layer_columns(p)

@@ -107,21 +107,38 @@ def slopes(xa, theta, sizes, masks, code, slope_lag=False):
 
 
 def layer_jacobian_norms(xa, theta, sizes, masks, code, slope_lag=False):
-    """||d Phi / d V_j||_F for j = 0..k, without forming the Jacobian.
+    """||d Phi / d V_j||_F for j = 0..k at one point: layer_jacobian_norms_many for one sample."""
+    return layer_jacobian_norms_many(np.asarray(xa, float)[None], np.asarray(theta, float)[None], sizes,
+                                     np.asarray(masks, float)[None], code, slope_lag)[0]
+
+
+def layer_jacobian_norms_many(XA, THETA, sizes, MASKS, code, slope_lag=False):
+    """||d Phi / d V_j||_F for j = 0..k at S points at once (rows of XA (S, L_0), THETA (S, P), MASKS
+    (S, k, width)), without forming the Jacobian.
 
     Phi'_j[i, (a, b)] = acts_j[a] G_j[i, b] with G_j = d Phi / d z_{j+1} (z_{k+1} = Phi), so its
-    Frobenius norm is ||acts_j|| ||G_j||_F; G_k = I and G_{j-1} = (G_j V_j^T) R_j phi_j'. Matrix
-    products (numpy's order): a diagnostic, compared with jacobian_kron to rounding, not to the bit."""
-    Vs = unpack(theta, sizes)
-    _, zs, acts = forward(xa, theta, sizes, masks, code, slope_lag)
-    k = len(Vs) - 1
-    G = np.eye(sizes[-1])
-    out = np.empty(k + 1)
-    for j in range(k, -1, -1):
-        out[j] = np.linalg.norm(acts[j]) * np.linalg.norm(G)
+    Frobenius norm is ||acts_j|| ||G_j||_F; G_k = I and G_{j-1} = (G_j V_j^T) R_j phi_j'; the slope
+    points as forward's (slope_lag included). Stacked matrix products in numpy's order: a diagnostic,
+    equal to jacobian_kron's block norms to rounding, not to the bit."""
+    S, k1 = XA.shape[0], len(sizes) - 1
+    off = offsets(sizes)
+    Vs = [THETA[:, off[j]:off[j + 1]].reshape(S, sizes[j], sizes[j + 1]) for j in range(k1)]
+    acts, zs = [XA], []
+    h = np.einsum("sa,sab->sb", XA, Vs[0])
+    for j in range(1, k1):
+        phi_j = act_np(code, h)
+        m_prev = MASKS[:, j - 2, : sizes[j]] if j >= 2 else None
+        zs.append(np.einsum("sa,sab->sb", m_prev * phi_j, Vs[j - 1]) if slope_lag and j >= 2 else h)
+        a = phi_j * MASKS[:, j - 1, : sizes[j]]
+        acts.append(a)
+        h = np.einsum("sa,sab->sb", a, Vs[j])
+    G = np.broadcast_to(np.eye(sizes[-1]), (S, sizes[-1], sizes[-1]))
+    out = np.empty((S, k1))
+    for j in range(k1 - 1, -1, -1):
+        out[:, j] = np.linalg.norm(acts[j], axis=1) * np.linalg.norm(G, axis=(1, 2))
         if j > 0:
             z = zs[j - 1]
-            G = (G @ Vs[j].T) * (masks[j - 1, : sizes[j]] * dact_np(code, z, act_np(code, z)))[None, :]
+            G = np.matmul(G, np.swapaxes(Vs[j], 1, 2)) * (MASKS[:, j - 1, : sizes[j]] * dact_np(code, z, act_np(code, z)))[:, None, :]
     return out
 
 
