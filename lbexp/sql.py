@@ -1,4 +1,4 @@
-"""`lbexp query`: SQL over the store, by DuckDB, reading the Parquet files where they lie.
+"""`lbexp query`: SQL over the store, by DuckDB, on the store's tables read into memory.
 
 Views: `runs` (the summary: one row per finished run), `labels` (run_id, study, variant),
 `tags` (run_id, key, value, at; the latest value of each key), `failures` (run_id, error), and
@@ -13,16 +13,27 @@ from .errors import UserError
 READ = ("SELECT", "EXPLAIN")
 
 
-def _parquet(store, table):
-    parts = store.parts(table)
-    if not parts:
-        return None
-    files = ", ".join("'" + str(p).replace("'", "''") + "'" for p in parts)
-    return f"read_parquet([{files}], union_by_name = true)"
+def _table(store, table, schema):
+    """One of the store's tables as an Arrow table, read by lbexp's own reader (a corrupt part is a
+    UserError naming it; parts written before a column was added or renamed line up as in `ls`)."""
+    import pyarrow as pa
+
+    from .columns import canonical
+    from .store import read_part
+    tables = [read_part(p) for p in store.parts(table)] if store.exists() else []
+    tables = [t.rename_columns([canonical(c) for c in t.column_names]) for t in tables]
+    if not tables:
+        return schema.empty_table()
+    return pa.concat_tables(tables, promote_options="default")
 
 
 def connect(store):
-    """A DuckDB connection with the store's views (empty ones where the store has no rows yet)."""
+    """A DuckDB connection with the store's views (empty ones where the store has no rows yet).
+
+    The store's tables are read into memory first and registered, then the connection loses all
+    access to files, extensions and the network (enable_external_access = false, with the
+    configuration locked): whatever a query says, EXPLAIN ANALYZE COPY ... TO or read_csv included,
+    it can only read those tables, never write or read a file."""
     import duckdb
     import pyarrow as pa
 
@@ -31,11 +42,8 @@ def connect(store):
     con = duckdb.connect(":memory:")
     for name, table, schema in (("runs", "summary", summary_schema()), ("labels", "labels", LABEL_SCHEMA),
                                 ("_tags_all", "tags", TAG_SCHEMA)):
-        src = _parquet(store, table)
-        if src is None:          # no part yet: an empty view of the right columns
-            con.register(f"_{table}_empty", schema.empty_table())
-            src = f"_{table}_empty"
-        con.execute(f"create view {name} as select * from {src}")
+        con.register(f"_{name}_src", _table(store, table, schema))
+        con.execute(f"create view {name} as select * from _{name}_src")
     con.execute('create view tags as select run_id, key, arg_max(value, "at") as value, max("at") as "at" '
                 "from _tags_all group by run_id, key")
     fails = [{"run_id": k, "error": v.get("error")} for k, v in store.failures().items()]
@@ -44,6 +52,8 @@ def connect(store):
     con.execute("create view failures as select * from _failures")
     con.execute("create view runs_labelled as select distinct r.*, l.study, l.variant "
                 "from runs r left join labels l using (run_id)")
+    con.execute("set enable_external_access = false")
+    con.execute("set lock_configuration = true")
     return con
 
 

@@ -88,3 +88,29 @@ def test_bad_sql_and_stores_are_one_line(store, tmp_path):
         assert r.exit_code == 2 and r.output.startswith("error: ") and r.output.count("\n") == 1, r.output
     assert "query: Binder Error" in invoke("query", "select nope from runs", "--store", store).output
     assert not (tmp_path / "x.csv").exists()                  # a query never writes
+
+
+@pytest.mark.parametrize("sql", [
+    "EXPLAIN ANALYZE COPY (select * from runs where false) TO '{part}' (FORMAT parquet)",
+    "EXPLAIN ANALYZE COPY (select * from runs) TO '{tmp}/out.parquet' (FORMAT parquet)",
+    "select * from read_csv('/etc/passwd')",
+    "select * from read_parquet('{part}')",
+    "EXPLAIN ANALYZE INSTALL httpfs",
+    "EXPLAIN ANALYZE SET enable_external_access = true",
+])
+def test_a_query_can_neither_write_nor_read_outside_the_store(store, tmp_path, sql):
+    # issue 24: the statement filter let EXPLAIN ANALYZE run a COPY over a summary part (8 runs became 7)
+    parts = sorted((store / "summary").glob("part-*.parquet"))
+    before = {p: p.read_bytes() for p in parts}
+    n = len(Store(store).summary())
+    r = invoke("query", sql.format(part=parts[0], tmp=tmp_path), "--store", store)
+    assert r.exit_code == 2 and r.output.startswith("error: query:") and r.output.count("\n") == 1, r.output
+    assert {p: p.read_bytes() for p in sorted((store / "summary").glob("part-*.parquet"))} == before
+    assert len(Store(store).summary()) == n and not (tmp_path / "out.parquet").exists()
+
+
+def test_a_query_still_reads_every_view(store):
+    r = invoke("query", "select (select count(*) from runs) as r, (select count(*) from labels) as l, "
+               "(select count(*) from runs_labelled) as rl", "--store", store, "--format", "csv")
+    assert r.exit_code == 0, r.output
+    assert r.output.splitlines()[1] == "8,8,8"
