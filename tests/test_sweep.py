@@ -469,3 +469,10 @@ def test_batches_group_the_seeds_of_a_grid_point():
     assert sizes == [4, 4, 1, 1, 4, 1, 1, 1]
     for b in batches(jobs(cfgs)):
         assert len({(c["gains"]["ke"], c["solver"]["batch"]) for _, c, _ in b}) == 1
+
+
+def test_a_zero_range_step_is_one_line_naming_the_key(tmp_path):
+    # issue 24: range(0,10,0) was a ValueError traceback
+    r = R.invoke(app, ["run", "-m", "horizon=0.01", "seed=range(0,10,0)", "--store", str(tmp_path / "s")])
+    assert r.exit_code == 2 and r.output.startswith("error: seed: bad sweep expression"), r.output
+    assert r.output.count("\n") == 1 and not (tmp_path / "s").exists()

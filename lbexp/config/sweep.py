@@ -42,6 +42,10 @@ def grid(overrides, config_dir=None):
             points = BasicSweeper.split_arguments(parsed, None)[0]
         except HydraException as exc:
             raise UserError(f"bad sweep expression: {one_line(exc)}") from None
+        except ValueError as exc:       # Python's own refusal of a sweep's values: range(0,10,0)
+            bad = next((o for o in parsed if o.is_sweep_override() and "range" in o.input_line), None)
+            raise UserError(f"bad sweep expression {bad.input_line if bad else ''!r}: {exc}",
+                            bad.get_key_element() if bad else None) from None
     # glob() also matches the schema nodes registered in each group's ConfigStore; they are not options
     points = [pt for pt in points if not any(schema.is_schema(o) for o in pt)]
     for o in parsed:
