@@ -59,3 +59,23 @@ def test_one_compiled_loop_serves_every_shape():
         addrs.add(jitcache.net_address(p.sizes, p.act_code))
     assert len(addrs) == 2
     assert len(jitcache.loop().simulate_builtin.overloads) == 1
+
+
+def test_e_final_is_summed_in_index_order_by_both():
+    # e_final = sqrt(sum_i (x_i(T) - x_d,i(T))^2) summed i = 1..n in order: part of the bit contract
+    # (np.linalg.norm's BLAS order broke it once); the cases include some where another order differs
+    import math
+    sensitive = 0
+    for seed in range(12):
+        p, a, b = _both(["plant=five_state", "network.init_std=0.316", "horizon=0.02", "solver.dt=1e-3",
+                         "dropout=none", "gains=constant", f"seed={seed}", "offtraj.points=0"])
+        xd = np.empty(5)
+        p.plant.xd(p.n_steps * p.dt, xd)
+        d = a.x_final - xd
+        fwd = rev = 0.0
+        for i in range(5):
+            fwd += d[i] * d[i]
+            rev += d[4 - i] * d[4 - i]
+        assert a.e_final == b.e_final == math.sqrt(fwd)
+        sensitive += math.sqrt(rev) != math.sqrt(fwd)
+    assert sensitive > 0
