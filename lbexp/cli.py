@@ -19,7 +19,7 @@ app.add_typer(report_app, name="report")
 StoreOpt = Annotated[Path, typer.Option("--store", help="Run store directory.")]
 DEFAULT_STORE = Path("runs")
 SHOWN_METRICS = ("e_rms", "ferr_rms", "u_rms", "u_paper", "e_rms_transient", "e_rms_steady", "u_max", "e_final",
-                 "proj_active_share", "offtraj_rms", "rhs_evals", "wall_s")
+                 "proj_active_share", "offtraj_rms", "theta_moved", "learn_layers", "sat_share", "rhs_evals", "wall_s")
 
 
 def _groups_help():
