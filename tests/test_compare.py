@@ -126,3 +126,21 @@ def test_diff_names_a_changed_input_file_by_its_digest_once(tmp_path):
     r = invoke("diff", a, b, "--store", store, "--out", tmp_path / "d")
     config = r.output.split("config (only what differs):")[1].split("metric")[0]
     assert config.count("digest.init_file") == 1 and "digests." not in config, config
+
+
+def test_a_metric_named_twice_is_tested_once(store):
+    # issue 24: --metric e_rms twice doubled the Holm correction
+    pick = ["--study", "t", "--study", "k", "--where-a", "variant=dropout", "--store", store, "--format", "csv"]
+    once = invoke("compare", *pick, "--metric", "e_rms", "--metric", "ferr_rms")
+    twice = invoke("compare", *pick, "--metric", "e_rms", "--metric", "ferr_rms", "--metric", "e_rms")
+    assert once.exit_code == 0 and twice.exit_code == 0, twice.output
+    assert once.output == twice.output and once.output.count("e_rms") == 1
+
+
+def test_a_study_against_itself_is_refused(store):
+    # issue 24: it exited 0 with 0 % everywhere
+    r = invoke("compare", "--study", "t", "--study", "t", "--store", store)
+    assert r.exit_code == 2 and r.output.startswith("error: --study: compares study 't' with itself"), r.output
+    ok = invoke("compare", "--study", "t", "--study", "t", "--where-a", "variant=dnn", "--where-b", "variant=dropout",
+                "--store", store)
+    assert ok.exit_code == 0, ok.output

@@ -49,6 +49,11 @@ def compare(store, studies, pair_by=(), where=(), metrics=METRICS, where_a=(), w
     for m in metrics:
         if m not in ALL:
             raise UserError(f"unknown metric {m!r} (allowed: {', '.join(ALL)})", "--metric")
+    # a metric named twice would be tested twice, and double its weight in Holm's correction
+    metrics = list(dict.fromkeys(metrics))
+    if studies[0] == studies[1] and list(where_a) == list(where_b):
+        raise UserError(f"compares study {studies[0]!r} with itself: every pair is a run against itself; give two "
+                        "studies, or --where-a and --where-b to pick two sets of its runs", "--study")
     current, _ = store.current()
     a, b = (_side(current, s, list(where) + list(w), list(pair_by)) for s, w in zip(studies, (where_a, where_b)))
     only_a, only_b = sorted(set(a.index) - set(b.index)), sorted(set(b.index) - set(a.index))
