@@ -12,7 +12,7 @@ import numpy as np
 
 from ..errors import UserError
 from . import fmt, output_dir
-from .stats import median_ci, paired_table
+from .stats import beats, median_ci, paired_table
 
 METRICS = ("e_rms", "ferr_rms", "u_paper")
 WHAT = {"e_rms": "tracking error", "ferr_rms": "function approximation error", "u_paper": "control effort"}
@@ -148,9 +148,7 @@ def _markdown(plan, rows, paired, base, other, nulls=()):
                 parts = []
                 for nv in nulls:
                     p = next(q for q in paired if q["comparison"] == f"{c} vs {nv}, tuned gains" and q["metric"] == m)
-                    sig = p["n"] >= 2 and not math.isnan(p["p_holm"]) and p["p_holm"] < ALPHA
-                    word = ("beats" if p["median"] > 0 else "is worse than") if sig else "does not significantly beat"
-                    parts.append(f"{word} {nv} ({p['median']:+.1f} % [{fmt(p['lo'], 1)}, {fmt(p['hi'], 1)}], "
+                    parts.append(f"{beats(p, ALPHA)} {nv} ({p['median']:+.1f} % [{fmt(p['lo'], 1)}, {fmt(p['hi'], 1)}], "
                                  f"Holm p = {p['p_holm']:.2g})")
                 out.append(f"- **{c}, {WHAT[m]} ({m})**: " + "; ".join(parts) + ".")
     bounds = _bounds(plan)

@@ -8,7 +8,7 @@ from ..errors import UserError
 from ..store import stale_note
 from . import fmt as _fmt
 from . import output_dir
-from .stats import mean_ci, paired_table
+from .stats import beats, mean_ci, paired_table
 
 # Table I of the paper, one realisation each (docs/paper.md); control is lbexp's own row.
 ROWS = [("dnn", "DNN"), ("control", "DNN, Gamma 100 then 40 (control)"), ("dropout", "Dropout DNN"),
@@ -73,9 +73,7 @@ def null_verdicts(df):
             said = []
             for nv in NULLS:
                 r = next(x for x in rows if x["controller"] == c and x["null"] == nv and x["metric"] == m)
-                sig = r["n"] >= 2 and not math.isnan(r["p_holm"]) and r["p_holm"] < ALPHA
-                verdict = ("beats" if r["median"] > 0 else "is worse than") if sig else "does not significantly beat"
-                said.append(f"{verdict} {nv} ({_fmt(r['median'], 1)} %, Holm p {_fmt(r['p_holm'], 4)}, n = {r['n']})")
+                said.append(f"{beats(r, ALPHA)} {nv} ({_fmt(r['median'], 1)} %, Holm p {_fmt(r['p_holm'], 4)}, n = {r['n']})")
             parts.append(f"the {cl} " + " and ".join(said))
         out.append(f"{what} (`{m}`): " + "; ".join(parts) + ".")
     return rows, out

@@ -82,3 +82,10 @@ def paired_table(pairs, metrics, level=0.95):
     for r, adj in zip(rows, holm([r["p"] for r in rows])):
         r["p_holm"] = float(adj)
     return rows
+
+
+def beats(row, alpha):
+    """How a paired row (paired_table's: n, median, p_holm) reads against its baseline: "beats" or
+    "is worse than" where Holm's p is below alpha, else "does not significantly beat"."""
+    sig = row["n"] >= 2 and not math.isnan(row["p_holm"]) and row["p_holm"] < alpha
+    return ("beats" if row["median"] > 0 else "is worse than") if sig else "does not significantly beat"
