@@ -23,6 +23,9 @@ def tanh(x):
 
 NAMES = ("tanh", "sigmoid", "softplus", "swish")
 CODE = {name: i for i, name in enumerate(NAMES)}
+# the largest slope of each, by code: tanh'(0), sigmoid'(0), softplus' = sigmoid's supremum, swish's
+# maximum (at z = 2.39936); sat_share counts a neuron flat below 1e-6 of it (core/learning.py)
+MAX_SLOPE = {0: 1.0, 1: 0.25, 2: 1.0, 3: 1.099839320128867}
 
 
 @njit(cache=True, error_model="numpy")

@@ -10,6 +10,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from . import network
+from .activations import MAX_SLOPE
 from .controller import control
 from .integrate import METHODS, STEP
 from .projection import dot, project, to_ball
@@ -60,7 +61,6 @@ def n_samples(p):
 SNAP_INTERVALS = 100
 # a hidden neuron is saturated where |phi'| is below this share of the activation's largest slope
 SAT_SHARE_OF_MAX = 1e-6
-MAX_SLOPE = {0: 1.0, 1: 0.25, 2: 1.0, 3: 1.0998393194474665}     # tanh, sigmoid, softplus (sup), swish
 
 
 def snap_every(p):
