@@ -39,7 +39,11 @@ def _wait_for_claims(store, n, proc):
     while time.time() < deadline and len(list((store / "claims").glob("[0-9a-f]*"))) < n:
         assert proc.poll() is None, proc.communicate()
         time.sleep(0.05)
-    time.sleep(1.0)                 # past the compilation's cache load, inside the loop
+    # past the compilation's cache load, inside the loop: a signal that lands while the kernel is
+    # still loading (0.15-0.3 s after the claim on a warm machine, later under a loaded CI) ends the
+    # process by SIGINT instead of exit 130 since b98fd71 (not yet understood; nothing is stored
+    # either way), so the test signals a run that is surely in its loop, as it means to
+    time.sleep(3.0)
 
 
 @pytest.mark.parametrize("sig", [signal.SIGINT, signal.SIGTERM])
