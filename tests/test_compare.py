@@ -144,3 +144,68 @@ def test_a_study_against_itself_is_refused(store):
     ok = invoke("compare", "--study", "t", "--study", "t", "--where-a", "variant=dnn", "--where-b", "variant=dropout",
                 "--store", store)
     assert ok.exit_code == 0, ok.output
+
+
+def _holm_by_definition(ps):
+    """Holm (1979): with p_(1) <= .. <= p_(m), the adjusted p_(i) = min(1, max_{j <= i} (m - j + 1) p_(j))."""
+    m = len(ps)
+    order = sorted(range(m), key=lambda i: ps[i])
+    out = [0.0] * m
+    for pos, i in enumerate(order):
+        out[i] = min(1.0, max((m - j) * ps[order[j]] for j in range(pos + 1)))
+    return out
+
+
+def test_compare_pairs_by_seed_whatever_the_stored_order(store):
+    # issue 24: pairing by row position passed while both sides were stored in seed order
+    from scipy import stats as st
+    from lbexp.report import stats
+    r = invoke("run", "-m", *TINY, "variant=dropout", *DROP, "dropout.keep=4", "seed=3,0,2,1", "runner.executor=serial",
+               "--study", "o", "--store", store, "-q")
+    assert r.exit_code == 0, r.output
+    runs = Store(store).runs()
+    assert list(runs[runs["study"] == "o"]["seed"]) == [3, 0, 2, 1]           # stored out of seed order
+    metrics = ["e_rms", "ferr_rms", "u_paper"]
+    r = invoke("compare", "--study", "t", "--study", "o", "--where-a", "variant=dropout", "--store", store,
+               "--format", "json", *[a for m in metrics for a in ("--metric", m)])
+    assert r.exit_code == 0, r.output
+    rows = {row["metric"]: row for row in json.loads(r.output)}
+    a = runs.query("study == 't' and variant == 'dropout'").sort_values("seed")
+    b = runs.query("study == 'o'").sort_values("seed")
+    assert list(a["seed"]) == list(b["seed"]) == [0, 1, 2, 3]
+    ps = []
+    for m in metrics:
+        x, y = a[m].to_numpy(), b[m].to_numpy()
+        pct = 100 * (x - y) / x
+        boot = st.bootstrap((pct,), np.median, confidence_level=0.95, n_resamples=stats.BOOT_RESAMPLES,
+                            method="percentile", random_state=np.random.default_rng(stats.BOOT_SEED))
+        row = rows[m]
+        assert row["n"] == 4 and row["median"] == float(np.median(pct)), m
+        assert row["lo"] == boot.confidence_interval.low and row["hi"] == boot.confidence_interval.high, m
+        assert row["p"] == st.wilcoxon(x, y).pvalue and row["share"] == float(np.mean(pct > 0)), m
+        ps.append(row["p"])
+    for m, want in zip(metrics, _holm_by_definition(ps)):
+        assert rows[m]["p_holm"] == pytest.approx(want, rel=1e-15, abs=0), m
+
+
+def test_holm_against_its_definition():
+    from lbexp.report.stats import holm
+    rng = np.random.default_rng(1)
+    for m in (1, 2, 3, 5, 8):
+        for _ in range(50):
+            ps = list(rng.uniform(0, 0.3, m) ** 2)
+            assert np.allclose(holm(ps), _holm_by_definition(ps), rtol=1e-15, atol=0)
+    # the running maximum: an adjusted value never falls below a smaller p's
+    assert list(holm([0.01, 0.011, 0.04])) == pytest.approx([0.03, 0.03, 0.04])
+    adj = holm([0.2, float("nan"), 0.01])                  # a NaN (no test) is left out of m
+    assert adj[2] == pytest.approx(0.02) and adj[0] == pytest.approx(0.2) and np.isnan(adj[1])
+
+
+def test_paired_table_intersects_unequal_seed_sets():
+    # report paper pairs what both sides have (documented in stats.paired_table); compare refuses instead
+    from lbexp.report.stats import paired_improvement, paired_table
+    base = pd.DataFrame({"seed": [4, 0, 1, 2, 3], "e_rms": [5.0, 1.0, 2.0, 3.0, 4.0]}).set_index("seed")
+    other = pd.DataFrame({"seed": [6, 2, 3, 4, 5], "e_rms": [1.0, 2.5, 3.0, 3.5, 0.1]}).set_index("seed")
+    (row,) = paired_table([({}, base, other)], ["e_rms"])
+    want = paired_improvement(np.array([3.0, 4.0, 5.0]), np.array([2.5, 3.0, 3.5]))
+    assert row["n"] == 3 and row["median"] == want["median"] and row["lo"] == want["lo"] and row["p"] == want["p"]

@@ -244,3 +244,112 @@ def test_runs_stored_before_the_neutral_keys_keep_their_ids():
 def test_each_neutral_key_is_hashed_away_from_its_neutral_value(changed, base):
     from lbexp.api import compose
     assert run_id(compose(changed)) != run_id(compose(base))
+
+
+# --- the run id, key by key (issue 24) --------------------------------------------------------
+# Every leaf of the schema, classified: a new schema key fails test_every_schema_key_is_classified
+# until it is put in one of these. HASHED_BY_VALUE: a changed value changes the id. BY_CONTENT: the
+# key names a file, which enters by its digest (its path does not). NOT_HASHED: how a run is
+# executed or chosen, and the labels.
+HASHED_BY_VALUE = {
+    "seed", "horizon", "plant.name", "plant.x0", "network.depth", "network.width", "network.activation",
+    "network.bias", "network.init", "network.init_std", "network.init_low", "network.init_high", "network.enabled",
+    "dropout.period", "dropout.keep", "dropout.until", "dropout.policy", "deviation.xd5_dot", "deviation.dphi_point",
+    "deviation.xd1_dot_sign", "deviation.offtraj_at_state", "gains.ke", "gains.ks", "gains.gamma",
+    "gains.gamma_switch", "projection.kind", "projection.theta_bar", "projection.margin", "solver.method",
+    "solver.dt", "solver.max_state", "solver.backend", "record.interval", "metrics.transient_end",
+    "metrics.paper_dt", "offtraj.points", "offtraj.radius",
+    "plant.target"}                               # module:prefix picks the functions; the module's file enters too
+BY_CONTENT = {"network.init_file": "init_file", "dropout.masks_file": "masks_file", "plant.depends": "depends"}
+ALSO_BY_CONTENT = {"plant.target": "plant"}
+NOT_HASHED_LEAVES = {"study", "variant", "solver.batch"}
+NOT_HASHED_GROUPS = {"runner", "tune"}
+
+
+def _leaves(cls, prefix=""):
+    import dataclasses
+    out = {}
+    for f in dataclasses.fields(cls):
+        key = prefix + f.name
+        sub = f.type if dataclasses.is_dataclass(f.type) else None
+        if sub is None and f.default_factory is not dataclasses.MISSING and dataclasses.is_dataclass(
+                f.default_factory()):
+            sub = type(f.default_factory())
+        out.update(_leaves(sub, key + ".") if sub else {key: f})
+    return out
+
+
+def _changed(value):
+    """A value unlike `value` of a plausible type (run_id does not validate: any change must show)."""
+    if isinstance(value, bool):
+        return not value
+    if isinstance(value, int):
+        return value + 1
+    if isinstance(value, float):
+        return value * 1.5 + 0.25
+    if isinstance(value, str):
+        return value + "_x"
+    if isinstance(value, list):
+        return value + [0.5] if value else [0.5]
+    if isinstance(value, dict):
+        return {**value, "a": "b"}
+    return 0.75                                     # None: a number where there was none
+
+
+def _set(cfg, key, value):
+    import copy
+    out = copy.deepcopy(cfg)
+    node, *rest = key.split(".")
+    if rest:
+        out[node][rest[0]] = value
+    else:
+        out[node] = value
+    return out
+
+
+def _get(cfg, key):
+    node = cfg
+    for part in key.split("."):
+        node = node[part]
+    return node
+
+
+def test_every_schema_key_is_classified():
+    from lbexp.config.schema import Config
+    leaves = set(_leaves(Config))
+    classified = HASHED_BY_VALUE | set(BY_CONTENT) | NOT_HASHED_LEAVES
+    from lbexp.identity import DIGESTS
+    assert {**BY_CONTENT, **ALSO_BY_CONTENT} == {k: d for d, k in DIGESTS.items()}
+    grouped = {k for k in leaves if k.split(".")[0] in NOT_HASHED_GROUPS}
+    assert leaves - grouped == classified, ("unclassified: " + str(sorted(leaves - grouped - classified))
+                                            + "; classified but gone: " + str(sorted(classified - (leaves - grouped))))
+    assert grouped, "runner.* and tune.* are schema groups"
+
+
+@pytest.mark.parametrize("key", sorted(HASHED_BY_VALUE))
+def test_each_physics_key_changes_the_run_id(key):
+    base = compose([])
+    changed = _set(base, key, _changed(_get(base, key)))
+    assert run_id(changed, {}) != run_id(base, {}), key
+
+
+@pytest.mark.parametrize("key", sorted(NOT_HASHED_LEAVES) + ["runner.workers", "tune.trials"])
+def test_labels_and_how_keys_leave_the_run_id(key):
+    from lbexp.config.schema import Config
+    base = compose([])
+    keys = [key] if key not in ("runner.workers", "tune.trials") else \
+        [k for k in _leaves(Config) if k.split(".")[0] == key.split(".")[0]]
+    changed = base
+    for k in keys:                                     # every key of the group at once
+        changed = _set(changed, k, _changed(_get(base, k)))
+    assert run_id(changed, {}) == run_id(base, {}), keys
+
+
+@pytest.mark.parametrize("key", sorted({**BY_CONTENT, **ALSO_BY_CONTENT}))
+def test_a_file_key_enters_by_its_content_not_its_path(key):
+    base = compose([])
+    digest = {**BY_CONTENT, **ALSO_BY_CONTENT}[key]
+    if key in BY_CONTENT:
+        moved = _set(base, key, ["elsewhere/*.py"] if key == "plant.depends" else "elsewhere/file")
+        assert run_id(moved, {digest: "a" * 64}) == run_id(base, {digest: "a" * 64}), key
+    assert run_id(base, {digest: "b" * 64}) != run_id(base, {digest: "a" * 64}), key

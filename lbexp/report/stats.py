@@ -72,7 +72,10 @@ def holm(ps):
 def paired_table(pairs, metrics, level=0.95):
     """Paired improvements for several comparisons and metrics, with Holm's adjustment across
     the whole table: `pairs` is [(label dict, base frame, other frame)] with frames indexed by the
-    pairing key; returns a list of dicts (label fields, metric, n, median, lo, hi, p, p_holm, share)."""
+    pairing key; returns a list of dicts (label fields, metric, n, median, lo, hi, p, p_holm, share).
+    Pairs are matched by index, never by position, in index order; where the two sides' keys differ,
+    the pairs are those both have (n says how many): `report paper` relies on it, `lbexp compare`
+    refuses unequal sides before it gets here."""
     rows = []
     for label, base, other in pairs:
         keys = sorted(set(base.index) & set(other.index))
