@@ -102,7 +102,7 @@ def _convert(old, new, rows):
     metric_names = list(METRICS)
     for row in rows:
         rid0 = row["run_id"]
-        cfg = _upgrade(old.config(rid0))
+        cfg = _upgrade(old.config(rid0, complete=False))
         digests = _old_digests(cfg)
         unknown += any(v == UNKNOWN for v in digests.values())
         numerics = int(row.get("numerics") or 1)

@@ -60,6 +60,11 @@ TMP = ".tmp-"
 HOST = socket.gethostname()
 CLAIMS_LOCK = ".lock-claims"   # held only while removing stale claims
 CLAIM_WRITE_S = 60.0           # an unwritten claim older than this was left by a process that died
+# A part that merges or rewrites others (compact, delete_rows) names them in its Parquet metadata:
+# from the instant it is renamed into place, readers skip the parts it names, so a kill before they
+# are removed shows no run twice; the next writer removes them (Store.finish_merges)
+MERGED = ("-compact", "-rewrite")
+REPLACES = b"lbexp.replaces"
 YAML_DUMPER = getattr(yaml, "CSafeDumper", yaml.SafeDumper)   # libyaml when PyYAML has it
 
 
@@ -85,8 +90,10 @@ def _write_bytes(path, data, fsync=True):
 def _unreadable(path, exc, what):
     first = str(exc).splitlines()[0] if str(exc) else type(exc).__name__
     first = re.sub(r"Could not open Parquet input source '[^']*': ", "", first)    # the path, said already
-    fix = ("restore it, or move it out of the store and the next sweep runs its runs again" if what == "summary part"
-           else "restore it, or run the sweep that made it again with --force")
+    fix = {"summary part": "restore it, or move it out of the store and the next sweep runs its runs again",
+           "labels part": "restore it, or move it out of the store and run the sweeps that recorded its studies again",
+           "tags part": "restore it, or move it out of the store and tag the runs again"}.get(
+        what, "restore it, or run the sweep that made it again with --force")
     return UserError(f"{path} is not a readable {what} ({type(exc).__name__}: {first}); `lbexp verify` lists "
                      f"every such file: {fix}", "--store")
 
@@ -97,16 +104,33 @@ def _files(directory, pattern):
     return sorted(p for p in directory.glob(pattern) if not p.name.startswith("."))
 
 
+PART_KINDS = {"summary": "summary part", "labels": "labels part", "tags": "tags part"}
+
+
 def read_part(path, columns=None):
-    """A summary part as a pyarrow Table; a corrupt part is a UserError naming it (never skipped
-    silently: its rows would vanish from every report). A part gone meanwhile stays
-    FileNotFoundError, which readers racing a compaction handle."""
+    """A part (summary, labels or tags) as a pyarrow Table; a corrupt part is a UserError naming it
+    and its kind (never skipped silently: its rows would vanish from every report). A part gone
+    meanwhile stays FileNotFoundError, which readers racing a compaction handle."""
     try:
         return pq.read_table(path, columns=columns)
     except FileNotFoundError:
         raise
     except (pa.ArrowException, OSError) as exc:
-        raise _unreadable(path, exc, "summary part") from None
+        raise _unreadable(path, exc, PART_KINDS.get(Path(path).parent.name, "summary part")) from None
+
+
+def missing_keys(cfg):
+    """The keys identity.stored_keys() names that a stored config lacks (one cut short, or edited)."""
+    from .identity import stored_keys
+    out = []
+    for key in stored_keys():
+        node = cfg
+        for part in key.split("."):
+            if not isinstance(node, dict) or part not in node:
+                out.append(key)
+                break
+            node = node[part]
+    return out
 
 
 def layout(root):
@@ -120,6 +144,8 @@ class Store:
         self.root = Path(root)
         self._seen_parts, self._finished = set(), {}
         self._unsynced = False        # run files written since the last os.sync()
+        self._replaced = {}           # merged part path -> the part names it replaces (parts are immutable)
+        self.written_parts = []       # summary parts this Store object wrote (tune merges its trials' parts)
         if self.root.exists() and not self.root.is_dir():
             raise UserError(f"{root} exists and is not a directory", "--store")
         if self.root.is_dir() and any(self.root.iterdir()) and not (self.root / MARKER).exists():
@@ -146,7 +172,15 @@ class Store:
         except OSError as exc:
             raise UserError(f"cannot create the store at {self.root}: {exc.strerror}", "--store") from None
         self.clean_orphans()
+        self.finish_merges()
         return self
+
+    def finish_merges(self):
+        """Remove the parts a merged part replaces that a killed compact or delete left behind."""
+        for table in ("summary", "labels", "tags"):
+            for part in self._all_parts(table):
+                for name in self._replaces(part):
+                    (part.parent / name).unlink(missing_ok=True)
 
     def clean_orphans(self):
         """Remove temporaries and claims left by processes of this host that no longer run."""
@@ -258,7 +292,9 @@ class Store:
         if self._unsynced:            # the rows' run files are durable before the rows are
             os.sync()
             self._unsynced = False
-        atomic_write(self._new_part_path(), lambda p: pq.write_table(table, p, compression="zstd"))
+        path = self._new_part_path()
+        atomic_write(path, lambda p: pq.write_table(table, p, compression="zstd"))
+        self.written_parts.append(path)
         for rid in table.column("run_id").to_pylist():
             (self.root / "failures" / f"{rid}.json").unlink(missing_ok=True)
 
@@ -291,12 +327,24 @@ class Store:
         fcntl.flock(fh, fcntl.LOCK_EX)
         return fh
 
+    def _write_merged(self, table, replaced, suffix):
+        """Write `table` as a new part that replaces the parts `replaced` (MERGED, REPLACES), then
+        remove them: a kill between the two leaves a store that reads right and the next writer tidies."""
+        meta = {**(table.schema.metadata or {}), REPLACES: json.dumps([p.name for p in replaced]).encode()}
+        table = table.replace_schema_metadata(meta)
+        path = self._new_part_path(suffix)
+        atomic_write(path, lambda p: pq.write_table(table, p, compression="zstd"))
+        for p in replaced:
+            p.unlink(missing_ok=True)
+        return path
+
     def delete_rows(self, rids):
         """Remove the summary rows of `rids` (for --force), rewriting only the parts that hold them."""
         rids = set(rids)
         if not rids:
             return
         with self.lock():
+            self.finish_merges()
             for part in self.parts():
                 t = read_part(part)
                 keep = [r not in rids for r in t.column("run_id").to_pylist()]
@@ -304,22 +352,50 @@ class Store:
                     continue
                 kept = t.filter(pa.array(keep))
                 if kept.num_rows:      # under a new name, so readers caching part names see the change
-                    atomic_write(self._new_part_path(), lambda p, kept=kept: pq.write_table(kept, p, compression="zstd"))
-                part.unlink()
+                    self._write_merged(kept, [part], "-rewrite")
+                else:
+                    part.unlink()
 
     # -- reading --------------------------------------------------------------------------------
     def exists(self):
         return (self.root / MARKER).exists()
 
-    def parts(self, table="summary"):
+    def _all_parts(self, table):
         return sorted(p for p in (self.root / table).glob("part-*.parquet"))
+
+    def _replaces(self, part):
+        """The part names a merged part replaces (none for an ordinary part, or one unreadable or gone)."""
+        if not part.stem.endswith(MERGED):
+            return ()
+        key = str(part)
+        if key not in self._replaced:
+            try:
+                meta = pq.read_schema(part).metadata or {}
+                self._replaced[key] = tuple(json.loads(meta.get(REPLACES, b"[]")))
+            except FileNotFoundError:
+                return ()
+            except (pa.ArrowException, OSError, ValueError):
+                return ()        # its reader names it as corrupt
+        return self._replaced[key]
+
+    def parts(self, table="summary"):
+        """The table's live parts: not those a merged part present replaces (a kill mid-compact)."""
+        found = self._all_parts(table)
+        gone = {name for p in found for name in self._replaces(p)}
+        return [p for p in found if p.name not in gone]
 
     def _read_table(self, table, schema):
         import pandas as pd
         parts = self.parts(table) if self.exists() else []
         if not parts:
             return pd.DataFrame({f.name: pd.Series(dtype=object) for f in schema})
-        return pa.concat_tables([read_part(p).cast(schema) for p in parts]).to_pandas()
+        tables = []
+        for p in parts:
+            t = read_part(p)
+            if t.schema.names != schema.names:
+                raise _unreadable(p, ValueError(f"columns {t.schema.names}, not {schema.names}"), PART_KINDS[table])
+            tables.append(t.cast(schema))
+        return pa.concat_tables(tables).to_pandas()
 
     def labels(self):
         """Every membership (run_id, study, variant), once each."""
@@ -447,7 +523,8 @@ class Store:
         except (pa.ArrowException, OSError) as exc:
             raise _unreadable(path, exc, "layer table") from None
 
-    def config(self, rid):
+    def config(self, rid, complete=True):
+        """The stored config of `rid`; complete=False accepts one lacking keys (migrate reads old layouts)."""
         path = self.root / "configs" / f"{rid}.yaml"
         if not path.exists():
             raise UserError(f"no config stored for run {rid}", "run_id")
@@ -457,6 +534,10 @@ class Store:
             raise _unreadable(path, exc, "config") from None
         if not isinstance(cfg, dict):
             raise _unreadable(path, ValueError("not a mapping"), "config")
+        missing = missing_keys(cfg) if complete else []
+        if missing:      # cut short, yet still YAML: show and diff would print the missing keys as None
+            raise _unreadable(path, ValueError(f"lacks {', '.join(missing[:5])}{' ...' if len(missing) > 5 else ''}"),
+                              "config")
         return cfg
 
     # -- maintenance ----------------------------------------------------------------------------
@@ -465,16 +546,33 @@ class Store:
         problems = []
         if not self.exists():
             return [f"{self.root}: not an lbexp store"]
-        ids = []
+        ids, torn = [], False
+        want = summary_schema()
         for part in self.parts():
             try:
-                t = pq.read_table(part, columns=["run_id", "status"])
+                t = pq.read_table(part)
                 ids += t.column("run_id").to_pylist()
                 bad = set(t.column("status").to_pylist()) - set(STATUSES)
                 if bad:
                     problems.append(f"{part}: unknown status {sorted(bad)}")
+                for f in t.schema:
+                    name = canonical(f.name)
+                    if name in want.names and not _castable(f.type, want.field(name).type):
+                        problems.append(f"{part}: column {name} is {f.type}, not {want.field(name).type}")
             except Exception as exc:
+                torn = True
                 problems.append(f"{part}: unreadable ({type(exc).__name__}: {str(exc).splitlines()[0]})")
+        for table, schema in (("labels", LABEL_SCHEMA), ("tags", TAG_SCHEMA)):
+            for part in self.parts(table):
+                try:
+                    t = pq.read_table(part)
+                    if t.schema.names != schema.names:
+                        problems.append(f"{part}: columns {t.schema.names}, not {schema.names}")
+                    else:
+                        t.cast(schema)
+                except Exception as exc:
+                    problems.append(f"{part}: unreadable {table} part ({type(exc).__name__}: "
+                                    f"{str(exc).splitlines()[0] if str(exc) else ''})")
         seen, dups = set(), set()
         for r in ids:
             (dups if r in seen else seen).add(r)
@@ -494,10 +592,16 @@ class Store:
                 problems.append(f"{tp}: unreadable ({type(exc).__name__})")
         for cp in _files(self.root / "configs", "*.yaml"):
             try:
-                if not isinstance(yaml.safe_load(cp.read_text()), dict):
+                cfg = yaml.safe_load(cp.read_text())
+                if not isinstance(cfg, dict):
                     problems.append(f"{cp}: not a config mapping")
+                elif missing_keys(cfg):
+                    problems.append(f"{cp}: config lacks {', '.join(missing_keys(cfg))}")
             except Exception as exc:
                 problems.append(f"{cp}: unreadable ({type(exc).__name__})")
+        if torn:      # the unreadable part's runs are unknown: their intact files are not orphans
+            problems.append("orphans not checked: a summary part is unreadable, so the runs it held are unknown")
+            return problems
         # run files with no summary row: a sweep killed between writing them and its next commit
         # left them (harmless: a rerun of the run replaces them), unless a live sweep is about to commit
         for d, suffix in (("trajectories", ".parquet"), ("layers", ".parquet"), ("configs", ".yaml")):
@@ -513,17 +617,29 @@ class Store:
                 problems.append(f"{fp}: unreadable")
         return problems
 
-    def compact(self):
-        """Merge all summary parts into one; the rows read back unchanged. Returns (before, after)."""
+    def compact(self, only=None):
+        """Merge the summary parts (all, or those of `only` still live) into one; the rows read back
+        unchanged. Crash-safe: a kill at any instant leaves each run once (MERGED). Returns (before, after)."""
         with self.lock():
+            self.finish_merges()
             parts = self.parts()
+            n = len(parts)
+            if only is not None:
+                keep = {str(p) for p in only}
+                parts = [p for p in parts if str(p) in keep]
             if len(parts) <= 1:
-                return len(parts), len(parts)
-            table = pa.concat_tables([read_part(p) for p in parts])
-            atomic_write(self._new_part_path("-compact"), lambda p: pq.write_table(table, p, compression="zstd"))
-            for p in parts:
-                p.unlink()
-            return len(parts), 1
+                return n, n
+            table = pa.concat_tables([read_part(p) for p in parts], promote_options="default")
+            merged = self._write_merged(table, parts, "-compact")
+            if only is not None:
+                self.written_parts = [p for p in self.written_parts if str(p) not in keep] + [merged]
+            return n, n - len(parts) + 1
+
+
+def _castable(have, want):
+    """Whether a stored column's type reads as the schema's (a null column of an old part does)."""
+    return have == want or pa.types.is_null(have) or (pa.types.is_integer(have) and pa.types.is_integer(want)) \
+        or (pa.types.is_floating(want) and (pa.types.is_integer(have) or pa.types.is_floating(have)))
 
 
 def config_text(cfg, digests):
