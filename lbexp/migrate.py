@@ -63,6 +63,14 @@ def _link(src, dst):
 def migrate(root):
     """Convert the store at `root`; returns lines for the user. Raises UserError (nothing changed)."""
     root = Path(root)
+    backup = root.with_name(root.name + ".layout1")
+    leftovers = _leftovers(root)
+    if not root.exists() and backup.exists() and leftovers:
+        # killed between its two renames: the converted store was complete before the first
+        os.rename(leftovers[-1], root)
+        return [f"finished an interrupted migration: {root} has layout {LAYOUT}; the original is kept as {backup}"]
+    for d in leftovers:           # a migration killed while converting: its half-built store
+        shutil.rmtree(d, ignore_errors=True)
     old = Store(root, any_layout=True)
     if not old.exists():
         raise UserError(f"no lbexp store at {root}", "--store")
@@ -71,7 +79,6 @@ def migrate(root):
         return [f"{root} already has layout {LAYOUT}: nothing to do"]
     if have != 1:
         raise UserError(f"{root} has layout {have}, which this release cannot convert", "--store")
-    backup = root.with_name(root.name + ".layout1")
     if backup.exists():
         raise UserError(f"{backup} exists (an earlier migration's copy): move it away first", "--store")
     with old.lock():
@@ -94,6 +101,17 @@ def migrate(root):
     os.rename(tmp, root)
     return lines + [f"converted {root} to layout {LAYOUT}; the original is kept as {backup} (delete it when "
                     "satisfied)"]
+
+
+def _leftovers(root):
+    """The '.NAME.migrating-PID' directories of migrations whose process is gone."""
+    import psutil
+    out = []
+    for d in sorted(root.parent.glob(f".{root.name}.migrating-*")):
+        pid = d.name.rsplit("-", 1)[-1]
+        if pid.isdigit() and not psutil.pid_exists(int(pid)):
+            out.append(d)
+    return out
 
 
 def _convert(old, new, rows):

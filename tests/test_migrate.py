@@ -1,5 +1,6 @@
 """A store of the earlier layout: refused with the command that converts it; `lbexp migrate` keeps every row and file."""
 
+import os
 import shutil
 from pathlib import Path
 
@@ -17,6 +18,12 @@ R = CliRunner()
 OLD = Path(__file__).parent / "data" / "store_layout1"      # written by lbexp at 2a26aae (data/README.md)
 S = ["horizon=0.2", "dropout.period=0.02", "dropout.until=0.1", "gains.gamma_switch=[0.1]", "metrics.transient_end=0.1",
      "solver.dt=1e-3", "offtraj.points=50", "record.interval=0.01"]
+
+
+# old run id -> the id migrate must give it, as literals (computed at 3547d1f; not by the code under test)
+NEW_IDS = {"4b280a015edd0601": "7c9daee5f06388a9", "d9fd76a3b61e7f63": "96f0e5d62b7f55c4",
+           "573c0cdb62301689": "db6933a10b39fda2", "c5c582c455be9681": "82581b2c1aa1d19f",
+           "1c3e807f0581beb0": "db6933a10b39fda2"}          # alpha and beta: one configuration, one run
 
 
 def invoke(*args):
@@ -56,7 +63,8 @@ def test_migrate_keeps_every_result_and_recomputes_ids(tmp_path):
     # every old row's metrics are there, bit for bit, under the id this release computes for its config
     for _, old in old_rows.iterrows():
         ov = S + [f"seed={old['seed']}", f"dropout.keep={old['dropout.keep']}", "variant=dropout"]
-        rid = run_id(compose(ov), numerics=int(old["numerics"]))     # the version that computed it
+        rid = NEW_IDS[old["run_id"]]
+        assert rid == run_id(compose(ov), numerics=int(old["numerics"]))     # the version that computed it
         new = runs[(runs["run_id"] == rid) & (runs["study"] == old["study"])]
         assert len(new) == 1, (old["run_id"], rid)
         for m in ("e_rms", "ferr_rms", "u_paper", "offtraj_rms"):
@@ -79,3 +87,30 @@ def test_migrate_refuses_when_a_backup_exists(tmp_path):
     r = invoke("migrate", "--store", store)
     assert r.exit_code == 2 and "runs.layout1 exists" in r.output, r.output
     assert invoke("ls", "--store", store).exit_code == 2          # unchanged: still the old layout
+
+
+def _dead_pid():
+    import subprocess
+    import sys
+    p = subprocess.Popen([sys.executable, "-c", "pass"])
+    p.wait()
+    return p.pid
+
+
+def test_a_migration_killed_while_converting_leaves_nothing_behind(tmp_path):
+    # issue 24: a hidden .runs.migrating-PID directory stayed for good
+    store = _copy(tmp_path)
+    half = tmp_path / f".runs.migrating-{_dead_pid()}"
+    shutil.copytree(store, half)
+    assert invoke("migrate", "--store", store).exit_code == 0
+    assert not half.exists() and not list(tmp_path.glob(".runs.migrating-*"))
+
+
+def test_a_migration_killed_between_its_renames_is_finished_by_the_next(tmp_path):
+    store = _copy(tmp_path)
+    assert invoke("migrate", "--store", store).exit_code == 0
+    rows = len(Store(store).summary())
+    os.rename(store, tmp_path / f".runs.migrating-{_dead_pid()}")       # as if killed after the first rename
+    r = invoke("migrate", "--store", store)
+    assert r.exit_code == 0 and "finished an interrupted migration" in r.output, r.output
+    assert len(Store(store).summary()) == rows and invoke("verify", "--store", store).exit_code == 0
