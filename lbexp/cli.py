@@ -65,19 +65,20 @@ def run(
 ):
     import shlex
     overrides = list(overrides or [])
-    if study is not None:
-        overrides.append(f"study={study}")
     cdir = str(config_dir) if config_dir else None
     # the command as lbexp understood it (recorded with each run): what was run, not how it was spelt
     flags = [f for f, on in (("--multirun", multirun), ("--force", force), ("--rerun-failed", rerun_failed),
                              ("--fail-fast", fail_fast), ("--yes", yes)) if on]
-    extra = [a for t in (tag or []) for a in ("--tag", t)] + (["--note", note] if note is not None else []) \
+    extra = (["--study", study] if study is not None else []) + [a for t in (tag or []) for a in ("--tag", t)] + (["--note", note] if note is not None else []) \
         + (["--config-dir", cdir] if cdir else [])
     command = shlex.join(["lbexp", "run", *flags, *overrides, *extra])
 
     def go():
         tags = parse_tags(tag or [], "--tag") + ([("note", note)] if note is not None else [])
-        return _run(overrides, store, multirun=multirun, print_cfg=cfg, quiet=quiet, config_dir=cdir,
+        if note is not None:
+            from .config.validate import check_text
+            check_text("--note", note)
+        return _run(overrides, store, study=study, multirun=multirun, print_cfg=cfg, quiet=quiet, config_dir=cdir,
                     sweep=dict(force=force, rerun_failed=rerun_failed, fail_fast=fail_fast, yes=yes,
                                tags=tuple(tags), command=command))
     raise typer.Exit(guard(go))
@@ -156,11 +157,15 @@ def _interruptible(fn, kept):
 
 
 def parse_tags(items, key):
+    """KEY=VALUE pairs: a key is a label (it names a column, tag.KEY), a value is free text."""
+    from .config.validate import check_label, check_text
     out = []
     for item in items:
         k, eq, v = item.partition("=")
         if not eq or not k.strip() or k != k.strip():
-            raise UserError(f"must be KEY=VALUE, got {item!r}", key)
+            raise UserError(f"must be KEY=VALUE, got {item[:60].encode('unicode_escape').decode()!r}", key)
+        check_label(key, k, "tag key")
+        check_text(key, v)
         out.append((k, v))
     return out
 
@@ -169,20 +174,26 @@ def _run(*args, **kwargs):
     return _interruptible(lambda: _run_job(*args, **kwargs), "finished runs are stored; the unfinished ones are not")
 
 
-def _run_job(overrides, store_dir, *, multirun, print_cfg, quiet, config_dir, sweep):
-    """Compose, then hand the configs to runner.sweep with `sweep` (runner.Options' fields)."""
+def _run_job(overrides, store_dir, *, study, multirun, print_cfg, quiet, config_dir, sweep):
+    """Compose, then hand the configs to runner.sweep with `sweep` (runner.Options' fields).
+    `study` (--study) is a label given as text: set on the composed configs, never parsed by Hydra."""
     from . import runner
     from .config.compose import compose
     from .config.sweep import expand
+    from .config.validate import check_label
     from .store import Store
 
     st = Store(store_dir)                      # a bad --store fails before anything runs
+    if study is not None:
+        check_label("--study", study, "study")
     if multirun:
         if not print_cfg:
             runner.prestart(overrides)         # the workers' fork server warms up meanwhile
         cfgs = [c for c, _ in expand(overrides, config_dir, force_size=sweep["yes"])]
     else:
         cfgs = [compose(overrides, config_dir)]
+    if study is not None:
+        cfgs = [{**c, "study": study} for c in cfgs]
     if print_cfg:
         import yaml
         for c in cfgs:

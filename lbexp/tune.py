@@ -313,6 +313,10 @@ def fair(store, overrides, cli_search, config_dir, options, say=print):
             "tuning_seeds": [t["seed_base"], t["seed_base"] + t["seeds"] - 1], "heldout_seeds": [0, t["heldout"] - 1],
             "controllers": {}}
     paper_on_tuning, setups, studies = {}, {}, {}
+    from .config.validate import check_label
+    for ctl, tuned_variant in t["controllers"].items():   # they name studies and variants
+        check_label("tune.controllers", ctl, "controller")
+        check_label("tune.controllers", tuned_variant, "variant")
     for ctl in t["fixed"]:
         if ctl not in t["controllers"]:
             raise UserError(f"names {ctl!r}, not one of tune.controllers ({', '.join(t['controllers'])})", "tune.fixed")

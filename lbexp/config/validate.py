@@ -138,6 +138,31 @@ def _check_keys(cfg, schema=Config, prefix=""):
             _check_keys(v, hints[k], f"{prefix}{k}.")
 
 
+LABEL_MAX = 200            # characters of a study, variant or tag key
+
+
+def check_label(key, value, what="label"):
+    """A study, variant, tune.name or tag key becomes part of file names (STORE/tune/fair-STUDY.json,
+    report stems) and column names: refused with one line unless it is safe as a file name."""
+    if not isinstance(value, str) or not value:
+        raise UserError(f"a {what} must be a non-empty text, got {value!r}", key)
+    shown = value if len(value) <= 60 else value[:60] + "..."
+    if len(value) > LABEL_MAX:
+        raise UserError(f"a {what} has at most {LABEL_MAX} characters, got {len(value)}", key)
+    if any(ord(c) < 32 or ord(c) == 127 or 0x80 <= ord(c) < 0xA0 for c in value):
+        raise UserError(f"a {what} must not contain control characters, got {shown.encode('unicode_escape').decode()!r}",
+                        key)
+    if "/" in value or "\\" in value or ".." in value:
+        raise UserError(f"a {what} names files: it must not contain '/', '\\' or '..', got {shown!r}", key)
+
+
+def check_text(key, value):
+    """Free text (a tag value, a note): anything printable; control characters would reach the terminal."""
+    if any(ord(c) < 32 or ord(c) == 127 or 0x80 <= ord(c) < 0xA0 for c in value):
+        raise UserError(f"must not contain control characters, got {value[:60].encode('unicode_escape').decode()!r}",
+                        key)
+
+
 SEED_MAX = 2 ** 63 - 1     # the store's seed column is int64
 
 
@@ -194,6 +219,10 @@ def validate(cfg):
     """Raise UserError(key) on the first value that makes no run."""
     _check_keys(cfg)
     check_seed(cfg["seed"])
+    for key in ("study", "variant"):
+        check_label(key, cfg[key])
+    if cfg["tune"]["name"] is not None:
+        check_label("tune.name", cfg["tune"]["name"], "study name")
     _finite("horizon", cfg["horizon"], 0)
     plant = plant_of(cfg)
     if cfg["plant"]["x0"] is not None:

@@ -2,6 +2,7 @@
 
 import math
 import os
+import re
 from pathlib import Path
 
 from ..errors import UserError
@@ -23,3 +24,18 @@ def output_dir(out_dir):
     if not os.access(out, os.W_OK | os.X_OK):
         raise UserError(f"cannot write to {out}: permission denied", "--out")
     return out
+
+
+STEM_MAX = 120
+
+
+def file_stem(*parts):
+    """A file name (no directory) made of labels and conditions: characters other than letters,
+    digits and ._=+,- become '_', runs of dots collapse, so that no label or --where value a report
+    is named after can leave --out; a long stem is cut and given a digest of the whole."""
+    import hashlib
+    text = "_".join(str(p) for p in parts)
+    stem = re.sub(r"\.{2,}", ".", re.sub(r"[^A-Za-z0-9._=+,-]", "_", text)).lstrip(".") or "_"
+    if len(stem) > STEM_MAX:
+        stem = stem[:STEM_MAX - 9] + "-" + hashlib.sha256(text.encode()).hexdigest()[:8]
+    return stem

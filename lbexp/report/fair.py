@@ -20,7 +20,9 @@ ALPHA = 0.05
 
 
 def _plan(store, study):
+    from ..config.validate import check_label
     from ..tune import plan_path
+    check_label("--study", study, "study")       # it names the plan's file
     path = plan_path(store, study)
     if not path.exists():
         raise UserError(f"no fair comparison {study!r} in {store.root}; run: lbexp tune experiment=fair_table1",

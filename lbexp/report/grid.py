@@ -10,7 +10,7 @@ import numpy as np
 from ..columns import METRICS, canonical, config_columns
 from ..errors import UserError
 from ..store import stale_note
-from . import output_dir
+from . import file_stem, output_dir
 from .stats import median_ci
 
 KEYS = ["variant"] + [k for k, _ in config_columns()]     # the study's variant label, then the physics
@@ -84,8 +84,7 @@ def write_grid_report(store, study, x, y, metric, heatmap, out_dir, where=()):
     _check(df, study, x, y, metric)
     table = pd.DataFrame(cells(df, x, y, metric))
     out = output_dir(out_dir)
-    stem = f"{study}_{metric}_{x}" + (f"_{y}" if y else "") + "".join(f"_{w}" for w in where) \
-        + ("_heatmap" if heatmap else "")
+    stem = file_stem(study, metric, x, *([y] if y else []), *where, *(["heatmap"] if heatmap else []))
     csv = out / f"{stem}.csv"
     table.to_csv(csv, index=False, float_format="%.6g")
     fig, ax = plt.subplots(figsize=(3.5, 2.8), constrained_layout=True)
