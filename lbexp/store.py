@@ -145,7 +145,7 @@ class Store:
         self._seen_parts, self._finished = set(), {}
         self._unsynced = False        # run files written since the last os.sync()
         self._replaced = {}           # merged part path -> the part names it replaces (parts are immutable)
-        self.written_parts = []       # summary parts this Store object wrote (tune merges its trials' parts)
+        self.written = {t: [] for t in PART_KINDS}   # parts this Store object wrote, by table (tune merges its trials')
         if self.root.exists() and not self.root.is_dir():
             raise UserError(f"{root} exists and is not a directory", "--store")
         if self.root.is_dir() and any(self.root.iterdir()) and not (self.root / MARKER).exists():
@@ -248,6 +248,10 @@ class Store:
         path = self.root / "claims" / rid
         return self._create_claim(path) or (self._remove_if_stale(path) and self._create_claim(path))
 
+    def in_flight(self, rid):
+        """Whether a live process holds the claim of run `rid` (it is being computed)."""
+        return self._claim_state(self.root / "claims" / rid) == "live"
+
     def release(self, rids):
         for rid in rids:
             (self.root / "claims" / rid).unlink(missing_ok=True)
@@ -294,7 +298,7 @@ class Store:
             self._unsynced = False
         path = self._new_part_path()
         atomic_write(path, lambda p: pq.write_table(table, p, compression="zstd"))
-        self.written_parts.append(path)
+        self.written["summary"].append(path)
         for rid in table.column("run_id").to_pylist():
             (self.root / "failures" / f"{rid}.json").unlink(missing_ok=True)
 
@@ -307,7 +311,9 @@ class Store:
         new = sorted(set(rows) - have)
         if new:
             table = pa.Table.from_pylist([dict(zip(LABEL_SCHEMA.names, r)) for r in new], schema=LABEL_SCHEMA)
-            atomic_write(self._new_part_path(table="labels"), lambda p: pq.write_table(table, p))
+            path = self._new_part_path(table="labels")
+            atomic_write(path, lambda p: pq.write_table(table, p))
+            self.written["labels"].append(path)
         return len(new)
 
     def add_tags(self, rows):
@@ -318,7 +324,9 @@ class Store:
         at = datetime.datetime.now(datetime.timezone.utc).isoformat(timespec="microseconds")
         table = pa.Table.from_pylist([{"run_id": r, "key": k, "value": v, "at": at} for r, k, v in rows],
                                      schema=TAG_SCHEMA)
-        atomic_write(self._new_part_path(table="tags"), lambda p: pq.write_table(table, p))
+        path = self._new_part_path(table="tags")
+        atomic_write(path, lambda p: pq.write_table(table, p))
+        self.written["tags"].append(path)
 
     def lock(self, name=".lock"):
         """An exclusive lock, held while the returned file is open: the store's, for rewrites
@@ -327,12 +335,12 @@ class Store:
         fcntl.flock(fh, fcntl.LOCK_EX)
         return fh
 
-    def _write_merged(self, table, replaced, suffix):
+    def _write_merged(self, table, replaced, suffix, name="summary"):
         """Write `table` as a new part that replaces the parts `replaced` (MERGED, REPLACES), then
         remove them: a kill between the two leaves a store that reads right and the next writer tidies."""
         meta = {**(table.schema.metadata or {}), REPLACES: json.dumps([p.name for p in replaced]).encode()}
         table = table.replace_schema_metadata(meta)
-        path = self._new_part_path(suffix)
+        path = self._new_part_path(suffix, table=name)
         atomic_write(path, lambda p: pq.write_table(table, p, compression="zstd"))
         for p in replaced:
             p.unlink(missing_ok=True)
@@ -617,23 +625,28 @@ class Store:
                 problems.append(f"{fp}: unreadable")
         return problems
 
-    def compact(self, only=None):
-        """Merge the summary parts (all, or those of `only` still live) into one; the rows read back
+    def compact(self, only=None, table="summary"):
+        """Merge the table's parts (all, or those of `only` still live) into one; the rows read back
         unchanged. Crash-safe: a kill at any instant leaves each run once (MERGED). Returns (before, after)."""
         with self.lock():
             self.finish_merges()
-            parts = self.parts()
+            parts = self.parts(table)
             n = len(parts)
             if only is not None:
                 keep = {str(p) for p in only}
                 parts = [p for p in parts if str(p) in keep]
             if len(parts) <= 1:
                 return n, n
-            table = pa.concat_tables([read_part(p) for p in parts], promote_options="default")
-            merged = self._write_merged(table, parts, "-compact")
-            if only is not None:
-                self.written_parts = [p for p in self.written_parts if str(p) not in keep] + [merged]
+            merged = pa.concat_tables([read_part(p) for p in parts], promote_options="default")
+            path = self._write_merged(merged, parts, "-compact", table)
+            self.written[table] = [p for p in self.written[table] if str(p) not in {str(q) for q in parts}] + [path]
             return n, n - len(parts) + 1
+
+    def merge_written(self):
+        """Merge the parts this Store object wrote, table by table (a tuner's trials: one part each)."""
+        for table, parts in self.written.items():
+            if len(parts) > 1:
+                self.compact(only=list(parts), table=table)
 
 
 def _castable(have, want):

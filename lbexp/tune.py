@@ -12,9 +12,13 @@ sweeper's mapping, in Optuna's current distribution classes. A key may index a l
 (`gains.gamma.0`), which Hydra's key grammar does not allow, so only the value goes through
 Hydra's parser.
 
-The study persists in `STORE/tune/studies.db` (Optuna's RDB storage on SQLite, load_if_exists):
-the same command resumes it, and a trial that was running when the tuner was killed is marked
-failed and asked again. Reproducibility: before every ask the sampler is made anew with a seed
+The study persists in `STORE/tune/studies.db` (Optuna's RDB storage on SQLite, load_if_exists,
+created under a lock so that tuners starting together do not race on its schema): the same
+command resumes it. A running trial sends a heartbeat every tune.heartbeat seconds; one whose
+heartbeat is older than HEARTBEAT_GRACE intervals belongs to a tuner that was killed, and is
+marked failed ("interrupted") and asked again, while a live tuner's trial (two tuners of one
+study) is left alone. A tuner merges the summary, labels and tags parts its trials wrote every
+MERGE_EVERY trials and when it stops, so a long study does not leave a part per trial. Reproducibility: before every ask the sampler is made anew with a seed
 derived from tune.sampler_seed and the number of completed trials, so the sequence of points
 depends on the completed history alone, not on how often the tuner was interrupted.
 """
@@ -24,6 +28,7 @@ import hashlib
 import json
 import math
 import time
+import warnings
 
 import numpy as np
 
@@ -34,6 +39,9 @@ from .errors import UserError
 SEARCH_FUNCTIONS = ("interval(", "tag(", "choice(", "range(", "int(", "float(", "shuffle(")
 STATISTICS = {"median": np.median, "mean": np.mean, "max": np.max}
 DB = "studies.db"
+LOCK = "tune/.lock"        # held while the storage is opened (its schema created) and a study created
+HEARTBEAT_GRACE = 2        # heartbeat intervals without a beat after which a running trial is dead
+MERGE_EVERY = 25           # trials between merges of the parts they wrote
 
 
 # --- the search grammar ---------------------------------------------------------------------
@@ -62,6 +70,8 @@ def distribution(key, expr):
             return od.IntDistribution(lo, hi, log=log)
         return od.FloatDistribution(float(lo), float(hi), log=log)
     if isinstance(v, RangeSweep):
+        if v.step == 0:
+            raise UserError(f"{expr!r}: a range's step must not be 0", key)
         if v.shuffle or any(isinstance(x, float) for x in (v.start, v.stop, v.step)):
             return od.CategoricalDistribution(list(o.sweep_iterator()))
         items = list(o.sweep_iterator())
@@ -129,7 +139,7 @@ def check(cfg, space):
     """One-line errors for the tune.* settings and the search space, before anything runs."""
     from .columns import MEASUREMENTS, METRICS
     t = cfg["tune"]
-    for k in ("trials", "seeds", "heldout"):
+    for k in ("trials", "seeds", "heldout", "heartbeat"):
         if t[k] < 1:
             raise UserError(f"must be >= 1, got {t[k]}", f"tune.{k}")
     if t["seed_base"] < t["heldout"]:
@@ -143,6 +153,9 @@ def check(cfg, space):
     bad = [m for m in t["objectives"] if m not in allowed]
     if bad or not t["objectives"]:
         raise UserError(f"unknown metric {bad[0] if bad else None!r} (allowed: {', '.join(allowed)})", "tune.objectives")
+    twice = sorted({m for m in t["objectives"] if t["objectives"].count(m) > 1})
+    if twice:
+        raise UserError(f"names {', '.join(twice)} more than once (each objective once)", "tune.objectives")
     if not space:
         raise UserError("nothing to search: give KEY=DISTRIBUTION, e.g. 'gains.ke=tag(log, interval(1, 100))'",
                         "tune.search")
@@ -194,8 +207,63 @@ def study_name(cfg, exprs, overrides):
 
 def storage_url(store):
     d = store.root / "tune"
-    d.mkdir(parents=True, exist_ok=True)
+    if d.exists() and not d.is_dir():
+        raise UserError(f"{d} is a file, where lbexp keeps its studies; move it away", "--store")
+    try:
+        d.mkdir(parents=True, exist_ok=True)
+    except OSError as exc:
+        raise UserError(f"cannot create {d}: {exc.strerror}", "--store") from None
+    if (d / DB).exists() and not (d / DB).is_file():
+        raise UserError(f"{d / DB} is not a file; move it away (lbexp keeps its studies there)", "--store")
     return f"sqlite:///{d / DB}"
+
+
+def _unreadable_db(store, exc):
+    first = str(exc).splitlines()[0] if str(exc) else type(exc).__name__
+    return UserError(f"{store.root / 'tune' / DB} is not a study database Optuna can read ({type(exc).__name__}: "
+                     f"{first[:200]}); move it away and tune again", "--store")
+
+
+def storage(store, t):
+    """The studies' storage, with heartbeats every tune.heartbeat seconds; opened under LOCK."""
+    import optuna
+    import sqlalchemy.exc
+    url = storage_url(store)
+    with store.lock(LOCK), warnings.catch_warnings():
+        warnings.simplefilter("ignore", optuna.exceptions.ExperimentalWarning)
+        try:
+            return optuna.storages.RDBStorage(url, heartbeat_interval=int(t["heartbeat"]),
+                                              grace_period=HEARTBEAT_GRACE * int(t["heartbeat"]))
+        except (sqlalchemy.exc.SQLAlchemyError, optuna.exceptions.OptunaError, RuntimeError, ValueError) as exc:
+            raise _unreadable_db(store, exc) from None
+
+
+class Heartbeat:
+    """Beats for one running trial from a thread while the trial's runs are computed."""
+
+    def __init__(self, study, trial_id):
+        import threading
+        self.storage, self.trial_id = study._storage, trial_id
+        self.stop = threading.Event()
+        self.thread = threading.Thread(target=self._beat, daemon=True)
+
+    def _beat(self):
+        interval = self.storage.get_heartbeat_interval()
+        while True:
+            try:
+                self.storage.record_heartbeat(self.trial_id)
+            except Exception:      # a beat lost (the database busy) is retried; the grace period allows it
+                pass
+            if self.stop.wait(interval):
+                return
+
+    def __enter__(self):
+        self.thread.start()
+        return self
+
+    def __exit__(self, *exc):
+        self.stop.set()
+        self.thread.join()
 
 
 def _sampler(t, n_done):
@@ -210,18 +278,20 @@ def _sampler(t, n_done):
 
 def open_study(store, name, t):
     import optuna
+    import sqlalchemy.exc
     store.open_for_writing()
     optuna.logging.set_verbosity(optuna.logging.WARNING)
-    study = optuna.create_study(storage=storage_url(store), study_name=name, load_if_exists=True,
-                                directions=["minimize"] * len(t["objectives"]), sampler=_sampler(t, 0))
+    st = storage(store, t)
+    try:
+        with store.lock(LOCK):
+            study = optuna.create_study(storage=st, study_name=name, load_if_exists=True,
+                                        directions=["minimize"] * len(t["objectives"]), sampler=_sampler(t, 0))
+    except sqlalchemy.exc.SQLAlchemyError as exc:
+        raise _unreadable_db(store, exc) from None
     if len(study.directions) != len(t["objectives"]):
         raise UserError(f"study {name!r} exists with {len(study.directions)} objectives; name another (tune.name)",
                         "tune.objectives")
-    from optuna.trial import TrialState
-    for tr in study.get_trials(deepcopy=False, states=(TrialState.RUNNING,)):
-        # left running by a tuner that was killed: its runs that finished are in the store
-        study._storage.set_trial_user_attr(tr._trial_id, "error", "interrupted")
-        study._storage.set_trial_state_values(tr._trial_id, TrialState.FAIL)
+    _fail_stale(study)
     return study
 
 
@@ -232,7 +302,14 @@ def evaluate(store, cfg, params, t, tags, options):
     base = point(cfg, params)
     seeds = range(t["seed_base"], t["seed_base"] + t["seeds"])
     cfgs = [with_seed(base, s) for s in seeds]
-    tally = runner.sweep(cfgs, store, dataclasses.replace(options, tags=tuple(tags), quiet=True))
+    opts = dataclasses.replace(options, tags=tuple(tags), quiet=True)
+    tally = runner.sweep(cfgs, store, opts)
+    if tally.busy:
+        # runs another tuner of the study is computing (it asked the same point): wait for them, or
+        # for its death, then run what is still missing; never count them as failed
+        while any(not store.done(r) and store.in_flight(r) for r in tally.run_ids):
+            time.sleep(0.1)
+        tally = runner.sweep(cfgs, store, opts)
     if tally.refused:
         raise UserError(f"an input file changed while tuning: {tally.refused[0][1]}")
     df = store.summary(columns=["run_id", "status"] + list(t["objectives"])).set_index("run_id")
@@ -254,9 +331,17 @@ def evaluate(store, cfg, params, t, tags, options):
 def tune(store, cfg, space, name, options, progress=None):
     """Run the study `name` until tune.trials trials are complete or tune.timeout has passed;
     returns the study."""
-    from optuna.trial import TrialState
     t = cfg["tune"]
     study = open_study(store, name, t)
+    try:
+        return _loop(store, cfg, space, name, options, progress, study, t)
+    finally:
+        store.merge_written()
+
+
+def _loop(store, cfg, space, name, options, progress, study, t):
+    import optuna
+    from optuna.trial import TrialState
     start = time.perf_counter()
     while True:
         done = [tr for tr in study.get_trials(deepcopy=False) if tr.state == TrialState.COMPLETE]
@@ -264,18 +349,57 @@ def tune(store, cfg, space, name, options, progress=None):
             break
         if t["timeout"] is not None and time.perf_counter() - start > t["timeout"]:
             break
+        _fail_stale(study)      # trials of tuners killed meanwhile
         study.sampler = _sampler(t, len(done))
-        trial = study.ask(space)
+        with warnings.catch_warnings():     # Optuna warns that heartbeats are meant for optimize(): Heartbeat beats here
+            warnings.filterwarnings("ignore", "Heartbeat of storage", UserWarning)
+            trial = study.ask(space)
+        # what the trial reads as if it never reports: a kill leaves it running, and the heartbeat,
+        # once stale, fails it with this error; a trial that reports clears it
+        trial.set_user_attr("error", "interrupted")
         params = {k: trial.params[k] for k in space}
         tags = (("tune.study", name), ("tune.trial", str(trial.number)))
         cfgs_labels = {**cfg, "study": name, "variant": f"trial{trial.number:04d}"}
-        values, attrs = evaluate(store, cfgs_labels, params, t, tags, options)
-        for k, v in attrs.items():
-            trial.set_user_attr(k, v)
-        study.tell(trial, values)
+        try:
+            with Heartbeat(study, trial._trial_id):
+                values, attrs = evaluate(store, cfgs_labels, params, t, tags, options)
+        except BaseException as exc:
+            _fail(study, trial, "interrupted" if isinstance(exc, KeyboardInterrupt) else str(exc) or type(exc).__name__)
+            raise
+        try:
+            for k, v in {**attrs, "error": None}.items():
+                trial.set_user_attr(k, v)
+            study.tell(trial, values)
+        except optuna.exceptions.UpdateFinishedTrialError:
+            # another tuner took this one for dead (its heartbeat was late): the runs are stored,
+            # the trial stays failed, and its point is asked again
+            if progress:
+                progress(trial.number, params, None, {"error": "marked failed by another tuner"})
+            continue
         if progress:
             progress(trial.number, params, values, attrs)
+        if trial.number % MERGE_EVERY == MERGE_EVERY - 1:
+            store.merge_written()
     return study
+
+
+def _fail_stale(study):
+    """Fail the running trials whose heartbeat is stale (Optuna's fail_stale_trials, still marked
+    experimental though unchanged since Optuna 2.9)."""
+    import optuna
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", optuna.exceptions.ExperimentalWarning)
+        optuna.storages.fail_stale_trials(study)
+
+
+def _fail(study, trial, error):
+    import optuna
+    from optuna.trial import TrialState
+    try:
+        trial.set_user_attr("error", error[:500])
+        study.tell(trial, state=TrialState.FAIL)
+    except optuna.exceptions.UpdateFinishedTrialError:
+        pass
 
 
 def pareto(study):
@@ -370,6 +494,9 @@ def _fmt_params(params):
 
 def _say_trial(say):
     def f(number, params, values, attrs):
+        if values is None:
+            say(f"  trial {number}: {_fmt_params(params)}: {attrs['error']}")
+            return
         extra = f" ({attrs['diverged']} diverged)" if attrs["diverged"] else ""
         say(f"  trial {number}: {_fmt_params(params)} -> " + ", ".join(f"{v:.4g}" for v in values) + extra)
     return f

@@ -159,6 +159,7 @@ def _holm_by_definition(ps):
 def test_compare_pairs_by_seed_whatever_the_stored_order(store):
     # issue 24: pairing by row position passed while both sides were stored in seed order
     from scipy import stats as st
+
     from lbexp.report import stats
     r = invoke("run", "-m", *TINY, "variant=dropout", *DROP, "dropout.keep=4", "seed=3,0,2,1", "runner.executor=serial",
                "--study", "o", "--store", store, "-q")

@@ -63,6 +63,9 @@ def test_keys_may_index_lists_and_are_checked():
 
 def test_settings_are_checked_before_anything_runs(tmp_path):
     for extra, key in ((["tune.seed_base=10"], "tune.seed_base"), (["tune.objectives=[nope]"], "tune.objectives"),
+                       (["tune.seed_base=29"], "tune.seed_base"),        # heldout - 1: seed 29 is held out
+                       (["tune.objectives=[e_rms,e_rms]"], "tune.objectives"), (["tune.heartbeat=0"], "tune.heartbeat"),
+                       (["gains.ke=range(0,10,0)"], "gains.ke"),
                        (["tune.statistic=mode"], "tune.statistic"), (["tune.trials=0"], "tune.trials"),
                        (["gains.ke=interval(-5, 1)"], "gains.ke")):
         r = R.invoke(app, ["tune", *TINY, *SEARCH[1:], *extra, "--store", str(tmp_path / "s")])
@@ -103,6 +106,9 @@ def test_a_fixed_sampler_seed_reproduces_the_trials(tmp_path):
     _tune(tmp_path / "a", "tune.trials=4")
     _tune(tmp_path / "b", "tune.trials=4")
     assert _study(tmp_path / "a", "t") == _study(tmp_path / "b", "t")
+    # issue 24: a sampler seeded alike for every trial asks one point four times, reproducibly
+    points = [tuple(sorted(p.items())) for p, _ in _study(tmp_path / "a", "t")]
+    assert len(set(points)) == 4, points
     _tune(tmp_path / "c", "tune.trials=4", "tune.sampler_seed=1")
     assert _study(tmp_path / "c", "t") != _study(tmp_path / "a", "t")
 
@@ -125,7 +131,8 @@ def test_a_diverged_run_is_the_worst_value_recorded_not_raised(tmp_path):
 
 
 def test_resume_after_sigkill_gives_the_uninterrupted_sequence(tmp_path):
-    args = [sys.executable, "-m", "lbexp", "tune", *TINY, *SEARCH, "tune.name=k", "tune.trials=6", "-q"]
+    args = [sys.executable, "-m", "lbexp", "tune", *TINY, *SEARCH, "tune.name=k", "tune.trials=6", "tune.heartbeat=1",
+            "-q"]
     killed = tmp_path / "killed"
     proc = subprocess.Popen(args + ["--store", str(killed)], stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL,
                             start_new_session=True)
@@ -137,12 +144,17 @@ def test_resume_after_sigkill_gives_the_uninterrupted_sequence(tmp_path):
     os.killpg(proc.pid, signal.SIGKILL)
     proc.wait()
     assert 1 <= len(_study(killed, "k")) < 6
+    time.sleep(tn.HEARTBEAT_GRACE * 1 + 1.5)       # the killed trial's heartbeat is stale now
     assert subprocess.run(args + ["--store", str(killed)], capture_output=True).returncode == 0
     clean = tmp_path / "clean"
     assert subprocess.run(args + ["--store", str(clean)], capture_output=True).returncode == 0
     assert _study(killed, "k") == _study(clean, "k")
     s = optuna.load_study(study_name="k", storage=f"sqlite:///{killed / 'tune' / tn.DB}")
-    assert all(t.user_attrs.get("error") == "interrupted" for t in s.trials if t.state.name == "FAIL")
+    # issue 24: the check was vacuous when no trial failed: the killed trial, and it alone, failed
+    failed = [t for t in s.trials if t.state.name == "FAIL"]
+    assert len(failed) == 1 and failed[0].user_attrs["error"] == "interrupted", [(t.state, t.user_attrs) for t in s.trials]
+    assert all(t.user_attrs["error"] is None for t in s.trials if t.state.name == "COMPLETE")
+    assert not [t for t in s.trials if t.state.name == "RUNNING"]
     v = R.invoke(app, ["verify", "--store", str(killed)])
     assert v.exit_code == 0, v.output
 
@@ -184,3 +196,85 @@ def test_a_chosen_trial_at_a_search_bound_is_flagged():
     assert tn.at_bounds(space, {"a": 1.0, "b": 4.96}) == [("b", "upper", 4.96)]
     assert tn.at_bounds(space, {"a": 1.0, "b": 4.94}) == []
     assert tn.at_bounds(space, {"a": 1.0, "b": 0.04}) == [("b", "lower", 0.04)]
+
+
+def test_the_tuning_seeds_may_start_right_after_the_held_out_ones():
+    space, _ = tn.space_of(compose([]), {"gains.ks": "interval(0, 5)"})
+    tn.check(compose(["tune.seed_base=30", "tune.heldout=30"]), space)          # seeds 30.. against 0..29: disjoint
+    with pytest.raises(UserError, match="tune.seed_base: the tuning seeds 29.. must not overlap the held-out seeds 0..29"):
+        tn.check(compose(["tune.seed_base=29", "tune.heldout=30"]), space)
+
+
+def _popen(store, *extra):
+    args = [sys.executable, "-m", "lbexp", "tune", *TINY, *SEARCH, *extra, "-q", "--store", str(store)]
+    return subprocess.Popen(args, stdout=subprocess.PIPE, stderr=subprocess.PIPE, start_new_session=True)
+
+
+def test_two_tuners_of_one_study_leave_each_others_trials_alone(tmp_path):
+    # issue 24: the second marked the first's live trial failed, and the first crashed
+    store = tmp_path / "s"
+    long = ["tune.name=both", "tune.trials=4", "tune.heartbeat=1", "horizon=30"]      # about 1 s a run
+    first = _popen(store, *long)
+    deadline = time.time() + 120
+    while time.time() < deadline and not list((store / "trajectories").glob("*.parquet")):
+        time.sleep(0.05)                                   # the first's trial 0 is running
+    second = _popen(store, *long)
+    outs = [p.communicate(timeout=300) for p in (first, second)]
+    assert first.returncode == 0 and second.returncode == 0, [o[1].decode()[-2000:] for o in outs]
+    s = optuna.load_study(study_name="both", storage=f"sqlite:///{store / 'tune' / tn.DB}")
+    states = [t.state.name for t in s.trials]
+    assert "FAIL" not in states and "RUNNING" not in states and states.count("COMPLETE") >= 4, states
+    spans = sorted((t.datetime_start, t.datetime_complete) for t in s.trials)
+    assert any(b[0] < a[1] for a, b in zip(spans, spans[1:])), spans           # the two ran trials at once
+    assert all(math.isfinite(v) for t in s.trials for v in t.values)          # a shared point waited, never failed
+
+
+def test_tuners_starting_together_on_a_new_store_create_its_storage_once(tmp_path):
+    # issue 24: two tuners of different studies raced on creating the SQLite schema (IntegrityError)
+    for attempt in range(3):
+        store = tmp_path / f"s{attempt}"
+        procs = [_popen(store, f"tune.name=n{i}", "tune.trials=1") for i in range(2)]
+        outs = [p.communicate(timeout=300) for p in procs]
+        assert all(p.returncode == 0 for p in procs), [o[1].decode()[-2000:] for o in outs]
+        for i in range(2):
+            assert len(_study(store, f"n{i}")) == 1
+
+
+@pytest.mark.parametrize("damage", ["garbage", "directory", "tune_is_a_file"])
+def test_a_broken_study_database_is_one_line(tmp_path, damage):
+    store = tmp_path / "s"
+    _tune(store, "tune.trials=1")
+    db = store / "tune" / tn.DB
+    if damage == "garbage":
+        db.write_bytes(b"this is not sqlite" * 100)
+    elif damage == "directory":
+        db.unlink()
+        db.mkdir()
+    else:
+        import shutil
+        shutil.rmtree(store / "tune")
+        (store / "tune").write_text("a file\n")
+    r = R.invoke(app, ["tune", *TINY, *SEARCH, "tune.name=t", "tune.trials=2", "--store", str(store), "-q"])
+    assert r.exit_code == 2 and r.output.startswith("error: --store: ") and r.output.count("\n") == 1, r.output
+
+
+def test_a_trial_that_raises_is_told_failed_not_left_running(tmp_path, monkeypatch):
+    def boom(*a, **k):
+        raise UserError("an input file changed while tuning: x", "network.init_file")
+    monkeypatch.setattr(tn, "evaluate", boom)
+    r = R.invoke(app, ["tune", *TINY, *SEARCH, "tune.name=t", "tune.trials=2", "--store", str(tmp_path / "s"), "-q"])
+    assert r.exit_code == 2 and "an input file changed" in r.output, r.output
+    s = optuna.load_study(study_name="t", storage=f"sqlite:///{tmp_path / 's' / 'tune' / tn.DB}")
+    assert [t.state.name for t in s.trials] == ["FAIL"]
+    assert "an input file changed" in s.trials[0].user_attrs["error"]
+
+
+def test_a_study_merges_its_trials_parts(tmp_path):
+    # issue 24: every trial added a summary part (423 parts after 420 trials)
+    store = tmp_path / "s"
+    _tune(store, "tune.trials=5")
+    for table in ("summary", "labels", "tags"):
+        assert len(Store(store).parts(table)) == 1, table
+        assert len(list((store / table).glob("part-*"))) == 1, table
+    assert len(Store(store).summary()) == 10 and len(set(Store(store).runs()["variant"])) == 5
+    assert R.invoke(app, ["verify", "--store", str(store)]).exit_code == 0

@@ -115,6 +115,7 @@ class TuneConfig:
     # controller -> search keys it does not have (a null baseline has no Gamma to tune): left out of its search
     fixed: Dict[str, List[str]] = field(default_factory=dict)
     heldout: int = 30                   # held-out seeds of the comparison: 0 .. heldout - 1
+    heartbeat: int = 10                 # seconds between a running trial's heartbeats (a dead tuner's trial fails after 2)
 
 
 @dataclass
