@@ -75,10 +75,20 @@ def run_query(store, sql):
                             f"{', '.join(k.lower() for k in kinds) or 'none'}", "query")
         return con.execute(sql).fetchdf()
     except duckdb.Error as exc:
-        raise UserError(f"{_first(exc)} (in: {sql})", "query") from None
+        raise UserError(f"{_first(exc)} (in: {_shown(sql)})", "query") from None
     finally:
         con.close()
 
 
+SHOWN = 200     # characters of a failed query echoed in its error line
+
+
+def _shown(sql):
+    """The query as an error line quotes it: on one line, at most SHOWN characters."""
+    one = " ".join(sql.split())
+    return one if len(one) <= SHOWN else f"{one[:SHOWN]}... ({len(sql)} characters)"
+
+
 def _first(exc):
-    return re.sub(r"\s+", " ", str(exc).strip().splitlines()[0])
+    """DuckDB's message, first line, cut (it can quote an identifier of the query whole)."""
+    return _shown(re.sub(r"\s+", " ", str(exc).strip().splitlines()[0]))

@@ -114,3 +114,32 @@ def test_a_query_still_reads_every_view(store):
                "(select count(*) from runs_labelled) as rl", "--store", store, "--format", "csv")
     assert r.exit_code == 0, r.output
     assert r.output.splitlines()[1] == "8,8,8"
+
+
+def test_an_error_line_quotes_a_long_query_cut(store):
+    # issue 24: the error line echoed a 120 KB query whole
+    r = invoke("query", "select " + "y" * 120_000 + " from runs", "--store", store)
+    assert r.exit_code == 2 and r.output.count("\n") == 1 and len(r.output) < 1000, len(r.output)
+    assert "characters)" in r.output
+
+
+def test_grid_with_one_key_on_both_axes_is_one_line(store, tmp_path):
+    r = invoke("report", "grid", "--study", "a", "--x", "dropout.keep", "--y", "dropout.keep", "--metric", "e_rms",
+               "--store", store, "--out", tmp_path)
+    assert r.exit_code == 2 and r.output.startswith("error: --y: dropout.keep is --x already"), r.output
+    assert not list(tmp_path.iterdir())
+
+
+def test_where_cuts_exactly_on_a_stored_value(store):
+    # issue 24: the cut sat between stored values, so < acting as <= passed
+    runs = Store(store).runs()
+    values = sorted(runs["e_rms"])
+    assert len(set(values)) == len(values)
+    k = 3
+    cut = values[k]                                      # a stored value, written back exactly (repr)
+    want = {"<": k, "<=": k + 1, ">": len(values) - k - 1, ">=": len(values) - k}
+    for op, n in want.items():
+        assert len(_ls(store, "--where", f"e_rms{op}{cut!r}")) == n, op
+    # seeds of the store: 0, 1, 2 in study a (two keeps each) and 0, 1 in study b
+    for cond, n in (("seed<1", 3), ("seed<=1", 6), ("seed>1", 2), ("seed>=1", 5), ("seed=1", 3), ("seed!=1", 5)):
+        assert len(_ls(store, "--where", cond)) == n, cond

@@ -22,6 +22,8 @@ def _check(df, study, x, y, metric):
     for opt, key in (("--x", x), ("--y", y)):
         if key is not None and key not in KEYS:
             raise UserError(f"unknown key {key!r} (allowed: {', '.join(KEYS)})", opt)
+    if y is not None and y == x:
+        raise UserError(f"{y} is --x already; --y takes another swept key", "--y")
     swept = [k for k in KEYS if df[k].nunique(dropna=False) > 1]
     for opt, key in (("--x", x), ("--y", y)):
         if key is not None and key not in swept:
