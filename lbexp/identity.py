@@ -39,25 +39,6 @@ NEUTRAL = {("dropout", "policy"): "random", ("dropout", "masks_file"): None, ("n
 NEUTRAL_DIGESTS = ("masks_file",)
 
 
-def stored_keys():
-    """The dotted keys every stored config (configs/<run_id>.yaml) holds: the schema's physics
-    leaves, less the keys of NEUTRAL (a config stored before them lacks them), and `digests`."""
-    import dataclasses
-
-    from .config.schema import Config
-
-    def leaves(cls, prefix):
-        for f in dataclasses.fields(cls):
-            default = f.default_factory() if f.default_factory is not dataclasses.MISSING else None
-            if dataclasses.is_dataclass(default):
-                yield from leaves(type(default), prefix + f.name + ".")
-            else:
-                yield prefix + f.name
-    skip = {".".join(k) for k in NEUTRAL} | {".".join(k) for k in NOT_HASHED_KEYS}
-    keys = [k for k in leaves(Config, "") if k.split(".")[0] not in NOT_HASHED + LABELS and k not in skip]
-    return keys + ["digests"]
-
-
 def sha256_file(path, key):
     try:
         with open(path, "rb") as fh:

@@ -119,9 +119,28 @@ def read_part(path, columns=None):
         raise _unreadable(path, exc, PART_KINDS.get(Path(path).parent.name, "summary part")) from None
 
 
+def stored_keys():
+    """The dotted keys every stored config (configs/<run_id>.yaml) holds: the schema's physics
+    leaves, less the keys of NEUTRAL (a config stored before them lacks them), and `digests`."""
+    import dataclasses
+
+    from .config.schema import Config
+    from .identity import LABELS, NEUTRAL, NOT_HASHED, NOT_HASHED_KEYS
+
+    def leaves(cls, prefix):
+        for f in dataclasses.fields(cls):
+            default = f.default_factory() if f.default_factory is not dataclasses.MISSING else None
+            if dataclasses.is_dataclass(default):
+                yield from leaves(type(default), prefix + f.name + ".")
+            else:
+                yield prefix + f.name
+    skip = {".".join(k) for k in NEUTRAL} | {".".join(k) for k in NOT_HASHED_KEYS}
+    keys = [k for k in leaves(Config, "") if k.split(".")[0] not in NOT_HASHED + LABELS and k not in skip]
+    return keys + ["digests"]
+
+
 def missing_keys(cfg):
-    """The keys identity.stored_keys() names that a stored config lacks (one cut short, or edited)."""
-    from .identity import stored_keys
+    """The keys stored_keys() names that a stored config lacks (one cut short, or edited)."""
     out = []
     for key in stored_keys():
         node = cfg

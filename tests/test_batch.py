@@ -89,6 +89,16 @@ def test_other_lane_counts(lanes):
     _same_as_single(_problems(SHORT, seeds=range(lanes)), lanes)
 
 
+def test_a_user_plant_on_the_hosts_lanes():
+    # in the default run (issue 24: a batched xd_dot bound to xd went unnoticed while only slow tests
+    # ran this path): a small network keeps the compilation short, every lane of the host's width
+    lanes = jitcache.cpu_target()[1] // 64
+    small = ["network.depth=1", "network.width=3", "dropout.keep=2", "plant.name=custom",
+             "plant.target=tests.user_plants:pendulum"]
+    got = _same_as_single(_problems(SHORT + small, seeds=range(lanes)), lanes)
+    assert len({float(r.e_final) for r in got}) == lanes          # the lanes are different runs
+
+
 @pytest.mark.slow      # 25 s on an empty cache: the batched loop generated for the plant compiles
 def test_a_user_plant_by_target():
     _same_as_single(_problems(SHORT + ["plant.name=custom", "plant.target=tests.user_plants:pendulum"]))

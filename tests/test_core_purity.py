@@ -53,12 +53,32 @@ ENTRY = {("lbexp", "lbexp.cli"), ("lbexp", "lbexp.cli.main")}
 
 
 def _layer(module):
+    """The layer of a module: listed itself, or inside a listed package (lbexp.core.*); the top
+    package `lbexp` stands for its own __init__ only, so a new module is in no layer until listed."""
     parts = module.split(".")
-    for k in range(len(parts), 0, -1):
+    for k in range(len(parts), 1 if len(parts) > 1 else 0, -1):
         for i, layer in enumerate(LAYERS):
             if ".".join(parts[:k]) in layer:
                 return i
     raise AssertionError(f"{module} is in no layer of tests/test_core_purity.py")
+
+
+def _module_of(target):
+    """The lbexp module an import names (`from lbexp.core import network` names lbexp.core.network,
+    `from lbexp.errors import UserError` names lbexp.errors): the longest prefix that is a file."""
+    parts = target.split(".")
+    for k in range(len(parts), 0, -1):
+        base = PKG.parent.joinpath(*parts[:k])
+        if base.with_suffix(".py").is_file() or (base / "__init__.py").is_file():
+            return ".".join(parts[:k])
+    raise AssertionError(f"{target} names no module of lbexp")
+
+
+def test_a_module_in_no_layer_fails():
+    for new in ("lbexp.unlisted", "lbexp.core_extra", "lbexp.reporting"):
+        with pytest.raises(AssertionError, match="in no layer"):
+            _layer(new)
+    assert _layer("lbexp") == 0 and _layer("lbexp.core.network") == 1 and _layer("lbexp.report.paper") == 7
 
 
 def _imports(path, module):
@@ -88,10 +108,7 @@ def test_no_module_imports_one_above_it():
         module = ".".join(rel.parts[:-1] if rel.name == "__init__" else rel.parts)
         mine = _layer(module)
         for target in _imports(path, module):
-            try:
-                theirs = _layer(target)
-            except AssertionError:
-                continue                       # an attribute imported from a module already counted
+            theirs = _layer(_module_of(target))
             if theirs > mine and (module, target) not in ENTRY:
                 bad.append(f"{module} (layer {mine}) imports {target} (layer {theirs})")
     assert not bad, "\n".join(bad)

@@ -147,32 +147,59 @@ def test_a_diverged_run_stops_where_its_trajectory_ends():
     assert first_missing > 0 and m["diverged_at"] == pytest.approx(tr["t"].iloc[first_missing - 1] + 0.01, abs=1e-12)
 
 
+def independent_projection_run(p, method, discrete=True):
+    """A run written here from the definitions of the ball projection, calling none of lbexp's
+    projection code: the right-hand side without projection (closed_loop.evaluate of the problem
+    with theta_bar = inf), then the continuous operator of Krstic et al. (on or outside the sphere,
+    within 1e-12, and theta^T tau > 0: the outward component removed from Gamma tau, Gamma = gamma I),
+    one step, then (discrete) theta_hat outside the ball scaled back onto it. Sums by numpy, not by
+    lbexp's lanes. Returns (steps the operator acted at, steps rescaled, largest relative excess,
+    largest ||theta_hat|| / theta_bar the run carries from a step to the next)."""
+    import dataclasses
+
+    from lbexp.core import integrate
+    free = dataclasses.replace(p, theta_bar=math.inf)
+    n = len(p.x0)
+    y = np.concatenate([p.x0, p.theta0])
+    active = rescaled = 0
+    worst = ratio = 0.0
+    bar2 = p.theta_bar ** 2
+
+    def on_or_out(th, dth):
+        return float(th @ th) >= bar2 * (1 - 1e-12) and float(th @ dth) > 0
+
+    for k in range(p.n_steps):
+        masks, gamma = p.masks[p.mask_index(k)], closed_loop.gamma_at(p, k)
+
+        def F(t, v, m=masks, g=gamma):
+            dx, dth = closed_loop.evaluate(free, t, v[:n], v[n:], m, g)[:2]
+            th = v[n:]
+            if on_or_out(th, dth):
+                dth = dth - th * (float(th @ dth) / float(th @ th))
+            return np.concatenate([dx, dth])
+        th0 = y[n:]
+        active += on_or_out(th0, closed_loop.evaluate(free, k * p.dt, y[:n], th0, masks, gamma)[1])
+        y = integrate.STEP[method](F, k * p.dt, y, p.dt)
+        norm = float(np.sqrt(y[n:] @ y[n:]))
+        if discrete and norm > p.theta_bar:
+            rescaled += 1
+            worst = max(worst, norm / p.theta_bar - 1)
+            y[n:] *= p.theta_bar / norm
+        ratio = max(ratio, float(np.sqrt(y[n:] @ y[n:])) / p.theta_bar)
+    return active, rescaled, worst, ratio
+
+
 @pytest.mark.parametrize("method", ["euler", "rk4"])
 def test_projection_shares_counted_by_an_independent_loop(method):
-    """proj_active_share, proj_rescaled_share and proj_overshoot, counted by a loop written here
-    from their definitions around the reference's primitives (the right-hand side, one step, the
-    ball): the share of steps whose start the projection acts at, of steps after which theta_hat is
-    scaled back, and the largest relative excess."""
-    from lbexp.core import integrate
-    from lbexp.core.projection import to_ball
+    """proj_active_share, proj_rescaled_share and proj_overshoot against a run written from their
+    definitions (independent_projection_run): the share of steps whose start the projection acts at,
+    of steps after which theta_hat is scaled back, and the largest relative excess. numpy's sums and
+    lbexp's lanes round differently: the counts must agree exactly, the excess to 1e-9."""
     cfg = compose(SHORT + ["projection.margin=1.01", f"solver={method}", "network.depth=2", "network.width=3",
                            "dropout.keep=2"])
     p = problem.build(cfg, plant_of(cfg))
-    n, y = 3, np.concatenate([p.x0, p.theta0])
-    active = rescaled = 0
-    worst = 0.0
-    for k in range(p.n_steps):
-        masks, gamma = p.masks[p.mask_index(k)], closed_loop.gamma_at(p, k)
-        active += closed_loop.evaluate(p, k * p.dt, y[:n], y[n:], masks, gamma)[-1]
-
-        def F(t, v, m=masks, g=gamma):
-            d = closed_loop.evaluate(p, t, v[:n], v[n:], m, g)
-            return np.concatenate([d[0], d[1]])
-        y = integrate.STEP[method](F, k * p.dt, y, p.dt)
-        acted, excess = to_ball(y[n:], p.theta_bar)
-        rescaled += acted
-        worst = max(worst, excess)
+    active, rescaled, worst, ratio = independent_projection_run(p, method)
     m = simulate(cfg).metrics
-    assert active > 0 and rescaled > 0
+    assert active > 0 and rescaled > 0 and ratio <= 1 + 1e-12
     assert m["proj_active_share"] == active / p.n_steps and m["proj_rescaled_share"] == rescaled / p.n_steps
-    assert m["proj_overshoot"] == worst
+    assert m["proj_overshoot"] == pytest.approx(worst, rel=1e-9)

@@ -37,11 +37,31 @@ def test_every_version_recorded_is_distinct():
 
 def test_a_version_bump_moves_only_what_it_says():
     """NUMERICS_VERSION 3 added the discrete projection: a case in which theta_hat never left the
-    ball (proj_rescaled_share = 0) must keep version 2's bits in every metric version 2 had."""
+    ball (proj_rescaled_share = 0) must keep version 2's bits in every metric version 2 had, as
+    run now (not only as recorded)."""
     old, new = (golden.load(v) for v in (2, 3))
     kept = 0
     for name in sorted(set(old) & set(new)):
-        if float.fromhex(new[name]["values"]["proj_rescaled_share"]) == 0.0:
-            assert {k: new[name]["values"][k] for k in old[name]["values"]} == old[name]["values"], name
+        if float.fromhex(new[name]["values"]["proj_rescaled_share"]) == 0.0 and name in golden.SHORT_CASES:
+            got = golden.compute(new[name]["overrides"])
+            assert float.fromhex(got["proj_rescaled_share"]) == 0.0, name
+            assert {k: got[k] for k in old[name]["values"]} == old[name]["values"], name
             kept += 1
     assert kept >= 1
+
+
+@pytest.mark.parametrize("name", sorted(golden.SHORT_CASES))
+def test_the_reference_backend_gives_the_recorded_values(name):
+    """The numpy reference (an independent implementation, not bit-identical: another order of
+    summation) against the same recorded values, to 1e-9 relative; integer counts exactly."""
+    rec = _recorded()[name]
+    got = golden.compute(rec["overrides"] + ["solver.backend=reference"])
+    assert got["status"] == rec["values"]["status"]
+    for k, want in rec["values"].items():
+        if k in ("status", "traj_sha256"):
+            continue
+        if isinstance(want, int):
+            assert got[k] == want, k
+        else:
+            a, b = float.fromhex(got[k]), float.fromhex(want)
+            assert a == pytest.approx(b, rel=1e-9, abs=1e-12, nan_ok=True), (k, a, b)

@@ -205,8 +205,52 @@ def test_provenance_columns(tmp_path, short):
     assert row["vector_bits"] in (128, 256, 512)
     assert row["command"].startswith("lbexp run ") and "horizon=0.2" in row["command"]
     assert row["numerics"] == str(NUMERICS_VERSION)
-    if row["git_commit"]:                 # run from a source checkout
+    from lbexp import provenance
+    assert row["source_digest"] == _digest_of(provenance.PACKAGE_DIR)        # names the code that ran, in both cases
+    commit, describe, dirty = provenance.git_state()
+    if commit:                            # lbexp runs from a git checkout (a source tree, an editable install)
+        import subprocess
+        head = subprocess.run(["git", "-C", str(provenance.PACKAGE_DIR), "rev-parse", "HEAD"], capture_output=True,
+                              text=True).stdout.strip()
+        assert row["git_commit"] == head and len(head) == 40
         assert row["git_describe"] and row["dirty"] == row["git_describe"].endswith("-dirty")
+    else:
+        # an installed copy (CI installs lbexp into site-packages, outside any checkout): no git
+        # state is claimed for it, and the source digest alone names the code
+        assert row["git_commit"] == "" and row["git_describe"] == "" and pd.isna(row["dirty"])
+
+
+def _digest_of(package_dir):
+    import hashlib
+    h = hashlib.sha256()
+    for p in sorted(package_dir.rglob("*.py")):
+        h.update(str(p.relative_to(package_dir)).encode() + b"\0" + p.read_bytes())
+    return h.hexdigest()[:16]
+
+
+def test_git_state_in_a_checkout_and_outside_one(tmp_path):
+    import shutil
+    import subprocess
+
+    from lbexp.provenance import git_state
+    (tmp_path / "copy" / "lbexp").mkdir(parents=True)
+    assert git_state(tmp_path / "copy" / "lbexp") == ("", "", None)            # an installed copy
+    if shutil.which("git") is None:
+        pytest.skip("no git on this machine: the checkout case cannot be built")
+    repo = tmp_path / "repo"
+    (repo / "lbexp").mkdir(parents=True)
+    (repo / "lbexp" / "a.py").write_text("A = 1\n")
+    env = {**os.environ, "GIT_AUTHOR_NAME": "t", "GIT_AUTHOR_EMAIL": "t@t", "GIT_COMMITTER_NAME": "t",
+           "GIT_COMMITTER_EMAIL": "t@t"}
+    for args in (["init", "-q"], ["add", "."], ["commit", "-qm", "x"]):
+        subprocess.run(["git", "-C", str(repo), *args], check=True, env=env)
+    head = subprocess.run(["git", "-C", str(repo), "rev-parse", "HEAD"], capture_output=True, text=True).stdout.strip()
+    assert git_state(repo / "lbexp") == (head, head[:7], False)
+    (repo / "lbexp" / "a.py").write_text("A = 2\n")
+    commit, describe, dirty = git_state(repo / "lbexp")
+    assert commit == head and describe.endswith("-dirty") and dirty is True
+    (repo / "sub" / "lbexp").mkdir(parents=True)                               # inside a checkout, not its lbexp/
+    assert git_state(repo / "sub" / "lbexp") == ("", "", None)
 
 
 def test_verify_lists_orphans_a_crash_leaves(tmp_path, short):

@@ -66,10 +66,19 @@ def test_theta_hat_stays_in_the_ball_at_every_step(case, method, backend):
     assert np.max(norms) <= m["theta_bar"] * (1 + 1e-12), np.max(norms) / m["theta_bar"]
 
 
-def test_without_the_discrete_projection_theta_hat_would_leave_the_ball():
-    """What the continuous operator alone allows, from the same run: the norms before rescaling."""
-    res = simulate(compose(SHORT + ["projection.margin=1.05"]))
-    assert res.metrics["proj_overshoot"] > 1e-3            # steps left the ball by more than rounding
+@pytest.mark.parametrize("method", ["euler", "rk4"])
+def test_without_the_discrete_projection_theta_hat_would_leave_the_ball(method):
+    """The continuous operator alone, run without the discrete projection (tests/test_definitions.py's
+    loop, rescaling off): theta_hat leaves the ball by far more than rounding; with it, never."""
+    from lbexp.config.validate import plant_of
+    from lbexp.core import problem
+    from tests.test_definitions import independent_projection_run
+    cfg = compose(SHORT + ["projection.margin=1.05", f"solver={method}"])
+    p = problem.build(cfg, plant_of(cfg))
+    active, rescaled, _, ratio = independent_projection_run(p, method, discrete=False)
+    assert active > 0 and rescaled == 0 and ratio > 1 + 1e-3, ratio
+    _, _, _, kept = independent_projection_run(p, method, discrete=True)
+    assert kept <= 1 + 1e-12 and simulate(cfg).metrics["proj_overshoot"] > 1e-3
 
 
 @pytest.mark.parametrize("method, order", [("euler", 2), ("rk4", 1)])

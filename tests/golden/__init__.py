@@ -29,6 +29,8 @@ CASES = {
     "default_seed0": ["seed=0"],
     "default_dnn_seed0": ["seed=0", "variant=dnn"],
 }
+# the cases short enough for the numpy reference backend (the defaults take 100 000 steps)
+SHORT_CASES = [k for k in CASES if not k.startswith("default_")]
 SKIP = MEASUREMENTS          # not numbers the numerics define
 DIR = Path(__file__).parent
 
