@@ -544,5 +544,20 @@ def main():
             typer.echo(f"error: {exc.format_message()} (see: {where} --help)", err=True)
         sys.exit(2)
     except typer.Abort:                      # Ctrl-C outside a run
-        sys.exit(130)
+        code = 130
+    if code == 130:
+        _handled_keyboard_interrupt()
     sys.exit(code if isinstance(code, int) else 0)
+
+
+def _handled_keyboard_interrupt():
+    """Tell CPython the Ctrl-C was handled. A KeyboardInterrupt that passes through exec() of a
+    string (scipy's array_api_compat runs `exec("from numpy import *")` when a run first imports
+    it) sets the interpreter's _Py_UnhandledKeyboardInterrupt even though lbexp catches it later,
+    and `python -m lbexp` then ends by SIGINT instead of exit 130. Where the flag cannot be
+    reached (no shared libpython symbol), nothing changes."""
+    try:
+        import ctypes
+        ctypes.c_int.in_dll(ctypes.pythonapi, "_Py_UnhandledKeyboardInterrupt").value = 0
+    except (ImportError, ValueError, AttributeError, OSError):
+        pass

@@ -39,10 +39,8 @@ def _wait_for_claims(store, n, proc):
     while time.time() < deadline and len(list((store / "claims").glob("[0-9a-f]*"))) < n:
         assert proc.poll() is None, proc.communicate()
         time.sleep(0.05)
-    # past the compilation's cache load, inside the loop: a signal that lands while the kernel is
-    # still loading (0.15-0.3 s after the claim on a warm machine, later under a loaded CI) ends the
-    # process by SIGINT instead of exit 130 since b98fd71 (not yet understood; nothing is stored
-    # either way), so the test signals a run that is surely in its loop, as it means to
+    # past the compilation's cache load, inside the loop, which is what these tests mean to signal;
+    # a signal during the load is test_a_ctrl_c_caught_after_passing_through_exec_exits_130's case
     time.sleep(3.0)
 
 
@@ -77,3 +75,27 @@ def test_every_worker_stops_when_the_sweep_is_sent_sigterm(tmp_path):
     assert proc.returncode == 130 and b"Traceback" not in err, err
     assert len(Store(store).summary()) == 0 and not Store(store).failures()
     assert CliRunner().invoke(app, ["verify", "--store", str(store)]).exit_code == 0
+
+
+CAUGHT_IN_EXEC = """
+import sys
+from lbexp import cli
+def interrupted_inside_exec(*args, **kwargs):
+    exec("raise KeyboardInterrupt")          # as scipy's lazy `exec("from numpy import *")` does
+cli._run_job = interrupted_inside_exec
+if sys.argv[1:] == ["unfixed"]:
+    cli._handled_keyboard_interrupt = lambda: None
+sys.argv = ["lbexp", "run", "horizon=0.01"]
+cli.main()
+"""
+
+
+def test_a_ctrl_c_caught_after_passing_through_exec_exits_130(tmp_path):
+    # a Ctrl-C while a run's first import ran exec() of a string ended `python -m lbexp` by SIGINT
+    (tmp_path / "kbmain.py").write_text(CAUGHT_IN_EXEC)
+    r = subprocess.run([sys.executable, "-m", "kbmain"], cwd=tmp_path, capture_output=True, text=True)
+    assert r.returncode == 130 and "interrupted:" in r.stderr, (r.returncode, r.stderr)
+    unfixed = subprocess.run([sys.executable, "-m", "kbmain", "unfixed"], cwd=tmp_path, capture_output=True)
+    if unfixed.returncode == 130:
+        pytest.skip("this interpreter does not end by SIGINT after such a Ctrl-C: nothing to fix here")
+    assert unfixed.returncode == -signal.SIGINT
