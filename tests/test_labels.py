@@ -3,19 +3,11 @@ store or --out is refused with one line before anything is written; --study is t
 as sweep grammar; reports name files after labels and conditions only through a safe stem."""
 
 import pytest
-from typer.testing import CliRunner
 
-from lbexp.cli import app
 from lbexp.store import Store
+from tests.helpers import TINY, invoke
 
-R = CliRunner()
-TINY = ["horizon=0.05", "dropout.period=0.01", "dropout.until=0.03", "gains.gamma_switch=[0.02]",
-        "metrics.transient_end=0.02", "solver.dt=1e-3", "offtraj.points=10"]
 BAD = ["a/b", "..", "x..y", "a\\b", "tab\there", "esc\x1b[31mred", "n" * 201, ""]
-
-
-def invoke(*args):
-    return R.invoke(app, [str(a) for a in args])
 
 
 def _refused(r, key):

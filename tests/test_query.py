@@ -5,18 +5,9 @@ import json
 
 import pandas as pd
 import pytest
-from typer.testing import CliRunner
 
-from lbexp.cli import app
 from lbexp.store import Store
-
-R = CliRunner()
-TINY = ["horizon=0.05", "dropout.period=0.01", "dropout.until=0.03", "gains.gamma_switch=[0.02]",
-        "metrics.transient_end=0.02", "solver.dt=1e-3", "offtraj.points=10"]
-
-
-def invoke(*args):
-    return R.invoke(app, [str(a) for a in args])
+from tests.helpers import TINY, invoke
 
 
 @pytest.fixture(scope="module")
