@@ -306,8 +306,8 @@ def bench_sim():
 
 def bench_overhead():
     from lbexp.config.sweep import expand
-    from lbexp.job import execute
-    from lbexp.runner import jobs
+    from lbexp.execution.job import execute
+    from lbexp.execution.runner import jobs
     print("## overhead: per-run cost outside the simulation (paper config, 10 s horizon)")
     for seeds in (30, 300):
         ts = []
@@ -338,7 +338,7 @@ def bench_overhead():
 def _store_writes(rec, prov, tag, n=32):
     """A fresh store's writes of n runs as a sweep's parent makes them: (ms of each run's files and
     summary row, ms a run of the summary part that commits them, its os.sync() included)."""
-    from lbexp.columns import summary_row
+    from lbexp.record.columns import summary_row
     from lbexp.store import Store
     st = Store(tempfile.mkdtemp() + "/s").open_for_writing()
     files, rows = [], []
@@ -356,7 +356,7 @@ def _store_writes(rec, prov, tag, n=32):
 def _bench_commit(rec, prov, n=32, reps=5):
     """A run's store writes, fsync per file (the store before group commit) vs one os.sync() per
     summary part, alternated."""
-    import lbexp.store as store_mod
+    from lbexp.store import store as store_mod
     group = store_mod.atomic_write
     per_file = lambda path, write, fsync=True: group(path, write, True)   # noqa: E731
     out = {"fsync per file": [], "group commit": []}
@@ -522,9 +522,9 @@ def bench_ladder(n_seeds=100, select=10):
 
 def _startup_store(n=1000):
     """A store of n runs as a sweep writes them (one run's record, n ids, two studies' labels)."""
-    from lbexp.columns import summary_row
-    from lbexp.job import execute
-    from lbexp.runner import jobs
+    from lbexp.execution.job import execute
+    from lbexp.execution.runner import jobs
+    from lbexp.record.columns import summary_row
     from lbexp.store import Store
     cfg = compose(["horizon=0.05", "solver.dt=1e-3", "dropout.period=0.01", "dropout.until=0.03",
                    "gains.gamma_switch=[0.02]", "metrics.transient_end=0.02", "offtraj.points=0"])

@@ -7,6 +7,20 @@ __version__ = "0.1.0"
 #    after a step that left it; runs where theta_hat never leaves the ball are unchanged.
 NUMERICS_VERSION = 3
 
+# The architecture: lbexp's packages, lowest first. A module may import its own package and those
+# below it, never one above (tests/test_core_purity.py reads the tree against this; docs/architecture.md).
+LAYERS = ("core",        # the numerics: the closed loop, the network, the compiled kernels; no I/O
+          "config",      # Hydra composition, the schema, validation, the cost of a run
+          "record",      # what a run is and measured: its run id, provenance, the summary schema
+          "store",       # the run store's files and tables, selection, SQL, migration
+          "execution",   # one run from a config, jobs in workers, sweeps over executors
+          "report",      # tables and figures from the store alone
+          "studies",     # studies built of sweeps: tuning, the fair comparison, convergence
+          )
+# top-level modules: lbexp/__init__.py and errors.py below every package, the entry points above
+BOTTOM = ("errors",)
+TOP = ("cli", "api", "__main__")
+
 
 def main():
     """The `lbexp` command.

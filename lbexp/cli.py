@@ -102,10 +102,10 @@ def tune(
 
     def go():
         _need_optuna()
-        from . import runner
-        from . import tune as tn
         from .config.compose import compose
+        from .execution import runner
         from .store import Store
+        from .studies import tune as tn
         st = Store(store)
         search = dict(a.split("=", 1) for a in args if tn.is_search(a))
         overrides = [a for a in args if not tn.is_search(a)]
@@ -128,7 +128,7 @@ def tune(
         for tr in sorted(tn.pareto(study), key=lambda tr: tr.values):
             typer.echo(f"{'best' if len(objs) == 1 else 'pareto'} trial {tr.number}: {tn._fmt_params(tr.params)} -> "
                        + ", ".join(f"{m} {v:.4g}" for m, v in zip(objs, tr.values)))
-        typer.echo(f"study {name} in {st.root / 'tune' / tn.DB}; its runs: lbexp ls --where tag.tune.study={name}")
+        typer.echo(f"study {name} in {st.studies_db()}; its runs: lbexp ls --where tag.tune.study={name}")
         return 0
     raise typer.Exit(guard(lambda: _interruptible(go, "finished runs and trials are stored; the same command resumes")))
 
@@ -177,10 +177,10 @@ def _run(*args, **kwargs):
 def _run_job(overrides, store_dir, *, study, multirun, print_cfg, quiet, config_dir, sweep):
     """Compose, then hand the configs to runner.sweep with `sweep` (runner.Options' fields).
     `study` (--study) is a label given as text: set on the composed configs, never parsed by Hydra."""
-    from . import runner
     from .config.compose import compose
     from .config.sweep import expand
     from .config.validate import check_label
+    from .execution import runner
     from .store import Store
 
     st = Store(store_dir)                      # a bad --store fails before anything runs
@@ -260,8 +260,8 @@ def ls(
     columns: Annotated[Optional[str], typer.Option(help="Comma-separated columns to show.")] = None,
 ):
     def go():
-        from .columns import canonical
-        from .query import select
+        from .record.columns import canonical
+        from .store.select import select
         _check_format(fmt)
         st = _load_summary(store)
         df = select(st.runs(with_failures=True), study, where or [], sort or [], limit)
@@ -303,7 +303,7 @@ def query(
     fmt: Annotated[str, typer.Option("--format", help="table | csv | json")] = "table",
 ):
     def go():
-        from .sql import run_query
+        from .store.sql import run_query
         _check_format(fmt)
         _print_table(run_query(_load_summary(store), sql), fmt)
     guard(go)
@@ -314,7 +314,7 @@ def show(run_id: Annotated[str, typer.Argument(help="The run_id (a unique prefix
     def go():
         import yaml
 
-        from .columns import DIGEST_COLUMNS, METRICS, PROVENANCE
+        from .record.columns import DIGEST_COLUMNS, METRICS, PROVENANCE
         st = _load_summary(store)
         df = st.summary()
         rid = st.resolve(run_id)
@@ -356,7 +356,7 @@ def tag(
 @app.command(help="Convert a store of an earlier layout to this release's, keeping every row and file.")
 def migrate(store: StoreOpt = DEFAULT_STORE):
     def go():
-        from .migrate import migrate as convert
+        from .store.migrate import migrate as convert
         for line in convert(store):
             typer.echo(line)
     guard(go)
@@ -462,7 +462,7 @@ def converge(
     quiet: Annotated[bool, typer.Option("--quiet", "-q")] = False,
 ):
     def go():
-        from .convergence import study
+        from .studies.convergence import study
         typer.echo(study(list(overrides or []), seeds, store, quiet))
     guard(go)
 

@@ -2,8 +2,8 @@
 
 import numpy as np
 
-from lbexp.columns import MEASUREMENTS as NOT_BITS  # not results: no bits are claimed
-from lbexp.columns import METRICS
+from lbexp.record.columns import MEASUREMENTS as NOT_BITS  # not results: no bits are claimed
+from lbexp.record.columns import METRICS
 from lbexp.store import Store
 
 

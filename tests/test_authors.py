@@ -15,7 +15,7 @@ from lbexp.config.validate import plant_of
 from lbexp.core import closed_loop, problem
 from lbexp.core.compiled import kernel
 from lbexp.core.problem import authors_stream
-from lbexp.simulate import prepare
+from lbexp.execution.simulate import prepare
 
 DATA = Path(__file__).parent / "data" / "authors"
 TRACE = np.load(DATA / "traces.npz")

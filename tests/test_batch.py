@@ -129,7 +129,7 @@ def test_wall_is_shared_between_the_seeds_of_a_batch():
 
 
 def test_auto_is_the_host_vector_width():
-    from lbexp.simulate import lanes
+    from lbexp.execution.simulate import lanes
     assert lanes(compose([])) == jitcache.cpu_target()[1] // 64
     assert lanes(compose(["solver.batch=1"])) == 1
     assert lanes(compose(["solver.backend=reference"])) == 1

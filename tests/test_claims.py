@@ -89,7 +89,7 @@ def test_a_live_claim_is_kept_and_a_dead_one_taken(tmp_path):
 def test_liveness_running_zombie_and_reaped(tmp_path):
     """A claim of an exited but unreaped process (a zombie) stays live until it is reaped; a pool
     worker's watcher takes a zombie sweep for gone (its launcher may never reap it)."""
-    from lbexp.worker import gone
+    from lbexp.execution.worker import gone
     st = Store(tmp_path / "runs").open_for_writing()
     assert not gone(os.getpid()) and gone(_dead_pid())
     child = subprocess.Popen([sys.executable, "-c", "pass"])

@@ -23,44 +23,52 @@ def test_core_imports_nothing_heavy():
     assert not _loaded(core) & {"hydra", "omegaconf", "typer", "pandas", "pyarrow", "matplotlib"}
 
 
-@pytest.mark.parametrize("module", ["lbexp.store", "lbexp.report.paper", "lbexp.report.grid", "lbexp.worker",
-                                    "lbexp.job", "lbexp.columns", "lbexp.runner", "lbexp.migrate"])
+@pytest.mark.parametrize("module", ["lbexp.store", "lbexp.report.paper", "lbexp.report.grid", "lbexp.execution.worker",
+                                    "lbexp.execution.job", "lbexp.record.columns", "lbexp.execution.runner",
+                                    "lbexp.store.migrate"])
 def test_hydra_stays_under_config(module):
     assert not _loaded([module]) & {"hydra", "omegaconf"}, module
 
 
 def test_the_cli_and_its_reading_commands_do_not_load_numba():
     # building the help text, and what ls, show, verify and the reports import
-    mods = ["lbexp.cli", "lbexp.store", "lbexp.query", "lbexp.report.paper", "lbexp.report.grid"]
+    mods = ["lbexp.cli", "lbexp.store", "lbexp.store.select", "lbexp.report.paper", "lbexp.report.grid"]
     code = "from lbexp.cli import app; from typer.main import get_command; get_command(app)"
     assert "numba" not in _loaded(mods, code)
 
 
-# The layers, lowest first: a module may import its own layer and those below, never above.
-LAYERS = [
-    {"lbexp", "lbexp.errors"},
-    {"lbexp.core"},
-    {"lbexp.identity", "lbexp.provenance", "lbexp.cost"},
-    {"lbexp.config"},
-    {"lbexp.columns", "lbexp.simulate"},
-    {"lbexp.job", "lbexp.store"},
-    {"lbexp.migrate", "lbexp.runner", "lbexp.worker", "lbexp.query", "lbexp.sql"},
-    {"lbexp.convergence", "lbexp.report", "lbexp.tune"},
-    {"lbexp.cli", "lbexp.api", "lbexp.__main__"},
-]
+# The layers: lbexp.LAYERS, read against the tree. 0: lbexp/__init__.py and lbexp.BOTTOM; then
+# one package per layer, lowest first; last: lbexp.TOP, the entry points.
+import lbexp  # noqa: E402
+
+LAYERS = [{"lbexp"} | {f"lbexp.{m}" for m in lbexp.BOTTOM}] + [{f"lbexp.{p}"} for p in lbexp.LAYERS] \
+    + [{f"lbexp.{m}" for m in lbexp.TOP}]
 # the console script's entry point, lbexp.main, imports the CLI when it is called (lbexp/__init__.py)
 ENTRY = {("lbexp", "lbexp.cli"), ("lbexp", "lbexp.cli.main")}
 
 
+def test_the_tree_is_the_layers():
+    """Every package under lbexp/ is a layer of lbexp.LAYERS (or inside one), every top-level
+    module is lbexp.BOTTOM's or lbexp.TOP's, and pyproject.toml installs every package."""
+    import tomllib
+    packages = {p.name for p in PKG.iterdir() if (p / "__init__.py").is_file()}
+    modules = {p.stem for p in PKG.glob("*.py") if p.stem != "__init__"}
+    assert packages - {"cli"} == set(lbexp.LAYERS), packages ^ set(lbexp.LAYERS)
+    assert modules | (packages & set(lbexp.TOP)) == set(lbexp.BOTTOM) | set(lbexp.TOP), modules
+    listed = set(tomllib.loads((PKG.parent / "pyproject.toml").read_text())["tool"]["setuptools"]["packages"])
+    on_disk = {".".join(p.relative_to(PKG.parent).parts[:-1]) for p in PKG.rglob("__init__.py")}
+    assert on_disk <= listed, sorted(on_disk - listed)
+
+
 def _layer(module):
-    """The layer of a module: listed itself, or inside a listed package (lbexp.core.*); the top
-    package `lbexp` stands for its own __init__ only, so a new module is in no layer until listed."""
+    """The layer of a module: listed itself, or inside a layer's package (lbexp.core.*); the top
+    package `lbexp` stands for its own __init__ only, so a new module is in no layer until placed."""
     parts = module.split(".")
     for k in range(len(parts), 1 if len(parts) > 1 else 0, -1):
         for i, layer in enumerate(LAYERS):
             if ".".join(parts[:k]) in layer:
                 return i
-    raise AssertionError(f"{module} is in no layer of tests/test_core_purity.py")
+    raise AssertionError(f"{module} is in no layer of lbexp.LAYERS")
 
 
 def _module_of(target):
@@ -78,7 +86,8 @@ def test_a_module_in_no_layer_fails():
     for new in ("lbexp.unlisted", "lbexp.core_extra", "lbexp.reporting"):
         with pytest.raises(AssertionError, match="in no layer"):
             _layer(new)
-    assert _layer("lbexp") == 0 and _layer("lbexp.core.network") == 1 and _layer("lbexp.report.paper") == 7
+    assert _layer("lbexp") == 0 and _layer("lbexp.core.network") == 1
+    assert _layer("lbexp.report.paper") == 1 + lbexp.LAYERS.index("report") and _layer("lbexp.cli") == len(LAYERS) - 1
 
 
 def _imports(path, module):

@@ -59,7 +59,7 @@ def test_file_masks_hold_a_period_each_then_no_dropout(short, tmp_path):
     masks[1] = 0.0
     path = tmp_path / "m.npz"
     np.savez(path, masks=masks)
-    from lbexp.simulate import prepare
+    from lbexp.execution.simulate import prepare
     p = prepare(compose(short + ["dropout.policy=file", f"dropout.masks_file={path}"]))
     assert p.until_steps == 60
     for k in range(p.n_steps):

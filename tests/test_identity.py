@@ -8,12 +8,13 @@ import pandas as pd
 import pytest
 from typer.testing import CliRunner
 
-from lbexp import NUMERICS_VERSION, runner
+from lbexp import NUMERICS_VERSION
 from lbexp.cli import app
 from lbexp.config.compose import compose
 from lbexp.core import network
 from lbexp.errors import UserError
-from lbexp.identity import digests, run_id
+from lbexp.execution import runner
+from lbexp.record.identity import digests, run_id
 from lbexp.store import Store
 
 R = CliRunner()
@@ -205,7 +206,7 @@ def test_provenance_columns(tmp_path, short):
     assert row["vector_bits"] in (128, 256, 512)
     assert row["command"].startswith("lbexp run ") and "horizon=0.2" in row["command"]
     assert row["numerics"] == str(NUMERICS_VERSION)
-    from lbexp import provenance
+    from lbexp.record import provenance
     assert row["source_digest"] == _digest_of(provenance.PACKAGE_DIR)        # names the code that ran, in both cases
     commit, describe, dirty = provenance.git_state()
     if commit:                            # lbexp runs from a git checkout (a source tree, an editable install)
@@ -232,7 +233,7 @@ def test_git_state_in_a_checkout_and_outside_one(tmp_path):
     import shutil
     import subprocess
 
-    from lbexp.provenance import git_state
+    from lbexp.record.provenance import git_state
     (tmp_path / "copy" / "lbexp").mkdir(parents=True)
     assert git_state(tmp_path / "copy" / "lbexp") == ("", "", None)            # an installed copy
     if shutil.which("git") is None:
@@ -265,7 +266,7 @@ def test_verify_lists_orphans_a_crash_leaves(tmp_path, short):
 
 
 def test_solver_batch_does_not_enter_the_run_id():
-    from lbexp.identity import run_id
+    from lbexp.record.identity import run_id
     ids = {run_id(compose([f"solver.batch={b}"]), {}) for b in ("auto", "1", "4", "8")}
     assert len(ids) == 1
 
@@ -362,7 +363,7 @@ def test_every_schema_key_is_classified():
     from lbexp.config.schema import Config
     leaves = set(_leaves(Config))
     classified = HASHED_BY_VALUE | set(BY_CONTENT) | NOT_HASHED_LEAVES
-    from lbexp.identity import DIGESTS
+    from lbexp.record.identity import DIGESTS
     assert {**BY_CONTENT, **ALSO_BY_CONTENT} == {k: d for d, k in DIGESTS.items()}
     grouped = {k for k in leaves if k.split(".")[0] in NOT_HASHED_GROUPS}
     assert leaves - grouped == classified, ("unclassified: " + str(sorted(leaves - grouped - classified))

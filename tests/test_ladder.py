@@ -10,8 +10,8 @@ from typer.testing import CliRunner
 
 from lbexp.api import compose
 from lbexp.cli import app
-from lbexp.columns import flatten
-from lbexp.identity import physics, run_id
+from lbexp.record.columns import flatten
+from lbexp.record.identity import physics, run_id
 from lbexp.report import ladder
 
 RUNGS = ladder.rungs()

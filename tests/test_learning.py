@@ -5,10 +5,10 @@ reference and the batched kernel alike, checked against their definitions."""
 import numpy as np
 import pytest
 
-from lbexp import simulate as S
 from lbexp.api import compose
 from lbexp.core import closed_loop, learning, network
 from lbexp.core.compiled import batched, kernel
+from lbexp.execution import simulate as S
 
 SHORT = ["network.init_std=0.316", "horizon=0.2", "solver.dt=1e-3", "metrics.transient_end=0.1", "offtraj.points=0"]
 

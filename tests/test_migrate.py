@@ -11,7 +11,7 @@ from typer.testing import CliRunner
 from lbexp import NUMERICS_VERSION
 from lbexp.cli import app
 from lbexp.config.compose import compose
-from lbexp.identity import run_id
+from lbexp.record.identity import run_id
 from lbexp.store import Store
 
 R = CliRunner()

@@ -186,7 +186,7 @@ def test_where_on_bool_and_float_columns(tmp_path):
 def test_progress_line_on_a_terminal(monkeypatch):
     import io
 
-    from lbexp.runner import Progress, Tally
+    from lbexp.execution.runner import Progress, Tally
 
     class Tty(io.StringIO):
         def isatty(self):
@@ -206,7 +206,7 @@ def test_progress_line_on_a_terminal(monkeypatch):
 def test_progress_off_a_terminal_is_plain_lines():
     import io
 
-    from lbexp.runner import Progress, Tally
+    from lbexp.execution.runner import Progress, Tally
     s = io.StringIO()
     tally = Tally(total=3, done=1)
     p = Progress(tally, stream=s)
@@ -257,7 +257,7 @@ def test_ablation_experiments_expand_to_their_grids(name, key, values, variants)
 
 
 def test_a_stale_plan_skips_runs_another_sweep_stored_meanwhile(tmp_path):
-    from lbexp import runner
+    from lbexp.execution import runner
     store = tmp_path / "runs"
     cfgs = [c for c, _ in expand(TINY + ["seed=range(0,3)"])]
     st = Store(store)
@@ -276,8 +276,8 @@ def test_a_stale_plan_skips_runs_another_sweep_stored_meanwhile(tmp_path):
 def test_run_files_are_synced_before_the_summary_part_that_points_at_them(tmp_path, monkeypatch):
     """Group commit: run files are renamed in unsynced, and one os.sync() precedes each summary
     part, so after a machine crash no summary row points at a file that was never written out."""
-    from lbexp import runner
-    from lbexp import store as store_mod
+    from lbexp.execution import runner
+    from lbexp.store import store as store_mod
     st = Store(tmp_path / "runs").open_for_writing()
     cfgs = [c for c, _ in expand(TINY + ["seed=range(0,3)", "offtraj.points=0"])]
     todo, tally, _ = runner.plan(st, cfgs)
@@ -305,7 +305,7 @@ def test_run_files_are_synced_before_the_summary_part_that_points_at_them(tmp_pa
 
 
 def test_the_fork_server_is_started_only_for_the_process_pool():
-    code = ("import sys; from multiprocessing import forkserver; from lbexp import runner\n"
+    code = ("import sys; from multiprocessing import forkserver; from lbexp.execution import runner\n"
             "def started(): return forkserver._forkserver._forkserver_pid is not None\n"
             "runner.prestart(['runner.executor=serial']); runner.prestart(['runner=dask']); a = started()\n"
             "runner.prestart([]); sys.exit(0 if (a, started()) == (False, True) else 1)")
@@ -429,7 +429,7 @@ def test_temporaries_of_a_killed_writer_are_not_store_files(tmp_path):
 
 def test_signals_wait_for_a_runs_files_and_row(monkeypatch):
     """SIGINT raised inside deferred_signals() arrives after the block, not within it."""
-    from lbexp.runner import deferred_signals
+    from lbexp.execution.runner import deferred_signals
     done = []
     with pytest.raises(KeyboardInterrupt):
         with deferred_signals():
@@ -461,7 +461,7 @@ def test_batched_sweeps_store_the_single_seed_bits_and_resume_seed_by_seed(tmp_p
 
 
 def test_batches_group_the_seeds_of_a_grid_point():
-    from lbexp.runner import batches, jobs
+    from lbexp.execution.runner import batches, jobs
     cfgs = [compose(TINY + [f"seed={s}", "solver.batch=4"]) for s in range(10)]
     cfgs += [compose(TINY + [f"seed={s}", "solver.batch=4", "gains.ke=3"]) for s in range(5)]
     cfgs += [compose(TINY + [f"seed={s}", "solver.batch=1"]) for s in range(20, 22)]

@@ -92,14 +92,14 @@ class RunnerConfig:
     executor: str = "process"           # process | dask | serial
     address: Optional[str] = None       # dask scheduler, e.g. tcp://host:8786
     max_jobs: int = 5000
-    max_steps: int = 100_000_000        # a run of more steps asks for --yes (lbexp/cost.py)
+    max_steps: int = 100_000_000        # a run of more steps asks for --yes (lbexp/config/cost.py)
     max_sweep_steps: int = 10_000_000_000
     max_compile_s: float = 600.0        # a network pass whose compilation would take longer asks for --yes
 
 
 @dataclass
 class TuneConfig:
-    """`lbexp tune` (lbexp/tune.py); not hashed: a trial's runs are ordinary runs."""
+    """`lbexp tune` (lbexp/studies/tune.py); not hashed: a trial's runs are ordinary runs."""
     trials: int = 20                    # completed trials to reach (a resumed study counts those it has)
     timeout: Optional[float] = None     # seconds after which no new trial starts
     seeds: int = 8                      # tuning seeds: seed_base .. seed_base + seeds - 1

@@ -12,9 +12,9 @@ import typing
 
 import numpy as np
 
-from .. import cost
 from ..core import activations, dropout, integrate, network, plants
 from ..errors import InputChanged, UserError
+from . import cost
 from .schema import Config
 
 INITS = ("normal", "uniform", "authors")

@@ -7,9 +7,9 @@ across the table, share of pairs that improve), by the same code as `report pape
 is refused, naming the keys that tell the runs apart.
 """
 
-from ..columns import config_columns
 from ..errors import UserError
-from ..query import select
+from ..record.columns import config_columns
+from ..store.select import select
 from .stats import paired_table
 
 METRICS = ("e_rms", "ferr_rms", "u_paper", "offtraj_rms")
@@ -45,7 +45,7 @@ def compare(store, studies, pair_by=(), where=(), metrics=METRICS, where_a=(), w
     for k in pair_by:
         if k not in KEYS:
             raise UserError(f"unknown key {k!r} (allowed: {', '.join(KEYS)})", "--pair-by")
-    from ..columns import METRICS as ALL
+    from ..record.columns import METRICS as ALL
     for m in metrics:
         if m not in ALL:
             raise UserError(f"unknown metric {m!r} (allowed: {', '.join(ALL)})", "--metric")

@@ -5,7 +5,6 @@ Optuna studies beside it (every trial, for the Pareto fronts) and the held-out r
 STUDY / CONTROLLER_paper, CONTROLLER_tuned). Writes fair.md, fair.csv, paired.csv, pareto.png.
 """
 
-import json
 import math
 
 import numpy as np
@@ -21,17 +20,12 @@ ALPHA = 0.05
 
 def _plan(store, study):
     from ..config.validate import check_label
-    from ..tune import plan_path
     check_label("--study", study, "study")       # it names the plan's file
-    path = plan_path(store, study)
-    if not path.exists():
+    plan = store.read_plan(study)
+    if plan is None:
         raise UserError(f"no fair comparison {study!r} in {store.root}; run: lbexp tune experiment=fair_table1",
                         "--study")
-    try:
-        return json.loads(path.read_text())
-    except (OSError, ValueError) as exc:
-        raise UserError(f"{path} is not a readable plan ({exc}); run lbexp tune experiment=fair_table1 again",
-                        "--study") from None
+    return plan
 
 
 def _trials(store, name):
@@ -39,9 +33,8 @@ def _trials(store, name):
     import optuna
     from optuna.trial import TrialState
 
-    from ..tune import storage_url
     optuna.logging.set_verbosity(optuna.logging.WARNING)
-    study = optuna.load_study(study_name=name, storage=storage_url(store))
+    study = optuna.load_study(study_name=name, storage=f"sqlite:///{store.studies_db()}")
     return [tr for tr in study.get_trials(deepcopy=False) if tr.state == TrialState.COMPLETE]
 
 

@@ -7,8 +7,8 @@ in the CSV, a gap in a line, a marked square in a heatmap); nothing is interpola
 
 import numpy as np
 
-from ..columns import METRICS, canonical, config_columns
 from ..errors import UserError
+from ..record.columns import METRICS, canonical, config_columns
 from ..store import stale_note
 from . import file_stem, output_dir
 from .stats import median_ci
@@ -70,7 +70,7 @@ def write_grid_report(store, study, x, y, metric, heatmap, out_dir, where=()):
     import matplotlib.pyplot as plt
     import pandas as pd
 
-    from ..query import select
+    from ..store.select import select
     x, metric = canonical(x), canonical(metric)
     y = canonical(y) if y is not None else None
     if heatmap and y is None:

@@ -57,7 +57,7 @@ def seed_figure(store, df, out, variants=("dnn", "dropout")):
 
 def provenance(df):
     """(key, value) lines: the code, numerics and packages that made these runs, and the commands."""
-    from ..provenance import PACKAGES
+    from ..record.provenance import PACKAGES
     out = []
     for col in ("numerics", "lbexp_version", "git_describe", "git_commit", "source_digest", "python",
                 *(p.replace("-", "_") for p in PACKAGES), "cpu", "cpu_target"):

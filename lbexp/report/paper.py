@@ -137,7 +137,7 @@ def _tex(rows):
 def _one_run_per_seed(df, study):
     """Each row of Table I is a distribution over seeds, paired by seed: a variant holding two runs
     of one seed (a study swept over another key too) has no single value per seed."""
-    from ..columns import config_columns
+    from ..record.columns import config_columns
     dup = df[df.duplicated(["variant", "seed"], keep=False)]
     if dup.empty:
         return

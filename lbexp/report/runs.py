@@ -6,7 +6,7 @@ from pathlib import Path
 
 import numpy as np
 
-from ..columns import METRICS, flatten
+from ..record.columns import METRICS, flatten
 from . import output_dir
 
 # what is overlaid, from a stored trajectory: (column prefix or name, label)

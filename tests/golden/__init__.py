@@ -14,7 +14,7 @@ import json
 import sys
 from pathlib import Path
 
-from lbexp.columns import MEASUREMENTS
+from lbexp.record.columns import MEASUREMENTS
 
 SHORT = ["horizon=0.2", "dropout.period=0.02", "dropout.until=0.1", "gains.gamma_switch=[0.1]",
          "metrics.transient_end=0.1", "solver.dt=1e-3", "offtraj.points=50"]
@@ -41,7 +41,7 @@ def path(version):
 
 def load(version):
     """The recorded cases of `version`, metrics under their current names (lbexp.columns.ALIASES)."""
-    from lbexp.columns import canonical
+    from lbexp.record.columns import canonical
     cases = json.loads(path(version).read_text())
     for case in cases.values():
         case["values"] = {canonical(k): v for k, v in case["values"].items()}

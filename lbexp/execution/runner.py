@@ -18,11 +18,11 @@ import time
 from concurrent.futures import FIRST_COMPLETED, ProcessPoolExecutor, wait
 from dataclasses import dataclass, field
 
-from . import cost
-from .columns import summary_row, summary_table
-from .errors import UserError
-from .identity import digests as file_digests
-from .identity import physics, run_id
+from ..config import cost
+from ..errors import UserError
+from ..record.columns import summary_row, summary_table
+from ..record.identity import digests as file_digests
+from ..record.identity import physics, run_id
 from .job import execute_batch
 from .simulate import lanes, prepare
 
@@ -177,7 +177,7 @@ def sweep(cfgs, store, options=None):
     by which lbexp runs simulations. Returns the Tally (run_ids in grid order)."""
     o = options or Options()
     todo, tally, labels = plan(store, cfgs, force=o.force, rerun_failed=o.rerun_failed)
-    from .config.validate import plant_of
+    from ..config.validate import plant_of
     cost.check_time([cfg for _, cfg, _ in todo], lambda c: plant_of(c).n, cfgs[0]["runner"] if cfgs else {}, o.yes)
     tags = [(rid, k, v) for rid in dict.fromkeys(tally.run_ids) for k, v in o.tags]
     return run(store, todo, tally, o, labels, tags, Progress(tally, quiet=o.quiet))
@@ -194,7 +194,7 @@ def _mp_context():
     """
     if "forkserver" in multiprocessing.get_all_start_methods():
         ctx = multiprocessing.get_context("forkserver")
-        ctx.set_forkserver_preload(["lbexp.worker"])
+        ctx.set_forkserver_preload(["lbexp.execution.worker"])
         return ctx
     return multiprocessing.get_context("spawn")
 

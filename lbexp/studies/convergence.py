@@ -7,10 +7,10 @@ runs that diverge. Runs go through the normal runner and store, so a study resum
 
 import numpy as np
 
-from . import runner
-from .config.sweep import expand
-from .errors import UserError
-from .store import Store
+from ..config.sweep import expand
+from ..errors import UserError
+from ..execution import runner
+from ..store import Store
 
 METRICS = ("e_rms", "ferr_rms", "u_rms", "u_paper")
 

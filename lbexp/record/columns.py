@@ -14,8 +14,8 @@ from functools import lru_cache
 
 import pyarrow as pa
 
+from ..config import schema
 from . import provenance
-from .config import schema
 from .identity import DIGESTS, LABELS, NOT_HASHED
 
 METRICS = {

@@ -8,7 +8,7 @@ Rows of every NUMERICS_VERSION are there: `where numerics = '3'` keeps one versi
 
 import re
 
-from .errors import UserError
+from ..errors import UserError
 
 READ = ("SELECT", "EXPLAIN")
 
@@ -18,7 +18,7 @@ def _table(store, table, schema):
     UserError naming it; parts written before a column was added or renamed line up as in `ls`)."""
     import pyarrow as pa
 
-    from .columns import canonical
+    from ..record.columns import canonical
     from .store import read_part
     tables = [read_part(p) for p in store.parts(table)] if store.exists() else []
     tables = [t.rename_columns([canonical(c) for c in t.column_names]) for t in tables]
@@ -37,7 +37,7 @@ def connect(store):
     import duckdb
     import pyarrow as pa
 
-    from .columns import summary_schema
+    from ..record.columns import summary_schema
     from .store import LABEL_SCHEMA, TAG_SCHEMA
     con = duckdb.connect(":memory:")
     for name, table, schema in (("runs", "summary", summary_schema()), ("labels", "labels", LABEL_SCHEMA),

@@ -32,13 +32,12 @@ import warnings
 
 import numpy as np
 
-from .config.compose import compose, with_seed
-from .config.validate import validate
-from .errors import UserError
+from ..config.compose import compose, with_seed
+from ..config.validate import validate
+from ..errors import UserError
 
 SEARCH_FUNCTIONS = ("interval(", "tag(", "choice(", "range(", "int(", "float(", "shuffle(")
 STATISTICS = {"median": np.median, "mean": np.mean, "max": np.max}
-DB = "studies.db"
 LOCK = "tune/.lock"        # held while the storage is opened (its schema created) and a study created
 HEARTBEAT_GRACE = 2        # heartbeat intervals without a beat after which a running trial is dead
 MERGE_EVERY = 25           # trials between merges of the parts they wrote
@@ -137,7 +136,7 @@ def point(base, params):
 
 def check(cfg, space):
     """One-line errors for the tune.* settings and the search space, before anything runs."""
-    from .columns import MEASUREMENTS, METRICS
+    from ..record.columns import MEASUREMENTS, METRICS
     t = cfg["tune"]
     for k in ("trials", "seeds", "heldout", "heartbeat"):
         if t[k] < 1:
@@ -206,21 +205,12 @@ def study_name(cfg, exprs, overrides):
 
 
 def storage_url(store):
-    d = store.root / "tune"
-    if d.exists() and not d.is_dir():
-        raise UserError(f"{d} is a file, where lbexp keeps its studies; move it away", "--store")
-    try:
-        d.mkdir(parents=True, exist_ok=True)
-    except OSError as exc:
-        raise UserError(f"cannot create {d}: {exc.strerror}", "--store") from None
-    if (d / DB).exists() and not (d / DB).is_file():
-        raise UserError(f"{d / DB} is not a file; move it away (lbexp keeps its studies there)", "--store")
-    return f"sqlite:///{d / DB}"
+    return f"sqlite:///{store.studies_db(create=True)}"
 
 
 def _unreadable_db(store, exc):
     first = str(exc).splitlines()[0] if str(exc) else type(exc).__name__
-    return UserError(f"{store.root / 'tune' / DB} is not a study database Optuna can read ({type(exc).__name__}: "
+    return UserError(f"{store.studies_db()} is not a study database Optuna can read ({type(exc).__name__}: "
                      f"{first[:200]}); move it away and tune again", "--store")
 
 
@@ -298,7 +288,7 @@ def open_study(store, name, t):
 def evaluate(store, cfg, params, t, tags, options):
     """(values, attrs): each objective's statistic over the tuning seeds, +inf for a diverged or
     failed run; attrs: run ids, counts of diverged and failed runs, and every objective's per-seed values."""
-    from . import runner
+    from ..execution import runner
     base = point(cfg, params)
     seeds = range(t["seed_base"], t["seed_base"] + t["seeds"])
     cfgs = [with_seed(base, s) for s in seeds]
@@ -409,10 +399,6 @@ def pareto(study):
 
 # --- the fair comparison (experiment=fair_table1) --------------------------------------------
 
-def plan_path(store, study):
-    return store.root / "tune" / f"fair-{study}.json"
-
-
 def choose(study, t, budget):
     """The trial a controller is judged at: the best for one objective; for several, the Pareto
     trial with the lowest first objective among those whose second does not exceed `budget`
@@ -429,7 +415,7 @@ def fair(store, overrides, cli_search, config_dir, options, say=print):
     controller at its paper gains and at its chosen gains on the held-out seeds (labels: study
     cfg.study, variants CONTROLLER_paper and CONTROLLER_tuned), paired by seed; write the plan
     (STORE/tune/fair-STUDY.json) that `lbexp report fair` reads. Returns the plan."""
-    from . import runner
+    from ..execution import runner
     base = compose(overrides, config_dir)
     t, label = base["tune"], base["study"]
     heldout = range(t["heldout"])
@@ -437,7 +423,7 @@ def fair(store, overrides, cli_search, config_dir, options, say=print):
             "tuning_seeds": [t["seed_base"], t["seed_base"] + t["seeds"] - 1], "heldout_seeds": [0, t["heldout"] - 1],
             "controllers": {}}
     paper_on_tuning, setups, studies = {}, {}, {}
-    from .config.validate import check_label
+    from ..config.validate import check_label
     for ctl, tuned_variant in t["controllers"].items():   # they name studies and variants
         check_label("tune.controllers", ctl, "controller")
         check_label("tune.controllers", tuned_variant, "variant")
@@ -478,8 +464,7 @@ def fair(store, overrides, cli_search, config_dir, options, say=print):
         cfgs = [with_seed({**paper, "study": label, "variant": f"{ctl}_paper"}, s) for s in heldout]
         cfgs += [with_seed({**tuned, "study": label, "variant": f"{ctl}_tuned"}, s) for s in heldout]
         runner.sweep(cfgs, store, dataclasses.replace(options, tags=()))
-    path = plan_path(store, label)
-    path.write_text(json.dumps(plan, indent=1, default=float) + "\n")
+    store.write_plan(label, plan)
     return plan
 
 

@@ -8,7 +8,7 @@ benchmarks/README.md): good to a factor of two, which is all a refusal needs.
 
 from functools import lru_cache
 
-from .errors import UserError
+from ..errors import UserError
 
 # one evaluation of the closed loop, per weight: the paper network's 670 weights take about 1.1 us
 SECONDS_PER_WEIGHT_EVAL = 1.6e-9
@@ -23,14 +23,14 @@ def steps(cfg):
 
 
 def _sizes(cfg, n):
-    from .core import network
+    from ..core import network
     net = cfg["network"]
     return tuple(network.layer_sizes(n, n, net["depth"], net["width"], net["bias"]))
 
 
 def run_seconds(cfg, n):
     """Estimated seconds of the simulation loop of `cfg` for a plant of n states."""
-    from .core import network
+    from ..core import network
     evals = 4 if cfg["solver"]["method"] == "rk4" else 1
     return steps(cfg) * evals * network.n_weights(_sizes(cfg, n)) * SECONDS_PER_WEIGHT_EVAL
 
@@ -39,14 +39,14 @@ def run_seconds(cfg, n):
 def code_lines(sizes, code=0):
     """Lines of the generated network pass (written once per shape: validation and the time check
     both ask)."""
-    from .core.compiled import codegen
+    from ..core.compiled import codegen
     return codegen.source(sizes, code).count("\n")
 
 
 def memory_bytes(cfg, n):
     """(bytes, what dominates as a config key): weights, masks, trajectory, and the compiler's
     memory for the network pass (as if not cached)."""
-    from .core import network
+    from ..core import network
     sizes = _sizes(cfg, n)
     P = network.n_weights(sizes)
     weights = WEIGHT_COPIES * 8 * P
@@ -110,7 +110,7 @@ def check_time(cfgs, n_of, limits, yes):
         raise UserError(f"the sweep's {len(cfgs)} runs take {sum(counts):.3g} steps, more than "
                         f"runner.max_sweep_steps = {limits['max_sweep_steps']:.3g}; estimated {human_seconds(total)} "
                         "on one core: pass --yes to run it", "runner.max_sweep_steps")
-    from .core.compiled.codegen import compile_seconds
+    from ..core.compiled.codegen import compile_seconds
     shapes = {(_sizes(c, n_of(c)), c["network"]["activation"]): c for c in cfgs}
     for (sizes, _), c in shapes.items():
         secs = compile_seconds(code_lines(sizes))

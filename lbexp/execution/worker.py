@@ -15,9 +15,9 @@ import time
 import numpy as np
 import psutil
 
-from . import provenance
-from .core import activations
-from .core.compiled import kernel
+from ..core import activations
+from ..core.compiled import kernel
+from ..record import provenance
 from .job import execute, execute_batch  # noqa: F401  the workers' entry points
 from .simulate import simulate  # the numerical core, numba and numpy with it
 

@@ -20,8 +20,8 @@ import json
 import os
 import sys
 
-from . import NUMERICS_VERSION
-from .errors import UserError
+from .. import NUMERICS_VERSION
+from ..errors import UserError
 
 NOT_HASHED = ("runner", "tune")  # how a run is executed; how `lbexp tune` chooses runs
 NOT_HASHED_KEYS = (("solver", "batch"),)   # also how: a batched run gives the single-seed bits

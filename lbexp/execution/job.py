@@ -8,10 +8,10 @@ and the result (metrics, traj, columns) or the error and traceback.
 import datetime
 import traceback
 
-from . import provenance
-from .errors import InputChanged, UserError
-from .identity import DIGESTS
-from .identity import digests as file_digests
+from ..errors import InputChanged, UserError
+from ..record import provenance
+from ..record.identity import DIGESTS
+from ..record.identity import digests as file_digests
 
 
 def execute(job):

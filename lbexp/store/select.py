@@ -12,8 +12,8 @@ import numpy as np
 import yaml
 from pandas.api import types as pdt
 
-from .columns import canonical
-from .errors import UserError
+from ..errors import UserError
+from ..record.columns import canonical
 
 COND = re.compile(r"^\s*([A-Za-z_][\w.\-]*)\s*(<=|>=|!=|<|>|=)\s*(.*?)\s*$")
 FORMS = "KEY=VALUE, KEY!=VALUE, KEY<VALUE, <=, >, >=, KEY=a,b (one of), KEY=null"

@@ -9,6 +9,8 @@
     DIR/labels/part-*.parquet       membership: (run_id, study, variant), one row per study a run is in
     DIR/tags/part-*.parquet         free-form labels: (run_id, key, value, at); the latest value wins
     DIR/claims/<run_id>             a run in flight (pid@host), so two sweeps never run one twice
+    DIR/tune/studies.db             lbexp tune's Optuna studies (SQLite); tune/.lock while one is created
+    DIR/tune/fair-<study>.json      a fair comparison's plan (lbexp tune experiment=fair_table1)
     DIR/.lock-claims                held while a claim of a dead process is removed
 
 Labels are outside the run_id (identity.py): a sweep records the membership of every run of its
@@ -45,10 +47,10 @@ import pyarrow as pa
 import pyarrow.parquet as pq
 import yaml
 
-from . import NUMERICS_VERSION
-from .columns import STATUSES, canonical, summary_schema, summary_table
-from .errors import UserError
-from .identity import physics
+from .. import NUMERICS_VERSION
+from ..errors import UserError
+from ..record.columns import STATUSES, canonical, summary_schema, summary_table
+from ..record.identity import physics
 
 SUBDIRS = ("summary", "trajectories", "layers", "configs", "failures", "labels", "tags", "claims")
 MARKER = "LBEXP_STORE"
@@ -124,8 +126,8 @@ def stored_keys():
     leaves, less the keys of NEUTRAL (a config stored before them lacks them), and `digests`."""
     import dataclasses
 
-    from .config.schema import Config
-    from .identity import LABELS, NEUTRAL, NOT_HASHED, NOT_HASHED_KEYS
+    from ..config.schema import Config
+    from ..record.identity import LABELS, NEUTRAL, NOT_HASHED, NOT_HASHED_KEYS
 
     def leaves(cls, prefix):
         for f in dataclasses.fields(cls):
@@ -383,6 +385,48 @@ class Store:
                 else:
                     part.unlink()
 
+    # -- lbexp tune's files ----------------------------------------------------------------------
+    TUNE = "tune"
+    STUDIES_DB = "studies.db"
+
+    def tune_dir(self, create=False):
+        """STORE/tune, where lbexp tune keeps its studies and plans (created when asked)."""
+        d = self.root / self.TUNE
+        if d.exists() and not d.is_dir():
+            raise UserError(f"{d} is a file, where lbexp keeps its studies; move it away", "--store")
+        if create:
+            try:
+                d.mkdir(parents=True, exist_ok=True)
+            except OSError as exc:
+                raise UserError(f"cannot create {d}: {exc.strerror}", "--store") from None
+        return d
+
+    def studies_db(self, create=False):
+        """The SQLite file of lbexp tune's Optuna studies."""
+        db = self.tune_dir(create) / self.STUDIES_DB
+        if db.exists() and not db.is_file():
+            raise UserError(f"{db} is not a file; move it away (lbexp keeps its studies there)", "--store")
+        return db
+
+    def plan_path(self, study):
+        """The fair comparison plan of `study` (a label checked to be a safe file name)."""
+        return self.tune_dir() / f"fair-{study}.json"
+
+    def write_plan(self, study, plan):
+        self.tune_dir(create=True)
+        _write_bytes(self.plan_path(study), (json.dumps(plan, indent=1, default=float) + "\n").encode())
+
+    def read_plan(self, study):
+        """The plan `lbexp tune experiment=fair_table1` wrote for `study`; None if there is none."""
+        path = self.plan_path(study)
+        if not path.exists():
+            return None
+        try:
+            return json.loads(path.read_text())
+        except (OSError, ValueError) as exc:
+            raise UserError(f"{path} is not a readable plan ({exc}); run lbexp tune experiment=fair_table1 again",
+                            "--study") from None
+
     # -- reading --------------------------------------------------------------------------------
     def exists(self):
         return (self.root / MARKER).exists()
@@ -452,7 +496,7 @@ class Store:
         if with_failures:
             fails = self.failures()
             if fails:   # failed runs have no summary row; their configs still give every config column
-                from .columns import flatten
+                from ..record.columns import flatten
                 fdf = pd.DataFrame([{"run_id": k, "status": "failed", **flatten(v.get("cfg") or {}),
                                      "error": v.get("error")} for k, v in fails.items()])
                 df = pd.concat([df, fdf], ignore_index=True)

@@ -13,7 +13,7 @@ from functools import lru_cache
 from importlib import metadata
 from pathlib import Path
 
-from . import NUMERICS_VERSION, __version__
+from .. import NUMERICS_VERSION, __version__
 
 # every package whose version can move the last bits of a result, as columns (hydra-core as hydra_core)
 PACKAGES = ("numpy", "numba", "llvmlite", "scipy", "pyarrow", "hydra-core", "omegaconf")
@@ -73,7 +73,7 @@ def cpu_model():
 def static():
     """The columns that are the same for every run of this process."""
     commit, describe, dirty = git_state()
-    from .core.compiled import jitcache  # numba is loaded already wherever a run is computed
+    from ..core.compiled import jitcache  # numba is loaded already wherever a run is computed
     name, bits = jitcache.cpu_target()
     out = {"numerics": str(NUMERICS_VERSION), "lbexp_version": __version__, "source_digest": source_digest(),
            "git_commit": commit, "git_describe": describe, "dirty": dirty, "python": platform.python_version(),

@@ -25,10 +25,10 @@ import pyarrow as pa
 import pyarrow.parquet as pq
 import yaml
 
-from . import NUMERICS_VERSION
-from .columns import METRICS, canonical, flatten, summary_schema, summary_table
-from .errors import UserError
-from .identity import DIGESTS, LABELS, NOT_HASHED, run_id
+from .. import NUMERICS_VERSION
+from ..errors import UserError
+from ..record.columns import METRICS, canonical, flatten, summary_schema, summary_table
+from ..record.identity import DIGESTS, LABELS, NOT_HASHED, run_id
 from .store import LAYOUT, MARKER, Store, config_text, layout, read_part
 
 UNKNOWN = "unknown"

@@ -1,0 +1,2 @@
+"""The execution layer: one run from a config (simulate.py), a job of runs in a worker (job.py,
+worker.py), and sweeps of jobs over executors (runner.py)."""
