@@ -82,9 +82,9 @@ import sys
 from lbexp import cli
 def interrupted_inside_exec(*args, **kwargs):
     exec("raise KeyboardInterrupt")          # as scipy's lazy `exec("from numpy import *")` does
-cli._run_job = interrupted_inside_exec
+cli.run.run_job = interrupted_inside_exec
 if sys.argv[1:] == ["unfixed"]:
-    cli._handled_keyboard_interrupt = lambda: None
+    cli.handled_keyboard_interrupt = lambda: None
 sys.argv = ["lbexp", "run", "horizon=0.01"]
 cli.main()
 """

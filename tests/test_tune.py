@@ -15,6 +15,7 @@ from lbexp.cli import app
 from lbexp.config.compose import compose
 from lbexp.errors import UserError
 from lbexp.store import Store
+from lbexp.studies import search
 from lbexp.studies import tune as tn
 
 optuna = pytest.importorskip("optuna")
@@ -34,31 +35,31 @@ SEARCH = ["gains.ke=tag(log, interval(1, 100))", "gains.ks=interval(0, 5)"]
     ("range(0.1, 0.4, 0.1)", "CategoricalDistribution", {}),
 ])
 def test_the_grammar_is_the_hydra_optuna_sweepers(expr, kind, attrs):
-    d = tn.distribution("k", expr)
+    d = search.distribution("k", expr)
     assert type(d).__name__ == kind
     for k, v in attrs.items():
         assert getattr(d, k) == v
-    assert tn.is_search(f"k={expr}")
+    assert search.is_search(f"k={expr}")
 
 
 @pytest.mark.parametrize("expr, says", [("interval(1", "cannot parse"), ("3", "a value, not a distribution"),
                                         ("interval(5, 1)", "empty"), ("tag(log, interval(0, 1))", "low > 0")])
 def test_a_bad_expression_is_one_line_naming_it(expr, says):
     with pytest.raises(UserError, match=says) as exc:
-        tn.distribution("gains.ke", expr)
+        search.distribution("gains.ke", expr)
     assert exc.value.key == "gains.ke" and "\n" not in str(exc.value)
 
 
 def test_overrides_and_search_are_told_apart():
-    assert not tn.is_search("gains.ke=3") and not tn.is_search("variant=dnn") and tn.is_search("gains.ke=interval(1")
+    assert not search.is_search("gains.ke=3") and not search.is_search("variant=dnn") and search.is_search("gains.ke=interval(1")
 
 
 def test_keys_may_index_lists_and_are_checked():
     cfg = compose([])
-    assert tn.set_key(cfg, "gains.gamma.1", 7.0)["gains"]["gamma"] == [100.0, 7.0]
+    assert search.set_key(cfg, "gains.gamma.1", 7.0)["gains"]["gamma"] == [100.0, 7.0]
     for bad in ("gains.gamma.5", "gains.kx", "gains"):
         with pytest.raises(UserError):
-            tn.set_key(cfg, bad, 1.0)
+            search.set_key(cfg, bad, 1.0)
 
 
 def test_settings_are_checked_before_anything_runs(tmp_path):
@@ -189,20 +190,20 @@ def test_a_timeout_bounds_the_study(tmp_path):
 
 
 def test_a_chosen_trial_at_a_search_bound_is_flagged():
-    space = {"a": tn.distribution("a", "tag(log, interval(0.001, 1000.0))"), "b": tn.distribution("b", "interval(0.0, 5.0)")}
+    space = {"a": search.distribution("a", "tag(log, interval(0.001, 1000.0))"), "b": search.distribution("b", "interval(0.0, 5.0)")}
     # 1 % of the log range [1e-3, 1e3] is a factor 10^0.06 = 1.148 from the lower end
-    assert tn.at_bounds(space, {"a": 0.00114, "b": 2.5}) == [("a", "lower", 0.00114)]
-    assert tn.at_bounds(space, {"a": 0.00116, "b": 2.5}) == []
-    assert tn.at_bounds(space, {"a": 1.0, "b": 4.96}) == [("b", "upper", 4.96)]
-    assert tn.at_bounds(space, {"a": 1.0, "b": 4.94}) == []
-    assert tn.at_bounds(space, {"a": 1.0, "b": 0.04}) == [("b", "lower", 0.04)]
+    assert search.at_bounds(space, {"a": 0.00114, "b": 2.5}) == [("a", "lower", 0.00114)]
+    assert search.at_bounds(space, {"a": 0.00116, "b": 2.5}) == []
+    assert search.at_bounds(space, {"a": 1.0, "b": 4.96}) == [("b", "upper", 4.96)]
+    assert search.at_bounds(space, {"a": 1.0, "b": 4.94}) == []
+    assert search.at_bounds(space, {"a": 1.0, "b": 0.04}) == [("b", "lower", 0.04)]
 
 
 def test_the_tuning_seeds_may_start_right_after_the_held_out_ones():
-    space, _ = tn.space_of(compose([]), {"gains.ks": "interval(0, 5)"})
-    tn.check(compose(["tune.seed_base=30", "tune.heldout=30"]), space)          # seeds 30.. against 0..29: disjoint
+    space, _ = search.space_of(compose([]), {"gains.ks": "interval(0, 5)"})
+    search.check(compose(["tune.seed_base=30", "tune.heldout=30"]), space)          # seeds 30.. against 0..29: disjoint
     with pytest.raises(UserError, match="tune.seed_base: the tuning seeds 29.. must not overlap the held-out seeds 0..29"):
-        tn.check(compose(["tune.seed_base=29", "tune.heldout=30"]), space)
+        search.check(compose(["tune.seed_base=29", "tune.heldout=30"]), space)
 
 
 def _popen(store, *extra):

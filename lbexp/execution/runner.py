@@ -113,6 +113,12 @@ class Options:
     command: str = ""             # the command line, recorded with each run
     quiet: bool = True            # no progress line
 
+    @classmethod
+    def from_config(cls, cfg, **flags):
+        """The options a config's runner.* group chooses, with the command's flags on top."""
+        r = cfg["runner"]
+        return cls(**{"executor": r["executor"], "workers": r["workers"], "address": r["address"], **flags})
+
 
 def jobs(cfgs):
     """[(run_id, cfg, digests)] for configs in grid order; the input files are read once per

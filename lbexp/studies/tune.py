@@ -1,26 +1,22 @@
 """`lbexp tune`: choose gains (or any config values) by an Optuna study whose trials are sweeps.
 
-A trial is a point of the search space; its value is a statistic (tune.statistic, default the
-median) of each objective metric over the tuning seeds tune.seed_base .. + tune.seeds - 1. The
-trial's runs go through runner.sweep like any sweep, into the store, content-addressed: a trial
-that repeats a point costs nothing, and `lbexp ls --where tag.tune.study=NAME` lists them. A
-diverged or failed run counts as the worst value (+inf), recorded in the trial, never raised.
+A trial is a point of the search space (studies/search.py); its value is a statistic
+(tune.statistic, default the median) of each objective metric over the tuning seeds
+tune.seed_base .. + tune.seeds - 1. The trial's runs go through runner.sweep like any sweep, into
+the store, content-addressed: a trial that repeats a point costs nothing, and `lbexp ls --where
+tag.tune.study=NAME` lists them. A diverged or failed run counts as the worst value (+inf),
+recorded in the trial, never raised.
 
-The search grammar is the Hydra Optuna sweeper's (interval, tag(log, ...), int(...), choice,
-range, a,b), parsed by Hydra's own override parser; the distribution it maps to follows that
-sweeper's mapping, in Optuna's current distribution classes. A key may index a list
-(`gains.gamma.0`), which Hydra's key grammar does not allow, so only the value goes through
-Hydra's parser.
-
-The study persists in `STORE/tune/studies.db` (Optuna's RDB storage on SQLite, load_if_exists,
-created under a lock so that tuners starting together do not race on its schema): the same
-command resumes it. A running trial sends a heartbeat every tune.heartbeat seconds; one whose
-heartbeat is older than HEARTBEAT_GRACE intervals belongs to a tuner that was killed, and is
-marked failed ("interrupted") and asked again, while a live tuner's trial (two tuners of one
-study) is left alone. A tuner merges the summary, labels and tags parts its trials wrote every
-MERGE_EVERY trials and when it stops, so a long study does not leave a part per trial. Reproducibility: before every ask the sampler is made anew with a seed
-derived from tune.sampler_seed and the number of completed trials, so the sequence of points
-depends on the completed history alone, not on how often the tuner was interrupted.
+The study persists in the store's studies database (Store.studies_db: Optuna's RDB storage on
+SQLite, load_if_exists, created under a lock so that tuners starting together do not race on its
+schema): the same command resumes it. A running trial sends a heartbeat every tune.heartbeat
+seconds; one whose heartbeat is older than HEARTBEAT_GRACE intervals belongs to a tuner that was
+killed, and is marked failed ("interrupted") and asked again, while a live tuner's trial (two
+tuners of one study) is left alone. A tuner merges the summary, labels and tags parts its trials
+wrote every MERGE_EVERY trials and when it stops, so a long study does not leave a part per trial.
+Reproducibility: before every ask the sampler is made anew with a seed derived from
+tune.sampler_seed and the number of completed trials, so the sequence of points depends on the
+completed history alone, not on how often the tuner was interrupted.
 """
 
 import dataclasses
@@ -29,168 +25,58 @@ import json
 import math
 import time
 import warnings
-
-import numpy as np
+from dataclasses import dataclass
 
 from ..config.compose import compose, with_seed
-from ..config.validate import validate
 from ..errors import UserError
+from .search import STATISTICS, check, is_search, point, space_of
 
-SEARCH_FUNCTIONS = ("interval(", "tag(", "choice(", "range(", "int(", "float(", "shuffle(")
-STATISTICS = {"median": np.median, "mean": np.mean, "max": np.max}
 LOCK = "tune/.lock"        # held while the storage is opened (its schema created) and a study created
 HEARTBEAT_GRACE = 2        # heartbeat intervals without a beat after which a running trial is dead
 MERGE_EVERY = 25           # trials between merges of the parts they wrote
 
 
-# --- the search grammar ---------------------------------------------------------------------
-
-def distribution(key, expr):
-    """The Optuna distribution for one search expression (Hydra Optuna sweeper's grammar)."""
-    import optuna.distributions as od
-    from hydra.core.override_parser.overrides_parser import OverridesParser
-    from hydra.core.override_parser.types import ChoiceSweep, IntervalSweep, RangeSweep
-    from hydra.errors import HydraException
-    try:
-        o = OverridesParser.create().parse_override(f"x={expr}")
-    except HydraException as exc:
-        raise UserError(f"cannot parse {expr!r}: {str(exc).splitlines()[0]}", key) from None
-    if not o.is_sweep_override():
-        raise UserError(f"{expr!r} is a value, not a distribution (interval(a,b), tag(log, interval(a,b)), "
-                        f"int(interval(a,b)), choice(a,b,..), range(a,b,step))", key)
-    v = o.value()
-    if isinstance(v, IntervalSweep):
-        lo, hi, log = v.start, v.end, "log" in v.tags
-        if not lo < hi:
-            raise UserError(f"{expr!r}: the interval is empty (needs low < high)", key)
-        if log and lo <= 0:
-            raise UserError(f"{expr!r}: a log interval needs low > 0", key)
-        if isinstance(lo, int) and isinstance(hi, int):
-            return od.IntDistribution(lo, hi, log=log)
-        return od.FloatDistribution(float(lo), float(hi), log=log)
-    if isinstance(v, RangeSweep):
-        if v.step == 0:
-            raise UserError(f"{expr!r}: a range's step must not be 0", key)
-        if v.shuffle or any(isinstance(x, float) for x in (v.start, v.stop, v.step)):
-            return od.CategoricalDistribution(list(o.sweep_iterator()))
-        items = list(o.sweep_iterator())
-        if not items:
-            raise UserError(f"{expr!r}: the range is empty", key)
-        return od.IntDistribution(int(items[0]), int(items[-1]), step=int(v.step))
-    if isinstance(v, ChoiceSweep):
-        items = list(o.sweep_iterator())
-        if not all(isinstance(x, (str, int, float, bool, type(None))) for x in items):
-            raise UserError(f"{expr!r}: a choice of plain values (numbers, strings, booleans, null)", key)
-        return od.CategoricalDistribution(items)
-    raise UserError(f"{expr!r} is not a distribution lbexp tune knows", key)
+@dataclass(frozen=True)
+class Trial:
+    """A completed trial as `lbexp tune` reports it."""
+    number: int
+    params: dict
+    values: tuple
 
 
-def is_search(arg):
-    """Whether a command-line argument KEY=VALUE is a search expression (a sweep) rather than an override."""
-    from hydra.core.override_parser.overrides_parser import OverridesParser
-    from hydra.errors import HydraException
-    key, eq, value = arg.partition("=")
-    if not eq or key.startswith(("+", "~")):
-        return False
-    if value.strip().startswith(SEARCH_FUNCTIONS):   # malformed, but meant as one: distribution() names it
-        return True
-    try:
-        return OverridesParser.create().parse_override(f"x={value}").is_sweep_override()
-    except HydraException:
-        return False
+@dataclass(frozen=True)
+class Result:
+    """What `lbexp tune` did: a study's best trials (its Pareto front for several objectives), or
+    (experiment=fair_table1) the fair comparison's plan."""
+    name: str
+    objectives: tuple
+    best: tuple = ()           # Trial, sorted by values
+    plan: dict = None          # the fair comparison's plan (Store.write_plan), else None
 
 
-def set_key(cfg, key, value):
-    """A copy of the config dict with the dotted `key` (list items by index: gains.gamma.0) set."""
-    out = json.loads(json.dumps(cfg))
-    node, parts = out, key.split(".")
-    for i, part in enumerate(parts):
-        last = i == len(parts) - 1
-        if isinstance(node, list):
-            if not part.isdigit() or int(part) >= len(node):
-                raise UserError(f"no item {part} in a list of {len(node)}", key)
-            idx = int(part)
-        elif isinstance(node, dict) and part in node:
-            idx = part
-        else:
-            raise UserError("no such config key", key)
-        if last:
-            if isinstance(node[idx], (dict, list)):
-                raise UserError("is a group, not a value", key)
-            node[idx] = value
-        else:
-            node = node[idx]
-    return out
-
-
-def point(base, params):
-    """The validated config of one point of the search space."""
-    cfg = base
-    for k, v in params.items():
-        cfg = set_key(cfg, k, v)
-    validate(cfg)
-    return cfg
-
-
-# --- the study ------------------------------------------------------------------------------
-
-def check(cfg, space):
-    """One-line errors for the tune.* settings and the search space, before anything runs."""
-    from ..record.columns import MEASUREMENTS, METRICS
+def run(store, args, config_dir, say, **flags):
+    """`lbexp tune ARGS`: overrides and search expressions told apart, the config composed once,
+    then one study, or the fair comparison when tune.controllers is set. `flags` are
+    runner.Options fields (yes, command). Returns a Result."""
+    from ..execution import runner
+    search = dict(a.split("=", 1) for a in args if is_search(a))
+    overrides = [a for a in args if not is_search(a)]
+    cfg = compose(overrides, config_dir)
+    options = runner.Options.from_config(cfg, quiet=True, **flags)
+    runner.prestart(overrides)
     t = cfg["tune"]
-    for k in ("trials", "seeds", "heldout", "heartbeat"):
-        if t[k] < 1:
-            raise UserError(f"must be >= 1, got {t[k]}", f"tune.{k}")
-    if t["seed_base"] < t["heldout"]:
-        raise UserError(f"the tuning seeds {t['seed_base']}.. must not overlap the held-out seeds "
-                        f"0..{t['heldout'] - 1} (raise tune.seed_base or lower tune.heldout)", "tune.seed_base")
-    if t["timeout"] is not None and not t["timeout"] > 0:
-        raise UserError(f"must be > 0 seconds, got {t['timeout']}", "tune.timeout")
-    if t["statistic"] not in STATISTICS:
-        raise UserError(f"unknown value {t['statistic']!r} (allowed: {', '.join(STATISTICS)})", "tune.statistic")
-    allowed = [m for m in METRICS if m not in MEASUREMENTS + ("rhs_evals",)]   # what a controller achieves
-    bad = [m for m in t["objectives"] if m not in allowed]
-    if bad or not t["objectives"]:
-        raise UserError(f"unknown metric {bad[0] if bad else None!r} (allowed: {', '.join(allowed)})", "tune.objectives")
-    twice = sorted({m for m in t["objectives"] if t["objectives"].count(m) > 1})
-    if twice:
-        raise UserError(f"names {', '.join(twice)} more than once (each objective once)", "tune.objectives")
-    if not space:
-        raise UserError("nothing to search: give KEY=DISTRIBUTION, e.g. 'gains.ke=tag(log, interval(1, 100))'",
-                        "tune.search")
-    for k, d in space.items():      # both ends of every range must make a valid config
-        ends = d.choices if hasattr(d, "choices") else (d.low, d.high)
-        for v in ends:
-            point(cfg, {k: v})
-
-
-def space_of(cfg, cli_search, fixed=()):
-    exprs = {k: v for k, v in {**cfg["tune"]["search"], **cli_search}.items() if k not in fixed}
-    return {k: distribution(k, str(v)) for k, v in exprs.items()}, exprs
-
-
-# a chosen trial this close to a bound of its search range (a share of the range, on the log scale
-# for a log range) is flagged: the search space, not the controller, may be deciding the verdict
-BOUND_SHARE = 0.01
-
-
-def at_bounds(space, params):
-    """[(key, 'lower' | 'upper', value)] for the chosen params within BOUND_SHARE of a range's end."""
-    out = []
-    for k, v in params.items():
-        d = space.get(k)
-        if d is None or not hasattr(d, "low") or not isinstance(v, (int, float)):
-            continue
-        log = bool(getattr(d, "log", False))
-        f = (lambda z: math.log(z)) if log else (lambda z: z)
-        span = f(d.high) - f(d.low)
-        if span <= 0:
-            continue
-        if (f(v) - f(d.low)) / span < BOUND_SHARE:
-            out.append((k, "lower", v))
-        elif (f(d.high) - f(v)) / span < BOUND_SHARE:
-            out.append((k, "upper", v))
-    return out
+    if t["controllers"]:
+        from .fair import fair
+        plan = fair(store, cfg, overrides, search, config_dir, options, say)
+        return Result(name=plan["study"], objectives=tuple(t["objectives"]), plan=plan)
+    space, exprs = space_of(cfg, search)
+    check(cfg, space)
+    name = study_name(cfg, exprs, overrides)
+    say(f"study {name}: {len(space)} parameters, {t['trials']} trials of {t['seeds']} seeds")
+    study = tune(store, cfg, space, name, options, progress=say_trial(say))
+    best = sorted((Trial(tr.number, dict(tr.params), tuple(tr.values)) for tr in study.best_trials),
+                  key=lambda tr: tr.values)
+    return Result(name=name, objectives=tuple(t["objectives"]), best=tuple(best))
 
 
 def study_name(cfg, exprs, overrides):
@@ -392,96 +278,15 @@ def _fail(study, trial, error):
         pass
 
 
-def pareto(study):
-    """The completed trials no other completed trial dominates (Optuna's best_trials)."""
-    return study.best_trials
-
-
-# --- the fair comparison (experiment=fair_table1) --------------------------------------------
-
-def choose(study, t, budget):
-    """The trial a controller is judged at: the best for one objective; for several, the Pareto
-    trial with the lowest first objective among those whose second does not exceed `budget`
-    (the baseline's value at the paper's gains), else the Pareto trial with the lowest second."""
-    front = study.best_trials
-    if len(t["objectives"]) == 1:
-        return study.best_trial
-    within = [tr for tr in front if tr.values[1] <= budget]
-    return min(within, key=lambda tr: tr.values[0]) if within else min(front, key=lambda tr: tr.values[1])
-
-
-def fair(store, overrides, cli_search, config_dir, options, say=print):
-    """Tune each controller of tune.controllers alone, with the same budget, then run every
-    controller at its paper gains and at its chosen gains on the held-out seeds (labels: study
-    cfg.study, variants CONTROLLER_paper and CONTROLLER_tuned), paired by seed; write the plan
-    (STORE/tune/fair-STUDY.json) that `lbexp report fair` reads. Returns the plan."""
-    from ..execution import runner
-    base = compose(overrides, config_dir)
-    t, label = base["tune"], base["study"]
-    heldout = range(t["heldout"])
-    plan = {"study": label, "objectives": t["objectives"], "statistic": t["statistic"], "trials": t["trials"],
-            "tuning_seeds": [t["seed_base"], t["seed_base"] + t["seeds"] - 1], "heldout_seeds": [0, t["heldout"] - 1],
-            "controllers": {}}
-    paper_on_tuning, setups, studies = {}, {}, {}
-    from ..config.validate import check_label
-    for ctl, tuned_variant in t["controllers"].items():   # they name studies and variants
-        check_label("tune.controllers", ctl, "controller")
-        check_label("tune.controllers", tuned_variant, "variant")
-    for ctl in t["fixed"]:
-        if ctl not in t["controllers"]:
-            raise UserError(f"names {ctl!r}, not one of tune.controllers ({', '.join(t['controllers'])})", "tune.fixed")
-    for ctl, tuned_variant in t["controllers"].items():     # every check before anything is written
-        cfg = compose(list(overrides) + [f"variant={tuned_variant}"], config_dir)
-        space, exprs = space_of(cfg, cli_search, t["fixed"].get(ctl, ()))
-        check(cfg, space)
-        setups[ctl] = cfg, space, exprs, compose(list(overrides) + [f"variant={ctl}"], config_dir)
-    for ctl, tuned_variant in t["controllers"].items():
-        cfg, space, exprs, paper = setups[ctl]
-        name = f"{study_name(cfg, exprs, list(overrides))}-{ctl}" if not t["name"] else f"{t['name']}-{ctl}"
-        say(f"{ctl}: tuning {', '.join(space)} of variant {tuned_variant} ({t['trials']} trials, study {name})")
-        studies[ctl] = tune(store, cfg, space, name, options, progress=_say_trial(say))
-        # the paper's gains on the tuning seeds: the budget of the choice
-        values, _ = evaluate(store, {**paper, "study": name, "variant": "paper"}, {}, t,
-                             (("tune.study", name), ("tune.trial", "paper")), options)
-        paper_on_tuning[ctl] = values
-        plan["controllers"][ctl] = {"study": name, "tuned_variant": tuned_variant, "paper_variant": ctl,
-                                    "search": exprs, "paper_on_tuning_seeds": values, "paper": _gains(paper)}
-    first = next(iter(t["controllers"]))
-    budget = paper_on_tuning[first][1] if len(t["objectives"]) > 1 else math.inf
-    plan["budget"] = {"controller": first, "objective": t["objectives"][-1], "value": budget}
-    for ctl, entry in plan["controllers"].items():
-        cfg, _, _, paper = setups[ctl]
-        best = choose(studies[ctl], t, budget)
-        tuned = point(cfg, best.params)
-        bounds = at_bounds(setups[ctl][1], best.params)
-        entry.update(trial=best.number, params=best.params, values=best.values, tuned=_gains(tuned),
-                     at_bounds=[list(b) for b in bounds])
-        say(f"{ctl}: judged at trial {best.number} {_fmt_params(best.params)} -> "
-            + ", ".join(f"{m} {v:.4g}" for m, v in zip(t["objectives"], best.values)))
-        for k, side, v in bounds:
-            say(f"{ctl}: warning: {k} = {v:.4g} is within {100 * BOUND_SHARE:g} % of its search range's {side} "
-                "bound: the range, not the controller, may be what the verdict reflects")
-        cfgs = [with_seed({**paper, "study": label, "variant": f"{ctl}_paper"}, s) for s in heldout]
-        cfgs += [with_seed({**tuned, "study": label, "variant": f"{ctl}_tuned"}, s) for s in heldout]
-        runner.sweep(cfgs, store, dataclasses.replace(options, tags=()))
-    store.write_plan(label, plan)
-    return plan
-
-
-def _gains(cfg):
-    g = cfg["gains"]
-    return {"ke": g["ke"], "ks": g["ks"], "gamma": list(g["gamma"]), "gamma_switch": list(g["gamma_switch"])}
-
-
-def _fmt_params(params):
+def format_params(params):
     return " ".join(f"{k}={v:.4g}" if isinstance(v, float) else f"{k}={v}" for k, v in params.items())
 
 
-def _say_trial(say):
+def say_trial(say):
     def f(number, params, values, attrs):
         if values is None:
-            say(f"  trial {number}: {_fmt_params(params)}: {attrs['error']}")
+            say(f"  trial {number}: {format_params(params)}: {attrs['error']}")
             return
         extra = f" ({attrs['diverged']} diverged)" if attrs["diverged"] else ""
-        say(f"  trial {number}: {_fmt_params(params)} -> " + ", ".join(f"{v:.4g}" for v in values) + extra)
+        say(f"  trial {number}: {format_params(params)} -> " + ", ".join(f"{v:.4g}" for v in values) + extra)
     return f

@@ -1,0 +1,118 @@
+"""`lbexp run`: one simulation, or a sweep with --multirun."""
+
+import shlex
+from pathlib import Path
+from typing import Annotated, List, Optional
+
+import typer
+
+from .app import DEFAULT_STORE, StoreOpt, command, parse_tags
+
+SHOWN_METRICS = ("e_rms", "ferr_rms", "u_rms", "u_paper", "e_rms_transient", "e_rms_steady", "u_max", "e_final",
+                 "proj_active_share", "offtraj_rms", "theta_moved", "learn_layers", "sat_share", "rhs_evals", "wall_s")
+
+
+def _groups_help():
+    from ..config import conf_dir
+    root = Path(conf_dir())
+    lines = []
+    for d in sorted(p for p in root.iterdir() if p.is_dir() and not p.name.startswith("_")):
+        opts = sorted(f.stem for f in d.glob("*.yaml"))
+        if opts:
+            lines.append(f"{d.name}={'|'.join(opts)}")
+    return "Config groups: " + "   ".join(lines) + ".   Any key: KEY=VALUE (e.g. network.width=20 solver.dt=5e-5)."
+
+
+@command(interrupted="finished runs are stored; the unfinished ones are not",
+         help="Run one simulation, or a sweep with --multirun. " + _groups_help())
+def run(
+    overrides: Annotated[Optional[List[str]], typer.Argument(help="Hydra overrides, e.g. dropout=none seed=3.")] = None,
+    multirun: Annotated[bool, typer.Option("--multirun", "-m", help="Expand sweeps (a,b  range()  choice()  glob()) and run the grid.")] = False,
+    store: StoreOpt = DEFAULT_STORE,
+    cfg: Annotated[bool, typer.Option("--cfg", help="Print the composed config and exit.")] = False,
+    study: Annotated[Optional[str], typer.Option("--study", help="Study the runs are recorded in (a label: not hashed).")] = None,
+    tag: Annotated[Optional[List[str]], typer.Option("--tag", help="KEY=VALUE label for every run (repeatable).")] = None,
+    note: Annotated[Optional[str], typer.Option("--note", help="Free text recorded with every run (tag note).")] = None,
+    force: Annotated[bool, typer.Option("--force", help="Rerun runs already in the store.")] = False,
+    rerun_failed: Annotated[bool, typer.Option("--rerun-failed", help="Rerun runs recorded as failed.")] = False,
+    fail_fast: Annotated[bool, typer.Option("--fail-fast", help="Stop the sweep at the first failed run.")] = False,
+    yes: Annotated[bool, typer.Option("--yes", help="Allow a grid beyond runner.max_jobs, a run beyond runner.max_steps, "
+                                                    "a sweep beyond runner.max_sweep_steps.")] = False,
+    quiet: Annotated[bool, typer.Option("--quiet", "-q", help="No progress line.")] = False,
+    config_dir: Annotated[Optional[Path], typer.Option("--config-dir", help="Your own config directory, searched first.")] = None,
+):
+    from ..config.validate import check_text
+    overrides = list(overrides or [])
+    cdir = str(config_dir) if config_dir else None
+    # the command as lbexp understood it (recorded with each run): what was run, not how it was spelt
+    flags = [f for f, on in (("--multirun", multirun), ("--force", force), ("--rerun-failed", rerun_failed),
+                             ("--fail-fast", fail_fast), ("--yes", yes)) if on]
+    extra = (["--study", study] if study is not None else []) + [a for t in (tag or []) for a in ("--tag", t)] \
+        + (["--note", note] if note is not None else []) + (["--config-dir", cdir] if cdir else [])
+    tags = parse_tags(tag or [], "--tag")
+    if note is not None:
+        check_text("--note", note)
+        tags.append(("note", note))
+    return run_job(overrides, store, study=study, multirun=multirun, print_cfg=cfg, quiet=quiet, config_dir=cdir,
+                   sweep=dict(force=force, rerun_failed=rerun_failed, fail_fast=fail_fast, yes=yes, tags=tuple(tags),
+                              command=shlex.join(["lbexp", "run", *flags, *overrides, *extra])))
+
+
+def run_job(overrides, store_dir, *, study, multirun, print_cfg, quiet, config_dir, sweep):
+    """Compose, then hand the configs to runner.sweep with `sweep` (runner.Options' fields).
+    `study` (--study) is a label given as text: set on the composed configs, never parsed by Hydra."""
+    from ..config.compose import compose
+    from ..config.sweep import expand
+    from ..config.validate import check_label
+    from ..execution import runner
+    from ..store import Store
+
+    st = Store(store_dir)                      # a bad --store fails before anything runs
+    if study is not None:
+        check_label("--study", study, "study")
+    if multirun:
+        if not print_cfg:
+            runner.prestart(overrides)         # the workers' fork server warms up meanwhile
+        cfgs = [c for c, _ in expand(overrides, config_dir, force_size=sweep["yes"])]
+    else:
+        cfgs = [compose(overrides, config_dir)]
+    if study is not None:
+        cfgs = [{**c, "study": study} for c in cfgs]
+    if print_cfg:
+        import yaml
+        for c in cfgs:
+            typer.echo(yaml.safe_dump(c, sort_keys=False))
+        return 0
+    one = {} if multirun else {"executor": "serial"}      # a single run in this process
+    options = runner.Options.from_config(cfgs[0], quiet=quiet or not multirun, **one, **sweep)
+    tally = runner.sweep(cfgs, st, options)
+    for rid, err in tally.refused:
+        typer.echo(f"error: run {rid}: {err}", err=True)
+    if not multirun:
+        return 2 if tally.refused else _show_single(st, tally.run_ids[0], tally)
+    typer.echo(f"{tally.total} jobs: {tally.done} ok, {tally.diverged} diverged, {tally.failed} failed, "
+               f"{tally.skipped} skipped (already stored), {tally.busy} run by another sweep"
+               + (f", {len(tally.refused)} refused" if tally.refused else "") + f"; store {st.root}")
+    for rid, err in tally.failures[:10]:
+        typer.echo(f"failed {rid}: {err}", err=True)
+    return 2 if tally.refused else 1 if tally.failed else 0
+
+
+def _show_single(st, rid, tally):
+    if tally.skipped:
+        if rid in st.failures():
+            typer.echo(f"run {rid}: failed earlier (lbexp show {rid}; --rerun-failed to retry)")
+            return 1
+        typer.echo(f"run {rid}: already in {st.root} (use --force to rerun)")
+    elif tally.failed:
+        typer.echo(f"run {rid}: failed: {tally.failures[0][1]}", err=True)
+        return 1
+    elif tally.busy:
+        typer.echo(f"run {rid}: run by another lbexp process (see lbexp show {rid})")
+        return 0
+    df = st.summary()
+    row = df[df["run_id"] == rid].iloc[0]
+    typer.echo(f"run_id  {rid}\nstatus  {row['status']}" + (f" at t = {row['diverged_at']:g} s" if row["status"] == "diverged" else ""))
+    for k in SHOWN_METRICS:
+        typer.echo(f"{k:16s}{row[k]:.6g}")
+    return 0
