@@ -1,6 +1,6 @@
 #!/usr/bin/env bash
-# Regenerates every figure of docs/findings.md into reports/findings/ (about 14 minutes on 2 cores;
-# the fair comparison at the end needs the tune extra: pip install '.[tune]').
+# Regenerates every figure of docs/findings.md into reports/findings/ (about 29 minutes on 2 cores,
+# docs/findings.md; the fair comparison at the end needs the tune extra: pip install '.[tune]').
 #   bash reports/findings.sh [STORE]      (default store: runs/)
 set -euo pipefail
 S=${1:-runs}

@@ -197,3 +197,17 @@ def test_usage_errors_of_the_installed_command_are_one_line(tmp_path, args, word
     out = subprocess.run(cmd + args, capture_output=True, text=True, cwd=tmp_path)
     assert out.returncode == 2 and out.stdout == "", out
     assert out.stderr.startswith("error: ") and out.stderr.count("\n") == 1 and words in out.stderr, out.stderr
+
+
+def test_converge_records_its_command_and_takes_yes(tmp_path):
+    # issue 25: it told the user to pass --yes, which it lacked, and stored an empty command
+    store = tmp_path / "runs"
+    tiny = ["horizon=0.02", "solver.dt=2e-3", "offtraj.points=0", "dropout=none", "metrics.transient_end=0.01",
+            "record.interval=2e-3"]
+    big = invoke("converge", "--seeds", "1", "--store", store, *tiny, "runner.max_steps=5")
+    assert big.exit_code == 2 and "pass --yes" in big.output, big.output
+    r = invoke("converge", "--seeds", "1", "--store", store, "--yes", *tiny, "runner.max_steps=5")
+    assert r.exit_code == 0 and "step-size study" in r.output, r.output
+    from lbexp.store import Store
+    commands = set(Store(store).summary()["command"])
+    assert len(commands) == 1 and commands.pop().startswith("lbexp converge horizon=0.02")

@@ -63,8 +63,10 @@ def compare(
     from ..report.compare import METRICS
     from ..report.compare import compare as run_compare
     check_format(fmt)
-    rows = run_compare(open_store(store), study, pair_by or [], where or [], metric or METRICS, where_a or [],
-                       where_b or [])
+    rows, notes = run_compare(open_store(store), study, pair_by or [], where or [], metric or METRICS, where_a or [],
+                              where_b or [])
+    for note in notes:
+        typer.echo(note, err=True)
     df = pd.DataFrame(rows)[["a", "b", "metric", "n", "median", "lo", "hi", "p", "p_holm", "share"]]
     if fmt == "table":
         typer.echo(f"improvement of {study[1]!r} over {study[0]!r}, paired by seed"
@@ -83,9 +85,14 @@ def converge(
     seeds: Annotated[int, typer.Option(help="Seeds per step size.")] = 10,
     store: StoreOpt = DEFAULT_STORE,
     quiet: Annotated[bool, typer.Option("--quiet", "-q")] = False,
+    yes: Annotated[bool, typer.Option("--yes", help="Allow runs beyond runner.max_steps / max_sweep_steps.")] = False,
 ):
+    import shlex
+
     from ..studies.convergence import study
-    typer.echo(study(list(overrides or []), seeds, store, quiet))
+    overrides = list(overrides or [])
+    command = shlex.join(["lbexp", "converge", *overrides, f"--seeds={seeds}", *(["--yes"] if yes else [])])
+    typer.echo(study(overrides, seeds, store, quiet, command=command, yes=yes))
 
 
 @command(report_app, "paper", help="Table I and Figures 2-4 over seeds, from the store.")

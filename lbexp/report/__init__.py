@@ -39,3 +39,8 @@ def file_stem(*parts):
     if len(stem) > STEM_MAX:
         stem = stem[:STEM_MAX - 9] + "-" + hashlib.sha256(text.encode()).hexdigest()[:8]
     return stem
+
+
+def stale_note(n):
+    """What a report says when store.current() left out `n` rows (nothing when none were)."""
+    return [f"left out {n} stored runs of an earlier numerics version; re-run the sweep to recompute them"] if n else []

@@ -10,6 +10,7 @@ is refused, naming the keys that tell the runs apart.
 from ..errors import UserError
 from ..record.columns import config_columns
 from ..store.select import select
+from . import stale_note
 from .stats import paired_table
 
 METRICS = ("e_rms", "ferr_rms", "u_paper", "offtraj_rms")
@@ -38,7 +39,7 @@ def _side(current, study, where, pair_by):
 
 
 def compare(store, studies, pair_by=(), where=(), metrics=METRICS, where_a=(), where_b=()):
-    """The paired table of B (studies[1]) against A (studies[0]): rows of paired_table. `where`
+    """(rows of paired_table: B (studies[1]) against A (studies[0]), notes of rows left out). `where`
     selects both sides' runs, `where_a` and `where_b` one side's (e.g. two variants of one study)."""
     if len(studies) != 2:
         raise UserError(f"needs exactly two, got {len(studies)}", "--study")
@@ -54,7 +55,7 @@ def compare(store, studies, pair_by=(), where=(), metrics=METRICS, where_a=(), w
     if studies[0] == studies[1] and list(where_a) == list(where_b):
         raise UserError(f"compares study {studies[0]!r} with itself: every pair is a run against itself; give two "
                         "studies, or --where-a and --where-b to pick two sets of its runs", "--study")
-    current, _ = store.current()
+    current, stale = store.current()
     a, b = (_side(current, s, list(where) + list(w), list(pair_by)) for s, w in zip(studies, (where_a, where_b)))
     only_a, only_b = sorted(set(a.index) - set(b.index)), sorted(set(b.index) - set(a.index))
     if only_a or only_b:
@@ -65,4 +66,4 @@ def compare(store, studies, pair_by=(), where=(), metrics=METRICS, where_a=(), w
                         f"{list(pair_by) or 'nothing'}: {extra[:3]}{' ...' if len(extra) > 3 else ''}); the two sides' "
                         f"values differ in {', '.join(dict.fromkeys(keys))}", "--pair-by")
     rows = paired_table([({"a": studies[0], "b": studies[1]}, a, b)], list(metrics))
-    return rows
+    return rows, stale_note(stale)

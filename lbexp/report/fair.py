@@ -10,7 +10,7 @@ import math
 import numpy as np
 
 from ..errors import UserError
-from . import fmt, output_dir
+from . import fmt, output_dir, stale_note
 from .stats import beats, median_ci, paired_table
 
 METRICS = ("e_rms", "ferr_rms", "u_paper")
@@ -50,7 +50,7 @@ def _front(points):
 def write_fair_report(store, study, out_dir):
     import pandas as pd
     plan = _plan(store, study)
-    runs, _ = store.current()
+    runs, stale = store.current()
     df = runs[runs["study"] == study]
     ctls = list(plan["controllers"])
     rows, frames = [], {}
@@ -85,7 +85,7 @@ def write_fair_report(store, study, out_dir):
     pd.DataFrame(paired).to_csv(out / "paired.csv", index=False, float_format="%.6g")
     fig = _pareto_figure(store, plan, frames, out)
     return [f"wrote {out / n}" for n in ("fair.md", "fair.csv", "paired.csv")] + [f"wrote {fig}"] + \
-        [line for line in lines if line.startswith(("- **", "- warning"))]
+        [line for line in lines if line.startswith(("- **", "- warning"))] + stale_note(stale)
 
 
 def _bounds(plan):

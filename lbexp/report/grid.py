@@ -9,8 +9,7 @@ import numpy as np
 
 from ..errors import UserError
 from ..record.columns import METRICS, canonical, config_columns
-from ..store import stale_note
-from . import file_stem, output_dir
+from . import file_stem, output_dir, stale_note
 from .stats import median_ci
 
 KEYS = ["variant"] + [k for k, _ in config_columns()]     # the study's variant label, then the physics

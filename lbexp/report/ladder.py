@@ -17,8 +17,7 @@ import re
 import numpy as np
 
 from ..errors import UserError
-from ..store import stale_note
-from . import fmt, output_dir
+from . import fmt, output_dir, stale_note
 from .paper import CLAIMS
 from .stats import paired_table
 

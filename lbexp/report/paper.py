@@ -5,9 +5,8 @@ import math
 import numpy as np
 
 from ..errors import UserError
-from ..store import stale_note
 from . import fmt as _fmt
-from . import output_dir
+from . import output_dir, stale_note
 from .stats import beats, mean_ci, paired_table
 
 # Table I of the paper, one realisation each (docs/paper.md); control is lbexp's own row.

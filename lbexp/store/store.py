@@ -721,8 +721,3 @@ def _castable(have, want):
 def config_text(cfg, digests):
     """What configs/<run_id>.yaml holds: the physics config and the digests of its input files."""
     return {**physics(cfg), "digests": dict(digests)}
-
-
-def stale_note(n):
-    """What a report says when store.current() left out `n` rows (nothing when none were)."""
-    return [f"left out {n} stored runs of an earlier numerics version; re-run the sweep to recompute them"] if n else []

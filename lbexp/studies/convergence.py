@@ -15,7 +15,9 @@ from ..store import Store
 METRICS = ("e_rms", "ferr_rms", "u_rms", "u_paper")
 
 
-def study(overrides, seeds, store_dir, quiet=False, factors=(1, 2, 4), command=""):
+def study(overrides, seeds, store_dir, quiet=False, factors=(1, 2, 4), command="", yes=False):
+    """`lbexp converge`: the configuration of `overrides` over `seeds` seeds at dt, dt/2, dt/4, and a
+    table of each step size's metric distributions. `yes` allows runs beyond runner.max_steps."""
     if seeds < 1:
         raise UserError(f"must be >= 1, got {seeds}", "--seeds")
     base = expand(overrides)[0][0]
@@ -26,9 +28,7 @@ def study(overrides, seeds, store_dir, quiet=False, factors=(1, 2, 4), command="
         jobs = expand(list(overrides) + [f"solver.dt={dt!r}", f"seed=range(0,{seeds})", "study=convergence"])
         cfgs += [c for c, _ in jobs]
     st = Store(store_dir)
-    r = base["runner"]
-    tally = runner.sweep(cfgs, st, runner.Options(executor=r["executor"], workers=r["workers"], address=r["address"],
-                                                   quiet=quiet, command=command))
+    tally = runner.sweep(cfgs, st, runner.Options.from_config(base, quiet=quiet, command=command, yes=yes))
     if tally.refused:
         raise UserError(tally.refused[0][1])
     df = st.summary().set_index("run_id")
