@@ -305,7 +305,7 @@ def test_run_files_are_synced_before_the_summary_part_that_points_at_them(tmp_pa
 
 
 def test_the_fork_server_is_started_only_for_the_process_pool():
-    code = ("import sys; from multiprocessing import forkserver; from lbexp.execution import runner\n"
+    code = ("import sys; from multiprocessing import forkserver; from lbexp.execution import executors as runner\n"
             "def started(): return forkserver._forkserver._forkserver_pid is not None\n"
             "runner.prestart(['runner.executor=serial']); runner.prestart(['runner=dask']); a = started()\n"
             "runner.prestart([]); sys.exit(0 if (a, started()) == (False, True) else 1)")

@@ -65,6 +65,7 @@ def run_job(overrides, store_dir, *, study, multirun, print_cfg, quiet, config_d
     from ..config.sweep import expand
     from ..config.validate import check_label
     from ..execution import runner
+    from ..execution.executors import prestart
     from ..store import Store
 
     st = Store(store_dir)                      # a bad --store fails before anything runs
@@ -72,7 +73,7 @@ def run_job(overrides, store_dir, *, study, multirun, print_cfg, quiet, config_d
         check_label("--study", study, "study")
     if multirun:
         if not print_cfg:
-            runner.prestart(overrides)         # the workers' fork server warms up meanwhile
+            prestart(overrides)                # the workers' fork server warms up meanwhile
         cfgs = [c for c, _ in expand(overrides, config_dir, force_size=sweep["yes"])]
     else:
         cfgs = [compose(overrides, config_dir)]

@@ -1,4 +1,4 @@
-"""Imported once by a sweep's fork server (runner.prestart), so that every worker forks warm.
+"""Imported once by a sweep's fork server (executors.prestart), so that every worker forks warm.
 
 A worker needs lbexp's simulation modules and numba, numba's compilation target, which numba
 sets up on its first compiled call by importing its whole library and scipy.linalg, and the
@@ -37,13 +37,16 @@ def gone(pid):
         return False
 
 
-def init_worker(pid):
+def init_worker(pid, pids=None):
     """The pool's initializer: SIGINT and SIGTERM stop this worker's runs (kernel.request_halt:
     the run in progress stops within milliseconds and stores nothing, later ones do not start;
     a worker waiting for a job is not disturbed and exits when the pool shuts down), and the
-    worker exits once the sweep's process `pid` is gone."""
+    worker exits once the sweep's process `pid` is gone. Its own pid goes to the queue `pids`,
+    by which the sweep signals its workers (executors.Pool.interrupt)."""
     for sig in (signal.SIGINT, signal.SIGTERM):
         signal.signal(sig, lambda *_: kernel.request_halt())
+    if pids is not None:
+        pids.put(os.getpid())
     watch_parent(pid)
 
 

@@ -59,11 +59,12 @@ def run(store, args, config_dir, say, **flags):
     then one study, or the fair comparison when tune.controllers is set. `flags` are
     runner.Options fields (yes, command). Returns a Result."""
     from ..execution import runner
+    from ..execution.executors import prestart
     search = dict(a.split("=", 1) for a in args if is_search(a))
     overrides = [a for a in args if not is_search(a)]
     cfg = compose(overrides, config_dir)
     options = runner.Options.from_config(cfg, quiet=True, **flags)
-    runner.prestart(overrides)
+    prestart(overrides)
     t = cfg["tune"]
     if t["controllers"]:
         from .fair import fair

@@ -1,0 +1,68 @@
+"""A sweep's tally (what was done, skipped, failed) and its progress display."""
+
+import math
+import sys
+import time
+from dataclasses import dataclass, field
+
+
+@dataclass
+class Tally:
+    total: int = 0
+    done: int = 0
+    skipped: int = 0
+    diverged: int = 0
+    failed: int = 0
+    busy: int = 0        # being run, or stored meanwhile, by another sweep on the same store
+    started: float = field(default_factory=time.perf_counter)
+    failures: list = field(default_factory=list)
+    refused: list = field(default_factory=list)    # (run_id, message): an input file changed; not stored
+    run_ids: list = field(default_factory=list)    # of every config, in grid order
+
+    def line(self):
+        n = self.done + self.diverged + self.failed
+        todo = self.total - self.skipped - self.busy
+        el = time.perf_counter() - self.started
+        eta = el / n * (todo - n) if n else math.nan
+        eta_s = "--" if math.isnan(eta) else f"{int(eta // 60)}m{int(eta % 60):02d}s"
+        return (f"[{n + self.skipped + self.busy}/{self.total}] done {self.done}  skipped {self.skipped + self.busy}  "
+                f"diverged {self.diverged}  failed {self.failed}  ETA {eta_s}")
+
+
+class Progress:
+    """The sweep's progress: on a terminal a rich progress bar with the tally and the ETA, redrawn in
+    place; elsewhere (a log file, CI) the tally as one line every 5 s and at the end."""
+
+    def __init__(self, tally, stream=None, quiet=False):
+        self.t, self.stream, self.quiet = tally, stream or sys.stderr, quiet
+        self.tty = hasattr(self.stream, "isatty") and self.stream.isatty()
+        self.last, self.bar = 0.0, None
+
+    def _start(self):
+        from rich.console import Console
+        from rich.progress import BarColumn, MofNCompleteColumn, TextColumn, TimeElapsedColumn, TimeRemainingColumn
+        from rich.progress import Progress as Bar
+        self.bar = Bar(TextColumn("{task.description}"), BarColumn(), MofNCompleteColumn(), TimeElapsedColumn(),
+                       TextColumn("ETA"), TimeRemainingColumn(), console=Console(file=self.stream, force_terminal=True),
+                       auto_refresh=False)
+        self.task = self.bar.add_task("", total=self.t.total)
+        self.bar.start()
+
+    def update(self, final=False):
+        if self.quiet:
+            return
+        t = self.t
+        if self.tty:
+            if self.bar is None:
+                self._start()
+            # runs skipped as stored count as progress, but not into the rate the ETA is taken from
+            self.bar.update(self.task, completed=t.done + t.diverged + t.failed + t.skipped + t.busy,
+                            description=f"done {t.done}  skipped {t.skipped + t.busy}  diverged {t.diverged}  "
+                                        f"failed {t.failed}", refresh=True)
+            if final:
+                self.bar.stop()
+            return
+        now = time.perf_counter()
+        if final or now - self.last > 5.0:
+            self.stream.write(t.line() + "\n")
+            self.last = now
