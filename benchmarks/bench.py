@@ -356,18 +356,19 @@ def _store_writes(rec, prov, tag, n=32):
 def _bench_commit(rec, prov, n=32, reps=5):
     """A run's store writes, fsync per file (the store before group commit) vs one os.sync() per
     summary part, alternated."""
+    from lbexp.store import files as files_mod
     from lbexp.store import store as store_mod
-    group = store_mod.atomic_write
+    group = files_mod.atomic_write
     per_file = lambda path, write, fsync=True: group(path, write, True)   # noqa: E731
     out = {"fsync per file": [], "group commit": []}
     for rep in range(reps):
         for label, aw in (("fsync per file", per_file), ("group commit", group)):
-            store_mod.atomic_write = aw
+            store_mod.atomic_write = files_mod.atomic_write = aw      # the store's writes and write_bytes'
             try:
                 files, summary = _store_writes(rec, prov, f"{rep:04x}", n)
                 out[label].append(sum(files) / n + summary)
             finally:
-                store_mod.atomic_write = group
+                store_mod.atomic_write = files_mod.atomic_write = group
     a, b = med(out["fsync per file"]), med(out["group commit"])
     print(f"store writes of a run, {n} runs a part (median of {reps}): fsync per file {a:.2f} ms, "
           f"group commit {b:.2f} ms, ratio {a / b:.2f}x")

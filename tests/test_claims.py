@@ -24,7 +24,7 @@ def _dead_pid():
 def _claim_all(root, rids, start, out):
     st = Store(root)
     start.wait()
-    out.put(sorted(r for r in rids if st.claim(r)))
+    out.put(sorted(r for r in rids if st.claims.claim(r)))
 
 
 def _race(root, rids, n=4):
@@ -65,12 +65,12 @@ def test_a_claim_being_written_is_not_taken(tmp_path):
     st = Store(tmp_path / "runs").open_for_writing()
     path = st.root / "claims" / "00000000000000aa"
     path.touch()                            # its owner has created it and not yet written itself in
-    assert not st.claim(path.name)
+    assert not st.claims.claim(path.name)
     st.open_for_writing()                   # nor removed as an orphan
     assert path.exists()
     old = time.time() - 3600                # created an hour ago and never written: its owner died
     os.utime(path, (old, old))
-    assert st.claim(path.name)
+    assert st.claims.claim(path.name)
     assert path.read_text() == f"{os.getpid()}@{HOST}"
 
 
@@ -79,10 +79,10 @@ def test_a_live_claim_is_kept_and_a_dead_one_taken(tmp_path):
     live, dead = st.root / "claims" / "live", st.root / "claims" / "dead"
     live.write_text(f"{os.getppid()}@{HOST}")
     dead.write_text(f"{_dead_pid()}@{HOST}")
-    assert not st.claim("live") and st.claim("dead")
+    assert not st.claims.claim("live") and st.claims.claim("dead")
     other = st.root / "claims" / "other"
     other.write_text(f"{_dead_pid()}@another-host")   # another host's process: cannot be checked, kept
-    assert not st.claim("other")
+    assert not st.claims.claim("other")
 
 
 
@@ -97,5 +97,5 @@ def test_liveness_running_zombie_and_reaped(tmp_path):
     deadline = time.time() + 30
     while not gone(child.pid) and time.time() < deadline:       # exited, not yet reaped
         time.sleep(0.05)
-    assert gone(child.pid) and st._claim_state(st.root / "claims" / "zombie") == "live"
-    assert child.wait() == 0 and st._claim_state(st.root / "claims" / "zombie") == "stale"
+    assert gone(child.pid) and st.claims.state(st.root / "claims" / "zombie") == "live"
+    assert child.wait() == 0 and st.claims.state(st.root / "claims" / "zombie") == "stale"

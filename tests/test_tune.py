@@ -15,6 +15,7 @@ from lbexp.cli import app
 from lbexp.config.compose import compose
 from lbexp.errors import UserError
 from lbexp.store import Store
+from lbexp.store.tune_files import TuneFiles
 from lbexp.studies import search
 from lbexp.studies import tune as tn
 
@@ -75,7 +76,7 @@ def test_settings_are_checked_before_anything_runs(tmp_path):
 
 
 def _study(store, name):
-    db = store / "tune" / Store.STUDIES_DB                   # read only: creates nothing in the store
+    db = store / "tune" / TuneFiles.STUDIES_DB                   # read only: creates nothing in the store
     s = optuna.load_study(study_name=name, storage=f"sqlite:///{db}")
     return [(t.params, t.values) for t in s.trials if t.state.name == "COMPLETE"]
 
@@ -150,7 +151,7 @@ def test_resume_after_sigkill_gives_the_uninterrupted_sequence(tmp_path):
     clean = tmp_path / "clean"
     assert subprocess.run(args + ["--store", str(clean)], capture_output=True).returncode == 0
     assert _study(killed, "k") == _study(clean, "k")
-    s = optuna.load_study(study_name="k", storage=f"sqlite:///{killed / 'tune' / Store.STUDIES_DB}")
+    s = optuna.load_study(study_name="k", storage=f"sqlite:///{killed / 'tune' / TuneFiles.STUDIES_DB}")
     # issue 24: the check was vacuous when no trial failed: the killed trial, and it alone, failed
     failed = [t for t in s.trials if t.state.name == "FAIL"]
     assert len(failed) == 1 and failed[0].user_attrs["error"] == "interrupted", [(t.state, t.user_attrs) for t in s.trials]
@@ -222,7 +223,7 @@ def test_two_tuners_of_one_study_leave_each_others_trials_alone(tmp_path):
     second = _popen(store, *long)
     outs = [p.communicate(timeout=300) for p in (first, second)]
     assert first.returncode == 0 and second.returncode == 0, [o[1].decode()[-2000:] for o in outs]
-    s = optuna.load_study(study_name="both", storage=f"sqlite:///{store / 'tune' / Store.STUDIES_DB}")
+    s = optuna.load_study(study_name="both", storage=f"sqlite:///{store / 'tune' / TuneFiles.STUDIES_DB}")
     states = [t.state.name for t in s.trials]
     assert "FAIL" not in states and "RUNNING" not in states and states.count("COMPLETE") >= 4, states
     spans = sorted((t.datetime_start, t.datetime_complete) for t in s.trials)
@@ -245,7 +246,7 @@ def test_tuners_starting_together_on_a_new_store_create_its_storage_once(tmp_pat
 def test_a_broken_study_database_is_one_line(tmp_path, damage):
     store = tmp_path / "s"
     _tune(store, "tune.trials=1")
-    db = store / "tune" / Store.STUDIES_DB
+    db = store / "tune" / TuneFiles.STUDIES_DB
     if damage == "garbage":
         db.write_bytes(b"this is not sqlite" * 100)
     elif damage == "directory":
@@ -265,7 +266,7 @@ def test_a_trial_that_raises_is_told_failed_not_left_running(tmp_path, monkeypat
     monkeypatch.setattr(tn, "evaluate", boom)
     r = R.invoke(app, ["tune", *TINY, *SEARCH, "tune.name=t", "tune.trials=2", "--store", str(tmp_path / "s"), "-q"])
     assert r.exit_code == 2 and "an input file changed" in r.output, r.output
-    s = optuna.load_study(study_name="t", storage=f"sqlite:///{tmp_path / 's' / 'tune' / Store.STUDIES_DB}")
+    s = optuna.load_study(study_name="t", storage=f"sqlite:///{tmp_path / 's' / 'tune' / TuneFiles.STUDIES_DB}")
     assert [t.state.name for t in s.trials] == ["FAIL"]
     assert "an input file changed" in s.trials[0].user_attrs["error"]
 

@@ -35,5 +35,5 @@ def tune(
     for tr in result.best:
         typer.echo(f"{'best' if len(result.objectives) == 1 else 'pareto'} trial {tr.number}: "
                    f"{tn.format_params(tr.params)} -> " + ", ".join(f"{m} {v:.4g}" for m, v in zip(result.objectives, tr.values)))
-    typer.echo(f"study {result.name} in {st.studies_db()}; its runs: lbexp ls --where tag.tune.study={result.name}")
+    typer.echo(f"study {result.name} in {st.tune.studies_db()}; its runs: lbexp ls --where tag.tune.study={result.name}")
     return 0

@@ -158,7 +158,7 @@ class Writer:
         self.held = set()   # claimed by this sweep and not yet released (committed, failed or given up)
 
     def release(self, rids):
-        self.store.release(rids)
+        self.store.claims.release(rids)
         self.held.difference_update(rids)
 
     def release_held(self):
@@ -173,7 +173,7 @@ class Writer:
         """Claim `rid` for this process, unless another sweep runs it or has stored it since planning."""
         store = self.store
         with store.writing():
-            if not store.claim(rid):
+            if not store.claims.claim(rid):
                 self.tally.busy += 1
                 return False
             self.held.add(rid)

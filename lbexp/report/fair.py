@@ -21,7 +21,7 @@ ALPHA = 0.05
 def _plan(store, study):
     from ..config.validate import check_label
     check_label("--study", study, "study")       # it names the plan's file
-    plan = store.read_plan(study)
+    plan = store.tune.read_plan(study)
     if plan is None:
         raise UserError(f"no fair comparison {study!r} in {store.root}; run: lbexp tune experiment=fair_table1",
                         "--study")
@@ -34,7 +34,7 @@ def _trials(store, name):
     from optuna.trial import TrialState
 
     optuna.logging.set_verbosity(optuna.logging.WARNING)
-    study = optuna.load_study(study_name=name, storage=f"sqlite:///{store.studies_db()}")
+    study = optuna.load_study(study_name=name, storage=f"sqlite:///{store.tune.studies_db()}")
     return [tr for tr in study.get_trials(deepcopy=False) if tr.state == TrialState.COMPLETE]
 
 

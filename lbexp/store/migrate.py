@@ -29,7 +29,8 @@ from .. import NUMERICS_VERSION
 from ..errors import UserError
 from ..record.columns import METRICS, canonical, flatten, summary_schema, summary_table
 from ..record.identity import DIGESTS, LABELS, NOT_HASHED, run_id
-from .store import LAYOUT, MARKER, Store, config_text, layout, read_part
+from .files import LAYOUT, MARKER, config_text, layout, read_part
+from .store import Store
 
 UNKNOWN = "unknown"
 SCHEMA_DEFAULTS = {"plant": {"depends": []}}     # keys added since layout 1, with their defaults
@@ -83,7 +84,7 @@ def migrate(root):
         raise UserError(f"{backup} exists (an earlier migration's copy): move it away first", "--store")
     with old.lock():
         live = [p.name for p in (root / "claims").glob("*") if not p.name.startswith(".")
-                and old._claim_state(p) == "live"] if (root / "claims").is_dir() else []
+                and old.claims.in_flight(p.name)] if (root / "claims").is_dir() else []
         if live:
             raise UserError(f"a sweep is running on {root} ({len(live)} runs in flight): let it finish", "--store")
         parts = old.parts()

@@ -19,7 +19,7 @@ def _table(store, table, schema):
     import pyarrow as pa
 
     from ..record.columns import canonical
-    from .store import read_part
+    from .files import read_part
     tables = [read_part(p) for p in store.parts(table)] if store.exists() else []
     tables = [t.rename_columns([canonical(c) for c in t.column_names]) for t in tables]
     if not tables:
@@ -38,7 +38,7 @@ def connect(store):
     import pyarrow as pa
 
     from ..record.columns import summary_schema
-    from .store import LABEL_SCHEMA, TAG_SCHEMA
+    from .files import LABEL_SCHEMA, TAG_SCHEMA
     con = duckdb.connect(":memory:")
     for name, table, schema in (("runs", "summary", summary_schema()), ("labels", "labels", LABEL_SCHEMA),
                                 ("_tags_all", "tags", TAG_SCHEMA)):

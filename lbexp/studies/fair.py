@@ -26,7 +26,7 @@ def fair(store, base, overrides, cli_search, config_dir, options, say=print):
     """Tune each controller of tune.controllers alone, with the same budget, then run every
     controller at its paper gains and at its chosen gains on the held-out seeds (labels: study
     base.study, variants CONTROLLER_paper and CONTROLLER_tuned), paired by seed; write the plan
-    (Store.write_plan) that `lbexp report fair` reads. `base` is the config `overrides` compose
+    (TuneFiles.write_plan) that `lbexp report fair` reads. `base` is the config `overrides` compose
     to. Returns the plan."""
     from ..execution import runner
     t, label = base["tune"], base["study"]
@@ -76,7 +76,7 @@ def fair(store, base, overrides, cli_search, config_dir, options, say=print):
         cfgs = [with_seed({**paper, "study": label, "variant": f"{ctl}_paper"}, s) for s in heldout]
         cfgs += [with_seed({**tuned, "study": label, "variant": f"{ctl}_tuned"}, s) for s in heldout]
         runner.sweep(cfgs, store, dataclasses.replace(options, tags=()))
-    store.write_plan(label, plan)
+    store.tune.write_plan(label, plan)
     return plan
 
 

@@ -7,7 +7,7 @@ the store, content-addressed: a trial that repeats a point costs nothing, and `l
 tag.tune.study=NAME` lists them. A diverged or failed run counts as the worst value (+inf),
 recorded in the trial, never raised.
 
-The study persists in the store's studies database (Store.studies_db: Optuna's RDB storage on
+The study persists in the store's studies database (TuneFiles.studies_db: Optuna's RDB storage on
 SQLite, load_if_exists, created under a lock so that tuners starting together do not race on its
 schema): the same command resumes it. A running trial sends a heartbeat every tune.heartbeat
 seconds; one whose heartbeat is older than HEARTBEAT_GRACE intervals belongs to a tuner that was
@@ -51,7 +51,7 @@ class Result:
     name: str
     objectives: tuple
     best: tuple = ()           # Trial, sorted by values
-    plan: dict = None          # the fair comparison's plan (Store.write_plan), else None
+    plan: dict = None          # the fair comparison's plan (TuneFiles.write_plan), else None
 
 
 def run(store, args, config_dir, say, **flags):
@@ -92,12 +92,12 @@ def study_name(cfg, exprs, overrides):
 
 
 def storage_url(store):
-    return f"sqlite:///{store.studies_db(create=True)}"
+    return f"sqlite:///{store.tune.studies_db(create=True)}"
 
 
 def _unreadable_db(store, exc):
     first = str(exc).splitlines()[0] if str(exc) else type(exc).__name__
-    return UserError(f"{store.studies_db()} is not a study database Optuna can read ({type(exc).__name__}: "
+    return UserError(f"{store.tune.studies_db()} is not a study database Optuna can read ({type(exc).__name__}: "
                      f"{first[:200]}); move it away and tune again", "--store")
 
 
@@ -184,7 +184,7 @@ def evaluate(store, cfg, params, t, tags, options):
     if tally.busy:
         # runs another tuner of the study is computing (it asked the same point): wait for them, or
         # for its death, then run what is still missing; never count them as failed
-        while any(not store.done(r) and store.in_flight(r) for r in tally.run_ids):
+        while any(not store.done(r) and store.claims.in_flight(r) for r in tally.run_ids):
             time.sleep(0.1)
         tally = runner.sweep(cfgs, store, opts)
     if tally.refused:

@@ -1,0 +1,135 @@
+"""The store's files: the layout, atomic writes, part files and what a stored config holds.
+
+Every file is written to '.tmp-<pid>-<uuid>-<name>' in its directory and renamed; readers skip
+dot-files; temporaries of dead processes are removed when a writer opens the store. A part that
+merges or rewrites others names them in its Parquet metadata (MERGED, REPLACES).
+"""
+
+import os
+import re
+import socket
+import uuid
+from pathlib import Path
+
+import pyarrow as pa
+import pyarrow.parquet as pq
+import yaml
+
+from ..errors import UserError
+from ..record.identity import physics
+
+SUBDIRS = ("summary", "trajectories", "layers", "configs", "failures", "labels", "tags", "claims")
+MARKER = "LBEXP_STORE"
+LAYOUT = 2          # 1: study and variant hashed into run ids, files by path (before lbexp migrate)
+LABEL_SCHEMA = pa.schema([("run_id", pa.string()), ("study", pa.string()), ("variant", pa.string())])
+TAG_SCHEMA = pa.schema([("run_id", pa.string()), ("key", pa.string()), ("value", pa.string()),
+                        ("at", pa.string())])
+TMP = ".tmp-"
+HOST = socket.gethostname()
+# A part that merges or rewrites others (compact, delete_rows) names them in its Parquet metadata:
+# from the instant it is renamed into place, readers skip the parts it names, so a kill before they
+# are removed shows no run twice; the next writer removes them (maintenance.finish_merges)
+MERGED = ("-compact", "-rewrite")
+REPLACES = b"lbexp.replaces"
+YAML_DUMPER = getattr(yaml, "CSafeDumper", yaml.SafeDumper)   # libyaml when PyYAML has it
+
+
+def atomic_write(path, write, fsync=True):
+    """Call write(tmp_path), fsync (unless the caller syncs later), rename onto `path`."""
+    path = Path(path)
+    tmp = path.with_name(f"{TMP}{os.getpid()}-{uuid.uuid4().hex[:8]}-{path.name}")
+    try:
+        write(tmp)
+        if fsync:
+            with open(tmp, "rb+") as fh:
+                os.fsync(fh.fileno())
+        os.replace(tmp, path)
+    finally:
+        if tmp.exists():
+            tmp.unlink()
+
+
+def write_bytes(path, data, fsync=True):
+    atomic_write(path, lambda p: Path(p).write_bytes(data), fsync)
+
+
+def unreadable(path, exc, what):
+    first = str(exc).splitlines()[0] if str(exc) else type(exc).__name__
+    first = re.sub(r"Could not open Parquet input source '[^']*': ", "", first)    # the path, said already
+    fix = {"summary part": "restore it, or move it out of the store and the next sweep runs its runs again",
+           "labels part": "restore it, or move it out of the store and run the sweeps that recorded its studies again",
+           "tags part": "restore it, or move it out of the store and tag the runs again"}.get(
+        what, "restore it, or run the sweep that made it again with --force")
+    return UserError(f"{path} is not a readable {what} ({type(exc).__name__}: {first}); `lbexp verify` lists "
+                     f"every such file: {fix}", "--store")
+
+
+def store_files(directory, pattern):
+    """The store's files in `directory`, sorted: not its temporaries (pathlib's glob, unlike a
+    shell's, matches dot-files), which a writer killed mid-write leaves until the next one."""
+    return sorted(p for p in directory.glob(pattern) if not p.name.startswith("."))
+
+
+PART_KINDS = {"summary": "summary part", "labels": "labels part", "tags": "tags part"}
+
+
+def read_part(path, columns=None):
+    """A part (summary, labels or tags) as a pyarrow Table; a corrupt part is a UserError naming it
+    and its kind (never skipped silently: its rows would vanish from every report). A part gone
+    meanwhile stays FileNotFoundError, which readers racing a compaction handle."""
+    try:
+        return pq.read_table(path, columns=columns)
+    except FileNotFoundError:
+        raise
+    except (pa.ArrowException, OSError) as exc:
+        raise unreadable(path, exc, PART_KINDS.get(Path(path).parent.name, "summary part")) from None
+
+
+def stored_keys():
+    """The dotted keys every stored config (configs/<run_id>.yaml) holds: the schema's physics
+    leaves, less the keys of NEUTRAL (a config stored before them lacks them), and `digests`."""
+    import dataclasses
+
+    from ..config.schema import Config
+    from ..record.identity import LABELS, NEUTRAL, NOT_HASHED, NOT_HASHED_KEYS
+
+    def leaves(cls, prefix):
+        for f in dataclasses.fields(cls):
+            default = f.default_factory() if f.default_factory is not dataclasses.MISSING else None
+            if dataclasses.is_dataclass(default):
+                yield from leaves(type(default), prefix + f.name + ".")
+            else:
+                yield prefix + f.name
+    skip = {".".join(k) for k in NEUTRAL} | {".".join(k) for k in NOT_HASHED_KEYS}
+    keys = [k for k in leaves(Config, "") if k.split(".")[0] not in NOT_HASHED + LABELS and k not in skip]
+    return keys + ["digests"]
+
+
+def missing_keys(cfg):
+    """The keys stored_keys() names that a stored config lacks (one cut short, or edited)."""
+    out = []
+    for key in stored_keys():
+        node = cfg
+        for part in key.split("."):
+            if not isinstance(node, dict) or part not in node:
+                out.append(key)
+                break
+            node = node[part]
+    return out
+
+
+def layout(root):
+    """The layout version of the store at `root` (1 for a marker written before versions)."""
+    text = (Path(root) / MARKER).read_text().strip()
+    return int(text.split()[-1]) if text else 1
+
+
+def castable(have, want):
+    """Whether a stored column's type reads as the schema's (a null column of an old part does)."""
+    return have == want or pa.types.is_null(have) or (pa.types.is_integer(have) and pa.types.is_integer(want)) \
+        or (pa.types.is_floating(want) and (pa.types.is_integer(have) or pa.types.is_floating(have)))
+
+
+def config_text(cfg, digests):
+    """What configs/<run_id>.yaml holds: the physics config and the digests of its input files."""
+    return {**physics(cfg), "digests": dict(digests)}

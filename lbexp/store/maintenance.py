@@ -1,0 +1,121 @@
+"""Keeping a store sound: verify (every kind of file against its schema), crash-safe merges of
+parts (compact, a tuner's trials), and the tidying of merges a kill left half done."""
+
+import json
+
+import pyarrow as pa
+import pyarrow.parquet as pq
+import yaml
+
+from ..record.columns import STATUSES, canonical, summary_schema
+from .files import LABEL_SCHEMA, TAG_SCHEMA, castable, missing_keys, read_part, store_files
+
+
+def verify(store):
+    """List of problems (empty when the store is sound)."""
+    problems = []
+    if not store.exists():
+        return [f"{store.root}: not an lbexp store"]
+    ids, torn = [], False
+    want = summary_schema()
+    for part in store.parts():
+        try:
+            t = pq.read_table(part)
+            ids += t.column("run_id").to_pylist()
+            bad = set(t.column("status").to_pylist()) - set(STATUSES)
+            if bad:
+                problems.append(f"{part}: unknown status {sorted(bad)}")
+            for f in t.schema:
+                name = canonical(f.name)
+                if name in want.names and not castable(f.type, want.field(name).type):
+                    problems.append(f"{part}: column {name} is {f.type}, not {want.field(name).type}")
+        except Exception as exc:
+            torn = True
+            problems.append(f"{part}: unreadable ({type(exc).__name__}: {str(exc).splitlines()[0]})")
+    for table, schema in (("labels", LABEL_SCHEMA), ("tags", TAG_SCHEMA)):
+        for part in store.parts(table):
+            try:
+                t = pq.read_table(part)
+                if t.schema.names != schema.names:
+                    problems.append(f"{part}: columns {t.schema.names}, not {schema.names}")
+                else:
+                    t.cast(schema)
+            except Exception as exc:
+                problems.append(f"{part}: unreadable {table} part ({type(exc).__name__}: "
+                                f"{str(exc).splitlines()[0] if str(exc) else ''})")
+    seen, dups = set(), set()
+    for r in ids:
+        (dups if r in seen else seen).add(r)
+    for r in sorted(dups):
+        problems.append(f"run {r}: more than one summary row")
+    for r in sorted(seen):
+        tp = store.root / "trajectories" / f"{r}.parquet"
+        cp = store.root / "configs" / f"{r}.yaml"
+        if not tp.exists():
+            problems.append(f"run {r}: trajectory missing ({tp})")
+        if not cp.exists():
+            problems.append(f"run {r}: config missing ({cp})")
+    for tp in store_files(store.root / "trajectories", "*.parquet") + store_files(store.root / "layers", "*.parquet"):
+        try:
+            pq.read_metadata(tp)
+        except Exception as exc:
+            problems.append(f"{tp}: unreadable ({type(exc).__name__})")
+    for cp in store_files(store.root / "configs", "*.yaml"):
+        try:
+            cfg = yaml.safe_load(cp.read_text())
+            if not isinstance(cfg, dict):
+                problems.append(f"{cp}: not a config mapping")
+            elif missing_keys(cfg):
+                problems.append(f"{cp}: config lacks {', '.join(missing_keys(cfg))}")
+        except Exception as exc:
+            problems.append(f"{cp}: unreadable ({type(exc).__name__})")
+    if torn:      # the unreadable part's runs are unknown: their intact files are not orphans
+        problems.append("orphans not checked: a summary part is unreadable, so the runs it held are unknown")
+        return problems
+    # run files with no summary row: a sweep killed between writing them and its next commit
+    # left them (harmless: a rerun of the run replaces them), unless a live sweep is about to commit
+    for d, suffix in (("trajectories", ".parquet"), ("layers", ".parquet"), ("configs", ".yaml")):
+        for fp in store_files(store.root / d, f"*{suffix}"):
+            rid = fp.name[:-len(suffix)]
+            if rid not in seen and not store.claims.in_flight(rid):
+                problems.append(f"{fp}: orphan, no summary row names run {rid} (left by a killed sweep; "
+                                f"rerunning its configuration replaces it, or delete the file)")
+    for fp in store_files(store.root / "failures", "*.json"):
+        try:
+            json.loads(fp.read_text())
+        except Exception:
+            problems.append(f"{fp}: unreadable")
+    return problems
+
+
+def compact(store, only=None, table="summary"):
+    """Merge the table's parts (all, or those of `only` still live) into one; the rows read back
+    unchanged. Crash-safe: a kill at any instant leaves each run once (MERGED). Returns (before, after)."""
+    with store.lock():
+        finish_merges(store)
+        parts = store.parts(table)
+        n = len(parts)
+        if only is not None:
+            keep = {str(p) for p in only}
+            parts = [p for p in parts if str(p) in keep]
+        if len(parts) <= 1:
+            return n, n
+        merged = pa.concat_tables([read_part(p) for p in parts], promote_options="default")
+        path = store._write_merged(merged, parts, "-compact", table)
+        store.written[table] = [p for p in store.written[table] if str(p) not in {str(q) for q in parts}] + [path]
+        return n, n - len(parts) + 1
+
+
+def merge_written(store):
+    """Merge the parts this Store object wrote, table by table (a tuner's trials: one part each)."""
+    for table, parts in store.written.items():
+        if len(parts) > 1:
+            compact(store, only=list(parts), table=table)
+
+
+def finish_merges(store):
+    """Remove the parts a merged part replaces that a killed compact or delete left behind."""
+    for table in ("summary", "labels", "tags"):
+        for part in store._all_parts(table):
+            for name in store._replaces(part):
+                (part.parent / name).unlink(missing_ok=True)

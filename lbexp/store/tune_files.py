@@ -1,0 +1,54 @@
+"""lbexp tune's files under the store: its Optuna studies database and the fair comparisons' plans."""
+
+import json
+
+from ..errors import UserError
+from .files import write_bytes
+
+
+class TuneFiles:
+    """STORE/tune: studies.db (SQLite), fair-<study>.json; tune/.lock while a study is created."""
+    DIR = "tune"
+    STUDIES_DB = "studies.db"
+
+    def __init__(self, root):
+        self.root = root
+
+    def tune_dir(self, create=False):
+        """STORE/tune, where lbexp tune keeps its studies and plans (created when asked)."""
+        d = self.root / self.DIR
+        if d.exists() and not d.is_dir():
+            raise UserError(f"{d} is a file, where lbexp keeps its studies; move it away", "--store")
+        if create:
+            try:
+                d.mkdir(parents=True, exist_ok=True)
+            except OSError as exc:
+                raise UserError(f"cannot create {d}: {exc.strerror}", "--store") from None
+        return d
+
+    def studies_db(self, create=False):
+        """The SQLite file of lbexp tune's Optuna studies."""
+        db = self.tune_dir(create) / self.STUDIES_DB
+        if db.exists() and not db.is_file():
+            raise UserError(f"{db} is not a file; move it away (lbexp keeps its studies there)", "--store")
+        return db
+
+    def plan_path(self, study):
+        """The fair comparison plan of `study` (a label checked to be a safe file name)."""
+        return self.tune_dir() / f"fair-{study}.json"
+
+    def write_plan(self, study, plan):
+        self.tune_dir(create=True)
+        write_bytes(self.plan_path(study), (json.dumps(plan, indent=1, default=float) + "\n").encode())
+
+    def read_plan(self, study):
+        """The plan `lbexp tune experiment=fair_table1` wrote for `study`; None if there is none."""
+        path = self.plan_path(study)
+        if not path.exists():
+            return None
+        try:
+            return json.loads(path.read_text())
+        except (OSError, ValueError) as exc:
+            raise UserError(f"{path} is not a readable plan ({exc}); run lbexp tune experiment=fair_table1 again",
+                            "--study") from None
+

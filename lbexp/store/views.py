@@ -1,0 +1,48 @@
+"""The store's tables joined as reports read them: runs with their studies and tags, the rows of
+the running NUMERICS_VERSION, one run's labels."""
+
+from .. import NUMERICS_VERSION
+
+
+def runs(store, with_failures=False):
+    """The summary joined with the labels: one row per (run, study membership), with the
+    columns study and variant, and a column tag.KEY per tag key. A run in no study (made
+    through the API) appears once, with study and variant null. with_failures adds the failed
+    runs (status 'failed', their config columns and error)."""
+    import pandas as pd
+    df = store.summary()
+    if with_failures:
+        fails = store.failures()
+        if fails:   # failed runs have no summary row; their configs still give every config column
+            from ..record.columns import flatten
+            fdf = pd.DataFrame([{"run_id": k, "status": "failed", **flatten(v.get("cfg") or {}),
+                                 "error": v.get("error")} for k, v in fails.items()])
+            df = pd.concat([df, fdf], ignore_index=True)
+    df = df.merge(store.labels(), on="run_id", how="left")
+    tags = store.tags()
+    if len(tags):
+        wide = tags.pivot(index="run_id", columns="key", values="value")
+        wide.columns = [f"tag.{k}" for k in wide.columns]
+        df = df.merge(wide, left_on="run_id", right_index=True, how="left")
+    return df
+
+
+def current(store):
+    """(runs() rows of this NUMERICS_VERSION, number of rows of earlier versions left out).
+
+    An upgrade that changes the numerics changes every run_id, so a sweep run again beside old
+    results stores each configuration twice; reports must not pool the two.
+    """
+    df = store.runs()
+    keep = df["numerics"] == str(NUMERICS_VERSION)
+    return df[keep], int((~keep).sum())
+
+
+def labels_of(store, rid):
+    """{'studies': [{'study', 'variant'}, ...], 'tags': {key: value}} of one run."""
+    lab = store.labels()
+    lab = lab[lab["run_id"] == rid]
+    tags = store.tags()
+    tags = tags[tags["run_id"] == rid]
+    return {"studies": [{"study": s, "variant": v} for s, v in zip(lab["study"], lab["variant"])],
+            "tags": dict(zip(tags["key"], tags["value"]))}
