@@ -12,7 +12,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from ..config.validate import load_init_file, load_masks_file, plant_of
+from ..config.inputs import load_init_file, load_masks_file
+from ..config.validate import plant_of
 from ..core import closed_loop, learning, metrics, network, problem
 from ..core.compiled import batched, jitcache, kernel
 from ..core.offtraj import offtraj

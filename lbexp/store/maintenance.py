@@ -101,7 +101,7 @@ def compact(store, only=None, table="summary"):
         if len(parts) <= 1:
             return n, n
         merged = pa.concat_tables([read_part(p) for p in parts], promote_options="default")
-        path = store._write_merged(merged, parts, "-compact", table)
+        path = store.write_merged(merged, parts, "-compact", table)
         store.written[table] = [p for p in store.written[table] if str(p) not in {str(q) for q in parts}] + [path]
         return n, n - len(parts) + 1
 
@@ -116,6 +116,6 @@ def merge_written(store):
 def finish_merges(store):
     """Remove the parts a merged part replaces that a killed compact or delete left behind."""
     for table in ("summary", "labels", "tags"):
-        for part in store._all_parts(table):
-            for name in store._replaces(part):
+        for part in store.all_parts(table):
+            for name in store.replaces(part):
                 (part.parent / name).unlink(missing_ok=True)

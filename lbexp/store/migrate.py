@@ -165,7 +165,7 @@ def _convert(old, new, rows):
     for r in out_rows:
         r.pop("_old")
     if out_rows:
-        pq.write_table(summary_table(out_rows), new._new_part_path(), compression="zstd")
+        pq.write_table(summary_table(out_rows), new.new_part_path(), compression="zstd")
     new.add_labels(sorted(labels))
     os.sync()
     (new.root / MARKER).write_text(f"lbexp store layout {LAYOUT}\n")

@@ -1,7 +1,10 @@
 """The store's tables joined as reports read them: runs with their studies and tags, the rows of
 the running NUMERICS_VERSION, one run's labels."""
 
+import pyarrow as pa
+
 from .. import NUMERICS_VERSION
+from .files import LABEL_SCHEMA, PART_KINDS, TAG_SCHEMA, read_part, unreadable
 
 
 def runs(store, with_failures=False):
@@ -46,3 +49,29 @@ def labels_of(store, rid):
     tags = tags[tags["run_id"] == rid]
     return {"studies": [{"study": s, "variant": v} for s, v in zip(lab["study"], lab["variant"])],
             "tags": dict(zip(tags["key"], tags["value"]))}
+
+
+def read_table(store, table, schema):
+    """A labels or tags table as a DataFrame (empty with its columns where it has no parts)."""
+    import pandas as pd
+    parts = store.parts(table) if store.exists() else []
+    if not parts:
+        return pd.DataFrame({f.name: pd.Series(dtype=object) for f in schema})
+    tables = []
+    for p in parts:
+        t = read_part(p)
+        if t.schema.names != schema.names:
+            raise unreadable(p, ValueError(f"columns {t.schema.names}, not {schema.names}"), PART_KINDS[table])
+        tables.append(t.cast(schema))
+    return pa.concat_tables(tables).to_pandas()
+
+
+def labels(store):
+    """Every membership (run_id, study, variant), once each."""
+    return read_table(store, "labels", LABEL_SCHEMA).drop_duplicates(ignore_index=True)
+
+
+def tags(store):
+    """(run_id, key, value, at): the latest value of each key of each run."""
+    t = read_table(store, "tags", TAG_SCHEMA).sort_values("at", kind="stable")
+    return t.drop_duplicates(["run_id", "key"], keep="last", ignore_index=True)
