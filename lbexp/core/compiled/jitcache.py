@@ -44,7 +44,7 @@ NET_C_SIG = types.void(_F64P, types.CPointer(types.int64), _F64P, _F64P, types.i
 # The batched pass's (codegen.batch_netb_c): theta, buffer, masks, number of masks, mask offset,
 # delta0, out, dtheta, all lanes last
 NETB_C_SIG = types.void(_F64P, _F64P, _F64P, types.intp, types.intp, _F64P, _F64P, _F64P)
-# Estimated one-time compilation of the shape-independent loop (lbexp/cost.py has the network pass's)
+# Estimated one-time compilation of the shape-independent loop (lbexp/config/cost.py has the network pass's)
 LOOP_COMPILE_S = 10
 
 
