@@ -6,6 +6,7 @@ import subprocess
 import sys
 import time
 
+import numpy as np
 import pandas as pd
 import pytest
 from typer.testing import CliRunner
@@ -476,3 +477,22 @@ def test_a_zero_range_step_is_one_line_naming_the_key(tmp_path):
     r = R.invoke(app, ["run", "-m", "horizon=0.01", "seed=range(0,10,0)", "--store", str(tmp_path / "s")])
     assert r.exit_code == 2 and r.output.startswith("error: seed: bad sweep expression"), r.output
     assert r.output.count("\n") == 1 and not (tmp_path / "s").exists()
+
+
+def test_a_sweep_returns_the_rows_it_made_and_reads_only_the_skipped(tmp_path, monkeypatch):
+    # issue 25: callers re-read the summary for the numbers the sweep had just made
+    from lbexp.execution import runner
+    st = Store(tmp_path / "runs")
+    first = runner.sweep([compose(TINY + [f"seed={s}"]) for s in (0, 1)], st, runner.Options(executor="serial"))
+    stored = st.summary().set_index("run_id")
+    for rid, row in first.rows.items():
+        assert np.array_equal(row["e_rms"], stored.at[rid, "e_rms"]) and row["status"] == stored.at[rid, "status"]
+    calls = []
+    real = Store.summary
+    monkeypatch.setattr(Store, "summary", lambda self, columns=None: calls.append(columns) or real(self, columns))
+    assert set(first.results(st)) == set(first.run_ids) and not calls          # made here: no read
+    again = runner.sweep([compose(TINY + [f"seed={s}"]) for s in (0, 1, 2)], st, runner.Options(executor="serial"))
+    calls.clear()
+    res = again.results(st, columns=["status", "e_rms"])
+    assert set(res) == set(again.run_ids) and calls == [["run_id", "status", "e_rms"]]     # one read, for the two skipped
+    assert res[first.run_ids[0]]["e_rms"] == first.rows[first.run_ids[0]]["e_rms"]

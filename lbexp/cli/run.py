@@ -111,8 +111,7 @@ def _show_single(st, rid, tally):
     elif tally.busy:
         typer.echo(f"run {rid}: run by another lbexp process (see lbexp show {rid})")
         return 0
-    df = st.summary()
-    row = df[df["run_id"] == rid].iloc[0]
+    row = tally.results(st)[rid]          # the row this sweep just made, not read back
     typer.echo(f"run_id  {rid}\nstatus  {row['status']}" + (f" at t = {row['diverged_at']:g} s" if row["status"] == "diverged" else ""))
     for k in SHOWN_METRICS:
         typer.echo(f"{k:16s}{row[k]:.6g}")

@@ -209,7 +209,8 @@ class Writer:
             tally.failures.append((rec["run_id"], rec["error"]))
         else:
             # converted now, so that a row the schema cannot hold fails before any file is written
-            row = summary_table([summary_row(rec, self.o.command)])
+            fields = summary_row(rec, self.o.command)
+            row = summary_table([fields])
             # a run's files and its pending row, together: a signal between them would leave files
             # no row names (an orphan) or a row naming no file
             with deferred_signals():
@@ -217,6 +218,7 @@ class Writer:
                     store.write_run_files(rec)
                 self.rows.append(row)
                 self.claimed_rows.append(rec["run_id"])
+            tally.rows[rec["run_id"]] = fields
             if st == "diverged":
                 tally.diverged += 1
             else:

@@ -31,7 +31,8 @@ def study(overrides, seeds, store_dir, quiet=False, factors=(1, 2, 4), command="
     tally = runner.sweep(cfgs, st, runner.Options.from_config(base, quiet=quiet, command=command, yes=yes))
     if tally.refused:
         raise UserError(tally.refused[0][1])
-    df = st.summary().set_index("run_id")
+    import pandas as pd
+    df = pd.DataFrame.from_dict(tally.results(st, columns=["status", "wall_s", *METRICS]), orient="index")
     lines = [f"step-size study: {' '.join(overrides) or '(defaults)'}, {seeds} seeds, solver.method={base['solver']['method']}",
              "| solver.dt | diverged | " + " | ".join(f"{m} median [IQR]" for m in METRICS) + " | wall_s median |",
              "|---" * (3 + len(METRICS)) + "|"]

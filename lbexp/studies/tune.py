@@ -189,19 +189,19 @@ def evaluate(store, cfg, params, t, tags, options):
         tally = runner.sweep(cfgs, store, opts)
     if tally.refused:
         raise UserError(f"an input file changed while tuning: {tally.refused[0][1]}")
-    df = store.summary(columns=["run_id", "status"] + list(t["objectives"])).set_index("run_id")
+    rows = tally.results(store, columns=["status", *t["objectives"]])
     rids = tally.run_ids
     stat = STATISTICS[t["statistic"]]
     values, per_seed = [], {}
     for m in t["objectives"]:
         xs = []
         for rid in rids:
-            ok = rid in df.index and df.at[rid, "status"] == "ok" and math.isfinite(df.at[rid, m])
-            xs.append(float(df.at[rid, m]) if ok else math.inf)
+            ok = rid in rows and rows[rid]["status"] == "ok" and math.isfinite(rows[rid][m])
+            xs.append(float(rows[rid][m]) if ok else math.inf)
         per_seed[m] = xs
         values.append(float(stat(xs)))
-    n_div = int(sum(1 for r in rids if r in df.index and df.at[r, "status"] == "diverged"))
-    n_fail = int(sum(1 for r in rids if r not in df.index))
+    n_div = int(sum(1 for r in rids if r in rows and rows[r]["status"] == "diverged"))
+    n_fail = int(sum(1 for r in rids if r not in rows))
     return values, {"run_ids": rids, "diverged": n_div, "failed": n_fail, "per_seed": per_seed}
 
 
