@@ -16,3 +16,26 @@ def test_ruff_finds_nothing():
         pytest.fail("ruff is not installed: pip install '.[test]'")
     out = subprocess.run([exe, "check", "--no-cache", str(ROOT)], capture_output=True, text=True, cwd=ROOT)
     assert out.returncode == 0, out.stdout + out.stderr
+
+
+def test_one_registry_of_metrics_and_the_docs_agree():
+    """Every metric of record.columns.REGISTRY has a row in docs/metrics.md's summary table and every
+    name there is in the registry; the paired columns are the paper's claims."""
+    import re
+    from pathlib import Path
+
+    from lbexp.record.columns import REGISTRY, shown_in
+    from lbexp.report.paper import CLAIMS
+    text = Path(__file__).resolve().parents[1].joinpath("docs", "metrics.md").read_text()
+    table = text.split("## Summary metrics")[1].split("\n## ")[0]
+    names = set()
+    for row in table.splitlines():
+        if row.startswith("| `"):
+            for name in re.findall(r"`([^`]+)`", row.split("|")[1]):
+                if name.startswith("*_"):
+                    names |= {f"{m}{name[1:]}" for m in ("e_rms", "ferr_rms", "u_rms", "u_paper")}
+                else:
+                    names.add(name)
+    assert names == set(REGISTRY), (sorted(names - set(REGISTRY)), sorted(set(REGISTRY) - names))
+    assert shown_in("paired") == tuple(m for m, _, _ in CLAIMS)
+    assert all(m.definition for m in REGISTRY.values())

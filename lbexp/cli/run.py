@@ -8,9 +8,6 @@ import typer
 
 from .app import DEFAULT_STORE, StoreOpt, command, parse_tags
 
-SHOWN_METRICS = ("e_rms", "ferr_rms", "u_rms", "u_paper", "e_rms_transient", "e_rms_steady", "u_max", "e_final",
-                 "proj_active_share", "offtraj_rms", "theta_moved", "learn_layers", "sat_share", "rhs_evals", "wall_s")
-
 
 def _groups_help():
     from ..config import conf_dir
@@ -113,6 +110,7 @@ def _show_single(st, rid, tally):
         return 0
     row = tally.results(st)[rid]          # the row this sweep just made, not read back
     typer.echo(f"run_id  {rid}\nstatus  {row['status']}" + (f" at t = {row['diverged_at']:g} s" if row["status"] == "diverged" else ""))
-    for k in SHOWN_METRICS:
+    from ..record.columns import shown_in
+    for k in shown_in("run"):
         typer.echo(f"{k:16s}{row[k]:.6g}")
     return 0

@@ -10,6 +10,7 @@ import dataclasses
 import json
 import math
 import typing
+from dataclasses import dataclass
 from functools import lru_cache
 
 import pyarrow as pa
@@ -18,15 +19,55 @@ from ..config import schema
 from . import provenance
 from .identity import DIGESTS, LABELS, NOT_HASHED
 
-METRICS = {
-    "e_rms": pa.float64(), "ferr_rms": pa.float64(), "u_rms": pa.float64(), "u_paper": pa.float64(),
-    **{f"{m}_{ph}": pa.float64() for ph in ("transient", "steady") for m in ("e_rms", "ferr_rms", "u_rms", "u_paper")},
-    "u_max": pa.float64(), "e_final": pa.float64(), "proj_active_share": pa.float64(),
-    "proj_rescaled_share": pa.float64(), "proj_overshoot": pa.float64(), "diverged_at": pa.float64(),
-    "offtraj_rms": pa.float64(), "offtraj_max": pa.float64(), "theta_bar": pa.float64(),
-    "theta0_norm": pa.float64(), "theta_moved": pa.float64(), "learn_layers": pa.int64(), "sat_share": pa.float64(),
-    "rhs_evals": pa.int64(), "wall_s": pa.float64(), "batch": pa.int64(),
+
+@dataclass(frozen=True)
+class Metric:
+    """A summary metric: its column type, its definition in one line (docs/metrics.md has each at
+    length), and where it is shown besides ls, show and query: `run` (lbexp run's lines),
+    `compare` (lbexp compare's default), `paired` (the paired columns of report paper, ladder and
+    fair: the paper's Table I claims), `converge` (lbexp converge's table)."""
+    type: pa.DataType
+    definition: str
+    shown: tuple = ()
+
+
+F, INT = pa.float64(), pa.int64()
+_PHASES = {"transient": "t < metrics.transient_end", "steady": "t >= metrics.transient_end"}
+# the one registry of metric names: the summary schema, the commands' defaults and docs/metrics.md read it
+REGISTRY = {
+    "e_rms": Metric(F, "sqrt(sum_i (1/N) sum_t e_i(t)^2), e = x - x_d", ("run", "compare", "paired", "converge")),
+    "ferr_rms": Metric(F, "the same for f - Phi_hat", ("run", "compare", "paired", "converge")),
+    "u_rms": Metric(F, "the same for u", ("run", "converge")),
+    "u_paper": Metric(F, "u_rms on the paper's 0.01 s grid: u_rms sqrt(N_paper / n)", ("run", "compare", "paired",
+                                                                                        "converge")),
+    **{f"{m}_{ph}": Metric(F, f"{m} over the steps with {when}", ("run",) if m == "e_rms" else ())
+       for ph, when in _PHASES.items() for m in ("e_rms", "ferr_rms", "u_rms", "u_paper")},
+    "u_max": Metric(F, "max over steps and components of abs(u_i)", ("run",)),
+    "e_final": Metric(F, "norm(x(T) - x_d(T)) at the run's last state", ("run",)),
+    "proj_active_share": Metric(F, "share of steps at whose start the continuous projection acted", ("run",)),
+    "proj_rescaled_share": Metric(F, "share of steps after which theta_hat was scaled back onto the ball"),
+    "proj_overshoot": Metric(F, "the largest norm(theta_hat) / theta_bar - 1 that rescaling removed"),
+    "diverged_at": Metric(F, "time of the step after which a state left solver.max_state (NaN if none)"),
+    "offtraj_rms": Metric(F, "RMS of norm(f - Phi_hat(theta_hat(T))) at offtraj.points points off the trajectory",
+                          ("run", "compare")),
+    "offtraj_max": Metric(F, "the largest of those"),
+    "theta_bar": Metric(F, "the projection radius"),
+    "theta0_norm": Metric(F, "norm(theta_hat(0))"),
+    "theta_moved": Metric(F, "norm(theta_hat(T) - theta_hat(0)) / norm(theta_hat(0))", ("run",)),
+    "learn_layers": Metric(INT, "weight layers whose relative change exceeds 1e-6", ("run",)),
+    "sat_share": Metric(F, "mean share of hidden neurons in force with a flat slope", ("run",)),
+    "rhs_evals": Metric(INT, "right-hand-side evaluations", ("run",)),
+    "wall_s": Metric(F, "seconds of the simulation loop alone (a batch's, divided by its seeds)", ("run",)),
+    "batch": Metric(INT, "seeds the run's batch carried (1: run alone)"),
 }
+METRICS = {name: m.type for name, m in REGISTRY.items()}     # name -> column type, in the schema's order
+
+
+def shown_in(where):
+    """The metrics (registry order) shown in `where`: run, compare, paired or converge."""
+    return tuple(name for name, m in REGISTRY.items() if where in m.shown)
+
+
 # metric columns that are not results: a measurement, and how the run was executed
 MEASUREMENTS = ("wall_s", "batch")
 PROVENANCE = provenance.COLUMNS

@@ -8,12 +8,12 @@ is refused, naming the keys that tell the runs apart.
 """
 
 from ..errors import UserError
-from ..record.columns import config_columns
+from ..record.columns import config_columns, shown_in
 from ..store.select import select
 from . import stale_note
 from .stats import paired_table
 
-METRICS = ("e_rms", "ferr_rms", "u_paper", "offtraj_rms")
+METRICS = shown_in("compare")              # the default --metric
 KEYS = [k for k, _ in config_columns()]
 
 

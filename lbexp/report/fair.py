@@ -10,10 +10,11 @@ import math
 import numpy as np
 
 from ..errors import UserError
+from ..record.columns import shown_in
 from . import fmt, output_dir, stale_note
 from .stats import beats, median_ci, paired_table
 
-METRICS = ("e_rms", "ferr_rms", "u_paper")
+METRICS = shown_in("paired")
 WHAT = {"e_rms": "tracking error", "ferr_rms": "function approximation error", "u_paper": "control effort"}
 ALPHA = 0.05
 

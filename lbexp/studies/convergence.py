@@ -10,9 +10,10 @@ import numpy as np
 from ..config.sweep import expand
 from ..errors import UserError
 from ..execution import runner
+from ..record.columns import shown_in
 from ..store import Store
 
-METRICS = ("e_rms", "ferr_rms", "u_rms", "u_paper")
+METRICS = shown_in("converge")
 
 
 def study(overrides, seeds, store_dir, quiet=False, factors=(1, 2, 4), command="", yes=False):
