@@ -1,5 +1,5 @@
-"""Keeping a store sound: verify (every kind of file against its schema), crash-safe merges of
-parts (compact, a tuner's trials), and the tidying of merges a kill left half done."""
+"""Keeping a store sound: verify (every kind of file against its schema), crash-safe merges and
+rewrites of parts (compact, a tuner's trials, --force), and the tidying of merges a kill left half done."""
 
 import json
 
@@ -8,7 +8,7 @@ import pyarrow.parquet as pq
 import yaml
 
 from ..record.columns import STATUSES, canonical, summary_schema
-from .files import LABEL_SCHEMA, TAG_SCHEMA, castable, missing_keys, read_part, store_files
+from .files import LABEL_SCHEMA, REPLACES, TAG_SCHEMA, atomic_write, castable, missing_keys, read_part, store_files
 
 
 def verify(store):
@@ -101,7 +101,7 @@ def compact(store, only=None, table="summary"):
         if len(parts) <= 1:
             return n, n
         merged = pa.concat_tables([read_part(p) for p in parts], promote_options="default")
-        path = store.write_merged(merged, parts, "-compact", table)
+        path = write_merged(store, merged, parts, "-compact", table)
         store.written[table] = [p for p in store.written[table] if str(p) not in {str(q) for q in parts}] + [path]
         return n, n - len(parts) + 1
 
@@ -119,3 +119,33 @@ def finish_merges(store):
         for part in store.all_parts(table):
             for name in store.replaces(part):
                 (part.parent / name).unlink(missing_ok=True)
+
+
+def write_merged(store, table, replaced, suffix, name="summary"):
+    """Write `table` as a new part that replaces the parts `replaced` (MERGED, REPLACES), then
+    remove them: a kill between the two leaves a store that reads right and the next writer tidies."""
+    meta = {**(table.schema.metadata or {}), REPLACES: json.dumps([p.name for p in replaced]).encode()}
+    table = table.replace_schema_metadata(meta)
+    path = store.new_part_path(suffix, table=name)
+    atomic_write(path, lambda p: pq.write_table(table, p, compression="zstd"))
+    for p in replaced:
+        p.unlink(missing_ok=True)
+    return path
+
+def delete_rows(store, rids):
+    """Remove the summary rows of `rids` (for --force), rewriting only the parts that hold them."""
+    rids = set(rids)
+    if not rids:
+        return
+    with store.lock():
+        finish_merges(store)
+        for part in store.parts():
+            t = read_part(part)
+            keep = [r not in rids for r in t.column("run_id").to_pylist()]
+            if all(keep):
+                continue
+            kept = t.filter(pa.array(keep))
+            if kept.num_rows:      # under a new name, so readers caching part names see the change
+                write_merged(store, kept, [part], "-rewrite")
+            else:
+                part.unlink()

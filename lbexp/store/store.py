@@ -158,35 +158,6 @@ class Store:
         fcntl.flock(fh, fcntl.LOCK_EX)
         return fh
 
-    def write_merged(self, table, replaced, suffix, name="summary"):
-        """Write `table` as a new part that replaces the parts `replaced` (MERGED, REPLACES), then
-        remove them: a kill between the two leaves a store that reads right and the next writer tidies."""
-        meta = {**(table.schema.metadata or {}), REPLACES: json.dumps([p.name for p in replaced]).encode()}
-        table = table.replace_schema_metadata(meta)
-        path = self.new_part_path(suffix, table=name)
-        atomic_write(path, lambda p: pq.write_table(table, p, compression="zstd"))
-        for p in replaced:
-            p.unlink(missing_ok=True)
-        return path
-
-    def delete_rows(self, rids):
-        """Remove the summary rows of `rids` (for --force), rewriting only the parts that hold them."""
-        rids = set(rids)
-        if not rids:
-            return
-        with self.lock():
-            maintenance.finish_merges(self)
-            for part in self.parts():
-                t = read_part(part)
-                keep = [r not in rids for r in t.column("run_id").to_pylist()]
-                if all(keep):
-                    continue
-                kept = t.filter(pa.array(keep))
-                if kept.num_rows:      # under a new name, so readers caching part names see the change
-                    self.write_merged(kept, [part], "-rewrite")
-                else:
-                    part.unlink()
-
     # -- reading --------------------------------------------------------------------------------
     def exists(self):
         return (self.root / MARKER).exists()
@@ -300,6 +271,9 @@ class Store:
 
     def compact(self, only=None, table="summary"):
         return maintenance.compact(self, only, table)
+
+    def delete_rows(self, rids):
+        return maintenance.delete_rows(self, rids)
 
     def merge_written(self):
         return maintenance.merge_written(self)
