@@ -67,7 +67,12 @@ def simulate(cfg, p=None, file_digests=None):
 
 def lanes(cfg):
     """Seeds one batch of this config carries: solver.batch, `auto` being the host's vector width
-    (1 for the reference backend, which has no batched path)."""
+    (1 for the reference backend, which has no batched path).
+
+    Asked twice on purpose: the sweep's parent groups seeds into batches by its own answer, and the
+    worker that runs a batch asks again for the vector width of its own CPU (a Dask worker's may
+    differ). A batch larger than a worker's lanes fails there as a whole and job.execute_batch runs
+    its seeds one by one: slower, never a different result (a batched run has the single-seed bits)."""
     b = str(cfg["solver"]["batch"])
     if cfg["solver"]["backend"] != "kernel" or (cfg.get("deviation") or {}).get("dphi_point"):
         return 1    # the authors' slope point has a single-seed pass only (codegen.source's slope_lag)
