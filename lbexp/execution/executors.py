@@ -174,7 +174,7 @@ def drive(ex, queue, handle, release):
 
     def submit_next():
         for batch in queue:
-            pending[ex.submit(batch)] = [job[0] for job in batch]
+            pending[ex.submit(batch)] = [job.run_id for job in batch]
             return True
         return False
 

@@ -1,4 +1,4 @@
-"""One job of a sweep, as a worker runs it: (run_id, cfg, digests) -> record. Plain data, picklable.
+"""One job of a sweep, as a worker runs it: a Job (run_id, cfg, digests) -> record. Plain data, picklable.
 
 A record is a dict: run_id, cfg, digests, provenance, status ('ok', 'diverged', 'failed', or
 'refused' when an input file changed after the sweep was composed: that run is not stored),
@@ -7,6 +7,7 @@ and the result (metrics, traj, columns) or the error and traceback.
 
 import datetime
 import traceback
+from typing import NamedTuple
 
 from ..errors import InputChanged, UserError
 from ..record import provenance
@@ -14,10 +15,17 @@ from ..record.identity import DIGESTS
 from ..record.identity import digests as file_digests
 
 
+class Job(NamedTuple):
+    """What a worker needs to compute one run (immutable; a tuple, so it pickles as plain data)."""
+    run_id: str
+    cfg: dict            # the composed, validated config
+    digests: dict        # digest name -> sha256 of the input files, as the run_id was computed
+
+
 def execute(job):
     """Run one job; never raises for a run that fails: a failure is a record."""
     from .simulate import simulate
-    _, cfg, want = job
+    cfg, want = job.cfg, job.digests
     rec = _record(job, _now())
     try:
         _check_inputs(cfg, want)
@@ -41,7 +49,7 @@ def execute_batch(batch):
     started = _now()
     recs, run = [None] * len(batch), []
     for i, job in enumerate(batch):
-        _, cfg, want = job
+        cfg, want = job.cfg, job.digests
         rec = _record(job, started)
         try:
             _check_inputs(cfg, want)
@@ -52,9 +60,9 @@ def execute_batch(batch):
         recs[i] = rec
     if run:
         try:
-            results = simulate_batch([batch[i][1] for i in run], file_digests=batch[run[0]][2])
+            results = simulate_batch([batch[i].cfg for i in run], file_digests=batch[run[0]].digests)
             for i in run:
-                _check_inputs(batch[i][1], batch[i][2])
+                _check_inputs(batch[i].cfg, batch[i].digests)
         except Exception:
             return [recs[i] if i not in run else execute(batch[i]) for i in range(len(batch))]
         for i, res in zip(run, results):
@@ -67,7 +75,7 @@ def _now():
 
 
 def _record(job, started):
-    rid, cfg, want = job
+    rid, cfg, want = job.run_id, job.cfg, job.digests
     return {"run_id": rid, "cfg": cfg, "digests": want, "provenance": {**provenance.static(), "started_at": started}}
 
 

@@ -19,6 +19,7 @@ from ..record.columns import summary_row, summary_table
 from ..record.identity import digests as file_digests
 from ..record.identity import physics, run_id
 from .executors import drive, executor
+from .job import Job
 from .progress import Progress, Tally
 from .simulate import lanes, prepare
 
@@ -55,7 +56,7 @@ def jobs(cfgs):
                tuple(cfg["plant"]["depends"]))
         if key not in cache:
             cache[key] = file_digests(cfg)
-        out.append((run_id(cfg, cache[key]), cfg, cache[key]))
+        out.append(Job(run_id(cfg, cache[key]), cfg, cache[key]))
     return out
 
 
@@ -66,8 +67,9 @@ def plan(store, cfgs, force=False, rerun_failed=False, preflight=True):
     finished, failed = store.finished_ids(), set(store.failures())
     all_jobs = jobs(cfgs)
     tally, todo, seen = Tally(total=len(cfgs)), [], set()
-    labels = sorted({(rid, cfg["study"], cfg["variant"]) for rid, cfg, _ in all_jobs})
-    for rid, cfg, dg in all_jobs:
+    labels = sorted({(job.run_id, job.cfg["study"], job.cfg["variant"]) for job in all_jobs})
+    for job in all_jobs:
+        rid, cfg = job.run_id, job.cfg
         tally.run_ids.append(rid)
         if rid in seen:            # the same config twice in one grid
             tally.skipped += 1
@@ -78,7 +80,7 @@ def plan(store, cfgs, force=False, rerun_failed=False, preflight=True):
             continue
         if preflight and cfg["projection"]["theta_bar"] is not None:
             prepare(cfg)           # raises UserError on theta_hat(0) outside the ball
-        todo.append((rid, cfg, dg))
+        todo.append(job)
     return todo, tally, labels
 
 
@@ -93,12 +95,12 @@ def batches(todo, alone=False):
     import json
     groups = {}
     for job in todo:
-        cfg = {**physics(job[1]), "solver": job[1]["solver"], "seed": None}     # solver.batch included
-        key = json.dumps(cfg, sort_keys=True, default=str) + json.dumps(job[2], sort_keys=True)
+        cfg = {**physics(job.cfg), "solver": job.cfg["solver"], "seed": None}     # solver.batch included
+        key = json.dumps(cfg, sort_keys=True, default=str) + json.dumps(job.digests, sort_keys=True)
         groups.setdefault(key, []).append(job)
     out = []
     for group in groups.values():
-        B = lanes(group[0][1])
+        B = lanes(group[0].cfg)
         full = len(group) - len(group) % B if B > 1 else 0
         out += [group[i:i + B] for i in range(0, full, B)] + [[job] for job in group[full:]]
     return out
@@ -116,13 +118,13 @@ def sweep(cfgs, store, options=None):
 
 
 def run(store, todo, tally, options=None, labels=(), tags=(), progress=None):
-    """Run `todo` [(run_id, cfg, digests)], writing each record as it arrives; `labels` and `tags`
+    """Run `todo` [Job], writing each record as it arrives; `labels` and `tags`
     are written first. Returns the tally."""
     o = options or Options()
     w = Writer(store, tally, o, progress or Progress(tally, quiet=True))
     ex = executor(o.executor, o.workers, o.address)   # before the store is touched: a scheduler
     # batches are claimed seed by seed as they are drawn: one another sweep took loses that seed only
-    queue = (b for b in ([job for job in batch if w.take(job[0])] for batch in batches(todo, o.fail_fast)) if b)
+    queue = (b for b in ([job for job in batch if w.take(job.run_id)] for batch in batches(todo, o.fail_fast)) if b)
     ok = False
     try:
         store.open_for_writing()
