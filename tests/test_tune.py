@@ -183,6 +183,16 @@ def test_the_fair_comparison_end_to_end(tmp_path):
     assert "Against the null baselines" in text
     missing = R.invoke(app, ["report", "fair", "--store", str(store), "--study", "nope"])
     assert missing.exit_code == 2
+    # the plan is typed, and reads back as it was written
+    from lbexp.store.tune_files import FairPlan
+    st = Store(store)
+    plan = st.tune.read_plan("fair_table1")
+    assert isinstance(plan, FairPlan) and list(plan.controllers) == ["dnn", "dropout", "frozen", "feedback"]
+    assert FairPlan.from_json(plan.to_json()) == plan and plan.heldout_seeds == [0, 2]
+    assert plan.controllers["frozen"].search.keys() == {"gains.ke", "gains.ks"}
+    st.tune.plan_path("fair_table1").write_text('{"study": "fair_table1"}')       # valid JSON, not a plan
+    bad = R.invoke(app, ["report", "fair", "--store", str(store), "--out", str(out)])
+    assert bad.exit_code == 2 and "is not a readable plan" in bad.output and bad.output.count("\n") == 1, bad.output
 
 
 def test_a_timeout_bounds_the_study(tmp_path):

@@ -53,7 +53,7 @@ def write_fair_report(store, study, out_dir):
     plan = _plan(store, study)
     runs, stale = store.current()
     df = runs[runs["study"] == study]
-    ctls = list(plan["controllers"])
+    ctls = list(plan.controllers)
     rows, frames = [], {}
     for ctl in ctls:
         for kind in ("paper", "tuned"):
@@ -63,7 +63,7 @@ def write_fair_report(store, study, out_dir):
                                 "--study")
             ok = sub[sub["status"] == "ok"].set_index("seed")
             frames[(ctl, kind)] = ok
-            g = plan["controllers"][ctl][kind]
+            g = getattr(plan.controllers[ctl], kind)
             r = {"controller": ctl, "gains": kind, "ke": g["ke"], "ks": g["ks"], "gamma": g["gamma"],
                  "seeds": len(sub), "diverged": int((sub["status"] == "diverged").sum())}
             for m in METRICS:
@@ -92,24 +92,24 @@ def write_fair_report(store, study, out_dir):
 def _bounds(plan):
     """Lines flagging each chosen trial's parameters within 1 % of a search bound (tune.at_bounds)."""
     out = []
-    for ctl, entry in plan["controllers"].items():
-        for k, side, v in entry.get("at_bounds", []):
+    for ctl, entry in plan.controllers.items():
+        for k, side, v in entry.at_bounds:
             out.append(f"- warning: {ctl}'s chosen {k} = {v:.4g} sits at the {side} bound of its search range (within "
                        "1 % of the range): the range, not the controller, may be deciding its verdicts")
     return out
 
 
 def _markdown(plan, rows, paired, base, other, nulls=()):
-    t0, t1 = plan["tuning_seeds"]
-    h0, h1 = plan["heldout_seeds"]
-    objs = " and ".join(f"{plan['statistic']} {m}" for m in plan["objectives"])
-    b = plan["budget"]
-    out = [f"# A fair comparison (study `{plan['study']}`)", "",
-           f"Each controller's gains were tuned alone with the same budget: {plan['trials']} Optuna trials on {objs} "
+    t0, t1 = plan.tuning_seeds
+    h0, h1 = plan.heldout_seeds
+    objs = " and ".join(f"{plan.statistic} {m}" for m in plan.objectives)
+    b = plan.budget
+    out = [f"# A fair comparison (study `{plan.study}`)", "",
+           f"Each controller's gains were tuned alone with the same budget: {plan.trials} Optuna trials on {objs} "
            f"over the tuning seeds {t0}..{t1}. "
-           + (f"With two objectives, each controller is judged at the Pareto trial of lowest {plan['objectives'][0]} whose "
+           + (f"With two objectives, each controller is judged at the Pareto trial of lowest {plan.objectives[0]} whose "
               f"{b['objective']} does not exceed the {b['controller']}'s at the paper gains on the tuning seeds "
-              f"({b['value']:.4g}). " if len(plan["objectives"]) > 1 else "")
+              f"({b['value']:.4g}). " if len(plan.objectives) > 1 else "")
            + f"All are judged on the held-out seeds {h0}..{h1}, which the tuning never saw, paired by seed.", "",
            "| controller | gains | k_e | k_s | Gamma | seeds | diverged | " + " | ".join(
                f"{m} median [95 % CI]" for m in METRICS) + " |",
@@ -160,8 +160,8 @@ def _pareto_figure(store, plan, frames, out):
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
     fig, ax = plt.subplots(figsize=(6.5, 4.5))
-    for (ctl, entry), color in zip(plan["controllers"].items(), ("tab:blue", "tab:orange", "tab:green", "tab:red", "tab:purple")):
-        trials = _trials(store, entry["study"])
+    for (ctl, entry), color in zip(plan.controllers.items(), ("tab:blue", "tab:orange", "tab:green", "tab:red", "tab:purple")):
+        trials = _trials(store, entry.study)
         pts = []
         for tr in trials:
             ps = tr.user_attrs.get("per_seed", {})
@@ -173,16 +173,16 @@ def _pareto_figure(store, plan, frames, out):
             ax.scatter(xs, ys, s=10, alpha=0.35, color=color, label=f"{ctl}: trials")
             front = sorted(pts[i] for i in _front(pts))
             ax.plot(*zip(*front), color=color, lw=1.5, label=f"{ctl}: Pareto front")
-        pv = entry["paper_on_tuning_seeds"]
+        pv = entry.paper_on_tuning_seeds
         if len(pv) >= 2:
             ax.scatter([pv[0]], [pv[1]], marker="s", s=50, color=color, edgecolor="k", label=f"{ctl}: paper gains")
-        if len(entry.get("values", [])) >= 2:
-            ax.scatter([entry["values"][0]], [entry["values"][1]], marker="*", s=150, color=color, edgecolor="k",
+        if len(entry.values) >= 2:
+            ax.scatter([entry.values[0]], [entry.values[1]], marker="*", s=150, color=color, edgecolor="k",
                        label=f"{ctl}: judged at")
     ax.set_xscale("log")
     ax.set_yscale("log")
-    ax.set_xlabel(f"{plan['statistic']} e_rms over the tuning seeds")
-    ax.set_ylabel(f"{plan['statistic']} u_paper over the tuning seeds")
+    ax.set_xlabel(f"{plan.statistic} e_rms over the tuning seeds")
+    ax.set_ylabel(f"{plan.statistic} u_paper over the tuning seeds")
     ax.legend(fontsize=7)
     ax.set_title("Tuning trials and Pareto fronts")
     fig.tight_layout()

@@ -1,9 +1,47 @@
 """lbexp tune's files under the store: its Optuna studies database and the fair comparisons' plans."""
 
+import dataclasses
 import json
+from dataclasses import dataclass
 
 from ..errors import UserError
 from .files import write_bytes
+
+
+@dataclass(frozen=True)
+class ControllerPlan:
+    """One controller of a fair comparison: its tuning study and the trial it is judged at."""
+    study: str                  # the Optuna study it was tuned in
+    tuned_variant: str          # the variant tuned (its structure)
+    paper_variant: str          # the variant at the paper's gains
+    search: dict                # key -> search expression
+    paper_on_tuning_seeds: list  # the objectives at the paper's gains on the tuning seeds
+    paper: dict                 # gains: ke, ks, gamma, gamma_switch
+    trial: int                  # the trial judged at
+    params: dict                # its parameters
+    values: list                # its objectives on the tuning seeds
+    tuned: dict                 # its gains
+    at_bounds: list = ()        # [key, 'lower' | 'upper', value] within 1 % of a search bound
+
+
+@dataclass(frozen=True)
+class FairPlan:
+    """What `lbexp tune experiment=fair_table1` did, for `lbexp report fair` to read."""
+    study: str
+    objectives: list
+    statistic: str
+    trials: int
+    tuning_seeds: list          # [first, last]
+    heldout_seeds: list         # [first, last]
+    controllers: dict           # controller -> ControllerPlan, the first two the comparison
+    budget: dict                # controller, objective, value: the bound of the two-objective choice
+
+    def to_json(self):
+        return dataclasses.asdict(self)
+
+    @classmethod
+    def from_json(cls, data):
+        return cls(**{**data, "controllers": {k: ControllerPlan(**v) for k, v in data["controllers"].items()}})
 
 
 class TuneFiles:
@@ -39,7 +77,7 @@ class TuneFiles:
 
     def write_plan(self, study, plan):
         self.tune_dir(create=True)
-        write_bytes(self.plan_path(study), (json.dumps(plan, indent=1, default=float) + "\n").encode())
+        write_bytes(self.plan_path(study), (json.dumps(plan.to_json(), indent=1, default=float) + "\n").encode())
 
     def read_plan(self, study):
         """The plan `lbexp tune experiment=fair_table1` wrote for `study`; None if there is none."""
@@ -47,8 +85,8 @@ class TuneFiles:
         if not path.exists():
             return None
         try:
-            return json.loads(path.read_text())
-        except (OSError, ValueError) as exc:
+            return FairPlan.from_json(json.loads(path.read_text()))
+        except (OSError, ValueError, TypeError, KeyError, AttributeError) as exc:
             raise UserError(f"{path} is not a readable plan ({exc}); run lbexp tune experiment=fair_table1 again",
                             "--study") from None
 

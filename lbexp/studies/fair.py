@@ -7,6 +7,7 @@ import math
 
 from ..config.compose import compose, with_seed
 from ..errors import UserError
+from ..store.tune_files import ControllerPlan, FairPlan
 from .search import BOUND_SHARE, at_bounds, check, point, space_of
 from .tune import evaluate, format_params, say_trial, study_name, tune
 
@@ -27,14 +28,11 @@ def fair(store, base, overrides, cli_search, config_dir, options, say=print):
     controller at its paper gains and at its chosen gains on the held-out seeds (labels: study
     base.study, variants CONTROLLER_paper and CONTROLLER_tuned), paired by seed; write the plan
     (TuneFiles.write_plan) that `lbexp report fair` reads. `base` is the config `overrides` compose
-    to. Returns the plan."""
+    to. Returns the FairPlan."""
     from ..execution import runner
     t, label = base["tune"], base["study"]
     heldout = range(t["heldout"])
-    plan = {"study": label, "objectives": t["objectives"], "statistic": t["statistic"], "trials": t["trials"],
-            "tuning_seeds": [t["seed_base"], t["seed_base"] + t["seeds"] - 1], "heldout_seeds": [0, t["heldout"] - 1],
-            "controllers": {}}
-    paper_on_tuning, setups, studies = {}, {}, {}
+    entries, paper_on_tuning, setups, studies = {}, {}, {}, {}
     from ..config.validate import check_label
     for ctl, tuned_variant in t["controllers"].items():   # they name studies and variants
         check_label("tune.controllers", ctl, "controller")
@@ -56,12 +54,11 @@ def fair(store, base, overrides, cli_search, config_dir, options, say=print):
         values, _ = evaluate(store, {**paper, "study": name, "variant": "paper"}, {}, t,
                              (("tune.study", name), ("tune.trial", "paper")), options)
         paper_on_tuning[ctl] = values
-        plan["controllers"][ctl] = {"study": name, "tuned_variant": tuned_variant, "paper_variant": ctl,
-                                    "search": exprs, "paper_on_tuning_seeds": values, "paper": _gains(paper)}
+        entries[ctl] = {"study": name, "tuned_variant": tuned_variant, "paper_variant": ctl,
+                        "search": exprs, "paper_on_tuning_seeds": values, "paper": _gains(paper)}
     first = next(iter(t["controllers"]))
     budget = paper_on_tuning[first][1] if len(t["objectives"]) > 1 else math.inf
-    plan["budget"] = {"controller": first, "objective": t["objectives"][-1], "value": budget}
-    for ctl, entry in plan["controllers"].items():
+    for ctl, entry in entries.items():
         cfg, _, _, paper = setups[ctl]
         best = choose(studies[ctl], t, budget)
         tuned = point(cfg, best.params)
@@ -76,6 +73,10 @@ def fair(store, base, overrides, cli_search, config_dir, options, say=print):
         cfgs = [with_seed({**paper, "study": label, "variant": f"{ctl}_paper"}, s) for s in heldout]
         cfgs += [with_seed({**tuned, "study": label, "variant": f"{ctl}_tuned"}, s) for s in heldout]
         runner.sweep(cfgs, store, dataclasses.replace(options, tags=()))
+    plan = FairPlan(study=label, objectives=list(t["objectives"]), statistic=t["statistic"], trials=t["trials"],
+                    tuning_seeds=[t["seed_base"], t["seed_base"] + t["seeds"] - 1], heldout_seeds=[0, t["heldout"] - 1],
+                    controllers={ctl: ControllerPlan(**e) for ctl, e in entries.items()},
+                    budget={"controller": first, "objective": t["objectives"][-1], "value": budget})
     store.tune.write_plan(label, plan)
     return plan
 

@@ -51,7 +51,7 @@ class Result:
     name: str
     objectives: tuple
     best: tuple = ()           # Trial, sorted by values
-    plan: dict = None          # the fair comparison's plan (TuneFiles.write_plan), else None
+    plan: object = None        # the fair comparison's FairPlan (store/tune_files.py), else None
 
 
 def run(store, args, config_dir, say, **flags):
@@ -69,7 +69,7 @@ def run(store, args, config_dir, say, **flags):
     if t["controllers"]:
         from .fair import fair
         plan = fair(store, cfg, overrides, search, config_dir, options, say)
-        return Result(name=plan["study"], objectives=tuple(t["objectives"]), plan=plan)
+        return Result(name=plan.study, objectives=tuple(t["objectives"]), plan=plan)
     space, exprs = space_of(cfg, search)
     check(cfg, space)
     name = study_name(cfg, exprs, overrides)
