@@ -32,6 +32,7 @@ memory:   peak resident memory of one run and of 100- and 500-run sweeps (flat i
           and the marginal non-simulation cost of a run in a long sweep
 """
 
+import dataclasses
 import os
 import pickle
 import statistics
@@ -343,7 +344,7 @@ def _store_writes(rec, prov, tag, n=32):
     st = Store(tempfile.mkdtemp() + "/s").open_for_writing()
     files, rows = [], []
     for i in range(n):
-        r = dict(rec, run_id=f"{tag}{i:012x}")
+        r = dataclasses.replace(rec, run_id=f"{tag}{i:012x}")
         t = time.perf_counter()
         st.write_run_files(r)
         rows.append(summary_row(r, prov))
@@ -533,7 +534,7 @@ def _startup_store(n=1000):
     st = Store(tempfile.mkdtemp() + "/s").open_for_writing()
     rows = []
     for i in range(n):
-        r = dict(rec, run_id=f"{i:016x}")
+        r = dataclasses.replace(rec, run_id=f"{i:016x}")
         st.write_run_files(r)
         rows.append(summary_row(r, "lbexp run"))
         if len(rows) == 64:

@@ -319,7 +319,7 @@ def test_a_store_that_fails_under_a_sweep_is_one_line_not_a_traceback(tmp_path, 
     real, calls = Store.write_run_files, []
 
     def failing(self, rec):
-        calls.append(rec["run_id"])
+        calls.append(rec.run_id)
         if len(calls) == 2:
             raise FileNotFoundError(2, "No such file or directory", str(self.root / "trajectories" / "x.parquet"))
         return real(self, rec)

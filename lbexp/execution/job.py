@@ -1,10 +1,11 @@
 """One job of a sweep, as a worker runs it: a Job (run_id, cfg, digests) -> record. Plain data, picklable.
 
-A record is a dict: run_id, cfg, digests, provenance, status ('ok', 'diverged', 'failed', or
-'refused' when an input file changed after the sweep was composed: that run is not stored),
-and the result (metrics, traj, columns) or the error and traceback.
+A record is a record.run_record.Record: run_id, cfg, digests, provenance, status ('ok', 'diverged',
+'failed', or 'refused' when an input file changed after the sweep was composed: that run is not
+stored), and the result (metrics, traj, columns, the layer table) or the error and traceback.
 """
 
+import dataclasses
 import datetime
 import traceback
 from typing import NamedTuple
@@ -13,6 +14,7 @@ from ..errors import InputChanged, UserError
 from ..record import provenance
 from ..record.identity import DIGESTS
 from ..record.identity import digests as file_digests
+from ..record.run_record import Record
 
 
 class Job(NamedTuple):
@@ -31,12 +33,12 @@ def execute(job):
         _check_inputs(cfg, want)
         res = simulate(cfg, file_digests=want)
         _check_inputs(cfg, want)       # a plant file edited while the run was computing
-        _finished(rec, res)
+        return _finished(rec, res)
     except InputChanged as exc:
-        rec.update(status="refused", error=str(exc))
+        return dataclasses.replace(rec, status="refused", error=str(exc))
     except Exception as exc:  # recorded, never lost: the sweep goes on
-        rec.update(status="failed", error=f"{type(exc).__name__}: {exc}", traceback=traceback.format_exc())
-    return rec
+        return dataclasses.replace(rec, status="failed", error=f"{type(exc).__name__}: {exc}",
+                                   traceback=traceback.format_exc())
 
 
 def execute_batch(batch):
@@ -54,7 +56,7 @@ def execute_batch(batch):
         try:
             _check_inputs(cfg, want)
         except InputChanged as exc:
-            rec.update(status="refused", error=str(exc))
+            rec = dataclasses.replace(rec, status="refused", error=str(exc))
         else:
             run.append(i)
         recs[i] = rec
@@ -66,7 +68,7 @@ def execute_batch(batch):
         except Exception:
             return [recs[i] if i not in run else execute(batch[i]) for i in range(len(batch))]
         for i, res in zip(run, results):
-            _finished(recs[i], res)
+            recs[i] = _finished(recs[i], res)
     return recs
 
 
@@ -75,13 +77,13 @@ def _now():
 
 
 def _record(job, started):
-    rid, cfg, want = job.run_id, job.cfg, job.digests
-    return {"run_id": rid, "cfg": cfg, "digests": want, "provenance": {**provenance.static(), "started_at": started}}
+    return Record(run_id=job.run_id, cfg=job.cfg, digests=job.digests,
+                  provenance={**provenance.static(), "started_at": started})
 
 
 def _finished(rec, res):
-    rec.update(status=res.metrics["status"], metrics=res.metrics, traj=res.traj, columns=res.columns,
-               layers=res.layers, layer_columns=res.layer_columns)
+    return dataclasses.replace(rec, status=res.metrics["status"], metrics=res.metrics, traj=res.traj,
+                               columns=res.columns, layers=res.layers, layer_columns=res.layer_columns)
 
 
 def _check_inputs(cfg, want):

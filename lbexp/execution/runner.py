@@ -198,17 +198,17 @@ class Writer:
 
     def handle(self, rec):
         """Record one result; True if the sweep should stop (a failure with --fail-fast)."""
-        store, tally, st = self.store, self.tally, rec["status"]
+        store, tally, st = self.store, self.tally, rec.status
         if st == "refused":          # an input file changed since composition: nothing is stored
             with store.writing():
-                self.release([rec["run_id"]])
-            tally.refused.append((rec["run_id"], rec["error"]))
+                self.release([rec.run_id])
+            tally.refused.append((rec.run_id, rec.error))
         elif st == "failed":
             with deferred_signals(), store.writing():
                 store.write_failure(rec)
-                self.release([rec["run_id"]])
+                self.release([rec.run_id])
             tally.failed += 1
-            tally.failures.append((rec["run_id"], rec["error"]))
+            tally.failures.append((rec.run_id, rec.error))
         else:
             # converted now, so that a row the schema cannot hold fails before any file is written
             fields = summary_row(rec, self.o.command)
@@ -219,8 +219,8 @@ class Writer:
                 with store.writing():
                     store.write_run_files(rec)
                 self.rows.append(row)
-                self.claimed_rows.append(rec["run_id"])
-            tally.rows[rec["run_id"]] = fields
+                self.claimed_rows.append(rec.run_id)
+            tally.rows[rec.run_id] = fields
             if st == "diverged":
                 tally.diverged += 1
             else:

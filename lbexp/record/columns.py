@@ -139,13 +139,13 @@ def flatten(cfg, prefix=""):
 
 
 def summary_row(rec, command=""):
-    """A record (job.execute's) as a summary row."""
-    row = {"run_id": rec["run_id"], "status": rec["status"]}
-    row.update(flatten(rec["cfg"]))
-    row.update({f"digest.{k}": v for k, v in rec["digests"].items()})
+    """A Record (job.execute's) as a summary row."""
+    row = {"run_id": rec.run_id, "status": rec.status}
+    row.update(flatten(rec.cfg))
+    row.update({f"digest.{k}": v for k, v in rec.digests.items()})
     for k in METRICS:
-        row[k] = rec["metrics"].get(k, math.nan)
-    row.update(rec["provenance"])
+        row[k] = rec.metrics.get(k, math.nan)
+    row.update(rec.provenance)
     row["command"] = command
     return row
 

@@ -36,9 +36,9 @@ class RunFiles:
     def write(self, rec):
         """Trajectory and config of a finished run (before its summary row, which syncs them)."""
         import numpy as np
-        rid = rec["run_id"]
-        columns = np.ascontiguousarray(rec["traj"].T)     # one transpose, not a copy per column
-        table = pa.Table.from_arrays([pa.array(c) for c in columns], names=rec["columns"])
+        rid = rec.run_id
+        columns = np.ascontiguousarray(rec.traj.T)     # one transpose, not a copy per column
+        table = pa.Table.from_arrays([pa.array(c) for c in columns], names=rec.columns)
         # float time series: dictionary encoding and statistics buy nothing; byte-stream-split writes
         # faster than pyarrow's defaults and smaller; lz4 rather than zstd: less of the parent's CPU
         # for files barely larger (the parent writes every run, on a core the workers need;
@@ -47,22 +47,22 @@ class RunFiles:
                      lambda p: pq.write_table(table, p, compression="lz4", use_dictionary=False,
                                               write_statistics=False, column_encoding="BYTE_STREAM_SPLIT"),
                      fsync=False)
-        if rec.get("layers") is not None:
-            lt = pa.Table.from_arrays([pa.array(c) for c in np.ascontiguousarray(rec["layers"].T)],
-                                      names=rec["layer_columns"])
+        if rec.layers is not None:
+            lt = pa.Table.from_arrays([pa.array(c) for c in np.ascontiguousarray(rec.layers.T)],
+                                      names=rec.layer_columns)
             atomic_write(self.root / "layers" / f"{rid}.parquet", lambda p: pq.write_table(lt, p, compression="lz4"),
                          fsync=False)
         write_bytes(self.root / "configs" / f"{rid}.yaml",
-                     yaml.dump(config_text(rec["cfg"], rec["digests"]), Dumper=YAML_DUMPER, sort_keys=True).encode(),
+                     yaml.dump(config_text(rec.cfg, rec.digests), Dumper=YAML_DUMPER, sort_keys=True).encode(),
                      fsync=False)
         self.unsynced = True
 
     def write_failure(self, rec):
-        body = {k: rec.get(k) for k in ("run_id", "error", "traceback")}
-        body.update(started_at=rec["provenance"]["started_at"], host=rec["provenance"]["host"])
-        body["cfg"] = physics(rec["cfg"])
-        body["digests"] = rec["digests"]
-        write_bytes(self.root / "failures" / f"{rec['run_id']}.json", json.dumps(body, indent=1).encode())
+        body = {k: getattr(rec, k) for k in ("run_id", "error", "traceback")}
+        body.update(started_at=rec.provenance["started_at"], host=rec.provenance["host"])
+        body["cfg"] = physics(rec.cfg)
+        body["digests"] = rec.digests
+        write_bytes(self.root / "failures" / f"{rec.run_id}.json", json.dumps(body, indent=1).encode())
 
     def failures(self):
         """run_id -> the failure record of every run that raised."""

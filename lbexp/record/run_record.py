@@ -1,0 +1,22 @@
+"""What a worker returns for one run: a Record, plain data (it pickles back to the sweep's parent)."""
+
+from dataclasses import dataclass
+
+
+@dataclass(frozen=True)
+class Record:
+    """One run's outcome. `status` is 'ok' or 'diverged' (with metrics, traj, columns and the layer
+    table), 'failed' (with error and traceback; stored as a failure record), or 'refused' (an input
+    file changed after the sweep was composed: nothing is stored)."""
+    run_id: str
+    cfg: dict                   # the composed config
+    digests: dict               # the input files' digests, as the run_id was computed
+    provenance: dict            # record/provenance.py's fields and started_at
+    status: str = None
+    error: str = None
+    traceback: str = None
+    metrics: dict = None
+    traj: object = None         # (samples, columns) float array
+    columns: tuple = None       # the trajectory's column names
+    layers: object = None       # (rows, layer columns) float array, or None
+    layer_columns: tuple = None
