@@ -398,3 +398,16 @@ def test_a_file_key_enters_by_its_content_not_its_path(key):
         moved = _set(base, key, ["elsewhere/*.py"] if key == "plant.depends" else "elsewhere/file")
         assert run_id(moved, {digest: "a" * 64}) == run_id(base, {digest: "a" * 64}), key
     assert run_id(base, {digest: "b" * 64}) != run_id(base, {digest: "a" * 64}), key
+
+
+def test_a_sweep_over_input_files_gives_each_its_own_run_id(tmp_path):
+    # the sweep reads each distinct set of input files once: dropout.masks_file was missing from what
+    # told the sets apart, so two mask files in one grid got the first one's run id
+    from lbexp.execution.runner import jobs
+    for name, cut in (("a.npz", 10), ("b.npz", 5)):
+        masks = np.ones((3, 7, 10))
+        masks[:, :, cut:] = 0
+        np.savez(tmp_path / name, masks=masks)
+    cfgs = [compose(["dropout.policy=file", f"dropout.masks_file={tmp_path / n}"]) for n in ("a.npz", "b.npz")]
+    assert [j.run_id for j in jobs(cfgs)] == [run_id(c) for c in cfgs]
+    assert len({j.run_id for j in jobs(cfgs)}) == 2

@@ -17,7 +17,7 @@ from ..config import cost
 from ..errors import UserError
 from ..record.columns import summary_row, summary_table
 from ..record.identity import digests as file_digests
-from ..record.identity import physics, run_id
+from ..record.identity import files_named, physics, run_id
 from .executors import drive, executor
 from .job import Job
 from .progress import Progress, Tally
@@ -52,8 +52,7 @@ def jobs(cfgs):
     distinct set of files, not once per seed."""
     out, cache = [], {}
     for cfg in cfgs:
-        key = (cfg["network"]["init_file"], cfg["plant"]["name"], cfg["plant"]["target"],
-               tuple(cfg["plant"]["depends"]))
+        key = files_named(cfg)
         if key not in cache:
             cache[key] = file_digests(cfg)
         out.append(Job(run_id(cfg, cache[key]), cfg, cache[key]))

@@ -73,6 +73,17 @@ def depends_files(patterns):
     return sorted(out)
 
 
+def files_named(cfg):
+    """What decides digests(cfg): plant.name and the value of every config key DIGESTS names.
+    Configs equal in it have the same digests (a sweep reads each distinct set of files once)."""
+    def value(key):
+        node = cfg
+        for part in key.split("."):
+            node = node.get(part) if isinstance(node, dict) else None
+        return node
+    return json.dumps([cfg["plant"]["name"], *(value(k) for k in DIGESTS.values())], sort_keys=True)
+
+
 def digests(cfg):
     """{name: sha256 hex or None} of the files `cfg` names (None where it names none)."""
     out = dict.fromkeys(DIGESTS)
