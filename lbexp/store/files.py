@@ -9,6 +9,7 @@ import os
 import re
 import socket
 import uuid
+from functools import lru_cache
 from pathlib import Path
 
 import pyarrow as pa
@@ -32,6 +33,7 @@ HOST = socket.gethostname()
 MERGED = ("-compact", "-rewrite")
 REPLACES = b"lbexp.replaces"
 YAML_DUMPER = getattr(yaml, "CSafeDumper", yaml.SafeDumper)   # libyaml when PyYAML has it
+YAML_LOADER = getattr(yaml, "CSafeLoader", yaml.SafeLoader)
 
 
 def atomic_write(path, write, fsync=True):
@@ -85,24 +87,21 @@ def read_part(path, columns=None):
         raise unreadable(path, exc, PART_KINDS.get(Path(path).parent.name, "summary part")) from None
 
 
+@lru_cache(maxsize=1)
 def stored_keys():
-    """The dotted keys every stored config (configs/<run_id>.yaml) holds: the schema's physics
-    leaves, less the keys of NEUTRAL (a config stored before them lacks them), and `digests`."""
-    import dataclasses
-
-    from ..config.schema import Config
-    from ..record.identity import LABELS, NEUTRAL, NOT_HASHED, NOT_HASHED_KEYS
-
-    def leaves(cls, prefix):
-        for f in dataclasses.fields(cls):
-            default = f.default_factory() if f.default_factory is not dataclasses.MISSING else None
-            if dataclasses.is_dataclass(default):
-                yield from leaves(type(default), prefix + f.name + ".")
-            else:
-                yield prefix + f.name
+    """The dotted keys every stored config (configs/<run_id>.yaml) holds: the summary's config
+    columns (the schema's physics leaves) less solver.batch and the keys of NEUTRAL (a config
+    stored before them lacks them), and `digests`."""
+    from ..record.columns import config_columns
+    from ..record.identity import NEUTRAL, NOT_HASHED_KEYS
     skip = {".".join(k) for k in NEUTRAL} | {".".join(k) for k in NOT_HASHED_KEYS}
-    keys = [k for k in leaves(Config, "") if k.split(".")[0] not in NOT_HASHED + LABELS and k not in skip]
-    return keys + ["digests"]
+    return tuple(k for k, _ in config_columns() if k not in skip) + ("digests",)
+
+
+def load_yaml(text):
+    """A stored YAML file's content, by libyaml where PyYAML has it (YAML_DUMPER's twin: the pure
+    Python loader takes most of `lbexp verify`'s time on a large store)."""
+    return yaml.load(text, Loader=YAML_LOADER)
 
 
 def missing_keys(cfg):

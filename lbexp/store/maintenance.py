@@ -5,10 +5,19 @@ import json
 
 import pyarrow as pa
 import pyarrow.parquet as pq
-import yaml
 
 from ..record.columns import STATUSES, canonical, summary_schema
-from .files import LABEL_SCHEMA, REPLACES, TAG_SCHEMA, atomic_write, castable, missing_keys, read_part, store_files
+from .files import (
+    LABEL_SCHEMA,
+    REPLACES,
+    TAG_SCHEMA,
+    atomic_write,
+    castable,
+    load_yaml,
+    missing_keys,
+    read_part,
+    store_files,
+)
 
 
 def verify(store):
@@ -62,11 +71,12 @@ def verify(store):
             problems.append(f"{tp}: unreadable ({type(exc).__name__})")
     for cp in store_files(store.root / "configs", "*.yaml"):
         try:
-            cfg = yaml.safe_load(cp.read_text())
-            if not isinstance(cfg, dict):
+            cfg = load_yaml(cp.read_text())
+            missing = missing_keys(cfg) if isinstance(cfg, dict) else None
+            if missing is None:
                 problems.append(f"{cp}: not a config mapping")
-            elif missing_keys(cfg):
-                problems.append(f"{cp}: config lacks {', '.join(missing_keys(cfg))}")
+            elif missing:
+                problems.append(f"{cp}: config lacks {', '.join(missing)}")
         except Exception as exc:
             problems.append(f"{cp}: unreadable ({type(exc).__name__})")
     if torn:      # the unreadable part's runs are unknown: their intact files are not orphans

@@ -22,7 +22,7 @@ import yaml
 
 from ..errors import UserError
 from ..record.identity import physics
-from .files import YAML_DUMPER, atomic_write, config_text, missing_keys, store_files, unreadable, write_bytes
+from .files import YAML_DUMPER, atomic_write, config_text, load_yaml, missing_keys, store_files, unreadable, write_bytes
 
 
 class RunFiles:
@@ -102,7 +102,7 @@ class RunFiles:
         if not path.exists():
             raise UserError(f"no config stored for run {rid}", "run_id")
         try:
-            cfg = yaml.safe_load(path.read_text())
+            cfg = load_yaml(path.read_text())
         except (yaml.YAMLError, OSError, UnicodeDecodeError) as exc:
             raise unreadable(path, exc, "config") from None
         if not isinstance(cfg, dict):
