@@ -102,12 +102,12 @@ def need_optuna():
 
 def parse_tags(items, key):
     """KEY=VALUE pairs: a key is a label (it names a column, tag.KEY), a value is free text."""
-    from ..config.validate import check_label, check_text
+    from ..config.validate import check_label, check_text, escaped
     out = []
     for item in items:
         k, eq, v = item.partition("=")
         if not eq or not k.strip() or k != k.strip():
-            raise UserError(f"must be KEY=VALUE, got {item[:60].encode('unicode_escape').decode()!r}", key)
+            raise UserError(f"must be KEY=VALUE, got {escaped(item[:60])!r}", key)
         check_label(key, k, "tag key")
         check_text(key, v)
         out.append((k, v))

@@ -75,26 +75,33 @@ def _check_keys(cfg, schema=Config, prefix=""):
 LABEL_MAX = 200            # characters of a study, variant or tag key
 
 
+def escaped(text):
+    """`text` as an error line may echo it: control characters (and any other non-ASCII) escaped."""
+    return text.encode("unicode_escape").decode()
+
+
+def _cut(value):
+    return value if len(value) <= 60 else value[:60] + "..."
+
+
+def check_text(key, value, what=None):
+    """Free text (a tag value, a note; `what` names it in the message): anything printable, since
+    control characters would reach the terminal."""
+    if any(ord(c) < 32 or ord(c) == 127 or 0x80 <= ord(c) < 0xA0 for c in value):
+        raise UserError(f"{f'a {what} ' if what else ''}must not contain control characters, got "
+                        f"{escaped(_cut(value))!r}", key)
+
+
 def check_label(key, value, what="label"):
     """A study, variant, tune.name or tag key becomes part of file names (STORE/tune/fair-STUDY.json,
     report stems) and column names: refused with one line unless it is safe as a file name."""
     if not isinstance(value, str) or not value:
         raise UserError(f"a {what} must be a non-empty text, got {value!r}", key)
-    shown = value if len(value) <= 60 else value[:60] + "..."
     if len(value) > LABEL_MAX:
         raise UserError(f"a {what} has at most {LABEL_MAX} characters, got {len(value)}", key)
-    if any(ord(c) < 32 or ord(c) == 127 or 0x80 <= ord(c) < 0xA0 for c in value):
-        raise UserError(f"a {what} must not contain control characters, got {shown.encode('unicode_escape').decode()!r}",
-                        key)
+    check_text(key, value, what)
     if "/" in value or "\\" in value or ".." in value:
-        raise UserError(f"a {what} names files: it must not contain '/', '\\' or '..', got {shown!r}", key)
-
-
-def check_text(key, value):
-    """Free text (a tag value, a note): anything printable; control characters would reach the terminal."""
-    if any(ord(c) < 32 or ord(c) == 127 or 0x80 <= ord(c) < 0xA0 for c in value):
-        raise UserError(f"must not contain control characters, got {value[:60].encode('unicode_escape').decode()!r}",
-                        key)
+        raise UserError(f"a {what} names files: it must not contain '/', '\\' or '..', got {_cut(value)!r}", key)
 
 
 SEED_MAX = 2 ** 63 - 1     # the store's seed column is int64
