@@ -18,17 +18,20 @@ class Tally:
     failures: list = field(default_factory=list)
     refused: list = field(default_factory=list)    # (run_id, message): an input file changed; not stored
     run_ids: list = field(default_factory=list)    # of every config, in grid order
-    rows: dict = field(default_factory=dict)       # run_id -> the summary row this sweep stored (ok or diverged)
+    rows: dict = field(default_factory=dict)       # run_id -> status and metrics of each run this sweep stored
 
     def results(self, store, columns=None):
-        """run_id -> summary row (a dict) of every run of the grid that is stored: the rows this sweep
-        made, and those of the runs it skipped as stored already, read from `store` only for them."""
+        """run_id -> {status, metric: value} of every run of the grid that is stored: what this sweep
+        made, and for the runs it skipped as stored already, their summary rows (`columns` of them,
+        else status and every metric the part holds), read from `store` only for those."""
         out = {rid: self.rows[rid] for rid in self.run_ids if rid in self.rows}
         missing = [rid for rid in dict.fromkeys(self.run_ids) if rid not in out]
         if missing:
+            from ..record.columns import METRICS
             df = store.summary(columns=None if columns is None else ["run_id", *columns])
             df = df[df["run_id"].isin(missing)]
-            out.update({r["run_id"]: r for r in df.to_dict(orient="records")})
+            keep = list(columns) if columns is not None else [c for c in ("status", *METRICS) if c in df.columns]
+            out.update({rid: row for rid, row in zip(df["run_id"], df[keep].to_dict(orient="records"))})
         return out
 
     def line(self):

@@ -4,7 +4,8 @@ Every command that runs simulations (run, run --multirun, converge, tune) calls 
 composes every config, records the grid's labels, claims each run before submitting it, and is
 the only writer; workers get plain data (run_id, config, input digests) and return records. At
 most the executor's window of jobs is in flight, and records are written as they arrive, so
-memory stays flat however long the sweep.
+memory stays flat however long the sweep, but for the status and metrics of each run the tally
+keeps for the caller (Tally.results).
 """
 
 import contextlib
@@ -15,7 +16,7 @@ from dataclasses import dataclass
 
 from ..config import cost
 from ..errors import UserError
-from ..record.columns import summary_row, summary_table
+from ..record.columns import METRICS, summary_row, summary_table
 from ..record.identity import digests as file_digests
 from ..record.identity import files_named, physics, run_id
 from .executors import drive, executor
@@ -219,7 +220,8 @@ class Writer:
                     store.write_run_files(rec)
                 self.rows.append(row)
                 self.claimed_rows.append(rec.run_id)
-            tally.rows[rec.run_id] = fields
+            # the status and metrics only (a few hundred bytes), not the row's config and provenance
+            tally.rows[rec.run_id] = {k: fields[k] for k in ("status", *METRICS)}
             if st == "diverged":
                 tally.diverged += 1
             else:

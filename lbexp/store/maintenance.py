@@ -142,6 +142,7 @@ def write_merged(store, table, replaced, suffix, name="summary"):
         p.unlink(missing_ok=True)
     return path
 
+
 def delete_rows(store, rids):
     """Remove the summary rows of `rids` (for --force), rewriting only the parts that hold them."""
     rids = set(rids)

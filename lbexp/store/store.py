@@ -119,24 +119,26 @@ class Store:
         if self.run_files.unsynced:   # the rows' run files are durable before the rows are
             os.sync()
             self.run_files.unsynced = False
-        path = self.new_part_path()
-        atomic_write(path, lambda p: pq.write_table(table, p, compression="zstd"))
-        self.written["summary"].append(path)
+        self._add_part("summary", table, compression="zstd")
         for rid in table.column("run_id").to_pylist():
             (self.root / "failures" / f"{rid}.json").unlink(missing_ok=True)
 
     def new_part_path(self, suffix="", table="summary"):
         return self.root / table / f"part-{time.strftime('%Y%m%dT%H%M%S')}-{uuid.uuid4().hex[:12]}{suffix}.parquet"
 
+    def _add_part(self, name, table, **parquet):
+        """Write `table` as a new part of the table `name` (atomically), and remember it (written)."""
+        path = self.new_part_path(table=name)
+        atomic_write(path, lambda p: pq.write_table(table, p, **parquet))
+        self.written[name].append(path)
+
     def add_labels(self, rows):
         """Record memberships [(run_id, study, variant)] not recorded yet; returns how many were new."""
         have = set(map(tuple, self.labels().itertuples(index=False)))
         new = sorted(set(rows) - have)
         if new:
-            table = pa.Table.from_pylist([dict(zip(LABEL_SCHEMA.names, r)) for r in new], schema=LABEL_SCHEMA)
-            path = self.new_part_path(table="labels")
-            atomic_write(path, lambda p: pq.write_table(table, p))
-            self.written["labels"].append(path)
+            self._add_part("labels", pa.Table.from_pylist([dict(zip(LABEL_SCHEMA.names, r)) for r in new],
+                                                          schema=LABEL_SCHEMA))
         return len(new)
 
     def add_tags(self, rows):
@@ -145,11 +147,8 @@ class Store:
             return
         # microseconds: two tag commands within a second must still order (the latest value wins)
         at = datetime.datetime.now(datetime.timezone.utc).isoformat(timespec="microseconds")
-        table = pa.Table.from_pylist([{"run_id": r, "key": k, "value": v, "at": at} for r, k, v in rows],
-                                     schema=TAG_SCHEMA)
-        path = self.new_part_path(table="tags")
-        atomic_write(path, lambda p: pq.write_table(table, p))
-        self.written["tags"].append(path)
+        self._add_part("tags", pa.Table.from_pylist([{"run_id": r, "key": k, "value": v, "at": at} for r, k, v in rows],
+                                                    schema=TAG_SCHEMA))
 
     def lock(self, name=".lock"):
         """An exclusive lock, held while the returned file is open: the store's, for rewrites
