@@ -16,7 +16,7 @@ from lbexp.config.compose import compose
 from lbexp.errors import UserError
 from lbexp.store import Store
 from lbexp.store.tune_files import TuneFiles
-from lbexp.studies import search
+from lbexp.studies import search, trials
 from lbexp.studies import tune as tn
 
 optuna = pytest.importorskip("optuna")
@@ -126,10 +126,20 @@ def test_a_diverged_run_is_the_worst_value_recorded_not_raised(tmp_path):
                        "offtraj.points=0", "projection=none", "solver.max_state=40", "tune.seeds=2", "tune.trials=2",
                        "tune.name=d", "gains.ks=interval(0, 1)", "--store", str(tmp_path / "d"), "-q"])
     assert r.exit_code == 0, r.output
-    s = optuna.load_study(study_name="d", storage=tn.storage_url(Store(tmp_path / "d")))
+    s = optuna.load_study(study_name="d", storage=trials.storage_url(Store(tmp_path / "d")))
     done = [t for t in s.trials if t.state.name == "COMPLETE"]
     assert len(done) == 2 and any(t.user_attrs["diverged"] for t in done)
     assert any(math.isinf(x) for t in done for x in t.user_attrs["per_seed"]["e_rms"])
+
+
+def test_a_trial_killed_while_it_reported_reads_interrupted():
+    # CI caught a kill between clearing the error and telling the values: the stale trial failed
+    # with error None; trial_error names it, and leaves completed and raised trials as they are
+    from optuna.trial import TrialState, create_trial
+    assert trials.trial_error(create_trial(state=TrialState.FAIL, user_attrs={"error": None})) == "interrupted"
+    assert trials.trial_error(create_trial(state=TrialState.FAIL, user_attrs={})) == "interrupted"
+    assert trials.trial_error(create_trial(state=TrialState.FAIL, user_attrs={"error": "boom"})) == "boom"
+    assert trials.trial_error(create_trial(state=TrialState.COMPLETE, value=1.0, user_attrs={"error": None})) is None
 
 
 def test_resume_after_sigkill_gives_the_uninterrupted_sequence(tmp_path):
@@ -146,7 +156,7 @@ def test_resume_after_sigkill_gives_the_uninterrupted_sequence(tmp_path):
     os.killpg(proc.pid, signal.SIGKILL)
     proc.wait()
     assert 1 <= len(_study(killed, "k")) < 6
-    time.sleep(tn.HEARTBEAT_GRACE * 1 + 1.5)       # the killed trial's heartbeat is stale now
+    time.sleep(trials.HEARTBEAT_GRACE * 1 + 1.5)       # the killed trial's heartbeat is stale now
     assert subprocess.run(args + ["--store", str(killed)], capture_output=True).returncode == 0
     clean = tmp_path / "clean"
     assert subprocess.run(args + ["--store", str(clean)], capture_output=True).returncode == 0
@@ -154,7 +164,7 @@ def test_resume_after_sigkill_gives_the_uninterrupted_sequence(tmp_path):
     s = optuna.load_study(study_name="k", storage=f"sqlite:///{killed / 'tune' / TuneFiles.STUDIES_DB}")
     # issue 24: the check was vacuous when no trial failed: the killed trial, and it alone, failed
     failed = [t for t in s.trials if t.state.name == "FAIL"]
-    assert len(failed) == 1 and failed[0].user_attrs["error"] == "interrupted", [(t.state, t.user_attrs) for t in s.trials]
+    assert len(failed) == 1 and trials.trial_error(failed[0]) == "interrupted", [(t.state, t.user_attrs) for t in s.trials]
     assert all(t.user_attrs["error"] is None for t in s.trials if t.state.name == "COMPLETE")
     assert not [t for t in s.trials if t.state.name == "RUNNING"]
     v = R.invoke(app, ["verify", "--store", str(killed)])

@@ -7,12 +7,9 @@ the store, content-addressed: a trial that repeats a point costs nothing, and `l
 tag.tune.study=NAME` lists them. A diverged or failed run counts as the worst value (+inf),
 recorded in the trial, never raised.
 
-The study persists in the store's studies database (TuneFiles.studies_db: Optuna's RDB storage on
-SQLite, load_if_exists, created under a lock so that tuners starting together do not race on its
-schema): the same command resumes it. A running trial sends a heartbeat every tune.heartbeat
-seconds; one whose heartbeat is older than HEARTBEAT_GRACE intervals belongs to a tuner that was
-killed, and is marked failed ("interrupted") and asked again, while a live tuner's trial (two
-tuners of one study) is left alone. A tuner merges the summary, labels and tags parts its trials
+The study persists in the store's studies database (trials.py), so the same command resumes it;
+a trial left running by a tuner that was killed is marked failed ("interrupted") and its point
+asked again, while a live tuner's trial (two tuners of one study) is left alone. A tuner merges the summary, labels and tags parts its trials
 wrote every MERGE_EVERY trials and when it stops, so a long study does not leave a part per trial.
 Reproducibility: before every ask the sampler is made anew with a seed derived from
 tune.sampler_seed and the number of completed trials, so the sequence of points depends on the
@@ -29,10 +26,9 @@ from dataclasses import dataclass
 
 from ..config.compose import compose, with_seed
 from ..errors import UserError
+from . import trials
 from .search import STATISTICS, check, is_search, point, space_of
 
-LOCK = "tune/.lock"        # held while the storage is opened (its schema created) and a study created
-HEARTBEAT_GRACE = 2        # heartbeat intervals without a beat after which a running trial is dead
 MERGE_EVERY = 25           # trials between merges of the parts they wrote
 
 
@@ -91,58 +87,6 @@ def study_name(cfg, exprs, overrides):
     return "tune-" + hashlib.sha256(json.dumps(key, sort_keys=True).encode()).hexdigest()[:10]
 
 
-def storage_url(store):
-    return f"sqlite:///{store.tune.studies_db(create=True)}"
-
-
-def _unreadable_db(store, exc):
-    first = str(exc).splitlines()[0] if str(exc) else type(exc).__name__
-    return UserError(f"{store.tune.studies_db()} is not a study database Optuna can read ({type(exc).__name__}: "
-                     f"{first[:200]}); move it away and tune again", "--store")
-
-
-def storage(store, t):
-    """The studies' storage, with heartbeats every tune.heartbeat seconds; opened under LOCK."""
-    import optuna
-    import sqlalchemy.exc
-    url = storage_url(store)
-    with store.lock(LOCK), warnings.catch_warnings():
-        warnings.simplefilter("ignore", optuna.exceptions.ExperimentalWarning)
-        try:
-            return optuna.storages.RDBStorage(url, heartbeat_interval=int(t["heartbeat"]),
-                                              grace_period=HEARTBEAT_GRACE * int(t["heartbeat"]))
-        except (sqlalchemy.exc.SQLAlchemyError, optuna.exceptions.OptunaError, RuntimeError, ValueError) as exc:
-            raise _unreadable_db(store, exc) from None
-
-
-class Heartbeat:
-    """Beats for one running trial from a thread while the trial's runs are computed."""
-
-    def __init__(self, study, trial_id):
-        import threading
-        self.storage, self.trial_id = study._storage, trial_id
-        self.stop = threading.Event()
-        self.thread = threading.Thread(target=self._beat, daemon=True)
-
-    def _beat(self):
-        interval = self.storage.get_heartbeat_interval()
-        while True:
-            try:
-                self.storage.record_heartbeat(self.trial_id)
-            except Exception:      # a beat lost (the database busy) is retried; the grace period allows it
-                pass
-            if self.stop.wait(interval):
-                return
-
-    def __enter__(self):
-        self.thread.start()
-        return self
-
-    def __exit__(self, *exc):
-        self.stop.set()
-        self.thread.join()
-
-
 def _sampler(t, n_done):
     import optuna
     seed = (int(t["sampler_seed"]) * 1_000_003 + n_done) % 2**32
@@ -151,25 +95,6 @@ def _sampler(t, n_done):
         # a fifth of the budget gives five generations
         return optuna.samplers.NSGAIISampler(seed=seed, population_size=max(4, int(t["trials"]) // 5))
     return optuna.samplers.TPESampler(seed=seed)
-
-
-def open_study(store, name, t):
-    import optuna
-    import sqlalchemy.exc
-    store.open_for_writing()
-    optuna.logging.set_verbosity(optuna.logging.WARNING)
-    st = storage(store, t)
-    try:
-        with store.lock(LOCK):
-            study = optuna.create_study(storage=st, study_name=name, load_if_exists=True,
-                                        directions=["minimize"] * len(t["objectives"]), sampler=_sampler(t, 0))
-    except sqlalchemy.exc.SQLAlchemyError as exc:
-        raise _unreadable_db(store, exc) from None
-    if len(study.directions) != len(t["objectives"]):
-        raise UserError(f"study {name!r} exists with {len(study.directions)} objectives; name another (tune.name)",
-                        "tune.objectives")
-    _fail_stale(study)
-    return study
 
 
 def evaluate(store, cfg, params, t, tags, options):
@@ -209,7 +134,7 @@ def tune(store, cfg, space, name, options, progress=None):
     """Run the study `name` until tune.trials trials are complete or tune.timeout has passed;
     returns the study."""
     t = cfg["tune"]
-    study = open_study(store, name, t)
+    study = trials.open_study(store, name, t, _sampler(t, 0))
     try:
         return _loop(store, cfg, space, name, options, progress, study, t)
     finally:
@@ -226,22 +151,23 @@ def _loop(store, cfg, space, name, options, progress, study, t):
             break
         if t["timeout"] is not None and time.perf_counter() - start > t["timeout"]:
             break
-        _fail_stale(study)      # trials of tuners killed meanwhile
+        trials.fail_stale(study)      # trials of tuners killed meanwhile
         study.sampler = _sampler(t, len(done))
         with warnings.catch_warnings():     # Optuna warns that heartbeats are meant for optimize(): Heartbeat beats here
             warnings.filterwarnings("ignore", "Heartbeat of storage", UserWarning)
             trial = study.ask(space)
+        trials.beat(study, trial)
         # what the trial reads as if it never reports: a kill leaves it running, and the heartbeat,
-        # once stale, fails it with this error; a trial that reports clears it
+        # once stale, fails it with this error; a trial that reports clears it (trials.trial_error)
         trial.set_user_attr("error", "interrupted")
         params = {k: trial.params[k] for k in space}
         tags = (("tune.study", name), ("tune.trial", str(trial.number)))
         cfgs_labels = {**cfg, "study": name, "variant": f"trial{trial.number:04d}"}
         try:
-            with Heartbeat(study, trial._trial_id):
+            with trials.Heartbeat(study, trial):
                 values, attrs = evaluate(store, cfgs_labels, params, t, tags, options)
         except BaseException as exc:
-            _fail(study, trial, "interrupted" if isinstance(exc, KeyboardInterrupt) else str(exc) or type(exc).__name__)
+            trials.fail(study, trial, "interrupted" if isinstance(exc, KeyboardInterrupt) else str(exc) or type(exc).__name__)
             raise
         try:
             for k, v in {**attrs, "error": None}.items():
@@ -258,25 +184,6 @@ def _loop(store, cfg, space, name, options, progress, study, t):
         if trial.number % MERGE_EVERY == MERGE_EVERY - 1:
             store.merge_written()
     return study
-
-
-def _fail_stale(study):
-    """Fail the running trials whose heartbeat is stale (Optuna's fail_stale_trials, still marked
-    experimental though unchanged since Optuna 2.9)."""
-    import optuna
-    with warnings.catch_warnings():
-        warnings.simplefilter("ignore", optuna.exceptions.ExperimentalWarning)
-        optuna.storages.fail_stale_trials(study)
-
-
-def _fail(study, trial, error):
-    import optuna
-    from optuna.trial import TrialState
-    try:
-        trial.set_user_attr("error", error[:500])
-        study.tell(trial, state=TrialState.FAIL)
-    except optuna.exceptions.UpdateFinishedTrialError:
-        pass
 
 
 def format_params(params):
