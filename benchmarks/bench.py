@@ -50,7 +50,7 @@ from numba import njit  # noqa: E402
 from lbexp.api import compose, simulate  # noqa: E402
 from lbexp.config.validate import plant_of  # noqa: E402
 from lbexp.core import closed_loop, plants, problem  # noqa: E402
-from lbexp.core.compiled import codegen, jitcache, kernel, lanes, weights  # noqa: E402
+from lbexp.core.compiled import codegen, host, jitcache, kernel, lanes, weights  # noqa: E402
 
 
 def med(xs):
@@ -162,7 +162,6 @@ def _peak(clock_hz):
 
 
 def _rhs_batched(reps=5):
-    from lbexp.core.compiled import batched
     B = jitcache.host_lanes()
     print("## rhs, seed-batched (issue 15): a whole run (paper network, RK4, 1 s) per evaluation and seed, the")
     print(f"##      batched kernel ({B} seeds, one a lane) vs the single-seed kernel on the same seeds, alternated,")
@@ -176,13 +175,13 @@ def _rhs_batched(reps=5):
         for s in range(B):
             cfg = compose(["horizon=1", "offtraj.points=0", f"seed={s}"] + extra)
             ps.append(problem.build(cfg, plant_of(cfg)))
-        batched.simulate(ps, B)
-        kernel.simulate(ps[0])
+        host.simulate_batch(ps, B)
+        host.simulate(ps[0])
         tb, t1, same = [], [], True
         for _ in range(reps):
-            rb = batched.simulate(ps, B)
+            rb = host.simulate_batch(ps, B)
             tb.append(rb[0].wall_s / rb[0].rhs_evals)
-            singles = [kernel.simulate(p) for p in ps]
+            singles = [host.simulate(p) for p in ps]
             t1.append(sum(r.wall_s for r in singles) / sum(r.rhs_evals for r in singles))
             same &= all(np.array_equal(a.traj, b.traj, equal_nan=True) and np.array_equal(a.theta_final, b.theta_final)
                         for a, b in zip(rb, singles))
@@ -605,7 +604,6 @@ def bench_batch(reps=20000):
     """Where the seed-batched kernel's time goes: its network pass and one RK4 stage's pass over
     the weights, per seed, against the single-seed kernel's, alternated (4 lanes)."""
     from lbexp.core import network
-    from lbexp.core.compiled import batched
     B = 4
     print(f"## batch: the paper network's pass and an RK4 stage over the weights, {B} seeds a batch vs one; "
           f"median of 7, alternated ({_clock()})")
@@ -615,11 +613,11 @@ def bench_batch(reps=20000):
     netb = jitcache.batch_module(sizes, 0, B).netb
     net = jitcache.module(sizes, 0).net
     masks = (rng.uniform(size=(2, 7, 10, B)) < 0.5).astype(float)
-    a = [batched.aligned(rng.normal(0, 1, P * B)), batched.aligned(np.zeros(codegen.batch_buffer_rows(sizes) * B)),
-         batched.aligned(masks), 0, batched.aligned(rng.normal(size=3 * B)), np.empty(3 * B), batched.aligned(np.zeros(P * B))]
+    a = [host.aligned(rng.normal(0, 1, P * B)), host.aligned(np.zeros(codegen.batch_buffer_rows(sizes) * B)),
+         host.aligned(masks), 0, host.aligned(rng.normal(size=3 * B)), np.empty(3 * B), host.aligned(np.zeros(P * B))]
     a[1][:sizes[0] * B] = rng.normal(size=sizes[0] * B)
-    one = [batched.aligned(a[0][::B]), dims, np.zeros(codegen.buffer_size(sizes)),
-           np.ascontiguousarray(masks[..., 0]), 0, batched.aligned(a[4][::B]), np.empty(3), batched.aligned(np.zeros(P))]
+    one = [host.aligned(a[0][::B]), dims, np.zeros(codegen.buffer_size(sizes)),
+           np.ascontiguousarray(masks[..., 0]), 0, host.aligned(a[4][::B]), np.empty(3), host.aligned(np.zeros(P))]
     one[2][:sizes[0]] = a[1][:sizes[0] * B:B]
     with jitcache.slp_vectorize():
         _batched_pass_loop(10, netb, *a)
@@ -635,8 +633,8 @@ def bench_batch(reps=20000):
     print(f"network pass      single {med(t1) * 1e6:.3f} us   batched {med(tb) * 1e6:.3f} us a seed   "
           f"ratio {med(tb) / med(t1):.2f}x")
     for n_w in (160, P):   # the weight vectors of 4 seeds fit the 32 KiB L1 cache at 160, not at 670
-        A = [batched.aligned(rng.uniform(0, 1e-3, n_w * B)) for _ in range(4)]
-        S = [batched.aligned(rng.uniform(0, 1e-3, n_w)) for _ in range(4)]
+        A = [host.aligned(rng.uniform(0, 1e-3, n_w * B)) for _ in range(4)]
+        S = [host.aligned(rng.uniform(0, 1e-3, n_w)) for _ in range(4)]
         sums = np.zeros(B)
         _stage_batched(10, *A, sums, B)
         _stage_single(10, *S)

@@ -13,7 +13,7 @@ import pytest
 from lbexp.api import compose
 from lbexp.config.validate import plant_of
 from lbexp.core import closed_loop, problem
-from lbexp.core.compiled import kernel
+from lbexp.core.compiled import host
 from lbexp.core.problem import authors_stream
 from lbexp.execution.simulate import prepare
 
@@ -30,7 +30,7 @@ def _rel(a, b):
 def _run(overrides, backend):
     cfg = compose(overrides)
     p = prepare(cfg)
-    return p, (kernel.simulate if backend == "kernel" else closed_loop.simulate)(p)
+    return p, (host.simulate if backend == "kernel" else closed_loop.simulate)(p)
 
 
 def _masks_file(tmp_path):

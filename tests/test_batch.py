@@ -7,7 +7,7 @@ import pytest
 from lbexp.api import compose
 from lbexp.config.validate import plant_of
 from lbexp.core import closed_loop, problem
-from lbexp.core.compiled import batched, jitcache, kernel
+from lbexp.core.compiled import host, jitcache
 from lbexp.errors import UserError
 
 FIELDS = ("status", "stop_step", "sums", "counts", "max_abs_u", "proj_steps", "rescaled_steps", "overshoot",
@@ -26,10 +26,10 @@ def _problems(overrides, seeds=range(B)):
 
 
 def _same_as_single(ps, lanes=B):
-    got = batched.simulate(ps, lanes)
+    got = host.simulate_batch(ps, lanes)
     assert len(got) == len(ps)
     for p, r in zip(ps, got):
-        one = kernel.simulate(p)
+        one = host.simulate(p)
         for f in FIELDS:
             assert np.array_equal(getattr(r, f), getattr(one, f), equal_nan=True), f
     return got
@@ -120,11 +120,11 @@ def test_a_batch_refuses_problems_that_differ_in_more_than_their_seed():
     a = _problems(SHORT, seeds=[0])[0]
     b = _problems(SHORT + ["gains.ke=3"], seeds=[1])[0]
     with pytest.raises(ValueError, match="more than their seed"):
-        batched.simulate([a, b], B)
+        host.simulate_batch([a, b], B)
 
 
 def test_wall_is_shared_between_the_seeds_of_a_batch():
-    got = batched.simulate(_problems(SHORT, seeds=[0, 1, 2]), B)
+    got = host.simulate_batch(_problems(SHORT, seeds=[0, 1, 2]), B)
     assert len({r.wall_s for r in got}) == 1 and got[0].wall_s > 0
 
 

@@ -7,7 +7,7 @@ import pytest
 from lbexp.api import compose
 from lbexp.config.validate import plant_of
 from lbexp.core import closed_loop, metrics, problem
-from lbexp.core.compiled import kernel
+from lbexp.core.compiled import host
 
 WELL = ["network.init_std=0.316", "horizon=0.1", "solver.dt=1e-3", "dropout.period=0.01", "dropout.until=0.05",
         "gains.gamma_switch=[0.05]", "metrics.transient_end=0.05"]
@@ -16,7 +16,7 @@ WELL = ["network.init_std=0.316", "horizon=0.1", "solver.dt=1e-3", "dropout.peri
 def _both(overrides):
     cfg = compose(overrides)
     p = problem.build(cfg, plant_of(cfg))
-    return p, kernel.simulate(p), closed_loop.simulate(p)
+    return p, host.simulate(p), closed_loop.simulate(p)
 
 
 @pytest.mark.parametrize("method", ["rk4", "euler"])

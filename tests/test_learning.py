@@ -7,7 +7,7 @@ import pytest
 
 from lbexp.api import compose
 from lbexp.core import closed_loop, learning, network
-from lbexp.core.compiled import batched, kernel
+from lbexp.core.compiled import host
 from lbexp.execution import simulate as S
 
 SHORT = ["network.init_std=0.316", "horizon=0.2", "solver.dt=1e-3", "metrics.transient_end=0.1", "offtraj.points=0"]
@@ -17,7 +17,7 @@ def _all(over, seeds=range(4)):
     """(problems, kernel results, reference results, batched results) for seeds."""
     cfgs = [compose(SHORT + over + [f"seed={s}"]) for s in seeds]
     ps = [S.prepare(c) for c in cfgs]
-    return ps, [kernel.simulate(p) for p in ps], [closed_loop.simulate(p) for p in ps], batched.simulate(ps, len(ps))
+    return ps, [host.simulate(p) for p in ps], [closed_loop.simulate(p) for p in ps], host.simulate_batch(ps, len(ps))
 
 
 @pytest.mark.parametrize("method", ["rk4", "euler"])
@@ -78,7 +78,7 @@ def test_sat_share_is_its_definition():
     cfg = compose(SHORT + ["horizon=0.02", "record.interval=1e-3", "network.init_std=3.0",
                            "dropout.period=0.005", "dropout.until=0.01", "gains.gamma_switch=[0.01]"])
     p = S.prepare(cfg)
-    r = kernel.simulate(p)
+    r = host.simulate(p)
     assert closed_loop.snap_every(p) == 1
     sizes = tuple(int(s) for s in p.sizes)
     shares = []

@@ -14,7 +14,7 @@ from lbexp.api import compose, simulate
 from lbexp.cli import app
 from lbexp.config.validate import plant_of
 from lbexp.core import activations, closed_loop, plants, problem
-from lbexp.core.compiled import kernel
+from lbexp.core.compiled import host
 from lbexp.core.offtraj import _f_rows, offtraj
 
 R = CliRunner()
@@ -43,7 +43,7 @@ def _net(activation):
 def test_kernel_matches_reference_for_every_plant_and_activation(plant, activation):
     cfg = compose(WELL + [f"plant={plant}", f"network.activation={activation}"] + _net(activation))
     p = problem.build(cfg, plant_of(cfg))
-    a, b = kernel.simulate(p), closed_loop.simulate(p)
+    a, b = host.simulate(p), closed_loop.simulate(p)
     assert a.status == b.status == 0
     assert np.array_equal(a.traj, b.traj, equal_nan=True)          # the same operations in the same order
     assert np.array_equal(a.theta_final, b.theta_final)
@@ -157,7 +157,7 @@ def test_a_plant_built_in_python_runs_on_the_uncached_path():
     cfg = compose(WELL + ["plant.name=custom", "plant.target=tests.user_plants:pendulum"])
     p = problem.build(cfg, plant_of(cfg))
     p.plant = dataclasses.replace(p.plant, name="pendulum, built in Python", f=user_plants._f)
-    a, b = kernel.simulate(p), closed_loop.simulate(p)
+    a, b = host.simulate(p), closed_loop.simulate(p)
     assert a.status == b.status == 0
     assert np.array_equal(a.traj, b.traj, equal_nan=True)          # the same operations in the same order
     assert np.array_equal(a.theta_final, b.theta_final)

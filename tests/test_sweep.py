@@ -496,3 +496,17 @@ def test_a_sweep_returns_the_rows_it_made_and_reads_only_the_skipped(tmp_path, m
     res = again.results(st, columns=["status", "e_rms"])
     assert set(res) == set(again.run_ids) and calls == [["run_id", "status", "e_rms"]]     # one read, for the two skipped
     assert res[first.run_ids[0]]["e_rms"] == first.rows[first.run_ids[0]]["e_rms"]
+
+
+def test_a_sweep_resolves_each_plant_once_not_once_a_config(tmp_path, monkeypatch):
+    # issue 25: the plant was resolved by the cost check, the preflight and each Problem of a batch:
+    # three times a config. Now the sweep resolves it once and each batch (2 lanes: every x86-64 has
+    # them) once more, in its worker
+    from lbexp.core import plants
+    from lbexp.execution import runner
+    cfgs = [compose(TINY + ["solver.batch=2", "projection.theta_bar=1e6", f"seed={s}"]) for s in range(8)]
+    calls = []
+    real = plants.get
+    monkeypatch.setattr(plants, "get", lambda *a: calls.append(a) or real(*a))
+    tally = runner.sweep(cfgs, Store(tmp_path / "runs"), runner.Options(executor="serial"))
+    assert len(tally.rows) == 8 and len(calls) == 1 + 8 // 2, calls

@@ -61,6 +61,21 @@ def plant_of(cfg):
 DEVIATED_PLANT = {"xd5_dot": "five_state", "xd1_dot_sign": "second"}
 
 
+def plant_resolver():
+    """plant_of with a memory, for one sweep: each distinct plant (the keys plant_of reads) is
+    resolved once however many configs name it, and handed to every step that needs it (the cost
+    check, the preflight, a batch's Problems), so a custom plant's file is read and hashed once."""
+    seen = {}
+
+    def resolve(cfg):
+        dev = cfg.get("deviation") or {}
+        key = (cfg["plant"]["name"], cfg["plant"]["target"], tuple(k for k in DEVIATED_PLANT if dev.get(k)))
+        if key not in seen:
+            seen[key] = plant_of(cfg)
+        return seen[key]
+    return resolve
+
+
 def _check_keys(cfg, schema=Config, prefix=""):
     """A key the schema lacks (added with +key=...) would be hashed into the run_id and read by nothing."""
     hints = typing.get_type_hints(schema)

@@ -15,6 +15,7 @@ import time
 from dataclasses import dataclass
 
 from ..config import cost
+from ..config.validate import plant_resolver
 from ..errors import UserError
 from ..record.columns import METRICS, summary_row, summary_table
 from ..record.identity import digests as file_digests
@@ -60,10 +61,11 @@ def jobs(cfgs):
     return out
 
 
-def plan(store, cfgs, force=False, rerun_failed=False, preflight=True):
+def plan(store, cfgs, force=False, rerun_failed=False, preflight=True, plant=None):
     """(jobs to run, tally, labels): drop runs already stored unless forced; labels are the
     memberships (run_id, study, variant) of every config, stored or not. Checks theta_hat(0) in
-    the parent."""
+    the parent; `plant` resolves a config's Plant (validate.plant_resolver, one of its own if None)."""
+    plant = plant or plant_resolver()
     finished, failed = store.finished_ids(), set(store.failures())
     all_jobs = jobs(cfgs)
     tally, todo, seen = Tally(total=len(cfgs)), [], set()
@@ -79,7 +81,7 @@ def plan(store, cfgs, force=False, rerun_failed=False, preflight=True):
             tally.skipped += 1
             continue
         if preflight and cfg["projection"]["theta_bar"] is not None:
-            prepare(cfg)           # raises UserError on theta_hat(0) outside the ball
+            prepare(cfg, plant=plant(cfg))     # raises UserError on theta_hat(0) outside the ball
         todo.append(job)
     return todo, tally, labels
 
@@ -110,9 +112,9 @@ def sweep(cfgs, store, options=None):
     """Run every config of `cfgs` not yet in `store` and record the labels of all: the one path
     by which lbexp runs simulations. Returns the Tally (run_ids in grid order)."""
     o = options or Options()
-    todo, tally, labels = plan(store, cfgs, force=o.force, rerun_failed=o.rerun_failed)
-    from ..config.validate import plant_of
-    cost.check_time([cfg for _, cfg, _ in todo], lambda c: plant_of(c).n, cfgs[0]["runner"] if cfgs else {}, o.yes)
+    plant = plant_resolver()
+    todo, tally, labels = plan(store, cfgs, force=o.force, rerun_failed=o.rerun_failed, plant=plant)
+    cost.check_time([cfg for _, cfg, _ in todo], lambda c: plant(c).n, cfgs[0]["runner"] if cfgs else {}, o.yes)
     tags = [(rid, k, v) for rid in dict.fromkeys(tally.run_ids) for k, v in o.tags]
     return run(store, todo, tally, o, labels, tags, Progress(tally, quiet=o.quiet))
 

@@ -15,7 +15,7 @@ import numpy as np
 from ..config.inputs import load_init_file, load_masks_file
 from ..config.validate import plant_of
 from ..core import closed_loop, learning, metrics, network, problem
-from ..core.compiled import batched, jitcache, kernel
+from ..core.compiled import host, jitcache
 from ..core.offtraj import offtraj
 from ..errors import UserError
 
@@ -34,12 +34,13 @@ class Result:
         return pd.DataFrame(self.traj, columns=self.columns)
 
 
-def prepare(cfg, file_digests=None):
+def prepare(cfg, file_digests=None, plant=None):
     """The Problem for a validated config; checks theta_hat(0) against the projection ball.
 
     With `file_digests` (identity.digests when the run_id was computed), network.init_file must
-    still hold the bytes its digest names."""
-    plant = plant_of(cfg)
+    still hold the bytes its digest names. `plant`: the config's Plant if the caller has it
+    (validate.plant_resolver), else resolved here."""
+    plant = plant or plant_of(cfg)
     net = cfg["network"]
     init = None
     if net["init_file"] is not None:
@@ -61,7 +62,7 @@ def prepare(cfg, file_digests=None):
 def simulate(cfg, p=None, file_digests=None):
     """Run one config (validated dict); never raises on divergence (status 'diverged')."""
     p = p or prepare(cfg, file_digests)
-    sim = kernel.simulate if cfg["solver"]["backend"] == "kernel" else closed_loop.simulate
+    sim = host.simulate if cfg["solver"]["backend"] == "kernel" else closed_loop.simulate
     return _result(cfg, p, sim(p), 1)
 
 
@@ -85,8 +86,9 @@ def simulate_batch(cfgs, file_digests=None):
     B = lanes(cfgs[0])
     if B == 1 or len(cfgs) == 1:
         return [simulate(cfg, file_digests=file_digests) for cfg in cfgs]
-    ps = [prepare(cfg, file_digests) for cfg in cfgs]
-    raws = batched.simulate(ps, B)
+    plant = plant_of(cfgs[0])       # one plant for the batch: its configs differ in their seed alone
+    ps = [prepare(cfg, file_digests, plant) for cfg in cfgs]
+    raws = host.simulate_batch(ps, B)
     return [_result(cfg, p, raw, len(cfgs)) for cfg, p, raw in zip(cfgs, ps, raws)]
 
 

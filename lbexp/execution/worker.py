@@ -16,7 +16,7 @@ import numpy as np
 import psutil
 
 from ..core import activations
-from ..core.compiled import kernel
+from ..core.compiled import host
 from ..record import provenance
 from .job import execute, execute_batch  # noqa: F401  the workers' entry points
 from .simulate import simulate  # the numerical core, numba and numpy with it
@@ -38,13 +38,13 @@ def gone(pid):
 
 
 def init_worker(pid, pids=None):
-    """The pool's initializer: SIGINT and SIGTERM stop this worker's runs (kernel.request_halt:
+    """The pool's initializer: SIGINT and SIGTERM stop this worker's runs (host.request_halt:
     the run in progress stops within milliseconds and stores nothing, later ones do not start;
     a worker waiting for a job is not disturbed and exits when the pool shuts down), and the
     worker exits once the sweep's process `pid` is gone. Its own pid goes to the queue `pids`,
     by which the sweep signals its workers (executors.Pool.interrupt)."""
     for sig in (signal.SIGINT, signal.SIGTERM):
-        signal.signal(sig, lambda *_: kernel.request_halt())
+        signal.signal(sig, lambda *_: host.request_halt())
     if pids is not None:
         pids.put(os.getpid())
     watch_parent(pid)

@@ -14,16 +14,15 @@ more plant calls, samples or sums) while the others go on. x_d is shared: it dep
 """
 
 import math
-import time
 
 import numpy as np
 from llvmlite import ir
 from numba import njit, types
 from numba.extending import intrinsic
 
-from ..closed_loop import DIVERGED, INTERRUPTED, OK, RawResult, n_samples, n_snaps, traj_columns
+from ..closed_loop import DIVERGED, INTERRUPTED, OK
 from ..projection import ON_SPHERE
-from . import codegen, jitcache, kernel, lanes, weights
+from . import jitcache, kernel, lanes, weights
 
 NETB_C_SIG = jitcache.NETB_C_SIG
 
@@ -293,100 +292,3 @@ def _finish(xd_fn, plant_code, t, x, th, s, B, P, xd, x_out, th_out, fres):
         th_out[i * B + s] = th[i * B + s]
 
 
-def aligned(a):
-    """A copy of `a`, flattened, starting on a 64-byte boundary."""
-    a = np.ascontiguousarray(a, dtype=float).ravel()
-    raw = np.empty(a.size + 8)
-    off = (-raw.ctypes.data % 64) // 8
-    out = raw[off:off + a.size]
-    out[:] = a
-    return out
-
-
-# What may differ between the Problems of one batch (the rest must be equal)
-PER_SEED = ("theta0", "masks", "theta_bar", "x0")
-
-
-def batchable(a, b):
-    """Whether Problems a and b can share a batch: equal in everything but PER_SEED."""
-    for name in a.__dataclass_fields__:
-        if name in PER_SEED:
-            continue
-        va, vb = getattr(a, name), getattr(b, name)
-        if isinstance(va, np.ndarray):
-            if not np.array_equal(va, vb):
-                return False
-        elif name == "plant":
-            if va.name != vb.name:
-                return False
-        elif va != vb:
-            return False
-    return a.masks.shape == b.masks.shape and a.theta0.shape == b.theta0.shape
-
-
-def simulate(problems, B):
-    """Integrate up to B batchable Problems at once; [RawResult], each with wall_s the batch's loop
-    wall divided by the number of problems. Lanes past len(problems) carry a copy of the last one,
-    whose results are discarded."""
-    m = len(problems)
-    if not 1 <= m <= B:
-        raise ValueError(f"a batch of {B} lanes cannot carry {m} problems")
-    lane_p = list(problems) + [problems[-1]] * (B - m)
-    p = problems[0]
-    for q in problems[1:]:
-        if not batchable(p, q):
-            raise ValueError("problems of one batch differ in more than their seed")
-    n = p.plant.n
-    sizes = p.sizes
-    P = p.theta0.shape[0]
-    ns, nc = n_samples(p), len(traj_columns(n))
-    traj = np.full((B, ns, nc), np.nan)
-    sums, counts = np.zeros((B, 3, 2, n)), np.zeros((B, 2))
-    theta0 = aligned(np.stack([q.theta0 for q in lane_p], axis=1))
-    masks = aligned(np.stack([q.masks for q in lane_p], axis=-1))
-    theta_bar = np.array([q.theta_bar for q in lane_p])
-    x0 = np.array([q.x0 for q in lane_p], dtype=float)
-    fpar, ipar = kernel.params(p)
-    buf = aligned(np.zeros(codegen.batch_buffer_rows(sizes) * B))
-    halt = np.zeros(1, dtype=np.int64)
-    ires, fres = np.zeros((B, 5), dtype=np.int64), np.zeros((B, 5))
-    x_out, th_out = np.zeros((B, n)), np.zeros(P * B)
-    ns_ = n_snaps(p)
-    snap = np.full(ns_ * P * B, np.nan)
-    args = (p.sizes, p.bias, x0, theta0, masks, p.sched, theta_bar, p.gamma_values, p.gamma_steps, fpar, ipar, buf, traj,
-            sums, counts, halt, ires, fres, x_out, th_out, snap)
-    fn, args = kernel.bind(p, args, B, jitcache.netb_task(jitcache.batch_module(sizes, p.act_code, B)),
-                           lambda: jitcache.netb_address(sizes, p.act_code, B), _user_loop(B))
-    t0 = time.perf_counter()
-    kernel._run_halting(_returning(fn), args, halt)
-    wall = time.perf_counter() - t0
-    if (ires[:m, 0] == INTERRUPTED).any():
-        raise KeyboardInterrupt
-    th_lanes = th_out.reshape(P, B)
-    snaps = snap.reshape(ns_, P, B)
-    return [RawResult(int(ires[s, 0]), int(ires[s, 1]), sums[s], counts[s], float(fres[s, 0]), int(ires[s, 2]),
-                      int(ires[s, 3]), float(fres[s, 1]), int(ires[s, 4]), x_out[s].copy(),
-                      np.ascontiguousarray(th_lanes[:, s]), float(fres[s, 2]), traj[s], wall / m,
-                      np.ascontiguousarray(snaps[:, :, s]), float(fres[s, 3]), int(fres[s, 4]))
-            for s in range(m)]
-
-
-def _returning(fn):
-    """fn as kernel._run_halting wants it: returning a tuple whose first entry is a status."""
-    def call(*args):
-        fn(*args)
-        return (OK,)
-    return call
-
-
-_user_loops = {}
-
-
-def _user_loop(B):
-    """The batched loop for a Plant built in Python (no source file), for B lanes."""
-    if B not in _user_loops:
-        src = codegen.user_batch_wrapper(B)
-        ns = {}
-        exec(compile(src, f"<lbexp batched user loop, {B} lanes>", "exec"), ns)
-        _user_loops[B] = ns["simulate_user"]
-    return _user_loops[B]

@@ -1,7 +1,8 @@
 """The compiled closed loop: the maths of closed_loop.py in one numba kernel.
 
 Same Problem in, same RawResult out, bit for bit (numpy.array_equal in tests/test_kernel.py and
-tests/test_plants.py). Differences from the reference are in how, never in what:
+tests/test_plants.py). This module holds the compiled code only; host.simulate runs it from
+Python. Differences from the reference are in how, never in what:
 - the network pass is code generated for the network's shape (codegen.py, compiled and cached
   by jitcache.py), and the passes over the weight vector (RK4 stages, sums of squares, the
   projection) are explicit vector code (weights.py), both in the reference's order of
@@ -18,8 +19,6 @@ the same way. Only a Plant built in Python without a source file is compiled per
 """
 
 import math
-import threading
-import time
 
 import numpy as np
 from llvmlite import ir
@@ -27,20 +26,9 @@ from numba import njit, types
 from numba.core import cgutils
 from numba.extending import intrinsic
 
-from .. import plants
-from ..closed_loop import (
-    DIVERGED,
-    INTERRUPTED,
-    OK,
-    RawResult,
-    n_samples,
-    n_snaps,
-    sat_threshold,
-    snap_every,
-    traj_columns,
-)
+from ..closed_loop import DIVERGED, INTERRUPTED, OK
 from ..projection import ON_SPHERE
-from . import codegen, jitcache, weights
+from . import jitcache, weights
 
 NET_C_SIG = jitcache.NET_C_SIG
 
@@ -113,49 +101,6 @@ def _rhs(f_fn, xd_fn, xdd_fn, net, plant_code, t, new_t, x, th, th2, masks, mi, 
 # The loop looks at its halt flag every HALT_POLL steps: a few ms at the paper's size, and a
 # load every 1024 steps costs nothing measurable.
 HALT_POLL = 1024
-_halting = False        # set by request_halt(): this process stops every run, now and later
-
-
-def request_halt():
-    """Stop the run in progress and refuse later ones (a pool worker's SIGINT / SIGTERM handler:
-    its sweep is stopping). Safe to call from a signal handler."""
-    global _halting
-    _halting = True
-
-
-def _run_halting(fn, args, halt):
-    """fn(*args) in a thread (the loops release the GIL), so that this thread can take a Ctrl-C,
-    a SIGTERM (the CLI makes it a KeyboardInterrupt) or request_halt() and tell the loop to
-    stop: a compiled loop never returns to Python by itself. KeyboardInterrupt if it was stopped."""
-    out, err = [], []
-
-    def target():
-        try:
-            out.append(fn(*args))
-        except BaseException as exc:            # a user plant's raise surfaces here: re-raised below
-            err.append(exc)
-    th = threading.Thread(target=target, name="lbexp-kernel", daemon=True)
-    th.start()
-    try:
-        while th.is_alive():
-            th.join(0.02)
-            if _halting:
-                halt[0] = 1
-    except KeyboardInterrupt:
-        halt[0] = 1
-        th.join()
-        raise
-    if err:
-        raise err[0]
-    if out[0][0] == INTERRUPTED:
-        raise KeyboardInterrupt
-    return out[0]
-
-
-# Scalars travel packed: a call with more than 30 arguments compiles to CALL_FUNCTION_EX, which
-# numba cannot inline.
-FPAR = ("ke", "ks", "theta_bar", "dt", "max_state", "sat_threshold")
-IPAR = ("period_steps", "until_steps", "n_steps", "method", "record_every", "transient_steps", "net_on", "snap_every")
 
 
 # inline="always": numba inlines the loop into the generated simulate_builtin (and each
@@ -283,86 +228,7 @@ def _simulate(f_fn, xd_fn, xdd_fn, net, plant_code, sizes, bias, x0, theta0, mas
 
 
 @njit(nogil=True, error_model="numpy")
-def _user_simulate(f_fn, xd_fn, xdd_fn, net, plant_code, sizes, bias, x0, theta0, masks, sched,
-                   gamma_values, gamma_steps, fpar, ipar, buf, traj, sums, counts, halt, snap, diag):
+def user_simulate(f_fn, xd_fn, xdd_fn, net, plant_code, sizes, bias, x0, theta0, masks, sched,
+                  gamma_values, gamma_steps, fpar, ipar, buf, traj, sums, counts, halt, snap, diag):
     return _simulate(f_fn, xd_fn, xdd_fn, net, plant_code, sizes, bias, x0, theta0, masks, sched,
                      gamma_values, gamma_steps, fpar, ipar, buf, traj, sums, counts, halt, snap, diag)
-
-
-def _user_wrappers(plant):
-    uf, uxd, uxdd = plant.f, plant.xd, plant.xd_dot
-    return (njit(lambda plant_code, x, out: uf(x, out)), njit(lambda plant_code, t, out: uxd(t, out)),
-            njit(lambda plant_code, t, out: uxdd(t, out)))
-
-
-def simulate(p):
-    """Integrate Problem `p` with the compiled kernel; RawResult with wall_s of the loop alone."""
-    n = p.plant.n
-    traj = np.full((n_samples(p), len(traj_columns(n))), np.nan)
-    sums, counts = np.zeros((3, 2, n)), np.zeros(2)
-    gen = jitcache.module(p.sizes, p.act_code, p.slope_lag)
-    fpar, ipar = params(p)
-    buf = np.zeros(codegen.buffer_size(p.sizes))
-    halt = np.zeros(1, dtype=np.int64)
-    snap, diag = np.full((n_snaps(p), p.theta0.shape[0]), np.nan), np.zeros(2)
-    args = (p.sizes, p.bias, p.x0, p.theta0, p.masks, p.sched, p.gamma_values, p.gamma_steps, fpar, ipar, buf, traj,
-            sums, counts, halt, snap, diag)
-    fn, args = bind(p, args, 1, jitcache.net_task(gen), lambda: jitcache.net_address(p.sizes, p.act_code, p.slope_lag),
-                    _user_simulate)
-    t0 = time.perf_counter()
-    status, stop, mau, ps, rs, ov, ev, x, th, ef = _run_halting(fn, args, halt)
-    wall = time.perf_counter() - t0
-    return RawResult(int(status), int(stop), sums, counts, float(mau), int(ps), int(rs), float(ov), int(ev), x, th,
-                     float(ef), traj, wall, snap, diag[0], int(diag[1]))
-
-
-def params(p):
-    """(fpar, ipar): Problem p's scalars as the loops take them (FPAR, IPAR)."""
-    fpar = np.array([float(getattr(p, name)) for name in FPAR[:-1]] + [sat_threshold(p.act_code)])
-    ipar = np.array([max(p.period_steps, 1)] + [int(getattr(p, name)) for name in IPAR[1:-2]] +
-                    [int(p.net_on), snap_every(p)], dtype=np.int64)
-    return fpar, ipar
-
-
-def bind(p, args, B, net_task, net_address, in_process):
-    """(loop, its arguments) ready to run for Problem p: the cached loop (single-seed, or batched
-    over B lanes) for a built-in plant or a plant.target, compiled or loaded, with the network
-    pass's address and the plant code before `args`; for a Plant built in Python, `in_process`,
-    compiled here. Raises KeyboardInterrupt if this process is halting.
-
-    The loop and the network pass (net_task) compile or load under their own locks, side by side
-    when two workers start on a cold cache; the address is typed as an int before it exists."""
-    plant_code = plants.code(p.plant)
-    if plant_code >= 0:
-        mod = jitcache.loop(B)
-        fn = mod.simulate_builtin
-    else:                       # plant.target: a generated loop, cached like the built-in plants'
-        mod, plant_code = jitcache.user_module(p.plant, B), 0
-        fn = None if mod is None else mod.simulate_user
-    tasks = [net_task]
-    if fn is not None:
-        tasks.append(jitcache.loop_task(mod, fn.__name__, _compile_task(fn, (0, plant_code) + args)))
-    jitcache.build(tasks)
-    net = net_address()
-    if fn is not None:
-        args = (net, plant_code) + args
-    else:   # compiled in each process, as numba cannot cache function arguments
-        fn, args = in_process, _user_wrappers(p.plant) + (net, 0) + args
-        with jitcache.slp_vectorize():
-            _compile_task(fn, args)()    # outside the timed region, so wall_s excludes JIT
-    if _halting:
-        raise KeyboardInterrupt
-    return fn, args
-
-
-def _compile_task(fn, args):
-    """An action for jitcache.build: compile fn for the types of args unless already compiled.
-
-    Run before the loop starts, so wall_s excludes JIT."""
-    from numba import typeof
-    sig = tuple(typeof(a) for a in args)
-
-    def action():
-        if sig not in fn.overloads:
-            fn.compile(sig)
-    return action

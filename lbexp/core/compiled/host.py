@@ -1,0 +1,243 @@
+"""The host side of the compiled loops: what runs in Python around kernel.py and batched.py.
+
+A loop is compiled numba code that never returns to Python until it ends. This module gets it
+ready and runs it: it packs a Problem's scalars (FPAR, IPAR), allocates the arrays the loop
+fills, binds the cached loop and network pass for the Problem's plant and shape (or compiles a
+Plant built in Python in this process), and runs the loop in a thread so that a Ctrl-C, a
+SIGTERM or request_halt() can stop it at its next HALT_POLL step. simulate(p) and
+simulate_batch(problems, B) return the RawResults closed_loop.simulate would, bit for bit
+(tests/test_kernel.py, tests/test_batch.py).
+"""
+
+import threading
+import time
+
+import numpy as np
+from numba import njit
+
+from .. import plants
+from ..closed_loop import INTERRUPTED, OK, RawResult, n_samples, n_snaps, sat_threshold, snap_every, traj_columns
+from . import codegen, jitcache, kernel
+
+_halting = False        # set by request_halt(): this process stops every run, now and later
+
+
+def request_halt():
+    """Stop the run in progress and refuse later ones (a pool worker's SIGINT / SIGTERM handler:
+    its sweep is stopping). Safe to call from a signal handler."""
+    global _halting
+    _halting = True
+
+
+def _run_halting(fn, args, halt):
+    """fn(*args) in a thread (the loops release the GIL), so that this thread can take a Ctrl-C,
+    a SIGTERM (the CLI makes it a KeyboardInterrupt) or request_halt() and tell the loop to
+    stop: a compiled loop never returns to Python by itself. KeyboardInterrupt if it was stopped."""
+    out, err = [], []
+
+    def target():
+        try:
+            out.append(fn(*args))
+        except BaseException as exc:            # a user plant's raise surfaces here: re-raised below
+            err.append(exc)
+    th = threading.Thread(target=target, name="lbexp-kernel", daemon=True)
+    th.start()
+    try:
+        while th.is_alive():
+            th.join(0.02)
+            if _halting:
+                halt[0] = 1
+    except KeyboardInterrupt:
+        halt[0] = 1
+        th.join()
+        raise
+    if err:
+        raise err[0]
+    if out[0][0] == INTERRUPTED:
+        raise KeyboardInterrupt
+    return out[0]
+
+
+# Scalars travel packed: a call with more than 30 arguments compiles to CALL_FUNCTION_EX, which
+# numba cannot inline.
+FPAR = ("ke", "ks", "theta_bar", "dt", "max_state", "sat_threshold")
+IPAR = ("period_steps", "until_steps", "n_steps", "method", "record_every", "transient_steps", "net_on", "snap_every")
+
+
+def _user_wrappers(plant):
+    uf, uxd, uxdd = plant.f, plant.xd, plant.xd_dot
+    return (njit(lambda plant_code, x, out: uf(x, out)), njit(lambda plant_code, t, out: uxd(t, out)),
+            njit(lambda plant_code, t, out: uxdd(t, out)))
+
+
+def simulate(p):
+    """Integrate Problem `p` with the single-seed loop (kernel.py); RawResult with wall_s of the
+    loop alone."""
+    n = p.plant.n
+    traj = np.full((n_samples(p), len(traj_columns(n))), np.nan)
+    sums, counts = np.zeros((3, 2, n)), np.zeros(2)
+    gen = jitcache.module(p.sizes, p.act_code, p.slope_lag)
+    fpar, ipar = params(p)
+    buf = np.zeros(codegen.buffer_size(p.sizes))
+    halt = np.zeros(1, dtype=np.int64)
+    snap, diag = np.full((n_snaps(p), p.theta0.shape[0]), np.nan), np.zeros(2)
+    args = (p.sizes, p.bias, p.x0, p.theta0, p.masks, p.sched, p.gamma_values, p.gamma_steps, fpar, ipar, buf, traj,
+            sums, counts, halt, snap, diag)
+    fn, args = bind(p, args, 1, jitcache.net_task(gen), lambda: jitcache.net_address(p.sizes, p.act_code, p.slope_lag),
+                    kernel.user_simulate)
+    t0 = time.perf_counter()
+    status, stop, mau, ps, rs, ov, ev, x, th, ef = _run_halting(fn, args, halt)
+    wall = time.perf_counter() - t0
+    return RawResult(int(status), int(stop), sums, counts, float(mau), int(ps), int(rs), float(ov), int(ev), x, th,
+                     float(ef), traj, wall, snap, diag[0], int(diag[1]))
+
+
+def params(p):
+    """(fpar, ipar): Problem p's scalars as the loops take them (FPAR, IPAR)."""
+    fpar = np.array([float(getattr(p, name)) for name in FPAR[:-1]] + [sat_threshold(p.act_code)])
+    ipar = np.array([max(p.period_steps, 1)] + [int(getattr(p, name)) for name in IPAR[1:-2]] +
+                    [int(p.net_on), snap_every(p)], dtype=np.int64)
+    return fpar, ipar
+
+
+def bind(p, args, B, net_task, net_address, in_process):
+    """(loop, its arguments) ready to run for Problem p: the cached loop (single-seed, or batched
+    over B lanes) for a built-in plant or a plant.target, compiled or loaded, with the network
+    pass's address and the plant code before `args`; for a Plant built in Python, `in_process`,
+    compiled here. Raises KeyboardInterrupt if this process is halting.
+
+    The loop and the network pass (net_task) compile or load under their own locks, side by side
+    when two workers start on a cold cache; the address is typed as an int before it exists."""
+    plant_code = plants.code(p.plant)
+    if plant_code >= 0:
+        mod = jitcache.loop(B)
+        fn = mod.simulate_builtin
+    else:                       # plant.target: a generated loop, cached like the built-in plants'
+        mod, plant_code = jitcache.user_module(p.plant, B), 0
+        fn = None if mod is None else mod.simulate_user
+    tasks = [net_task]
+    if fn is not None:
+        tasks.append(jitcache.loop_task(mod, fn.__name__, _compile_task(fn, (0, plant_code) + args)))
+    jitcache.build(tasks)
+    net = net_address()
+    if fn is not None:
+        args = (net, plant_code) + args
+    else:   # compiled in each process, as numba cannot cache function arguments
+        fn, args = in_process, _user_wrappers(p.plant) + (net, 0) + args
+        with jitcache.slp_vectorize():
+            _compile_task(fn, args)()    # outside the timed region, so wall_s excludes JIT
+    if _halting:
+        raise KeyboardInterrupt
+    return fn, args
+
+
+def _compile_task(fn, args):
+    """An action for jitcache.build: compile fn for the types of args unless already compiled.
+
+    Run before the loop starts, so wall_s excludes JIT."""
+    from numba import typeof
+    sig = tuple(typeof(a) for a in args)
+
+    def action():
+        if sig not in fn.overloads:
+            fn.compile(sig)
+    return action
+
+
+def aligned(a):
+    """A copy of `a`, flattened, starting on a 64-byte boundary."""
+    a = np.ascontiguousarray(a, dtype=float).ravel()
+    raw = np.empty(a.size + 8)
+    off = (-raw.ctypes.data % 64) // 8
+    out = raw[off:off + a.size]
+    out[:] = a
+    return out
+
+
+# What may differ between the Problems of one batch (the rest must be equal)
+PER_SEED = ("theta0", "masks", "theta_bar", "x0")
+
+
+def batchable(a, b):
+    """Whether Problems a and b can share a batch: equal in everything but PER_SEED."""
+    for name in a.__dataclass_fields__:
+        if name in PER_SEED:
+            continue
+        va, vb = getattr(a, name), getattr(b, name)
+        if isinstance(va, np.ndarray):
+            if not np.array_equal(va, vb):
+                return False
+        elif name == "plant":
+            if va.name != vb.name:
+                return False
+        elif va != vb:
+            return False
+    return a.masks.shape == b.masks.shape and a.theta0.shape == b.theta0.shape
+
+
+def simulate_batch(problems, B):
+    """Integrate up to B batchable Problems at once with the batched loop (batched.py);
+    [RawResult], each with wall_s the batch's loop wall divided by the number of problems. Lanes
+    past len(problems) carry a copy of the last one, whose results are discarded."""
+    m = len(problems)
+    if not 1 <= m <= B:
+        raise ValueError(f"a batch of {B} lanes cannot carry {m} problems")
+    lane_p = list(problems) + [problems[-1]] * (B - m)
+    p = problems[0]
+    for q in problems[1:]:
+        if not batchable(p, q):
+            raise ValueError("problems of one batch differ in more than their seed")
+    n = p.plant.n
+    sizes = p.sizes
+    P = p.theta0.shape[0]
+    ns, nc = n_samples(p), len(traj_columns(n))
+    traj = np.full((B, ns, nc), np.nan)
+    sums, counts = np.zeros((B, 3, 2, n)), np.zeros((B, 2))
+    theta0 = aligned(np.stack([q.theta0 for q in lane_p], axis=1))
+    masks = aligned(np.stack([q.masks for q in lane_p], axis=-1))
+    theta_bar = np.array([q.theta_bar for q in lane_p])
+    x0 = np.array([q.x0 for q in lane_p], dtype=float)
+    fpar, ipar = params(p)
+    buf = aligned(np.zeros(codegen.batch_buffer_rows(sizes) * B))
+    halt = np.zeros(1, dtype=np.int64)
+    ires, fres = np.zeros((B, 5), dtype=np.int64), np.zeros((B, 5))
+    x_out, th_out = np.zeros((B, n)), np.zeros(P * B)
+    ns_ = n_snaps(p)
+    snap = np.full(ns_ * P * B, np.nan)
+    args = (p.sizes, p.bias, x0, theta0, masks, p.sched, theta_bar, p.gamma_values, p.gamma_steps, fpar, ipar, buf, traj,
+            sums, counts, halt, ires, fres, x_out, th_out, snap)
+    fn, args = bind(p, args, B, jitcache.netb_task(jitcache.batch_module(sizes, p.act_code, B)),
+                           lambda: jitcache.netb_address(sizes, p.act_code, B), _user_loop(B))
+    t0 = time.perf_counter()
+    _run_halting(_returning(fn), args, halt)
+    wall = time.perf_counter() - t0
+    if (ires[:m, 0] == INTERRUPTED).any():
+        raise KeyboardInterrupt
+    th_lanes = th_out.reshape(P, B)
+    snaps = snap.reshape(ns_, P, B)
+    return [RawResult(int(ires[s, 0]), int(ires[s, 1]), sums[s], counts[s], float(fres[s, 0]), int(ires[s, 2]),
+                      int(ires[s, 3]), float(fres[s, 1]), int(ires[s, 4]), x_out[s].copy(),
+                      np.ascontiguousarray(th_lanes[:, s]), float(fres[s, 2]), traj[s], wall / m,
+                      np.ascontiguousarray(snaps[:, :, s]), float(fres[s, 3]), int(fres[s, 4]))
+            for s in range(m)]
+
+
+def _returning(fn):
+    """fn as _run_halting wants it: returning a tuple whose first entry is a status."""
+    def call(*args):
+        fn(*args)
+        return (OK,)
+    return call
+
+
+_user_loops = {}
+
+
+def _user_loop(B):
+    """The batched loop for a Plant built in Python (no source file), for B lanes."""
+    if B not in _user_loops:
+        src = codegen.user_batch_wrapper(B)
+        ns = {}
+        exec(compile(src, f"<lbexp batched user loop, {B} lanes>", "exec"), ns)
+        _user_loops[B] = ns["simulate_user"]
+    return _user_loops[B]
