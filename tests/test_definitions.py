@@ -98,26 +98,30 @@ def _seq_sum(v):
 
 @pytest.mark.parametrize("extra", [[], ["solver=euler"], ["variant=dnn", "dropout.period=null", "dropout.keep=null",
                                                           "dropout.until=null", "gains=constant",
-                                                          "gains.gamma_switch=[]"]],
-                         ids=["rk4", "euler", "dnn"])
+                                                          "gains.gamma_switch=[]"],
+                                   ["plant=two_link", "gains.alpha=5", "gains.ke=5", "network.depth=3", "network.width=6"]],
+                         ids=["rk4", "euler", "dnn", "two_link"])
 def test_summary_metrics_recomputed_from_a_trajectory_of_every_step(extra):
     cfg, m, tr = _every_step(extra)
-    n, dt = 3, cfg["solver"]["dt"]
+    n, dt = sum(1 for c in tr.columns if c[0] == "u" and c[1:].isdigit()), cfg["solver"]["dt"]   # 3, or the arm's 2
+    assert n == (2 if "plant=two_link" in extra else 3)
     steps = tr.iloc[:-1]                          # the row at t = T starts no step
     tr_end = round(cfg["metrics"]["transient_end"] / dt)
     assert len(steps) == round(cfg["horizon"] / dt)
-    q = {"e": steps[[f"e{i}" for i in range(1, 4)]].to_numpy(),
-         "ferr": (steps[[f"f{i}" for i in range(1, 4)]].to_numpy() - steps[[f"phi_hat{i}" for i in range(1, 4)]].to_numpy()),
-         "u": steps[[f"u{i}" for i in range(1, 4)]].to_numpy()}
+    cols = range(1, n + 1)
+    q = {"e": steps[[f"e{i}" for i in cols]].to_numpy(),
+         "ferr": (steps[[f"f{i}" for i in cols]].to_numpy() - steps[[f"phi_hat{i}" for i in cols]].to_numpy()),
+         "u": steps[[f"u{i}" for i in cols]].to_numpy()}
     for name, v in q.items():
         sq = v * v
         tr_sums = [_seq_sum(sq[:tr_end, i]) for i in range(n)]
         st_sums = [_seq_sum(sq[tr_end:, i]) for i in range(n)]
         total = [a + b for a, b in zip(tr_sums, st_sums)]
         # definition: sqrt(sum_i mean_t q_i(t)^2), over all steps, the transient and the steady ones
-        assert m[f"{name}_rms"] == math.sqrt((total[0] + total[1] + total[2]) / len(steps))
-        assert m[f"{name}_rms_transient"] == math.sqrt((tr_sums[0] + tr_sums[1] + tr_sums[2]) / tr_end)
-        assert m[f"{name}_rms_steady"] == math.sqrt((st_sums[0] + st_sums[1] + st_sums[2]) / (len(steps) - tr_end))
+        # sum(): 0.0 + a + b (+ c), the components in order, as metrics.summarize adds them
+        assert m[f"{name}_rms"] == math.sqrt(sum(total) / len(steps))
+        assert m[f"{name}_rms_transient"] == math.sqrt(sum(tr_sums) / tr_end)
+        assert m[f"{name}_rms_steady"] == math.sqrt(sum(st_sums) / (len(steps) - tr_end))
     # the paper's convention: sqrt(sum_t (1/n) sum_i u_i^2) over its 0.01 s grid = u_rms sqrt(N_paper / n)
     n_paper = cfg["horizon"] / cfg["metrics"]["paper_dt"]
     assert m["u_paper"] == pytest.approx(m["u_rms"] * math.sqrt(n_paper / n), rel=1e-14)
@@ -125,7 +129,7 @@ def test_summary_metrics_recomputed_from_a_trajectory_of_every_step(extra):
         m["u_rms_transient"] * math.sqrt(cfg["metrics"]["transient_end"] / cfg["metrics"]["paper_dt"] / n), rel=1e-14)
     assert m["u_max"] == np.max(np.abs(q["u"]))
     last = tr.iloc[-1]
-    assert m["e_final"] == pytest.approx(math.sqrt(sum(last[f"e{i}"] ** 2 for i in range(1, 4))), rel=1e-14)
+    assert m["e_final"] == pytest.approx(math.sqrt(sum(last[f"e{i}"] ** 2 for i in cols)), rel=1e-14)
     assert m["theta0_norm"] == pytest.approx(tr["theta_norm"].iloc[0], rel=1e-14)
     assert math.isnan(m["diverged_at"]) and m["status"] == "ok"
     # the projection's shares: acting needs ||theta_hat|| on or outside the ball at t_n

@@ -6,23 +6,26 @@ import pytest
 from lbexp.core import activations, network
 
 
-def _case(rng, depth, width, n, bias, keep):
-    sizes = network.layer_sizes(n, n, depth, width, bias)
+def _case(rng, depth, width, n, bias, keep, n_out=None):
+    n_out = n if n_out is None else n_out
+    sizes = network.layer_sizes(n, n_out, depth, width, bias)
     theta = rng.normal(0, 0.5, network.n_weights(sizes))
     masks = np.zeros((depth, width))
     for j in range(depth):
         masks[j, rng.choice(width, keep, replace=False)] = 1.0
     x = rng.normal(size=n)
-    return sizes, theta, masks, network.augment(x, bias), rng.normal(size=n)
+    return sizes, theta, masks, network.augment(x, bias), rng.normal(size=n_out)
 
 
-@pytest.mark.parametrize("trial", range(12))
+@pytest.mark.parametrize("trial", range(16))
 def test_backward_pass_equals_kronecker_formula_and_finite_differences(trial):
+    # trials 12..15: a second-order plant's network, 2 m inputs (q, q_dot) and m outputs
     rng = np.random.default_rng(trial)
     depth, width, n = int(rng.integers(1, 5)), int(rng.integers(2, 7)), int(rng.integers(1, 4))
+    n_in = 2 * n if trial >= 12 else n
     bias, keep = bool(trial % 2), int(rng.integers(1, width + 1))
     code = trial % len(activations.NAMES)
-    sizes, theta, masks, xa, e = _case(rng, depth, width, n, bias, keep)
+    sizes, theta, masks, xa, e = _case(rng, depth, width, n_in, bias, keep, n)
     _, g = network.grad_e_phi(xa, theta, sizes, masks, code, e)
     J = network.jacobian_kron(xa, theta, sizes, masks, code)
     assert J.shape == (n, len(theta))

@@ -39,9 +39,14 @@ def _net(activation):
     return [] if activation == "tanh" else SMALL
 
 
+def _plant(name):
+    """plant=NAME, and the filtered error's gain a second-order plant needs."""
+    return [f"plant={name}"] + (["gains.alpha=5"] if name in plants.SECOND_ORDER else [])
+
+
 @pytest.mark.parametrize("plant, activation", PAIRS + CROSS)
 def test_kernel_matches_reference_for_every_plant_and_activation(plant, activation):
-    cfg = compose(WELL + [f"plant={plant}", f"network.activation={activation}"] + _net(activation))
+    cfg = compose(WELL + _plant(plant) + [f"network.activation={activation}"] + _net(activation))
     p = problem.build(cfg, plant_of(cfg))
     a, b = host.simulate(p), closed_loop.simulate(p)
     assert a.status == b.status == 0
@@ -51,7 +56,7 @@ def test_kernel_matches_reference_for_every_plant_and_activation(plant, activati
 
 @pytest.mark.parametrize("plant, activation", PAIRS + CROSS)
 def test_every_plant_and_activation_runs_through_the_cli(tmp_path, plant, activation):
-    r = R.invoke(app, ["run", *WELL, f"plant={plant}", f"network.activation={activation}", *_net(activation),
+    r = R.invoke(app, ["run", *WELL, *_plant(plant), f"network.activation={activation}", *_net(activation),
                        "--store", str(tmp_path / "runs")])
     assert r.exit_code == 0 and "status  ok" in r.output, r.output
 
@@ -116,7 +121,7 @@ def test_offtraj_matches_a_direct_numpy_evaluation():
 def test_compiled_point_loops_equal_the_plant_called_point_by_point(plant):
     # offtraj_points and offtraj loop over the points in compiled code for built-in plants; a user
     # plant takes the Python loop. Both must give the same bits.
-    cfg = compose([f"plant={plant}", "seed=3"])
+    cfg = compose(_plant(plant) + ["seed=3"])
     pl = plant_of(cfg)
     X = problem.offtraj_points(cfg, pl, 50, 1.0)
     rng = np.random.default_rng(np.random.SeedSequence(3).spawn(3)[problem.STREAM_OFFTRAJ])

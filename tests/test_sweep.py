@@ -66,7 +66,7 @@ def test_a_misspelt_variant_in_a_sweep_fails_before_anything_runs(tmp_path):
     store = tmp_path / "runs"
     r = R.invoke(app, ["run", "-m", "horizon=0.05", "solver.dt=1e-3", "variant=dnn,dropout,controll", "seed=range(0,2)",
                        "--store", str(store)])
-    assert r.exit_code == 2 and r.output.startswith("error: variant: no option 'controll' (allowed: authors_dnn,") and " control," in r.output, r.output
+    assert r.exit_code == 2 and r.output.startswith("error: variant: no option 'controll' (allowed: arm_dnn,") and " control," in r.output, r.output
     assert not store.exists()
 
 

@@ -22,17 +22,17 @@ def steps(cfg):
     return round(cfg["horizon"] / cfg["solver"]["dt"])
 
 
-def _sizes(cfg, n):
+def _sizes(cfg, plant):
     from ..core import network
     net = cfg["network"]
-    return tuple(network.layer_sizes(n, n, net["depth"], net["width"], net["bias"]))
+    return tuple(network.layer_sizes(plant.n, plant.m, net["depth"], net["width"], net["bias"]))
 
 
-def run_seconds(cfg, n):
-    """Estimated seconds of the simulation loop of `cfg` for a plant of n states."""
+def run_seconds(cfg, plant):
+    """Estimated seconds of the simulation loop of `cfg` for `plant` (a Plant: its n and m)."""
     from ..core import network
     evals = 4 if cfg["solver"]["method"] == "rk4" else 1
-    return steps(cfg) * evals * network.n_weights(_sizes(cfg, n)) * SECONDS_PER_WEIGHT_EVAL
+    return steps(cfg) * evals * network.n_weights(_sizes(cfg, plant)) * SECONDS_PER_WEIGHT_EVAL
 
 
 @lru_cache(maxsize=64)
@@ -43,18 +43,18 @@ def code_lines(sizes, code=0):
     return codegen.source(sizes, code).count("\n")
 
 
-def memory_bytes(cfg, n):
+def memory_bytes(cfg, plant):
     """(bytes, what dominates as a config key): weights, masks, trajectory, and the compiler's
     memory for the network pass (as if not cached)."""
     from ..core import network
-    sizes = _sizes(cfg, n)
+    sizes = _sizes(cfg, plant)
     P = network.n_weights(sizes)
     weights = WEIGHT_COPIES * 8 * P
     d = cfg["dropout"]
     periods = 0 if d["period"] is None else min(d["until"], cfg["horizon"]) / d["period"]
     masks = 8 * (periods + 1) * cfg["network"]["depth"] * cfg["network"]["width"]
     samples = cfg["horizon"] / cfg["record"]["interval"] + 1
-    traj = 8 * samples * (6 * n + 3)
+    traj = 8 * samples * (2 * plant.n + 4 * plant.m + 3)
     width = cfg["network"]["width"]
     # the pass's text grows with depth for narrow layers; wide ones loop (no faster growth)
     lines = code_lines(sizes) if P < 1e8 else 0
@@ -84,34 +84,34 @@ def human_seconds(seconds):
     return f"{seconds:.0f} s"
 
 
-def check_memory(cfg, n):
+def check_memory(cfg, plant):
     """UserError naming the key when one run of `cfg` would not fit in this machine's memory."""
-    need, key = memory_bytes(cfg, n)
+    need, key = memory_bytes(cfg, plant)
     have = available_bytes()
     if need > have:
         raise UserError(f"a run needs about {human_bytes(need)} of memory (network weights, masks, trajectory and "
                         f"the kernel's compilation), more than the {human_bytes(have)} available here", key)
 
 
-def check_time(cfgs, n_of, limits, yes):
+def check_time(cfgs, plant_of, limits, yes):
     """A run of more than runner.max_steps steps, a sweep of more than runner.max_sweep_steps,
     or a network pass whose compilation would take more than runner.max_compile_s, states its
-    estimated time and needs --yes."""
+    estimated time and needs --yes. plant_of(cfg): the config's Plant."""
     if yes or not cfgs:
         return
     counts = [steps(c) for c in cfgs]
     i = max(range(len(cfgs)), key=counts.__getitem__)
     if counts[i] > limits["max_steps"]:
         raise UserError(f"{counts[i]:.3g} steps (horizon / solver.dt) is more than runner.max_steps = "
-                        f"{limits['max_steps']:.3g}; estimated {human_seconds(run_seconds(cfgs[i], n_of(cfgs[i])))} "
+                        f"{limits['max_steps']:.3g}; estimated {human_seconds(run_seconds(cfgs[i], plant_of(cfgs[i])))} "
                         "on one core: pass --yes to run it", "solver.dt")
     if sum(counts) > limits["max_sweep_steps"]:
-        total = sum(run_seconds(c, n_of(c)) for c in cfgs)
+        total = sum(run_seconds(c, plant_of(c)) for c in cfgs)
         raise UserError(f"the sweep's {len(cfgs)} runs take {sum(counts):.3g} steps, more than "
                         f"runner.max_sweep_steps = {limits['max_sweep_steps']:.3g}; estimated {human_seconds(total)} "
                         "on one core: pass --yes to run it", "runner.max_sweep_steps")
     from ..core.compiled.codegen import compile_seconds
-    shapes = {(_sizes(c, n_of(c)), c["network"]["activation"]): c for c in cfgs}
+    shapes = {(_sizes(c, plant_of(c)), c["network"]["activation"]): c for c in cfgs}
     for (sizes, _), c in shapes.items():
         secs = compile_seconds(code_lines(sizes))
         if secs > limits["max_compile_s"]:

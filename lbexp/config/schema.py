@@ -43,12 +43,14 @@ class DeviationConfig:
     dphi_point: bool = False            # phi' of hidden layers 2..k taken after phi is overwritten
     xd1_dot_sign: bool = False          # second: the sign of d/dt x_d1 flipped
     offtraj_at_state: bool = False      # off-trajectory error with Phi_hat at the state, not at the test point
+    drift_without_minv: bool = False    # two_link: q_ddot = -(V_m + F_d) q_dot + M^-1 tau, as the composite code
 
 
 @dataclass
 class GainsConfig:
-    ke: float = 10.5
-    ks: float = 1.5
+    ke: float = 10.5                    # on the tracked error: e, or r for a second-order plant (k_r)
+    ks: float = 1.5                     # on its sign
+    alpha: Optional[float] = None       # second-order plants only: r = e_dot + alpha e
     gamma: List[float] = field(default_factory=lambda: [100.0, 40.0])
     gamma_switch: List[float] = field(default_factory=lambda: [2.0])
 

@@ -36,6 +36,9 @@ def load(target):
     for fn in ("f", "xd", "xd_dot"):
         if not isinstance(getattr(obj, fn), CPUDispatcher):
             raise UserError(f"{target}.{fn} must be decorated with numba.njit for the compiled kernel", KEY)
+    if getattr(obj, "ORDER", 1) != 1:
+        raise UserError(f"{target}: ORDER = {obj.ORDER}, but a user plant is first order (x_dot = f(x) + u); "
+                        "the second-order family is built in (plant=two_link)", KEY)
     if len(obj.X0) != obj.N:
         raise UserError(f"{target}: len(X0) = {len(obj.X0)} but N = {obj.N}", KEY)
     return Plant(f"custom:{target}", int(obj.N), tuple(float(v) for v in obj.X0), obj.f, obj.xd, obj.xd_dot)

@@ -57,8 +57,8 @@ def plant_of(cfg):
     return plants.get(p["name"], on[0] if on else None)
 
 
-# the deviations that change x_d's derivative, and the plant each applies to (plants.DEVIATED)
-DEVIATED_PLANT = {"xd5_dot": "five_state", "xd1_dot_sign": "second"}
+# the deviations that replace a plant function by the authors' (plants.DEVIATED), and the plant each applies to
+DEVIATED_PLANT = {"xd5_dot": "five_state", "xd1_dot_sign": "second", "drift_without_minv": "two_link"}
 
 
 def plant_resolver():
@@ -74,6 +74,19 @@ def plant_resolver():
             seen[key] = plant_of(cfg)
         return seen[key]
     return resolve
+
+
+def _check_order(cfg, plant):
+    """gains.alpha, the filtered error's gain, belongs to a second-order plant and to it only."""
+    alpha = cfg["gains"]["alpha"]
+    if plant.order == 2:
+        if alpha is None:
+            raise UserError(f"needs a value for the second-order plant {cfg['plant']['name']} (r = e_dot + alpha e)",
+                            "gains.alpha")
+        _finite("gains.alpha", alpha, 0)
+    elif alpha is not None:
+        raise UserError(f"only used with a second-order plant ({', '.join(plants.SECOND_ORDER)}), not "
+                        f"{cfg['plant']['name']}", "gains.alpha")
 
 
 def _check_keys(cfg, schema=Config, prefix=""):
@@ -187,6 +200,8 @@ def validate(cfg):
         for v in cfg["plant"]["x0"]:
             _finite("plant.x0", v)
 
+    _check_order(cfg, plant)
+
     net = cfg["network"]
     for key in ("depth", "width"):
         if net[key] < 1:
@@ -284,8 +299,8 @@ def validate(cfg):
     _finite("runner.max_compile_s", r["max_compile_s"], 0)
     if cfg["plant"]["name"] != "custom" and cfg["plant"]["depends"]:
         raise UserError("only used with plant.name=custom", "plant.depends")
-    cost.check_memory(cfg, plant.n)
+    cost.check_memory(cfg, plant)
     if net["init_file"] is not None:
-        sizes = network.layer_sizes(plant.n, plant.n, net["depth"], net["width"], net["bias"])
+        sizes = network.layer_sizes(plant.n, plant.m, net["depth"], net["width"], net["bias"])
         load_init_file(net["init_file"], sizes)
     return plant

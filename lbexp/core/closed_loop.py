@@ -11,7 +11,7 @@ import numpy as np
 
 from . import network
 from .activations import MAX_SLOPE
-from .controller import control
+from .controller import control, filtered
 from .integrate import METHODS, STEP
 from .projection import dot, project, to_ball
 
@@ -23,9 +23,9 @@ STATUS = ("ok", "diverged", "interrupted")
 class RawResult:
     """What one simulation leaves, before metrics are derived.
 
-    sums: (3, 2, n) sums over steps of e_i^2, (f - Phi_hat)_i^2 and u_i^2, for the transient
+    sums: (3, 2, m) sums over steps of e_i^2, (f - Phi_hat)_i^2 and u_i^2, for the transient
     (index 0) and steady (1) steps; counts: (2,) steps in each; traj: (n_samples, n_cols) with
-    the columns of `traj_columns(n)`.
+    the columns of `traj_columns(n, m)`.
     """
     status: int
     stop_step: int
@@ -46,10 +46,14 @@ class RawResult:
     sat_steps: int = 0         # steps counted in sat_sum (those with a network and a neuron in force)
 
 
-def traj_columns(n):
+def traj_columns(n, m=None):
+    """The trajectory's columns for n states and m outputs (m = n for a first-order plant): e, f,
+    phi_hat and u have m components (for a second-order plant: q - q_d, q_ddot's drift, its
+    estimate, the torque)."""
+    m = n if m is None else m
     cols = ["t"]
-    for name in ("x", "x_d", "e", "f", "phi_hat", "u"):
-        cols += [f"{name}{i + 1}" for i in range(n)]
+    for name, k in (("x", n), ("x_d", n), ("e", m), ("f", m), ("phi_hat", m), ("u", m)):
+        cols += [f"{name}{i + 1}" for i in range(k)]
     return cols + ["theta_norm", "mask"]
 
 
@@ -83,24 +87,38 @@ def gamma_at(p, n):
 def evaluate(p, t, x, theta, masks, gamma):
     """The closed-loop right-hand side and what the metrics need, at one (t, x, theta).
 
-    Returns (dx, dtheta, e, f, phi_hat, u, projection_active).
+    Returns (dx, dtheta, e, f, phi_hat, u, projection_active); e, f, phi_hat, u have m entries.
+    A second-order plant's tracked signal is r = e_dot + alpha e, and f its drift's last m entries.
     """
-    n = p.plant.n
+    n, m = p.plant.n, p.plant.m
     sizes = tuple(int(s) for s in p.sizes)
     xd, xdd, f = np.empty(n), np.empty(n), np.empty(n)
     p.plant.xd(t, xd)
     p.plant.xd_dot(t, xdd)
     p.plant.f(x, f)
-    e = x - xd
+    if p.plant.order == 1:
+        e = x - xd
+        s = e
+    else:
+        e = x[:m] - xd[:m]
+        s = (x[m:] - xd[m:]) + p.alpha * e
     if p.net_on:
-        # tau = Gamma Phi'^T e = Phi'^T (gamma e) for Gamma = gamma I
-        phi_hat, tau = network.grad_e_phi(network.augment(x, p.bias), theta, sizes, masks, p.act_code, gamma * e,
+        # tau = Gamma Phi'^T s = Phi'^T (gamma s) for Gamma = gamma I
+        phi_hat, tau = network.grad_e_phi(network.augment(x, p.bias), theta, sizes, masks, p.act_code, gamma * s,
                                           p.slope_lag)
     else:                       # the feedback baseline: no network
-        phi_hat, tau = np.zeros(n), np.zeros(len(theta))
-    u = control(xdd, phi_hat, e, p.ke, p.ks)
+        phi_hat, tau = np.zeros(m), np.zeros(len(theta))
     dtheta, active = project(theta, tau, p.theta_bar) if p.net_on else (tau, False)
-    return f + u, dtheta, e, f, phi_hat, u, active
+    if p.plant.order == 1:
+        u = control(xdd, phi_hat, e, p.ke, p.ks)
+        return f + u, dtheta, e, f, phi_hat, u, active
+    v = filtered(xdd[m:], phi_hat, e, s, p.alpha, p.ke, p.ks)
+    u, acc = np.empty(m), np.empty(m)
+    p.plant.mass(x, v, u)
+    p.plant.mass_inv(x, u, acc)
+    dx = f.copy()
+    dx[m:] = f[m:] + acc
+    return dx, dtheta, e, f[m:], phi_hat, u, active
 
 
 def flat_share(p, x, theta, masks):
@@ -116,11 +134,11 @@ def flat_share(p, x, theta, masks):
 
 def simulate(p):
     """Integrate the closed loop of Problem `p` with the reference code. Never raises on divergence."""
-    n = p.plant.n
+    n, m = p.plant.n, p.plant.m
     step = STEP[METHODS[p.method]]
     y = np.concatenate([p.x0, p.theta0])
-    sums, counts = np.zeros((3, 2, n)), np.zeros(2)
-    traj = np.full((n_samples(p), len(traj_columns(n))), np.nan)
+    sums, counts = np.zeros((3, 2, m)), np.zeros(2)
+    traj = np.full((n_samples(p), len(traj_columns(n, m))), np.nan)
     max_abs_u, proj_steps, evals, status, stop = 0.0, 0, 0, OK, p.n_steps
     rescaled, overshoot = 0, 0.0
     snap = np.full((n_snaps(p), len(p.theta0)), np.nan)
@@ -171,7 +189,7 @@ def simulate(p):
     xd = np.empty(n)
     p.plant.xd(stop * p.dt, xd)
     ef = 0.0
-    for v in x - xd:            # summed in order, as the kernel does (np.linalg.norm's BLAS order varies by build)
+    for v in (x - xd)[:m]:      # summed in order, as the kernel does (np.linalg.norm's BLAS order varies by build)
         ef += v * v
     return RawResult(status, stop, sums, counts, max_abs_u, proj_steps, rescaled, overshoot, evals, x.copy(), theta.copy(),
                      float(np.sqrt(ef)), traj, 0.0, snap, sat_sum, sat_steps)

@@ -25,6 +25,7 @@ def _norm_rms(sums, count):
 
 
 def summarize(raw, n, dt, paper_dt):
+    """The metrics of `raw`; n: the components of u (the plant's m)."""
     out = {"status": STATUS[raw.status]}
     counts = raw.counts
     for q, name in enumerate(NAMES):

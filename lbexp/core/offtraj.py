@@ -1,4 +1,5 @@
-"""Off-trajectory approximation error ||f(x) - Phi(x, I, theta)|| at given points (no dropout)."""
+"""Off-trajectory approximation error ||f(x) - Phi(x, I, theta)|| at given points (no dropout);
+for a second-order plant, f is q_ddot's drift (the last m entries of the plant's f)."""
 
 import numpy as np
 from numba import njit
@@ -30,7 +31,8 @@ def offtraj(plant, theta, sizes, code, bias, X, at=None):
         for i in range(X.shape[0]):
             plant.f(X[i], F[i])
     Y = X if at is None else np.broadcast_to(np.asarray(at, dtype=float), X.shape)
-    err = np.linalg.norm(F - phi_batch(Y, theta, sizes, code, bias), axis=1)
+    # the network estimates f's last m entries (all of f for a first-order plant; q_ddot's drift for a second-order one)
+    err = np.linalg.norm(F[:, X.shape[1] - int(sizes[-1]):] - phi_batch(Y, theta, sizes, code, bias), axis=1)
     return float(np.sqrt(np.mean(err ** 2))), float(np.max(err))
 
 

@@ -43,6 +43,7 @@ class Problem:
     max_state: float
     slope_lag: bool = False    # deviation.dphi_point: the authors' phi' evaluation point (network.forward)
     net_on: bool = True        # network.enabled: false is the feedback baseline (Phi_hat = 0, no update law)
+    alpha: float = 0.0         # gains.alpha: r = e_dot + alpha e (second-order plants; unused otherwise)
 
     def mask_index(self, n):
         """Index into `masks` used during step n (from t_n to t_n + dt)."""
@@ -89,7 +90,7 @@ def build(cfg, plant, init_weights=None, file_masks=None):
     net, drop, gains, proj, solver = cfg["network"], cfg["dropout"], cfg["gains"], cfg["projection"], cfg["solver"]
     dt, horizon = float(solver["dt"]), float(cfg["horizon"])
     n_steps = integrate.steps_for(horizon, dt, "horizon")
-    sizes = np.array(network.layer_sizes(plant.n, plant.n, net["depth"], net["width"], net["bias"]), dtype=np.int64)
+    sizes = np.array(network.layer_sizes(plant.n, plant.m, net["depth"], net["width"], net["bias"]), dtype=np.int64)
     n_theta = network.n_weights(tuple(sizes))
     streams = [np.random.default_rng(s) for s in np.random.SeedSequence(int(cfg["seed"])).spawn(3)]
 
@@ -132,7 +133,7 @@ def build(cfg, plant, init_weights=None, file_masks=None):
         record_every=integrate.steps_for(float(rec["interval"]), dt, "record.interval"),
         transient_steps=min(n_steps, integrate.steps_for(float(cfg["metrics"]["transient_end"]), dt, "metrics.transient_end")),
         max_state=float(solver["max_state"]), slope_lag=bool((cfg.get("deviation") or {}).get("dphi_point", False)),
-        net_on=bool(net.get("enabled", True)),
+        net_on=bool(net.get("enabled", True)), alpha=float(gains.get("alpha") or 0.0),
     )
 
 

@@ -114,7 +114,7 @@ def sweep(cfgs, store, options=None):
     o = options or Options()
     plant = plant_resolver()
     todo, tally, labels = plan(store, cfgs, force=o.force, rerun_failed=o.rerun_failed, plant=plant)
-    cost.check_time([cfg for _, cfg, _ in todo], lambda c: plant(c).n, cfgs[0]["runner"] if cfgs else {}, o.yes)
+    cost.check_time([cfg for _, cfg, _ in todo], plant, cfgs[0]["runner"] if cfgs else {}, o.yes)
     tags = [(rid, k, v) for rid in dict.fromkeys(tally.run_ids) for k, v in o.tags]
     return run(store, todo, tally, o, labels, tags, Progress(tally, quiet=o.quiet))
 

@@ -14,7 +14,7 @@ import numpy as np
 
 from ..config.inputs import load_init_file, load_masks_file
 from ..config.validate import plant_of
-from ..core import closed_loop, learning, metrics, network, problem
+from ..core import closed_loop, learning, metrics, network, plants, problem
 from ..core.compiled import host, jitcache
 from ..core.offtraj import offtraj
 from ..errors import UserError
@@ -44,7 +44,7 @@ def prepare(cfg, file_digests=None, plant=None):
     net = cfg["network"]
     init = None
     if net["init_file"] is not None:
-        sizes = network.layer_sizes(plant.n, plant.n, net["depth"], net["width"], net["bias"])
+        sizes = network.layer_sizes(plant.n, plant.m, net["depth"], net["width"], net["bias"])
         init = load_init_file(net["init_file"], sizes, (file_digests or {}).get("init_file"))
     masks = None
     drop = cfg["dropout"]
@@ -77,6 +77,8 @@ def lanes(cfg):
     b = str(cfg["solver"]["batch"])
     if cfg["solver"]["backend"] != "kernel" or (cfg.get("deviation") or {}).get("dphi_point"):
         return 1    # the authors' slope point has a single-seed pass only (codegen.source's slope_lag)
+    if cfg["plant"]["name"] in plants.SECOND_ORDER:
+        return 1    # the batched loop is first-order only: a second-order plant runs seed by seed
     return jitcache.host_lanes() if b == "auto" else int(b)
 
 
@@ -93,7 +95,7 @@ def simulate_batch(cfgs, file_digests=None):
 
 
 def _result(cfg, p, raw, batch):
-    m = metrics.summarize(raw, p.plant.n, p.dt, float(cfg["metrics"]["paper_dt"]))
+    m = metrics.summarize(raw, p.plant.m, p.dt, float(cfg["metrics"]["paper_dt"]))
     m.update(learning.summary(p, raw))
     m["batch"] = batch
     m["theta_bar"] = p.theta_bar
@@ -108,4 +110,4 @@ def _result(cfg, p, raw, batch):
     else:
         m["offtraj_rms"] = m["offtraj_max"] = math.nan
     layers, layer_columns = learning.layer_table(p, raw, closed_loop.snap_every(p))
-    return Result(m, raw.traj, closed_loop.traj_columns(p.plant.n), layers, layer_columns)
+    return Result(m, raw.traj, closed_loop.traj_columns(p.plant.n, p.plant.m), layers, layer_columns)

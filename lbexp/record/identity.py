@@ -35,7 +35,7 @@ DIGESTS = {"init_file": "network.init_file", "plant": "plant.target", "depends":
 NEUTRAL = {("dropout", "policy"): "random", ("dropout", "masks_file"): None, ("network", "init_low"): None,
            ("network", "init_high"): None, ("deviation", "xd5_dot"): False, ("deviation", "dphi_point"): False,
            ("deviation", "xd1_dot_sign"): False, ("deviation", "offtraj_at_state"): False,
-           ("network", "enabled"): True}
+           ("network", "enabled"): True, ("gains", "alpha"): None, ("deviation", "drift_without_minv"): False}
 NEUTRAL_DIGESTS = ("masks_file",)
 
 

@@ -60,7 +60,7 @@ def _run_halting(fn, args, halt):
 
 # Scalars travel packed: a call with more than 30 arguments compiles to CALL_FUNCTION_EX, which
 # numba cannot inline.
-FPAR = ("ke", "ks", "theta_bar", "dt", "max_state", "sat_threshold")
+FPAR = ("ke", "ks", "theta_bar", "dt", "max_state", "sat_threshold", "alpha")
 IPAR = ("period_steps", "until_steps", "n_steps", "method", "record_every", "transient_steps", "net_on", "snap_every")
 
 
@@ -73,9 +73,9 @@ def _user_wrappers(plant):
 def simulate(p):
     """Integrate Problem `p` with the single-seed loop (kernel.py); RawResult with wall_s of the
     loop alone."""
-    n = p.plant.n
-    traj = np.full((n_samples(p), len(traj_columns(n))), np.nan)
-    sums, counts = np.zeros((3, 2, n)), np.zeros(2)
+    n, m = p.plant.n, p.plant.m
+    traj = np.full((n_samples(p), len(traj_columns(n, m))), np.nan)
+    sums, counts = np.zeros((3, 2, m)), np.zeros(2)
     gen = jitcache.module(p.sizes, p.act_code, p.slope_lag)
     fpar, ipar = params(p)
     buf = np.zeros(codegen.buffer_size(p.sizes))
@@ -94,9 +94,10 @@ def simulate(p):
 
 def params(p):
     """(fpar, ipar): Problem p's scalars as the loops take them (FPAR, IPAR)."""
-    fpar = np.array([float(getattr(p, name)) for name in FPAR[:-1]] + [sat_threshold(p.act_code)])
-    ipar = np.array([max(p.period_steps, 1)] + [int(getattr(p, name)) for name in IPAR[1:-2]] +
-                    [int(p.net_on), snap_every(p)], dtype=np.int64)
+    derived = {"sat_threshold": sat_threshold(p.act_code), "period_steps": max(p.period_steps, 1),
+               "net_on": int(p.net_on), "snap_every": snap_every(p)}
+    fpar = np.array([float(derived[k] if k in derived else getattr(p, k)) for k in FPAR])
+    ipar = np.array([int(derived[k] if k in derived else getattr(p, k)) for k in IPAR], dtype=np.int64)
     return fpar, ipar
 
 

@@ -26,6 +26,7 @@ from numba import njit, types
 from numba.core import cgutils
 from numba.extending import intrinsic
 
+from .. import plants
 from ..closed_loop import DIVERGED, INTERRUPTED, OK
 from ..projection import ON_SPHERE
 from . import jitcache, weights
@@ -63,32 +64,57 @@ def call_net(typingctx, addr, th, dims, buf, masks, mi, delta0, out, dth):
 
 
 @njit(cache=True, inline="always", error_model="numpy")
-def _rhs(f_fn, xd_fn, xdd_fn, net, plant_code, t, new_t, x, th, th2, masks, mi, gamma, sizes, bias, ke, ks, theta_bar,
-         buf, delta0, xd, xdd, fx, e, u, out, dx, dth, net_on):
+def _rhs(f_fn, xd_fn, xdd_fn, net, plant_code, t, new_t, x, th, th2, masks, mi, gamma, sizes, bias, fpar,
+         buf, delta0, xd, xdd, fx, e, u, out, dx, dth, net_on, aux):
     """dx, dth at (t, x, th) with ||th||^2 = th2 given (net: the address of the network pass).
 
     Fills e, fx, u, out = phi_hat; returns whether the projection acted. net_on False (the
-    feedback baseline, network.enabled=false): no network, Phi_hat = 0 and dth left as it is (zero)."""
+    feedback baseline, network.enabled=false): no network, Phi_hat = 0 and dth left as it is (zero).
+    A second-order plant (n = 2 m network outputs): the tracked signal is r = e_dot + alpha e, the
+    torque u = M(q) v (controller.filtered) and q_ddot = fx[m:] + M(q)^-1 u; aux holds r, v and
+    M^-1 u. The gains come packed (fpar): a call of more than 30 arguments is not inlined."""
+    ke, ks, theta_bar, alpha = fpar[0], fpar[1], fpar[2], fpar[6]
     n = x.shape[0]
+    m = out.shape[0]
+    order = 1 if m == n else 2
+    r, v, acc = aux[0], aux[1], aux[2]
     if new_t:       # RK4's stages 2 and 3 share t + h/2: x_d and its derivative are already there
         xd_fn(plant_code, t, xd)
         xdd_fn(plant_code, t, xdd)
     f_fn(plant_code, x, fx)
-    for i in range(n):
-        buf[i] = x[i]                 # the input layer x_a
-        e[i] = x[i] - xd[i]
-        delta0[i] = gamma * e[i]      # dth = Phi'^T (gamma e), which is Gamma Phi'^T e for Gamma = gamma I
+    if order == 1:
+        for i in range(n):
+            buf[i] = x[i]                 # the input layer x_a
+            e[i] = x[i] - xd[i]
+            delta0[i] = gamma * e[i]      # dth = Phi'^T (gamma e), which is Gamma Phi'^T e for Gamma = gamma I
+    else:
+        for i in range(n):
+            buf[i] = x[i]
+        for i in range(m):
+            e[i] = x[i] - xd[i]
+            r[i] = (x[m + i] - xd[m + i]) + alpha * e[i]
+            delta0[i] = gamma * r[i]
     if bias:
         buf[n] = 1.0
     if net_on:
         call_net(net, th, sizes, buf, masks, mi, delta0, out, dth)
     else:
-        for i in range(n):
+        for i in range(m):
             out[i] = 0.0
-    for i in range(n):
-        sg = 1.0 if e[i] > 0.0 else (-1.0 if e[i] < 0.0 else 0.0)
-        u[i] = xdd[i] - out[i] - ke * e[i] - ks * sg
-        dx[i] = fx[i] + u[i]
+    if order == 1:
+        for i in range(n):
+            sg = 1.0 if e[i] > 0.0 else (-1.0 if e[i] < 0.0 else 0.0)
+            u[i] = xdd[i] - out[i] - ke * e[i] - ks * sg
+            dx[i] = fx[i] + u[i]
+    else:
+        for i in range(m):
+            sg = 1.0 if r[i] > 0.0 else (-1.0 if r[i] < 0.0 else 0.0)
+            v[i] = xdd[m + i] - out[i] - (alpha + ke) * r[i] + (alpha * alpha - 1.0) * e[i] - ks * sg
+        plants.mass(plant_code, x, v, u)
+        plants.mass_inv(plant_code, x, u, acc)
+        for i in range(m):
+            dx[i] = fx[i]
+            dx[m + i] = fx[m + i] + acc[i]
     active = False
     if net_on and th2 >= theta_bar * theta_bar * ON_SPHERE:
         ttau = weights.dot(th, dth)
@@ -114,13 +140,15 @@ def _simulate(f_fn, xd_fn, xdd_fn, net, plant_code, sizes, bias, x0, theta0, mas
     INTERRUPTED at the first multiple of HALT_POLL steps after halt[0] is set. snap[r] takes
     theta_hat at every snap_every-th step; diag = (sum over steps of the share of the hidden
     neurons in force whose slope is below sat_threshold, the number of those steps)."""
-    ke, ks, theta_bar, dt, max_state, sat_thr = fpar[0], fpar[1], fpar[2], fpar[3], fpar[4], fpar[5]
+    theta_bar, dt, max_state, sat_thr = fpar[2], fpar[3], fpar[4], fpar[5]
     _, until_steps, n_steps, method, record_every, transient_steps, net_on, snap_every = \
         ipar[0], ipar[1], ipar[2], ipar[3], ipar[4], ipar[5], ipar[6] != 0, ipar[7]
     n = x0.shape[0]
+    m = sizes[sizes.shape[0] - 1]      # the network's outputs: n, or n / 2 for a second-order plant
     P = theta0.shape[0]
-    delta0, out = np.empty(n), np.empty(n)
-    xd, xdd, fx, e, u = np.empty(n), np.empty(n), np.empty(n), np.empty(n), np.empty(n)
+    delta0, out = np.empty(m), np.empty(m)
+    xd, xdd, fx, e, u = np.empty(n), np.empty(n), np.empty(n), np.empty(m), np.empty(m)
+    aux = np.empty((3, m))
     x, xs, dx, kx = x0.copy(), np.empty(n), np.empty(n), np.empty(n)
     th, ths, dth, kth = weights.empty(P), weights.empty(P), weights.empty(P), weights.empty(P)
     th[:] = theta0
@@ -146,24 +174,25 @@ def _simulate(f_fn, xd_fn, xdd_fn, net, plant_code, sizes, bias, x0, theta0, mas
         while gi < gamma_steps.shape[0] and k >= gamma_steps[gi]:
             gi += 1
         gamma = gamma_values[gi]
-        active = _rhs(f_fn, xd_fn, xdd_fn, net, plant_code, t, True, x, th, th2, masks, mi, gamma, sizes, bias, ke, ks,
-                      theta_bar, buf, delta0, xd, xdd, fx, e, u, out, dx, dth, net_on)
+        active = _rhs(f_fn, xd_fn, xdd_fn, net, plant_code, t, True, x, th, th2, masks, mi, gamma, sizes, bias, fpar,
+                      buf, delta0, xd, xdd, fx, e, u, out, dx, dth, net_on, aux)
         if k % snap_every == 0:
-            r = k // snap_every
+            row = k // snap_every
             for i in range(P):
-                snap[r, i] = th[i]
+                snap[row, i] = th[i]
         if k % record_every == 0:
-            r = k // record_every
-            traj[r, 0] = t
+            row = k // record_every
+            traj[row, 0] = t
             for i in range(n):
-                traj[r, 1 + i] = x[i]
-                traj[r, 1 + n + i] = xd[i]
-                traj[r, 1 + 2 * n + i] = e[i]
-                traj[r, 1 + 3 * n + i] = fx[i]
-                traj[r, 1 + 4 * n + i] = out[i]
-                traj[r, 1 + 5 * n + i] = u[i]
-            traj[r, ncols - 2] = math.sqrt(th2)
-            traj[r, ncols - 1] = mi if mi < last_mask else -1
+                traj[row, 1 + i] = x[i]
+                traj[row, 1 + n + i] = xd[i]
+            for i in range(m):
+                traj[row, 1 + 2 * n + i] = e[i]
+                traj[row, 1 + 2 * n + m + i] = fx[n - m + i]
+                traj[row, 1 + 2 * n + 2 * m + i] = out[i]
+                traj[row, 1 + 2 * n + 3 * m + i] = u[i]
+            traj[row, ncols - 2] = math.sqrt(th2)
+            traj[row, ncols - 1] = mi if mi < last_mask else -1
         if k == n_steps:
             break
         if net_on:
@@ -179,9 +208,9 @@ def _simulate(f_fn, xd_fn, xdd_fn, net, plant_code, sizes, bias, x0, theta0, mas
                 diag[0] += flat / kept
                 diag[1] += 1.0
         phase = 0 if k < transient_steps else 1
-        for i in range(n):
+        for i in range(m):
             sums[0, phase, i] += e[i] * e[i]
-            d = fx[i] - out[i]
+            d = fx[n - m + i] - out[i]
             sums[1, phase, i] += d * d
             sums[2, phase, i] += u[i] * u[i]
             max_abs_u = max(max_abs_u, abs(u[i]))
@@ -201,8 +230,8 @@ def _simulate(f_fn, xd_fn, xdd_fn, net, plant_code, sizes, bias, x0, theta0, mas
                     kx[i] = dx[i] if st == 0 else kx[i] + 2.0 * dx[i]
                     xs[i] = x[i] + c * dx[i]
                 s2, ts = weights.rk4_stage(th, dth, kth, ths, c, st == 0), t + c
-                _rhs(f_fn, xd_fn, xdd_fn, net, plant_code, ts, st != 1, xs, ths, s2, masks, mi, gamma, sizes, bias, ke, ks,
-                     theta_bar, buf, delta0, xd, xdd, fx, e, u, out, dx, dth, net_on)
+                _rhs(f_fn, xd_fn, xdd_fn, net, plant_code, ts, st != 1, xs, ths, s2, masks, mi, gamma, sizes, bias, fpar,
+                     buf, delta0, xd, xdd, fx, e, u, out, dx, dth, net_on, aux)
             h6 = dt / 6.0
             for i in range(n):
                 x[i] += h6 * (kx[i] + dx[i])
@@ -222,7 +251,7 @@ def _simulate(f_fn, xd_fn, xdd_fn, net, plant_code, sizes, bias, x0, theta0, mas
             overshoot = max(overshoot, norm / theta_bar - 1.0)
     xd_fn(plant_code, stop * dt, xd)
     ef = 0.0
-    for i in range(n):
+    for i in range(m):
         ef += (x[i] - xd[i]) ** 2
     return status, stop, max_abs_u, proj_steps, rescaled, overshoot, evals, x, th, math.sqrt(ef)
 
