@@ -104,16 +104,36 @@ def _clock():
 
 
 @njit(error_model="numpy")
-def _rhs_loop(reps, net, pid, t, x, th, th2, masks, mi, gamma, sizes, bias, ke, ks, theta_bar, buf):
-    n, P = x.shape[0], th.shape[0]
-    delta0, out = np.empty(n), np.empty(n)
-    xd, xdd, fx, e, u, dx, dth = np.empty(n), np.empty(n), np.empty(n), np.empty(n), np.empty(n), np.empty(n), np.empty(P)
+def _rhs_loop(reps, net, pid, t, x, th, th2, masks, mi, gamma, sizes, bias, fpar, buf, noise):
+    n, m, P = x.shape[0], sizes[sizes.shape[0] - 1], th.shape[0]
+    delta0, out, e, u = np.empty(m), np.empty(m), np.empty(m), np.empty(m)
+    xd, xdd, fx, dx, dth = np.empty(n), np.empty(n), np.empty(n), np.empty(n), np.empty(P)
+    aux = np.empty((4, n))
     acc = 0.0
     for r in range(reps):
         kernel._rhs(plants.f, plants.xd, plants.xd_dot, net, pid, t + r * 1e-9, True, x, th, th2, masks, mi, gamma,
-                    sizes, bias, ke, ks, theta_bar, buf, delta0, xd, xdd, fx, e, u, out, dx, dth)
+                    sizes, bias, fpar, buf, delta0, xd, xdd, fx, e, u, out, dx, dth, True, aux, noise[0])
         acc += dth[0]
     return acc
+
+
+def _rhs_args(p, mi, theta_bar):
+    fpar, _ = host.params(p)
+    fpar[2] = theta_bar
+    th2 = float(p.theta0 @ p.theta0)
+    return (jitcache.net_address(p.sizes, p.act_code), plants.code(p.plant), 0.3, p.x0, p.theta0, th2, p.masks, mi,
+            100.0, p.sizes, p.bias, fpar, np.zeros(codegen.buffer_size(p.sizes)), p.noise)
+
+
+def _time_rhs(args, reps=200_000):
+    with jitcache.slp_vectorize():
+        _rhs_loop(10, *args)
+    ks = []
+    for _ in range(7):
+        t = time.perf_counter()
+        _rhs_loop(reps, *args)
+        ks.append((time.perf_counter() - t) / reps * 1e6)
+    return ks
 
 
 def bench_rhs():
@@ -122,20 +142,10 @@ def bench_rhs():
     print(f"##      ({_clock()})")
     cfg = compose(["offtraj.points=0"])
     p = problem.build(cfg, plant_of(cfg))
-    net = jitcache.net_address(p.sizes, p.act_code)
     th2 = float(p.theta0 @ p.theta0)
     for label, mi, theta_bar in (("with masks", 0, p.theta_bar), ("without masks", p.masks.shape[0] - 1, p.theta_bar),
                                  ("projection on", p.masks.shape[0] - 1, 0.5 * np.sqrt(th2))):
-        args = (net, 0, 0.3, p.x0, p.theta0, th2, p.masks, mi, 100.0, p.sizes, p.bias, p.ke, p.ks,
-                theta_bar, np.zeros(codegen.buffer_size(p.sizes)))
-        with jitcache.slp_vectorize():
-            _rhs_loop(10, *args)
-        reps = 200_000
-        ks = []
-        for _ in range(7):
-            t = time.perf_counter()
-            _rhs_loop(reps, *args)
-            ks.append((time.perf_counter() - t) / reps * 1e6)
+        ks = _time_rhs(_rhs_args(p, mi, theta_bar))
         rs = []
         p.theta_bar = theta_bar
         for _ in range(7):
@@ -144,7 +154,24 @@ def bench_rhs():
                 closed_loop.evaluate(p, 0.3, p.x0, p.theta0, p.masks[mi], 100.0)
             rs.append((time.perf_counter() - t) / 200 * 1e6)
         print(f"{label:14s} kernel {med(ks):6.2f} us   reference {med(rs):8.1f} us   ratio {med(rs) / med(ks):6.0f}x")
+    _rhs_two_link(p)
     _rhs_batched()
+
+
+def _rhs_two_link(paper):
+    """The two-link arm's right-hand side (issue 26) beside the paper plant's, alternated in one run:
+    the same network depth and width, 4 inputs and 2 outputs; the filtered-error law and M(q), M(q)^-1."""
+    cfg = compose(["plant=two_link", "gains.alpha=5", "offtraj.points=0"])
+    arm = problem.build(cfg, plant_of(cfg))
+    print(f"## rhs, two-link arm ({len(arm.theta0)} weights) beside the paper plant ({len(paper.theta0)}), with masks,"
+          " alternated; median of 7 x 200,000")
+    a_args, p_args = _rhs_args(arm, 0, arm.theta_bar), _rhs_args(paper, 0, paper.theta_bar)
+    ta, tp = [], []
+    for _ in range(3):
+        ta += _time_rhs(a_args)
+        tp += _time_rhs(p_args)
+    print(f"two_link       kernel {med(ta):6.2f} us   paper {med(tp):6.2f} us   ratio {med(ta) / med(tp):5.2f}   per weight "
+          f"{med(ta) / len(arm.theta0) * 1e3:5.2f} ns vs {med(tp) / len(paper.theta0) * 1e3:5.2f} ns")
 
 
 def _flops(p):

@@ -58,8 +58,8 @@ BAD = [
     (["dropout=bogus"], "dropout: no option 'bogus' (allowed: none, paper)"),
     (["solver=rk45"], "solver: no option 'rk45' (allowed: euler, rk4)"),
     # optional groups: Hydra would skip a missing option and run the default configuration
-    (["variant=dnn_"], "variant: no option 'dnn_' (allowed: authors_dnn, authors_dropout,"),
-    (["experiment=paper_table"], "experiment: no option 'paper_table' (allowed: ablate_init,"),
+    (["variant=dnn_"], "variant: no option 'dnn_' (allowed: arm_dnn, arm_dropout,"),
+    (["experiment=paper_table"], "experiment: no option 'paper_table' (allowed: ablate_disturbance, ablate_init,"),
     (["experiment=null"], "experiment"),
     # keys the schema lacks would enter the run_id and be read by nothing
     (["+foo=1"], "foo: not a config key"),

@@ -47,6 +47,20 @@ class DeviationConfig:
 
 
 @dataclass
+class DisturbanceConfig:
+    """What the plant meets besides the controller, the same for every arm of a comparison (hashed);
+    every random draw from the run's seed (core/disturbance.py, docs/configuration.md)."""
+    kind: str = "none"                  # on the dynamics, where u enters: none | constant | step | sine | white | band
+    amplitude: float = 0.0              # constant, step, sine: the value; white: the intensity; band: the std
+    start: float = 0.0                  # step: the time it starts
+    frequency: float = 1.0              # sine: Hz; band: the low-pass cutoff, Hz
+    noise_std: Optional[float] = None   # measurement noise on the state the controller sees, std ...
+    noise_snr_db: Optional[float] = None    # ... or by SNR in dB against the RMS of each x_d component
+    u_max: Optional[float] = None       # actuator saturation |u_i| <= u_max
+    uncertainty: float = 0.0            # second-order plants: each parameter scaled by U[1 - p, 1 + p] per seed
+
+
+@dataclass
 class GainsConfig:
     ke: float = 10.5                    # on the tracked error: e, or r for a second-order plant (k_r)
     ks: float = 1.5                     # on its sign
@@ -130,6 +144,7 @@ class Config:
     network: NetworkConfig = field(default_factory=NetworkConfig)
     dropout: DropoutConfig = field(default_factory=DropoutConfig)
     deviation: DeviationConfig = field(default_factory=DeviationConfig)
+    disturbance: DisturbanceConfig = field(default_factory=DisturbanceConfig)
     gains: GainsConfig = field(default_factory=GainsConfig)
     projection: ProjectionConfig = field(default_factory=ProjectionConfig)
     solver: SolverConfig = field(default_factory=SolverConfig)

@@ -89,6 +89,41 @@ def _check_order(cfg, plant):
                         f"{cfg['plant']['name']}", "gains.alpha")
 
 
+def _check_disturbance(cfg, plant):
+    """disturbance.*: each key checked against its kind; a value that would change nothing is refused."""
+    from ..core.disturbance import KINDS
+    d = cfg.get("disturbance") or {}
+    if not d:
+        return
+    _choice("disturbance.kind", d["kind"], KINDS)
+    _finite("disturbance.amplitude", d["amplitude"])
+    if d["kind"] == "none" and d["amplitude"] != 0.0:
+        raise UserError(f"has no effect with disturbance.kind=none (allowed kinds: {', '.join(KINDS[1:])})",
+                        "disturbance.amplitude")
+    if d["kind"] in ("white", "band") and d["amplitude"] < 0:
+        raise UserError(f"must be >= 0 for disturbance.kind={d['kind']} (a standard deviation), got {d['amplitude']!r}",
+                        "disturbance.amplitude")
+    _finite("disturbance.start", d["start"], 0, strict=False)
+    _finite("disturbance.frequency", d["frequency"], 0)
+    if d["kind"] == "band" and 2.0 * math.pi * d["frequency"] * cfg["solver"]["dt"] > 1.0:
+        raise UserError(f"the cutoff {d['frequency']:g} Hz is not resolved by solver.dt = {cfg['solver']['dt']:g} "
+                        "(needs 2 pi frequency dt <= 1)", "disturbance.frequency")
+    if d["noise_std"] is not None and d["noise_snr_db"] is not None:
+        raise UserError("give disturbance.noise_std or disturbance.noise_snr_db, not both", "disturbance.noise_snr_db")
+    if d["noise_std"] is not None:
+        _finite("disturbance.noise_std", d["noise_std"], 0, strict=False)
+    if d["noise_snr_db"] is not None:
+        _finite("disturbance.noise_snr_db", d["noise_snr_db"])
+    if d["u_max"] is not None:
+        _finite("disturbance.u_max", d["u_max"], 0)
+    _finite("disturbance.uncertainty", d["uncertainty"], 0, strict=False)
+    if d["uncertainty"] >= 1:
+        raise UserError(f"must be below 1 (a share: 0.1 is +-10 %), got {d['uncertainty']!r}", "disturbance.uncertainty")
+    if d["uncertainty"] > 0 and not plant.nominal:
+        raise UserError(f"plant {cfg['plant']['name']} has no parameters to perturb (a plant with them: "
+                        f"{', '.join(n for n in plants.BUILTIN if plants.get(n).nominal)})", "disturbance.uncertainty")
+
+
 def _check_keys(cfg, schema=Config, prefix=""):
     """A key the schema lacks (added with +key=...) would be hashed into the run_id and read by nothing."""
     hints = typing.get_type_hints(schema)
@@ -201,6 +236,7 @@ def validate(cfg):
             _finite("plant.x0", v)
 
     _check_order(cfg, plant)
+    _check_disturbance(cfg, plant)
 
     net = cfg["network"]
     for key in ("depth", "width"):

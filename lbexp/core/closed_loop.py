@@ -5,11 +5,12 @@ RawResult. Per-step quantities (e, f - Phi_hat, u, projection activity) are take
 of each step, t_n, with the mask and learning gain that hold during that step.
 """
 
+import math
 from dataclasses import dataclass
 
 import numpy as np
 
-from . import network
+from . import disturbance, network
 from .activations import MAX_SLOPE
 from .controller import control, filtered
 from .integrate import METHODS, STEP
@@ -84,41 +85,77 @@ def gamma_at(p, n):
     return p.gamma_values[int(np.searchsorted(p.gamma_steps, n, side="right"))]
 
 
-def evaluate(p, t, x, theta, masks, gamma):
+def evaluate(p, t, x, theta, masks, gamma, nz=None):
     """The closed-loop right-hand side and what the metrics need, at one (t, x, theta).
 
     Returns (dx, dtheta, e, f, phi_hat, u, projection_active); e, f, phi_hat, u have m entries.
     A second-order plant's tracked signal is r = e_dot + alpha e, and f its drift's last m entries.
+    nz: the step's row of the disturbance table (core/disturbance.py); the controller sees
+    x + nz[MEASURE] when the measurement is noisy, and e is the true error x - x_d.
     """
     n, m = p.plant.n, p.plant.m
+    nz = p.noise[0] if nz is None else nz
     sizes = tuple(int(s) for s in p.sizes)
     xd, xdd, f = np.empty(n), np.empty(n), np.empty(n)
     p.plant.xd(t, xd)
     p.plant.xd_dot(t, xdd)
-    p.plant.f(x, f)
+    if p.uncertain:
+        p.plant.f_with(x, p.prm, f)
+    else:
+        p.plant.f(x, f)
+    y = x + nz[disturbance.MEASURE] if p.noisy else x          # what the controller sees
     if p.plant.order == 1:
-        e = x - xd
+        e = y - xd
         s = e
     else:
-        e = x[:m] - xd[:m]
-        s = (x[m:] - xd[m:]) + p.alpha * e
+        e = y[:m] - xd[:m]
+        s = (y[m:] - xd[m:]) + p.alpha * e
     if p.net_on:
         # tau = Gamma Phi'^T s = Phi'^T (gamma s) for Gamma = gamma I
-        phi_hat, tau = network.grad_e_phi(network.augment(x, p.bias), theta, sizes, masks, p.act_code, gamma * s,
+        phi_hat, tau = network.grad_e_phi(network.augment(y, p.bias), theta, sizes, masks, p.act_code, gamma * s,
                                           p.slope_lag)
     else:                       # the feedback baseline: no network
         phi_hat, tau = np.zeros(m), np.zeros(len(theta))
     dtheta, active = project(theta, tau, p.theta_bar) if p.net_on else (tau, False)
+    d = None
+    if p.dist_kind not in (disturbance.NONE, disturbance.WHITE):
+        d = np.array([disturbance.value(p.dist_kind, p.dist_amp, p.dist_start, p.dist_freq, t, nz, i) for i in range(m)])
     if p.plant.order == 1:
-        u = control(xdd, phi_hat, e, p.ke, p.ks)
-        return f + u, dtheta, e, f, phi_hat, u, active
-    v = filtered(xdd[m:], phi_hat, e, s, p.alpha, p.ke, p.ks)
-    u, acc = np.empty(m), np.empty(m)
-    p.plant.mass(x, v, u)
-    p.plant.mass_inv(x, u, acc)
-    dx = f.copy()
-    dx[m:] = f[m:] + acc
-    return dx, dtheta, e, f[m:], phi_hat, u, active
+        u = _saturated(p, control(xdd, phi_hat, e, p.ke, p.ks))
+        dx = f + u if d is None else f + u + d
+    else:
+        v = filtered(xdd[m:], phi_hat, e, s, p.alpha, p.ke, p.ks)
+        u, acc = np.empty(m), np.empty(m)
+        p.plant.mass(y, v, u)                   # the controller's M: nominal, at the state it sees
+        u = _saturated(p, u)
+        w = u if d is None else u + d           # the torque the arm meets
+        if p.uncertain:
+            p.plant.mass_inv_with(x, p.prm, w, acc)
+        else:
+            p.plant.mass_inv(x, w, acc)
+        dx = f.copy()
+        dx[m:] = f[m:] + acc
+    if p.noisy:
+        e = x[:m] - xd[:m]                      # the metrics' error is the true one
+    return dx, dtheta, e, f[n - m:], phi_hat, u, active
+
+
+def _saturated(p, u):
+    return u if math.isinf(p.u_max) else np.array([disturbance.saturate(ui, p.u_max) for ui in u])
+
+
+def white_increment(p, x, nz):
+    """The Euler-Maruyama step of white process noise, in state space: B(x_n) A sqrt(dt) xi_n."""
+    n, m = p.plant.n, p.plant.m
+    w = nz[disturbance.PROCESS, :m].copy()
+    if p.plant.order == 1:
+        return w
+    acc = np.empty(m)
+    if p.uncertain:
+        p.plant.mass_inv_with(x, p.prm, w, acc)
+    else:
+        p.plant.mass_inv(x, w, acc)
+    return np.concatenate([np.zeros(n - m), acc])
 
 
 def flat_share(p, x, theta, masks):
@@ -148,7 +185,8 @@ def simulate(p):
         mi = p.mask_index(k) if k < p.n_steps else p.masks.shape[0] - 1
         masks, gamma = p.masks[mi], gamma_at(p, k)
         x, theta = y[:n], y[n:]
-        dx, dth, e, f, ph, u, active = evaluate(p, t, x, theta, masks, gamma)
+        nz = p.noise[k] if p.noise.shape[0] > 1 else p.noise[0]
+        dx, dth, e, f, ph, u, active = evaluate(p, t, x, theta, masks, gamma, nz)
         if k % every == 0:
             snap[k // every] = theta
         if k % p.record_every == 0:
@@ -171,11 +209,14 @@ def simulate(p):
         max_abs_u = max(max_abs_u, float(np.max(np.abs(u))))
         proj_steps += int(active)
 
-        def F(tt, yy, _m=masks, _g=gamma):
-            d = evaluate(p, tt, yy[:n], yy[n:], _m, _g)
+        def F(tt, yy, _m=masks, _g=gamma, _nz=nz):
+            d = evaluate(p, tt, yy[:n], yy[n:], _m, _g, _nz)
             return np.concatenate([d[0], d[1]])
 
+        white = white_increment(p, x, nz) if p.dist_kind == disturbance.WHITE else None
         y = step(F, t, y, p.dt)
+        if white is not None:
+            y[:n] = y[:n] + white
         evals += 4 if METHODS[p.method] == "rk4" else 1
         xn = y[:n]
         if not (np.all(np.isfinite(y)) and np.max(np.abs(xn)) <= p.max_state):

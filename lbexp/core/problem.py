@@ -2,8 +2,10 @@
 
 The compiled kernel and the reference both consume a Problem, so they run the same maths on
 the same data. Random streams come from numpy.random.SeedSequence(seed): stream 0 draws the
-initial weights, stream 1 the dropout masks, stream 2 the off-trajectory evaluation points, so
-the baseline and a dropout run with the same seed start from the same theta_hat(0).
+initial weights, stream 1 the dropout masks, stream 2 the off-trajectory evaluation points,
+streams 3 to 5 the disturbance's draws (core/disturbance.py: process noise, measurement noise,
+parameter factors), so the baseline and a dropout run with the same seed start from the same
+theta_hat(0) and meet the same noise.
 """
 
 import math
@@ -12,10 +14,10 @@ from dataclasses import dataclass
 import numpy as np
 from numba import njit
 
-from . import activations, dropout, integrate, network, plants
+from . import activations, disturbance, dropout, integrate, network, plants
 from .plants.base import Plant
 
-STREAM_INIT, STREAM_MASKS, STREAM_OFFTRAJ = 0, 1, 2
+STREAM_INIT, STREAM_MASKS, STREAM_OFFTRAJ, STREAM_PROCESS, STREAM_MEASURE, STREAM_PARAMS = range(6)
 
 
 @dataclass
@@ -44,6 +46,15 @@ class Problem:
     slope_lag: bool = False    # deviation.dphi_point: the authors' phi' evaluation point (network.forward)
     net_on: bool = True        # network.enabled: false is the feedback baseline (Phi_hat = 0, no update law)
     alpha: float = 0.0         # gains.alpha: r = e_dot + alpha e (second-order plants; unused otherwise)
+    dist_kind: int = 0         # disturbance.kind (disturbance.KINDS), amplitude, start, frequency
+    dist_amp: float = 0.0
+    dist_start: float = 0.0
+    dist_freq: float = 1.0
+    u_max: float = math.inf    # disturbance.u_max (inf: no saturation)
+    noisy: bool = False        # measurement noise on
+    noise: np.ndarray = None   # (n_steps + 1, 2, n) per-step draws, or (1, 2, n) of zeros (disturbance.table)
+    uncertain: bool = False    # the true plant's parameters are prm, not the plant's nominal ones
+    prm: np.ndarray = None     # (len(plant.nominal),) the true parameters
 
     def mask_index(self, n):
         """Index into `masks` used during step n (from t_n to t_n + dt)."""
@@ -92,7 +103,7 @@ def build(cfg, plant, init_weights=None, file_masks=None):
     n_steps = integrate.steps_for(horizon, dt, "horizon")
     sizes = np.array(network.layer_sizes(plant.n, plant.m, net["depth"], net["width"], net["bias"]), dtype=np.int64)
     n_theta = network.n_weights(tuple(sizes))
-    streams = [np.random.default_rng(s) for s in np.random.SeedSequence(int(cfg["seed"])).spawn(3)]
+    streams = [np.random.default_rng(s) for s in np.random.SeedSequence(int(cfg["seed"])).spawn(6)]
 
     if init_weights is None:
         theta0 = draw_theta0(streams[STREAM_INIT], n_theta, net["init"], float(net["init_std"]),
@@ -125,6 +136,7 @@ def build(cfg, plant, init_weights=None, file_masks=None):
 
     x0 = np.array(plant.x0 if cfg["plant"]["x0"] is None else cfg["plant"]["x0"], dtype=float)
     rec = cfg["record"]
+    dist = _disturbance(cfg.get("disturbance") or {}, plant, n_steps, dt, streams)
     return Problem(
         plant=plant, sizes=sizes, act_code=activations.CODE[net["activation"]], bias=bool(net["bias"]),
         x0=x0, theta0=theta0, masks=masks, sched=sched, period_steps=period_steps, until_steps=until_steps,
@@ -133,8 +145,36 @@ def build(cfg, plant, init_weights=None, file_masks=None):
         record_every=integrate.steps_for(float(rec["interval"]), dt, "record.interval"),
         transient_steps=min(n_steps, integrate.steps_for(float(cfg["metrics"]["transient_end"]), dt, "metrics.transient_end")),
         max_state=float(solver["max_state"]), slope_lag=bool((cfg.get("deviation") or {}).get("dphi_point", False)),
-        net_on=bool(net.get("enabled", True)), alpha=float(gains.get("alpha") or 0.0),
+        net_on=bool(net.get("enabled", True)), alpha=float(gains.get("alpha") or 0.0), **dist,
     )
+
+
+def _disturbance(d, plant, n_steps, dt, streams):
+    """The Problem's disturbance fields from the disturbance.* keys (defaults when absent)."""
+    d = {"kind": "none", "amplitude": 0.0, "start": 0.0, "frequency": 1.0, "noise_std": None, "noise_snr_db": None,
+         "u_max": None, "uncertainty": 0.0, **d}
+    xd_rms = _xd_rms(plant, n_steps, dt) if d["noise_snr_db"] is not None else np.zeros(plant.n)
+    std = disturbance.noise_std(d, xd_rms)
+    noise = disturbance.table(d, plant.n, plant.m, n_steps + 1, dt, std, streams[STREAM_PROCESS],
+                              streams[STREAM_MEASURE])
+    factors = disturbance.factors(float(d["uncertainty"]), len(plant.nominal), streams[STREAM_PARAMS])
+    return dict(dist_kind=disturbance.KINDS.index(d["kind"]), dist_amp=float(d["amplitude"]),
+                dist_start=float(d["start"]), dist_freq=float(d["frequency"]),
+                u_max=math.inf if d["u_max"] is None else float(d["u_max"]), noisy=bool(np.any(std > 0)), noise=noise,
+                uncertain=float(d["uncertainty"]) > 0, prm=np.array(plant.nominal, dtype=float) * factors)
+
+
+def _xd_rms(plant, n_steps, dt):
+    """RMS of each x_d component over the run's step grid (the signal of disturbance.noise_snr_db)."""
+    ts = np.arange(n_steps + 1) * dt
+    X = np.empty((len(ts), plant.n))
+    plant_code = plants.code(plant)
+    if plant_code >= 0:
+        _around_xd(plant_code, ts, np.zeros(len(ts)), np.zeros((len(ts), plant.n)), X)
+    else:
+        for i, t in enumerate(ts):
+            plant.xd(t, X[i])
+    return np.sqrt(np.mean(X * X, axis=0))
 
 
 def offtraj_points(cfg, plant, n_points, radius):

@@ -35,7 +35,10 @@ DIGESTS = {"init_file": "network.init_file", "plant": "plant.target", "depends":
 NEUTRAL = {("dropout", "policy"): "random", ("dropout", "masks_file"): None, ("network", "init_low"): None,
            ("network", "init_high"): None, ("deviation", "xd5_dot"): False, ("deviation", "dphi_point"): False,
            ("deviation", "xd1_dot_sign"): False, ("deviation", "offtraj_at_state"): False,
-           ("network", "enabled"): True, ("gains", "alpha"): None, ("deviation", "drift_without_minv"): False}
+           ("network", "enabled"): True, ("gains", "alpha"): None, ("deviation", "drift_without_minv"): False,
+           ("disturbance", "kind"): "none", ("disturbance", "amplitude"): 0.0, ("disturbance", "start"): 0.0,
+           ("disturbance", "frequency"): 1.0, ("disturbance", "noise_std"): None,
+           ("disturbance", "noise_snr_db"): None, ("disturbance", "u_max"): None, ("disturbance", "uncertainty"): 0.0}
 NEUTRAL_DIGESTS = ("masks_file",)
 
 

@@ -48,7 +48,7 @@ BLOCK = 8            # columns kept in registers at once (one AVX-512 vector, tw
 UNROLL_MAX = 16      # layers up to this width are unrolled; wider ones loop over blocks
 # the arguments of kernel._simulate after the plant, network and sum functions and plant_code
 SIM_ARGS = ("sizes, bias, x0, theta0, masks, sched, gamma_values, gamma_steps, fpar, ipar, buf, traj, sums, counts, halt, "
-            "snap, diag")
+            "snap, diag, noise")
 # the same of batched._simulate, before B
 BSIM_ARGS = ("sizes, bias, x0, theta0, masks, sched, theta_bar, gamma_values, gamma_steps, fpar, ipar, buf, traj, sums, "
              "counts, halt, ires, fres, x_out, th_out, snap")

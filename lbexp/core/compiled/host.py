@@ -60,7 +60,9 @@ def _run_halting(fn, args, halt):
 
 # Scalars travel packed: a call with more than 30 arguments compiles to CALL_FUNCTION_EX, which
 # numba cannot inline.
-FPAR = ("ke", "ks", "theta_bar", "dt", "max_state", "sat_threshold", "alpha")
+FPAR = ("ke", "ks", "theta_bar", "dt", "max_state", "sat_threshold", "alpha",
+        # the disturbance (core/disturbance.py), then the true plant's parameters from kernel.PRM on
+        "dist_kind", "dist_amp", "dist_start", "dist_freq", "u_max", "noisy", "uncertain")
 IPAR = ("period_steps", "until_steps", "n_steps", "method", "record_every", "transient_steps", "net_on", "snap_every")
 
 
@@ -82,7 +84,7 @@ def simulate(p):
     halt = np.zeros(1, dtype=np.int64)
     snap, diag = np.full((n_snaps(p), p.theta0.shape[0]), np.nan), np.zeros(2)
     args = (p.sizes, p.bias, p.x0, p.theta0, p.masks, p.sched, p.gamma_values, p.gamma_steps, fpar, ipar, buf, traj,
-            sums, counts, halt, snap, diag)
+            sums, counts, halt, snap, diag, p.noise)
     fn, args = bind(p, args, 1, jitcache.net_task(gen), lambda: jitcache.net_address(p.sizes, p.act_code, p.slope_lag),
                     kernel.user_simulate)
     t0 = time.perf_counter()
@@ -96,7 +98,8 @@ def params(p):
     """(fpar, ipar): Problem p's scalars as the loops take them (FPAR, IPAR)."""
     derived = {"sat_threshold": sat_threshold(p.act_code), "period_steps": max(p.period_steps, 1),
                "net_on": int(p.net_on), "snap_every": snap_every(p)}
-    fpar = np.array([float(derived[k] if k in derived else getattr(p, k)) for k in FPAR])
+    fpar = np.array([float(derived[k] if k in derived else getattr(p, k)) for k in FPAR] + list(p.prm))
+    assert len(FPAR) == kernel.PRM
     ipar = np.array([int(derived[k] if k in derived else getattr(p, k)) for k in IPAR], dtype=np.int64)
     return fpar, ipar
 

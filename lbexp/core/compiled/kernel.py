@@ -28,10 +28,12 @@ from numba.extending import intrinsic
 
 from .. import plants
 from ..closed_loop import DIVERGED, INTERRUPTED, OK
+from ..disturbance import MEASURE, NONE, PROCESS, WHITE, saturate, value
 from ..projection import ON_SPHERE
 from . import jitcache, weights
 
 NET_C_SIG = jitcache.NET_C_SIG
+PRM = 14           # fpar[PRM:]: the true plant's parameters (host.FPAR)
 
 
 @intrinsic
@@ -65,34 +67,46 @@ def call_net(typingctx, addr, th, dims, buf, masks, mi, delta0, out, dth):
 
 @njit(cache=True, inline="always", error_model="numpy")
 def _rhs(f_fn, xd_fn, xdd_fn, net, plant_code, t, new_t, x, th, th2, masks, mi, gamma, sizes, bias, fpar,
-         buf, delta0, xd, xdd, fx, e, u, out, dx, dth, net_on, aux):
+         buf, delta0, xd, xdd, fx, e, u, out, dx, dth, net_on, aux, nz):
     """dx, dth at (t, x, th) with ||th||^2 = th2 given (net: the address of the network pass).
 
     Fills e, fx, u, out = phi_hat; returns whether the projection acted. net_on False (the
     feedback baseline, network.enabled=false): no network, Phi_hat = 0 and dth left as it is (zero).
     A second-order plant (n = 2 m network outputs): the tracked signal is r = e_dot + alpha e, the
-    torque u = M(q) v (controller.filtered) and q_ddot = fx[m:] + M(q)^-1 u; aux holds r, v and
-    M^-1 u. The gains come packed (fpar): a call of more than 30 arguments is not inlined."""
+    torque u = M(q) v (controller.filtered) and q_ddot = fx[m:] + M(q)^-1 u; aux holds r, v,
+    M^-1 u and the measured state. nz: the step's row of the disturbance table (host.DPAR's
+    fpar entries say what is on; core/disturbance.py). The gains come packed (fpar): a call of
+    more than 30 arguments is not inlined."""
     ke, ks, theta_bar, alpha = fpar[0], fpar[1], fpar[2], fpar[6]
+    kind, amp, start, freq, u_max = int(fpar[7]), fpar[8], fpar[9], fpar[10], fpar[11]
+    noisy, uncertain = fpar[12] != 0.0, fpar[13] != 0.0
     n = x.shape[0]
     m = out.shape[0]
     order = 1 if m == n else 2
-    r, v, acc = aux[0], aux[1], aux[2]
+    r, v, acc, y = aux[0], aux[1], aux[2], aux[3]
     if new_t:       # RK4's stages 2 and 3 share t + h/2: x_d and its derivative are already there
         xd_fn(plant_code, t, xd)
         xdd_fn(plant_code, t, xdd)
-    f_fn(plant_code, x, fx)
+    if uncertain:
+        plants.f_with(plant_code, x, fpar[PRM:], fx)
+    else:
+        f_fn(plant_code, x, fx)
+    xm = x                                # what the controller sees
+    if noisy:
+        for i in range(n):
+            y[i] = x[i] + nz[MEASURE, i]
+        xm = y
     if order == 1:
         for i in range(n):
-            buf[i] = x[i]                 # the input layer x_a
-            e[i] = x[i] - xd[i]
+            buf[i] = xm[i]                # the input layer x_a
+            e[i] = xm[i] - xd[i]
             delta0[i] = gamma * e[i]      # dth = Phi'^T (gamma e), which is Gamma Phi'^T e for Gamma = gamma I
     else:
         for i in range(n):
-            buf[i] = x[i]
+            buf[i] = xm[i]
         for i in range(m):
-            e[i] = x[i] - xd[i]
-            r[i] = (x[m + i] - xd[m + i]) + alpha * e[i]
+            e[i] = xm[i] - xd[i]
+            r[i] = (xm[m + i] - xd[m + i]) + alpha * e[i]
             delta0[i] = gamma * r[i]
     if bias:
         buf[n] = 1.0
@@ -101,20 +115,32 @@ def _rhs(f_fn, xd_fn, xdd_fn, net, plant_code, t, new_t, x, th, th2, masks, mi, 
     else:
         for i in range(m):
             out[i] = 0.0
+    additive = kind != NONE and kind != WHITE
     if order == 1:
         for i in range(n):
             sg = 1.0 if e[i] > 0.0 else (-1.0 if e[i] < 0.0 else 0.0)
-            u[i] = xdd[i] - out[i] - ke * e[i] - ks * sg
+            u[i] = saturate(xdd[i] - out[i] - ke * e[i] - ks * sg, u_max)
             dx[i] = fx[i] + u[i]
+            if additive:
+                dx[i] += value(kind, amp, start, freq, t, nz, i)
     else:
         for i in range(m):
             sg = 1.0 if r[i] > 0.0 else (-1.0 if r[i] < 0.0 else 0.0)
             v[i] = xdd[m + i] - out[i] - (alpha + ke) * r[i] + (alpha * alpha - 1.0) * e[i] - ks * sg
-        plants.mass(plant_code, x, v, u)
-        plants.mass_inv(plant_code, x, u, acc)
+        plants.mass(plant_code, xm, v, u)         # the controller's M: nominal, at the state it sees
+        for i in range(m):
+            u[i] = saturate(u[i], u_max)
+            v[i] = u[i] + value(kind, amp, start, freq, t, nz, i) if additive else u[i]   # the torque the arm meets
+        if uncertain:
+            plants.mass_inv_with(plant_code, x, fpar[PRM:], v, acc)
+        else:
+            plants.mass_inv(plant_code, x, v, acc)
         for i in range(m):
             dx[i] = fx[i]
             dx[m + i] = fx[m + i] + acc[i]
+    if noisy:
+        for i in range(m):
+            e[i] = x[i] - xd[i]           # the metrics' error is the true one
     active = False
     if net_on and th2 >= theta_bar * theta_bar * ON_SPHERE:
         ttau = weights.dot(th, dth)
@@ -135,7 +161,7 @@ HALT_POLL = 1024
 # globals"). The network pass arrives as an address (call_net), not as a dispatcher.
 @njit(cache=True, inline="always", error_model="numpy")
 def _simulate(f_fn, xd_fn, xdd_fn, net, plant_code, sizes, bias, x0, theta0, masks, sched,
-              gamma_values, gamma_steps, fpar, ipar, buf, traj, sums, counts, halt, snap, diag):
+              gamma_values, gamma_steps, fpar, ipar, buf, traj, sums, counts, halt, snap, diag, noise):
     """The loop; buf is net()'s scratch, codegen.buffer_size(sizes) long; it returns as
     INTERRUPTED at the first multiple of HALT_POLL steps after halt[0] is set. snap[r] takes
     theta_hat at every snap_every-th step; diag = (sum over steps of the share of the hidden
@@ -148,7 +174,9 @@ def _simulate(f_fn, xd_fn, xdd_fn, net, plant_code, sizes, bias, x0, theta0, mas
     P = theta0.shape[0]
     delta0, out = np.empty(m), np.empty(m)
     xd, xdd, fx, e, u = np.empty(n), np.empty(n), np.empty(n), np.empty(m), np.empty(m)
-    aux = np.empty((3, m))
+    aux = np.empty((4, n))
+    white, wn, wacc, v2 = int(fpar[7]) == WHITE, np.zeros(n), np.empty(m), np.empty(m)
+    uncertain = fpar[13] != 0.0
     x, xs, dx, kx = x0.copy(), np.empty(n), np.empty(n), np.empty(n)
     th, ths, dth, kth = weights.empty(P), weights.empty(P), weights.empty(P), weights.empty(P)
     th[:] = theta0
@@ -174,8 +202,9 @@ def _simulate(f_fn, xd_fn, xdd_fn, net, plant_code, sizes, bias, x0, theta0, mas
         while gi < gamma_steps.shape[0] and k >= gamma_steps[gi]:
             gi += 1
         gamma = gamma_values[gi]
+        nz = noise[k] if noise.shape[0] > 1 else noise[0]
         active = _rhs(f_fn, xd_fn, xdd_fn, net, plant_code, t, True, x, th, th2, masks, mi, gamma, sizes, bias, fpar,
-                      buf, delta0, xd, xdd, fx, e, u, out, dx, dth, net_on, aux)
+                      buf, delta0, xd, xdd, fx, e, u, out, dx, dth, net_on, aux, nz)
         if k % snap_every == 0:
             row = k // snap_every
             for i in range(P):
@@ -217,6 +246,19 @@ def _simulate(f_fn, xd_fn, xdd_fn, net, plant_code, sizes, bias, x0, theta0, mas
         counts[phase] += 1.0
         if active:
             proj_steps += 1
+        if white:        # Euler-Maruyama: B(x_n) A sqrt(dt) xi_n, added after the deterministic step
+            if m == n:
+                for i in range(n):
+                    wn[i] = nz[PROCESS, i]
+            else:
+                for i in range(m):
+                    v2[i] = nz[PROCESS, i]
+                if uncertain:
+                    plants.mass_inv_with(plant_code, x, fpar[PRM:], v2, wacc)
+                else:
+                    plants.mass_inv(plant_code, x, v2, wacc)
+                for i in range(m):
+                    wn[n - m + i] = wacc[i]
         if method == 0:  # forward Euler
             for i in range(n):
                 x[i] += dt * dx[i]
@@ -231,12 +273,15 @@ def _simulate(f_fn, xd_fn, xdd_fn, net, plant_code, sizes, bias, x0, theta0, mas
                     xs[i] = x[i] + c * dx[i]
                 s2, ts = weights.rk4_stage(th, dth, kth, ths, c, st == 0), t + c
                 _rhs(f_fn, xd_fn, xdd_fn, net, plant_code, ts, st != 1, xs, ths, s2, masks, mi, gamma, sizes, bias, fpar,
-                     buf, delta0, xd, xdd, fx, e, u, out, dx, dth, net_on, aux)
+                     buf, delta0, xd, xdd, fx, e, u, out, dx, dth, net_on, aux, nz)
             h6 = dt / 6.0
             for i in range(n):
                 x[i] += h6 * (kx[i] + dx[i])
             th2 = weights.rk4_final(th, kth, dth, h6)
             evals += 4
+        if white:
+            for i in range(n):
+                x[i] += wn[i]
         bad = not math.isfinite(th2)
         for i in range(n):
             if not (abs(x[i]) <= max_state):   # also catches NaN
@@ -258,6 +303,6 @@ def _simulate(f_fn, xd_fn, xdd_fn, net, plant_code, sizes, bias, x0, theta0, mas
 
 @njit(nogil=True, error_model="numpy")
 def user_simulate(f_fn, xd_fn, xdd_fn, net, plant_code, sizes, bias, x0, theta0, masks, sched,
-                  gamma_values, gamma_steps, fpar, ipar, buf, traj, sums, counts, halt, snap, diag):
+                  gamma_values, gamma_steps, fpar, ipar, buf, traj, sums, counts, halt, snap, diag, noise):
     return _simulate(f_fn, xd_fn, xdd_fn, net, plant_code, sizes, bias, x0, theta0, masks, sched,
-                     gamma_values, gamma_steps, fpar, ipar, buf, traj, sums, counts, halt, snap, diag)
+                     gamma_values, gamma_steps, fpar, ipar, buf, traj, sums, counts, halt, snap, diag, noise)

@@ -19,10 +19,10 @@ BUILTIN = tuple(MODULES)
 SECOND_ORDER = tuple(name for name, mod in MODULES.items() if getattr(mod, "ORDER", 1) == 2)
 # The authors' deviations (deviation.xd5_dot, deviation.xd1_dot_sign, deviation.drift_without_minv):
 # a built-in plant with one function of the authors' code, by internal name, coded after the built-in
-# plants: name -> (module, the Plant field replaced, the function)
-DEVIATED = {"five_state+xd5_dot": (five_state, "xd_dot", five_state.xd_dot_authors),
-            "second+xd1_dot_sign": (second, "xd_dot", second.xd_dot_authors),
-            "two_link+drift_without_minv": (two_link, "f", two_link.f_authors)}
+# plants: name -> (module, the Plant fields replaced by the authors' functions)
+DEVIATED = {"five_state+xd5_dot": (five_state, {"xd_dot": five_state.xd_dot_authors}),
+            "second+xd1_dot_sign": (second, {"xd_dot": second.xd_dot_authors}),
+            "two_link+drift_without_minv": (two_link, {"f": two_link.f_authors, "f_with": two_link.f_authors_with})}
 CODES = BUILTIN + tuple(DEVIATED)
 # the integer codes the dispatchers branch on (numba freezes module globals at compile time)
 PAPER, SECOND, FIVE, TWO_LINK, FIVE_XD5, SECOND_XD1, TWO_LINK_DRIFT = range(len(CODES))
@@ -33,8 +33,8 @@ def get(name, deviation=None):
     suffixes for the authors' version of one of its functions."""
     if deviation:
         key = f"{name}+{deviation}"
-        module, field, fn = DEVIATED[key]
-        return dataclasses.replace(from_module(key, module), **{field: fn})
+        module, fields = DEVIATED[key]
+        return dataclasses.replace(from_module(key, module), **fields)
     return from_module(name, MODULES[name])
 
 
@@ -94,3 +94,17 @@ def mass(plant_code, x, v, out):
 @njit(cache=True, inline="always")
 def mass_inv(plant_code, x, tau, out):
     two_link.mass_inv(x, tau, out)
+
+
+@njit(cache=True, inline="always")
+def f_with(plant_code, x, prm, out):
+    """f of a plant with parameters, for the parameters prm (disturbance.uncertainty)."""
+    if plant_code == TWO_LINK_DRIFT:
+        two_link.f_authors_with(x, prm, out)
+    else:
+        two_link.f_with(x, prm, out)
+
+
+@njit(cache=True, inline="always")
+def mass_inv_with(plant_code, x, prm, tau, out):
+    two_link.mass_inv_with(x, prm, tau, out)

@@ -19,6 +19,8 @@ with q_ddot's drift in f's last m entries, and defines besides
 x_d(t) is then the desired state (q_d, q_d_dot) and xd_dot its derivative (q_d_dot, q_d_ddot);
 the network, of input x, estimates q_ddot's drift (m outputs), and the filtered-error controller
 (docs/paper.md "The two-link arm") computes tau. Built-in plants only: plant.target is first order.
+A plant with parameters (NOMINAL, the two-link arm's) gives f_with(x, prm, out) and
+mass_inv_with(x, prm, tau, out) too: the true plant under disturbance.uncertainty.
 """
 
 from dataclasses import dataclass
@@ -36,6 +38,10 @@ class Plant:
     order: int = 1
     mass: Optional[Callable] = None
     mass_inv: Optional[Callable] = None
+    # a plant with parameters (disturbance.uncertainty): their nominal values, and f and M^-1 for given ones
+    nominal: Tuple[float, ...] = ()
+    f_with: Optional[Callable] = None
+    mass_inv_with: Optional[Callable] = None
 
     @property
     def m(self):
@@ -46,4 +52,5 @@ class Plant:
 def from_module(name, module):
     order = getattr(module, "ORDER", 1)
     return Plant(name, module.N, tuple(module.X0), module.f, module.xd, module.xd_dot, order,
-                 getattr(module, "mass", None), getattr(module, "mass_inv", None))
+                 getattr(module, "mass", None), getattr(module, "mass_inv", None), tuple(getattr(module, "NOMINAL", ())),
+                 getattr(module, "f_with", None), getattr(module, "mass_inv_with", None))

@@ -24,42 +24,54 @@ P1, P2, P3 = 3.473, 0.196, 0.242     # inertia parameters, kg m^2
 FD1, FD2 = 5.3, 1.1                  # viscous friction, N m s
 
 
+# the parameters in the order a per-seed factor scales them (disturbance.uncertainty)
+NOMINAL = (P1, P2, P3, FD1, FD2)
+N_PARAMS = len(NOMINAL)
+
+
 @njit(cache=True)
-def _mass(q2):
+def _mass(q2, prm):
     c2 = math.cos(q2)
-    return P1 + 2.0 * P3 * c2, P2 + P3 * c2, P2        # M11, M12 = M21, M22
+    return prm[0] + 2.0 * prm[2] * c2, prm[1] + prm[2] * c2, prm[1]        # M11, M12 = M21, M22
 
 
 @njit(cache=True)
-def _friction_coriolis(x):
+def _friction_coriolis(x, prm):
     """(V_m + F_d) q_dot."""
     s2 = math.sin(x[1])
-    w1 = -P3 * s2 * x[3] * x[2] - P3 * s2 * (x[2] + x[3]) * x[3] + FD1 * x[2]
-    w2 = P3 * s2 * x[2] * x[2] + FD2 * x[3]
+    w1 = -prm[2] * s2 * x[3] * x[2] - prm[2] * s2 * (x[2] + x[3]) * x[3] + prm[3] * x[2]
+    w2 = prm[2] * s2 * x[2] * x[2] + prm[4] * x[3]
     return w1, w2
 
 
 @njit(cache=True)
 def mass(x, v, out):
-    """out = M(q) v."""
-    m11, m12, m22 = _mass(x[1])
+    """out = M(q) v, with the nominal parameters (what the controller knows)."""
+    m11, m12, m22 = _mass(x[1], NOMINAL)
     out[0] = m11 * v[0] + m12 * v[1]
     out[1] = m12 * v[0] + m22 * v[1]
 
 
 @njit(cache=True)
-def mass_inv(x, tau, out):
-    """out = M(q)^-1 tau, by the 2 x 2 inverse (det = M11 M22 - M12^2 > 0: M is positive definite)."""
-    m11, m12, m22 = _mass(x[1])
+def mass_inv_with(x, prm, tau, out):
+    """out = M(q)^-1 tau for the parameters prm, by the 2 x 2 inverse (det = M11 M22 - M12^2 > 0:
+    M is positive definite)."""
+    m11, m12, m22 = _mass(x[1], prm)
     det = m11 * m22 - m12 * m12
     out[0] = (m22 * tau[0] - m12 * tau[1]) / det
     out[1] = (m11 * tau[1] - m12 * tau[0]) / det
 
 
 @njit(cache=True)
-def f(x, out):
-    w1, w2 = _friction_coriolis(x)
-    m11, m12, m22 = _mass(x[1])
+def mass_inv(x, tau, out):
+    mass_inv_with(x, NOMINAL, tau, out)
+
+
+@njit(cache=True)
+def f_with(x, prm, out):
+    """The drift for the parameters prm."""
+    w1, w2 = _friction_coriolis(x, prm)
+    m11, m12, m22 = _mass(x[1], prm)
     det = m11 * m22 - m12 * m12
     out[0] = x[2]
     out[1] = x[3]
@@ -68,14 +80,24 @@ def f(x, out):
 
 
 @njit(cache=True)
-def f_authors(x, out):
+def f(x, out):
+    f_with(x, NOMINAL, out)
+
+
+@njit(cache=True)
+def f_authors_with(x, prm, out):
     """deviation.drift_without_minv: the drift as the composite code integrates it (two_link.m's
     f = -(Vm*qdot + Fd*qdot), added to q_ddot as it is): M^-1 left off the Coriolis and friction terms."""
-    w1, w2 = _friction_coriolis(x)
+    w1, w2 = _friction_coriolis(x, prm)
     out[0] = x[2]
     out[1] = x[3]
     out[2] = -w1
     out[3] = -w2
+
+
+@njit(cache=True)
+def f_authors(x, out):
+    f_authors_with(x, NOMINAL, out)
 
 
 @njit(cache=True)
