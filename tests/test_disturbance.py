@@ -143,15 +143,17 @@ def test_kernel_equals_reference_bit_for_bit_under_disturbance(plant, case):
 def test_the_same_seed_gives_the_same_bits_whatever_the_batching_and_workers(tmp_path):
     over = SHORT + CASES[0] + ["seed=range(0,4)"]
     tables = {}
-    for name, extra in (("b1", ["solver.batch=1", "runner.workers=1"]), ("b8", ["solver.batch=8", "runner.workers=2"])):
+    from lbexp.store import Store
+    # batches of 2 lanes (every x86-64 has them): 4 seeds make two batches, run by two workers
+    for name, extra in (("b1", ["solver.batch=1", "runner.workers=1"]), ("b2", ["solver.batch=2", "runner.workers=2"])):
         r = R.invoke(app, ["run", "-m", *over, *extra, "--store", str(tmp_path / name), "-q"])
         assert r.exit_code == 0, r.output
-        from lbexp.store import Store
         st = Store(tmp_path / name)
         tables[name] = {rid: st.trajectory(rid) for rid in st.summary()["run_id"]}
-    assert tables["b1"].keys() == tables["b8"].keys() and len(tables["b1"]) == 4     # batching is not hashed
+        assert set(st.summary()["batch"]) == {int(extra[0][-1])}          # each really ran as asked
+    assert tables["b1"].keys() == tables["b2"].keys() and len(tables["b1"]) == 4     # batching is not hashed
     for rid, tr in tables["b1"].items():
-        assert np.array_equal(tr.to_numpy(), tables["b8"][rid].to_numpy(), equal_nan=True)
+        assert np.array_equal(tr.to_numpy(), tables["b2"][rid].to_numpy(), equal_nan=True)
     # and the disturbance is in the run id: the undisturbed runs are other runs
     r = R.invoke(app, ["run", *SHORT, "--store", str(tmp_path / "b1"), "-q"])
     assert r.exit_code == 0
@@ -175,3 +177,14 @@ def test_a_bad_disturbance_setting_is_one_line_naming_the_key_and_writes_nothing
     r = R.invoke(app, ["run", *args, "--store", str(tmp_path / "runs")])
     assert r.exit_code == 2 and r.output.startswith(f"error: {key}: ") and r.output.count("\n") == 1, r.output
     assert not (tmp_path / "runs").exists()
+
+
+@pytest.mark.parametrize("case", range(len(CASES)))
+def test_each_lane_of_a_disturbed_batch_is_its_single_seed_run(case):
+    ps = [_problem(CASES[case] + [f"seed={s}"]) for s in (0, 1)]
+    assert not np.array_equal(ps[0].noise, ps[1].noise) or CASES[case][0].endswith("sine")
+    for p, lane in zip(ps, host.simulate_batch(ps, 2)):
+        one = host.simulate(p)
+        for field in ("traj", "sums", "theta_final", "x_final", "snap"):
+            assert np.array_equal(getattr(lane, field), getattr(one, field), equal_nan=True), field
+        assert (lane.status, lane.e_final, lane.max_abs_u) == (one.status, one.e_final, one.max_abs_u)

@@ -79,16 +79,7 @@ def lanes(cfg):
         return 1    # the authors' slope point has a single-seed pass only (codegen.source's slope_lag)
     if cfg["plant"]["name"] in plants.SECOND_ORDER:
         return 1    # the batched loop is first-order only: a second-order plant runs seed by seed
-    if disturbed(cfg):
-        return 1    # nor does it carry a disturbance: such runs go seed by seed
     return jitcache.host_lanes() if b == "auto" else int(b)
-
-
-def disturbed(cfg):
-    """Whether any disturbance.* key is off its default (identity.NEUTRAL)."""
-    from ..record.identity import NEUTRAL
-    d = cfg.get("disturbance") or {}
-    return any(d.get(k, v) != v for (g, k), v in NEUTRAL.items() if g == "disturbance")
 
 
 def simulate_batch(cfgs, file_digests=None):

@@ -21,6 +21,7 @@ from numba import njit, types
 from numba.extending import intrinsic
 
 from ..closed_loop import DIVERGED, INTERRUPTED, OK
+from ..disturbance import MEASURE, NONE, PROCESS, WHITE, saturate, value
 from ..projection import ON_SPHERE
 from . import jitcache, kernel, lanes, weights
 
@@ -50,11 +51,15 @@ def call_netb(typingctx, addr, th, buf, masks, n_masks, mo, delta0, out, dth):
 
 @njit(cache=True, inline="always", error_model="numpy")
 def _rhs(f_fn, xd_fn, xdd_fn, net, plant_code, t, new_t, x, th, th2, masks, n_masks, mo, gamma, bias, ke, ks,
-         theta_bar, live, scratch, net_on, B):
+         theta_bar, live, scratch, net_on, B, fpar, noise, kk):
     """kernel._rhs for the live seeds of a batch: dx (B, n), dth (P B, lanes last); active[s] set
     where the projection acted. scratch: the arrays it fills, packed (a call of more than 30
-    arguments is one numba cannot inline)."""
+    arguments is one numba cannot inline). noise[s, kk]: seed s's row of the disturbance table
+    (first-order plants: no parameters, so no uncertainty)."""
     buf, delta0, xd, xdd, fx, e, u, out, dx, dth, ttau, coef, keep, active = scratch
+    kind, amp, start, freq, u_max = int(fpar[7]), fpar[8], fpar[9], fpar[10], fpar[11]
+    noisy = fpar[12] != 0.0
+    additive = kind != NONE and kind != WHITE
     n = x.shape[1]
     if new_t:
         xd_fn(plant_code, t, xd)
@@ -64,8 +69,9 @@ def _rhs(f_fn, xd_fn, xdd_fn, net, plant_code, t, new_t, x, th, th2, masks, n_ma
             continue
         f_fn(plant_code, x[s], fx[s])
         for i in range(n):
-            buf[i * B + s] = x[s, i]
-            e[s, i] = x[s, i] - xd[i]
+            xi = x[s, i] + noise[s, kk, MEASURE, i] if noisy else x[s, i]     # what the controller sees
+            buf[i * B + s] = xi
+            e[s, i] = xi - xd[i]
             delta0[i * B + s] = gamma * e[s, i]
         if bias:
             buf[n * B + s] = 1.0
@@ -82,8 +88,12 @@ def _rhs(f_fn, xd_fn, xdd_fn, net, plant_code, t, new_t, x, th, th2, masks, n_ma
         for i in range(n):
             ei = e[s, i]
             sg = 1.0 if ei > 0.0 else (-1.0 if ei < 0.0 else 0.0)
-            u[s, i] = xdd[i] - out[i * B + s] - ke * ei - ks * sg
+            u[s, i] = saturate(xdd[i] - out[i * B + s] - ke * ei - ks * sg, u_max)
             dx[s, i] = fx[s, i] + u[s, i]
+            if additive:
+                dx[s, i] += value(kind, amp, start, freq, t, noise[s, kk], i)
+            if noisy:
+                e[s, i] = x[s, i] - xd[i]         # the metrics' error is the true one
         if net_on and th2[s] >= theta_bar[s] * theta_bar[s] * ON_SPHERE:
             on = True
     if on:
@@ -103,7 +113,8 @@ def _rhs(f_fn, xd_fn, xdd_fn, net, plant_code, t, new_t, x, th, th2, masks, n_ma
 
 @njit(cache=True, inline="always", error_model="numpy")
 def _simulate(f_fn, xd_fn, xdd_fn, net, plant_code, sizes, bias, x0, theta0, masks, sched, theta_bar,
-              gamma_values, gamma_steps, fpar, ipar, buf, traj, sums, counts, halt, ires, fres, x_out, th_out, snap, B):
+              gamma_values, gamma_steps, fpar, ipar, buf, traj, sums, counts, halt, ires, fres, x_out, th_out, snap, noise,
+              B):
     """kernel._simulate for B seeds. theta0 and masks lanes last (flat); x0 (B, n); theta_bar (B,).
     Per seed s: ires[s] = status, stop, proj_steps, rescaled, evals; fres[s] = max|u|, overshoot,
     e_final, and kernel._simulate's diag; x_out[s], th_out (lanes last) the final state; snap the
@@ -136,6 +147,7 @@ def _simulate(f_fn, xd_fn, xdd_fn, net, plant_code, sizes, bias, x0, theta0, mas
     proj_steps, rescaled, evals = np.zeros(B, np.int64), np.zeros(B, np.int64), np.zeros(B, np.int64)
     scratch = (buf, delta0, xd, xdd, fx, e, u, out, dx, dth, ttau, coef, keep, active)
     n_live = B
+    white = int(fpar[7]) == WHITE
     gi = 0
     h2 = 0.5 * dt
     ncols = traj.shape[2]
@@ -153,6 +165,7 @@ def _simulate(f_fn, xd_fn, xdd_fn, net, plant_code, sizes, bias, x0, theta0, mas
         while gi < gamma_steps.shape[0] and k >= gamma_steps[gi]:
             gi += 1
         gamma = gamma_values[gi]
+        kk = k if noise.shape[1] > 1 else 0
         # One call site of _rhs for RK4's four stages (Euler's one): it is inlined, plant dispatch
         # and all, so a second site would double the loop's code and its compilation. Stage 0 is
         # the evaluation at t_n, which also gives the step's samples and sums.
@@ -168,7 +181,7 @@ def _simulate(f_fn, xd_fn, xdd_fn, net, plant_code, sizes, bias, x0, theta0, mas
                 lanes.rk4_stage(th, dth, kth, ths, s2, c, st == 1, B)
                 X, TH, T2, ts, new_t = xs, ths, s2, t + c, st != 2     # stages 1 and 2 share t + h/2
             _rhs(f_fn, xd_fn, xdd_fn, net, plant_code, ts, new_t, X, TH, T2, masks, n_masks, mo, gamma, bias, ke, ks,
-                 theta_bar, live, scratch, net_on, B)
+                 theta_bar, live, scratch, net_on, B, fpar, noise, kk)
             if st > 0:
                 continue
             if k % snap_every == 0:
@@ -236,6 +249,11 @@ def _simulate(f_fn, xd_fn, xdd_fn, net, plant_code, sizes, bias, x0, theta0, mas
                         x[s, i] += h6 * (kx[s, i] + dx[s, i])
                     evals[s] += 4
             lanes.rk4_final(th, kth, dth, th2, h6, B)
+        if white:        # Euler-Maruyama, after the deterministic step, as kernel._simulate
+            for s in range(B):
+                if live[s]:
+                    for i in range(n):
+                        x[s, i] += noise[s, k, PROCESS, i]
         scaling = False
         for s in range(B):
             if not live[s]:

@@ -51,7 +51,7 @@ SIM_ARGS = ("sizes, bias, x0, theta0, masks, sched, gamma_values, gamma_steps, f
             "snap, diag, noise")
 # the same of batched._simulate, before B
 BSIM_ARGS = ("sizes, bias, x0, theta0, masks, sched, theta_bar, gamma_values, gamma_steps, fpar, ipar, buf, traj, sums, "
-             "counts, halt, ires, fres, x_out, th_out, snap")
+             "counts, halt, ires, fres, x_out, th_out, snap, noise")
 
 
 def _starts(sizes):

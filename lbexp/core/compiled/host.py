@@ -159,7 +159,7 @@ def aligned(a):
 
 
 # What may differ between the Problems of one batch (the rest must be equal)
-PER_SEED = ("theta0", "masks", "theta_bar", "x0")
+PER_SEED = ("theta0", "masks", "theta_bar", "x0", "noise")
 
 
 def batchable(a, b):
@@ -209,7 +209,7 @@ def simulate_batch(problems, B):
     ns_ = n_snaps(p)
     snap = np.full(ns_ * P * B, np.nan)
     args = (p.sizes, p.bias, x0, theta0, masks, p.sched, theta_bar, p.gamma_values, p.gamma_steps, fpar, ipar, buf, traj,
-            sums, counts, halt, ires, fres, x_out, th_out, snap)
+            sums, counts, halt, ires, fres, x_out, th_out, snap, np.stack([q.noise for q in lane_p]))
     fn, args = bind(p, args, B, jitcache.netb_task(jitcache.batch_module(sizes, p.act_code, B)),
                            lambda: jitcache.netb_address(sizes, p.act_code, B), _user_loop(B))
     t0 = time.perf_counter()
