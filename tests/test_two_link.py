@@ -158,3 +158,18 @@ def test_alpha_belongs_to_second_order_plants_only(tmp_path):
         assert r.exit_code == 2 and r.output.startswith(f"error: {key}: ") and r.output.count("\n") == 1, r.output
     assert not (tmp_path / "runs").exists()
     assert plants.SECOND_ORDER == ("two_link",)
+
+
+def test_the_off_trajectory_error_is_that_of_the_drifts_estimate():
+    # ||f_q(x) - Phi(x)|| over the points: the network estimates q_ddot's drift, f's last m entries
+    from lbexp.core.offtraj import offtraj, phi_batch
+    cfg = compose(ARM + SHORT + ["network.depth=3", "network.width=6"])
+    p = problem.build(cfg, plant_of(cfg))
+    X = problem.offtraj_points(cfg, p.plant, 25, 1.0)
+    sizes = tuple(int(s) for s in p.sizes)
+    F = np.empty_like(X)
+    for i, x in enumerate(X):
+        two_link.f(x, F[i])
+    err = np.linalg.norm(F[:, 2:] - phi_batch(X, p.theta0, sizes, p.act_code, p.bias), axis=1)
+    rms, mx = offtraj(p.plant, p.theta0, sizes, p.act_code, p.bias, X)
+    assert rms == pytest.approx(math.sqrt(np.mean(err ** 2)), rel=1e-12) and mx == pytest.approx(err.max(), rel=1e-12)
