@@ -48,7 +48,7 @@ import numpy as np  # noqa: E402
 from numba import njit  # noqa: E402
 
 from lbexp.api import compose, simulate  # noqa: E402
-from lbexp.config.validate import plant_of  # noqa: E402
+from lbexp.config.plant import plant_of  # noqa: E402
 from lbexp.core import closed_loop, plants, problem  # noqa: E402
 from lbexp.core.compiled import codegen, host, jitcache, kernel, lanes, weights  # noqa: E402
 

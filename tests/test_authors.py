@@ -11,7 +11,7 @@ import numpy as np
 import pytest
 
 from lbexp.api import compose
-from lbexp.config.validate import plant_of
+from lbexp.config.plant import plant_of
 from lbexp.core import closed_loop, problem
 from lbexp.core.compiled import host
 from lbexp.core.problem import authors_stream

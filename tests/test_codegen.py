@@ -15,7 +15,7 @@ from numba import njit
 from numba.core import config
 
 from lbexp.core import activations, network
-from lbexp.core.compiled import codegen, jitcache, kernel, simd
+from lbexp.core.compiled import calls, codegen, jitcache, simd
 
 
 def _inputs(rng):
@@ -134,7 +134,7 @@ def _net_reference_and_generated(sizes, code, masks, rng):
 
 @njit
 def _via_address(addr, th, dims, buf, masks, mi, delta0, out, dth):
-    kernel.call_net(addr, th, dims, buf, masks, mi, delta0, out, dth)
+    calls.call_net(addr, th, dims, buf, masks, mi, delta0, out, dth)
 
 
 # every shape with tanh, every activation on the small shapes (a large one compiles for ~9 s)

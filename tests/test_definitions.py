@@ -8,7 +8,7 @@ import numpy as np
 import pytest
 
 from lbexp.api import compose, simulate
-from lbexp.config.validate import plant_of
+from lbexp.config.plant import plant_of
 from lbexp.core import activations, closed_loop, network, problem
 
 SHORT = ["horizon=0.2", "dropout.period=0.02", "dropout.until=0.1", "gains.gamma_switch=[0.1]",

@@ -3,7 +3,7 @@
 import numpy as np
 
 from lbexp.api import compose
-from lbexp.config.validate import plant_of
+from lbexp.config.plant import plant_of
 from lbexp.core import problem
 
 

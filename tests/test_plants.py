@@ -12,7 +12,7 @@ from typer.testing import CliRunner
 
 from lbexp.api import compose, simulate
 from lbexp.cli import app
-from lbexp.config.validate import plant_of
+from lbexp.config.plant import plant_of
 from lbexp.core import activations, closed_loop, plants, problem
 from lbexp.core.compiled import host
 from lbexp.core.offtraj import _f_rows, offtraj

@@ -70,7 +70,7 @@ def test_theta_hat_stays_in_the_ball_at_every_step(case, method, backend):
 def test_without_the_discrete_projection_theta_hat_would_leave_the_ball(method):
     """The continuous operator alone, run without the discrete projection (tests/test_definitions.py's
     loop, rescaling off): theta_hat leaves the ball by far more than rounding; with it, never."""
-    from lbexp.config.validate import plant_of
+    from lbexp.config.plant import plant_of
     from lbexp.core import problem
     from tests.test_definitions import independent_projection_run
     cfg = compose(SHORT + ["projection.margin=1.05", f"solver={method}"])

@@ -10,7 +10,7 @@ from typer.testing import CliRunner
 
 from lbexp.api import compose, simulate
 from lbexp.cli import app
-from lbexp.config.validate import plant_of
+from lbexp.config.plant import plant_of
 from lbexp.core import closed_loop, network, plants, problem
 from lbexp.core.compiled import host
 from lbexp.core.plants import two_link

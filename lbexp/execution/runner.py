@@ -15,7 +15,7 @@ import time
 from dataclasses import dataclass
 
 from ..config import cost
-from ..config.validate import plant_resolver
+from ..config.plant import plant_resolver
 from ..errors import UserError
 from ..record.columns import METRICS, summary_row, summary_table
 from ..record.identity import digests as file_digests
@@ -64,7 +64,7 @@ def jobs(cfgs):
 def plan(store, cfgs, force=False, rerun_failed=False, preflight=True, plant=None):
     """(jobs to run, tally, labels): drop runs already stored unless forced; labels are the
     memberships (run_id, study, variant) of every config, stored or not. Checks theta_hat(0) in
-    the parent; `plant` resolves a config's Plant (validate.plant_resolver, one of its own if None)."""
+    the parent; `plant` resolves a config's Plant (config.plant.plant_resolver, one of its own if None)."""
     plant = plant or plant_resolver()
     finished, failed = store.finished_ids(), set(store.failures())
     all_jobs = jobs(cfgs)

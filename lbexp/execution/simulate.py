@@ -13,7 +13,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from ..config.inputs import load_init_file, load_masks_file
-from ..config.validate import plant_of
+from ..config.plant import plant_of
 from ..core import closed_loop, learning, metrics, network, plants, problem
 from ..core.compiled import host, jitcache
 from ..core.offtraj import offtraj
@@ -39,7 +39,7 @@ def prepare(cfg, file_digests=None, plant=None):
 
     With `file_digests` (identity.digests when the run_id was computed), network.init_file must
     still hold the bytes its digest names. `plant`: the config's Plant if the caller has it
-    (validate.plant_resolver), else resolved here."""
+    (config.plant.plant_resolver), else resolved here."""
     plant = plant or plant_of(cfg)
     net = cfg["network"]
     init = None

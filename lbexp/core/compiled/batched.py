@@ -16,37 +16,12 @@ more plant calls, samples or sums) while the others go on. x_d is shared: it dep
 import math
 
 import numpy as np
-from llvmlite import ir
-from numba import njit, types
-from numba.extending import intrinsic
+from numba import njit
 
 from ..closed_loop import DIVERGED, INTERRUPTED, OK
 from ..disturbance import MEASURE, NONE, PROCESS, WHITE, saturate, value
 from ..projection import ON_SPHERE
-from . import jitcache, kernel, lanes, weights
-
-NETB_C_SIG = jitcache.NETB_C_SIG
-
-
-@intrinsic
-def call_netb(typingctx, addr, th, buf, masks, n_masks, mo, delta0, out, dth):
-    """netb_c at address `addr` (a generated batched pass) on these C-contiguous arrays."""
-    arrays = (th, buf, masks, delta0, out, dth)
-    if not isinstance(addr, types.Integer) or not all(isinstance(a, types.Array) and a.layout == "C" for a in arrays):
-        return None
-    sig = types.void(types.intp, th, buf, masks, types.intp, types.intp, delta0, out, dth)
-
-    def codegen_(context, builder, signature, args):
-        fnty = ir.FunctionType(ir.VoidType(), [context.get_value_type(t) for t in NETB_C_SIG.args])
-        vals = []
-        for ty, v in zip(signature.args[1:], args[1:]):
-            if isinstance(ty, types.Array):
-                vals.append(builder.bitcast(context.make_array(ty)(context, builder, v).data, fnty.args[len(vals)]))
-            else:
-                vals.append(v)
-        builder.call(builder.inttoptr(args[0], fnty.as_pointer()), vals)
-        return context.get_dummy_value()
-    return sig, codegen_
+from . import calls, kernel, lanes, weights
 
 
 @njit(cache=True, inline="always", error_model="numpy")
@@ -76,7 +51,7 @@ def _rhs(f_fn, xd_fn, xdd_fn, net, plant_code, t, new_t, x, th, th2, masks, n_ma
         if bias:
             buf[n * B + s] = 1.0
     if net_on:
-        call_netb(net, th, buf, masks, n_masks, mo, delta0, out, dth)
+        calls.call_netb(net, th, buf, masks, n_masks, mo, delta0, out, dth)
     else:               # the feedback baseline: no network, Phi_hat = 0, dth stays zero
         for i in range(n * B):
             out[i] = 0.0

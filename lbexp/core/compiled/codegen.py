@@ -14,7 +14,7 @@ The generated module (source) defines, for sizes L_0 .. L_{k+1} and one activati
   backward pass dth = Phi'^T delta0. buf (length buffer_size(sizes)) holds the masked layer
   values from 0, phi' from A = sum(sizes), two delta vectors from 2A and 2A + W (W the widest
   layer) and, for the activations computed lane by lane, the vector tanh's output from 2A + 2W.
-- net_c: the same with a C signature (kernel.NET_C_SIG: pointers and the masks' shape), which
+- net_c: the same with a C signature (jitcache.NET_C_SIG: pointers and the masks' shape), which
   jitcache compiles as a numba cfunc; the loop calls it through its address.
 One more module does not depend on the shape: loop_source (simulate_builtin: kernel._simulate
 bound to the built-in plants); user_source binds the loop to one plant.target.
@@ -31,9 +31,9 @@ from .. import network
 from .simd import VECTOR_CODES, lanes_for
 
 _DEPENDS = ("activations.py", "compiled/simd.py", "compiled/weights.py", "compiled/codegen.py", "compiled/kernel.py",
-            "compiled/lanes.py", "compiled/batched.py",
+            "compiled/lanes.py", "compiled/batched.py", "compiled/calls.py",
             "closed_loop.py", "projection.py", "plants/__init__.py", "plants/paper.py", "plants/second.py",
-            "plants/five_state.py")
+            "plants/five_state.py", "plants/two_link.py", "disturbance.py")
 
 
 def fingerprint():
@@ -255,7 +255,7 @@ def source(sizes, code, vector_activation=True, slope_lag=False):
         lines += _backward_layer(j, sizes[j], sizes[j + 1], off[j], A[j], bufs[(i + 1) % 2], bufs[i % 2], i == 0,
                                  Atot)
     lines += ["", "", "def net_c(th, dims, buf, masks, m0, m1, m2, mi, delta0, out, dth):",
-              '    """net on raw pointers (kernel.NET_C_SIG); jitcache.net_address compiles it as a cfunc."""',
+              '    """net on raw pointers (jitcache.NET_C_SIG); jitcache.net_address compiles it as a cfunc."""',
               f"    net(carray(th, ({P},)), carray(dims, ({len(sizes)},)), carray(buf, ({buffer_size(sizes)},)),",
               f"        carray(masks, (m0, m1, m2)), mi, carray(delta0, ({n},)), carray(out, ({n},)), carray(dth, ({P},)))"]
     return "\n".join(lines) + "\n"

@@ -21,48 +21,15 @@ the same way. Only a Plant built in Python without a source file is compiled per
 import math
 
 import numpy as np
-from llvmlite import ir
-from numba import njit, types
-from numba.core import cgutils
-from numba.extending import intrinsic
+from numba import njit
 
 from .. import plants
 from ..closed_loop import DIVERGED, INTERRUPTED, OK
 from ..disturbance import MEASURE, NONE, PROCESS, WHITE, saturate, value
 from ..projection import ON_SPHERE
-from . import jitcache, weights
+from . import calls, weights
 
-NET_C_SIG = jitcache.NET_C_SIG
 PRM = 14           # fpar[PRM:]: the true plant's parameters (host.FPAR)
-
-
-@intrinsic
-def call_net(typingctx, addr, th, dims, buf, masks, mi, delta0, out, dth):
-    """net_c at address `addr` on these arrays (C-contiguous, as the loop allocates them).
-
-    Why an address: a dispatcher passed to a cached function is baked in as a dynamic global,
-    which numba will not cache; an address passed at run time is an ordinary argument, so one
-    cached loop serves every network shape.
-    """
-    arrays = (th, dims, buf, masks, delta0, out, dth)
-    if not isinstance(addr, types.Integer) or not all(isinstance(a, types.Array) and a.layout == "C" for a in arrays):
-        return None                                      # net_c indexes its arguments as C arrays
-    sig = types.void(types.intp, th, dims, buf, masks, types.intp, delta0, out, dth)
-
-    def codegen_(context, builder, signature, args):
-        fnty = ir.FunctionType(ir.VoidType(), [context.get_value_type(t) for t in NET_C_SIG.args])
-        vals = []
-        for k, (ty, v) in enumerate(zip(signature.args[1:], args[1:])):
-            if k == 4:                                   # mi
-                vals.append(v)
-                continue
-            ary = context.make_array(ty)(context, builder, v)
-            vals.append(builder.bitcast(ary.data, fnty.args[len(vals)]))
-            if k == 3:                                   # masks: its shape follows the pointer
-                vals += cgutils.unpack_tuple(builder, ary.shape)
-        builder.call(builder.inttoptr(args[0], fnty.as_pointer()), vals)
-        return context.get_dummy_value()
-    return sig, codegen_
 
 
 @njit(cache=True, inline="always", error_model="numpy")
@@ -111,7 +78,7 @@ def _rhs(f_fn, xd_fn, xdd_fn, net, plant_code, t, new_t, x, th, th2, masks, mi, 
     if bias:
         buf[n] = 1.0
     if net_on:
-        call_net(net, th, sizes, buf, masks, mi, delta0, out, dth)
+        calls.call_net(net, th, sizes, buf, masks, mi, delta0, out, dth)
     else:
         for i in range(m):
             out[i] = 0.0

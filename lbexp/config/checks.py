@@ -1,0 +1,26 @@
+"""The value checks every config module shares: each raises UserError naming its key."""
+
+import math
+
+from ..core import integrate
+from ..errors import UserError
+
+
+def finite(key, v, lo=None, strict=True, allow_inf=False):
+    if v is None or isinstance(v, bool) or not isinstance(v, (int, float)) or math.isnan(v) \
+            or (math.isinf(v) and not allow_inf):
+        raise UserError(f"must be a {'finite ' if not allow_inf else ''}number, got {v!r}", key)
+    if lo is not None and (v <= lo if strict else v < lo):
+        raise UserError(f"must be {'>' if strict else '>='} {lo}, got {v!r}", key)
+
+
+def choice(key, v, allowed):
+    if v not in allowed:
+        raise UserError(f"unknown value {v!r} (allowed: {', '.join(allowed)})", key)
+
+
+def steps(key, duration, dt):
+    try:
+        integrate.steps_for(duration, dt, key)
+    except ValueError as exc:
+        raise UserError(str(exc).split(" = ", 1)[1], key) from None

@@ -1,0 +1,63 @@
+"""Calling a generated network pass by its address from a compiled loop (kernel.py, batched.py).
+
+Why an address: a dispatcher passed to a cached function is baked in as a dynamic global, which
+numba will not cache; an address passed at run time is an ordinary argument, so one cached loop
+serves every network shape (jitcache.net_address, netb_address).
+"""
+
+from llvmlite import ir
+from numba import types
+from numba.core import cgutils
+from numba.extending import intrinsic
+
+from . import jitcache
+
+
+@intrinsic
+def call_net(typingctx, addr, th, dims, buf, masks, mi, delta0, out, dth):
+    """net_c at address `addr` on these arrays (C-contiguous, as the loop allocates them).
+
+    Why an address: a dispatcher passed to a cached function is baked in as a dynamic global,
+    which numba will not cache; an address passed at run time is an ordinary argument, so one
+    cached loop serves every network shape.
+    """
+    arrays = (th, dims, buf, masks, delta0, out, dth)
+    if not isinstance(addr, types.Integer) or not all(isinstance(a, types.Array) and a.layout == "C" for a in arrays):
+        return None                                      # net_c indexes its arguments as C arrays
+    sig = types.void(types.intp, th, dims, buf, masks, types.intp, delta0, out, dth)
+
+    def codegen_(context, builder, signature, args):
+        fnty = ir.FunctionType(ir.VoidType(), [context.get_value_type(t) for t in jitcache.NET_C_SIG.args])
+        vals = []
+        for k, (ty, v) in enumerate(zip(signature.args[1:], args[1:])):
+            if k == 4:                                   # mi
+                vals.append(v)
+                continue
+            ary = context.make_array(ty)(context, builder, v)
+            vals.append(builder.bitcast(ary.data, fnty.args[len(vals)]))
+            if k == 3:                                   # masks: its shape follows the pointer
+                vals += cgutils.unpack_tuple(builder, ary.shape)
+        builder.call(builder.inttoptr(args[0], fnty.as_pointer()), vals)
+        return context.get_dummy_value()
+    return sig, codegen_
+
+
+@intrinsic
+def call_netb(typingctx, addr, th, buf, masks, n_masks, mo, delta0, out, dth):
+    """netb_c at address `addr` (a generated batched pass) on these C-contiguous arrays."""
+    arrays = (th, buf, masks, delta0, out, dth)
+    if not isinstance(addr, types.Integer) or not all(isinstance(a, types.Array) and a.layout == "C" for a in arrays):
+        return None
+    sig = types.void(types.intp, th, buf, masks, types.intp, types.intp, delta0, out, dth)
+
+    def codegen_(context, builder, signature, args):
+        fnty = ir.FunctionType(ir.VoidType(), [context.get_value_type(t) for t in jitcache.NETB_C_SIG.args])
+        vals = []
+        for ty, v in zip(signature.args[1:], args[1:]):
+            if isinstance(ty, types.Array):
+                vals.append(builder.bitcast(context.make_array(ty)(context, builder, v).data, fnty.args[len(vals)]))
+            else:
+                vals.append(v)
+        builder.call(builder.inttoptr(args[0], fnty.as_pointer()), vals)
+        return context.get_dummy_value()
+    return sig, codegen_
