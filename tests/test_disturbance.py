@@ -141,23 +141,26 @@ def test_kernel_equals_reference_bit_for_bit_under_disturbance(plant, case):
 
 
 def test_the_same_seed_gives_the_same_bits_whatever_the_batching_and_workers(tmp_path):
-    over = SHORT + CASES[0] + ["seed=range(0,4)"]
-    tables = {}
+    # the host's lanes (the batched loop the rest of the suite compiles): 2 B seeds make two batches,
+    # run by two workers, against the same seeds one by one in one worker
+    from lbexp.core.compiled import jitcache
     from lbexp.store import Store
-    # batches of 2 lanes (every x86-64 has them): 4 seeds make two batches, run by two workers
-    for name, extra in (("b1", ["solver.batch=1", "runner.workers=1"]), ("b2", ["solver.batch=2", "runner.workers=2"])):
+    B = jitcache.host_lanes()
+    over = SHORT + CASES[0] + [f"seed=range(0,{2 * B})"]
+    tables = {}
+    for name, extra, want in (("b1", ["solver.batch=1", "runner.workers=1"], 1), ("bB", ["runner.workers=2"], B)):
         r = R.invoke(app, ["run", "-m", *over, *extra, "--store", str(tmp_path / name), "-q"])
         assert r.exit_code == 0, r.output
         st = Store(tmp_path / name)
         tables[name] = {rid: st.trajectory(rid) for rid in st.summary()["run_id"]}
-        assert set(st.summary()["batch"]) == {int(extra[0][-1])}          # each really ran as asked
-    assert tables["b1"].keys() == tables["b2"].keys() and len(tables["b1"]) == 4     # batching is not hashed
+        assert set(st.summary()["batch"]) == {want}                      # each really ran as asked
+    assert tables["b1"].keys() == tables["bB"].keys() and len(tables["b1"]) == 2 * B    # batching is not hashed
     for rid, tr in tables["b1"].items():
-        assert np.array_equal(tr.to_numpy(), tables["b2"][rid].to_numpy(), equal_nan=True)
+        assert np.array_equal(tr.to_numpy(), tables["bB"][rid].to_numpy(), equal_nan=True)
     # and the disturbance is in the run id: the undisturbed runs are other runs
     r = R.invoke(app, ["run", *SHORT, "--store", str(tmp_path / "b1"), "-q"])
     assert r.exit_code == 0
-    assert len(Store(tmp_path / "b1").summary()) == 5
+    assert len(Store(tmp_path / "b1").summary()) == 2 * B + 1
 
 
 @pytest.mark.parametrize("args, key", [
@@ -181,9 +184,11 @@ def test_a_bad_disturbance_setting_is_one_line_naming_the_key_and_writes_nothing
 
 @pytest.mark.parametrize("case", range(len(CASES)))
 def test_each_lane_of_a_disturbed_batch_is_its_single_seed_run(case):
+    from lbexp.core.compiled import jitcache
     ps = [_problem(CASES[case] + [f"seed={s}"]) for s in (0, 1)]
     assert not np.array_equal(ps[0].noise, ps[1].noise) or CASES[case][0].endswith("sine")
-    for p, lane in zip(ps, host.simulate_batch(ps, 2)):
+    # the host's lanes, so that the suite compiles one batched loop; lanes past 2 carry copies
+    for p, lane in zip(ps, host.simulate_batch(ps, jitcache.host_lanes())):
         one = host.simulate(p)
         for field in ("traj", "sums", "theta_final", "x_final", "snap"):
             assert np.array_equal(getattr(lane, field), getattr(one, field), equal_nan=True), field

@@ -32,7 +32,7 @@ NONE, CONSTANT, STEP, SINE, WHITE, BAND = range(len(KINDS))
 PROCESS, MEASURE = 0, 1
 
 
-@njit(cache=True, inline="always")
+@njit(cache=True)
 def value(kind, amp, start, freq, t, nz, i):
     """d_i at time t during the step whose table row is nz (the deterministic kinds and band)."""
     if kind == CONSTANT:

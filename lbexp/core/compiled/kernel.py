@@ -158,6 +158,7 @@ def _simulate(f_fn, xd_fn, xdd_fn, net, plant_code, sizes, bias, x0, theta0, mas
     rescaled, overshoot = 0, 0.0
     gi = 0
     ncols = traj.shape[1]
+    h2 = 0.5 * dt
     for k in range(n_steps + 1):
         if k % HALT_POLL == 0 and halt[0] != 0:
             status, stop = INTERRUPTED, k
@@ -170,77 +171,85 @@ def _simulate(f_fn, xd_fn, xdd_fn, net, plant_code, sizes, bias, x0, theta0, mas
             gi += 1
         gamma = gamma_values[gi]
         nz = noise[k] if noise.shape[0] > 1 else noise[0]
-        active = _rhs(f_fn, xd_fn, xdd_fn, net, plant_code, t, True, x, th, th2, masks, mi, gamma, sizes, bias, fpar,
-                      buf, delta0, xd, xdd, fx, e, u, out, dx, dth, net_on, aux, nz)
-        if k % snap_every == 0:
-            row = k // snap_every
-            for i in range(P):
-                snap[row, i] = th[i]
-        if k % record_every == 0:
-            row = k // record_every
-            traj[row, 0] = t
-            for i in range(n):
-                traj[row, 1 + i] = x[i]
-                traj[row, 1 + n + i] = xd[i]
+        # One call site of _rhs for RK4's four stages (Euler's one), as in batched._simulate: it is
+        # inlined, plant dispatch and all, so a second site would double the loop's code and its
+        # compilation. Stage 0 is the evaluation at t_n, which also gives the step's samples and sums.
+        for st in range(1 if method == 0 else 4):
+            if st == 0:
+                X, TH, T2, ts, new_t = x, th, th2, t, True
+            else:
+                c = dt if st == 3 else h2
+                for i in range(n):
+                    kx[i] = dx[i] if st == 1 else kx[i] + 2.0 * dx[i]
+                    xs[i] = x[i] + c * dx[i]
+                T2 = weights.rk4_stage(th, dth, kth, ths, c, st == 1)
+                X, TH, ts, new_t = xs, ths, t + c, st != 2      # stages 1 and 2 share t + h/2
+            acted = _rhs(f_fn, xd_fn, xdd_fn, net, plant_code, ts, new_t, X, TH, T2, masks, mi, gamma, sizes, bias,
+                         fpar, buf, delta0, xd, xdd, fx, e, u, out, dx, dth, net_on, aux, nz)
+            if st > 0:
+                continue
+            if k % snap_every == 0:
+                row = k // snap_every
+                for i in range(P):
+                    snap[row, i] = th[i]
+            if k % record_every == 0:
+                row = k // record_every
+                traj[row, 0] = t
+                for i in range(n):
+                    traj[row, 1 + i] = x[i]
+                    traj[row, 1 + n + i] = xd[i]
+                for i in range(m):
+                    traj[row, 1 + 2 * n + i] = e[i]
+                    traj[row, 1 + 2 * n + m + i] = fx[n - m + i]
+                    traj[row, 1 + 2 * n + 2 * m + i] = out[i]
+                    traj[row, 1 + 2 * n + 3 * m + i] = u[i]
+                traj[row, ncols - 2] = math.sqrt(th2)
+                traj[row, ncols - 1] = mi if mi < last_mask else -1
+            if k == n_steps:
+                break
+            if net_on:
+                kept, flat, off = 0, 0, slopes
+                for j in range(1, sizes.shape[0] - 1):
+                    for c in range(sizes[j]):
+                        if masks[mi, j - 1, c] != 0.0:
+                            kept += 1
+                            if abs(buf[off + c]) < sat_thr:
+                                flat += 1
+                    off += sizes[j]
+                if kept > 0:
+                    diag[0] += flat / kept
+                    diag[1] += 1.0
+            phase = 0 if k < transient_steps else 1
             for i in range(m):
-                traj[row, 1 + 2 * n + i] = e[i]
-                traj[row, 1 + 2 * n + m + i] = fx[n - m + i]
-                traj[row, 1 + 2 * n + 2 * m + i] = out[i]
-                traj[row, 1 + 2 * n + 3 * m + i] = u[i]
-            traj[row, ncols - 2] = math.sqrt(th2)
-            traj[row, ncols - 1] = mi if mi < last_mask else -1
+                sums[0, phase, i] += e[i] * e[i]
+                d = fx[n - m + i] - out[i]
+                sums[1, phase, i] += d * d
+                sums[2, phase, i] += u[i] * u[i]
+                max_abs_u = max(max_abs_u, abs(u[i]))
+            counts[phase] += 1.0
+            if acted:
+                proj_steps += 1
+            if white:        # Euler-Maruyama: B(x_n) A sqrt(dt) xi_n, added after the deterministic step
+                if m == n:
+                    for i in range(n):
+                        wn[i] = nz[PROCESS, i]
+                else:
+                    for i in range(m):
+                        v2[i] = nz[PROCESS, i]
+                    if uncertain:
+                        plants.mass_inv_with(plant_code, x, fpar[PRM:], v2, wacc)
+                    else:
+                        plants.mass_inv(plant_code, x, v2, wacc)
+                    for i in range(m):
+                        wn[n - m + i] = wacc[i]
         if k == n_steps:
             break
-        if net_on:
-            kept, flat, off = 0, 0, slopes
-            for j in range(1, sizes.shape[0] - 1):
-                for c in range(sizes[j]):
-                    if masks[mi, j - 1, c] != 0.0:
-                        kept += 1
-                        if abs(buf[off + c]) < sat_thr:
-                            flat += 1
-                off += sizes[j]
-            if kept > 0:
-                diag[0] += flat / kept
-                diag[1] += 1.0
-        phase = 0 if k < transient_steps else 1
-        for i in range(m):
-            sums[0, phase, i] += e[i] * e[i]
-            d = fx[n - m + i] - out[i]
-            sums[1, phase, i] += d * d
-            sums[2, phase, i] += u[i] * u[i]
-            max_abs_u = max(max_abs_u, abs(u[i]))
-        counts[phase] += 1.0
-        if active:
-            proj_steps += 1
-        if white:        # Euler-Maruyama: B(x_n) A sqrt(dt) xi_n, added after the deterministic step
-            if m == n:
-                for i in range(n):
-                    wn[i] = nz[PROCESS, i]
-            else:
-                for i in range(m):
-                    v2[i] = nz[PROCESS, i]
-                if uncertain:
-                    plants.mass_inv_with(plant_code, x, fpar[PRM:], v2, wacc)
-                else:
-                    plants.mass_inv(plant_code, x, v2, wacc)
-                for i in range(m):
-                    wn[n - m + i] = wacc[i]
         if method == 0:  # forward Euler
             for i in range(n):
                 x[i] += dt * dx[i]
             th2 = weights.euler_step(th, dth, dt)
             evals += 1
-        else:  # classical RK4: k1 is the evaluation above
-            h2 = 0.5 * dt
-            for st in range(3):
-                c = dt if st == 2 else h2
-                for i in range(n):
-                    kx[i] = dx[i] if st == 0 else kx[i] + 2.0 * dx[i]
-                    xs[i] = x[i] + c * dx[i]
-                s2, ts = weights.rk4_stage(th, dth, kth, ths, c, st == 0), t + c
-                _rhs(f_fn, xd_fn, xdd_fn, net, plant_code, ts, st != 1, xs, ths, s2, masks, mi, gamma, sizes, bias, fpar,
-                     buf, delta0, xd, xdd, fx, e, u, out, dx, dth, net_on, aux, nz)
+        else:  # classical RK4: k1 was stage 0
             h6 = dt / 6.0
             for i in range(n):
                 x[i] += h6 * (kx[i] + dx[i])

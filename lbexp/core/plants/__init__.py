@@ -85,18 +85,18 @@ def xd_dot(plant_code, t, out):
         two_link.xd_dot(t, out)
 
 
-@njit(cache=True, inline="always")
+@njit(cache=True)
 def mass(plant_code, x, v, out):
     """M(q) v of a second-order plant (the two-link arm is the only one)."""
     two_link.mass(x, v, out)
 
 
-@njit(cache=True, inline="always")
+@njit(cache=True)
 def mass_inv(plant_code, x, tau, out):
     two_link.mass_inv(x, tau, out)
 
 
-@njit(cache=True, inline="always")
+@njit(cache=True)
 def f_with(plant_code, x, prm, out):
     """f of a plant with parameters, for the parameters prm (disturbance.uncertainty)."""
     if plant_code == TWO_LINK_DRIFT:
@@ -105,6 +105,6 @@ def f_with(plant_code, x, prm, out):
         two_link.f_with(x, prm, out)
 
 
-@njit(cache=True, inline="always")
+@njit(cache=True)
 def mass_inv_with(plant_code, x, prm, tau, out):
     two_link.mass_inv_with(x, prm, tau, out)
