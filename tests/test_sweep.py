@@ -500,13 +500,16 @@ def test_a_sweep_returns_the_rows_it_made_and_reads_only_the_skipped(tmp_path, m
 
 def test_a_sweep_resolves_each_plant_once_not_once_a_config(tmp_path, monkeypatch):
     # issue 25: the plant was resolved by the cost check, the preflight and each Problem of a batch:
-    # three times a config. Now the sweep resolves it once and each batch (2 lanes: every x86-64 has
-    # them) once more, in its worker
+    # three times a config. Now the sweep resolves it once and each batch (the host's lanes, whose
+    # loop the suite compiles anyway) once more, in its worker
     from lbexp.core import plants
+    from lbexp.core.compiled import jitcache
     from lbexp.execution import runner
-    cfgs = [compose(TINY + ["solver.batch=2", "projection.theta_bar=1e6", f"seed={s}"]) for s in range(8)]
+    B = jitcache.host_lanes()
+    cfgs = [compose(TINY + ["projection.theta_bar=1e6", f"seed={s}"]) for s in range(2 * B)]
     calls = []
     real = plants.get
     monkeypatch.setattr(plants, "get", lambda *a: calls.append(a) or real(*a))
     tally = runner.sweep(cfgs, Store(tmp_path / "runs"), runner.Options(executor="serial"))
-    assert len(tally.rows) == 8 and len(calls) == 1 + 8 // 2, calls
+    assert len(tally.rows) == 2 * B and len(calls) == 1 + 2, calls
+    assert {row["batch"] for row in tally.rows.values()} == {B}
