@@ -150,9 +150,7 @@ def _simulate(f_fn, xd_fn, xdd_fn, net, plant_code, sizes, bias, x0, theta0, mas
             else:
                 c = dt if st == 3 else h2
                 for s in range(B):
-                    for i in range(n):
-                        kx[s, i] = dx[s, i] if st == 1 else kx[s, i] + 2.0 * dx[s, i]
-                        xs[s, i] = x[s, i] + c * dx[s, i]
+                    kernel.stage_state(x[s], dx[s], kx[s], xs[s], c, st == 1)
                 lanes.rk4_stage(th, dth, kth, ths, s2, c, st == 1, B)
                 X, TH, T2, ts, new_t = xs, ths, s2, t + c, st != 2     # stages 1 and 2 share t + h/2
             _rhs(f_fn, xd_fn, xdd_fn, net, plant_code, ts, new_t, X, TH, T2, masks, n_masks, mo, gamma, bias, ke, ks,

@@ -117,6 +117,15 @@ def _rhs(f_fn, xd_fn, xdd_fn, net, plant_code, t, new_t, x, th, th2, masks, mi, 
     return active
 
 
+@njit(cache=True, inline="always", error_model="numpy")
+def stage_state(x, dx, kx, xs, c, first):
+    """An RK4 stage's state, x + c dx, and the running sum kx of the stages' dx (k1 + 2 k2 + 2 k3),
+    for one seed (the batched loop calls it seed by seed)."""
+    for i in range(x.shape[0]):
+        kx[i] = dx[i] if first else kx[i] + 2.0 * dx[i]
+        xs[i] = x[i] + c * dx[i]
+
+
 # The loop looks at its halt flag every HALT_POLL steps: a few ms at the paper's size, and a
 # load every 1024 steps costs nothing measurable.
 HALT_POLL = 1024
@@ -179,9 +188,7 @@ def _simulate(f_fn, xd_fn, xdd_fn, net, plant_code, sizes, bias, x0, theta0, mas
                 X, TH, T2, ts, new_t = x, th, th2, t, True
             else:
                 c = dt if st == 3 else h2
-                for i in range(n):
-                    kx[i] = dx[i] if st == 1 else kx[i] + 2.0 * dx[i]
-                    xs[i] = x[i] + c * dx[i]
+                stage_state(x, dx, kx, xs, c, st == 1)
                 T2 = weights.rk4_stage(th, dth, kth, ths, c, st == 1)
                 X, TH, ts, new_t = xs, ths, t + c, st != 2      # stages 1 and 2 share t + h/2
             acted = _rhs(f_fn, xd_fn, xdd_fn, net, plant_code, ts, new_t, X, TH, T2, masks, mi, gamma, sizes, bias,
