@@ -129,10 +129,7 @@ def evaluate(p, t, x, theta, masks, gamma, nz=None):
         p.plant.mass(y, v, u)                   # the controller's M: nominal, at the state it sees
         u = _saturated(p, u)
         w = u if d is None else u + d           # the torque the arm meets
-        if p.uncertain:
-            p.plant.mass_inv_with(x, p.prm, w, acc)
-        else:
-            p.plant.mass_inv(x, w, acc)
+        _true_mass_inv(p, x, w, acc)
         dx = f.copy()
         dx[m:] = f[m:] + acc
     if p.noisy:
@@ -151,11 +148,16 @@ def white_increment(p, x, nz):
     if p.plant.order == 1:
         return w
     acc = np.empty(m)
-    if p.uncertain:
-        p.plant.mass_inv_with(x, p.prm, w, acc)
-    else:
-        p.plant.mass_inv(x, w, acc)
+    _true_mass_inv(p, x, w, acc)
     return np.concatenate([np.zeros(n - m), acc])
+
+
+def _true_mass_inv(p, x, w, out):
+    """out = M(q)^-1 w of the true plant: its parameters under disturbance.uncertainty, else the nominal ones."""
+    if p.uncertain:
+        p.plant.mass_inv_with(x, p.prm, w, out)
+    else:
+        p.plant.mass_inv(x, w, out)
 
 
 def flat_share(p, x, theta, masks):

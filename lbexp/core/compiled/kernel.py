@@ -98,10 +98,7 @@ def _rhs(f_fn, xd_fn, xdd_fn, net, plant_code, t, new_t, x, th, th2, masks, mi, 
         for i in range(m):
             u[i] = saturate(u[i], u_max)
             v[i] = u[i] + value(kind, amp, start, freq, t, nz, i) if additive else u[i]   # the torque the arm meets
-        if uncertain:
-            plants.mass_inv_with(plant_code, x, fpar[PRM:], v, acc)
-        else:
-            plants.mass_inv(plant_code, x, v, acc)
+        _true_mass_inv(plant_code, x, fpar, v, acc)
         for i in range(m):
             dx[i] = fx[i]
             dx[m + i] = fx[m + i] + acc[i]
@@ -115,6 +112,15 @@ def _rhs(f_fn, xd_fn, xdd_fn, net, plant_code, t, new_t, x, th, th2, masks, mi, 
             weights.remove(dth, th, ttau / th2)
             active = True
     return active
+
+
+@njit(cache=True, inline="always", error_model="numpy")
+def _true_mass_inv(plant_code, x, fpar, w, out):
+    """out = M(q)^-1 w of the true plant: fpar[PRM:] under disturbance.uncertainty, else nominal."""
+    if fpar[13] != 0.0:
+        plants.mass_inv_with(plant_code, x, fpar[PRM:], w, out)
+    else:
+        plants.mass_inv(plant_code, x, w, out)
 
 
 @njit(cache=True, inline="always", error_model="numpy")
@@ -152,7 +158,6 @@ def _simulate(f_fn, xd_fn, xdd_fn, net, plant_code, sizes, bias, x0, theta0, mas
     xd, xdd, fx, e, u = np.empty(n), np.empty(n), np.empty(n), np.empty(m), np.empty(m)
     aux = np.empty((4, n))
     white, wn, wacc, v2 = int(fpar[7]) == WHITE, np.zeros(n), np.empty(m), np.empty(m)
-    uncertain = fpar[13] != 0.0
     x, xs, dx, kx = x0.copy(), np.empty(n), np.empty(n), np.empty(n)
     th, ths, dth, kth = weights.empty(P), weights.empty(P), weights.empty(P), weights.empty(P)
     th[:] = theta0
@@ -243,10 +248,7 @@ def _simulate(f_fn, xd_fn, xdd_fn, net, plant_code, sizes, bias, x0, theta0, mas
                 else:
                     for i in range(m):
                         v2[i] = nz[PROCESS, i]
-                    if uncertain:
-                        plants.mass_inv_with(plant_code, x, fpar[PRM:], v2, wacc)
-                    else:
-                        plants.mass_inv(plant_code, x, v2, wacc)
+                    _true_mass_inv(plant_code, x, fpar, v2, wacc)
                     for i in range(m):
                         wn[n - m + i] = wacc[i]
         if k == n_steps:
