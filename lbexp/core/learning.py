@@ -22,9 +22,16 @@ from . import network
 LEARN_THRESHOLD = 1e-6
 
 
+def norm(x):
+    """||x||_2 with the squares summed exactly (math.fsum): the same bits on every CPU. np.linalg.norm
+    of a vector is BLAS's dot, whose summation order depends on the kernel OpenBLAS picks for the
+    CPU, so its last bit moved between machines (tests/golden's theta_moved did)."""
+    return math.sqrt(math.fsum(np.square(np.asarray(x, dtype=float)).ravel()))
+
+
 def _rel(a, b):
-    nb = float(np.linalg.norm(b))
-    return float(np.linalg.norm(a - b)) / nb if nb > 0 else (0.0 if not np.any(a - b) else math.inf)
+    nb = norm(b)
+    return norm(a - b) / nb if nb > 0 else (0.0 if not np.any(a - b) else math.inf)
 
 
 def summary(p, raw):
@@ -61,7 +68,7 @@ def layer_table(p, raw, every):
         out[good, 1:1 + k1] = 0.0
     off = network.offsets(sizes)
     for j in range(k1):
-        d0 = float(np.linalg.norm(p.theta0[off[j]:off[j + 1]]))
+        d0 = norm(p.theta0[off[j]:off[j + 1]])
         diff = np.linalg.norm(TH[:, off[j]:off[j + 1]] - p.theta0[off[j]:off[j + 1]], axis=1)
         out[good, 1 + k1 + j] = diff / d0 if d0 > 0 else np.where(diff > 0, np.inf, 0.0)
     return out, layer_columns(p)

@@ -99,7 +99,7 @@ def _result(cfg, p, raw, batch):
     m.update(learning.summary(p, raw))
     m["batch"] = batch
     m["theta_bar"] = p.theta_bar
-    m["theta0_norm"] = float(np.linalg.norm(p.theta0))
+    m["theta0_norm"] = float(np.linalg.norm(p.theta0))   # as theta_bar is computed (core/problem.py): BLAS, see CHANGELOG
     ot = cfg["offtraj"]
     if raw.status == closed_loop.OK and ot["points"] > 0:
         X = problem.offtraj_points(cfg, p.plant, int(ot["points"]), float(ot["radius"]))
