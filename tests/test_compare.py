@@ -205,8 +205,8 @@ def test_holm_against_its_definition():
 def test_paired_table_intersects_unequal_seed_sets():
     # report paper pairs what both sides have (documented in stats.paired_table); compare refuses instead
     from lbexp.report.stats import paired_improvement, paired_table
-    base = pd.DataFrame({"seed": [4, 0, 1, 2, 3], "e_rms": [5.0, 1.0, 2.0, 3.0, 4.0]}).set_index("seed")
-    other = pd.DataFrame({"seed": [6, 2, 3, 4, 5], "e_rms": [1.0, 2.5, 3.0, 3.5, 0.1]}).set_index("seed")
+    base = pd.DataFrame({"seed": [4, 0, 1, 2, 3], "e_rms": [5.0, 1.0, 2.0, 3.0, 4.0], "status": "ok"}).set_index("seed")
+    other = pd.DataFrame({"seed": [6, 2, 3, 4, 5], "e_rms": [1.0, 2.5, 3.0, 3.5, 0.1], "status": "ok"}).set_index("seed")
     (row,) = paired_table([({}, base, other)], ["e_rms"])
     want = paired_improvement(np.array([3.0, 4.0, 5.0]), np.array([2.5, 3.0, 3.5]))
     assert row["n"] == 3 and row["median"] == want["median"] and row["lo"] == want["lo"] and row["p"] == want["p"]

@@ -66,46 +66,72 @@ def _holm(ps):
     return out
 
 
+def _by_hand(x, dx, y, dy):
+    """The outcome rules written out pair by pair (docs/metrics.md, "Outcomes"): percent improvement of
+    y over x, and the paired difference with a divergence beyond every finite one."""
+    pct, d = [], []
+    for a, da, b, db in zip(x, dx, y, dy):
+        if da and db:
+            pct.append(0.0), d.append(0.0)
+        elif da:
+            pct.append(100.0), d.append(1e9)
+        elif db:
+            pct.append(-np.inf), d.append(-1e9)
+        else:
+            pct.append(100 * (a - b) / a), d.append(a - b)
+    return np.array(pct), np.array(d)
+
+
 def test_every_field_is_its_definition():
     rng = np.random.default_rng(5)
     seeds = [3, 0, 7, 1, 5, 2, 6, 4, 9, 8, 11, 10]
-    df = _synthetic(seeds, rng, missing={(4, "dnn", 7), (4, "dropout", 2)})
+    df = _synthetic(seeds, rng, missing={(4, "dnn", 7), (4, "dropout", 2), (4, "dropout", 9), (5, "dnn", 1),
+                                         (5, "dropout", 1)})
     rows, counts = ladder.tables(df, select=4)
     assert len(rows) == 3 * len(RUNGS)
-    ps = []
+    ps, mcn = [], {}
     for r in rows:
-        ok = df[df["status"] == "ok"]
-        a = ok[ok["variant"] == ladder.variant(r["rung"], "dnn")].set_index("seed")
-        b = ok[ok["variant"] == ladder.variant(r["rung"], "dropout")].set_index("seed")
-        keys = sorted(set(a.index) & set(b.index))
-        x, y = a.loc[keys, r["metric"]].to_numpy(), b.loc[keys, r["metric"]].to_numpy()
-        pct = 100 * (x - y) / x
-        assert r["n"] == len(keys) == (10 if r["rung"] == 4 else 12)
+        a = df[df["variant"] == ladder.variant(r["rung"], "dnn")].set_index("seed").sort_index()
+        b = df[df["variant"] == ladder.variant(r["rung"], "dropout")].set_index("seed").sort_index()
+        x, y = a[r["metric"]].to_numpy(), b[r["metric"]].to_numpy()
+        dx, dy = (a["status"] == "diverged").to_numpy(), (b["status"] == "diverged").to_numpy()
+        pct, d = _by_hand(x, dx, y, dy)
+        # every seed is a pair, diverged or not
+        assert r["n"] == 12 and r["failures"] == int(np.sum(dx | dy)) == {4: 3, 5: 1}.get(r["rung"], 0)
         assert r["median_pct"] == pytest.approx(np.median(pct), rel=1e-12)
-        assert r["p"] == pytest.approx(stats.wilcoxon(x, y).pvalue, rel=1e-12)
+        assert r["p"] == pytest.approx(stats.wilcoxon(d).pvalue, rel=1e-12)
         assert r["ci_low"] <= r["median_pct"] <= r["ci_high"]
+        fin = ~dx & ~dy
+        assert r["surv_n"] == fin.sum() and r["surv_median_pct"] == pytest.approx(np.median(pct[fin]), rel=1e-12)
+        wins = np.where(dx & dy, 0.5, np.where(dy, 0.0, np.where(dx, 1.0, (y < x) + 0.5 * (y == x))))
+        assert r["poi"] == pytest.approx(wins.mean(), rel=1e-12)
         ps.append(r["p"])
-        # best of 4: in each block of 4 consecutive seeds, each arm's run of lowest e_rms^2 + 0.01 u_rms^2
+        mcn[r["rung"]] = r["mcnemar_p"]
+        # best of 4: in each block of 4 consecutive seeds, each arm's finished run of lowest e_rms^2 + 0.01 u_rms^2
         imps = []
         for b0 in (0, 4, 8):
             block = [s for s in range(b0, b0 + 4)]
-            ka, kb = (side.loc[[s for s in block if s in side.index]] for side in (a, b))
+            ka, kb = (side.loc[block][side.loc[block, "status"] == "ok"] for side in (a, b))
             pa = ka.loc[(ka["e_rms"] ** 2 + 0.01 * ka["u_rms"] ** 2).idxmin()]
             pb = kb.loc[(kb["e_rms"] ** 2 + 0.01 * kb["u_rms"] ** 2).idxmin()]
             imps.append(100 * (pa[r["metric"]] - pb[r["metric"]]) / pa[r["metric"]])
         assert r["select_pct"] == pytest.approx(np.median(imps), rel=1e-12)
-    assert np.allclose([r["p_holm"] for r in rows], _holm(np.array(ps)), rtol=1e-12)
+    # McNemar on rung 4: 1 seed where only the DNN diverged, 2 where only the Dropout DNN did
+    assert mcn[4] == pytest.approx(stats.binomtest(1, 3, 0.5).pvalue) and mcn[5] != mcn[5]   # 5: no discordant pair
+    family = _holm(np.array(ps + [mcn[4]]))            # the one McNemar test there is joins the signed-rank tests
+    assert np.allclose([r["p_holm"] for r in rows], family[:len(rows)], rtol=1e-12)
     assert {(c["rung"], c["arm"]): c["diverged"] for c in counts}[(4, "dnn")] == 1
 
 
 def test_sentences_carry_each_rungs_share_of_the_claim():
-    rows = [{"rung": n, "change": c, "metric": m, "median_pct": v}
+    rows = [{"rung": n, "change": c, "metric": m, "median_pct": v, "n": 12, "failures": 1}
             for n, c in RUNGS[:2] for m, v in zip(ladder.METRICS, (10.0, 20.0, 30.0) if n == 0 else (29.16, 20.0, 5.0))]
     s = ladder.sentences(rows)
     assert len(s) == 2
     # e_rms 10 -> 29.16: +19.2 points, half of the paper's 38.32 %
     assert "+19.2 points, +50 % of the claimed 38.32 %" in s[1]
     assert "-25.0 points, -50 % of the claimed 50.44 %" in s[1]
+    assert all("12 pairs, 1 with a failure" in line for line in s)
 
 
 def test_report_ladder_from_a_store(tmp_path):
@@ -117,8 +143,9 @@ def test_report_ladder_from_a_store(tmp_path):
     rep = r.invoke(app, ["report", "ladder", "--select", "2", "--store", str(store), "--out", str(tmp_path / "r")])
     assert rep.exit_code == 0, rep.output
     csv = pd.read_csv(tmp_path / "r" / "ladder.csv")
-    assert list(csv.columns) == ["rung", "change", "metric", "n", "median_pct", "ci_low", "ci_high", "p", "p_holm",
-                                 "select_pct"]
+    assert list(csv.columns) == ["rung", "change", "metric", "n", "failures", "median_pct", "ci_low", "ci_high", "p",
+                                 "p_holm", "poi", "mcnemar_p", "mcnemar_holm", "surv_n", "surv_median_pct",
+                                 "surv_p_holm", "select_pct"]
     assert len(csv) == 36 and (tmp_path / "r" / "ladder.png").stat().st_size > 0
     assert (tmp_path / "r" / "ladder.md").read_text().count("- Rung ") == 12
     bad = r.invoke(app, ["report", "ladder", "--study", "nope", "--store", str(store), "--out", str(tmp_path / "x")])

@@ -237,7 +237,13 @@ def test_the_paired_table_is_holm_corrected_and_leaves_out_u_rms():
     from lbexp.report.stats import holm
     rows, paired, verdicts = tables(_hand_built())
     assert "u_rms" not in {p["metric"] for p in paired}
-    assert np.allclose([p["p_holm"] for p in paired], holm([p["p"] for p in paired]), equal_nan=True)
+    # one family: every row's signed-rank p and each comparison's McNemar p, counted once per comparison
+    firsts = [i for i, p in enumerate(paired) if i == 0 or p["variant"] != paired[i - 1]["variant"]]
+    family = holm([p["p"] for p in paired] + [paired[i]["mcnemar_p"] for i in firsts])
+    assert np.allclose([p["p_holm"] for p in paired], family[:len(paired)], equal_nan=True)
+    for i, a in zip(firsts, family[len(paired):]):
+        assert all(p["mcnemar_holm"] == a or (a != a) for p in paired if p["variant"] == paired[i]["variant"])
+    assert np.allclose([p["surv_p_holm"] for p in paired], holm([p["surv_p"] for p in paired]), equal_nan=True)
     for v in verdicts:
         assert v["p_holm"] >= v["p"] and v["significant"] == (v["p_holm"] < 0.05 and v["median"] > 0)
 
@@ -268,9 +274,9 @@ def _check_html(out):
     page = Page()
     page.feed((out / "report.html").read_text())
     assert not page.external and not {"script", "link", "iframe"} & page.tags, page.external
-    assert sorted(page.imgs) == ["fig2", "fig3", "fig4", "layers", "seeds"]
+    assert sorted(page.imgs) == ["fig2", "fig3", "fig4", "layers", "profiles", "seeds"]
     # every cell of the markdown Table I (the same numbers, formatted alike) is a cell of the page
-    md = (out / "table1.md").read_text().split("## Paired")[0]
+    md = (out / "table1.md").read_text().split("## Every seed")[0]
     rows = [line.strip("|").split(" | ") for line in md.splitlines() if line.startswith("| ") and "---" not in line][1:]
     assert len(rows) == 9
     for row in rows:

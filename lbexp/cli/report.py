@@ -67,16 +67,61 @@ def compare(
                               where_b or [])
     for note in notes:
         typer.echo(note, err=True)
-    df = pd.DataFrame(rows)[["a", "b", "metric", "n", "median", "lo", "hi", "p", "p_holm", "share"]]
+    df = pd.DataFrame(rows)[["a", "b", "metric", "n", "failures", "median", "lo", "hi", "p", "p_holm", "share", "poi",
+                             "mcnemar_p", "mcnemar_holm", "surv_n", "surv_median", "surv_p_holm"]]
     if fmt == "table":
-        typer.echo(f"improvement of {study[1]!r} over {study[0]!r}, paired by seed"
-                   + (f" and {', '.join(pair_by)}" if pair_by else "") + ": 100 (A - B) / A per pair")
-        df = df.drop(columns=["a", "b"]).round({"median": 1, "lo": 1, "hi": 1, "share": 2})
-        for c in ("p", "p_holm"):
+        a, b = rows[0]["a"], rows[0]["b"]
+        typer.echo(f"improvement of {b!r} over {a!r}, paired by seed"
+                   + (f" and {', '.join(pair_by)}" if pair_by else "") + ": 100 (A - B) / A per pair, every seed "
+                   f"counted ({rows[0]['n']} pairs, {rows[0]['failures']} with a failure: +100 where only A "
+                   "diverged, -inf where only B did, 0 where both did); survivors: the pairs where both finished")
+        df = df.drop(columns=["a", "b", "mcnemar_p"]).round({"median": 1, "lo": 1, "hi": 1, "share": 2, "poi": 2,
+                                                             "surv_median": 1})
+        for c in ("p", "p_holm", "mcnemar_holm", "surv_p_holm"):
             df[c] = df[c].map(lambda v: "n/a" if v != v else f"{v:.2g}")
         df = df.rename(columns={"median": "median %", "lo": "CI lo", "hi": "CI hi", "p_holm": "p (Holm)",
-                                "share": "improves"})
+                                "share": "improves", "failures": "failed", "poi": "P(improve)",
+                                "mcnemar_holm": "McNemar (Holm)", "surv_n": "surv n", "surv_median": "surv median %",
+                                "surv_p_holm": "surv p (Holm)"})
     print_table(df, fmt)
+
+
+@command(help="Seeds planned: how many seeds a paired comparison needs to detect an effect, from a study's own pairs.")
+def power(
+    study: Annotated[List[str], typer.Option(help="The study (once: both sides from it), or A then B.")],
+    metric: Annotated[str, typer.Option(help="The metric compared.")] = "e_rms",
+    effect: Annotated[float, typer.Option(help="The improvement to detect, percent of A (100 (A - B) / A).")] = 10.0,
+    power_: Annotated[float, typer.Option("--power", help="The power wanted.")] = 0.8,
+    alpha: Annotated[float, typer.Option(help="The test's level (two-sided signed-rank).")] = 0.05,
+    where: Annotated[Optional[List[str]], typer.Option(help="A condition both sides' runs must meet.")] = None,
+    where_a: Annotated[Optional[List[str]], typer.Option(help="A condition on A's runs only.")] = None,
+    where_b: Annotated[Optional[List[str]], typer.Option(help="A condition on B's runs only.")] = None,
+    pair_by: Annotated[Optional[List[str]], typer.Option(help="Config keys runs are matched by, besides the seed.")] = None,
+    store: StoreOpt = DEFAULT_STORE,
+):
+    import math
+
+    from ..report.compare import plan
+    from ..report.power import N_MAX as POWER_N_MAX
+    studies = list(study) * 2 if len(study) == 1 else list(study)
+    out, notes = plan(open_store(store), studies, metric, effect, power_, alpha, where or [], where_a or [],
+                      where_b or [], pair_by or [])
+    for note in notes:
+        typer.echo(note, err=True)
+    a, b = out["names"]
+    need, least = out["needed"], out["smallest"]
+    typer.echo(f"{b} against {a}, {metric}: {out['n']} pairs, {out['failures']} with a failure; observed median "
+               f"improvement {out['median']:.1f} %")
+    if need is None:
+        typer.echo(f"an improvement of {effect:g} % cannot be the median of these pairs: over half of them are fixed "
+                   "by a divergence")
+    elif need == math.inf:
+        typer.echo(f"seeds needed to detect {effect:g} % with {power_:g} power at alpha {alpha:g}: more than "
+                   f"{POWER_N_MAX}")
+    else:
+        typer.echo(f"seeds needed to detect {effect:g} % with {power_:g} power at alpha {alpha:g}: {need}")
+    typer.echo(f"smallest improvement these {out['n']} seeds detect with {power_:g} power: "
+               + (f"{least:.1f} %" if math.isfinite(least) else "none up to 100 %"))
 
 
 @command(help="Step-size study: rerun a configuration over seeds at dt, dt/2, dt/4; compare distributions.")
@@ -112,9 +157,22 @@ def report_ladder(
     study: Annotated[str, typer.Option(help="Study holding the authors_ladder runs.")] = "authors_ladder",
     out: Annotated[Path, typer.Option(help="Output directory.")] = Path("reports/ladder"),
     select: Annotated[Optional[int], typer.Option(help="Also the improvement a best-of-N-seeds protocol reports.")] = None,
+    factorial: Annotated[str, typer.Option(help="Study of the factorial whose contexts each rung's sentence cites "
+                                                "(left out where the store has none).")] = "authors_factorial",
 ):
     from ..report.ladder import write_ladder_report
-    echo_lines(write_ladder_report(open_store(store), study, out, select))
+    echo_lines(write_ladder_report(open_store(store), study, out, select, factorial))
+
+
+@command(report_app, "factorial", help="The 2^5 factorial over the authors' choices (experiment=authors_factorial): "
+                                       "main effects and interactions.")
+def report_factorial(
+    store: StoreOpt = DEFAULT_STORE,
+    study: Annotated[str, typer.Option(help="Study holding the authors_factorial runs.")] = "authors_factorial",
+    out: Annotated[Path, typer.Option(help="Output directory.")] = Path("reports/factorial"),
+):
+    from ..report.factorial import write_factorial_report
+    echo_lines(write_factorial_report(open_store(store), study, out))
 
 
 @command(report_app, "fair", help="The fair comparison (lbexp tune experiment=fair_table1): paper vs tuned gains.")

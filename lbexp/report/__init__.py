@@ -13,6 +13,12 @@ def fmt(v, d=2):
     return "n/a" if v is None or (isinstance(v, float) and math.isnan(v)) else f"{v:.{d}f}"
 
 
+def fmt_pct(v, d=1):
+    """A per-seed percent improvement or a statistic of them: -inf (only the second arm diverged) stays
+    -inf, everything else as fmt."""
+    return "-inf" if v == -math.inf else fmt(v, d)
+
+
 def output_dir(out_dir):
     """The report's directory, created; an --out that cannot be written is a UserError before
     anything is computed or written."""

@@ -1,20 +1,29 @@
 """`lbexp compare --study A --study B`: one study's runs against another's, paired.
 
-Runs are matched by seed and by the `--pair-by` keys; each metric gets the paired improvement of
-B over A (100 (A - B) / A per pair: median, bootstrap 95 % CI, Wilcoxon p, Holm's adjustment
-across the table, share of pairs that improve), by the same code as `report paper`
-(report/stats.paired_table). A pairing that leaves a run without a partner, or gives a run two,
-is refused, naming the keys that tell the runs apart.
+Runs are matched by seed and by the `--pair-by` keys; finished and diverged runs alike are pairs
+(report/outcomes.py). Each metric gets the paired improvement of B over A (100 (A - B) / A per
+pair: median, bootstrap 95 % CI, Wilcoxon p, the probability of improvement, McNemar's test of
+the divergences, Holm's adjustment across the table, and the survivors-only figures beside), by
+the same code as `report paper` (report/stats.paired_table). A pairing that leaves a run without a
+partner, or gives a run two, is refused, naming the keys that tell the runs apart. `lbexp power`
+plans seeds from the same pairs (report/power.py).
 """
+
+import math
+
+import numpy as np
 
 from ..errors import UserError
 from ..record.columns import config_columns, shown_in
 from ..store.select import select
 from . import stale_note
+from .outcomes import DIVERGED, FINISHED, improvement, lift, scores
+from .power import seeds_needed, smallest_effect
 from .stats import paired_table
 
 METRICS = shown_in("compare")              # the default --metric
 KEYS = [k for k, _ in config_columns()]
+OUTCOMES = (FINISHED, DIVERGED)
 
 
 def _differing(df, keys):
@@ -23,9 +32,9 @@ def _differing(df, keys):
 
 def _side(current, study, where, pair_by):
     df = select(current, study, where)
-    df = df[df["status"] == "ok"]
+    df = df[df["status"].isin(OUTCOMES)]
     if df.empty:
-        raise UserError(f"study {study!r} has no finished runs" + (f" matching {' '.join(where)}" if where else ""),
+        raise UserError(f"study {study!r} has no runs" + (f" matching {' '.join(where)}" if where else ""),
                         "--study")
     keys = ["seed", *pair_by]
     dup = df[df.duplicated(keys, keep=False)]
@@ -38,20 +47,14 @@ def _side(current, study, where, pair_by):
     return df.set_index(keys)
 
 
-def compare(store, studies, pair_by=(), where=(), metrics=METRICS, where_a=(), where_b=()):
-    """(rows of paired_table: B (studies[1]) against A (studies[0]), notes of rows left out). `where`
-    selects both sides' runs, `where_a` and `where_b` one side's (e.g. two variants of one study)."""
+def sides(store, studies, pair_by=(), where=(), where_a=(), where_b=()):
+    """(A, B, notes): the two sides' runs (finished and diverged), indexed by seed and the --pair-by
+    keys, every run with exactly one partner."""
     if len(studies) != 2:
         raise UserError(f"needs exactly two, got {len(studies)}", "--study")
     for k in pair_by:
         if k not in KEYS:
             raise UserError(f"unknown key {k!r} (allowed: {', '.join(KEYS)})", "--pair-by")
-    from ..record.columns import METRICS as ALL
-    for m in metrics:
-        if m not in ALL:
-            raise UserError(f"unknown metric {m!r} (allowed: {', '.join(ALL)})", "--metric")
-    # a metric named twice would be tested twice, and double its weight in Holm's correction
-    metrics = list(dict.fromkeys(metrics))
     if studies[0] == studies[1] and list(where_a) == list(where_b):
         raise UserError(f"compares study {studies[0]!r} with itself: every pair is a run against itself; give two "
                         "studies, or --where-a and --where-b to pick two sets of its runs", "--study")
@@ -65,5 +68,52 @@ def compare(store, studies, pair_by=(), where=(), metrics=METRICS, where_a=(), w
         raise UserError(f"{len(extra)} runs of study {side!r} have no partner (matched by seed and --pair-by "
                         f"{list(pair_by) or 'nothing'}: {extra[:3]}{' ...' if len(extra) > 3 else ''}); the two sides' "
                         f"values differ in {', '.join(dict.fromkeys(keys))}", "--pair-by")
-    rows = paired_table([({"a": studies[0], "b": studies[1]}, a, b)], list(metrics))
-    return rows, stale_note(stale)
+    return a, b, stale_note(stale)
+
+
+def side_names(studies, where_a=(), where_b=()):
+    """How a headline names the two sides: the study, and its --where-a / --where-b conditions."""
+    return tuple(s + (f" [{' '.join(w)}]" if w else "") for s, w in zip(studies, (where_a, where_b)))
+
+
+def _check_metrics(metrics):
+    from ..record.columns import METRICS as ALL
+    for m in metrics:
+        if m not in ALL:
+            raise UserError(f"unknown metric {m!r} (allowed: {', '.join(ALL)})", "--metric")
+    # a metric named twice would be tested twice, and double its weight in Holm's correction
+    return list(dict.fromkeys(metrics))
+
+
+def compare(store, studies, pair_by=(), where=(), metrics=METRICS, where_a=(), where_b=()):
+    """(rows of paired_table: B (studies[1]) against A (studies[0]), notes of rows left out). `where`
+    selects both sides' runs, `where_a` and `where_b` one side's (e.g. two variants of one study)."""
+    metrics = _check_metrics(metrics)
+    a, b, notes = sides(store, studies, pair_by, where, where_a, where_b)
+    names = side_names(studies, where_a, where_b)
+    rows = paired_table([({"a": names[0], "b": names[1]}, a, b)], list(metrics))
+    return rows, notes
+
+
+def plan(store, studies, metric, effect, power=0.8, alpha=0.05, where=(), where_a=(), where_b=(), pair_by=()):
+    """`lbexp power`: (the seeds needed to detect `effect` % with `power` at `alpha`, the smallest effect
+    the study's own N detects, N, failures, the observed median, notes)."""
+    from .outcomes import diverged
+    metric = _check_metrics([metric])[0]
+    if not (math.isfinite(effect) and effect != 0 and -1000 <= effect <= 100):
+        raise UserError(f"must be a non-zero percent improvement in [-1000, 100], got {effect:g}", "--effect")
+    if not 0 < power < 1:
+        raise UserError(f"must be in (0, 1), got {power:g}", "--power")
+    if not 0 < alpha < 1:
+        raise UserError(f"must be in (0, 1), got {alpha:g}", "--alpha")
+    a, b, notes = sides(store, studies, pair_by, where, where_a, where_b)
+    keys = sorted(a.index)
+    ba, bb = scores(a.loc[keys], metric), scores(b.loc[keys], metric)
+    pct = improvement(ba, bb)
+    fixed = diverged(ba) | diverged(bb)
+    if np.isnan(pct).any():
+        raise UserError(f"{metric} is undefined (NaN) in some pairs; choose another", "--metric")
+    need = seeds_needed(pct, fixed, effect, alpha, power)
+    least = smallest_effect(pct, fixed, len(keys), alpha, power)
+    return {"needed": need, "smallest": least, "n": len(keys), "failures": int(fixed.sum()),
+            "median": float(np.median(lift(pct))), "names": side_names(studies, where_a, where_b)}, notes

@@ -11,8 +11,9 @@ import numpy as np
 
 from ..errors import UserError
 from ..record.columns import shown_in
-from . import fmt, output_dir, stale_note
-from .stats import beats, median_ci, paired_table
+from . import fmt, fmt_pct, output_dir, stale_note
+from .outcomes import DIVERGED, FINISHED, scores
+from .stats import beats, median_ci, paired_table, pairs_note, wilson
 
 METRICS = shown_in("paired")
 WHAT = {"e_rms": "tracking error", "ferr_rms": "function approximation error", "u_paper": "control effort"}
@@ -61,13 +62,14 @@ def write_fair_report(store, study, out_dir):
             if sub.empty:
                 raise UserError(f"study {study!r} has no runs of {ctl}_{kind}; run lbexp tune experiment=fair_table1",
                                 "--study")
-            ok = sub[sub["status"] == "ok"].set_index("seed")
-            frames[(ctl, kind)] = ok
+            runs = sub[sub["status"].isin((FINISHED, DIVERGED))].set_index("seed")
+            frames[(ctl, kind)] = runs
             g = getattr(plan.controllers[ctl], kind)
             r = {"controller": ctl, "gains": kind, "ke": g["ke"], "ks": g["ks"], "gamma": g["gamma"],
-                 "seeds": len(sub), "diverged": int((sub["status"] == "diverged").sum())}
-            for m in METRICS:
-                med, lo, hi = median_ci(ok[m].to_numpy()) if len(ok) >= 2 else (math.nan,) * 3
+                 "seeds": len(runs), "diverged": int((runs["status"] == DIVERGED).sum())}
+            r["fail_rate"], r["fail_lo"], r["fail_hi"] = wilson(r["diverged"], r["seeds"])
+            for m in METRICS:           # every seed: a diverged run is +inf (outcomes.py)
+                med, lo, hi = median_ci(scores(runs, m)) if len(runs) >= 2 else (math.nan,) * 3
                 r[f"{m}_median"], r[f"{m}_lo"], r[f"{m}_hi"] = med, lo, hi
             rows.append(r)
     # the first two controllers are the comparison; any further ones are null baselines both must beat
@@ -85,7 +87,8 @@ def write_fair_report(store, study, out_dir):
     pd.DataFrame(rows).to_csv(out / "fair.csv", index=False, float_format="%.6g")
     pd.DataFrame(paired).to_csv(out / "paired.csv", index=False, float_format="%.6g")
     fig = _pareto_figure(store, plan, frames, out)
-    return [f"wrote {out / n}" for n in ("fair.md", "fair.csv", "paired.csv")] + [f"wrote {fig}"] + \
+    curve = _best_so_far_figure(store, plan, out)
+    return [f"wrote {out / n}" for n in ("fair.md", "fair.csv", "paired.csv")] + [f"wrote {fig}", f"wrote {curve}"] + \
         [line for line in lines if line.startswith(("- **", "- warning"))] + stale_note(stale)
 
 
@@ -110,22 +113,29 @@ def _markdown(plan, rows, paired, base, other, nulls=()):
            + (f"With two objectives, each controller is judged at the Pareto trial of lowest {plan.objectives[0]} whose "
               f"{b['objective']} does not exceed the {b['controller']}'s at the paper gains on the tuning seeds "
               f"({b['value']:.4g}). " if len(plan.objectives) > 1 else "")
-           + f"All are judged on the held-out seeds {h0}..{h1}, which the tuning never saw, paired by seed.", "",
-           "| controller | gains | k_e | k_s | Gamma | seeds | diverged | " + " | ".join(
+           + f"All are judged on the held-out seeds {h0}..{h1}, which the tuning never saw, paired by seed, every "
+           "seed counted (a diverged run is worse than every finished one: docs/metrics.md). Each controller's "
+           "sampler has its own seed, derived from its name: "
+           + ", ".join(f"{c} {e.sampler_seed}" for c, e in plan.controllers.items()) + ".", "",
+           "| controller | gains | k_e | k_s | Gamma | seeds | diverged [95 % CI] | " + " | ".join(
                f"{m} median [95 % CI]" for m in METRICS) + " |",
            "|---|---|---|---|---|---|---|" + "---|" * len(METRICS)]
     for r in rows:
         gam = " then ".join(f"{g:.4g}" for g in r["gamma"])
         out.append(f"| {r['controller']} | {r['gains']} | {r['ke']:.4g} | {r['ks']:.4g} | {gam} | {r['seeds']} | "
-                   f"{r['diverged']} | " + " | ".join(
+                   f"{r['diverged']} [{fmt(100 * r['fail_lo'], 0)}, {fmt(100 * r['fail_hi'], 0)} %] | " + " | ".join(
                        f"{fmt(r[f'{m}_median'], 3)} [{fmt(r[f'{m}_lo'], 3)}, {fmt(r[f'{m}_hi'], 3)}]" for m in METRICS)
                    + " |")
-    out += ["", "Paired improvements (percent of the first named's value, positive = the second is lower), "
-            "bootstrap 95 % CI of the median, Wilcoxon p, Holm-corrected over the whole table:", "",
-            "| comparison | metric | n | median % [95 % CI] | p | p (Holm) |", "|---|---|---|---|---|---|"]
+    out += ["", "Paired improvements (percent of the first named's value, positive = the second is lower; +100 % "
+            "where only the first diverged, -inf where only the second did), bootstrap 95 % CI of the median, "
+            "Wilcoxon p, the probability of improvement, McNemar's exact p on the divergences, Holm-corrected over "
+            "the whole table's signed-rank and McNemar tests; the survivors-only median beside:", "",
+            "| comparison | metric | pairs | with a failure | median % [95 % CI] | p | p (Holm) | P(improve) | "
+            "McNemar p (Holm) | survivors' median % |", "|---|---|---|---|---|---|---|---|---|---|"]
     for p in paired:
-        out.append(f"| {p['comparison']} | {p['metric']} | {p['n']} | {fmt(p['median'], 1)} "
-                   f"[{fmt(p['lo'], 1)}, {fmt(p['hi'], 1)}] | {p['p']:.2g} | {p['p_holm']:.2g} |")
+        out.append(f"| {p['comparison']} | {p['metric']} | {p['n']} | {p['failures']} | {fmt_pct(p['median'])} "
+                   f"[{fmt_pct(p['lo'])}, {fmt_pct(p['hi'])}] | {fmt(p['p'], 4)} | {fmt(p['p_holm'], 4)} | "
+                   f"{fmt(p['poi'], 2)} | {fmt(p['mcnemar_holm'], 4)} | {fmt_pct(p['surv_median'])} |")
     out += ["", "## Verdicts: tuned against tuned", ""]
     for m in METRICS:
         p = next(q for q in paired if q["comparison"].endswith("tuned gains") and q["metric"] == m)
@@ -135,8 +145,9 @@ def _markdown(plan, rows, paired, base, other, nulls=()):
             verdict = f"{better} is significantly better"
         else:
             verdict = "no significant difference"
-        out.append(f"- **{WHAT[m]} ({m})**: {verdict}: {other} vs {base} {p['median']:+.1f} % "
-                   f"[{fmt(p['lo'], 1)}, {fmt(p['hi'], 1)}], Holm-corrected p = {p['p_holm']:.2g} (n = {p['n']}).")
+        out.append(f"- **{WHAT[m]} ({m})**: {verdict}: {other} vs {base} {fmt_pct(p['median'])} % "
+                   f"[{fmt_pct(p['lo'])}, {fmt_pct(p['hi'])}], Holm-corrected p = {fmt(p['p_holm'], 4)} "
+                   f"({pairs_note(p)}).")
     if nulls:
         out += ["", "## Against the null baselines, each at its own tuned k_e, k_s", ""]
         for c in (base, other):
@@ -144,14 +155,15 @@ def _markdown(plan, rows, paired, base, other, nulls=()):
                 parts = []
                 for nv in nulls:
                     p = next(q for q in paired if q["comparison"] == f"{c} vs {nv}, tuned gains" and q["metric"] == m)
-                    parts.append(f"{beats(p, ALPHA)} {nv} ({p['median']:+.1f} % [{fmt(p['lo'], 1)}, {fmt(p['hi'], 1)}], "
-                                 f"Holm p = {p['p_holm']:.2g})")
+                    parts.append(f"{beats(p, ALPHA)} {nv} ({fmt_pct(p['median'])} % [{fmt_pct(p['lo'])}, "
+                                 f"{fmt_pct(p['hi'])}], Holm p = {fmt(p['p_holm'], 4)}, {pairs_note(p)})")
                 out.append(f"- **{c}, {WHAT[m]} ({m})**: " + "; ".join(parts) + ".")
     bounds = _bounds(plan)
     if bounds:
         out += ["", "## Chosen trials at a search bound", ""] + bounds
-    out += ["", "Figure: `pareto.png`, each controller's trials (tuning seeds) in e_rms against u_paper, its front, "
-            "its paper-gain point and the trial it is judged at."]
+    out += ["", "Figures: `pareto.png`, each controller's trials (tuning seeds) in e_rms against u_paper, its front, "
+            "its paper-gain point and the trial it is judged at; `best_so_far.png`, each controller's best "
+            "objective over the trials so far, by the rule it is judged by (is the budget enough?)."]
     return out
 
 
@@ -188,5 +200,43 @@ def _pareto_figure(store, plan, frames, out):
     fig.tight_layout()
     path = out / "pareto.png"
     fig.savefig(path, dpi=130)
+    plt.close(fig)
+    return path
+
+
+def best_so_far(trials, objectives, budget):
+    """(trial numbers, the best objective so far): by the rule a controller is judged by
+    (studies/fair.choose): one objective, its lowest; two, the lowest first objective among the
+    trials whose second does not exceed `budget` (NaN until one does)."""
+    xs, ys, best = [], [], math.inf
+    for tr in sorted(trials, key=lambda t: t.number):
+        v = tr.values
+        if len(objectives) == 1 or v[1] <= budget:
+            best = min(best, v[0])
+        xs.append(tr.number)
+        ys.append(best if math.isfinite(best) else math.nan)
+    return xs, ys
+
+
+def _best_so_far_figure(store, plan, out):
+    import matplotlib
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+    fig, ax = plt.subplots(figsize=(6.5, 4.0))
+    budget = plan.budget["value"] if len(plan.objectives) > 1 else math.inf
+    for (ctl, entry), color in zip(plan.controllers.items(), ("tab:blue", "tab:orange", "tab:green", "tab:red",
+                                                              "tab:purple")):
+        xs, ys = best_so_far(_trials(store, entry.study), plan.objectives, budget)
+        ax.step(xs, ys, where="post", color=color, label=ctl)
+    ax.set_yscale("log")
+    ax.set_xlabel("trial")
+    rule = (f"lowest {plan.statistic} {plan.objectives[0]} with {plan.objectives[1]} <= {budget:.4g}"
+            if len(plan.objectives) > 1 else f"lowest {plan.statistic} {plan.objectives[0]}")
+    ax.set_ylabel(f"best so far: {rule}", fontsize=7)
+    ax.legend(fontsize=7)
+    ax.set_title("Is the tuning budget enough? Best objective over trials (tuning seeds)", fontsize=9)
+    fig.tight_layout()
+    path = out / "best_so_far.png"
+    fig.savefig(path, dpi=130, metadata={"Software": None})
     plt.close(fig)
     return path

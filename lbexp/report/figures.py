@@ -121,3 +121,35 @@ def save_png_pdf(fig, out, stem, dpi):
         written.append(path)
     plt.close(fig)
     return written
+
+
+def profile_figure(df, out, variants, metrics, name="profiles"):
+    """Performance profiles (Agarwal et al. 2021): per metric, per variant, the fraction of its seeds
+    whose metric is <= tau, over tau (log scale). Every seed counts: a diverged run is never <= tau,
+    so a curve levels off at one minus the failure rate."""
+    import matplotlib
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    from .outcomes import scores
+    fig, axes = plt.subplots(1, len(metrics), figsize=(3.6 * len(metrics), 3.0), squeeze=False, constrained_layout=True)
+    cmap = plt.get_cmap("tab10")
+    for ax, m in zip(axes[0], metrics):
+        for i, var in enumerate(variants):
+            sub = df[df["variant"] == var]
+            x = np.sort(scores(sub, m)) if len(sub) else np.array([])
+            fin = x[np.isfinite(x)]
+            if not fin.size:
+                continue
+            frac = np.arange(1, fin.size + 1) / x.size
+            ax.step(fin, frac, where="post", color=cmap(i % 10), lw=1.1 if var in ("dnn", "dropout") else 0.7,
+                    label=f"{var} (n={x.size})")
+        ax.set_xscale("log")
+        ax.set_ylim(0, 1.02)
+        ax.set_xlabel(f"tau ({m})", fontsize=8)
+        ax.set_ylabel(f"fraction of seeds with {m} <= tau", fontsize=8)
+        ax.tick_params(labelsize=7)
+        ax.grid(alpha=0.3, lw=0.5)
+    axes[0][0].legend(fontsize=6, loc="lower right")
+    fig.suptitle("Performance profiles over seeds (diverged runs never reach tau)", fontsize=8)
+    return save_png_pdf(fig, out, name, 130)

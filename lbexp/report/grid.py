@@ -1,8 +1,11 @@
 """`lbexp report grid`: one metric against one or two swept config keys, from the store alone.
 
-Per cell (a value of --x, and of --y if given): finished runs, diverged runs, the median over
-seeds and a bootstrap 95 % interval of the median. Cells with no finished run stay empty (NaN
-in the CSV, a gap in a line, a marked square in a heatmap); nothing is interpolated.
+Per cell (a value of --x, and of --y if given): finished runs, diverged runs with the failure
+rate's Wilson 95 % interval, the median over every seed (a diverged run counts as worse than every
+finished one: report/outcomes.py) and a bootstrap 95 % interval of it, and, labelled, the median
+over the finished runs alone. Cells with no run stay empty (NaN in the CSV, a gap in a line, a
+marked square in a heatmap); a cell whose median is a divergence (over half its seeds diverged) is
+inf in the CSV and a triangle at the top of a line plot; nothing is interpolated.
 """
 
 import numpy as np
@@ -10,7 +13,8 @@ import numpy as np
 from ..errors import UserError
 from ..record.columns import METRICS, canonical, config_columns
 from . import file_stem, output_dir, stale_note
-from .stats import median_ci
+from .outcomes import DIVERGED, FINISHED, scores
+from .stats import median_ci, wilson
 
 KEYS = ["variant"] + [k for k, _ in config_columns()]     # the study's variant label, then the physics
 
@@ -53,10 +57,15 @@ def cells(df, x, y, metric):
     for yv in ys:
         for xv in xs:
             sel = df[df[x] == xv] if yv is None else df[(df[x] == xv) & (df[y] == yv)]
-            fin = sel[sel["status"] == "ok"][metric].dropna().to_numpy()
-            med, lo, hi = median_ci(fin)
-            row = {x: xv, "n_ok": len(fin), "n_diverged": int((sel["status"] == "diverged").sum()),
-                   "median": med, "lo": lo, "hi": hi}
+            sel = sel[sel["status"].isin((FINISHED, DIVERGED))]
+            every = scores(sel, metric)
+            every = every[~np.isnan(every)]          # a finished run that did not measure the metric
+            fin = every[np.isfinite(every)]
+            med, lo, hi = median_ci(every)
+            n_div = int((sel["status"] == DIVERGED).sum())
+            rate, rlo, rhi = wilson(n_div, len(sel))
+            row = {x: xv, "n_ok": len(fin), "n_diverged": n_div, "median": med, "lo": lo, "hi": hi,
+                   "median_finished": median_ci(fin)[0], "fail_rate": rate, "fail_lo": rlo, "fail_hi": rhi}
             if y:
                 row[y] = yv
             out.append(row)
@@ -95,8 +104,9 @@ def write_grid_report(store, study, x, y, metric, heatmap, out_dir, where=()):
         ys = _order(df[y].unique())
         Z = np.array([[table[(table[x] == xv) & (table[y] == yv)]["median"].iloc[0] for xv in xs] for yv in ys])
         im = ax.imshow(np.ma.masked_invalid(Z), origin="lower", aspect="auto", cmap="viridis")
-        for i, j in zip(*np.where(np.isnan(Z))):
-            ax.text(j, i, "no runs", ha="center", va="center", fontsize=5, color="0.4")
+        for i, j in zip(*np.where(~np.isfinite(Z))):
+            ax.text(j, i, "no runs" if np.isnan(Z[i, j]) else "over half\ndiverged", ha="center", va="center",
+                    fontsize=5, color="0.4")
         ax.set_xticks(range(len(xs)), [str(v) for v in xs], fontsize=6)
         ax.set_yticks(range(len(ys)), [str(v) for v in ys], fontsize=6)
         ax.set_ylabel(y, fontsize=8)
@@ -109,6 +119,8 @@ def write_grid_report(store, study, x, y, metric, heatmap, out_dir, where=()):
         for g, yv in enumerate(groups):
             sub = table if yv is None else table[table[y] == yv]
             sub = sub.set_index(x).loc[xs]
+            lost = np.isposinf(sub["median"].to_numpy())
+            sub = sub.replace([np.inf, -np.inf], np.nan)
             label = None if yv is None else f"{y}={yv}"
             if numeric:     # a line between ordered values, the CI as a band
                 ax.plot(pos, sub["median"], marker="o", ms=3, lw=1, label=label)
@@ -120,7 +132,9 @@ def write_grid_report(store, study, x, y, metric, heatmap, out_dir, where=()):
                 err = np.vstack([med - sub["lo"].to_numpy(), sub["hi"].to_numpy() - med])
                 ax.errorbar(at, med, yerr=np.where(np.isnan(err), 0, err), fmt="o", ms=3, lw=0.8, capsize=2,
                             label=label)
-            empty = sub["n_ok"].to_numpy() == 0
+            if lost.any():
+                ax.plot(at[lost], np.ones(lost.sum()), "^", color="k", ms=4, transform=ax.get_xaxis_transform())
+            empty = (sub["n_ok"] + sub["n_diverged"]).to_numpy() == 0
             if empty.any():
                 ax.plot(at[empty], np.zeros(empty.sum()), "x", color="k", ms=4, transform=ax.get_xaxis_transform())
         if numeric and min(pos) > 0 and max(pos) / min(pos) > 20:
@@ -128,7 +142,7 @@ def write_grid_report(store, study, x, y, metric, heatmap, out_dir, where=()):
         if not numeric:     # labels upright along their tick, so that long ones cannot overlap
             ax.set_xticks(pos, [str(v) for v in xs], fontsize=6, rotation=90)
             ax.set_xlim(-0.6, len(xs) - 0.4)
-        ax.set_ylabel(f"{metric} (median, 95 % CI)", fontsize=7)
+        ax.set_ylabel(f"{metric} (median of every seed, 95 % CI)", fontsize=7)
         if y:
             ax.legend(fontsize=6)
     ax.set_xlabel(x, fontsize=8)

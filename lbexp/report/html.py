@@ -7,6 +7,7 @@ import html
 from pathlib import Path
 
 from . import fmt as _fmt
+from . import fmt_pct as pct
 from .figures import norms
 
 STYLE = ("body{font-family:sans-serif;max-width:70em;margin:2em auto;font-size:14px}"
@@ -87,24 +88,41 @@ def write_html(store, df, out, study, rows, paired, verdicts, figures, columns, 
         cells += [f"{_fmt(r[f'{m}_mean'])} [{_fmt(r[f'{m}_lo'])}, {_fmt(r[f'{m}_hi'])}]" for m in extra]
         body.append(cells)
     parts.append(_table(header, body))
+    parts.append("<h2>Every seed counted</h2><p>A diverged run is worse than every finished one (docs/metrics.md): "
+                 "failure rate [Wilson 95 % CI]; per metric the interquartile mean [bootstrap 95 % CI] and the 90th "
+                 "percentile over seeds (inf where more than a tenth diverged).</p>")
+    parts.append(_table(["row", "seeds", "failure rate"] + [h for m in columns for h in (f"{m} IQM", f"{m} p90")],
+                        [[r["label"], r["seeds"], f"{_fmt(100 * r['fail_rate'], 0)} % [{_fmt(100 * r['fail_lo'], 0)}, "
+                          f"{_fmt(100 * r['fail_hi'], 0)}]"]
+                         + [c for m in columns for c in (f"{_fmt(r[f'{m}_iqm'])} [{_fmt(r[f'{m}_iqm_lo'])}, "
+                                                         f"{_fmt(r[f'{m}_iqm_hi'])}]", _fmt(r[f"{m}_p90"]))]
+                         for r in rows]))
     parts.append("<h2>The paper's headline claims (Dropout DNN against DNN)</h2><ul>")
     for v in verdicts:
         holds = "holds" if v["significant"] else "does not hold"
         parts.append(f"<li>{v['claimed']:.2f} % lower {html.escape(v['what'])} (<code>{v['metric']}</code>): a "
                      f"significant improvement {holds} here: median {_fmt(v['median'], 1)} %, 95 % CI "
                      f"[{_fmt(v['lo'], 1)}, {_fmt(v['hi'], 1)}], p = {_fmt(v['p'], 4)}, Holm-corrected "
-                     f"{_fmt(v['p_holm'], 4)}, n = {v['n']}.</li>")
+                     f"{_fmt(v['p_holm'], 4)}, {v['n']} pairs, {v['failures']} with a failure; P(improve) "
+                     f"{_fmt(v['poi'], 2)}; these seeds detect {_fmt(v['detectable'], 1)} % or more with 80 % "
+                     "power.</li>")
     if nulls:
         parts.append("</ul><h2>Against the null baselines (does the network learn?)</h2><ul>")
         parts += [f"<li>{html.escape(line)}</li>" for line in nulls]
     parts.append("</ul><h2>Paired improvement over the DNN row (same seed)</h2>"
-                 f"<p>Median of 100 (DNN - row) / DNN; p by Wilcoxon signed-rank, and after Holm's correction across "
-                 f"the {len(paired)} tests.</p>")
-    parts.append(_table(["row", "metric", "pairs", "median %", "95 % CI", "p", "p (Holm)", "improves"],
-                        [[p["label"], p["metric"], p["n"], _fmt(p["median"], 1),
-                          f"[{_fmt(p['lo'], 1)}, {_fmt(p['hi'], 1)}]", _fmt(p["p"], 4), _fmt(p["p_holm"], 4),
-                          f"{_fmt(100 * p['share'], 0)} %"] for p in paired]))
-    parts.append("<h2>Figures 2-4: median and interquartile band over seeds; the layers' Jacobian norms</h2>")
+                 "<p>Every seed where both rows ran: median of 100 (DNN - row) / DNN (+100 % where only the DNN "
+                 "diverged, -inf where only the row did, 0 where both did); p by Wilcoxon signed-rank, and after "
+                 "Holm's correction across the table's signed-rank and McNemar tests; the probability of "
+                 "improvement; the survivors-only median beside.</p>")
+    parts.append(_table(["row", "metric", "pairs", "with a failure", "median %", "95 % CI", "p", "p (Holm)", "improves",
+                         "P(improve)", "McNemar p (Holm)", "survivors", "survivors' median %"],
+                        [[p["label"], p["metric"], p["n"], p["failures"], pct(p["median"]),
+                          f"[{pct(p['lo'])}, {pct(p['hi'])}]", _fmt(p["p"], 4), _fmt(p["p_holm"], 4),
+                          f"{_fmt(100 * p['share'], 0)} %", f"{_fmt(p['poi'], 2)} [{_fmt(p['poi_lo'], 2)}, "
+                          f"{_fmt(p['poi_hi'], 2)}]", _fmt(p["mcnemar_holm"], 4), p["surv_n"], pct(p["surv_median"])]
+                         for p in paired]))
+    parts.append("<h2>Figures 2-4: median and interquartile band over seeds; the layers' Jacobian norms; "
+                 "performance profiles</h2>")
     parts += [_img(f, Path(f).stem) for f in figures if str(f).endswith(".png")]
     parts.append("<h2>Each seed</h2><p>Which seeds drive a median: every seed's tracking error, DNN against "
                  "Dropout DNN.</p>")

@@ -4,8 +4,10 @@ experiment=authors_ladder runs, for each rung, a DNN arm and a Dropout DNN arm (
 ladder_rN_dnn, ladder_rN_dropout), each rung one change away from the rung before (its variant
 files say which; docs/authors-code.md says why in this order). Per rung and metric: the paired
 improvement of the Dropout DNN over the DNN, 100 (DNN - Dropout DNN) / DNN per seed (median,
-bootstrap 95 % CI, Wilcoxon p, Holm's adjustment across the whole ladder: report/stats), over
-the seeds where both arms finished; and, with --select N, the improvement a best-of-N protocol
+bootstrap 95 % CI, Wilcoxon p, the probability of improvement, McNemar's test of the
+divergences, Holm's adjustment across the whole ladder: report/stats), over every seed where both
+arms ran (a divergence counts as the worst outcome: report/outcomes.py), with the survivors-only
+median beside; and, with --select N, the improvement a best-of-N protocol
 would report: each arm keeps, in each block of N consecutive seeds, the run of lowest
 e_rms^2 + 0.01 u_rms^2 (the cost the authors' Comparison.m computes, lines 38-39), and the
 median over blocks of the improvement between the two kept runs is `select_pct`. No new runs.
@@ -17,9 +19,10 @@ import re
 import numpy as np
 
 from ..errors import UserError
-from . import fmt, output_dir, stale_note
+from . import fmt, fmt_pct, output_dir, stale_note
+from .outcomes import DIVERGED, FINISHED, drop, improvement, lift, scores
 from .paper import CLAIMS
-from .stats import paired_table
+from .stats import paired_table, pairs_note
 
 METRICS = tuple(m for m, _, _ in CLAIMS)          # e_rms, ferr_rms, u_paper: the paper's columns
 ARMS = ("dnn", "dropout")
@@ -45,9 +48,10 @@ def variant(n, arm):
 
 
 def select_improvement(base, other, N):
-    """Median over blocks of N consecutive seeds of 100 (b - o) / b, b and o each arm's run of lowest
-    e_rms^2 + 0.01 u_rms^2 in the block; per metric. base, other: frames indexed by seed. Only whole
-    blocks count (a last partial block is left out); NaN where there is none."""
+    """Median over blocks of N consecutive seeds of the improvement (outcomes.improvement) between the
+    runs each arm keeps: its lowest e_rms^2 + 0.01 u_rms^2 in the block, a diverged run's cost +inf
+    (kept only where the whole block diverged); per metric. base, other: frames (status and metrics)
+    indexed by seed. Only whole blocks count (a last partial block is left out); NaN where there is none."""
     seeds = sorted(set(base.index) | set(other.index))
     out = {m: [] for m in METRICS}
     for b0 in range(0, len(seeds) - N + 1, N):
@@ -57,13 +61,13 @@ def select_improvement(base, other, N):
             sub = side.loc[[s for s in block if s in side.index]]
             if sub.empty:
                 break
-            cost = sub["e_rms"] ** 2 + SELECT_COST_U * sub["u_rms"] ** 2
-            kept.append(sub.loc[cost.idxmin()])
+            cost = scores(sub, "e_rms") ** 2 + SELECT_COST_U * scores(sub, "u_rms") ** 2
+            kept.append(sub.iloc[[int(np.argmin(cost))]])
         if len(kept) < 2:
             continue
         for m in METRICS:
-            out[m].append(100.0 * (kept[0][m] - kept[1][m]) / kept[0][m])
-    return {m: (float(np.median(v)) if v else math.nan, len(v)) for m, v in out.items()}
+            out[m].append(improvement(scores(kept[0], m), scores(kept[1], m))[0])
+    return {m: (drop(np.median(lift(v))) if v else math.nan, len(v)) for m, v in out.items()}
 
 
 def tables(df, select=None):
@@ -75,14 +79,17 @@ def tables(df, select=None):
         sides = []
         for arm in ARMS:
             sub = df[df["variant"] == variant(n, arm)]
-            counts.append({"rung": n, "arm": arm, "runs": len(sub), "diverged": int((sub["status"] == "diverged").sum())})
-            sides.append(sub[sub["status"] == "ok"].set_index("seed"))
+            counts.append({"rung": n, "arm": arm, "runs": len(sub), "diverged": int((sub["status"] == DIVERGED).sum())})
+            sides.append(sub[sub["status"].isin((FINISHED, DIVERGED))].set_index("seed"))
         pairs.append(({"rung": n, "change": change}, sides[0], sides[1]))
     rows = paired_table(pairs, list(METRICS))
     out = []
     for r in rows:
-        out.append({"rung": r["rung"], "change": r["change"], "metric": r["metric"], "n": r["n"], "median_pct": r["median"],
-                    "ci_low": r["lo"], "ci_high": r["hi"], "p": r["p"], "p_holm": r["p_holm"], "share": r["share"]})
+        out.append({"rung": r["rung"], "change": r["change"], "metric": r["metric"], "n": r["n"],
+                    "failures": r["failures"], "median_pct": r["median"], "ci_low": r["lo"], "ci_high": r["hi"],
+                    "p": r["p"], "p_holm": r["p_holm"], "share": r["share"], "poi": r["poi"], "mcnemar_p": r["mcnemar_p"],
+                    "mcnemar_holm": r["mcnemar_holm"], "surv_n": r["surv_n"], "surv_median_pct": r["surv_median"],
+                    "surv_p_holm": r["surv_p_holm"]})
     if select:
         for (label, base, other) in pairs:
             sel = select_improvement(base, other, select)
@@ -92,9 +99,11 @@ def tables(df, select=None):
     return out, counts
 
 
-def sentences(rows):
-    """One sentence per rung: how the paired median improvement moved against the rung before, as
-    points and as a share of the paper's claim, per metric."""
+def sentences(rows, contexts=None):
+    """One sentence per rung: its pairs, how the paired median improvement moved against the rung
+    before, as points and as a share of the paper's claim, per metric; and `contexts` (rung -> text,
+    from the factorial: report/factorial.py) where the rung's change is a factor there."""
+    contexts = contexts or {}
     claim = {m: c for m, c, _ in CLAIMS}
     by = {}
     for r in rows:
@@ -104,37 +113,46 @@ def sentences(rows):
         cur = by[n]
         change = cur[METRICS[0]]["change"]
         if prev is None:
-            parts = [f"`{m}` {fmt(cur[m]['median_pct'], 1)} % (paper {claim[m]:.2f} %)" for m in METRICS]
-            out.append(f"Rung {n} ({change}): the Dropout DNN improves on the DNN by " + ", ".join(parts) + ".")
+            parts = [f"`{m}` {fmt_pct(cur[m]['median_pct'])} % (paper {claim[m]:.2f} %)" for m in METRICS]
+            out.append(f"Rung {n} ({change}; {pairs_note(cur[METRICS[0]])}): the Dropout DNN improves on the DNN "
+                       "by " + ", ".join(parts) + "." + contexts.get(n, ""))
         else:
             parts = []
             for m in METRICS:
                 a, b = prev[m]["median_pct"], cur[m]["median_pct"]
-                d = b - a
+                d = b - a if math.isfinite(a) and math.isfinite(b) else math.nan
                 share = "n/a" if math.isnan(d) else f"{100 * d / claim[m]:+.0f} % of the claimed {claim[m]:.2f} %"
-                parts.append(f"`{m}` {fmt(a, 1)} -> {fmt(b, 1)} % ({'n/a' if math.isnan(d) else f'{d:+.1f}'} points, {share})")
-            out.append(f"Rung {n} ({change}): " + "; ".join(parts) + ".")
+                parts.append(f"`{m}` {fmt_pct(a)} -> {fmt_pct(b)} % ({'n/a' if math.isnan(d) else f'{d:+.1f}'} "
+                             f"points, {share})")
+            out.append(f"Rung {n} ({change}; {pairs_note(cur[METRICS[0]])}): " + "; ".join(parts) + "."
+                       + contexts.get(n, ""))
         prev = cur
     return out
 
 
-def _markdown(rows, counts, study, select):
+def _markdown(rows, counts, study, select, contexts=None):
     out = [f"# The attribution ladder (study `{study}`)", "",
            "From the authors' code as it runs (rung 0) to lbexp's defaults (rung 10), one change per rung; rung 11 "
            "goes one step beyond. Per rung: the paired improvement of the Dropout DNN over the DNN, 100 (DNN - "
-           "Dropout DNN) / DNN per seed, over the seeds where both arms finished: median, bootstrap 95 % CI, "
-           f"Wilcoxon signed-rank p, and p after Holm's correction across the {len(rows)} tests of the ladder.", ""]
+           "Dropout DNN) / DNN per seed, over every seed where both arms ran (+100 % where only the DNN diverged, "
+           "-inf where only the Dropout DNN did, 0 where both did): median, bootstrap 95 % CI, Wilcoxon signed-rank "
+           "p, p after Holm's correction across the ladder's signed-rank and McNemar tests, the probability of "
+           "improvement P(Dropout DNN better on the same seed); McNemar's exact p (Holm) on which arm diverged; "
+           "and, labelled, the median over the survivors (the seeds where both arms finished).", ""]
     if select:
         out += [f"`select %`: the improvement a best-of-{select} protocol reports (each arm keeps the lowest "
                 "e_rms^2 + 0.01 u_rms^2 in each block of "
                 f"{select} consecutive seeds, as the authors' Comparison.m computes its cost; median over blocks).", ""]
-    head = "| rung | change | metric | pairs | median % | 95 % CI | p | p (Holm) |" + (" select % |" if select else "")
-    out += [head, "|---|---|---|---|---|---|---|---|" + ("---|" if select else "")]
+    head = ("| rung | change | metric | pairs | with a failure | median % | 95 % CI | p | p (Holm) | P(improve) | "
+            "McNemar p (Holm) | survivors | survivors' median % |" + (" select % |" if select else ""))
+    out += [head, "|---|---|---|---|---|---|---|---|---|---|---|---|---|" + ("---|" if select else "")]
     for r in rows:
-        line = (f"| {r['rung']} | {r['change']} | {r['metric']} | {r['n']} | {fmt(r['median_pct'], 1)} | "
-                f"[{fmt(r['ci_low'], 1)}, {fmt(r['ci_high'], 1)}] | {fmt(r['p'], 4)} | {fmt(r['p_holm'], 4)} |")
+        line = (f"| {r['rung']} | {r['change']} | {r['metric']} | {r['n']} | {r['failures']} | "
+                f"{fmt_pct(r['median_pct'])} | [{fmt_pct(r['ci_low'])}, {fmt_pct(r['ci_high'])}] | {fmt(r['p'], 4)} | "
+                f"{fmt(r['p_holm'], 4)} | {fmt(r['poi'], 2)} | {fmt(r['mcnemar_holm'], 4)} | {r['surv_n']} | "
+                f"{fmt_pct(r['surv_median_pct'])} |")
         if select:
-            line += f" {fmt(r['select_pct'], 1)} |"
+            line += f" {fmt_pct(r['select_pct'])} |"
         out.append(line)
     out += ["", "## Runs", "", "| rung | DNN runs | DNN diverged | Dropout DNN runs | Dropout DNN diverged |",
             "|---|---|---|---|---|"]
@@ -142,7 +160,7 @@ def _markdown(rows, counts, study, select):
     for n in sorted({c["rung"] for c in counts}):
         d, r = by[(n, "dnn")], by[(n, "dropout")]
         out.append(f"| {n} | {d['runs']} | {d['diverged']} | {r['runs']} | {r['diverged']} |")
-    out += ["", "## Rung by rung", ""] + [f"- {s}" for s in sentences(rows)]
+    out += ["", "## Rung by rung", ""] + [f"- {s}" for s in sentences(rows, contexts)]
     return "\n".join(out) + "\n"
 
 
@@ -157,8 +175,13 @@ def _figure(rows, path, select):
         y = np.array([r["median_pct"] for r in sub])
         lo = np.array([r["ci_low"] for r in sub])
         hi = np.array([r["ci_high"] for r in sub])
-        ax.errorbar(x, y, yerr=[np.nan_to_num(y - lo), np.nan_to_num(hi - y)], fmt="o-", color="tab:blue", capsize=3,
-                    label="all seeds: median, 95 % CI")
+        fin = np.isfinite(y)            # a median of -inf (over half the pairs lost to a divergence) has no point
+        y = np.where(fin, y, np.nan)
+        err = [np.where(np.isfinite(y - lo), y - lo, 0.0), np.where(np.isfinite(hi - y), hi - y, 0.0)]
+        ax.errorbar(x, y, yerr=err, fmt="o-", color="tab:blue", capsize=3, label="every seed: median, 95 % CI")
+        ax.plot(x, [r["surv_median_pct"] for r in sub], "x", color="0.4", label="survivors only: median")
+        for xi in x[~fin]:
+            ax.annotate("-inf", (xi, 0.0), fontsize=6, color="tab:blue", ha="center")
         if select:
             ax.plot(x, [r["select_pct"] for r in sub], "s", color="tab:orange", mfc="none", label=f"best of {select}")
         ax.axhline(claimed, color="tab:red", ls="--", lw=1, label=f"paper's claim {claimed:.2f} %")
@@ -172,11 +195,15 @@ def _figure(rows, path, select):
     plt.close(fig)
 
 
-def write_ladder_report(store, study, out_dir, select=None):
+def write_ladder_report(store, study, out_dir, select=None, factorial=None):
     import pandas as pd
     if select is not None and select < 1:
         raise UserError(f"must be >= 1, got {select}", "--select")
     summary, stale = store.current()
+    contexts = {}
+    if factorial and factorial in set(summary["study"]):
+        from . import factorial as fac
+        contexts = fac.context_sentences(fac.tables(fac.study_runs(store, factorial)[0])[0])
     df = summary[summary["study"] == study]
     want = {variant(n, a) for n, _ in rungs() for a in ARMS}
     missing = sorted(want - set(df["variant"]), key=lambda v: (int(re.search(r"\d+", v).group()), v))
@@ -190,8 +217,9 @@ def write_ladder_report(store, study, out_dir, select=None):
                         "seed and arm: run the others in a study of their own (--study)", "--study")
     out = output_dir(out_dir)
     rows, counts = tables(df, select)
-    (out / "ladder.md").write_text(_markdown(rows, counts, study, select))
-    cols = ["rung", "change", "metric", "n", "median_pct", "ci_low", "ci_high", "p", "p_holm"] + \
+    (out / "ladder.md").write_text(_markdown(rows, counts, study, select, contexts))
+    cols = ["rung", "change", "metric", "n", "failures", "median_pct", "ci_low", "ci_high", "p", "p_holm", "poi",
+            "mcnemar_p", "mcnemar_holm", "surv_n", "surv_median_pct", "surv_p_holm"] + \
         (["select_pct"] if select else [])
     pd.DataFrame(rows)[cols].to_csv(out / "ladder.csv", index=False, float_format="%.6g")
     _figure(rows, out / "ladder.png", select)

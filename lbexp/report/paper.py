@@ -6,8 +6,10 @@ import numpy as np
 
 from ..errors import UserError
 from . import fmt as _fmt
-from . import output_dir, stale_note
-from .stats import beats, mean_ci, paired_table
+from . import fmt_pct, output_dir, stale_note
+from .outcomes import DIVERGED, FINISHED, diverged, improvement, scores
+from .power import smallest_effect
+from .stats import TAIL_Q, arm, beats, mean_ci, paired_table, pairs_note, wilson
 
 # Table I of the paper, one realisation each (docs/paper.md); control is lbexp's own row.
 ROWS = [("dnn", "DNN"), ("control", "DNN, Gamma 100 then 40 (control)"), ("dropout", "Dropout DNN"),
@@ -29,40 +31,66 @@ PAIRED = COLUMNS + ("offtraj_rms",)
 CLAIMS = (("e_rms", 38.32, "tracking error"), ("ferr_rms", 53.67, "function approximation error"),
           ("u_paper", 50.44, "control effort"))
 ALPHA = 0.05
+POWER = 0.8          # the power at which report paper states the smallest effect its seeds detect
+
+
+def _outcomes(df):
+    """The runs that are outcomes (finished or diverged), whatever else a summary holds."""
+    return df[df["status"].isin((FINISHED, DIVERGED))]
 
 
 def tables(df, with_nulls=True):
-    """(table rows, paired rows, verdicts) as lists of dicts from a summary DataFrame of one study."""
-    ok = df[df["status"] == "ok"]
+    """(table rows, paired rows, verdicts) as lists of dicts from a summary DataFrame of one study.
+    Table rows carry each metric's mean [CI] and median over the finished seeds (the paper's kind of
+    number), and over every seed (outcomes.py) the failure rate with its Wilson interval, the IQM
+    [CI] and the tail figure; paired rows and verdicts count every seed where both arms ran."""
+    runs = _outcomes(df)
+    ok = runs[runs["status"] == FINISHED]
     rows = []
     for var, label in (ROWS if with_nulls else [r for r in ROWS if r[0] not in NULLS]):
-        sub = df[df["variant"] == var]
+        sub = runs[runs["variant"] == var]
         fin = ok[ok["variant"] == var]
-        r = {"variant": var, "label": label, "seeds": len(sub), "diverged": int((sub["status"] == "diverged").sum())}
+        r = {"variant": var, "label": label, "seeds": len(sub), "diverged": int((sub["status"] == DIVERGED).sum())}
+        r["fail_rate"], r["fail_lo"], r["fail_hi"] = wilson(r["diverged"], r["seeds"])
         for m in COLUMNS + EXTRA:
             mean, lo, hi = mean_ci(fin[m])
             r[f"{m}_paper"] = PAPER.get(var, (math.nan,) * 3)[COLUMNS.index(m)] if m in COLUMNS else math.nan
             r[f"{m}_mean"], r[f"{m}_lo"], r[f"{m}_hi"] = mean, lo, hi
             r[f"{m}_median"] = float(np.median(fin[m])) if len(fin) else math.nan
+            every = arm(scores(sub, m))
+            r.update({f"{m}_{k}": every[k] for k in ("iqm", "iqm_lo", "iqm_hi", "p90")})
         rows.append(r)
-    base = ok[ok["variant"] == "dnn"].set_index("seed")
-    paired = paired_table([({"variant": var, "label": label}, base, ok[ok["variant"] == var].set_index("seed"))
+    base = runs[runs["variant"] == "dnn"].set_index("seed")
+    paired = paired_table([({"variant": var, "label": label}, base, runs[runs["variant"] == var].set_index("seed"))
                            for var, label in ROWS[1:] if with_nulls or var not in NULLS], PAIRED)
+    other = runs[runs["variant"] == "dropout"].set_index("seed")
     verdicts = []
     for m, claimed, what in CLAIMS:
         imp = next(p for p in paired if p["variant"] == "dropout" and p["metric"] == m)
-        # significant after Holm's correction across the whole paired table
+        # significant after Holm's correction across the whole paired table, every seed counted
         sig = imp["n"] >= 2 and not math.isnan(imp["p_holm"]) and imp["p_holm"] < ALPHA and imp["median"] > 0
         inside = not math.isnan(imp["lo"]) and imp["lo"] <= claimed <= imp["hi"]
-        verdicts.append({"metric": m, "what": what, "claimed": claimed, **imp, "significant": sig, "inside": inside})
+        verdicts.append({"metric": m, "what": what, "claimed": claimed, **imp, "significant": sig, "inside": inside,
+                         "detectable": _detectable(base, other, m)})
     return rows, paired, verdicts
+
+
+def _detectable(base, other, metric):
+    """The smallest improvement the pairs' own seeds detect with 80 % power at alpha (report/power.py)."""
+    keys = sorted(set(base.index) & set(other.index))
+    b, o = scores(base.loc[keys], metric), scores(other.loc[keys], metric)
+    pct = improvement(b, o)
+    if len(keys) < 2 or np.isnan(pct).any():
+        return math.nan
+    return smallest_effect(pct, diverged(b) | diverged(o), len(keys), ALPHA, POWER)
 
 
 def null_verdicts(df):
     """Per claim metric, for the DNN and the Dropout DNN: do they beat each null baseline? The paired
-    improvement of the controller over the baseline (100 (null - controller) / null), Holm across these tests."""
-    ok = df[df["status"] == "ok"]
-    side = {v: ok[ok["variant"] == v].set_index("seed") for v in NULLS + tuple(c for c, _ in CONTROLLERS)}
+    improvement of the controller over the baseline (100 (null - controller) / null), every seed
+    counted, Holm across these tests."""
+    runs = _outcomes(df)
+    side = {v: runs[runs["variant"] == v].set_index("seed") for v in NULLS + tuple(c for c, _ in CONTROLLERS)}
     pairs = [({"controller": c, "clabel": cl, "null": nv}, side[nv], side[c]) for c, cl in CONTROLLERS for nv in NULLS]
     rows = paired_table(pairs, list(COLUMNS))
     out = []
@@ -72,7 +100,8 @@ def null_verdicts(df):
             said = []
             for nv in NULLS:
                 r = next(x for x in rows if x["controller"] == c and x["null"] == nv and x["metric"] == m)
-                said.append(f"{beats(r, ALPHA)} {nv} ({_fmt(r['median'], 1)} %, Holm p {_fmt(r['p_holm'], 4)}, n = {r['n']})")
+                said.append(f"{beats(r, ALPHA)} {nv} ({_fmt(r['median'], 1)} %, Holm p {_fmt(r['p_holm'], 4)}, "
+                            f"{pairs_note(r)})")
             parts.append(f"the {cl} " + " and ".join(said))
         out.append(f"{what} (`{m}`): " + "; ".join(parts) + ".")
     return rows, out
@@ -94,27 +123,49 @@ def _markdown(rows, paired, verdicts, study, nulls=()):
         note = "" if r["seeds"] - r["diverged"] else " (none finished)"
         extra = " | ".join(f"{_fmt(r[f'{m}_mean'])} [{_fmt(r[f'{m}_lo'])}, {_fmt(r[f'{m}_hi'])}]" for m in EXTRA)
         out.append(f"| {r['label']}{note} | {r['seeds']} | {r['diverged']} | " + " | ".join(cells) + f" | {extra} |")
+    out += ["", "## Every seed counted", "",
+            "A diverged run counts as worse than every finished one (docs/metrics.md, \"Outcomes\"): the failure rate "
+            "with its Wilson 95 % interval; per metric the interquartile mean (IQM, the mean of the middle half of the "
+            f"seeds) with a bootstrap 95 % CI, and the {int(100 * TAIL_Q)}th percentile over seeds (p90; inf where more "
+            "than a tenth of the seeds diverged). Figure `profiles.png`: each row's performance profile.", "",
+            "| row | seeds | failure rate [95 % CI] | " + " | ".join(f"{m} IQM [95 % CI] | {m} p90" for m in COLUMNS) + " |",
+            "|---|---|---|" + "---|---|" * len(COLUMNS)]
+    for r in rows:
+        cells = [f"{_fmt(r[f'{m}_iqm'])} [{_fmt(r[f'{m}_iqm_lo'])}, {_fmt(r[f'{m}_iqm_hi'])}] | {_fmt(r[f'{m}_p90'])}"
+                 for m in COLUMNS]
+        out.append(f"| {r['label']} | {r['seeds']} | {_fmt(100 * r['fail_rate'], 0)} % [{_fmt(100 * r['fail_lo'], 0)}, "
+                   f"{_fmt(100 * r['fail_hi'], 0)}] | " + " | ".join(cells) + " |")
     out += ["", "## Paired improvement over the DNN row (same seed)", "",
-            "Median of 100 (DNN - row) / DNN over seeds, bootstrap 95 % CI of the median, Wilcoxon signed-rank p, the "
-            f"same p after Holm's correction across the {len(paired)} tests of this table, share of seeds that improve. "
-            "`u_rms` is left out: it is `u_paper` times a constant, so its percentages are the same.", "",
-            "| row | metric | pairs | median % | 95 % CI | p | p (Holm) | improves |", "|---|---|---|---|---|---|---|---|"]
+            "Over every seed where both rows ran: the median of 100 (DNN - row) / DNN (+100 % where only the DNN "
+            "diverged, -inf where only the row did, 0 where both did), its bootstrap 95 % CI, the Wilcoxon "
+            "signed-rank p, the share of seeds that improve and the probability of improvement P(row better on the "
+            "same seed, ties half) with its bootstrap 95 % CI; McNemar's exact p on which arm diverged. Holm's "
+            "correction covers the signed-rank and McNemar tests of this table together. Beside them, labelled, the "
+            "survivors only (the seeds where both finished, Holm within their own family). `u_rms` is left out: it "
+            "is `u_paper` times a constant, so its percentages are the same.", "",
+            "| row | metric | pairs | with a failure | median % | 95 % CI | p | p (Holm) | improves | P(improve) "
+            "[95 % CI] | McNemar p (Holm) | survivors: pairs | median % [95 % CI] | p (Holm) |",
+            "|---|---|---|---|---|---|---|---|---|---|---|---|---|---|"]
     for p in paired:
-        out.append(f"| {p['label']} | {p['metric']} | {p['n']} | {_fmt(p['median'], 1)} | "
-                   f"[{_fmt(p['lo'], 1)}, {_fmt(p['hi'], 1)}] | {_fmt(p['p'], 4)} | {_fmt(p['p_holm'], 4)} | "
-                   f"{_fmt(100 * p['share'], 0)} % |")
+        out.append(f"| {p['label']} | {p['metric']} | {p['n']} | {p['failures']} | {fmt_pct(p['median'])} | "
+                   f"[{fmt_pct(p['lo'])}, {fmt_pct(p['hi'])}] | {_fmt(p['p'], 4)} | {_fmt(p['p_holm'], 4)} | "
+                   f"{_fmt(100 * p['share'], 0)} % | {_fmt(p['poi'], 2)} [{_fmt(p['poi_lo'], 2)}, {_fmt(p['poi_hi'], 2)}] | "
+                   f"{_fmt(p['mcnemar_holm'], 4)} | {p['surv_n']} | {fmt_pct(p['surv_median'])} "
+                   f"[{fmt_pct(p['surv_lo'])}, {fmt_pct(p['surv_hi'])}] | {_fmt(p['surv_p_holm'], 4)} |")
     out += ["", "## The paper's headline claims (Dropout DNN vs DNN)", ""]
     for v in verdicts:
         holds = "holds" if v["significant"] else "does not hold"
         where = "inside" if v["inside"] else "outside"
         out.append(f"- {v['claimed']:.2f} % lower {v['what']} (`{v['metric']}`): a significant improvement "
-                   f"{holds} here (median {_fmt(v['median'], 1)} %, 95 % CI [{_fmt(v['lo'], 1)}, {_fmt(v['hi'], 1)}], "
-                   f"p = {_fmt(v['p'], 4)}, Holm-corrected {_fmt(v['p_holm'], 4)}, n = {v['n']}); the paper's "
-                   f"{v['claimed']:.2f} % lies {where} the interval.")
+                   f"{holds} here (median {fmt_pct(v['median'])} %, 95 % CI [{fmt_pct(v['lo'])}, {fmt_pct(v['hi'])}], "
+                   f"p = {_fmt(v['p'], 4)}, Holm-corrected {_fmt(v['p_holm'], 4)}, {pairs_note(v)}; P(improve) "
+                   f"{_fmt(v['poi'], 2)}); the paper's {v['claimed']:.2f} % lies {where} the interval. These "
+                   f"{v['n']} seeds detect an improvement of {_fmt(v['detectable'], 1)} % or more with "
+                   f"{int(100 * POWER)} % power (`lbexp power`).")
     if nulls:
         out += ["", "## Against the null baselines (does the network learn?)", "",
                 "Paired improvement of each controller over each baseline of the same seed, 100 (baseline - "
-                "controller) / baseline, Holm-corrected across these tests (alpha 0.05).", ""]
+                "controller) / baseline, every seed counted, Holm-corrected across these tests (alpha 0.05).", ""]
         out += [f"- {line}" for line in nulls]
     return "\n".join(out) + "\n"
 
@@ -171,9 +222,10 @@ def write_paper_report(store, study, out_dir):
     pd.DataFrame(paired).to_csv(out / "paired.csv", index=False, float_format="%.6g")
     (out / "table1.tex").write_text(_tex(rows))
     figs = paper_figures(store, df, out)
-    from .figures import layer_figure
+    from .figures import layer_figure, profile_figure
     heat = layer_figure(store, df, out, ("dnn", "dropout"))
-    figs = figs + heat
+    prof = profile_figure(df, out, [v for v, _ in ROWS if v in set(df["variant"])], COLUMNS)
+    figs = figs + heat + prof
     page = write_html(store, df, out, study, rows, paired, verdicts, figs, COLUMNS, EXTRA, nulls)
     return [f"wrote {out / n}" for n in ("table1.md", "table1.csv", "paired.csv", "table1.tex")] + \
         [f"wrote {f}" for f in figs] + [f"wrote {out / 'seeds.png'}", f"wrote {page}"] + stale_note(stale)

@@ -1,9 +1,13 @@
-"""Statistics over seeds, by scipy.stats: intervals, paired improvements, signed-rank tests."""
+"""Statistics over seeds, by scipy.stats: intervals, paired improvements, signed-rank and McNemar tests,
+the probability of improvement, the IQM; every seed counted (outcomes.py)."""
 
 import math
+import warnings
 
 import numpy as np
 from scipy import stats
+
+from .outcomes import difference, diverged, drop, improvement, lift, scores
 
 BOOT_SEED = 0          # bootstrap resampling stream: fixed so a report is byte-identical when regenerated
 BOOT_RESAMPLES = 9999
@@ -23,35 +27,125 @@ def mean_ci(x, level=0.95):
     return m, float(lo), float(hi)
 
 
+def _boot(stat, data, level, paired=False):
+    """(lo, hi): scipy's percentile bootstrap of `stat` (vectorised along `axis`) over lifted values
+    (outcomes.lift), back on the outcome scale; the fixed BOOT_SEED stream makes a report
+    byte-identical when regenerated."""
+    data = tuple(lift(d) for d in data)
+    # scipy squares the resampled statistics for a standard error the percentile interval does not use
+    # (a WORST overflows), and warns of a degenerate distribution where most seeds tie (a percentile
+    # interval is still the right one there)
+    with np.errstate(over="ignore", invalid="ignore"), warnings.catch_warnings():
+        warnings.simplefilter("ignore", stats.DegenerateDataWarning)
+        res = stats.bootstrap(data, stat, confidence_level=level, n_resamples=BOOT_RESAMPLES, method="percentile",
+                              paired=paired, random_state=np.random.default_rng(BOOT_SEED))
+    return drop(res.confidence_interval.low), drop(res.confidence_interval.high)
+
+
 def median_ci(x, level=0.95):
     """(median, lo, hi): bootstrap percentile interval of the median; NaNs where fewer than 2 values,
-    and where any value is NaN (the median is undefined then; scipy would warn and say the same)."""
+    and where any value is NaN (the median is undefined then; scipy would warn and say the same).
+    Infinite values (diverged runs, outcomes.py) are order statistics like any other."""
     x = np.asarray(x, dtype=float)
     if len(x) == 0 or np.isnan(x).any():
         return math.nan, math.nan, math.nan
+    med = drop(np.median(lift(x)))
     if len(x) < 2:
-        return float(x[0]), math.nan, math.nan
-    res = stats.bootstrap((x,), np.median, confidence_level=level, n_resamples=BOOT_RESAMPLES,
-                          method="percentile", random_state=np.random.default_rng(BOOT_SEED))
-    return float(np.median(x)), float(res.confidence_interval.low), float(res.confidence_interval.high)
+        return med, math.nan, math.nan
+    lo, hi = _boot(np.median, (x,), level)
+    return med, lo, hi
+
+
+def wilson(k, n, level=0.95):
+    """(rate, lo, hi): k of n, with Wilson's score interval (scipy's binomtest); NaNs where n is 0."""
+    if n == 0:
+        return math.nan, math.nan, math.nan
+    ci = stats.binomtest(int(k), int(n)).proportion_ci(level, method="wilson")
+    return k / n, float(ci.low), float(ci.high)
+
+
+def mcnemar(base_div, other_div):
+    """Exact McNemar p on paired (diverged, finished) outcomes: the two-sided binomial test of the
+    discordant pairs (only base diverged against only other diverged) at 1/2; NaN (no test) where
+    no pair is discordant."""
+    base_div, other_div = np.asarray(base_div, bool), np.asarray(other_div, bool)
+    b, c = int(np.sum(base_div & ~other_div)), int(np.sum(other_div & ~base_div))
+    return float(stats.binomtest(b, b + c, 0.5).pvalue) if b + c else math.nan
+
+
+def prob_improvement(b, o, level=0.95):
+    """(P, lo, hi): the probability that `o` beats `b` on the same seed, P(o < b) + P(o = b) / 2 over
+    the pairs (two diverged runs tie), and a paired bootstrap interval."""
+    b, o = np.asarray(b, float), np.asarray(o, float)
+    win = np.where(o < b, 1.0, np.where(o == b, 0.5, 0.0))
+    if len(win) == 0 or np.isnan(b).any() or np.isnan(o).any():
+        return math.nan, math.nan, math.nan
+    if len(win) < 2 or np.all(win == win[0]):
+        return float(win.mean()), float(win.mean()), float(win.mean())
+    return (float(win.mean()), *_boot(lambda w, axis: np.mean(w, axis=axis), (win,), level))
+
+
+def iqm(x):
+    """The interquartile mean: the mean of the middle half (scipy's trim_mean at 25 %); inf where
+    more than a quarter of the runs diverged."""
+    return drop(stats.trim_mean(lift(x), 0.25)) if len(x) else math.nan
+
+
+def iqm_ci(x, level=0.95):
+    x = np.asarray(x, float)
+    if len(x) < 2:
+        return iqm(x), math.nan, math.nan
+    if np.all(x == x[0]):
+        return iqm(x), iqm(x), iqm(x)
+    return (iqm(x), *_boot(lambda a, axis: stats.trim_mean(a, 0.25, axis=axis), (x,), level))
+
+
+TAIL_Q = 0.9        # the tail figure: the 90th percentile over seeds (inf where more than 10 % diverged)
+
+
+def tail(x, q=TAIL_Q):
+    return drop(np.quantile(lift(x), q)) if len(x) else math.nan
+
+
+def arm(x, level=0.95):
+    """Every seed of one arm (outcomes.scores): n, diverged with its Wilson interval, the IQM with a
+    bootstrap interval, the median and the tail figure."""
+    x = np.asarray(x, float)
+    k = int(np.sum(diverged(x)))
+    rate, rlo, rhi = wilson(k, len(x), level)
+    m, lo, hi = iqm_ci(x, level)
+    return {"n": len(x), "diverged": k, "fail_rate": rate, "fail_lo": rlo, "fail_hi": rhi, "iqm": m, "iqm_lo": lo,
+            "iqm_hi": hi, "median": drop(np.median(lift(x))) if len(x) else math.nan, "p90": tail(x)}
+
+
+def _signed_rank(d):
+    """Two-sided Wilcoxon signed-rank p of paired differences d (zeros dropped, scipy's default);
+    NaN where every difference is zero."""
+    d = lift(d)
+    return float(stats.wilcoxon(d).pvalue) if len(d) >= 2 and np.any(d != 0) else math.nan
 
 
 def paired_improvement(base, other, level=0.95):
-    """Percent improvement 100 (base - other) / base per seed, paired.
+    """The paired comparison of `other` against `base` (outcomes.scores of the same seeds, in order).
 
-    Returns dict: n, median, lo, hi (bootstrap percentile interval of the median), p (Wilcoxon
-    signed-rank, two-sided, on base - other), share (fraction of seeds that improve).
+    Over every pair: n, failures (pairs where an arm diverged), median percent improvement
+    (outcomes.improvement) with its bootstrap interval lo, hi, the signed-rank p of base - other
+    (outcomes.difference), share (pairs that improve), the probability of improvement poi with
+    poi_lo, poi_hi, each arm's divergences and the exact McNemar p on them. Over the pairs where
+    both finished (labelled survivors): surv_n, surv_median, surv_lo, surv_hi, surv_p.
     """
     base, other = np.asarray(base, float), np.asarray(other, float)
-    with np.errstate(divide="ignore", invalid="ignore"):    # a zero base: the improvement is undefined (inf, NaN)
-        pct = 100.0 * (base - other) / base
-    out = {"n": len(pct), "median": float(np.median(pct)) if len(pct) else math.nan,
-           "share": float(np.mean(pct > 0)) if len(pct) else math.nan, "lo": math.nan, "hi": math.nan, "p": math.nan}
-    if len(pct) >= 2:
-        _, out["lo"], out["hi"] = median_ci(pct, level)
-        d = base - other
-        if np.any(d != 0):
-            out["p"] = float(stats.wilcoxon(base, other).pvalue)
+    pct = improvement(base, other)
+    db, do = diverged(base), diverged(other)
+    out = {"n": len(pct), "failures": int(np.sum(db | do)), "base_diverged": int(db.sum()),
+           "other_diverged": int(do.sum()), "share": float(np.mean(pct > 0)) if len(pct) else math.nan,
+           "p": _signed_rank(difference(base, other)), "mcnemar_p": mcnemar(db, do)}
+    out["median"], out["lo"], out["hi"] = median_ci(pct, level) if len(pct) else (math.nan,) * 3
+    out["poi"], out["poi_lo"], out["poi_hi"] = prob_improvement(base, other, level)
+    fin = ~db & ~do
+    out["surv_n"] = int(fin.sum())
+    out["surv_median"], out["surv_lo"], out["surv_hi"] = median_ci(pct[fin], level) if fin.any() else (math.nan,) * 3
+    out["surv_p"] = _signed_rank(base[fin] - other[fin])
     return out
 
 
@@ -70,21 +164,38 @@ def holm(ps):
 
 
 def paired_table(pairs, metrics, level=0.95):
-    """Paired improvements for several comparisons and metrics, with Holm's adjustment across
-    the whole table: `pairs` is [(label dict, base frame, other frame)] with frames indexed by the
-    pairing key; returns a list of dicts (label fields, metric, n, median, lo, hi, p, p_holm, share).
-    Pairs are matched by index, never by position, in index order; where the two sides' keys differ,
-    the pairs are those both have (n says how many): `report paper` relies on it, `lbexp compare`
-    refuses unequal sides before it gets here."""
-    rows = []
+    """Paired improvements for several comparisons and metrics, with Holm's adjustment: `pairs` is
+    [(label dict, base frame, other frame)], frames of finished and diverged runs (status and the
+    metrics) indexed by the pairing key; returns a list of dicts (label fields, metric and
+    paired_improvement's fields, p_holm, mcnemar_holm, surv_p_holm).
+
+    Pairs are matched by index, never by position, in index order; where the two sides' keys
+    differ, the pairs are those both have (n says how many): `report paper` relies on it, `lbexp
+    compare` refuses unequal sides before it gets here. The family Holm's correction covers: every
+    row's signed-rank p over all pairs and each comparison's McNemar p (once: it is the same for
+    every metric). The survivors-only p values are a family of their own, beside, not instead."""
+    rows, mcn = [], []
     for label, base, other in pairs:
         keys = sorted(set(base.index) & set(other.index))
+        b, o = base.loc[keys], other.loc[keys]
+        first = len(rows)
         for m in metrics:
-            imp = paired_improvement(base.loc[keys, m].to_numpy(), other.loc[keys, m].to_numpy(), level)
-            rows.append({**label, "metric": m, **imp})
-    for r, adj in zip(rows, holm([r["p"] for r in rows])):
-        r["p_holm"] = float(adj)
+            rows.append({**label, "metric": m, **paired_improvement(scores(b, m), scores(o, m), level)})
+        mcn.append((first, rows[first]["mcnemar_p"] if len(rows) > first else math.nan))
+    adj = holm([r["p"] for r in rows] + [p for _, p in mcn])
+    for r, a in zip(rows, adj):
+        r["p_holm"] = float(a)
+    for (first, _), a in zip(mcn, adj[len(rows):]):
+        for r in rows[first:first + len(metrics)]:
+            r["mcnemar_holm"] = float(a)
+    for r, a in zip(rows, holm([r["surv_p"] for r in rows])):
+        r["surv_p_holm"] = float(a)
     return rows
+
+
+def pairs_note(row):
+    """What a report's prose says of a row's pairs: "n pairs, k with a failure"."""
+    return f"{row['n']} pairs, {row['failures']} with a failure"
 
 
 def beats(row, alpha):

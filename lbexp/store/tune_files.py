@@ -22,6 +22,7 @@ class ControllerPlan:
     values: list                # its objectives on the tuning seeds
     tuned: dict                 # its gains
     at_bounds: list = ()        # [key, 'lower' | 'upper', value] within 1 % of a search bound
+    sampler_seed: int = None    # its sampler's seed (studies/fair.controller_seed); None in plans from before
 
 
 @dataclass(frozen=True)

@@ -3,6 +3,7 @@ with the same budget, then every controller run at its paper gains and at its ch
 held-out seeds 0 .. tune.heldout - 1, paired by seed; the plan `lbexp report fair` reads."""
 
 import dataclasses
+import hashlib
 import math
 
 from ..config.compose import compose, with_seed
@@ -10,6 +11,15 @@ from ..errors import UserError
 from ..store.tune_files import ControllerPlan, FairPlan
 from .search import BOUND_SHARE, at_bounds, check, point, space_of
 from .tune import evaluate, format_params, say_trial, study_name, tune
+
+
+def controller_seed(sampler_seed, controller):
+    """The sampler seed of one controller's tuning: tune.sampler_seed and the controller's name through
+    sha256. One seed for all made every controller's sampler draw the same points (NSGA-II's random
+    first generation, and every random choice after it), so that the chosen values coincided across
+    controllers (the same Gamma(0) for dnn and dropout, the same k_s for dnn, frozen and feedback)."""
+    digest = hashlib.sha256(f"{int(sampler_seed)}/{controller}".encode()).digest()
+    return int.from_bytes(digest[:4], "big")
 
 
 def choose(study, t, budget):
@@ -42,6 +52,7 @@ def fair(store, base, overrides, cli_search, config_dir, options, say=print):
             raise UserError(f"names {ctl!r}, not one of tune.controllers ({', '.join(t['controllers'])})", "tune.fixed")
     for ctl, tuned_variant in t["controllers"].items():     # every check before anything is written
         cfg = compose(list(overrides) + [f"variant={tuned_variant}"], config_dir)
+        cfg["tune"]["sampler_seed"] = controller_seed(t["sampler_seed"], ctl)
         space, exprs = space_of(cfg, cli_search, t["fixed"].get(ctl, ()))
         check(cfg, space)
         setups[ctl] = cfg, space, exprs, compose(list(overrides) + [f"variant={ctl}"], config_dir)
@@ -55,6 +66,7 @@ def fair(store, base, overrides, cli_search, config_dir, options, say=print):
                              (("tune.study", name), ("tune.trial", "paper")), options)
         paper_on_tuning[ctl] = values
         entries[ctl] = {"study": name, "tuned_variant": tuned_variant, "paper_variant": ctl,
+                        "sampler_seed": cfg["tune"]["sampler_seed"],
                         "search": exprs, "paper_on_tuning_seeds": values, "paper": _gains(paper)}
     first = next(iter(t["controllers"]))
     budget = paper_on_tuning[first][1] if len(t["objectives"]) > 1 else math.inf

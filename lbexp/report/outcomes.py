@@ -1,0 +1,76 @@
+"""How a run's outcome enters a statistic: every seed counts (docs/metrics.md, "Outcomes").
+
+A finished run (status ok) scores its metric. A diverged run (a state left solver.max_state, or
+went non-finite) scores +inf on every metric: worse than every finished run, tied with every other
+diverged run. All of lbexp's compared metrics are lower-is-better. A failure record (lbexp or a
+user plant raised) is not an outcome of the controller: it has no summary row, so its seed is no pair.
+
+Per seed, the improvement of `other` over `base` (percent of base):
+  both finished        100 (b - o) / b
+  only base diverged   +100  (the other arm removed the whole of a failure)
+  only other diverged  -inf
+  both diverged        0     (a tie)
+and the paired difference b - o: +inf, -inf and 0 in the same three cases.
+
+scipy's bootstrap interpolates between order statistics, and inf - inf is NaN: statistics that
+meet infinities compute on `lift`ed values (+-inf -> +-WORST, a finite number far beyond any
+metric) and `drop` maps a result back (|v| >= WORST / 1e6 -> +-inf). Every order-based statistic
+(median, quantiles, ranks, signed-rank p) is unchanged by the lift, and a mean that meets a
+WORST is beyond the threshold, so it reads inf, as it should.
+"""
+
+import numpy as np
+
+FINISHED, DIVERGED = "ok", "diverged"
+WORST = 1e300
+_BEYOND = WORST / 1e6        # a mean of up to a million values, one of them WORST, still reads inf
+
+
+def scores(frame, metric):
+    """The metric of each run of `frame` (rows with `status`), +inf where the run diverged."""
+    status = frame["status"].to_numpy()
+    unknown = set(status) - {FINISHED, DIVERGED}
+    if unknown:
+        raise ValueError(f"statuses {sorted(unknown)} are no outcome (expected {FINISHED!r} or {DIVERGED!r})")
+    x = frame[metric].to_numpy(dtype=float).copy()
+    x[status == DIVERGED] = np.inf
+    return x
+
+
+def diverged(x):
+    return np.isposinf(np.asarray(x, float))
+
+
+def improvement(b, o):
+    """Per-seed percent improvement of o over b under the outcome rules (module docstring)."""
+    b, o = np.asarray(b, float), np.asarray(o, float)
+    db, do = diverged(b), diverged(o)
+    fin = ~db & ~do
+    out = np.zeros(len(b))
+    with np.errstate(divide="ignore", invalid="ignore"):       # a zero base: undefined (inf, NaN), as before
+        out[fin] = 100.0 * (b[fin] - o[fin]) / b[fin]
+    out[db & ~do] = 100.0
+    out[do & ~db] = -np.inf
+    return out
+
+
+def difference(b, o):
+    """Per-seed b - o under the outcome rules: +inf where only b diverged, -inf where only o did, 0 where both."""
+    b, o = np.asarray(b, float), np.asarray(o, float)
+    db, do = diverged(b), diverged(o)
+    with np.errstate(invalid="ignore"):
+        d = b - o
+    d[db & do] = 0.0
+    return d
+
+
+def lift(x):
+    """+-inf -> +-WORST, so that scipy's arithmetic on order statistics stays finite."""
+    x = np.asarray(x, float)
+    return np.where(np.isinf(x), np.sign(x) * WORST, x)
+
+
+def drop(v):
+    """A statistic of lifted values back on the outcome scale: beyond WORST / 1e6 is +-inf."""
+    v = float(v)
+    return np.inf if v >= _BEYOND else (-np.inf if v <= -_BEYOND else v)
