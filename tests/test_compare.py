@@ -1,6 +1,7 @@
 """Run against run (diff, plot) and study against study (compare), from the store alone."""
 
 import json
+from pathlib import Path
 
 import numpy as np
 import pandas as pd
@@ -210,3 +211,38 @@ def test_paired_table_intersects_unequal_seed_sets():
     (row,) = paired_table([({}, base, other)], ["e_rms"])
     want = paired_improvement(np.array([3.0, 4.0, 5.0]), np.array([2.5, 3.0, 3.5]))
     assert row["n"] == 3 and row["median"] == want["median"] and row["lo"] == want["lo"] and row["p"] == want["p"]
+
+
+def test_compare_names_the_conditions_of_a_split_study(store):
+    r = invoke("compare", "--study", "t", "--study", "t", "--where-a", "variant=dnn", "--where-b", "variant=dropout",
+               "--store", store)
+    assert r.exit_code == 0, r.output
+    assert "'t [variant=dropout]' over 't [variant=dnn]'" in r.output and "4 pairs, 0 with a failure" in r.output
+
+
+def test_power_from_a_studys_pairs(store):
+    r = invoke("power", "--study", "t", "--where-a", "variant=dnn", "--where-b", "variant=dropout", "--metric", "e_rms",
+               "--effect", "20", "--store", store)
+    assert r.exit_code == 0, r.output
+    assert "4 pairs, 0 with a failure" in r.output and "seeds needed to detect 20 %" in r.output, r.output
+    # four seeds cannot reach p < 0.05 two-sided: no effect is detectable at the study's own N
+    assert "smallest improvement these 4 seeds detect with 0.8 power: none up to 100 %" in r.output, r.output
+
+
+@pytest.mark.parametrize("args, key", [
+    (["--effect", "0"], "--effect"), (["--effect", "nan"], "--effect"), (["--effect", "101"], "--effect"),
+    (["--power", "1"], "--power"), (["--alpha", "0"], "--alpha"), (["--metric", "nometric"], "--metric"),
+    (["--where-b", "seed<2"], "--pair-by"),
+])
+def test_a_bad_power_question_is_one_line(store, args, key):
+    before = sorted(p.name for p in Path(store).rglob("*"))
+    r = invoke("power", "--study", "t", "--where-a", "variant=dnn", "--where-b", "variant=dropout", *args,
+               "--store", store)
+    assert r.exit_code == 2 and r.output.startswith(f"error: {key}") and r.output.count("\n") == 1, r.output
+    assert sorted(p.name for p in Path(store).rglob("*")) == before
+
+
+def test_report_factorial_without_its_runs_is_one_line(store, tmp_path):
+    r = invoke("report", "factorial", "--store", store, "--out", tmp_path / "f")
+    assert r.exit_code == 2 and "authors_factorial" in r.output and r.output.count("\n") == 1, r.output
+    assert not (tmp_path / "f").exists()
