@@ -1,6 +1,6 @@
 #!/usr/bin/env bash
-# Regenerates every figure of docs/findings.md into reports/findings/ (about 29 minutes on 2 cores,
-# docs/findings.md; the fair comparison at the end needs the tune extra: pip install '.[tune]').
+# Regenerates every figure of docs/findings.md into reports/findings/ (about an hour on 2 cores from an
+# empty store, docs/findings.md; the fair comparisons need the tune extra: pip install '.[tune]').
 #   bash reports/findings.sh [STORE]      (default store: runs/)
 set -euo pipefail
 S=${1:-runs}
@@ -33,9 +33,21 @@ lbexp ls --study authors_main --where seed=0 --columns variant,seed,status,e_rms
 lbexp query "select variant, count(*) as runs, count(*) filter (where status = 'ok') as ok, median(e_rms) filter (where status = 'ok') as e_rms, median(ferr_rms) filter (where status = 'ok') as ferr_rms, median(u_paper) filter (where status = 'ok') as u_paper, median(theta_moved) as theta_moved, median(learn_layers) as learn_layers, median(sat_share) as sat_share from runs_labelled where study = 'authors_main' group by 1 order by 1" \
   --store "$S" > "$OUT/authors/medians.txt"
 lbexp run --multirun experiment=authors_ladder 'seed=range(0,100)' --store "$S" -q
+# the factorial over the ladder's principal changes, which the ladder's sentences cite
+lbexp run --multirun experiment=authors_factorial 'seed=range(0,100)' --store "$S" -q
+lbexp report factorial --store "$S" --out "$OUT/factorial"
 lbexp report ladder --select 10 --store "$S" --out "$OUT/ladder"
-# the fair comparison (needs the tune extra: pip install '.[tune]'; about 3 minutes)
+mkdir -p "$OUT/power"
+for m in e_rms ferr_rms u_paper; do
+  lbexp power --study authors_ladder --where-a variant=ladder_r0_dnn --where-b variant=ladder_r0_dropout --metric $m \
+    --effect 10 --store "$S" > "$OUT/power/ladder_r0_$m.txt"
+done
+# the fair comparison (needs the tune extra: pip install '.[tune]'), and again with twice the budget
 lbexp tune experiment=fair_table1 --store "$S" -q
 lbexp report fair --store "$S" --out "$OUT/fair"
+lbexp tune experiment=fair_table1 tune.trials=80 study=fair_table1_80 --store "$S" -q
+lbexp report fair --study fair_table1_80 --store "$S" --out "$OUT/fair_80"
+# noise, disturbances and the two-link arm
+bash reports/stress.sh "$S"
 python -c "import lbexp; print('NUMERICS_VERSION', lbexp.NUMERICS_VERSION)" > "$OUT/VERSION"
 git rev-parse HEAD >> "$OUT/VERSION" 2>/dev/null || true

@@ -309,3 +309,15 @@ def test_grid_with_a_categorical_x_has_points_not_lines_and_labels_apart(tmp_pat
     figs[0].canvas.draw()
     boxes = [t.get_window_extent() for t in ax.get_xticklabels()]
     assert len(boxes) == 9 and not any(a.overlaps(b) for i, a in enumerate(boxes) for b in boxes[i + 1:])
+
+
+def test_a_grid_cell_counts_every_seed():
+    from lbexp.report.grid import cells
+    from lbexp.report.stats import wilson
+    df = pd.DataFrame({"dropout.keep": [3] * 5 + [5] * 3, "e_rms": [1.0, 2.0, 3.0, np.nan, np.nan, 4.0, np.nan, np.nan],
+                       "status": ["ok", "ok", "ok", "diverged", "diverged", "ok", "diverged", "diverged"]})
+    a, b = cells(df, "dropout.keep", None, "e_rms")
+    # sorted 1, 2, 3, inf, inf: the median of every seed is the third; of the finished runs, the second
+    assert a["median"] == 3.0 and a["median_finished"] == 2.0 and (a["n_ok"], a["n_diverged"]) == (3, 2)
+    assert (a["fail_rate"], a["fail_lo"], a["fail_hi"]) == wilson(2, 5)
+    assert b["median"] == math.inf and b["median_finished"] == 4.0          # two of three diverged

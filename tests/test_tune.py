@@ -7,6 +7,7 @@ import signal
 import subprocess
 import sys
 import time
+import types
 
 import pytest
 from typer.testing import CliRunner
@@ -200,6 +201,24 @@ def test_the_fair_comparison_end_to_end(tmp_path):
     assert isinstance(plan, FairPlan) and list(plan.controllers) == ["dnn", "dropout", "frozen", "feedback"]
     assert FairPlan.from_json(plan.to_json()) == plan and plan.heldout_seeds == [0, 2]
     assert plan.controllers["frozen"].search.keys() == {"gains.ke", "gains.ks"}
+    # each controller's sampler its own seed, from its name: four controllers, four seeds, each study's own
+    from lbexp.studies.fair import controller_seed
+    seeds = {c: e.sampler_seed for c, e in plan.controllers.items()}
+    assert seeds == {c: controller_seed(0, c) for c in seeds} and len(set(seeds.values())) == 4
+    assert all(f"{c} {s}" in text for c, s in seeds.items())
+    # with one seed for all, every controller's first trial drew the same point in the keys they share
+    import optuna
+    first = {c: optuna.load_study(study_name=e.study, storage=f"sqlite:///{st.tune.studies_db()}").trials[0].params
+             for c, e in plan.controllers.items()}
+    assert first["dnn"]["gains.ke"] != first["dropout"]["gains.ke"] != first["frozen"]["gains.ke"]
+    assert first["frozen"]["gains.ks"] != first["feedback"]["gains.ks"]
+    # the best-so-far curve follows the rule a controller is judged by
+    from lbexp.report.fair import best_so_far
+    trials = [types.SimpleNamespace(number=i, values=v) for i, v in enumerate([(3.0, 9.0), (2.0, 11.0), (2.5, 8.0),
+                                                                               (1.0, 10.0)])]
+    assert best_so_far(trials, ["e_rms", "u_paper"], 10.0)[1] == [3.0, 3.0, 2.5, 1.0]
+    assert best_so_far(trials, ["e_rms"], math.inf)[1] == [3.0, 2.0, 2.0, 1.0]
+    assert (out / "best_so_far.png").stat().st_size > 0
     st.tune.plan_path("fair_table1").write_text('{"study": "fair_table1"}')       # valid JSON, not a plan
     bad = R.invoke(app, ["report", "fair", "--store", str(store), "--out", str(out)])
     assert bad.exit_code == 2 and "is not a readable plan" in bad.output and bad.output.count("\n") == 1, bad.output
