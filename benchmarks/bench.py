@@ -548,6 +548,21 @@ def bench_ladder(n_seeds=100, select=10):
           f"{stolen}")
 
 
+def bench_factorial(n_seeds=30):
+    """The 2^5 factorial over the authors' choices (issue 30's budget: 15 minutes on 2 cores warm) and its
+    report: experiment=authors_factorial at n_seeds seeds, then lbexp report factorial."""
+    print(f"## factorial: lbexp run --multirun experiment=authors_factorial 'seed=range(0,{n_seeds})' && "
+          "lbexp report factorial, 2 workers, warm caches")
+    d = tempfile.mkdtemp()
+    _cli(["run", "-m", "experiment=authors_factorial", "seed=0", "--store", f"{d}/warm", "-q"], d)   # warm every shape
+    t, ticks = time.perf_counter(), _cpu_ticks()
+    run = _cli(["run", "-m", "experiment=authors_factorial", f"seed=range(0,{n_seeds})", "--store", f"{d}/s", "-q"], d)
+    rep = _cli(["report", "factorial", "--store", f"{d}/s", "--out", f"{d}/r"], d)
+    wall = time.perf_counter() - t
+    print(f"sweep {run:5.1f} s + report {rep:4.1f} s = {wall:5.1f} s for {40 * n_seeds} runs; "
+          f"{_stolen(ticks, wall)}; {_clock()} after")
+
+
 def _startup_store(n=1000):
     """A store of n runs as a sweep writes them (one run's record, n ids, two studies' labels)."""
     from lbexp.execution.job import execute
@@ -680,7 +695,7 @@ def bench_batch(reps=20000):
 
 SECTIONS = {"rhs": bench_rhs, "net": bench_net, "weights": bench_weights, "sim": bench_sim, "overhead": bench_overhead, "sweep": bench_sweep,
             "memory": bench_memory, "table1": bench_table1, "compile": bench_compile, "startup": bench_startup,
-            "batch": bench_batch, "ladder": bench_ladder}
+            "batch": bench_batch, "ladder": bench_ladder, "factorial": bench_factorial}
 
 if __name__ == "__main__":
     if {"-h", "--help"} & set(sys.argv[1:]):

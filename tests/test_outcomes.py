@@ -239,8 +239,8 @@ def test_the_factorial_pairs_each_cell_with_its_own_dnn_run():
     # the DNN of the paper setup does worse: every paper-setup cell's improvement moves, no other
     paper = (df["variant"] == factorial.DNN) & (df["plant.name"] == "paper")
     df.loc[paper, "e_rms"] = 200.0
-    Y, levels, seeds = factorial.responses(df, "e_rms")
+    Y, levels, seeds, div = factorial.responses(df, "e_rms")
     want = np.where(levels[:, 4] == 1, 100 * (200 - 90) / 200, 0.0)
-    assert np.allclose(Y, want) and len(seeds) == 40
+    assert np.allclose(Y, want) and len(seeds) == 40 and not div.any()
     with pytest.raises(Exception, match="one run per seed"):
         factorial.responses(pd.concat([df, df.iloc[:1]]), "e_rms")

@@ -107,7 +107,8 @@ def simple_effects(med, levels, i):
 
 
 def responses(df, metric):
-    """(Y (seeds, 32 cells), levels (32, 5), seeds) from a factorial study's runs (finished and diverged)."""
+    """(Y (seeds, 32 cells), levels (32, 5), seeds, diverged (32, 2): each cell's DNN and Dropout DNN
+    divergences) from a factorial study's runs (finished and diverged)."""
     runs = df[df["status"].isin((FINISHED, DIVERGED))].copy()
     for name, col, changed in SHARED:
         runs[name] = (runs[col] == changed).astype(int)
@@ -120,6 +121,7 @@ def responses(df, metric):
     levels = cells()
     seeds = sorted(set(dnn.index.get_level_values("seed")))
     Y = np.full((len(seeds), len(levels)), np.nan)
+    div = np.zeros((len(levels), 2), dtype=int)
     for c, lv in enumerate(levels):
         var = next(v for v, ab in DROPOUT.items() if ab == tuple(lv[:2]))
         drop = runs[(runs["variant"] == var) & (runs[shared] == lv[2:]).all(axis=1)].set_index("seed")
@@ -129,15 +131,18 @@ def responses(df, metric):
             raise UserError(f"cell {dict(zip(FACTORS, map(int, lv)))} of study has {len(have)} paired seeds of "
                             f"{len(seeds)}; run: lbexp run --multirun experiment=authors_factorial 'seed=range(0,N)'",
                             "--study")
-        Y[:, c] = improvement(scores(base.loc[seeds], metric), scores(drop.loc[seeds], metric))
-    return Y, levels, seeds
+        b, o = scores(base.loc[seeds], metric), scores(drop.loc[seeds], metric)
+        Y[:, c] = improvement(b, o)
+        div[c] = np.isposinf(b).sum(), np.isposinf(o).sum()
+    return Y, levels, seeds, div
 
 
 def tables(df):
     """Rows (metric, effect, factors, estimate, lo, hi, p, p_holm, same_sign) and the cell medians per metric."""
     rows, meds = [], {}
     for m in METRICS:
-        Y, levels, seeds = responses(df, m)
+        Y, levels, seeds, div = responses(df, m)
+        meds["diverged"] = div
         names, est, lo, hi, p, med = effects(Y, levels)
         meds[m] = med
         for name, e, a, b, q in zip(names, est, lo, hi, p):
@@ -193,11 +198,15 @@ def _markdown(rows, meds, study):
         out.append(f"| {r['metric']} | {r['effect']} | {fmt(r['estimate'], 1)} | [{fmt(r['lo'], 1)}, {fmt(r['hi'], 1)}] "
                    f"| {fmt(r['p'], 4)} | {fmt(r['p_holm'], 4)} |")
     lv = cells()
-    out += ["", "## Cell medians (percent improvement)", "",
-            "| " + " | ".join(FACTORS) + " | " + " | ".join(METRICS) + " |", "|" + "---|" * (len(FACTORS) + len(METRICS))]
+    out += ["", "## Cells: median percent improvement, and divergences", "",
+            "A cell where most seeds diverge in one arm or both measures stability more than approximation: its median "
+            "is +100 (only the DNN diverged) or 0 (both did) whatever the finished runs do.", "",
+            "| " + " | ".join(FACTORS) + " | " + " | ".join(METRICS) + " | DNN diverged | Dropout DNN diverged |",
+            "|" + "---|" * (len(FACTORS) + len(METRICS) + 2)]
     for c, row in enumerate(lv):
         out.append("| " + " | ".join("changed" if v else "code" for v in row) + " | "
-                   + " | ".join(fmt_pct(meds[m][c]) for m in METRICS) + " |")
+                   + " | ".join(fmt_pct(meds[m][c]) for m in METRICS)
+                   + f" | {meds['diverged'][c][0]} | {meds['diverged'][c][1]} |")
     out += ["", "Figure: `factorial.png`, each factor's main effect with its CI (top) and the two-factor interactions "
             "(bottom) per metric."]
     return "\n".join(out) + "\n"
