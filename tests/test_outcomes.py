@@ -244,3 +244,11 @@ def test_the_factorial_pairs_each_cell_with_its_own_dnn_run():
     assert np.allclose(Y, want) and len(seeds) == 40 and not div.any()
     with pytest.raises(Exception, match="one run per seed"):
         factorial.responses(pd.concat([df, df.iloc[:1]]), "e_rms")
+
+
+def test_power_counts_only_detections_of_the_effects_sign():
+    rng = np.random.default_rng(2)
+    pop = power.shifted(rng.normal(0.0, 10.0, 2000), np.zeros(2000, bool), 10.0)      # median +10 %
+    assert power.power_at(pop, 30, 0.05, 10.0) > 0.9
+    # the same population read as a degradation: a significant test of an improvement is no detection of it
+    assert power.power_at(pop, 30, 0.05, -10.0) < 0.01
