@@ -215,7 +215,8 @@ def _synthetic_factorial(response, seeds=40, noise=1.0, seed=0):
     return pd.DataFrame(rows)
 
 
-def test_the_factorial_recovers_an_additive_model_and_a_planted_interaction():
+def test_the_factorial_recovers_an_additive_model_and_a_planted_interaction(monkeypatch):
+    monkeypatch.setattr(factorial, "METRICS", ("e_rms",))        # one metric: the others are the same code
     a = np.array([6.0, -3.0, 10.0, 0.0, 4.0])
     rows, _ = factorial.tables(_synthetic_factorial(lambda lv: 20.0 + a @ lv, noise=0.5))
     e = {r["effect"]: r for r in rows if r["metric"] == "e_rms"}

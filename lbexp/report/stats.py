@@ -144,6 +144,9 @@ def paired_improvement(base, other, level=0.95):
     out["poi"], out["poi_lo"], out["poi_hi"] = prob_improvement(base, other, level)
     fin = ~db & ~do
     out["surv_n"] = int(fin.sum())
+    if fin.all():           # no failure: the survivors are every pair (and a second bootstrap would cost as much)
+        out.update(surv_median=out["median"], surv_lo=out["lo"], surv_hi=out["hi"], surv_p=out["p"])
+        return out
     out["surv_median"], out["surv_lo"], out["surv_hi"] = median_ci(pct[fin], level) if fin.any() else (math.nan,) * 3
     out["surv_p"] = _signed_rank(base[fin] - other[fin])
     return out
