@@ -99,7 +99,9 @@ def test_every_field_is_its_definition():
         # every seed is a pair, diverged or not
         assert r["n"] == 12 and r["failures"] == int(np.sum(dx | dy)) == {4: 3, 5: 1}.get(r["rung"], 0)
         assert r["median_pct"] == pytest.approx(np.median(pct), rel=1e-12)
-        assert r["p"] == pytest.approx(stats.wilcoxon(d).pvalue, rel=1e-12)
+        nz = d[d != 0]
+        ties = len(np.unique(np.abs(nz))) < len(nz)            # divergences tie: the normal approximation
+        assert r["p"] == pytest.approx(stats.wilcoxon(nz, method="approx" if ties else "exact").pvalue, rel=1e-12)
         assert r["ci_low"] <= r["median_pct"] <= r["ci_high"]
         fin = ~dx & ~dy
         assert r["surv_n"] == fin.sum() and r["surv_median_pct"] == pytest.approx(np.median(pct[fin]), rel=1e-12)

@@ -66,15 +66,15 @@ def test_median_ranks_and_p_computed_by_hand():
     var = n * (n + 1) * (2 * n + 1) / 24 - sum(t ** 3 - t for t in ties) / 48
     z = (min(w_plus, ranks.sum() - w_plus) - mean) / math.sqrt(var)
     p_hand = 2 * stats.norm.cdf(z)
-    assert abs(stats.wilcoxon(outcomes.lift(d), method="approx").pvalue - p_hand) < 1e-12
-    # with ties at 7 pairs scipy's default is the exact permutation test over the 2^7 sign flips of the
-    # mid-ranks, which the report uses: enumerated here
+    # with ties the report takes the normal approximation with the tie correction
+    assert r["p"] == pytest.approx(p_hand, rel=1e-12)
+    # which stays close to the exact permutation test over the 2^7 sign flips of the mid-ranks
     allw = np.array([ranks[np.array(signs, bool)].sum() for signs in itertools.product((0, 1), repeat=n)])
     p_perm = min(1.0, 2 * min(np.mean(allw <= w_plus), np.mean(allw >= w_plus)))
-    assert r["p"] == pytest.approx(p_perm, rel=1e-12)
+    assert abs(r["p"] - p_perm) < 0.15
     # survivors: the five finished pairs alone
     assert r["surv_n"] == 5 and r["surv_median"] == 20.0
-    assert r["surv_p"] == stats.wilcoxon(BASE[:5], OTHER[:5]).pvalue
+    assert r["surv_p"] == stats.wilcoxon(BASE[:5] - OTHER[:5], method="approx").pvalue      # |d| ties
 
 
 def test_exact_signed_rank_p_by_enumeration_with_one_sided_divergences():

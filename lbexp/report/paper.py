@@ -57,8 +57,9 @@ def tables(df, with_nulls=True):
             r[f"{m}_paper"] = PAPER.get(var, (math.nan,) * 3)[COLUMNS.index(m)] if m in COLUMNS else math.nan
             r[f"{m}_mean"], r[f"{m}_lo"], r[f"{m}_hi"] = mean, lo, hi
             r[f"{m}_median"] = float(np.median(fin[m])) if len(fin) else math.nan
-            every = arm(scores(sub, m))
-            r.update({f"{m}_{k}": every[k] for k in ("iqm", "iqm_lo", "iqm_hi", "p90")})
+            if m in COLUMNS:        # the every-seed table shows the paper's three columns
+                every = arm(scores(sub, m))
+                r.update({f"{m}_{k}": every[k] for k in ("iqm", "iqm_lo", "iqm_hi", "p90")})
         rows.append(r)
     base = runs[runs["variant"] == "dnn"].set_index("seed")
     paired = paired_table([({"variant": var, "label": label}, base, runs[runs["variant"] == var].set_index("seed"))

@@ -119,10 +119,17 @@ def arm(x, level=0.95):
 
 
 def _signed_rank(d):
-    """Two-sided Wilcoxon signed-rank p of paired differences d (zeros dropped, scipy's default);
-    NaN where every difference is zero."""
+    """Two-sided Wilcoxon signed-rank p of paired differences d, zeros dropped (Wilcoxon's rule); NaN
+    where every difference is zero. Exact where no |d| ties and at most 50 remain, else the normal
+    approximation with the tie correction: scipy's default would run a permutation test of 2^n sign
+    flips on small samples with ties (divergences tie), seconds per comparison, for a p within a
+    few percent of this one."""
     d = lift(d)
-    return float(stats.wilcoxon(d).pvalue) if len(d) >= 2 and np.any(d != 0) else math.nan
+    nz = d[d != 0]
+    if len(d) < 2 or not nz.size:
+        return math.nan
+    ties = len(np.unique(np.abs(nz))) < len(nz)
+    return float(stats.wilcoxon(nz, method="approx" if ties or len(nz) > 50 else "exact").pvalue)
 
 
 def paired_improvement(base, other, level=0.95):
