@@ -27,6 +27,16 @@ TAG_SCHEMA = pa.schema([("run_id", pa.string()), ("key", pa.string()), ("value",
                         ("at", pa.string())])
 TMP = ".tmp-"
 HOST = socket.gethostname()
+# the names lbexp itself writes: a temporary '.tmp-<pid>-<8 hex>-<name>', a table part; a name read from
+# a store (a merged part's metadata, a temporary's pid) is trusted only if it is one of these
+TMP_NAME = re.compile(r"\.tmp-(\d{1,10})-[0-9a-f]{8}-.+")
+PART_NAME = re.compile(r"part-[A-Za-z0-9_.-]+\.parquet")
+
+
+def tmp_owner(name):
+    """The pid of the process that writes the temporary `name`; None for a name lbexp does not write."""
+    m = TMP_NAME.fullmatch(name)
+    return int(m.group(1)) if m else None
 # A part that merges or rewrites others (compact, delete_rows) names them in its Parquet metadata:
 # from the instant it is renamed into place, readers skip the parts it names, so a kill before they
 # are removed shows no run twice; the next writer removes them (maintenance.finish_merges)

@@ -10,13 +10,16 @@ from ..record.columns import STATUSES, canonical, summary_schema
 from .files import (
     LABEL_SCHEMA,
     REPLACES,
+    SUBDIRS,
     TAG_SCHEMA,
+    TMP,
     atomic_write,
     castable,
     load_yaml,
     missing_keys,
     read_part,
     store_files,
+    tmp_owner,
 )
 
 
@@ -41,6 +44,15 @@ def verify(store):
         except Exception as exc:
             torn = True
             problems.append(f"{part}: unreadable ({type(exc).__name__}: {str(exc).splitlines()[0]})")
+    for table in ("summary", "labels", "tags"):      # a store's contents are not trusted (Store.replaces)
+        for part in store.all_parts(table):
+            why = store.untrusted(part)
+            if why:
+                problems.append(f"{part}: {why}: refused, it replaces no part")
+    for d in SUBDIRS:
+        for p in (store.root / d).glob(f"{TMP}*"):
+            if tmp_owner(p.name) is None:
+                problems.append(f"{p}: not a temporary lbexp writes: left alone")
     for table, schema in (("labels", LABEL_SCHEMA), ("tags", TAG_SCHEMA)):
         for part in store.parts(table):
             try:
@@ -127,7 +139,7 @@ def finish_merges(store):
     """Remove the parts a merged part replaces that a killed compact or delete left behind."""
     for table in ("summary", "labels", "tags"):
         for part in store.all_parts(table):
-            for name in store.replaces(part):
+            for name in store.replaces(part):       # part names of this table only, never a path
                 (part.parent / name).unlink(missing_ok=True)
 
 

@@ -44,6 +44,7 @@ from .files import (
     MARKER,
     MERGED,
     PART_KINDS,
+    PART_NAME,
     REPLACES,
     SUBDIRS,
     TAG_SCHEMA,
@@ -51,6 +52,7 @@ from .files import (
     atomic_write,
     layout,
     read_part,
+    tmp_owner,
     write_bytes,
 )
 from .run_files import RunFiles
@@ -62,6 +64,7 @@ class Store:
         self.root = Path(root)
         self._seen_parts, self._finished = set(), {}
         self._replaced = {}           # merged part path -> the part names it replaces (parts are immutable)
+        self._untrusted = {}          # merged part path -> why its metadata was refused
         self.written = {t: [] for t in PART_KINDS}   # parts this Store object wrote, by table (tune merges its trials')
         self.claims = Claims(self.root, self.lock)   # runs in flight (claims.py)
         self.run_files = RunFiles(self.root)         # each run's trajectory, layers, config, failure (run_files.py)
@@ -93,7 +96,8 @@ class Store:
             raise UserError(f"cannot create the store at {self.root}: {exc.strerror}", "--store") from None
         for d in SUBDIRS:       # temporaries of processes of this host that no longer run
             for p in (self.root / d).glob(f"{TMP}*"):
-                if not psutil.pid_exists(int(p.name[len(TMP):].split("-", 1)[0])):
+                pid = tmp_owner(p.name)          # a name lbexp did not write is left for verify to report
+                if pid is not None and not psutil.pid_exists(pid):
                     p.unlink(missing_ok=True)
         self.claims.clean()
         maintenance.finish_merges(self)
@@ -165,19 +169,31 @@ class Store:
         return sorted(p for p in (self.root / table).glob("part-*.parquet"))
 
     def replaces(self, part):
-        """The part names a merged part replaces (none for an ordinary part, or one unreadable or gone)."""
+        """The part names a merged part replaces (none for an ordinary part, or one unreadable or gone).
+        The metadata is a store's content, so it is trusted only as a list of part names of the same
+        table (files.PART_NAME, never a path): anything else replaces nothing, and untrusted() says why."""
         if not part.stem.endswith(MERGED):
             return ()
         key = str(part)
         if key not in self._replaced:
             try:
                 meta = pq.read_schema(part).metadata or {}
-                self._replaced[key] = tuple(json.loads(meta.get(REPLACES, b"[]")))
+                names = json.loads(meta.get(REPLACES, b"[]"))
             except FileNotFoundError:
                 return ()
             except (pa.ArrowException, OSError, ValueError):
                 return ()        # its reader names it as corrupt
+            ok = isinstance(names, list) and all(isinstance(n, str) and PART_NAME.fullmatch(n) and n != part.name
+                                                 for n in names)
+            if not ok:
+                self._untrusted[key] = f"{REPLACES.decode()} is {str(names)[:80]!r}, not a list of part names"
+            self._replaced[key] = tuple(names) if ok else ()
         return self._replaced[key]
+
+    def untrusted(self, part):
+        """Why a merged part's metadata was refused (Store.replaces), or None."""
+        self.replaces(part)
+        return self._untrusted.get(str(part))
 
     def parts(self, table="summary"):
         """The table's live parts: not those a merged part present replaces (a kill mid-compact)."""
