@@ -130,6 +130,7 @@ def profile_figure(df, out, variants, metrics, name="profiles"):
     import matplotlib
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
+    import matplotlib.ticker
 
     from .outcomes import scores
     fig, axes = plt.subplots(1, len(metrics), figsize=(3.6 * len(metrics), 3.0), squeeze=False, constrained_layout=True)
@@ -145,10 +146,14 @@ def profile_figure(df, out, variants, metrics, name="profiles"):
             ax.step(fin, frac, where="post", color=cmap(i % 10), lw=1.1 if var in ("dnn", "dropout") else 0.7,
                     label=f"{var} (n={x.size})")
         ax.set_xscale("log")
+        # labels at 1, 2 and 5 of each decade: a range within one decade still has some, and none overlap
+        ax.xaxis.set_major_locator(matplotlib.ticker.LogLocator(subs=(1.0, 2.0, 5.0)))
+        ax.xaxis.set_major_formatter(matplotlib.ticker.FuncFormatter(lambda v, _: f"{v:g}"))
+        ax.xaxis.set_minor_formatter(matplotlib.ticker.NullFormatter())
         ax.set_ylim(0, 1.02)
         ax.set_xlabel(f"tau ({m})", fontsize=8)
         ax.set_ylabel(f"fraction of seeds with {m} <= tau", fontsize=8)
-        ax.tick_params(labelsize=7)
+        ax.tick_params(which="both", labelsize=7)
         ax.grid(alpha=0.3, lw=0.5)
     axes[0][0].legend(fontsize=6, loc="lower right")
     fig.suptitle("Performance profiles over seeds (diverged runs never reach tau)", fontsize=8)
