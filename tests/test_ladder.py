@@ -154,3 +154,8 @@ def test_report_ladder_from_a_store(tmp_path):
     assert bad.exit_code == 2 and "--study" in bad.output and not (tmp_path / "x").exists()
     bad = r.invoke(app, ["report", "ladder", "--select", "0", "--store", str(store), "--out", str(tmp_path / "y")])
     assert bad.exit_code == 2 and "--select" in bad.output and not (tmp_path / "y").exists()
+    # issue 31, item 8: a block larger than the seeds (or than any number) is one line, and nothing is written
+    for n in ("5", str(10 ** 26)):
+        bad = r.invoke(app, ["report", "ladder", "--select", n, "--store", str(store), "--out", str(tmp_path / "z")])
+        assert bad.exit_code == 2 and bad.output.startswith("error: --select: must be at most the seeds"), bad.output
+        assert bad.output.count("\n") == 1 and not (tmp_path / "z").exists()

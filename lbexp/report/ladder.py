@@ -211,6 +211,11 @@ def write_ladder_report(store, study, out_dir, select=None, factorial=None):
         what = f"lacks variants {', '.join(missing[:4])}{' ...' if len(missing) > 4 else ''}" if len(df) else "has no runs"
         raise UserError(f"study {study!r} {what}; run: lbexp run --multirun experiment=authors_ladder 'seed=range(0,N)'"
                         + (f" --study {study}" if study != "authors_ladder" else ""), "--study")
+    if select is not None:
+        fewest = int(df[df["variant"].isin(want)].groupby("variant")["seed"].nunique().min())
+        if select > fewest:
+            raise UserError(f"must be at most the seeds of the ladder's arms ({fewest} in study {study!r}), got {select}: "
+                            "a block of --select seeds must fit in them", "--select")
     dup = df[df.duplicated(["variant", "seed"], keep=False)]
     if len(dup):
         raise UserError(f"study {study!r} has {len(dup)} runs sharing a variant and a seed; a rung needs one run per "
