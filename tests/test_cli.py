@@ -211,3 +211,12 @@ def test_converge_records_its_command_and_takes_yes(tmp_path):
     from lbexp.store import Store
     commands = set(Store(store).summary()["command"])
     assert len(commands) == 1 and commands.pop().startswith("lbexp converge horizon=0.02")
+
+
+def test_every_seed_of_a_sweep_is_checked_before_any_run(tmp_path):
+    # issue 31, item 5: the second seed is out of range for the authors' stream; the first must not run
+    store = tmp_path / "runs"
+    r = CliRunner().invoke(app, ["run", "-m", "network.init=authors", "horizon=0.05", "seed=0,4294967296",
+                                 "--store", str(store), "-q"])
+    assert r.exit_code == 2 and r.output.startswith("error: seed: must be below 2^32"), r.output
+    assert r.output.count("\n") == 1 and not store.exists()

@@ -17,7 +17,7 @@ from omegaconf import OmegaConf
 from ..errors import UserError
 from . import aliases, schema
 from .compose import compose_raw, hydra_context, one_line, to_dict, with_seed
-from .validate import check_seed, validate
+from .validate import check_seed_of, validate
 
 
 def _parse(parser, overrides):
@@ -80,9 +80,9 @@ def expand(overrides, config_dir=None, max_jobs=None, force_size=False):
             for i, (seed, ov) in enumerate(members):
                 c = cfg if seed is None else with_seed(cfg, _seed(seed))
                 if i == 0:
-                    validate(c)     # seeds change nothing validate looks at, but the seed itself
+                    validate(c)     # seeds change nothing validate looks at but the seed's own checks
                 else:
-                    check_seed(c["seed"])
+                    check_seed_of(c)
                 jobs.append((c, ov))
     return jobs
 

@@ -72,10 +72,17 @@ def check_seed(seed):
         raise UserError(f"must be an integer from 0 to 2^63 - 1 = {SEED_MAX}, got {seed!r}", "seed")
 
 
+def check_seed_of(cfg):
+    """Every check that depends on the seed: a sweep runs it for each seed of a grid point, whose other
+    keys validate() checked once (the seed is the only key a grid point's configs differ in)."""
+    check_seed(cfg["seed"])
+    if cfg["network"]["init"] == "authors" and cfg["seed"] >= 2 ** 32:
+        raise UserError(f"must be below 2^32 with network.init=authors (MATLAB's rng(seed)), got {cfg['seed']}", "seed")
+
+
 def _check_init_bounds(cfg):
     net = cfg["network"]
-    if net["init"] == "authors" and cfg["seed"] >= 2 ** 32:
-        raise UserError(f"must be below 2^32 with network.init=authors (MATLAB's rng(seed)), got {cfg['seed']}", "seed")
+    check_seed_of(cfg)
     lo, hi = net.get("init_low"), net.get("init_high")
     if lo is None and hi is None:
         return
