@@ -17,13 +17,12 @@ from ..errors import UserError
 from ..record.columns import config_columns, shown_in
 from ..store.select import select
 from . import stale_note
-from .outcomes import DIVERGED, FINISHED, improvement, lift, scores
+from .outcomes import median, paired, runs
 from .power import seeds_needed, smallest_effect
 from .stats import paired_table
 
 METRICS = shown_in("compare")              # the default --metric
 KEYS = [k for k, _ in config_columns()]
-OUTCOMES = (FINISHED, DIVERGED)
 
 
 def _differing(df, keys):
@@ -31,8 +30,7 @@ def _differing(df, keys):
 
 
 def _side(current, study, where, pair_by):
-    df = select(current, study, where)
-    df = df[df["status"].isin(OUTCOMES)]
+    df = runs(select(current, study, where))
     if df.empty:
         raise UserError(f"study {study!r} has no runs" + (f" matching {' '.join(where)}" if where else ""),
                         "--study")
@@ -98,7 +96,6 @@ def compare(store, studies, pair_by=(), where=(), metrics=METRICS, where_a=(), w
 def plan(store, studies, metric, effect, power=0.8, alpha=0.05, where=(), where_a=(), where_b=(), pair_by=()):
     """`lbexp power`: (the seeds needed to detect `effect` % with `power` at `alpha`, the smallest effect
     the study's own N detects, N, failures, the observed median, notes)."""
-    from .outcomes import diverged
     metric = _check_metrics([metric])[0]
     if not (math.isfinite(effect) and effect != 0 and -1000 <= effect <= 100):
         raise UserError(f"must be a non-zero percent improvement in [-1000, 100], got {effect:g}", "--effect")
@@ -107,13 +104,10 @@ def plan(store, studies, metric, effect, power=0.8, alpha=0.05, where=(), where_
     if not 0 < alpha < 1:
         raise UserError(f"must be in (0, 1), got {alpha:g}", "--alpha")
     a, b, notes = sides(store, studies, pair_by, where, where_a, where_b)
-    keys = sorted(a.index)
-    ba, bb = scores(a.loc[keys], metric), scores(b.loc[keys], metric)
-    pct = improvement(ba, bb)
-    fixed = diverged(ba) | diverged(bb)
+    pct, fixed = paired(a, b, metric)
     if np.isnan(pct).any():
         raise UserError(f"{metric} is undefined (NaN) in some pairs; choose another", "--metric")
     need = seeds_needed(pct, fixed, effect, alpha, power)
-    least = smallest_effect(pct, fixed, len(keys), alpha, power)
-    return {"needed": need, "smallest": least, "n": len(keys), "failures": int(fixed.sum()),
-            "median": float(np.median(lift(pct))), "names": side_names(studies, where_a, where_b)}, notes
+    least = smallest_effect(pct, fixed, len(pct), alpha, power)
+    return {"needed": need, "smallest": least, "n": len(pct), "failures": int(fixed.sum()),
+            "median": median(pct), "names": side_names(studies, where_a, where_b)}, notes

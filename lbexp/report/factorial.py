@@ -21,7 +21,7 @@ import numpy as np
 
 from ..errors import UserError
 from . import fmt, fmt_pct, output_dir, stale_note
-from .outcomes import DIVERGED, FINISHED, improvement, lift, scores
+from .outcomes import BEYOND, improvement, lift, runs, scores
 from .stats import BOOT_RESAMPLES, BOOT_SEED, holm
 
 STUDY = "authors_factorial"
@@ -65,7 +65,7 @@ def _cell_medians(Y):
     """Median over seeds (axis -2) of each cell; NaN where a median is a divergence (-inf), where no
     effect is defined."""
     m = np.median(lift(Y), axis=-2)
-    return np.where(np.abs(m) >= 1e294, np.nan, m)
+    return np.where(np.abs(m) >= BEYOND, np.nan, m)
 
 
 def effects(Y, levels, level=0.95, resamples=BOOT_RESAMPLES, seed=BOOT_SEED):
@@ -109,22 +109,22 @@ def simple_effects(med, levels, i):
 def responses(df, metric):
     """(Y (seeds, 32 cells), levels (32, 5), seeds, diverged (32, 2): each cell's DNN and Dropout DNN
     divergences) from a factorial study's runs (finished and diverged)."""
-    runs = df[df["status"].isin((FINISHED, DIVERGED))].copy()
+    out = runs(df).copy()
     for name, col, changed in SHARED:
-        runs[name] = (runs[col] == changed).astype(int)
+        out[name] = (out[col] == changed).astype(int)
     shared = [name for name, _, _ in SHARED]
-    dup = runs[runs.duplicated(["variant", "seed", *shared], keep=False)]
+    dup = out[out.duplicated(["variant", "seed", *shared], keep=False)]
     if len(dup):
         raise UserError(f"the factorial's study has {len(dup)} runs sharing a variant, a seed and the factors' "
                         "levels: a cell needs one run per seed and arm; run the others in a study of their own", "--study")
-    dnn = runs[runs["variant"] == DNN].set_index(["seed", *shared])
+    dnn = out[out["variant"] == DNN].set_index(["seed", *shared])
     levels = cells()
     seeds = sorted(set(dnn.index.get_level_values("seed")))
     Y = np.full((len(seeds), len(levels)), np.nan)
     div = np.zeros((len(levels), 2), dtype=int)
     for c, lv in enumerate(levels):
         var = next(v for v, ab in DROPOUT.items() if ab == tuple(lv[:2]))
-        drop = runs[(runs["variant"] == var) & (runs[shared] == lv[2:]).all(axis=1)].set_index("seed")
+        drop = out[(out["variant"] == var) & (out[shared] == lv[2:]).all(axis=1)].set_index("seed")
         base = dnn.xs(tuple(lv[2:]), level=shared, drop_level=True) if len(dnn) else dnn
         have = sorted(set(drop.index) & set(base.index))
         if have != seeds:

@@ -12,7 +12,7 @@ import numpy as np
 from ..errors import UserError
 from ..record.columns import shown_in
 from . import fmt, fmt_pct, output_dir, stale_note
-from .outcomes import DIVERGED, FINISHED, scores
+from .outcomes import DIVERGED, runs, scores
 from .stats import beats, median_ci, paired_table, pairs_note, wilson
 
 METRICS = shown_in("paired")
@@ -52,8 +52,8 @@ def _front(points):
 def write_fair_report(store, study, out_dir):
     import pandas as pd
     plan = _plan(store, study)
-    runs, stale = store.current()
-    df = runs[runs["study"] == study]
+    summary, stale = store.current()
+    df = summary[summary["study"] == study]
     ctls = list(plan.controllers)
     rows, frames = [], {}
     for ctl in ctls:
@@ -62,14 +62,14 @@ def write_fair_report(store, study, out_dir):
             if sub.empty:
                 raise UserError(f"study {study!r} has no runs of {ctl}_{kind}; run lbexp tune experiment=fair_table1",
                                 "--study")
-            runs = sub[sub["status"].isin((FINISHED, DIVERGED))].set_index("seed")
-            frames[(ctl, kind)] = runs
+            arm = runs(sub).set_index("seed")
+            frames[(ctl, kind)] = arm
             g = getattr(plan.controllers[ctl], kind)
             r = {"controller": ctl, "gains": kind, "ke": g["ke"], "ks": g["ks"], "gamma": g["gamma"],
-                 "seeds": len(runs), "diverged": int((runs["status"] == DIVERGED).sum())}
+                 "seeds": len(arm), "diverged": int((arm["status"] == DIVERGED).sum())}
             r["fail_rate"], r["fail_lo"], r["fail_hi"] = wilson(r["diverged"], r["seeds"])
             for m in METRICS:           # every seed: a diverged run is +inf (outcomes.py)
-                med, lo, hi = median_ci(scores(runs, m)) if len(runs) >= 2 else (math.nan,) * 3
+                med, lo, hi = median_ci(scores(arm, m)) if len(arm) >= 2 else (math.nan,) * 3
                 r[f"{m}_median"], r[f"{m}_lo"], r[f"{m}_hi"] = med, lo, hi
             rows.append(r)
     # the first two controllers are the comparison; any further ones are null baselines both must beat

@@ -13,7 +13,7 @@ import numpy as np
 from ..errors import UserError
 from ..record.columns import METRICS, canonical, config_columns
 from . import file_stem, output_dir, stale_note
-from .outcomes import DIVERGED, FINISHED, scores
+from .outcomes import DIVERGED, runs, scores
 from .stats import median_ci, wilson
 
 KEYS = ["variant"] + [k for k, _ in config_columns()]     # the study's variant label, then the physics
@@ -57,7 +57,7 @@ def cells(df, x, y, metric):
     for yv in ys:
         for xv in xs:
             sel = df[df[x] == xv] if yv is None else df[(df[x] == xv) & (df[y] == yv)]
-            sel = sel[sel["status"].isin((FINISHED, DIVERGED))]
+            sel = runs(sel)
             every = scores(sel, metric)
             every = every[~np.isnan(every)]          # a finished run that did not measure the metric
             fin = every[np.isfinite(every)]

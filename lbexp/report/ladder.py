@@ -20,7 +20,7 @@ import numpy as np
 
 from ..errors import UserError
 from . import fmt, fmt_pct, output_dir, stale_note
-from .outcomes import DIVERGED, FINISHED, drop, improvement, lift, scores
+from .outcomes import DIVERGED, improvement, median, runs, scores
 from .paper import CLAIMS
 from .stats import paired_table, pairs_note
 
@@ -67,7 +67,7 @@ def select_improvement(base, other, N):
             continue
         for m in METRICS:
             out[m].append(improvement(scores(kept[0], m), scores(kept[1], m))[0])
-    return {m: (drop(np.median(lift(v))) if v else math.nan, len(v)) for m, v in out.items()}
+    return {m: (median(v) if v else math.nan, len(v)) for m, v in out.items()}
 
 
 def tables(df, select=None):
@@ -80,7 +80,7 @@ def tables(df, select=None):
         for arm in ARMS:
             sub = df[df["variant"] == variant(n, arm)]
             counts.append({"rung": n, "arm": arm, "runs": len(sub), "diverged": int((sub["status"] == DIVERGED).sum())})
-            sides.append(sub[sub["status"].isin((FINISHED, DIVERGED))].set_index("seed"))
+            sides.append(runs(sub).set_index("seed"))
         pairs.append(({"rung": n, "change": change}, sides[0], sides[1]))
     rows = paired_table(pairs, list(METRICS))
     out = []

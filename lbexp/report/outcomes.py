@@ -22,8 +22,14 @@ WORST is beyond the threshold, so it reads inf, as it should.
 import numpy as np
 
 FINISHED, DIVERGED = "ok", "diverged"
+OUTCOMES = (FINISHED, DIVERGED)
 WORST = 1e300
-_BEYOND = WORST / 1e6        # a mean of up to a million values, one of them WORST, still reads inf
+BEYOND = WORST / 1e6         # a mean of up to a million values, one of them WORST, still reads inf
+
+
+def runs(df):
+    """The rows of a summary frame that are outcomes (finished or diverged)."""
+    return df[df["status"].isin(OUTCOMES)]
 
 
 def scores(frame, metric):
@@ -73,4 +79,17 @@ def lift(x):
 def drop(v):
     """A statistic of lifted values back on the outcome scale: beyond WORST / 1e6 is +-inf."""
     v = float(v)
-    return np.inf if v >= _BEYOND else (-np.inf if v <= -_BEYOND else v)
+    return np.inf if v >= BEYOND else (-np.inf if v <= -BEYOND else v)
+
+
+def median(x):
+    """The median of outcomes (infinities included: order statistics like any other)."""
+    return drop(np.median(lift(x)))
+
+
+def paired(base, other, metric):
+    """(pct, fixed): over the seeds both frames (indexed by the pairing key) hold, in key order, the
+    per-seed improvement of other over base and which pairs hold a divergence."""
+    keys = sorted(set(base.index) & set(other.index))
+    b, o = scores(base.loc[keys], metric), scores(other.loc[keys], metric)
+    return improvement(b, o), diverged(b) | diverged(o)

@@ -7,7 +7,7 @@ import numpy as np
 from ..errors import UserError
 from . import fmt as _fmt
 from . import fmt_pct, output_dir, stale_note
-from .outcomes import DIVERGED, FINISHED, diverged, improvement, scores
+from .outcomes import DIVERGED, FINISHED, paired, runs, scores
 from .power import smallest_effect
 from .stats import TAIL_Q, arm, beats, mean_ci, paired_table, pairs_note, wilson
 
@@ -34,21 +34,16 @@ ALPHA = 0.05
 POWER = 0.8          # the power at which report paper states the smallest effect its seeds detect
 
 
-def _outcomes(df):
-    """The runs that are outcomes (finished or diverged), whatever else a summary holds."""
-    return df[df["status"].isin((FINISHED, DIVERGED))]
-
-
 def tables(df, with_nulls=True):
     """(table rows, paired rows, verdicts) as lists of dicts from a summary DataFrame of one study.
     Table rows carry each metric's mean [CI] and median over the finished seeds (the paper's kind of
     number), and over every seed (outcomes.py) the failure rate with its Wilson interval, the IQM
     [CI] and the tail figure; paired rows and verdicts count every seed where both arms ran."""
-    runs = _outcomes(df)
-    ok = runs[runs["status"] == FINISHED]
+    out = runs(df)
+    ok = out[out["status"] == FINISHED]
     rows = []
     for var, label in (ROWS if with_nulls else [r for r in ROWS if r[0] not in NULLS]):
-        sub = runs[runs["variant"] == var]
+        sub = out[out["variant"] == var]
         fin = ok[ok["variant"] == var]
         r = {"variant": var, "label": label, "seeds": len(sub), "diverged": int((sub["status"] == DIVERGED).sum())}
         r["fail_rate"], r["fail_lo"], r["fail_hi"] = wilson(r["diverged"], r["seeds"])
@@ -61,10 +56,10 @@ def tables(df, with_nulls=True):
                 every = arm(scores(sub, m))
                 r.update({f"{m}_{k}": every[k] for k in ("iqm", "iqm_lo", "iqm_hi", "p90")})
         rows.append(r)
-    base = runs[runs["variant"] == "dnn"].set_index("seed")
-    paired = paired_table([({"variant": var, "label": label}, base, runs[runs["variant"] == var].set_index("seed"))
+    base = out[out["variant"] == "dnn"].set_index("seed")
+    paired = paired_table([({"variant": var, "label": label}, base, out[out["variant"] == var].set_index("seed"))
                            for var, label in ROWS[1:] if with_nulls or var not in NULLS], PAIRED)
-    other = runs[runs["variant"] == "dropout"].set_index("seed")
+    other = out[out["variant"] == "dropout"].set_index("seed")
     verdicts = []
     for m, claimed, what in CLAIMS:
         imp = next(p for p in paired if p["variant"] == "dropout" and p["metric"] == m)
@@ -78,20 +73,18 @@ def tables(df, with_nulls=True):
 
 def _detectable(base, other, metric):
     """The smallest improvement the pairs' own seeds detect with 80 % power at alpha (report/power.py)."""
-    keys = sorted(set(base.index) & set(other.index))
-    b, o = scores(base.loc[keys], metric), scores(other.loc[keys], metric)
-    pct = improvement(b, o)
-    if len(keys) < 2 or np.isnan(pct).any():
+    pct, fixed = paired(base, other, metric)
+    if len(pct) < 2 or np.isnan(pct).any():
         return math.nan
-    return smallest_effect(pct, diverged(b) | diverged(o), len(keys), ALPHA, POWER)
+    return smallest_effect(pct, fixed, len(pct), ALPHA, POWER)
 
 
 def null_verdicts(df):
     """Per claim metric, for the DNN and the Dropout DNN: do they beat each null baseline? The paired
     improvement of the controller over the baseline (100 (null - controller) / null), every seed
     counted, Holm across these tests."""
-    runs = _outcomes(df)
-    side = {v: runs[runs["variant"] == v].set_index("seed") for v in NULLS + tuple(c for c, _ in CONTROLLERS)}
+    out = runs(df)
+    side = {v: out[out["variant"] == v].set_index("seed") for v in NULLS + tuple(c for c, _ in CONTROLLERS)}
     pairs = [({"controller": c, "clabel": cl, "null": nv}, side[nv], side[c]) for c, cl in CONTROLLERS for nv in NULLS]
     rows = paired_table(pairs, list(COLUMNS))
     out = []

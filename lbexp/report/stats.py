@@ -7,7 +7,7 @@ import warnings
 import numpy as np
 from scipy import stats
 
-from .outcomes import difference, diverged, drop, improvement, lift, scores
+from .outcomes import difference, diverged, drop, improvement, lift, median, scores
 
 BOOT_SEED = 0          # bootstrap resampling stream: fixed so a report is byte-identical when regenerated
 BOOT_RESAMPLES = 9999
@@ -49,7 +49,7 @@ def median_ci(x, level=0.95):
     x = np.asarray(x, dtype=float)
     if len(x) == 0 or np.isnan(x).any():
         return math.nan, math.nan, math.nan
-    med = drop(np.median(lift(x)))
+    med = median(x)
     if len(x) < 2:
         return med, math.nan, math.nan
     lo, hi = _boot(np.median, (x,), level)
@@ -115,7 +115,7 @@ def arm(x, level=0.95):
     rate, rlo, rhi = wilson(k, len(x), level)
     m, lo, hi = iqm_ci(x, level)
     return {"n": len(x), "diverged": k, "fail_rate": rate, "fail_lo": rlo, "fail_hi": rhi, "iqm": m, "iqm_lo": lo,
-            "iqm_hi": hi, "median": drop(np.median(lift(x))) if len(x) else math.nan, "p90": tail(x)}
+            "iqm_hi": hi, "median": median(x) if len(x) else math.nan, "p90": tail(x)}
 
 
 def _signed_rank(d):

@@ -9,6 +9,7 @@ import pyarrow.parquet as pq
 from ..record.columns import STATUSES, canonical, summary_schema
 from .files import (
     LABEL_SCHEMA,
+    PART_KINDS,
     REPLACES,
     SUBDIRS,
     TAG_SCHEMA,
@@ -44,7 +45,7 @@ def verify(store):
         except Exception as exc:
             torn = True
             problems.append(f"{part}: unreadable ({type(exc).__name__}: {str(exc).splitlines()[0]})")
-    for table in ("summary", "labels", "tags"):      # a store's contents are not trusted (Store.replaces)
+    for table in PART_KINDS:      # a store's contents are not trusted (Store.replaces)
         for part in store.all_parts(table):
             why = store.untrusted(part)
             if why:
@@ -137,7 +138,7 @@ def merge_written(store):
 
 def finish_merges(store):
     """Remove the parts a merged part replaces that a killed compact or delete left behind."""
-    for table in ("summary", "labels", "tags"):
+    for table in PART_KINDS:
         for part in store.all_parts(table):
             for name in store.replaces(part):       # part names of this table only, never a path
                 (part.parent / name).unlink(missing_ok=True)
