@@ -91,6 +91,11 @@ def test_exact_signed_rank_p_by_enumeration_with_one_sided_divergences():
     assert r["median"] == pytest.approx((100 * 0.5 / 3 - 5.0) / 2, rel=1e-12)      # between 16.7 and -5
 
 
+def test_the_median_of_outcomes_maps_a_divergence_back():
+    # over half the pairs lost to the other arm's divergence: the median is -inf, not the finite stand-in
+    assert outcomes.median([-INF, -INF, 1.0]) == -INF and outcomes.median([INF, 2.0, 1.0]) == 2.0
+
+
 def test_median_ci_brackets_infinite_medians():
     m, lo, hi = median_ci(np.array([-INF, -INF, -INF, 1.0, 2.0]))
     assert m == -INF and lo == -INF and hi <= 2.0
