@@ -258,3 +258,12 @@ def test_power_counts_only_detections_of_the_effects_sign():
     assert power.power_at(pop, 30, 0.05, 10.0) > 0.9
     # the same population read as a degradation: a significant test of an improvement is no detection of it
     assert power.power_at(pop, 30, 0.05, -10.0) < 0.01
+
+
+def test_paired_takes_the_common_seeds_in_order_and_marks_every_divergence():
+    a = pd.DataFrame({"seed": [3, 1, 2], "e_rms": [2.0, np.nan, 4.0], "status": ["ok", "diverged", "ok"]})
+    b = pd.DataFrame({"seed": [2, 3, 1, 9], "e_rms": [np.nan, 1.0, 5.0, 1.0],
+                      "status": ["diverged", "ok", "ok", "ok"]})
+    pct, fixed = outcomes.paired(a.set_index("seed"), b.set_index("seed"), "e_rms")
+    # seeds 1, 2, 3: only A diverged, only B diverged, both finished
+    assert list(pct) == [100.0, -INF, 50.0] and list(fixed) == [True, True, False]
