@@ -372,8 +372,9 @@ def _store_writes(rec, prov, tag, n=32):
     for i in range(n):
         r = dataclasses.replace(rec, run_id=f"{tag}{i:012x}")
         t = time.perf_counter()
-        st.write_run_files(r)
-        rows.append(summary_row(r, prov))
+        files_ = st.encode_run_files(r)
+        st.write_run_files(files_)
+        rows.append(summary_row(r, prov, files_.digests))
         files.append((time.perf_counter() - t) * 1e3)
     t = time.perf_counter()
     st.write_summary(rows)
@@ -576,8 +577,9 @@ def _startup_store(n=1000):
     rows = []
     for i in range(n):
         r = dataclasses.replace(rec, run_id=f"{i:016x}")
-        st.write_run_files(r)
-        rows.append(summary_row(r, "lbexp run"))
+        files_ = st.encode_run_files(r)
+        st.write_run_files(files_)
+        rows.append(summary_row(r, "lbexp run", files_.digests))
         if len(rows) == 64:
             st.write_summary(rows)
             rows = []

@@ -157,7 +157,7 @@ def test_ls_show_verify_compact(tmp_path):
     (store / "configs" / f"{before['run_id'][2]}.yaml").unlink()
     v = R.invoke(app, ["verify", "--store", str(store)])
     assert v.exit_code == 1
-    assert before["run_id"][1] in v.output and "unreadable" in v.output
+    assert before["run_id"][1] in v.output and "not those written" in v.output
     assert before["run_id"][2] in v.output and "config missing" in v.output
     bad = R.invoke(app, ["ls", "--store", str(store), "--where", "nokey=1"])
     assert bad.exit_code == 2 and "nokey" in bad.output

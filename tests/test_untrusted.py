@@ -2,6 +2,7 @@
 
 import json
 
+import pyarrow as pa
 import pyarrow.parquet as pq
 import pytest
 from typer.testing import CliRunner
@@ -79,3 +80,94 @@ def test_a_stray_temporary_is_left_alone_and_reported(store):
     assert stray.exists()
     v = invoke("verify", "--store", store)
     assert v.exit_code != 0 and ".tmp-abc-x" in v.output and "not a temporary lbexp writes" in v.output, v.output
+
+
+# -- verify checks every byte it can (item 3) -------------------------------------------------------
+def _verify(store):
+    v = invoke("verify", "--store", store)
+    return v.exit_code, v.output
+
+
+def test_the_summary_row_records_the_sha256_of_each_file_as_written(store):
+    import hashlib
+    row = Store(store).runs().iloc[0]
+    rid = row["run_id"]
+    for name, path in (("trajectory", f"trajectories/{rid}.parquet"), ("layers", f"layers/{rid}.parquet"),
+                       ("config", f"configs/{rid}.yaml")):
+        assert row[f"sha256.{name}"] == hashlib.sha256((store / path).read_bytes()).hexdigest()
+
+
+def test_verify_sees_a_trajectory_overwritten_inside_its_pages(store):
+    rid = Store(store).runs()["run_id"][0]
+    path = store / "trajectories" / f"{rid}.parquet"
+    data = bytearray(path.read_bytes())
+    data[200:1200] = bytes(1000)           # the footer intact: the file still opens
+    path.write_bytes(bytes(data))
+    pq.read_metadata(path)
+    code, out = _verify(store)
+    assert code == 1 and f"{path}: its bytes are not those written" in out, out
+
+
+def test_verify_sees_a_config_edited_away_from_its_run_id(store):
+    rid = Store(store).runs()["run_id"][0]
+    path = store / "configs" / f"{rid}.yaml"
+    path.write_text(path.read_text().replace("seed: 0", "seed: 7"))
+    code, out = _verify(store)
+    assert code == 1 and "its bytes are not those written" in out and "does not hash to its run id" in out, out
+
+
+def test_verify_checks_a_config_against_its_run_id_where_no_digest_was_recorded(store):
+    """A run stored before lbexp recorded its files' sha256: the run id is still checked."""
+    part = sorted((store / "summary").glob("part-*.parquet"))[0]
+    t = pq.read_table(part)
+    t = t.set_column(t.schema.get_field_index("sha256.config"), "sha256.config",
+                     pa.nulls(t.num_rows, pa.string()))
+    pq.write_table(t, part)
+    assert _verify(store)[0] == 0
+    rid = t.column("run_id")[0].as_py()
+    path = store / "configs" / f"{rid}.yaml"
+    path.write_text(path.read_text().replace("seed: 0", "seed: 7"))
+    code, out = _verify(store)
+    assert code == 1 and "does not hash to its run id" in out and "not those written" not in out, out
+
+
+def test_verify_sees_a_summary_part_without_columns_every_part_holds(store):
+    part = sorted((store / "summary").glob("part-*.parquet"))[0]
+    pq.write_table(pq.read_table(part).drop_columns(["e_rms", "seed"]), part)
+    code, out = _verify(store)
+    assert code == 1 and "lacks column(s)" in out and "seed" in out and "e_rms" in out, out
+
+
+def test_verify_opens_the_studies_database(store):
+    (store / "tune").mkdir()
+    (store / "tune" / "studies.db").write_bytes(b"not a database" * 100)
+    code, out = _verify(store)
+    assert code == 1 and "studies.db: not a readable SQLite database" in out, out
+
+
+def test_verify_reports_files_lbexp_does_not_write_and_reads_none_as_ours(store):
+    src = sorted((store / "summary").glob("part-*.parquet"))[0]
+    stray = store / "summary" / "part-a b.parquet"       # not a part name lbexp writes: never read
+    stray.write_bytes(src.read_bytes())
+    (store / "notes.txt").write_text("mine")
+    (store / "trajectories" / "README").write_text("mine")
+    assert len(Store(store).runs()) == 1                  # the stray copy adds no row
+    code, out = _verify(store)
+    assert code == 1 and all(f"{p}: not a file lbexp writes" in out
+                             for p in (stray, store / "notes.txt", store / "trajectories" / "README")), out
+    assert "more than one summary row" not in out
+
+
+def test_a_run_id_from_a_store_is_never_a_path(store):
+    """A summary row whose run_id is '../../x' names no file: verify reports it, show refuses it."""
+    outside = store.parent / "x.yaml"
+    outside.write_text("seed: 1\n")
+    part = sorted((store / "summary").glob("part-*.parquet"))[0]
+    t = pq.read_table(part)
+    t = t.set_column(0, "run_id", pa.array(["../../x"]))
+    pq.write_table(t, part)
+    code, out = _verify(store)
+    assert code == 1 and "is not a run id lbexp writes" in out, out
+    r = invoke("show", "../../x", "--store", store)
+    assert r.exit_code == 2 and "not a run id" in r.output and "Traceback" not in r.output, r.output
+    assert outside.read_text() == "seed: 1\n"

@@ -213,13 +213,14 @@ class Writer:
             tally.failures.append((rec.run_id, rec.error))
         else:
             # converted now, so that a row the schema cannot hold fails before any file is written
-            fields = summary_row(rec, self.o.command)
+            files = store.encode_run_files(rec)
+            fields = summary_row(rec, self.o.command, files.digests)
             row = summary_table([fields])
             # a run's files and its pending row, together: a signal between them would leave files
             # no row names (an orphan) or a row naming no file
             with deferred_signals():
                 with store.writing():
-                    store.write_run_files(rec)
+                    store.write_run_files(files)
                 self.rows.append(row)
                 self.claimed_rows.append(rec.run_id)
             # the status and metrics only (a few hundred bytes), not the row's config and provenance

@@ -3,7 +3,8 @@ metric and provenance field, with a fixed schema so that every Parquet part has 
 
 Columns: run_id, status, every physics config value by its dotted key (lists as JSON text; not
 `runner.*`, not the labels study and variant, which live in the store's membership table),
-digest.<file>, the metrics, and provenance.py's columns.
+digest.<file> (the input files a config names), sha256.<file> (the run's own stored files, as
+written: `lbexp verify` checks them), the metrics, and provenance.py's columns.
 """
 
 import dataclasses
@@ -17,7 +18,7 @@ import pyarrow as pa
 
 from ..config import schema
 from . import provenance
-from .identity import DIGESTS, LABELS, NOT_HASHED
+from .identity import DIGESTS, LABELS, NOT_HASHED, NOT_HASHED_KEYS
 
 
 @dataclass(frozen=True)
@@ -29,6 +30,7 @@ class Metric:
     type: pa.DataType
     definition: str
     shown: tuple = ()
+    later: bool = False      # added after the first stores of layout 2: a part written before lacks it
 
 
 F, INT = pa.float64(), pa.int64()
@@ -40,12 +42,12 @@ REGISTRY = {
     "u_rms": Metric(F, "the same for u", ("run", "converge")),
     "u_paper": Metric(F, "u_rms on the paper's 0.01 s grid: u_rms sqrt(N_paper / n)", ("run", "compare", "paired",
                                                                                         "converge")),
-    **{f"{m}_{ph}": Metric(F, f"{m} over the steps with {when}", ("run",) if m == "e_rms" else ())
+    **{f"{m}_{ph}": Metric(F, f"{m} over the steps with {when}", ("run",) if m == "e_rms" else (), later=True)
        for ph, when in _PHASES.items() for m in ("e_rms", "ferr_rms", "u_rms", "u_paper")},
     "u_max": Metric(F, "max over steps and components of abs(u_i)", ("run",)),
     "e_final": Metric(F, "norm(x(T) - x_d(T)) at the run's last state", ("run",)),
     "proj_active_share": Metric(F, "share of steps at whose start the continuous projection acted", ("run",)),
-    "proj_rescaled_share": Metric(F, "share of steps after which theta_hat was scaled back onto the ball"),
+    "proj_rescaled_share": Metric(F, "share of steps after which theta_hat was scaled back onto the ball", later=True),
     "proj_overshoot": Metric(F, "the largest norm(theta_hat) / theta_bar - 1 that rescaling removed"),
     "diverged_at": Metric(F, "time of the step after which a state left solver.max_state (NaN if none)"),
     "offtraj_rms": Metric(F, "RMS of norm(f - Phi_hat(theta_hat(T))) at offtraj.points points off the trajectory",
@@ -53,12 +55,12 @@ REGISTRY = {
     "offtraj_max": Metric(F, "the largest of those"),
     "theta_bar": Metric(F, "the projection radius"),
     "theta0_norm": Metric(F, "norm(theta_hat(0))"),
-    "theta_moved": Metric(F, "norm(theta_hat(T) - theta_hat(0)) / norm(theta_hat(0))", ("run",)),
-    "learn_layers": Metric(INT, "weight layers whose relative change exceeds 1e-6", ("run",)),
-    "sat_share": Metric(F, "mean share of hidden neurons in force with a flat slope", ("run",)),
+    "theta_moved": Metric(F, "norm(theta_hat(T) - theta_hat(0)) / norm(theta_hat(0))", ("run",), later=True),
+    "learn_layers": Metric(INT, "weight layers whose relative change exceeds 1e-6", ("run",), later=True),
+    "sat_share": Metric(F, "mean share of hidden neurons in force with a flat slope", ("run",), later=True),
     "rhs_evals": Metric(INT, "right-hand-side evaluations", ("run",)),
     "wall_s": Metric(F, "seconds of the simulation loop alone (a batch's, divided by its seeds)", ("run",)),
-    "batch": Metric(INT, "seeds the run's batch carried (1: run alone)"),
+    "batch": Metric(INT, "seeds the run's batch carried (1: run alone)", later=True),
 }
 METRICS = {name: m.type for name, m in REGISTRY.items()}     # name -> column type, in the schema's order
 
@@ -72,6 +74,10 @@ def shown_in(where):
 MEASUREMENTS = ("wall_s", "batch")
 PROVENANCE = provenance.COLUMNS
 DIGEST_COLUMNS = tuple(f"digest.{d}" for d in DIGESTS)
+# the run's own files in the store, by the sha256 of their bytes as written (null: no such file, or
+# a run stored before lbexp recorded them)
+STORED_FILES = ("trajectory", "layers", "config")
+STORED_COLUMNS = tuple(f"sha256.{f}" for f in STORED_FILES)
 STATUSES = ("ok", "diverged", "failed")
 NOT_COLUMNS = NOT_HASHED + LABELS
 
@@ -116,11 +122,24 @@ def config_columns(cls=schema.Config, prefix=""):
 def summary_schema():
     fields = [("run_id", pa.string()), ("status", pa.string())]
     fields += config_columns()
-    fields += [(k, pa.string()) for k in DIGEST_COLUMNS]
+    fields += [(k, pa.string()) for k in DIGEST_COLUMNS + STORED_COLUMNS]
     fields += list(METRICS.items())
     types = {"bool": pa.bool_(), "int": pa.int64()}
     fields += [(k, types.get(provenance.TYPES.get(k), pa.string())) for k in PROVENANCE]
     return pa.schema(fields)
+
+
+@lru_cache(maxsize=1)
+def required_columns():
+    """The columns every summary part holds, whichever lbexp of layout 2 wrote it: run_id, status,
+    the numerics, every config key and digest hashed since the first runs (not identity.NEUTRAL's,
+    added later), and every metric not marked `later`. verify reports a part lacking one."""
+    from .identity import NEUTRAL, NEUTRAL_DIGESTS
+    neutral = {".".join(k) for k in NEUTRAL} | {".".join(k) for k in NOT_HASHED_KEYS}
+    return ("run_id", "status", "numerics",
+            *(k for k, _ in config_columns() if k not in neutral),
+            *(f"digest.{d}" for d in DIGESTS if d not in NEUTRAL_DIGESTS),
+            *(name for name, m in REGISTRY.items() if not m.later))
 
 
 def flatten(cfg, prefix=""):
@@ -138,11 +157,13 @@ def flatten(cfg, prefix=""):
     return out
 
 
-def summary_row(rec, command=""):
-    """A Record (job.execute's) as a summary row."""
+def summary_row(rec, command="", stored=None):
+    """A Record (job.execute's) as a summary row; `stored`: file -> sha256 of the run's files as
+    RunFiles encoded them."""
     row = {"run_id": rec.run_id, "status": rec.status}
     row.update(flatten(rec.cfg))
     row.update({f"digest.{k}": v for k, v in rec.digests.items()})
+    row.update({f"sha256.{k}": v for k, v in (stored or {}).items()})
     for k in METRICS:
         row[k] = rec.metrics.get(k, math.nan)
     row.update(rec.provenance)

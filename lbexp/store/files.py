@@ -31,6 +31,7 @@ HOST = socket.gethostname()
 # a store (a merged part's metadata, a temporary's pid) is trusted only if it is one of these
 TMP_NAME = re.compile(r"\.tmp-(\d{1,10})-[0-9a-f]{8}-.+")
 PART_NAME = re.compile(r"part-[A-Za-z0-9_.-]+\.parquet")
+RUN_ID = re.compile(r"[0-9a-f]{16}")     # identity.run_id's: what a run's file names are built of
 
 
 def tmp_owner(name):

@@ -1,4 +1,4 @@
-"""Keeping a store sound: verify (every kind of file against its schema), crash-safe merges and
+"""Keeping a store sound (verify.py checks it): crash-safe merges and
 rewrites of parts (compact, a tuner's trials, --force), and the tidying of merges a kill left half done."""
 
 import json
@@ -6,109 +6,12 @@ import json
 import pyarrow as pa
 import pyarrow.parquet as pq
 
-from ..record.columns import STATUSES, canonical, summary_schema
 from .files import (
-    LABEL_SCHEMA,
     PART_KINDS,
     REPLACES,
-    SUBDIRS,
-    TAG_SCHEMA,
-    TMP,
     atomic_write,
-    castable,
-    load_yaml,
-    missing_keys,
     read_part,
-    store_files,
-    tmp_owner,
 )
-
-
-def verify(store):
-    """List of problems (empty when the store is sound)."""
-    problems = []
-    if not store.exists():
-        return [f"{store.root}: not an lbexp store"]
-    ids, torn = [], False
-    want = summary_schema()
-    for part in store.parts():
-        try:
-            t = pq.read_table(part)
-            ids += t.column("run_id").to_pylist()
-            bad = set(t.column("status").to_pylist()) - set(STATUSES)
-            if bad:
-                problems.append(f"{part}: unknown status {sorted(bad)}")
-            for f in t.schema:
-                name = canonical(f.name)
-                if name in want.names and not castable(f.type, want.field(name).type):
-                    problems.append(f"{part}: column {name} is {f.type}, not {want.field(name).type}")
-        except Exception as exc:
-            torn = True
-            problems.append(f"{part}: unreadable ({type(exc).__name__}: {str(exc).splitlines()[0]})")
-    for table in PART_KINDS:      # a store's contents are not trusted (Store.replaces)
-        for part in store.all_parts(table):
-            why = store.untrusted(part)
-            if why:
-                problems.append(f"{part}: {why}: refused, it replaces no part")
-    for d in SUBDIRS:
-        for p in (store.root / d).glob(f"{TMP}*"):
-            if tmp_owner(p.name) is None:
-                problems.append(f"{p}: not a temporary lbexp writes: left alone")
-    for table, schema in (("labels", LABEL_SCHEMA), ("tags", TAG_SCHEMA)):
-        for part in store.parts(table):
-            try:
-                t = pq.read_table(part)
-                if t.schema.names != schema.names:
-                    problems.append(f"{part}: columns {t.schema.names}, not {schema.names}")
-                else:
-                    t.cast(schema)
-            except Exception as exc:
-                problems.append(f"{part}: unreadable {table} part ({type(exc).__name__}: "
-                                f"{str(exc).splitlines()[0] if str(exc) else ''})")
-    seen, dups = set(), set()
-    for r in ids:
-        (dups if r in seen else seen).add(r)
-    for r in sorted(dups):
-        problems.append(f"run {r}: more than one summary row")
-    for r in sorted(seen):
-        tp = store.root / "trajectories" / f"{r}.parquet"
-        cp = store.root / "configs" / f"{r}.yaml"
-        if not tp.exists():
-            problems.append(f"run {r}: trajectory missing ({tp})")
-        if not cp.exists():
-            problems.append(f"run {r}: config missing ({cp})")
-    for tp in store_files(store.root / "trajectories", "*.parquet") + store_files(store.root / "layers", "*.parquet"):
-        try:
-            pq.read_metadata(tp)
-        except Exception as exc:
-            problems.append(f"{tp}: unreadable ({type(exc).__name__})")
-    for cp in store_files(store.root / "configs", "*.yaml"):
-        try:
-            cfg = load_yaml(cp.read_text())
-            missing = missing_keys(cfg) if isinstance(cfg, dict) else None
-            if missing is None:
-                problems.append(f"{cp}: not a config mapping")
-            elif missing:
-                problems.append(f"{cp}: config lacks {', '.join(missing)}")
-        except Exception as exc:
-            problems.append(f"{cp}: unreadable ({type(exc).__name__})")
-    if torn:      # the unreadable part's runs are unknown: their intact files are not orphans
-        problems.append("orphans not checked: a summary part is unreadable, so the runs it held are unknown")
-        return problems
-    # run files with no summary row: a sweep killed between writing them and its next commit
-    # left them (harmless: a rerun of the run replaces them), unless a live sweep is about to commit
-    for d, suffix in (("trajectories", ".parquet"), ("layers", ".parquet"), ("configs", ".yaml")):
-        for fp in store_files(store.root / d, f"*{suffix}"):
-            rid = fp.name[:-len(suffix)]
-            if rid not in seen and not store.claims.in_flight(rid):
-                problems.append(f"{fp}: orphan, no summary row names run {rid} (left by a killed sweep; "
-                                f"rerunning its configuration replaces it, or delete the file)")
-    for fp in store_files(store.root / "failures", "*.json"):
-        try:
-            json.loads(fp.read_text())
-        except Exception:
-            problems.append(f"{fp}: unreadable")
-    return problems
 
 
 def compact(store, only=None, table="summary"):

@@ -14,6 +14,7 @@ the part itself, failures, labels and rewrites are fsynced one by one (benchmark
 `overhead`, compares the two schemes).
 """
 
+import hashlib
 import json
 
 import pyarrow as pa
@@ -22,7 +23,31 @@ import yaml
 
 from ..errors import UserError
 from ..record.identity import physics
-from .files import YAML_DUMPER, atomic_write, config_text, load_yaml, missing_keys, store_files, unreadable, write_bytes
+from .files import RUN_ID, YAML_DUMPER, config_text, load_yaml, missing_keys, store_files, unreadable, write_bytes
+
+
+def parquet_bytes(table, **options):
+    sink = pa.BufferOutputStream()
+    pq.write_table(table, sink, **options)
+    return sink.getvalue().to_pybytes()
+
+
+def sha256(data):
+    return hashlib.sha256(data).hexdigest()
+
+
+class RunBytes:
+    """A run's files encoded, not yet written: .digests (file -> sha256) for its summary row."""
+
+    def __init__(self, files, run_id, out):
+        self.files, self.run_id, self.out = files, run_id, out
+        self.digests = {name: sha256(data) for name, (_, data) in out.items()}
+
+    def write(self):
+        """Into place, unsynced (the summary part that names them syncs them first)."""
+        for path, data in self.out.values():
+            write_bytes(path, data, fsync=False)
+        self.files.unsynced = True
 
 
 class RunFiles:
@@ -33,8 +58,9 @@ class RunFiles:
         self.root = root
         self.unsynced = False        # run files written since the store's last os.sync()
 
-    def write(self, rec):
-        """Trajectory and config of a finished run (before its summary row, which syncs them)."""
+    def encode(self, rec):
+        """The bytes of a finished run's trajectory, layer table and config, and their sha256
+        (the summary row records them, verify checks them), as RunBytes; .write() puts them in place."""
         import numpy as np
         rid = rec.run_id
         columns = np.ascontiguousarray(rec.traj.T)     # one transpose, not a copy per column
@@ -43,19 +69,24 @@ class RunFiles:
         # faster than pyarrow's defaults and smaller; lz4 rather than zstd: less of the parent's CPU
         # for files barely larger (the parent writes every run, on a core the workers need;
         # benchmarks/results/2026-12-15.md has the measurements)
-        atomic_write(self.root / "trajectories" / f"{rid}.parquet",
-                     lambda p: pq.write_table(table, p, compression="lz4", use_dictionary=False,
-                                              write_statistics=False, column_encoding="BYTE_STREAM_SPLIT"),
-                     fsync=False)
+        out = {"trajectory": (self.path("trajectories", rid, ".parquet"),
+                              parquet_bytes(table, compression="lz4", use_dictionary=False, write_statistics=False,
+                                            column_encoding="BYTE_STREAM_SPLIT"))}
         if rec.layers is not None:
             lt = pa.Table.from_arrays([pa.array(c) for c in np.ascontiguousarray(rec.layers.T)],
                                       names=rec.layer_columns)
-            atomic_write(self.root / "layers" / f"{rid}.parquet", lambda p: pq.write_table(lt, p, compression="lz4"),
-                         fsync=False)
-        write_bytes(self.root / "configs" / f"{rid}.yaml",
-                     yaml.dump(config_text(rec.cfg, rec.digests), Dumper=YAML_DUMPER, sort_keys=True).encode(),
-                     fsync=False)
-        self.unsynced = True
+            out["layers"] = (self.path("layers", rid, ".parquet"), parquet_bytes(lt, compression="lz4"))
+        out["config"] = (self.path("configs", rid, ".yaml"),
+                         yaml.dump(config_text(rec.cfg, rec.digests), Dumper=YAML_DUMPER, sort_keys=True).encode())
+        return RunBytes(self, rid, out)
+
+    def path(self, directory, rid, suffix):
+        """A run's file, by a run id that may come from the store's contents (a summary row): one
+        that is not identity.run_id's 16 hex digits names no file (it could hold '../')."""
+        if not RUN_ID.fullmatch(str(rid)):
+            raise UserError(f"{str(rid)[:40]!r} is not a run id (16 hex digits); `lbexp verify` reports the rows "
+                            "that hold one", "run_id")
+        return self.root / directory / f"{rid}{suffix}"
 
     def write_failure(self, rec):
         body = {k: getattr(rec, k) for k in ("run_id", "error", "traceback")}
@@ -76,7 +107,7 @@ class RunFiles:
 
     def trajectory(self, rid):
         import pandas as pd
-        path = self.root / "trajectories" / f"{rid}.parquet"
+        path = self.path("trajectories", rid, ".parquet")
         if not path.exists():
             raise UserError(f"no trajectory stored for run {rid}", "run_id")
         try:
@@ -87,7 +118,7 @@ class RunFiles:
     def layers(self, rid):
         """The run's per-layer learning table (core/learning.py); runs stored before it have none."""
         import pandas as pd
-        path = self.root / "layers" / f"{rid}.parquet"
+        path = self.path("layers", rid, ".parquet")
         if not path.exists():
             raise UserError(f"no layer table stored for run {rid} (runs stored before lbexp had them: "
                             "rerun with --force)", "run_id")
@@ -98,7 +129,7 @@ class RunFiles:
 
     def config(self, rid, complete=True):
         """The stored config of `rid`; complete=False accepts one lacking keys (migrate reads old layouts)."""
-        path = self.root / "configs" / f"{rid}.yaml"
+        path = self.path("configs", rid, ".yaml")
         if not path.exists():
             raise UserError(f"no config stored for run {rid}", "run_id")
         try:

@@ -57,6 +57,7 @@ from .files import (
 )
 from .run_files import RunFiles
 from .tune_files import TuneFiles
+from .verify import verify as verify_store
 
 
 class Store:
@@ -166,7 +167,8 @@ class Store:
         return (self.root / MARKER).exists()
 
     def all_parts(self, table):
-        return sorted(p for p in (self.root / table).glob("part-*.parquet"))
+        """The table's part files: names lbexp writes only (files.PART_NAME); verify reports the rest."""
+        return sorted(p for p in (self.root / table).glob("part-*.parquet") if PART_NAME.fullmatch(p.name))
 
     def replaces(self, part):
         """The part names a merged part replaces (none for an ordinary part, or one unreadable or gone).
@@ -246,8 +248,13 @@ class Store:
         return rid in self.finished_ids() or (count_failed and (self.root / "failures" / f"{rid}.json").exists())
 
     # -- a run's files (run_files.py), views (views.py), maintenance (maintenance.py) ------------
-    def write_run_files(self, rec):
-        self.run_files.write(rec)
+    def encode_run_files(self, rec):
+        """A finished run's files as bytes, with their sha256 (run_files.RunBytes)."""
+        return self.run_files.encode(rec)
+
+    def write_run_files(self, files):
+        """Put the files encode_run_files made in place (before the summary row naming them)."""
+        files.write()
 
     def write_failure(self, rec):
         self.run_files.write_failure(rec)
@@ -282,7 +289,7 @@ class Store:
         return views.tags(self)
 
     def verify(self):
-        return maintenance.verify(self)
+        return verify_store(self)
 
     def compact(self, only=None, table="summary"):
         return maintenance.compact(self, only, table)
