@@ -1,75 +1,132 @@
 """The input files a config names, read for a run: theta_hat(0) (network.init_file) and a mask
 schedule (dropout.masks_file). Each is read once; with the digest its run_id was computed from,
 the bytes read must be those, else InputChanged: a run never mixes one file's id with another's
-contents."""
+contents.
+
+A file is bounded and typed before it is read: its size on disk against runner.max_input_mb
+before a byte is read, and each array's dtype, shape and unpacked size from its .npy header
+before the array is unpacked (a small compressed file can claim gigabytes).
+"""
 
 import hashlib
 import io
+import math
 import os
+import zipfile
 
 import numpy as np
 
 from ..core import network
 from ..errors import InputChanged, UserError
+from .limits import cap_bytes, check_size, too_large
 
 
-def load_masks_file(path, depth, width, digest=None):
-    """The masks of dropout.masks_file: an .npz with an array `masks` of 0/1, shape (P, depth, width).
-
-    Read once; with `digest` (its sha256 when the run_id was computed) the bytes read must be those."""
-    key = "dropout.masks_file"
-    data = read_bytes(path, key, digest)
-    try:
-        with np.load(io.BytesIO(data)) as z:
-            if "masks" not in z.files:
-                raise UserError(f"{path} lacks an array named masks (has: {', '.join(z.files) or 'none'})", key)
-            masks = np.asarray(z["masks"])
-    except UserError:
-        raise
-    except Exception as exc:  # any unreadable file is the user's to fix
-        raise UserError(f"cannot read {path} as .npz ({type(exc).__name__})", key) from None
-    if masks.ndim != 3 or masks.shape[0] < 1 or masks.shape[1:] != (depth, width):
-        raise UserError(f"masks in {path} has shape {masks.shape}, needs (P >= 1, network.depth = {depth}, "
-                        f"network.width = {width})", key)
-    if not np.isin(masks, (0, 1)).all():
-        raise UserError(f"masks in {path} holds values other than 0 and 1", key)
-    return masks.astype(float)
-
-
-def read_bytes(path, key, digest):
+def read_bytes(path, key, digest, cap):
     if not os.path.isfile(path):
         raise UserError(f"no such file: {path}", key)
     try:
+        check_size(path, key, cap)
         with open(path, "rb") as fh:
-            data = fh.read()
+            data = fh.read(cap + 1)
     except OSError as exc:
         raise UserError(f"cannot read {path} ({exc.strerror})", key) from None
+    if len(data) > cap:                # grown since its size was read
+        raise too_large(path, len(data), cap, key)
     if digest is not None and hashlib.sha256(data).hexdigest() != digest:
         raise InputChanged(key)
     return data
 
 
-def load_init_file(path, sizes, digest=None):
+def _npz(data, path, key, names, check, cap, needs=None):
+    """The arrays `names` of the .npz `data`, each first judged by its .npy header:
+    check(name, dtype, shape) raises a UserError for one it refuses; none is unpacked beyond `cap`
+    bytes. `needs`: what a file lacking one is told it needs (else the arrays it has)."""
+    try:
+        zf = zipfile.ZipFile(io.BytesIO(data))
+    except (zipfile.BadZipFile, OSError, ValueError) as exc:
+        raise UserError(f"cannot read {path} as .npz ({type(exc).__name__})", key) from None
+    with zf:
+        members = {n[:-4]: n for n in zf.namelist() if n.endswith(".npy")}
+        out = {}
+        for name in names:
+            if name not in members:
+                raise UserError(f"{path} lacks an array named {name} "
+                                f"({needs or 'has: ' + (', '.join(sorted(members)) or 'none')})", key)
+            try:
+                with zf.open(members[name]) as fh:
+                    version = np.lib.format.read_magic(fh)
+                    if version == (1, 0):
+                        shape, fortran, dtype = np.lib.format.read_array_header_1_0(fh)
+                    elif version == (2, 0):
+                        shape, fortran, dtype = np.lib.format.read_array_header_2_0(fh)
+                    else:
+                        raise ValueError(f"npy format {version}")
+            except UserError:
+                raise
+            except Exception as exc:  # any unreadable member is the user's to fix
+                raise UserError(f"cannot read array {name} of {path} ({type(exc).__name__}: {exc})", key) from None
+            if dtype.fields is not None or dtype.subdtype is not None:
+                raise UserError(f"{name} in {path} has a structured dtype {dtype}; it needs plain numbers", key)
+            check(name, dtype, shape)
+            unpacked = math.prod(shape) * max(dtype.itemsize, 8)     # as read, then as float64
+            if unpacked > cap:
+                raise too_large(f"{name} in {path}", unpacked, cap, key, "unpacks to")
+            try:
+                with zf.open(members[name]) as fh:
+                    out[name] = np.lib.format.read_array(fh, allow_pickle=False)
+            except Exception as exc:
+                raise UserError(f"cannot read array {name} of {path} ({type(exc).__name__})", key) from None
+        return out
+
+
+def _kinds(path, key, allowed, what):
+    """A check for _npz that refuses dtypes outside `allowed` (numpy kind letters)."""
+    def check(name, dtype, shape):
+        if dtype.kind not in allowed:
+            kind = {"c": "complex", "U": "text", "S": "bytes", "O": "object", "M": "date", "m": "time"}.get(
+                dtype.kind, str(dtype))
+            raise UserError(f"{name} in {path} holds {kind} entries ({dtype}); {what}", key)
+    return check
+
+
+def load_masks_file(path, depth, width, digest=None, cap=None):
+    """The masks of dropout.masks_file: an .npz with an array `masks` of 0/1, shape (P, depth, width).
+
+    Read once; with `digest` (its sha256 when the run_id was computed) the bytes read must be those."""
+    key, cap = "dropout.masks_file", cap_bytes() if cap is None else cap
+    kind = _kinds(path, key, "biuf", "masks need the numbers 0 and 1")
+
+    def check(name, dtype, shape):
+        kind(name, dtype, shape)
+        if len(shape) != 3 or shape[0] < 1 or tuple(shape[1:]) != (depth, width):
+            raise UserError(f"masks in {path} has shape {shape}, needs (P >= 1, network.depth = {depth}, "
+                            f"network.width = {width})", key)
+    masks = _npz(read_bytes(path, key, digest, cap), path, key, ["masks"], check, cap)["masks"]
+    if not np.isin(masks, (0, 1)).all():
+        raise UserError(f"masks in {path} holds values other than 0 and 1", key)
+    return masks.astype(float)
+
+
+def load_init_file(path, sizes, digest=None, cap=None):
     """theta_hat(0) from an .npz holding V0 .. Vk with shapes (L_j, L_{j+1}).
 
     The file is read once; with `digest` (its sha256 when the run_id was computed) the bytes
     read must be those, else InputChanged: a run never mixes one file's id with another's weights."""
-    key = "network.init_file"
-    data = read_bytes(path, key, digest)
-    try:
-        with np.load(io.BytesIO(data)) as z:
-            arrays = {name: z[name] for name in z.files}
-    except Exception as exc:  # any unreadable file is the user's to fix
-        raise UserError(f"cannot read {path} as .npz ({type(exc).__name__})", key) from None
+    key, cap = "network.init_file", cap_bytes() if cap is None else cap
+    kind = _kinds(path, key, "biuf", "theta_hat(0) needs real numbers")
+
+    def check(name, dtype, shape):
+        kind(name, dtype, shape)
+        want = (sizes[int(name[1:])], sizes[int(name[1:]) + 1])
+        if tuple(shape) != want:
+            raise UserError(f"{name} in {path} has shape {shape}, the network needs {want}", key)
+    names = [f"V{j}" for j in range(len(sizes) - 1)]
+    arrays = _npz(read_bytes(path, key, digest, cap), path, key, names, check, cap,
+                  needs=f"needs V0 .. V{len(sizes) - 2}")
     Vs = []
-    for j in range(len(sizes) - 1):
-        want = (sizes[j], sizes[j + 1])
-        if f"V{j}" not in arrays:
-            raise UserError(f"{path} lacks array V{j} (needs V0 .. V{len(sizes) - 2})", key)
-        V = arrays[f"V{j}"]
-        if V.shape != want:
-            raise UserError(f"V{j} in {path} has shape {V.shape}, the network needs {want}", key)
+    for name in names:
+        V = arrays[name].astype(float)
         if not np.all(np.isfinite(V)):
-            raise UserError(f"V{j} in {path} has non-finite entries", key)
+            raise UserError(f"{name} in {path} has non-finite entries", key)
         Vs.append(V)
     return network.pack(Vs)

@@ -111,6 +111,7 @@ class RunnerConfig:
     max_steps: int = 100_000_000        # a run of more steps asks for --yes (lbexp/config/cost.py)
     max_sweep_steps: int = 10_000_000_000
     max_compile_s: float = 600.0        # a network pass whose compilation would take longer asks for --yes
+    max_input_mb: float = 64.0          # the largest input file (init, masks, plant sources) read, on disk and unpacked
 
 
 @dataclass

@@ -10,7 +10,7 @@ from ..core import activations, dropout, integrate, network
 from ..errors import UserError
 from . import cost
 from .checks import choice, finite, steps
-from .inputs import load_init_file, load_masks_file
+from .inputs import cap_bytes, load_init_file, load_masks_file
 from .plant import check_disturbance, check_order, plant_of
 from .schema import Config
 
@@ -107,7 +107,7 @@ def _check_policy(cfg):
     if policy == "file":
         if masks_file is None:
             raise UserError("dropout.policy=file needs dropout.masks_file=PATH.npz", "dropout.masks_file")
-        load_masks_file(masks_file, int(net["depth"]), int(net["width"]))
+        load_masks_file(masks_file, int(net["depth"]), int(net["width"]), cap=cap_bytes(cfg))
     elif masks_file is not None:
         raise UserError(f"only used with dropout.policy=file, not {policy}", "dropout.masks_file")
     if policy == "authors" and d["period"] is not None:
@@ -237,10 +237,11 @@ def validate(cfg):
         if r[key] < 1:
             raise UserError(f"must be >= 1, got {r[key]}", f"runner.{key}")
     finite("runner.max_compile_s", r["max_compile_s"], 0)
+    finite("runner.max_input_mb", r["max_input_mb"], 0)
     if cfg["plant"]["name"] != "custom" and cfg["plant"]["depends"]:
         raise UserError("only used with plant.name=custom", "plant.depends")
     cost.check_memory(cfg, plant)
     if net["init_file"] is not None:
         sizes = network.layer_sizes(plant.n, plant.m, net["depth"], net["width"], net["bias"])
-        load_init_file(net["init_file"], sizes)
+        load_init_file(net["init_file"], sizes, cap=cap_bytes(cfg))
     return plant

@@ -12,7 +12,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from ..config.inputs import load_init_file, load_masks_file
+from ..config.inputs import cap_bytes, load_init_file, load_masks_file
 from ..config.plant import plant_of
 from ..core import closed_loop, learning, metrics, network, plants, problem
 from ..core.compiled import host, jitcache
@@ -45,12 +45,12 @@ def prepare(cfg, file_digests=None, plant=None):
     init = None
     if net["init_file"] is not None:
         sizes = network.layer_sizes(plant.n, plant.m, net["depth"], net["width"], net["bias"])
-        init = load_init_file(net["init_file"], sizes, (file_digests or {}).get("init_file"))
+        init = load_init_file(net["init_file"], sizes, (file_digests or {}).get("init_file"), cap_bytes(cfg))
     masks = None
     drop = cfg["dropout"]
     if drop.get("policy") == "file":
         masks = load_masks_file(drop["masks_file"], int(net["depth"]), int(net["width"]),
-                                (file_digests or {}).get("masks_file"))
+                                (file_digests or {}).get("masks_file"), cap_bytes(cfg))
     p = problem.build(cfg, plant, init, masks)
     norm0 = float(np.linalg.norm(p.theta0))
     if norm0 > p.theta_bar:

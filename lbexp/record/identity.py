@@ -21,6 +21,7 @@ import os
 import sys
 
 from .. import NUMERICS_VERSION
+from ..config.limits import cap_bytes, check_size
 from ..errors import UserError
 
 NOT_HASHED = ("runner", "tune")  # how a run is executed; how `lbexp tune` chooses runs
@@ -42,10 +43,16 @@ NEUTRAL = {("dropout", "policy"): "random", ("dropout", "masks_file"): None, ("n
 NEUTRAL_DIGESTS = ("masks_file",)
 
 
-def sha256_file(path, key):
+def sha256_file(path, key, cap):
+    """sha256 of a file's bytes, read in blocks; one larger than `cap` bytes (runner.max_input_mb)
+    is refused before a byte is read."""
     try:
+        check_size(path, key, cap)
+        h = hashlib.sha256()
         with open(path, "rb") as fh:
-            return hashlib.sha256(fh.read()).hexdigest()
+            for block in iter(lambda: fh.read(1 << 20), b""):
+                h.update(block)
+        return h.hexdigest()
     except OSError as exc:
         raise UserError(f"cannot read {path} ({exc.strerror})", key) from None
 
@@ -90,19 +97,20 @@ def files_named(cfg):
 def digests(cfg):
     """{name: sha256 hex or None} of the files `cfg` names (None where it names none)."""
     out = dict.fromkeys(DIGESTS)
+    cap = cap_bytes(cfg)
     init_file = cfg["network"]["init_file"]
     if init_file is not None:
-        out["init_file"] = sha256_file(init_file, DIGESTS["init_file"])
+        out["init_file"] = sha256_file(init_file, DIGESTS["init_file"], cap)
     masks_file = (cfg.get("dropout") or {}).get("masks_file")
     if masks_file is not None:
-        out["masks_file"] = sha256_file(masks_file, DIGESTS["masks_file"])
+        out["masks_file"] = sha256_file(masks_file, DIGESTS["masks_file"], cap)
     plant = cfg["plant"]
     if plant["name"] == "custom" and plant["target"]:
-        out["plant"] = sha256_file(plant_file(plant["target"]), DIGESTS["plant"])
+        out["plant"] = sha256_file(plant_file(plant["target"]), DIGESTS["plant"], cap)
     if plant.get("depends"):
         h = hashlib.sha256()
         for path in depends_files(plant["depends"]):
-            h.update(path.encode() + b"\0" + sha256_file(path, DIGESTS["depends"]).encode() + b"\0")
+            h.update(path.encode() + b"\0" + sha256_file(path, DIGESTS["depends"], cap).encode() + b"\0")
         out["depends"] = h.hexdigest()
     return out
 
