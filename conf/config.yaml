@@ -7,6 +7,7 @@ defaults:
   - dropout: paper
   - gains: switched
   - projection: ball
+  - disturbance: none
   - solver: rk4
   - runner: local
   - optional variant: null

@@ -8,8 +8,6 @@ OUT=reports/findings/stress
 mkdir -p "$OUT"
 lbexp run --multirun experiment=ablate_noise 'seed=range(0,30)' --store "$S" -q
 lbexp run --multirun experiment=ablate_disturbance 'seed=range(0,30)' --store "$S" -q
-lbexp run --multirun experiment=ablate_disturbance disturbance.kind=none disturbance.amplitude=0 'seed=range(0,30)' \
-  --store "$S" -q
 lbexp run --multirun experiment=two_link_table1 'seed=range(0,30)' --store "$S" -q
 g() { lbexp report grid --store "$S" --out "$OUT" "$@"; }
 for m in e_rms ferr_rms offtraj_rms u_paper; do

@@ -59,8 +59,9 @@ def test_band_limited_noise_is_the_stationary_ornstein_uhlenbeck_process():
                                           ("sine", lambda t: 0.5 * math.sin(2 * math.pi * 3 * t))])
 def test_a_deterministic_disturbance_enters_where_u_does(kind, expect):
     for plant in ([], ARM):
-        over = plant + [f"disturbance.kind={kind}", "disturbance.amplitude=0.5", "disturbance.start=0.2",
-                        "disturbance.frequency=3"]
+        over = plant + [f"disturbance.kind={kind}", "disturbance.amplitude=0.5",
+                        {"constant": [], "step": ["disturbance.start=0.2"], "sine": ["disturbance.frequency=3"]}[kind]]
+        over = [o for item in over for o in ([item] if isinstance(item, str) else item)]
         p, p0 = _problem(over), _problem(plant)
         x = np.random.default_rng(2).uniform(-1, 1, p.plant.n)
         for t in (0.1, 0.25, 0.37):
@@ -165,7 +166,20 @@ def test_the_same_seed_gives_the_same_bits_whatever_the_batching_and_workers(tmp
 
 @pytest.mark.parametrize("args, key", [
     (["disturbance.kind=gust"], "disturbance.kind"),
-    (["disturbance.amplitude=1"], "disturbance.amplitude"),
+    (["disturbance.kind=sine", "disturbance.amplitude=0"], "disturbance.amplitude"),
+    (["disturbance.kind=white", "disturbance.amplitude=0"], "disturbance.amplitude"),
+    (["disturbance.kind=step", "disturbance.amplitude=1", "disturbance.start=10"], "disturbance.start"),
+    (["disturbance.kind=sine", "disturbance.amplitude=1", "disturbance.start=1"], "disturbance.start"),
+    (["disturbance.kind=constant", "disturbance.amplitude=1", "disturbance.frequency=2"], "disturbance.frequency"),
+    (["disturbance.kind=white", "disturbance.amplitude=1", "disturbance.frequency=2"], "disturbance.frequency"),
+    (["disturbance.kind=sine", "disturbance.amplitude=1", "disturbance.frequency=1e4", "solver.dt=1e-4"],
+     "disturbance.frequency"),
+    (["disturbance.kind=sine", "disturbance.amplitude=1", "disturbance.frequency=1e308"], "disturbance.frequency"),
+    (["disturbance.noise_snr_db=7000"], "disturbance.noise_snr_db"),
+    (["disturbance.noise_snr_db=7000", "projection.theta_bar=1000"], "disturbance.noise_snr_db"),
+    (["disturbance.noise_snr_db=-7000"], "disturbance.noise_snr_db"),
+    (["disturbance.noise_snr_db=314"], "disturbance.noise_snr_db"),
+    (["network.init=authors", "network.init_file=tests/golden/x.npz"], "network.init"),
     (["disturbance.kind=white", "disturbance.amplitude=-1"], "disturbance.amplitude"),
     (["disturbance.kind=sine", "disturbance.amplitude=1", "disturbance.frequency=0"], "disturbance.frequency"),
     (["disturbance.kind=band", "disturbance.amplitude=1", "disturbance.frequency=1e4"], "disturbance.frequency"),
@@ -179,6 +193,37 @@ def test_the_same_seed_gives_the_same_bits_whatever_the_batching_and_workers(tmp
 def test_a_bad_disturbance_setting_is_one_line_naming_the_key_and_writes_nothing(tmp_path, args, key):
     r = R.invoke(app, ["run", *args, "--store", str(tmp_path / "runs")])
     assert r.exit_code == 2 and r.output.startswith(f"error: {key}: ") and r.output.count("\n") == 1, r.output
+    assert not (tmp_path / "runs").exists()
+
+
+def test_values_just_inside_the_bounds_are_accepted():
+    compose(SHORT + ["disturbance.noise_snr_db=313", "disturbance.kind=step", "disturbance.amplitude=1",
+                     "disturbance.start=0.29"])
+    compose(SHORT + ["disturbance.noise_snr_db=-313", "disturbance.kind=sine", "disturbance.amplitude=1",
+                     f"disturbance.frequency={1 / (2 * math.pi * 1e-3)!r}"])
+
+
+def test_kind_none_resets_the_keys_it_leaves_idle_so_one_grid_holds_both():
+    """disturbance.kind=none with an amplitude, start and frequency is the undisturbed run: the
+    same config, the same run id (the keys change nothing under kind none)."""
+    from lbexp.record.identity import run_id
+    plain = compose(SHORT)
+    idle = compose(SHORT + ["disturbance.amplitude=0.5", "disturbance.start=0.1", "disturbance.frequency=3"])
+    assert idle == plain and run_id(idle) == run_id(plain)
+    assert compose(SHORT + ["disturbance.kind=sine", "disturbance.amplitude=0.5"])["disturbance"]["amplitude"] == 0.5
+    from lbexp.config.sweep import expand
+    jobs = expand(SHORT + ["disturbance.kind=none,sine", "disturbance.amplitude=0.5"])
+    assert [c["disturbance"]["amplitude"] for c, _ in jobs] == [0.0, 0.5]
+    assert run_id(jobs[0][0]) == run_id(plain)
+
+
+def test_the_disturbance_experiment_is_one_grid_and_composes_under_cfg(tmp_path):
+    from lbexp.config.sweep import expand
+    jobs = expand(["experiment=ablate_disturbance", "seed=0", "horizon=6"])
+    kinds = sorted({c["disturbance"]["kind"] for c, _ in jobs})
+    assert kinds == sorted(disturbance.KINDS) and len(jobs) == 2 * len(disturbance.KINDS)
+    r = R.invoke(app, ["run", "--cfg", "experiment=ablate_disturbance", "--store", str(tmp_path / "runs")])
+    assert r.exit_code == 0 and "study: ablate_disturbance" in r.output, r.output
     assert not (tmp_path / "runs").exists()
 
 

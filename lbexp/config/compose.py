@@ -18,6 +18,7 @@ from omegaconf.errors import OmegaConfBaseException
 
 from ..errors import UserError
 from . import aliases, conf_dir, schema
+from .normal import normal_form
 
 CONFIG_NAME = "config"
 
@@ -94,12 +95,14 @@ def _yaml_error(exc):
 
 
 def to_dict(cfg):
-    """Plain resolved dict of everything but the hydra node (whose run-time fields are unset here)."""
+    """Plain resolved dict of everything but the hydra node (whose run-time fields are unset here),
+    in its normal form (plant.normal_form: keys that change nothing reset to their defaults)."""
     try:
-        return {k: OmegaConf.to_container(cfg[k], resolve=True) if OmegaConf.is_config(cfg[k]) else cfg[k]
-                for k in cfg if k != "hydra"}
+        out = {k: OmegaConf.to_container(cfg[k], resolve=True) if OmegaConf.is_config(cfg[k]) else cfg[k]
+               for k in cfg if k != "hydra"}
     except OmegaConfBaseException as exc:
         raise UserError(one_line(exc)) from None
+    return normal_form(out)
 
 
 def compose(overrides=(), config_dir=None):

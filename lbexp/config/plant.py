@@ -6,6 +6,7 @@ import math
 from ..core import plants
 from ..errors import UserError
 from .checks import choice, finite
+from .normal import SHAPE_KEYS, USES
 
 
 def plant_of(cfg):
@@ -57,24 +58,40 @@ def check_order(cfg, plant):
                         f"{cfg['plant']['name']}", "gains.alpha")
 
 
+# the largest |SNR| with a meaning in float64: beyond +313 dB the noise is below the last bit of the
+# signal (it changes nothing), beyond -313 dB over 2^52 times the signal (10^(SNR/20) overflows at 6165)
+SNR_DB_MAX = 20 * math.log10(2.0 ** 52)
+
+
 def check_disturbance(cfg, plant):
     """disturbance.*: each key checked against its kind; a value that would change nothing is refused."""
     from ..core.disturbance import KINDS
+    from .schema import DisturbanceConfig
     d = cfg.get("disturbance") or {}
     if not d:
         return
-    choice("disturbance.kind", d["kind"], KINDS)
+    kind = d["kind"]
+    choice("disturbance.kind", kind, KINDS)
     finite("disturbance.amplitude", d["amplitude"])
-    if d["kind"] == "none" and d["amplitude"] != 0.0:
-        raise UserError(f"has no effect with disturbance.kind=none (allowed kinds: {', '.join(KINDS[1:])})",
-                        "disturbance.amplitude")
-    if d["kind"] in ("white", "band") and d["amplitude"] < 0:
-        raise UserError(f"must be >= 0 for disturbance.kind={d['kind']} (a standard deviation), got {d['amplitude']!r}",
-                        "disturbance.amplitude")
     finite("disturbance.start", d["start"], 0, strict=False)
     finite("disturbance.frequency", d["frequency"], 0)
-    if d["kind"] == "band" and 2.0 * math.pi * d["frequency"] * cfg["solver"]["dt"] > 1.0:
-        raise UserError(f"the cutoff {d['frequency']:g} Hz is not resolved by solver.dt = {cfg['solver']['dt']:g} "
+    for key in SHAPE_KEYS:
+        if key not in USES[kind] and d[key] != getattr(DisturbanceConfig, key):
+            users = [k for k, uses in USES.items() if key in uses]
+            raise UserError(f"has no effect with disturbance.kind={kind} (used by kind {' or '.join(users)})",
+                            f"disturbance.{key}")
+    if kind != "none" and d["amplitude"] == 0.0:
+        raise UserError(f"0 makes disturbance.kind={kind} change nothing (leave out the disturbance, or give an "
+                        "amplitude)", "disturbance.amplitude")
+    if kind in ("white", "band") and d["amplitude"] < 0:
+        raise UserError(f"must be >= 0 for disturbance.kind={kind} (a standard deviation), got {d['amplitude']!r}",
+                        "disturbance.amplitude")
+    if kind == "step" and d["start"] >= cfg["horizon"]:
+        raise UserError(f"the step at {d['start']:g} s comes after the run ends (horizon = {cfg['horizon']:g} s)",
+                        "disturbance.start")
+    if kind in ("sine", "band") and 2.0 * math.pi * d["frequency"] * cfg["solver"]["dt"] > 1.0:
+        what = "the cutoff" if kind == "band" else "the sine at"
+        raise UserError(f"{what} {d['frequency']:g} Hz is not resolved by solver.dt = {cfg['solver']['dt']:g} "
                         "(needs 2 pi frequency dt <= 1)", "disturbance.frequency")
     if d["noise_std"] is not None and d["noise_snr_db"] is not None:
         raise UserError("give disturbance.noise_std or disturbance.noise_snr_db, not both", "disturbance.noise_snr_db")
@@ -82,6 +99,9 @@ def check_disturbance(cfg, plant):
         finite("disturbance.noise_std", d["noise_std"], 0, strict=False)
     if d["noise_snr_db"] is not None:
         finite("disturbance.noise_snr_db", d["noise_snr_db"])
+        if abs(d["noise_snr_db"]) > SNR_DB_MAX:
+            raise UserError(f"must lie within +-{SNR_DB_MAX:.1f} dB, got {d['noise_snr_db']!r} (beyond, the noise is "
+                            "below the signal's last bit or over 2^52 times the signal)", "disturbance.noise_snr_db")
     if d["u_max"] is not None:
         finite("disturbance.u_max", d["u_max"], 0)
     finite("disturbance.uncertainty", d["uncertainty"], 0, strict=False)

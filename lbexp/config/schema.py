@@ -172,5 +172,6 @@ def register():
     cs.store(name="lbexp_schema", node=Config)
     for group, node in (("plant", PlantConfig), ("network", NetworkConfig), ("dropout", DropoutConfig),
                         ("gains", GainsConfig), ("projection", ProjectionConfig), ("solver", SolverConfig),
+                        ("disturbance", DisturbanceConfig),
                         ("runner", RunnerConfig)):
         cs.store(group=group, name=group + SCHEMA_SUFFIX, node=node)

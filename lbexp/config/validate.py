@@ -80,9 +80,23 @@ def check_seed_of(cfg):
         raise UserError(f"must be below 2^32 with network.init=authors (MATLAB's rng(seed)), got {cfg['seed']}", "seed")
 
 
+def _check_init_file(net):
+    """network.init_file gives theta_hat(0) whole: a key of the draw it replaces changes nothing."""
+    from .schema import NetworkConfig
+    if net["init_file"] is None:
+        return
+    for key in ("init", "init_std", "init_low", "init_high"):
+        if net[key] != getattr(NetworkConfig, key):
+            raise UserError("has no effect with network.init_file (the file gives theta_hat(0)); leave one out",
+                            f"network.{key}")
+    if not net["enabled"]:
+        raise UserError("has no effect with network.enabled=false (no network)", "network.init_file")
+
+
 def _check_init_bounds(cfg):
     net = cfg["network"]
     check_seed_of(cfg)
+    _check_init_file(net)
     lo, hi = net.get("init_low"), net.get("init_high")
     if lo is None and hi is None:
         return

@@ -10,6 +10,7 @@ import math
 
 import numpy as np
 
+from ..config.normal import normal_form
 from ..config.validate import validate
 from ..errors import UserError
 
@@ -100,6 +101,7 @@ def point(base, params):
     cfg = base
     for k, v in params.items():
         cfg = set_key(cfg, k, v)
+    cfg = normal_form(cfg)
     validate(cfg)
     return cfg
 
