@@ -9,6 +9,7 @@ progress: a Ctrl-C of the sweep), close(), and `window`, how many jobs to keep i
 import multiprocessing
 import os
 import signal
+import threading
 from concurrent.futures import FIRST_COMPLETED, Future, ProcessPoolExecutor, wait
 
 from ..errors import UserError
@@ -18,6 +19,10 @@ from .job import execute_batch
 THREAD_VARS = ("OMP_NUM_THREADS", "OPENBLAS_NUM_THREADS", "MKL_NUM_THREADS", "NUMBA_NUM_THREADS",
                "NUMEXPR_NUM_THREADS", "VECLIB_MAXIMUM_THREADS")
 KINDS = ("serial", "process", "dask")
+# seconds a worker has to stop its run after an interrupt: the compiled loop polls its halt flag
+# every 1024 steps (milliseconds), so a worker still busy after this is inside code that never
+# polls it (a user plant's f that never returns), and is killed
+GRACE_S = 2.0
 
 
 def single_threaded_env():
@@ -91,7 +96,7 @@ class Pool:
         from .worker import init_worker
         single_threaded_env()
         ctx = mp_context()
-        self._pids, self._seen = ctx.SimpleQueue(), set()
+        self._pids, self._seen, self._interrupted = ctx.SimpleQueue(), set(), False
         self.window = 2 * workers
         self.pool = ProcessPoolExecutor(max_workers=workers, mp_context=ctx, initializer=init_worker,
                                         initargs=(os.getpid(), self._pids))
@@ -106,16 +111,30 @@ class Pool:
         return fut.cancel()
 
     def interrupt(self):
+        self._interrupted = True
+        self._signal(signal.SIGINT)
+
+    def _signal(self, sig):
         while not self._pids.empty():
             self._seen.add(self._pids.get())
         for pid in self._seen:
             try:
-                os.kill(pid, signal.SIGINT)
+                os.kill(pid, sig)
             except OSError:
                 pass
 
     def close(self):
-        self.pool.shutdown(wait=True, cancel_futures=True)
+        """Shut the pool down; after an interrupt, a worker not stopped within GRACE_S is killed
+        (the sweep then releases the claims of its runs, which store nothing)."""
+        if not self._interrupted:
+            self.pool.shutdown(wait=True, cancel_futures=True)
+            return
+        done = threading.Thread(target=self.pool.shutdown, kwargs=dict(wait=True, cancel_futures=True), daemon=True)
+        done.start()
+        done.join(GRACE_S)
+        if done.is_alive():
+            self._signal(signal.SIGKILL)
+            done.join()
 
 
 class Dask:

@@ -12,6 +12,7 @@ import contextlib
 import signal
 import threading
 import time
+from concurrent.futures.process import BrokenProcessPool
 from dataclasses import dataclass
 
 from ..config import cost
@@ -138,6 +139,14 @@ def run(store, todo, tally, options=None, labels=(), tags=(), progress=None):
     except KeyboardInterrupt:
         ex.interrupt()
         raise
+    except BrokenProcessPool:
+        # a worker died outright (a signal: a crash in compiled code, the out-of-memory killer); its
+        # runs store nothing and every claim of this sweep is released below
+        ok = True       # what was written whole is committed on the way out
+        raise UserError("a worker process died while running (killed by a signal: a crash in compiled code, "
+                        "such as a plant writing past its arrays, or the out-of-memory killer); its runs stored "
+                        "nothing; run one of them with runner.executor=serial to see the crash",
+                        "runner.executor") from None
     finally:
         try:
             w.flush()

@@ -60,13 +60,15 @@ def sha256_file(path, key, cap):
 def plant_file(target):
     """The source file of the module a plant.target names (found as user_plant.load imports it:
     the working directory first), without importing it."""
-    mod_name = target.partition(":")[0]
+    from ..config.user_plant import split_target
+    mod_name = split_target(target)[0]
     if os.getcwd() not in sys.path:
         sys.path.insert(0, os.getcwd())
     try:
-        spec = importlib.util.find_spec(mod_name)
-    except (ImportError, ValueError) as exc:
-        raise UserError(f"cannot find module {mod_name!r}: {exc}", "plant.target") from None
+        spec = importlib.util.find_spec(mod_name)      # imports the packages above it: they may raise anything
+    except Exception as exc:
+        raise UserError(f"cannot find module {mod_name!r}: {str(exc).splitlines()[0] if str(exc) else ''} "
+                        f"({type(exc).__name__})", "plant.target") from None
     if spec is None or not spec.origin or not os.path.isfile(spec.origin):
         raise UserError(f"cannot find the source file of module {mod_name!r}", "plant.target")
     return spec.origin
