@@ -138,7 +138,7 @@ def test_a_worker_killed_by_a_signal_is_one_line_and_releases_its_claims(tmp_pat
     """SIGSEGV in a worker (what a crash in compiled code is): the sweep says so in one line, stores
     what finished, releases every claim and leaves no process behind."""
     store = tmp_path / "runs"
-    cmd = [sys.executable, "-m", "lbexp", "run", "-m", "horizon=30", "solver.dt=1e-3", "offtraj.points=0",
+    cmd = [sys.executable, "-m", "lbexp", "run", "-m", "horizon=2000", "solver.dt=1e-3", "offtraj.points=0",
            "seed=0,1", "runner.workers=1", "--store", str(store), "-q"]
     p = subprocess.Popen(cmd, stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True)
     deadline, workers = time.time() + 120, []
