@@ -5,6 +5,10 @@ __version__ = "0.1.0"
 # 2: lbexp's own tanh (core/compiled/simd.py), inner products in 32 lanes (core/projection.py).
 # 3: the discrete projection (core/projection.py to_ball): theta_hat scaled back onto the ball
 #    after a step that left it; runs where theta_hat never leaves the ball are unchanged.
+#    Amended within 3 (record/identity.py AMENDMENTS: the runs concerned hash the name, so they get
+#    new run ids and stored ones are never served): feedback_offtraj, offtraj_rms and offtraj_max of
+#    network.enabled=false runs (the feedback baseline) are ||f|| (Phi_hat = 0, what that controller
+#    uses), no longer the error of the initial network it never evaluates.
 NUMERICS_VERSION = 3
 
 # The architecture: lbexp's packages, lowest first. A module may import its own package and those

@@ -8,6 +8,7 @@ import math
 import os
 import subprocess
 import sys
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -173,6 +174,87 @@ def test_generated_module_is_content_addressed_and_written_once(tmp_path, monkey
     jitcache.loop()                 # the shape-independent module
     assert (tmp_path / (codegen.loop_name() + ".py")).read_text() == codegen.loop_source()
     assert "# sources: " + codegen.fingerprint() in codegen.loop_source()
+
+
+def _cached_functions():
+    """Every numba dispatcher with cache=True defined in lbexp.core's modules."""
+    import importlib
+    import pkgutil
+
+    from numba.core.registry import CPUDispatcher
+
+    import lbexp.core
+    out = []
+    for info in pkgutil.walk_packages(lbexp.core.__path__, "lbexp.core."):
+        mod = importlib.import_module(info.name)
+        for name, obj in vars(mod).items():
+            if isinstance(obj, CPUDispatcher) and obj.__module__ == info.name and obj._cache.__class__.__name__ != "NullCache":
+                out.append((info.name, name, obj))
+    return out
+
+
+def test_every_cached_core_function_is_keyed_on_all_core_sources():
+    """A cached function carries the machine code of what it inlines or calls from other files
+    (plants/__init__.py's dispatchers, the plants'): so each is cached under the fingerprint of all
+    of lbexp.core's sources, which the generated kernels carry too."""
+    from lbexp.core import numba_cache
+    found = _cached_functions()
+    assert len(found) >= 30, len(found)
+    where = f"core-{numba_cache.fingerprint()}"
+    for mod, name, fn in found:
+        locator = fn._cache._impl._locator
+        assert isinstance(locator, numba_cache.CoreLocator), (mod, name, type(locator))
+        assert where in locator.get_cache_path(), (mod, name, locator.get_cache_path())
+    assert codegen.fingerprint is numba_cache.fingerprint
+    assert "# sources: " + numba_cache.fingerprint() in codegen.loop_source()
+
+
+def test_the_fingerprint_moves_with_any_core_source(tmp_path):
+    import shutil
+
+    from lbexp.core import numba_cache
+    copy = tmp_path / "core"
+    shutil.copytree(numba_cache.CORE, copy, ignore=shutil.ignore_patterns("__pycache__"))
+    assert numba_cache.fingerprint(copy) == numba_cache.fingerprint()
+    for rel in ("plants/two_link.py", "offtraj.py", "compiled/kernel.py"):
+        p = copy / rel
+        before = p.read_text()
+        p.write_text(before + "# edited\n")
+        assert numba_cache.fingerprint.__wrapped__(copy) != numba_cache.fingerprint(), rel
+        p.write_text(before)
+
+
+@pytest.mark.slow
+def test_an_edited_plant_in_a_copy_of_the_package_is_what_the_kernel_runs(tmp_path):
+    """End to end, on a copy of the package with a kernel directory of its own: edit the two-link
+    arm's inertia, and the compiled kernel follows the Python reference. (Before, the kernel went on
+    running the old M(q): plants/__init__.py's cached mass_inv carried two_link.py's old code.)"""
+    import shutil
+    pkg = tmp_path / "pkg"
+    shutil.copytree(Path(jitcache.__file__).parents[2], pkg / "lbexp",
+                    ignore=shutil.ignore_patterns("__pycache__"))
+    env = {**os.environ, "PYTHONPATH": str(pkg), "LBEXP_KERNEL_DIR": str(tmp_path / "kernels")}
+    code = ("import numpy as np, lbexp; assert lbexp.__file__.startswith(%r)\n"
+            "from lbexp.api import compose, simulate\n"
+            "over = ['plant=two_link', 'gains.alpha=5', 'gains.ke=5', 'gains.ks=0.5', 'horizon=0.05', "
+            "'solver.dt=1e-3', 'offtraj.points=0', 'network.depth=1', 'network.width=3', 'dropout.keep=2']\n"
+            "k = simulate(compose(over)).traj; r = simulate(compose(over + ['solver.backend=reference'])).traj\n"
+            "print(float(np.abs(k - r).max()), float(k[-1, 1]))" % str(pkg))
+
+    def run():
+        out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, env=env, cwd=tmp_path)
+        assert out.returncode == 0, out.stderr
+        gap, last = map(float, out.stdout.split())
+        return gap, last
+    gap0, last0 = run()
+    assert gap0 < 1e-9
+    arm = pkg / "lbexp" / "core" / "plants" / "two_link.py"
+    text = arm.read_text()
+    assert "    c2 = math.cos(q2)\n" in text
+    arm.write_text(text.replace("    c2 = math.cos(q2)\n", "    c2 = 0.5 * math.cos(q2)\n", 1))
+    gap1, last1 = run()
+    assert last1 != last0, "the edit changed nothing"
+    assert gap1 < 1e-9, "the kernel ran the old plant"
 
 
 def test_unwritable_kernel_dir_is_one_clear_line(tmp_path):

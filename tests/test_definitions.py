@@ -207,3 +207,28 @@ def test_projection_shares_counted_by_an_independent_loop(method):
     assert active > 0 and rescaled > 0 and ratio <= 1 + 1e-12
     assert m["proj_active_share"] == active / p.n_steps and m["proj_rescaled_share"] == rescaled / p.n_steps
     assert m["proj_overshoot"] == pytest.approx(worst, rel=1e-9)
+
+
+def test_the_feedback_baselines_offtraj_error_is_norm_f_and_its_run_ids_are_new(monkeypatch):
+    """network.enabled=false: Phi_hat = 0, so offtraj_rms is the RMS of ||f|| at the points (the
+    amendment feedback_offtraj of NUMERICS_VERSION 3), and only those runs' ids moved."""
+    from lbexp.record import identity
+    over = ["horizon=0.05", "solver.dt=1e-3", "offtraj.points=40", "network.enabled=false", "dropout=none"]
+    cfg = compose(over)
+    res = simulate(cfg)
+    p = plant_of(cfg)
+    X = problem.offtraj_points(cfg, p, 40, float(cfg["offtraj"]["radius"]))
+    F = np.array([_f(p, x) for x in X])
+    norms = np.sqrt((F ** 2).sum(axis=1))
+    assert res.metrics["offtraj_rms"] == pytest.approx(math.sqrt(np.mean(norms ** 2)), rel=1e-12)
+    assert res.metrics["offtraj_max"] == pytest.approx(norms.max(), rel=1e-12)
+    plain = compose(over[:3] + ["dropout=none"])
+    ids = identity.run_id(cfg), identity.run_id(plain)
+    monkeypatch.setattr(identity, "AMENDMENTS", {})
+    assert identity.run_id(cfg) != ids[0] and identity.run_id(plain) == ids[1]
+
+
+def _f(plant, x):
+    out = np.empty(plant.n)
+    plant.f(x, out)
+    return out

@@ -18,8 +18,12 @@ def phi_batch(X, theta, sizes, code, bias):
     return H
 
 
-def offtraj(plant, theta, sizes, code, bias, X, at=None):
-    """(rms, max) over the rows of X of ||f(x) - Phi(x, I, theta)||.
+def offtraj(plant, theta, sizes, code, bias, X, at=None, net_on=True):
+    """(rms, max) over the rows of X of ||f(x) - Phi_hat(x)||, Phi_hat(x) = Phi(x, I, theta).
+
+    net_on=False (network.enabled=false, the feedback baseline): Phi_hat = 0, the estimate that
+    controller uses, so the error is ||f(x)|| (the same definition as ferr_rms's), not the error of
+    a network it never evaluates.
 
     at (deviation.offtraj_at_state): Phi taken at this one state for every point, f at the point,
     as the authors' Off-Trajectory branch does (DNN_eval.m and RDNN_eval.m pass the current state)."""
@@ -32,7 +36,8 @@ def offtraj(plant, theta, sizes, code, bias, X, at=None):
             plant.f(X[i], F[i])
     Y = X if at is None else np.broadcast_to(np.asarray(at, dtype=float), X.shape)
     # the network estimates f's last m entries (all of f for a first-order plant; q_ddot's drift for a second-order one)
-    err = np.linalg.norm(F[:, X.shape[1] - int(sizes[-1]):] - phi_batch(Y, theta, sizes, code, bias), axis=1)
+    estimate = phi_batch(Y, theta, sizes, code, bias) if net_on else 0.0
+    err = np.linalg.norm(F[:, X.shape[1] - int(sizes[-1]):] - estimate, axis=1)
     return float(np.sqrt(np.mean(err ** 2))), float(np.max(err))
 
 

@@ -106,7 +106,7 @@ def _result(cfg, p, raw, batch):
         with np.errstate(all="ignore"):
             at = raw.x_final if (cfg.get("deviation") or {}).get("offtraj_at_state") else None
             m["offtraj_rms"], m["offtraj_max"] = offtraj(p.plant, raw.theta_final, tuple(int(s) for s in p.sizes),
-                                                         p.act_code, p.bias, X, at)
+                                                         p.act_code, p.bias, X, at, p.net_on)
     else:
         m["offtraj_rms"] = m["offtraj_max"] = math.nan
     layers, layer_columns = learning.layer_table(p, raw, closed_loop.snap_every(p))

@@ -41,6 +41,10 @@ NEUTRAL = {("dropout", "policy"): "random", ("dropout", "masks_file"): None, ("n
            ("disturbance", "frequency"): 1.0, ("disturbance", "noise_std"): None,
            ("disturbance", "noise_snr_db"): None, ("disturbance", "u_max"): None, ("disturbance", "uncertainty"): 0.0}
 NEUTRAL_DIGESTS = ("masks_file",)
+# Corrections within NUMERICS_VERSION 3 that move the numbers of some runs only (lbexp/__init__.py
+# lists them): the runs a correction applies to hash its name, so they get new run ids and no run
+# stored before it serves the old numbers; every other run keeps its id.
+AMENDMENTS = {"feedback_offtraj": lambda body: body.get("network", {}).get("enabled") is False}
 
 
 def sha256_file(path, key, cap):
@@ -142,6 +146,9 @@ def run_id(cfg, file_digests=None, numerics=NUMERICS_VERSION):
             body[group] = {k: v for k, v in body[group].items() if k != key}
     body = {k: v for k, v in body.items() if v != {}}          # a group left empty (deviation, all off)
     file_digests = {k: v for k, v in file_digests.items() if not (k in NEUTRAL_DIGESTS and v is None)}
-    text = json.dumps({"numerics": int(numerics), "config": body, "digests": file_digests}, sort_keys=True,
-                      separators=(",", ":"), allow_nan=True)
+    hashed = {"numerics": int(numerics), "config": body, "digests": file_digests}
+    amended = [name for name, applies in AMENDMENTS.items() if applies(body)] if int(numerics) == 3 else []
+    if amended:
+        hashed["amended"] = amended
+    text = json.dumps(hashed, sort_keys=True, separators=(",", ":"), allow_nan=True)
     return hashlib.sha256(text.encode()).hexdigest()[:16]

@@ -19,30 +19,16 @@ The generated module (source) defines, for sizes L_0 .. L_{k+1} and one activati
 One more module does not depend on the shape: loop_source (simulate_builtin: kernel._simulate
 bound to the built-in plants); user_source binds the loop to one plant.target.
 
-The text carries a fingerprint of every source file the compiled code depends on: numba keys
-its cache on the generated file alone, so without it an upgraded kernel.py would be served
-from a stale cache.
+The text carries the fingerprint of lbexp.core's sources (numba_cache.fingerprint): numba keys
+its cache on the generated file alone, so without it an upgraded kernel.py, or an edited plant
+the loop inlines, would be served from a stale cache.
 """
 
 import hashlib
-from pathlib import Path
 
 from .. import network
+from ..numba_cache import fingerprint
 from .simd import VECTOR_CODES, lanes_for
-
-_DEPENDS = ("activations.py", "compiled/simd.py", "compiled/weights.py", "compiled/codegen.py", "compiled/kernel.py",
-            "compiled/lanes.py", "compiled/batched.py", "compiled/calls.py",
-            "closed_loop.py", "projection.py", "plants/__init__.py", "plants/paper.py", "plants/second.py",
-            "plants/five_state.py", "plants/two_link.py", "disturbance.py")
-
-
-def fingerprint():
-    """sha256 over the sources the generated kernels call into."""
-    h = hashlib.sha256()
-    here = Path(__file__).parents[1]             # lbexp/core
-    for name in _DEPENDS:
-        h.update(name.encode() + b"\0" + (here / name).read_bytes())
-    return h.hexdigest()[:16]
 
 BLOCK = 8            # columns kept in registers at once (one AVX-512 vector, two AVX2)
 UNROLL_MAX = 16      # layers up to this width are unrolled; wider ones loop over blocks

@@ -32,6 +32,7 @@ from pathlib import Path
 from numba import types
 from numba.core import config
 
+from ..numba_cache import kernel_dir
 from . import codegen
 
 _loaded = {}
@@ -76,14 +77,6 @@ def _say(text):
     # a silent one reads as a hang (stderr: a sweep's progress and results stay on stdout)
     sys.stderr.write(text + "\n")
     sys.stderr.flush()
-
-
-def kernel_dir():
-    d = os.environ.get("LBEXP_KERNEL_DIR")
-    if d:
-        return Path(d)
-    base = os.environ.get("XDG_CACHE_HOME") or os.path.join(os.path.expanduser("~"), ".cache")
-    return Path(base) / "lbexp" / "kernels"
 
 
 @contextlib.contextmanager
