@@ -55,6 +55,27 @@ def test_band_limited_noise_is_the_stationary_ornstein_uhlenbeck_process():
     assert not p.noisy and np.all(p.noise[:, disturbance.MEASURE] == 0)
 
 
+def test_the_band_process_starts_stationary_and_each_seed_draws_its_own():
+    """The first value of the band process is drawn from its stationary law N(0, A^2) (over seeds),
+    not 0; a seed gives its own path; the process is the recursion z_k+1 = a z_k + A sqrt(1 - a^2) xi."""
+    over = ["disturbance.kind=band", "disturbance.amplitude=0.7", "disturbance.frequency=2", "horizon=0.3"]
+    firsts = np.array([_problem(over + [f"seed={s}"]).noise[0, disturbance.PROCESS, 0] for s in range(200)])
+    assert abs(firsts.std() / 0.7 - 1) < 0.15 and abs(firsts.mean()) < 0.2
+    a, b = (_problem(over + [f"seed={s}"]).noise[:, disturbance.PROCESS, 0] for s in (1, 2))
+    assert not np.array_equal(a, b)
+    rng = np.random.default_rng(9)
+    out = disturbance.table({"kind": "band", "amplitude": 0.7, "frequency": 2.0}, 3, 3, 50, 1e-3, np.zeros(3),
+                            np.random.default_rng(4), rng)
+    ref, xi_rng = np.empty((50, 3)), np.random.default_rng(4)
+    xi = xi_rng.standard_normal((50, 3))
+    z = 0.7 * xi_rng.standard_normal(3)
+    a_ = math.exp(-2 * math.pi * 2 * 1e-3)
+    for k in range(50):
+        ref[k] = z
+        z = a_ * z + 0.7 * math.sqrt(1 - a_ * a_) * xi[k]
+    assert np.array_equal(out[:, disturbance.PROCESS], ref)
+
+
 @pytest.mark.parametrize("kind, expect", [("constant", lambda t: 0.5), ("step", lambda t: 0.5 if t >= 0.2 else 0.0),
                                           ("sine", lambda t: 0.5 * math.sin(2 * math.pi * 3 * t))])
 def test_a_deterministic_disturbance_enters_where_u_does(kind, expect):

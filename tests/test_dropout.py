@@ -84,3 +84,65 @@ def test_authors_init_is_uniform_on_its_bounds_from_matlabs_stream():
     assert np.array_equal(b, -1.0 + 2.0 * np.random.RandomState(3).random_sample(1000))
     u = draw_theta0(np.random.default_rng(0), 100_000, "uniform", 1.0, 2.0, 5.0)
     assert u.min() >= 2.0 and u.max() < 5.0 and abs(u.mean() - 3.5) < 0.02
+
+
+# -- the schedules from their definitions (core/dropout.py's docstring), called directly ---------
+def _sched(policy, seed=0, period=4, until=18, depth=3, width=6, keep=2, file_masks=None):
+    from lbexp.core import dropout
+    return dropout.schedule(policy, np.random.default_rng(seed), period, until, depth, width, keep, file_masks)
+
+
+def _kept_exactly(masks, keep):
+    return np.array_equal(masks.sum(axis=2), np.full(masks.shape[:2], keep)) and np.isin(masks, (0, 1)).all()
+
+
+def test_random_and_keep_last_follow_their_definition():
+    import math
+    for policy in ("random", "keep_last"):
+        masks, sched, until = _sched(policy)
+        periods = math.ceil(18 / 4)
+        assert until == 18 and masks.shape == (periods + 1, 3, 6)
+        assert np.array_equal(sched, np.arange(18) // 4)                     # a fresh mask every period
+        assert _kept_exactly(masks[:periods], 2)                            # exactly keep in each layer
+        assert all(not np.array_equal(masks[i], masks[i + 1]) for i in range(periods - 1))
+        after = masks[periods - 1] if policy == "keep_last" else np.ones((3, 6))
+        assert np.array_equal(masks[-1], after)                             # what holds after the window
+    a, b = _sched("random", seed=1)[0], _sched("random", seed=2)[0]
+    assert not np.array_equal(a, b) and np.array_equal(a, _sched("random", seed=1)[0])
+
+
+def test_the_authors_cycle_follows_rdnn_func():
+    c, until = 4, 18
+    masks, sched, n = _sched("authors", period=c, until=until)
+    fresh = list(range(c - 1, until, c))                                    # steps 3, 7, 11, 15
+    assert n == until and len(masks) == len(fresh) + 2
+    zeros, full = len(fresh), len(fresh) + 1
+    assert not masks[zeros].any() and masks[full].all() and _kept_exactly(masks[:zeros], 2)
+    for k in range(until):
+        want = full if k < c - 1 else (fresh.index(k) if k in fresh else zeros)
+        assert sched[k] == want, k
+
+
+def test_file_masks_hold_one_period_each_for_at_most_p_periods():
+    file_masks = np.zeros((3, 3, 6))
+    file_masks[:, :, 0] = 1.0
+    file_masks[1, :, 1] = 1.0
+    masks, sched, until = _sched("file", period=4, until=30, file_masks=file_masks)
+    assert until == 12                                                      # P periods, before `until`
+    assert np.array_equal(masks[:3], file_masks) and masks[3].all()
+    assert np.array_equal(sched, np.arange(12) // 4)
+    assert _sched("file", period=4, until=6, file_masks=file_masks)[2] == 6
+
+
+def test_authors_inits_differ_across_seeds_and_repeat_within_one():
+    """network.init=authors: seed s draws from MATLAB's rng(s) (seed 0: its default stream 5489), so
+    different seeds give different theta_hat(0) and the same seed the same, through problem.build."""
+    over = ["horizon=0.01", "solver.dt=1e-3", "network.init=authors", "dropout.period=0.005", "dropout.until=0.01",
+            "gains.gamma_switch=[0.005]", "metrics.transient_end=0.005", "projection=none"]
+    th = {s: _problem(over + [f"seed={s}"]).theta0 for s in (0, 1, 2)}
+    n = len(th[0])
+    assert np.array_equal(th[0], 10.0 * np.random.RandomState(5489).random_sample(n))
+    for s in (1, 2):
+        assert np.array_equal(th[s], 10.0 * np.random.RandomState(s).random_sample(n))
+    assert not np.array_equal(th[1], th[2]) and not np.array_equal(th[0], th[1])
+    assert np.array_equal(_problem(over + ["seed=2"]).theta0, th[2])

@@ -2,6 +2,8 @@
 learning diagnostics (theta_moved, learn_layers, sat_share, the per-layer table), in the kernel, the
 reference and the batched kernel alike, checked against their definitions."""
 
+import math
+
 import numpy as np
 import pytest
 
@@ -162,3 +164,43 @@ def test_null_verdicts_are_paired_by_seed_one_line_per_claim():
     # the DNN (half the baselines' values) beats both; the Dropout DNN only feedback (twice its values)
     assert lines[0].startswith("tracking error (`e_rms`): the DNN beats frozen (49.") and "and beats feedback (7" in lines[0]
     assert "the Dropout DNN does not significantly beat frozen" in lines[0] and "and beats feedback (50." in lines[0]
+
+
+def test_the_diagnostics_recomputed_from_theta_hat_and_the_snapshots():
+    """theta_moved, learn_layers, sat_share and the layer table's t and moved_j from their
+    definitions, with V_j(T), V_j(0) and the snapshots read back from the raw result."""
+    from lbexp.config.plant import plant_of
+    from lbexp.core import problem
+    cfg = compose(SHORT + ["record.interval=1e-3"])
+    p = problem.build(cfg, plant_of(cfg))
+    raw = closed_loop.simulate(p)
+    s = learning.summary(p, raw)
+    sizes = tuple(int(x) for x in p.sizes)
+
+    def rel(a, b):
+        return math.sqrt(((a - b) ** 2).sum()) / math.sqrt((b ** 2).sum())
+    assert s["theta_moved"] == pytest.approx(rel(raw.theta_final, p.theta0), rel=1e-13)
+    moved = [rel(a, b) for a, b in zip(network.unpack(raw.theta_final, sizes), network.unpack(p.theta0, sizes))]
+    assert s["learn_layers"] == sum(m > learning.LEARN_THRESHOLD for m in moved) and 0 < s["learn_layers"]
+    assert s["sat_share"] == raw.sat_sum / raw.sat_steps
+    every = closed_loop.snap_every(p)
+    rows, cols = learning.layer_table(p, raw, every)
+    assert np.allclose(rows[:, 0], np.arange(len(rows)) * every * p.dt, rtol=0, atol=1e-12)
+    k1 = len(sizes) - 1
+    for i in (1, len(rows) - 1):
+        th = raw.snap[i]
+        for j, (a, b) in enumerate(zip(network.unpack(th, sizes), network.unpack(p.theta0, sizes))):
+            assert rows[i, 1 + k1 + j] == pytest.approx(rel(a, b), rel=1e-12), (i, j)
+
+
+def test_learn_layers_counts_a_layer_only_past_the_threshold():
+    from types import SimpleNamespace
+    theta0 = np.ones(4 * 10 + 10 * 3)
+    p = SimpleNamespace(sizes=(4, 10, 3), theta0=theta0)
+    final = theta0.copy()
+    final[:40] *= 1 + 2 * learning.LEARN_THRESHOLD          # V_0 moves by twice the threshold, V_1 not at all
+    raw = SimpleNamespace(theta_final=final, sat_sum=0.0, sat_steps=0)
+    s = learning.summary(p, raw)
+    assert s["learn_layers"] == 1 and math.isnan(s["sat_share"])
+    final[40:] *= 1 + 0.5 * learning.LEARN_THRESHOLD        # V_1 by half of it: still not learning
+    assert learning.summary(p, raw)["learn_layers"] == 1

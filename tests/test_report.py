@@ -62,6 +62,20 @@ def test_table_numbers_match_an_independent_computation():
     assert c["median"] == 0.0 and math.isnan(c["p"])
 
 
+def test_a_diverged_run_never_enters_a_finished_runs_cell_and_each_row_is_its_variant():
+    df = _hand_built()
+    bad = (df.variant == "period_0.2") & (df.seed == 0)
+    df.loc[bad, ["e_rms", "ferr_rms", "u_paper"]] = 1e6          # what a diverged row may hold
+    rows, _, _ = tables(df)
+    for r in rows:
+        fin = df[(df.variant == r["variant"]) & (df.status == "ok")]
+        assert r["e_rms_mean"] == pytest.approx(fin["e_rms"].mean(), rel=1e-12), r["variant"]
+        assert r["u_paper_median"] == pytest.approx(np.median(fin["u_paper"]), rel=1e-12), r["variant"]
+        assert r["seeds"] == 12
+    d = next(r for r in rows if r["variant"] == "period_0.2")
+    assert d["e_rms_mean"] < 10 and d["diverged"] == 1
+
+
 def test_stats_edge_cases():
     m, lo, hi = mean_ci([2.0])
     assert m == 2.0 and math.isnan(lo)

@@ -22,12 +22,13 @@ SHORT = ["horizon=0.3", "solver.dt=1e-3", "dropout.period=0.05", "dropout.until=
 R = CliRunner()
 
 
-def _by_hand(x):
+def _by_hand(x, prm=(P1, P2, P3, FD1, FD2)):
+    p1, p2, p3, fd1, fd2 = prm
     q2, qd = x[1], np.array(x[2:])
     c2, s2 = math.cos(q2), math.sin(q2)
-    M = np.array([[P1 + 2 * P3 * c2, P2 + P3 * c2], [P2 + P3 * c2, P2]])
-    Vm = np.array([[-P3 * s2 * qd[1], -P3 * s2 * (qd[0] + qd[1])], [P3 * s2 * qd[0], 0.0]])
-    Fd = np.diag([FD1, FD2])
+    M = np.array([[p1 + 2 * p3 * c2, p2 + p3 * c2], [p2 + p3 * c2, p2]])
+    Vm = np.array([[-p3 * s2 * qd[1], -p3 * s2 * (qd[0] + qd[1])], [p3 * s2 * qd[0], 0.0]])
+    Fd = np.diag([fd1, fd2])
     return M, Vm, Fd, qd
 
 
@@ -52,6 +53,33 @@ def test_the_arm_is_the_written_out_euler_lagrange_model(seed):
                      [-P3 * math.sin(x[1]) * x[3], 0.0]])
     S = Mdot - 2 * Vm
     np.testing.assert_allclose(S + S.T, 0, atol=1e-14)
+
+
+@pytest.mark.parametrize("seed", range(3))
+def test_the_true_arm_under_uncertainty_is_the_model_with_its_own_parameters(seed):
+    """f_with and mass_inv_with at parameters other than the nominal: the written-out model with
+    those parameters, every one of them (mass, Coriolis and friction), and not the nominal arm."""
+    rng = np.random.default_rng(seed)
+    x = rng.uniform(-2, 2, 4)
+    prm = np.array([P1, P2, P3, FD1, FD2]) * rng.uniform(0.7, 1.3, 5)
+    M, Vm, Fd, qd = _by_hand(x, prm)
+    f, f0 = np.empty(4), np.empty(4)
+    two_link.f_with(x, prm, f)
+    two_link.f(x, f0)
+    np.testing.assert_allclose(f[2:], -np.linalg.solve(M, (Vm + Fd) @ qd), rtol=1e-13, atol=1e-14)
+    assert not np.allclose(f[2:], f0[2:], rtol=1e-6)
+    for i in range(5):                 # each parameter moves the drift
+        one = np.array([P1, P2, P3, FD1, FD2])
+        one[i] *= 1.2
+        g = np.empty(4)
+        two_link.f_with(x, one, g)
+        assert not np.array_equal(g, f0), i
+    tau, out = rng.normal(size=2), np.empty(2)
+    two_link.mass_inv_with(x, prm, tau, out)
+    np.testing.assert_allclose(out, np.linalg.solve(M, tau), rtol=1e-13)
+    g = np.empty(4)
+    two_link.f_authors_with(x, prm, g)
+    np.testing.assert_allclose(g[2:], -(Vm + Fd) @ qd, rtol=1e-13, atol=1e-14)
 
 
 def _energy_drift(dt, friction, T=2.0):
