@@ -171,3 +171,20 @@ def test_a_run_id_from_a_store_is_never_a_path(store):
     r = invoke("show", "../../x", "--store", store)
     assert r.exit_code == 2 and "not a run id" in r.output and "Traceback" not in r.output, r.output
     assert outside.read_text() == "seed: 1\n"
+
+
+def test_a_reader_racing_a_merge_lists_the_parts_again(store, monkeypatch):
+    """A part compacted away between listing and reading (a tuner merging its trials beside
+    `lbexp query`): the reader lists again, no FileNotFoundError, no row twice."""
+    from lbexp.store import store as store_mod
+    real, calls = store_mod.read_part, []
+
+    def vanishing(path, columns=None):
+        calls.append(path)
+        if len(calls) == 1:
+            raise FileNotFoundError(2, "No such file or directory", str(path))
+        return real(path, columns=columns)
+    monkeypatch.setattr(store_mod, "read_part", vanishing)
+    assert len(Store(store).summary()) == 1 and len(calls) == 2
+    r = invoke("query", "select count(*) as n from runs", "--store", store)
+    assert r.exit_code == 0 and "Traceback" not in r.output, r.output

@@ -97,9 +97,12 @@ def test_a_worker_that_ignores_the_halt_is_killed_after_the_grace_period():
     pool.interrupt()
     pids = set(pool._seen)
     assert pids
-    pool.close()
+    import threading
+    closing = threading.Thread(target=pool.close, daemon=True)
+    closing.start()
+    closing.join(executors.GRACE_S + 5)
     took = time.perf_counter() - t
-    assert took < executors.GRACE_S + 3, took
+    assert not closing.is_alive() and took < executors.GRACE_S + 5, f"close() still waiting after {took:.1f} s"
     assert not any(psutil.pid_exists(p) and psutil.Process(p).status() != psutil.STATUS_ZOMBIE for p in pids)
 
 

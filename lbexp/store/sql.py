@@ -19,8 +19,7 @@ def _table(store, table, schema):
     import pyarrow as pa
 
     from ..record.columns import canonical
-    from .files import read_part
-    tables = [read_part(p) for p in store.parts(table)] if store.exists() else []
+    tables = [t for _, t in store.read_parts(table)]
     tables = [t.rename_columns([canonical(c) for c in t.column_names]) for t in tables]
     if not tables:
         return schema.empty_table()

@@ -59,6 +59,8 @@ from .run_files import RunFiles
 from .tune_files import TuneFiles
 from .verify import verify as verify_store
 
+MERGE_RETRIES = 20      # listings read again when a part vanishes mid-read (Store.read_parts)
+
 
 class Store:
     def __init__(self, root, any_layout=False):
@@ -203,14 +205,25 @@ class Store:
         gone = {name for p in found for name in self.replaces(p)}
         return [p for p in found if p.name not in gone]
 
+    def read_parts(self, table="summary", columns=None):
+        """[(part, pyarrow Table)] of the table's live parts, read as one consistent set: a part that
+        vanishes while they are read (a compaction, or a tuner merging its trials, replaced it) means
+        the listing is read again, so a reader racing a merge never fails and never sees a row twice."""
+        for _ in range(MERGE_RETRIES):
+            try:
+                return [(p, read_part(p, columns=columns)) for p in (self.parts(table) if self.exists() else [])]
+            except FileNotFoundError:
+                self._replaced.clear()
+        raise UserError(f"the {table} parts of {self.root} kept changing while they were read (a compaction in a "
+                        "loop?); try again", "--store")
+
     def summary(self, columns=None):
         import pandas as pd
-        parts = self.parts() if self.exists() else []
-        if not parts:
+        tables = [t for _, t in self.read_parts("summary", columns)]
+        if not tables:
             return pd.DataFrame({f.name: pd.Series(dtype=f.type.to_pandas_dtype()) for f in summary_schema()})
         # parts written before a column was added lack it: those rows read as null there; a part
         # written before a column was renamed has it under its old name (columns.ALIASES)
-        tables = [read_part(p, columns=columns) for p in parts]
         tables = [t.rename_columns([canonical(c) for c in t.column_names]) for t in tables]
         return pa.concat_tables(tables, promote_options="default").to_pandas()
 

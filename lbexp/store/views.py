@@ -4,7 +4,7 @@ the running NUMERICS_VERSION, one run's labels."""
 import pyarrow as pa
 
 from .. import NUMERICS_VERSION
-from .files import LABEL_SCHEMA, PART_KINDS, TAG_SCHEMA, read_part, unreadable
+from .files import LABEL_SCHEMA, PART_KINDS, TAG_SCHEMA, unreadable
 
 
 def runs(store, with_failures=False):
@@ -54,12 +54,11 @@ def labels_of(store, rid):
 def read_table(store, table, schema):
     """A labels or tags table as a DataFrame (empty with its columns where it has no parts)."""
     import pandas as pd
-    parts = store.parts(table) if store.exists() else []
+    parts = store.read_parts(table)
     if not parts:
         return pd.DataFrame({f.name: pd.Series(dtype=object) for f in schema})
     tables = []
-    for p in parts:
-        t = read_part(p)
+    for p, t in parts:
         if t.schema.names != schema.names:
             raise unreadable(p, ValueError(f"columns {t.schema.names}, not {schema.names}"), PART_KINDS[table])
         tables.append(t.cast(schema))
