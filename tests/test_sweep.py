@@ -513,3 +513,15 @@ def test_a_sweep_resolves_each_plant_once_not_once_a_config(tmp_path, monkeypatc
     tally = runner.sweep(cfgs, Store(tmp_path / "runs"), runner.Options(executor="serial"))
     assert len(tally.rows) == 2 * B and len(calls) == 1 + 2, calls
     assert {row["batch"] for row in tally.rows.values()} == {B}
+
+
+def test_runner_dask_without_the_extra_is_one_line(tmp_path, monkeypatch):
+    import importlib.util
+
+    from lbexp.config import validate
+    real = importlib.util.find_spec
+    monkeypatch.setattr(validate.importlib.util, "find_spec",
+                        lambda name, *a: None if name == "distributed" else real(name, *a))
+    r = R.invoke(app, ["run", *TINY, "runner=dask", "--store", str(tmp_path / "runs")])
+    assert r.exit_code == 2 and r.output.startswith("error: runner.executor: dask is an optional extra"), r.output
+    assert "pip install '.[dask]'" in r.output and not (tmp_path / "runs").exists()

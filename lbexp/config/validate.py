@@ -4,6 +4,7 @@ Everything here runs before anything is written: a bad value never reaches a wor
 """
 
 import dataclasses
+import importlib.util
 import typing
 
 from ..core import activations, dropout, integrate, network
@@ -245,6 +246,9 @@ def validate(cfg):
 
     r = cfg["runner"]
     choice("runner.executor", r["executor"], EXECUTORS)
+    if r["executor"] == "dask" and importlib.util.find_spec("distributed") is None:
+        raise UserError("dask is an optional extra: install it with pip install 'lbexp[dask]' (from a checkout: "
+                        "pip install '.[dask]')", "runner.executor")
     if r["workers"] < 1:
         raise UserError(f"must be >= 1, got {r['workers']}", "runner.workers")
     for key in ("max_jobs", "max_steps", "max_sweep_steps"):
