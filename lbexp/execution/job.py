@@ -24,6 +24,12 @@ class Job(NamedTuple):
     digests: dict        # digest name -> sha256 of the input files, as the run_id was computed
 
 
+class Lanes(list):
+    """Jobs of one grid point for the batched loop, however few: a grid point's last seeds, which do
+    not fill a batch, run in one with idle lanes rather than in the single-seed loop, which would
+    then be compiled too (runner.batches). A plain list of one job runs alone."""
+
+
 def execute(job):
     """Run one job; never raises for a run that fails: a failure is a record."""
     from .simulate import simulate
@@ -45,7 +51,7 @@ def execute_batch(batch):
     """Run jobs that differ only in their seed as one batch of lanes; [record], one per job, each
     as execute() would have made it. A batch that fails as a whole is run again job by job, so
     that the job at fault gets the failure record and the others their results."""
-    if len(batch) == 1:
+    if len(batch) == 1 and not isinstance(batch, Lanes):
         return [execute(batch[0])]
     from .simulate import simulate_batch
     started = _now()

@@ -22,7 +22,7 @@ from ..record.columns import METRICS, summary_row, summary_table
 from ..record.identity import digests as file_digests
 from ..record.identity import files_named, physics, run_id
 from .executors import drive, executor
-from .job import Job
+from .job import Job, Lanes
 from .progress import Progress, Tally
 from .simulate import lanes, prepare
 
@@ -89,9 +89,10 @@ def plan(store, cfgs, force=False, rerun_failed=False, preflight=True, plant=Non
 
 def batches(todo, alone=False):
     """The jobs of `todo` in batches: the seeds of one grid point, B = simulate.lanes(cfg) at a
-    time, in order of first appearance. A grid point's last seeds that do not fill a batch run
-    one by one: a batch costs about as much as its B lanes whether they are full or not
-    (benchmarks/results), so a part-filled one would be slower than its seeds run singly.
+    time, in order of first appearance. A grid point's last seeds that do not fill a batch run in a
+    part-filled one (its idle lanes repeat a seed, their results dropped): dearer per seed than
+    alone, but it spares the sweep a second compilation, of the single-seed loop (about 10 s,
+    more than the idle lanes cost; benchmarks/results). A grid point of one seed runs alone.
     alone: every job its own batch (--fail-fast, which must stop at the first failing run)."""
     if alone:
         return [[job] for job in todo]
@@ -103,9 +104,8 @@ def batches(todo, alone=False):
         groups.setdefault(key, []).append(job)
     out = []
     for group in groups.values():
-        B = lanes(group[0].cfg)
-        full = len(group) - len(group) % B if B > 1 else 0
-        out += [group[i:i + B] for i in range(0, full, B)] + [[job] for job in group[full:]]
+        B = lanes(group[0].cfg) if len(group) > 1 else 1
+        out += [Lanes(group[i:i + B]) if B > 1 else group[i:i + B] for i in range(0, len(group), B)]
     return out
 
 
@@ -127,7 +127,8 @@ def run(store, todo, tally, options=None, labels=(), tags=(), progress=None):
     w = Writer(store, tally, o, progress or Progress(tally, quiet=True))
     ex = executor(o.executor, o.workers, o.address)   # before the store is touched: a scheduler
     # batches are claimed seed by seed as they are drawn: one another sweep took loses that seed only
-    queue = (b for b in ([job for job in batch if w.take(job.run_id)] for batch in batches(todo, o.fail_fast)) if b)
+    queue = (b for b in (type(batch)(job for job in batch if w.take(job.run_id)) for batch in batches(todo, o.fail_fast))
+             if b)
     ok = False
     try:
         store.open_for_writing()

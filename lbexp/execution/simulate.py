@@ -86,7 +86,7 @@ def simulate_batch(cfgs, file_digests=None):
     """Run configs that differ only in their seed (and labels) as one batch of lanes(cfgs[0])
     lanes: [Result], each with the bits simulate(cfg) gives it (batched.py)."""
     B = lanes(cfgs[0])
-    if B == 1 or len(cfgs) == 1:
+    if B == 1:
         return [simulate(cfg, file_digests=file_digests) for cfg in cfgs]
     plant = plant_of(cfgs[0])       # one plant for the batch: its configs differ in their seed alone
     ps = [prepare(cfg, file_digests, plant) for cfg in cfgs]
