@@ -1,8 +1,11 @@
 """lbexp benchmarks, measured side by side in one run; medians and ratios (the machines are noisy).
 
     python benchmarks/bench.py            # all sections
-    python benchmarks/bench.py rhs sim    # some of: rhs net weights sim overhead sweep memory table1 compile startup batch ladder
+    python benchmarks/bench.py rhs sim    # some of: profile rhs net weights sim overhead sweep memory table1 compile startup batch ladder
 
+profile:  where one right-hand-side evaluation of a real paper run goes, by ablation: the network
+          (and, of it, the update law), the projection, the recording, and the rest (plant, control
+          law, x), each the difference of wall_s / rhs_evals between runs that differ in that part
 rhs:      microseconds per right-hand-side evaluation, compiled kernel vs numpy reference; then per
           evaluation and seed over whole runs, seed-batched kernel vs single-seed, and the share of
           the core's double-precision peak that each reaches
@@ -329,6 +332,37 @@ def bench_sim():
         ws = [simulate(cfg).metrics["wall_s"] for _ in range(3)]
         m = simulate(cfg).metrics
         print(f"{label:24s} {med(ws) * 1e3:8.0f} ms   ({m['rhs_evals']} rhs evals, {med(ws) / m['rhs_evals'] * 1e6:.2f} us each)")
+
+
+def bench_profile(reps=7, horizon=2.0):
+    """Where one right-hand-side evaluation goes, by ablation of real runs (wall_s / rhs_evals of
+    the compiled loop): each configuration differs from the paper's Dropout DNN run in one part,
+    alternated, medians of `reps`. The differences are the parts' costs."""
+    print(f"## profile: one RHS evaluation of the paper network (670 weights), by ablation of real {horizon:g} s runs;")
+    print(f"##          wall_s / rhs_evals, alternated, median of {reps} ({_clock()})")
+    base = ["offtraj.points=0", f"horizon={horizon}", "metrics.transient_end=1.0", "gains.gamma_switch=[1.0]"]
+    runs = {"paper (full)": [], "projection off": ["projection=none"], "recording every 10 ms": ["record.interval=0.01"],
+            "frozen (Gamma = 0)": ["variant=frozen"], "no network (feedback)": ["variant=feedback"]}
+    cfgs = {k: compose(base + v) for k, v in runs.items()}
+    for c in cfgs.values():
+        simulate(c)                                  # compiled and warm
+    us = {k: [] for k in cfgs}
+    for _ in range(reps):
+        for k, c in cfgs.items():
+            m = simulate(c).metrics
+            us[k].append(m["wall_s"] / m["rhs_evals"] * 1e6)
+    u = {k: med(v) for k, v in us.items()}
+    full = u["paper (full)"]
+    for k in cfgs:
+        print(f"{k:24s} {u[k]:6.3f} us")
+    parts = {"network: forward, backward, theta_hat stage arithmetic": full - u["no network (feedback)"],
+             "  of which the update law (backward pass, theta_hat)": full - u["frozen (Gamma = 0)"],
+             "projection": full - u["projection off"],
+             "recording (every 1 ms against every 10 ms)": full - u["recording every 10 ms"],
+             "plant, control law, x integration, the rest": u["no network (feedback)"]}
+    for k, v in parts.items():
+        print(f"{k:56s} {v:6.3f} us  {100 * v / full:5.1f} %")
+    print(f"target: 0.45 us per evaluation single-seed (issue 32); now {full:.3f} us, ratio {full / 0.45:.2f}")
 
 
 def bench_overhead():
@@ -695,7 +729,7 @@ def bench_batch(reps=20000):
               f"ratio {med(tb) / med(t1):.2f}x   ({4 * n_w * B * 8 / 1024:.0f} KiB of weight vectors a batch)")
 
 
-SECTIONS = {"rhs": bench_rhs, "net": bench_net, "weights": bench_weights, "sim": bench_sim, "overhead": bench_overhead, "sweep": bench_sweep,
+SECTIONS = {"profile": bench_profile, "rhs": bench_rhs, "net": bench_net, "weights": bench_weights, "sim": bench_sim, "overhead": bench_overhead, "sweep": bench_sweep,
             "memory": bench_memory, "table1": bench_table1, "compile": bench_compile, "startup": bench_startup,
             "batch": bench_batch, "ladder": bench_ladder, "factorial": bench_factorial}
 

@@ -159,3 +159,22 @@ def test_report_ladder_from_a_store(tmp_path):
         bad = r.invoke(app, ["report", "ladder", "--select", n, "--store", str(store), "--out", str(tmp_path / "z")])
         assert bad.exit_code == 2 and bad.output.startswith("error: --select: must be at most the seeds"), bad.output
         assert bad.output.count("\n") == 1 and not (tmp_path / "z").exists()
+
+
+def test_best_of_n_keeps_the_run_of_lowest_comparison_cost_not_of_lowest_e_rms():
+    """Comparison.m's cost is e_rms^2 + 0.01 u_rms^2: a run with the lowest e_rms but a large u_rms
+    is not the one kept; a diverged run is kept only where its whole block diverged; a last partial
+    block is left out."""
+    def frame(rows):
+        return pd.DataFrame(rows, columns=["seed", "status", "e_rms", "u_rms", "ferr_rms", "u_paper"]).set_index("seed")
+    # block 0 (seeds 0, 1): the base's seed 0 has the lower e_rms (1.0 against 1.1) but cost 1 + 0.01 * 400 = 5,
+    # seed 1 costs 1.21 + 0.01 * 1 = 1.22: seed 1 is kept; block 1 (2, 3): the other arm's seed 2 diverged
+    base = frame([(0, "ok", 1.0, 20.0, 10.0, 100.0), (1, "ok", 1.1, 1.0, 20.0, 200.0),
+                  (2, "ok", 2.0, 1.0, 30.0, 300.0), (3, "ok", 3.0, 1.0, 40.0, 400.0), (4, "ok", 0.1, 0.1, 1.0, 1.0)])
+    other = frame([(0, "ok", 0.5, 1.0, 5.0, 50.0), (1, "ok", 0.9, 1.0, 9.0, 90.0),
+                   (2, "diverged", 0.1, 0.1, 0.1, 0.1), (3, "ok", 1.5, 1.0, 15.0, 150.0), (4, "ok", 9.0, 9.0, 9.0, 9.0)])
+    out = ladder.select_improvement(base, other, 2)
+    # block 0: base keeps seed 1 (ferr 20), other keeps seed 0 (cost 0.26; ferr 5): 75 %; block 1: base keeps
+    # seed 2 (ferr 30), other keeps seed 3 (ferr 15; seed 2 diverged): 50 %; seed 4 is a partial block
+    assert out["ferr_rms"] == (pytest.approx(62.5), 2)
+    assert out["e_rms"] == (pytest.approx(np.median([100 * (1.1 - 0.5) / 1.1, 100 * (2.0 - 1.5) / 2.0])), 2)
