@@ -1,5 +1,6 @@
 """Figures 2-4 of the paper over seeds: median and interquartile band of ||e(t)|| and ||f - Phi_hat(t)||."""
 
+from functools import lru_cache
 from pathlib import Path
 
 import numpy as np
@@ -10,10 +11,30 @@ COLORS = ("tab:blue", "tab:red")
 
 
 def norms(store, rid):
-    """(t, ||e(t)||, ||f - Phi_hat(t)||) from a stored trajectory."""
+    """(t, ||e(t)||, ||f - Phi_hat(t)||) from a stored trajectory, read once per report process (a
+    run's files never change under its id; the figures of a report read the DNN's runs four times)."""
+    return _norms(str(store.root), rid)
+
+
+@lru_cache(maxsize=4096)
+def _norms(root, rid):
+    from ..store import Store
     from .runs import trajectory_norms
-    s = trajectory_norms(store.trajectory(rid))
-    return s["t"], s["e"], s["ferr"]
+    s = trajectory_norms(Store(root).trajectory(rid))
+    return tuple(np.asarray(s[k], dtype=float) for k in ("t", "e", "ferr"))
+
+
+def envelope(t, y, buckets):
+    """(t, y) cut to the min and max of each of `buckets` equal stretches: what a panel `buckets`
+    pixels wide shows of a curve of many more samples, spikes included, at a fraction of the points."""
+    n = len(y)
+    if n <= 2 * buckets:
+        return t, y
+    edges = np.linspace(0, n, buckets + 1).astype(int)
+    lo = np.minimum.reduceat(y, edges[:-1])
+    hi = np.maximum.reduceat(y, edges[:-1])
+    mid = t[(edges[:-1] + edges[1:]) // 2]
+    return np.repeat(mid, 2), np.column_stack([lo, hi]).ravel()
 
 
 def band(store, rids):
@@ -23,6 +44,20 @@ def band(store, rids):
     E = np.vstack([s[1] for s in series])
     F = np.vstack([s[2] for s in series])
     return t, np.percentile(E, [25, 50, 75], axis=0), np.percentile(F, [25, 50, 75], axis=0)
+
+
+def spread(t, lo, hi, buckets):
+    """(t, lower, upper) of a band cut to `buckets` stretches: the least lower and the greatest upper
+    value of each, so the band drawn covers every sample's."""
+    n = len(t)
+    if n <= 2 * buckets:
+        return t, lo, hi
+    edges = np.linspace(0, n, buckets + 1).astype(int)
+    mid = t[(edges[:-1] + edges[1:]) // 2]
+    return mid, np.minimum.reduceat(lo, edges[:-1]), np.maximum.reduceat(hi, edges[:-1])
+
+
+FIG_PIXELS = int(3.5 * 200)     # Figures 2-4: 3.5 in at 200 dpi
 
 
 def paper_figures(store, df, out):
@@ -42,8 +77,9 @@ def paper_figures(store, df, out):
             ndiv = int((df[df["variant"] == var]["status"] == "diverged").sum())
             label = f"{var} (n={len(sub)}" + (f", {ndiv} diverged)" if ndiv else ")")
             for ax, q in zip(axes, (qe, qf)):
-                ax.fill_between(t, q[0], q[2], color=color, alpha=0.25, lw=0)
-                ax.plot(t, q[1], color=color, lw=0.9, label=label)
+                # drawn at the figure's pixel width (envelopes of the full-resolution quantiles)
+                ax.fill_between(*spread(t, q[0], q[2], FIG_PIXELS), color=color, alpha=0.25, lw=0)
+                ax.plot(*envelope(t, q[1], FIG_PIXELS), color=color, lw=0.9, label=label)
             row = sub.iloc[0]
             until, period = row["dropout.until"], row["dropout.period"]
             if period == period and period is not None:       # mark the dropout window and switch instants

@@ -6,9 +6,11 @@ import base64
 import html
 from pathlib import Path
 
+import numpy as np
+
 from . import fmt as _fmt
 from . import fmt_pct as pct
-from .figures import norms
+from .figures import envelope, norms
 
 STYLE = ("body{font-family:sans-serif;max-width:70em;margin:2em auto;font-size:14px}"
          "table{border-collapse:collapse;margin:1em 0}td,th{border:1px solid #ccc;padding:2px 6px;text-align:right}"
@@ -27,8 +29,15 @@ def _img(path, alt):
     return f'<img alt="{html.escape(alt)}" src="data:image/png;base64,{data}">'
 
 
+PANEL_IN, DPI = 1.3, 150      # a panel's width (inches) and the figure's resolution
+
+
 def seed_figure(store, df, out, variants=("dnn", "dropout")):
-    """Small multiples: one panel per seed, ||e(t)|| of each variant (seeds paired); PNG path."""
+    """Small multiples: one panel per seed, ||e(t)|| of each variant (seeds paired); PNG path.
+
+    Drawn for speed at 100 panels: each curve cut to its envelope at the panel's pixel width, no
+    ticks (a shared log axis whose range the title states) and a fixed layout rather than
+    matplotlib's constrained one, which measured 26 of the figure's 44 s."""
     import matplotlib
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
@@ -37,21 +46,37 @@ def seed_figure(store, df, out, variants=("dnn", "dropout")):
     seeds = sorted(set(by[variants[0]].index) & set(by[variants[1]].index))
     cols = max(1, min(10, len(seeds)))
     rows = max(1, -(-len(seeds) // cols))
-    fig, axes = plt.subplots(rows, cols, figsize=(1.3 * cols, 1.0 * rows + 0.4), sharex=True, sharey=True,
-                             squeeze=False, constrained_layout=True)
+    # one scale for all panels, set on each at the end: shared axes (sharex, sharey) propagate every
+    # limit to every sibling, quadratic in the panels (62 of 75 s at 100 seeds)
+    fig, axes = plt.subplots(rows, cols, figsize=(PANEL_IN * cols, 1.0 * rows + 0.4), squeeze=False)
+    fig.subplots_adjust(left=0.01, right=0.99, bottom=0.01, top=1 - 0.4 / (1.0 * rows + 0.4), wspace=0.05,
+                        hspace=0.25)
     for ax in axes.flat:
         ax.set_axis_off()
+    lo, hi, t_end = np.inf, 0.0, 0.0
     for ax, seed in zip(axes.flat, seeds):
         ax.set_axis_on()
         for v, color in zip(variants, ("tab:blue", "tab:red")):
             t, e, _ = norms(store, by[v][seed])
+            t, e = envelope(np.asarray(t), np.asarray(e), int(PANEL_IN * DPI))
             ax.plot(t, e, lw=0.5, color=color)
-        ax.set_yscale("log")
+            pos = e[np.isfinite(e) & (e > 0)]
+            if len(pos):
+                lo, hi = min(lo, float(pos.min())), max(hi, float(pos.max()))
+            t_end = max(t_end, float(np.nanmax(t)) if len(t) else 0.0)
         ax.set_title(f"seed {seed}", fontsize=5, pad=1)
-        ax.tick_params(labelsize=4, length=1, pad=1)
-    fig.suptitle(f"||e(t)|| per seed: {variants[0]} (blue) against {variants[1]} (red)", fontsize=7)
+    for ax in axes.flat[:len(seeds)]:
+        if hi > 0:
+            ax.set_yscale("log")
+            ax.set_ylim(lo, hi)
+        ax.set_xlim(0.0, t_end or 1.0)
+        ax.set_xticks([])
+        ax.set_yticks([])
+        ax.minorticks_off()
+    span = f"; log axis from {lo:.1e} to {hi:.1e}" if hi > 0 else ""
+    fig.suptitle(f"||e(t)|| per seed: {variants[0]} (blue) against {variants[1]} (red){span}", fontsize=7)
     path = Path(out) / "seeds.png"
-    fig.savefig(path, dpi=150, metadata={"Software": None})
+    fig.savefig(path, dpi=DPI, metadata={"Software": None})
     plt.close(fig)
     return path
 
