@@ -143,6 +143,7 @@ def test_a_trial_killed_while_it_reported_reads_interrupted():
     assert trials.trial_error(create_trial(state=TrialState.COMPLETE, value=1.0, user_attrs={"error": None})) is None
 
 
+@pytest.mark.slow   # a stress test of tens of seconds: python -m pytest -m slow
 def test_resume_after_sigkill_gives_the_uninterrupted_sequence(tmp_path):
     args = [sys.executable, "-m", "lbexp", "tune", *TINY, *SEARCH, "tune.name=k", "tune.trials=6", "tune.heartbeat=1",
             "-q"]
@@ -251,6 +252,7 @@ def _popen(store, *extra):
     return subprocess.Popen(args, stdout=subprocess.PIPE, stderr=subprocess.PIPE, start_new_session=True)
 
 
+@pytest.mark.slow   # a stress test of tens of seconds: python -m pytest -m slow
 def test_two_tuners_of_one_study_leave_each_others_trials_alone(tmp_path):
     # issue 24: the second marked the first's live trial failed, and the first crashed
     store = tmp_path / "s"
@@ -270,6 +272,7 @@ def test_two_tuners_of_one_study_leave_each_others_trials_alone(tmp_path):
     assert all(math.isfinite(v) for t in s.trials for v in t.values)          # a shared point waited, never failed
 
 
+@pytest.mark.slow   # a stress test of tens of seconds: python -m pytest -m slow
 def test_tuners_starting_together_on_a_new_store_create_its_storage_once(tmp_path):
     # issue 24: two tuners of different studies raced on creating the SQLite schema (IntegrityError)
     for attempt in range(3):
