@@ -334,13 +334,13 @@ def bench_sim():
         print(f"{label:24s} {med(ws) * 1e3:8.0f} ms   ({m['rhs_evals']} rhs evals, {med(ws) / m['rhs_evals'] * 1e6:.2f} us each)")
 
 
-def bench_profile(reps=7, horizon=2.0):
+def bench_profile(reps=7, horizon=3.0):
     """Where one right-hand-side evaluation goes, by ablation of real runs (wall_s / rhs_evals of
     the compiled loop): each configuration differs from the paper's Dropout DNN run in one part,
     alternated, medians of `reps`. The differences are the parts' costs."""
     print(f"## profile: one RHS evaluation of the paper network (670 weights), by ablation of real {horizon:g} s runs;")
     print(f"##          wall_s / rhs_evals, alternated, median of {reps} ({_clock()})")
-    base = ["offtraj.points=0", f"horizon={horizon}", "metrics.transient_end=1.0", "gains.gamma_switch=[1.0]"]
+    base = ["offtraj.points=0", f"horizon={horizon}", "metrics.transient_end=1.0"]
     runs = {"paper (full)": [], "projection off": ["projection=none"], "recording every 10 ms": ["record.interval=0.01"],
             "frozen (Gamma = 0)": ["variant=frozen"], "no network (feedback)": ["variant=feedback"]}
     cfgs = {k: compose(base + v) for k, v in runs.items()}
