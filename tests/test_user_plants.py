@@ -111,14 +111,15 @@ def test_a_hung_plant_in_a_pool_stops_on_sigint_and_leaves_no_claim(tmp_path):
     """End to end: SIGINT to a sweep whose worker runs a plant's f that never returns."""
     store = tmp_path / "runs"
     cmd = [sys.executable, "-m", "lbexp", "run", "-m", "horizon=1", "solver.dt=1e-3", "offtraj.points=0",
-           "network.depth=2", "network.width=4", "plant.name=custom", "plant.target=tests.user_plants:hanging",
+           "network.depth=2", "network.width=4", "dropout.keep=2", "plant.name=custom",
+           "plant.target=tests.user_plants:hanging",
            "seed=0,1", "runner.workers=1", "--store", str(store), "-q"]
     p = subprocess.Popen(cmd, stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True)
     deadline = time.time() + 240
     while time.time() < deadline and not any((store / "claims").glob("[0-9a-f]*")):
         time.sleep(0.2)
     time.sleep(3)                    # inside the compiled loop, then in f for good
-    assert p.poll() is None
+    assert p.poll() is None, p.communicate()[0]
     t = time.time()
     p.send_signal(signal.SIGINT)
     out, _ = p.communicate(timeout=30)
