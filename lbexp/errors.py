@@ -9,6 +9,13 @@ class UserError(Exception):
         super().__init__(f"{key}: {message}" if key else message)
 
 
+def first_line(exc):
+    """'Type: the first line of its message' (the type alone for an empty one): an exception that
+    is not ours, shown on one line."""
+    text = str(exc).strip().splitlines()
+    return f"{type(exc).__name__}: {text[0]}" if text else type(exc).__name__
+
+
 class InputChanged(UserError):
     """A file the config names is no longer the one its run_id was computed from."""
 

@@ -96,7 +96,7 @@ def _yaml_error(exc):
 
 def to_dict(cfg):
     """Plain resolved dict of everything but the hydra node (whose run-time fields are unset here),
-    in its normal form (plant.normal_form: keys that change nothing reset to their defaults)."""
+    in its normal form (normal.normal_form: keys that change nothing reset to their defaults)."""
     try:
         out = {k: OmegaConf.to_container(cfg[k], resolve=True) if OmegaConf.is_config(cfg[k]) else cfg[k]
                for k in cfg if k != "hydra"}

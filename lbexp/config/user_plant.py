@@ -20,7 +20,7 @@ import re
 import sys
 
 from ..core.plants.base import Plant
-from ..errors import UserError
+from ..errors import UserError, first_line
 
 KEY = "plant.target"
 NAME = re.compile(r"[A-Za-z_]\w*(\.[A-Za-z_]\w*)*")
@@ -39,11 +39,6 @@ def split_target(target):
     return mod_name, attr
 
 
-def _first_line(exc):
-    text = str(exc).strip().splitlines()
-    return f"{type(exc).__name__}: {text[0]}" if text else type(exc).__name__
-
-
 def load(target):
     from numba.core.registry import CPUDispatcher
     mod_name, attr = split_target(target)
@@ -56,7 +51,7 @@ def load(target):
         for part in attr.split(".") if attr else ():
             obj = getattr(obj, part)
     except (Exception, SystemExit) as exc:  # a user module may raise anything on import: one line, naming the key
-        raise UserError(f"cannot load {target}: {_first_line(exc)}", KEY) from None
+        raise UserError(f"cannot load {target}: {first_line(exc)}", KEY) from None
     missing = [a for a in ("N", "X0", "f", "xd", "xd_dot") if not hasattr(obj, a)]
     if missing:
         raise UserError(f"{target} lacks {', '.join(missing)} (see lbexp/core/plants/base.py)", KEY)
@@ -107,10 +102,10 @@ def _trial(target, obj, n, x0):
         try:
             getattr(obj, fn).py_func(x, out)
         except IndexError as exc:
-            raise UserError(f"{what} reads or writes past its arrays of N = {n} entries ({_first_line(exc)})",
+            raise UserError(f"{what} reads or writes past its arrays of N = {n} entries ({first_line(exc)})",
                             KEY) from None
         except Exception as exc:
-            raise UserError(f"{what} raised {_first_line(exc)} in a trial run", KEY) from None
+            raise UserError(f"{what} raised {first_line(exc)} in a trial run", KEY) from None
         # compiled, for the kernel's types, with guard cells either side of each array
         buf = np.full(n + 2 * GUARD, SENTINEL)
         out = buf[GUARD:GUARD + n]
@@ -123,9 +118,9 @@ def _trial(target, obj, n, x0):
         try:
             getattr(obj, fn)(x, out)
         except NumbaError as exc:
-            raise UserError(f"{what} does not compile for float64 arrays ({_first_line(exc)})", KEY) from None
+            raise UserError(f"{what} does not compile for float64 arrays ({first_line(exc)})", KEY) from None
         except Exception as exc:
-            raise UserError(f"{what} raised {_first_line(exc)} in a trial run", KEY) from None
+            raise UserError(f"{what} raised {first_line(exc)} in a trial run", KEY) from None
         edges = np.r_[buf[:GUARD], buf[GUARD + n:], xbuf[:GUARD], xbuf[GUARD + n:]]
         if np.any(edges != SENTINEL):
             raise UserError(f"{what} writes past its arrays of N = {n} entries (compiled, that is a crash)", KEY)

@@ -11,7 +11,8 @@ from ..core import activations, dropout, integrate, network
 from ..errors import UserError
 from . import cost
 from .checks import choice, finite, steps
-from .inputs import cap_bytes, load_init_file, load_masks_file
+from .inputs import load_init_file, load_masks_file
+from .limits import cap_bytes
 from .plant import check_disturbance, check_order, plant_of
 from .schema import Config
 

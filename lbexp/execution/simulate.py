@@ -12,7 +12,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from ..config.inputs import cap_bytes, load_init_file, load_masks_file
+from ..config.inputs import load_init_file, load_masks_file
+from ..config.limits import cap_bytes
 from ..config.plant import plant_of
 from ..core import closed_loop, learning, metrics, network, plants, problem
 from ..core.compiled import host, jitcache

@@ -44,19 +44,25 @@ NEUTRAL_DIGESTS = ("masks_file",)
 # Corrections within NUMERICS_VERSION 3 that move the numbers of some runs only (lbexp/__init__.py
 # lists them): the runs a correction applies to hash its name, so they get new run ids and no run
 # stored before it serves the old numbers; every other run keeps its id.
-AMENDMENTS = {"feedback_offtraj": lambda body: body.get("network", {}).get("enabled") is False}
+# name -> (the NUMERICS_VERSION it amends, whether it applies to a run's hashed config)
+AMENDMENTS = {"feedback_offtraj": (3, lambda body: body.get("network", {}).get("enabled") is False)}
+
+
+def file_sha256(path):
+    """sha256 hex of a file's bytes, read in blocks of 1 MiB (never the whole file at once)."""
+    h = hashlib.sha256()
+    with open(path, "rb") as fh:
+        for block in iter(lambda: fh.read(1 << 20), b""):
+            h.update(block)
+    return h.hexdigest()
 
 
 def sha256_file(path, key, cap):
-    """sha256 of a file's bytes, read in blocks; one larger than `cap` bytes (runner.max_input_mb)
-    is refused before a byte is read."""
+    """file_sha256 of an input file the config names under `key`; one larger than `cap` bytes
+    (runner.max_input_mb) is refused before a byte is read."""
     try:
         check_size(path, key, cap)
-        h = hashlib.sha256()
-        with open(path, "rb") as fh:
-            for block in iter(lambda: fh.read(1 << 20), b""):
-                h.update(block)
-        return h.hexdigest()
+        return file_sha256(path)
     except OSError as exc:
         raise UserError(f"cannot read {path} ({exc.strerror})", key) from None
 
@@ -147,7 +153,7 @@ def run_id(cfg, file_digests=None, numerics=NUMERICS_VERSION):
     body = {k: v for k, v in body.items() if v != {}}          # a group left empty (deviation, all off)
     file_digests = {k: v for k, v in file_digests.items() if not (k in NEUTRAL_DIGESTS and v is None)}
     hashed = {"numerics": int(numerics), "config": body, "digests": file_digests}
-    amended = [name for name, applies in AMENDMENTS.items() if applies(body)] if int(numerics) == 3 else []
+    amended = [name for name, (version, applies) in AMENDMENTS.items() if version == int(numerics) and applies(body)]
     if amended:
         hashed["amended"] = amended
     text = json.dumps(hashed, sort_keys=True, separators=(",", ":"), allow_nan=True)

@@ -11,29 +11,39 @@ COLORS = ("tab:blue", "tab:red")
 
 
 def norms(store, rid):
-    """(t, ||e(t)||, ||f - Phi_hat(t)||) from a stored trajectory, read once per report process (a
-    run's files never change under its id; the figures of a report read the DNN's runs four times)."""
-    return _norms(str(store.root), rid)
+    """(t, ||e(t)||, ||f - Phi_hat(t)||) from a stored trajectory, read once per file version (the
+    figures of a report read the DNN's runs four times): keyed on the file's size and mtime, so a
+    trajectory restored or rerun is read again."""
+    path = store.run_files.path("trajectories", rid, ".parquet")
+    try:
+        st = path.stat()
+        stamp = (st.st_size, st.st_mtime_ns)
+    except OSError:
+        stamp = None                     # store.trajectory names what is wrong
+    return _norms(str(store.root), rid, stamp)
 
 
 @lru_cache(maxsize=4096)
-def _norms(root, rid):
+def _norms(root, rid, stamp):
     from ..store import Store
     from .runs import trajectory_norms
     s = trajectory_norms(Store(root).trajectory(rid))
     return tuple(np.asarray(s[k], dtype=float) for k in ("t", "e", "ferr"))
 
 
+def _stretches(t, buckets):
+    """The start index of each of `buckets` equal stretches of t, and each stretch's middle time."""
+    edges = np.linspace(0, len(t), buckets + 1).astype(int)
+    return edges[:-1], t[(edges[:-1] + edges[1:]) // 2]
+
+
 def envelope(t, y, buckets):
     """(t, y) cut to the min and max of each of `buckets` equal stretches: what a panel `buckets`
     pixels wide shows of a curve of many more samples, spikes included, at a fraction of the points."""
-    n = len(y)
-    if n <= 2 * buckets:
+    if len(y) <= 2 * buckets:
         return t, y
-    edges = np.linspace(0, n, buckets + 1).astype(int)
-    lo = np.minimum.reduceat(y, edges[:-1])
-    hi = np.maximum.reduceat(y, edges[:-1])
-    mid = t[(edges[:-1] + edges[1:]) // 2]
+    starts, mid = _stretches(t, buckets)
+    lo, hi = np.minimum.reduceat(y, starts), np.maximum.reduceat(y, starts)
     return np.repeat(mid, 2), np.column_stack([lo, hi]).ravel()
 
 
@@ -49,12 +59,10 @@ def band(store, rids):
 def spread(t, lo, hi, buckets):
     """(t, lower, upper) of a band cut to `buckets` stretches: the least lower and the greatest upper
     value of each, so the band drawn covers every sample's."""
-    n = len(t)
-    if n <= 2 * buckets:
+    if len(t) <= 2 * buckets:
         return t, lo, hi
-    edges = np.linspace(0, n, buckets + 1).astype(int)
-    mid = t[(edges[:-1] + edges[1:]) // 2]
-    return mid, np.minimum.reduceat(lo, edges[:-1]), np.maximum.reduceat(hi, edges[:-1])
+    starts, mid = _stretches(t, buckets)
+    return mid, np.minimum.reduceat(lo, starts), np.maximum.reduceat(hi, starts)
 
 
 FIG_PIXELS = int(3.5 * 200)     # Figures 2-4: 3.5 in at 200 dpi

@@ -7,15 +7,15 @@ whole); each config against its run id (an edited config no longer hashes to it)
 opening it; and every file lbexp does not write reported, never parsed as ours.
 """
 
-import hashlib
 import json
 import sqlite3
 
 import pyarrow.parquet as pq
 
 from .. import NUMERICS_VERSION
+from ..errors import first_line
 from ..record.columns import STATUSES, STORED_COLUMNS, canonical, required_columns, summary_schema
-from ..record.identity import run_id
+from ..record.identity import file_sha256, run_id
 from .files import (
     LABEL_SCHEMA,
     MARKER,
@@ -39,10 +39,6 @@ RUN_FILES = {"trajectory": ("trajectories", ".parquet"), "layers": ("layers", ".
 # temporaries and locks, dot-files all); a part table's files are PART_NAME's
 SUFFIX = {"failures": ".json", "claims": "", **dict(RUN_FILES.values())}
 TUNE_FILES = ("studies.db", "studies.db-journal", "studies.db-wal", "studies.db-shm")
-
-
-def _first(exc):
-    return f"{type(exc).__name__}: {str(exc).splitlines()[0]}" if str(exc) else type(exc).__name__
 
 
 def verify(store):
@@ -72,7 +68,7 @@ def _summary(store, problems):
             t = pq.read_table(part)
         except Exception as exc:
             torn = True
-            problems.append(f"{part}: unreadable ({_first(exc)})")
+            problems.append(f"{part}: unreadable ({first_line(exc)})")
             continue
         names = [canonical(n) for n in t.column_names]
         t = t.rename_columns(names)
@@ -151,15 +147,7 @@ def _side_tables(store, problems):
                 else:
                     t.cast(schema)
             except Exception as exc:
-                problems.append(f"{part}: unreadable {table} part ({_first(exc)})")
-
-
-def _sha256(path):
-    h = hashlib.sha256()
-    with open(path, "rb") as fh:
-        for block in iter(lambda: fh.read(1 << 20), b""):
-            h.update(block)
-    return h.hexdigest()
+                problems.append(f"{part}: unreadable {table} part ({first_line(exc)})")
 
 
 def _run_files(store, rows, problems):
@@ -167,25 +155,22 @@ def _run_files(store, rows, problems):
     lbexp recorded them); its config complete, and hashing to its run id."""
     for rid, row in sorted(rows.items()):
         for name, (d, suffix) in RUN_FILES.items():
-            path = store.root / d / f"{rid}{suffix}"
+            path = store.run_files.path(d, rid, suffix)
             digest = row.get(f"sha256.{name}")
             if not path.is_file():
                 if name != "layers" or digest:
                     problems.append(f"run {rid}: {name} missing ({path})")
                 continue
             try:
-                if digest:
-                    if _sha256(path) != digest:
-                        problems.append(f"{path}: its bytes are not those written (sha256 differs from the one "
-                                        "its summary row recorded): restore it, or rerun its run with --force")
-                    elif name != "config":
-                        continue
-                elif suffix == ".parquet":
+                if digest and file_sha256(path) != digest:
+                    problems.append(f"{path}: its bytes are not those written (sha256 differs from the one "
+                                    "its summary row recorded): restore it, or rerun its run with --force")
+                elif not digest and suffix == ".parquet":
                     pq.read_table(path)          # no digest recorded: every page decoded
-                if name == "config":
+                if name == "config":             # even with its bytes intact: hashed to its run id
                     _config(path, rid, row.get("numerics"), problems)
             except Exception as exc:
-                problems.append(f"{path}: unreadable ({_first(exc)})")
+                problems.append(f"{path}: unreadable ({first_line(exc)})")
 
 
 def _config(path, rid, numerics, problems):
@@ -218,12 +203,12 @@ def _tune(store, problems):
             elif not {"studies", "trials"} <= tables:
                 problems.append(f"{db}: not an Optuna studies database (no studies and trials tables)")
         except sqlite3.Error as exc:
-            problems.append(f"{db}: not a readable SQLite database ({_first(exc)})")
+            problems.append(f"{db}: not a readable SQLite database ({first_line(exc)})")
     for plan in store_files(store.root / "tune", "fair-*.json") if (store.root / "tune").is_dir() else ():
         try:
             json.loads(plan.read_text())
         except (OSError, ValueError) as exc:
-            problems.append(f"{plan}: unreadable fair-comparison plan ({_first(exc)})")
+            problems.append(f"{plan}: unreadable fair-comparison plan ({first_line(exc)})")
 
 
 def _orphans(store, rows, problems):
@@ -240,7 +225,7 @@ def _orphans(store, rows, problems):
                 if suffix == ".parquet":
                     pq.read_metadata(fp)
             except Exception as exc:
-                problems.append(f"{fp}: unreadable ({_first(exc)})")
+                problems.append(f"{fp}: unreadable ({first_line(exc)})")
     for fp in store_files(store.root / "failures", "*.json"):
         try:
             json.loads(fp.read_text())
