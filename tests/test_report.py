@@ -335,3 +335,13 @@ def test_a_grid_cell_counts_every_seed():
     assert a["median"] == 3.0 and a["median_finished"] == 2.0 and (a["n_ok"], a["n_diverged"]) == (3, 2)
     assert (a["fail_rate"], a["fail_lo"], a["fail_hi"]) == wilson(2, 5)
     assert b["median"] == math.inf and b["median_finished"] == 4.0          # two of three diverged
+
+
+def test_the_per_seed_figure_draws_every_seed_a_diverged_run_included():
+    from lbexp.report.html import seed_panels
+    df = _hand_built()
+    df.loc[(df.variant == "dropout") & (df.seed == 3), "status"] = "diverged"
+    df.loc[(df.variant == "dnn") & (df.seed == 5), "status"] = "failed"        # no outcome: no panel
+    panels = seed_panels(df, ("dnn", "dropout"))
+    assert [s for s, _ in panels] == [s for s in range(12) if s != 5]
+    assert dict(panels)[3]["dropout"] == ("dropout-3", "diverged") and dict(panels)[3]["dnn"][1] == "ok"

@@ -11,6 +11,7 @@ import numpy as np
 from . import fmt as _fmt
 from . import fmt_pct as pct
 from .figures import envelope, norms
+from .outcomes import DIVERGED, runs
 
 STYLE = ("body{font-family:sans-serif;max-width:70em;margin:2em auto;font-size:14px}"
          "table{border-collapse:collapse;margin:1em 0}td,th{border:1px solid #ccc;padding:2px 6px;text-align:right}"
@@ -32,6 +33,15 @@ def _img(path, alt):
 PANEL_IN, DPI = 1.3, 150      # a panel's width (inches) and the figure's resolution
 
 
+def seed_panels(df, variants):
+    """[(seed, {variant: (run_id, status)})] for every seed where each variant has an outcome: a
+    diverged run is drawn up to its divergence and named in its panel's title, never left out."""
+    out = runs(df)
+    by = {v: out[out["variant"] == v].set_index("seed") for v in variants}
+    seeds = sorted(set.intersection(*(set(by[v].index) for v in variants)))
+    return [(s, {v: (by[v].at[s, "run_id"], by[v].at[s, "status"]) for v in variants}) for s in seeds]
+
+
 def seed_figure(store, df, out, variants=("dnn", "dropout")):
     """Small multiples: one panel per seed, ||e(t)|| of each variant (seeds paired); PNG path.
 
@@ -41,9 +51,8 @@ def seed_figure(store, df, out, variants=("dnn", "dropout")):
     import matplotlib
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
-    ok = df[df["status"] == "ok"]
-    by = {v: ok[ok["variant"] == v].set_index("seed")["run_id"] for v in variants}
-    seeds = sorted(set(by[variants[0]].index) & set(by[variants[1]].index))
+    panels = seed_panels(df, variants)
+    seeds = [seed for seed, _ in panels]
     cols = max(1, min(10, len(seeds)))
     rows = max(1, -(-len(seeds) // cols))
     # one scale for all panels, set on each at the end: shared axes (sharex, sharey) propagate every
@@ -54,17 +63,19 @@ def seed_figure(store, df, out, variants=("dnn", "dropout")):
     for ax in axes.flat:
         ax.set_axis_off()
     lo, hi, t_end = np.inf, 0.0, 0.0
-    for ax, seed in zip(axes.flat, seeds):
+    for ax, (seed, arms) in zip(axes.flat, panels):
         ax.set_axis_on()
         for v, color in zip(variants, ("tab:blue", "tab:red")):
-            t, e, _ = norms(store, by[v][seed])
+            t, e, _ = norms(store, arms[v][0])
             t, e = envelope(np.asarray(t), np.asarray(e), int(PANEL_IN * DPI))
             ax.plot(t, e, lw=0.5, color=color)
             pos = e[np.isfinite(e) & (e > 0)]
             if len(pos):
                 lo, hi = min(lo, float(pos.min())), max(hi, float(pos.max()))
             t_end = max(t_end, float(np.nanmax(t)) if len(t) else 0.0)
-        ax.set_title(f"seed {seed}", fontsize=5, pad=1)
+        gone = [v for v in variants if arms[v][1] == DIVERGED]
+        ax.set_title(f"seed {seed}" + (f", {' and '.join(gone)} diverged" if gone else ""), fontsize=5, pad=1,
+                     color="black" if not gone else "tab:purple")
     for ax in axes.flat[:len(seeds)]:
         if hi > 0:
             ax.set_yscale("log")
