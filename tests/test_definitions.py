@@ -224,8 +224,10 @@ def test_the_feedback_baselines_offtraj_error_is_norm_f_and_its_run_ids_are_new(
     assert res.metrics["offtraj_max"] == pytest.approx(norms.max(), rel=1e-12)
     plain = compose(over[:3] + ["dropout=none"])
     ids = identity.run_id(cfg), identity.run_id(plain)
+    at_2 = identity.run_id(cfg, numerics=2)              # an amendment of version 3 leaves version 2's ids
     monkeypatch.setattr(identity, "AMENDMENTS", {})
     assert identity.run_id(cfg) != ids[0] and identity.run_id(plain) == ids[1]
+    assert identity.run_id(cfg, numerics=2) == at_2
 
 
 def _f(plant, x):

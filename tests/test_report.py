@@ -345,3 +345,20 @@ def test_the_per_seed_figure_draws_every_seed_a_diverged_run_included():
     panels = seed_panels(df, ("dnn", "dropout"))
     assert [s for s, _ in panels] == [s for s in range(12) if s != 5]
     assert dict(panels)[3]["dropout"] == ("dropout-3", "diverged") and dict(panels)[3]["dnn"][1] == "ok"
+
+
+def test_envelope_and_spread_keep_each_stretchs_extremes():
+    """What the figures draw of a long curve: per stretch of the pixel width, its min and max (the
+    envelope) and a band's least lower and greatest upper value, from their definition."""
+    from lbexp.report.figures import envelope, spread
+    rng = np.random.default_rng(1)
+    t, y = np.arange(1000) * 0.01, rng.normal(size=1000)
+    te, ye = envelope(t, y, 7)
+    _, lo, hi = spread(t, y, y + 1, 7)
+    edges = np.linspace(0, 1000, 8).astype(int)
+    for k, (a, b) in enumerate(zip(edges[:-1], edges[1:])):
+        assert ye[2 * k] == y[a:b].min() and ye[2 * k + 1] == y[a:b].max()
+        assert lo[k] == y[a:b].min() and hi[k] == (y[a:b] + 1).max()
+        assert te[2 * k] == te[2 * k + 1] == t[(a + b) // 2]
+    short = y[:10]
+    assert envelope(t[:10], short, 7)[1] is short               # short enough: drawn as it is
