@@ -153,10 +153,9 @@ def test_readme_user_plant_example_runs(tmp_path):
     assert bad.returncode == 2 and "plant.target" in bad.stderr and bad.stderr.count("\n") == 1
 
 
-@pytest.mark.slow   # compiles a loop no other test shares (20 s)
 def test_a_plant_built_in_python_runs_on_the_uncached_path():
-    """A Plant with no plant.target (built in a notebook, say) cannot have a generated module; the
-    kernel compiles it in-process and still equals the reference."""
+    """A Plant with no plant.target (built in a notebook, say) cannot have a generated module; its
+    functions are compiled in-process, run in the shared user loop, and still equal the reference."""
     import dataclasses
 
     from tests import user_plants

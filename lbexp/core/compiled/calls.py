@@ -1,12 +1,14 @@
-"""Calling a generated network pass by its address from a compiled loop (kernel.py, batched.py).
+"""Calling a generated network pass, or a user plant's functions, by address from a compiled loop
+(kernel.py, batched.py).
 
 Why an address: a dispatcher passed to a cached function is baked in as a dynamic global, which
 numba will not cache; an address passed at run time is an ordinary argument, so one cached loop
-serves every network shape (jitcache.net_address, netb_address).
+serves every network shape (jitcache.net_address, netb_address) and every user plant
+(jitcache.plant_address).
 """
 
 from llvmlite import ir
-from numba import types
+from numba import njit, types
 from numba.core import cgutils
 from numba.extending import intrinsic
 
@@ -61,3 +63,45 @@ def call_netb(typingctx, addr, th, buf, masks, n_masks, mo, delta0, out, dth):
         builder.call(builder.inttoptr(args[0], fnty.as_pointer()), vals)
         return context.get_dummy_value()
     return sig, codegen_
+
+
+class PlantError(Exception):
+    """A user plant's function raised inside the loop: args = (which, t, x), the call to replay
+    (codegen.plant_entry: 0 f(x, out), 1 x_d(t, out), 2 its derivative)."""
+
+
+@intrinsic
+def _call_plant(typingctx, addr, which, t, x, out):
+    """plant_c at address `addr` (codegen.plant_entry) on C-contiguous x and out: its status."""
+    if not (isinstance(addr, types.Integer) and all(isinstance(a, types.Array) and a.layout == "C" for a in (x, out))):
+        return None
+    sig = types.int64(types.intp, types.intp, types.float64, x, out)
+
+    def codegen_(context, builder, signature, args):
+        c_args = jitcache.PLANT_C_SIG.args
+        fnty = ir.FunctionType(context.get_value_type(jitcache.PLANT_C_SIG.return_type),
+                               [context.get_value_type(t) for t in c_args])
+        ptrs = [builder.bitcast(context.make_array(ty)(context, builder, v).data, fnty.args[2 + k])
+                for k, (ty, v) in enumerate(zip(signature.args[3:], args[3:]))]
+        return builder.call(builder.inttoptr(args[0], fnty.as_pointer()), [args[1], args[2]] + ptrs)
+    return sig, codegen_
+
+
+# The plant functions of the shared user loop (codegen.loop_source(user=True)): plant_code is
+# the address of the plant's plant_c, and a raise inside it stops the loop with PlantError.
+@njit(cache=True, inline="always")
+def plant_f(addr, x, out):
+    if _call_plant(addr, 0, 0.0, x, out) != 0:
+        raise PlantError(0, 0.0, x.copy())
+
+
+@njit(cache=True, inline="always")
+def plant_xd(addr, t, out):
+    if _call_plant(addr, 1, t, out, out) != 0:
+        raise PlantError(1, t, out.copy())
+
+
+@njit(cache=True, inline="always")
+def plant_xd_dot(addr, t, out):
+    if _call_plant(addr, 2, t, out, out) != 0:
+        raise PlantError(2, t, out.copy())

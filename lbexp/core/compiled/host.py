@@ -13,11 +13,10 @@ import threading
 import time
 
 import numpy as np
-from numba import njit
 
 from .. import plants
 from ..closed_loop import INTERRUPTED, OK, RawResult, n_samples, n_snaps, sat_threshold, snap_every, traj_columns
-from . import codegen, jitcache, kernel
+from . import calls, codegen, jitcache, kernel
 
 _halting = False        # set by request_halt(): this process stops every run, now and later
 
@@ -58,18 +57,29 @@ def _run_halting(fn, args, halt):
     return out[0]
 
 
+def _run_plant(plant, fn, args, halt):
+    """_run_halting, with a user plant's raise inside the loop (calls.PlantError) replayed here, in
+    Python, so that the user sees their own exception and its traceback."""
+    try:
+        return _run_halting(fn, args, halt)
+    except calls.PlantError as exc:
+        which, t, x = exc.args
+    name = ("f", "xd", "xd_dot")[which]         # replayed outside the except: no chained PlantError
+    out = np.zeros(plant.n)
+    if which == 0:
+        plant.f(x, out)
+    else:
+        getattr(plant, name)(t, out)
+    raise RuntimeError(f"the plant's {name} raised in the compiled loop at t = {t!r}, x = {list(x)!r}, "
+                       "but not when called again there")
+
+
 # Scalars travel packed: a call with more than 30 arguments compiles to CALL_FUNCTION_EX, which
 # numba cannot inline.
 FPAR = ("ke", "ks", "theta_bar", "dt", "max_state", "sat_threshold", "alpha",
         # the disturbance (core/disturbance.py), then the true plant's parameters from kernel.PRM on
         "dist_kind", "dist_amp", "dist_start", "dist_freq", "u_max", "noisy", "uncertain")
 IPAR = ("period_steps", "until_steps", "n_steps", "method", "record_every", "transient_steps", "net_on", "snap_every")
-
-
-def _user_wrappers(plant):
-    uf, uxd, uxdd = plant.f, plant.xd, plant.xd_dot
-    return (njit(lambda plant_code, x, out: uf(x, out)), njit(lambda plant_code, t, out: uxd(t, out)),
-            njit(lambda plant_code, t, out: uxdd(t, out)))
 
 
 def simulate(p):
@@ -85,10 +95,9 @@ def simulate(p):
     snap, diag = np.full((n_snaps(p), p.theta0.shape[0]), np.nan), np.zeros(2)
     args = (p.sizes, p.bias, p.x0, p.theta0, p.masks, p.sched, p.gamma_values, p.gamma_steps, fpar, ipar, buf, traj,
             sums, counts, halt, snap, diag, p.noise)
-    fn, args = bind(p, args, 1, jitcache.net_task(gen), lambda: jitcache.net_address(p.sizes, p.act_code, p.slope_lag),
-                    kernel.user_simulate)
+    fn, args = bind(p, args, 1, jitcache.net_task(gen), lambda: jitcache.net_address(p.sizes, p.act_code, p.slope_lag))
     t0 = time.perf_counter()
-    status, stop, mau, ps, rs, ov, ev, x, th, ef = _run_halting(fn, args, halt)
+    status, stop, mau, ps, rs, ov, ev, x, th, ef = _run_plant(p.plant, fn, args, halt)
     wall = time.perf_counter() - t0
     return RawResult(int(status), int(stop), sums, counts, float(mau), int(ps), int(rs), float(ov), int(ev), x, th,
                      float(ef), traj, wall, snap, diag[0], int(diag[1]))
@@ -104,35 +113,31 @@ def params(p):
     return fpar, ipar
 
 
-def bind(p, args, B, net_task, net_address, in_process):
+def bind(p, args, B, net_task, net_address):
     """(loop, its arguments) ready to run for Problem p: the cached loop (single-seed, or batched
-    over B lanes) for a built-in plant or a plant.target, compiled or loaded, with the network
-    pass's address and the plant code before `args`; for a Plant built in Python, `in_process`,
-    compiled here. Raises KeyboardInterrupt if this process is halting.
+    over B lanes) for the built-in plants, or the one for user plants with the address of p's
+    plant functions (jitcache.plant_address), compiled or loaded, with the network pass's address
+    and the plant code before `args`. Raises KeyboardInterrupt if this process is halting.
 
-    The loop and the network pass (net_task) compile or load under their own locks, side by side
-    when two workers start on a cold cache; the address is typed as an int before it exists."""
+    The loop, the network pass (net_task) and a plant.target's functions compile or load under
+    their own locks, side by side when two workers start on a cold cache; the address is typed as
+    an int before it exists."""
     plant_code = plants.code(p.plant)
-    if plant_code >= 0:
-        mod = jitcache.loop(B)
-        fn = mod.simulate_builtin
-    else:                       # plant.target: a generated loop, cached like the built-in plants'
-        mod, plant_code = jitcache.user_module(p.plant, B), 0
-        fn = None if mod is None else mod.simulate_user
-    tasks = [net_task]
-    if fn is not None:
-        tasks.append(jitcache.loop_task(mod, fn.__name__, _compile_task(fn, (0, plant_code) + args)))
+    user = plant_code < 0
+    if user and (p.plant.order != 1 or p.plant.nominal):
+        raise ValueError("a user plant is first order and has no parameters (plants/base.py)")
+    mod = jitcache.loop(B, user)
+    fn = mod.simulate_user if user else mod.simulate_builtin
+    tasks = [net_task, jitcache.loop_task(mod, fn.__name__, _compile_task(fn, (0, max(plant_code, 0)) + args))]
+    target = jitcache.user_module(p.plant) if user else None
+    if target is not None:
+        tasks.append(jitcache.plant_task(target))
     jitcache.build(tasks)
-    net = net_address()
-    if fn is not None:
-        args = (net, plant_code) + args
-    else:   # compiled in each process, as numba cannot cache function arguments
-        fn, args = in_process, _user_wrappers(p.plant) + (net, 0) + args
-        with jitcache.slp_vectorize():
-            _compile_task(fn, args)()    # outside the timed region, so wall_s excludes JIT
+    if user:
+        plant_code = jitcache.plant_address(p.plant)
     if _halting:
         raise KeyboardInterrupt
-    return fn, args
+    return fn, (net_address(), plant_code) + args
 
 
 def _compile_task(fn, args):
@@ -211,9 +216,9 @@ def simulate_batch(problems, B):
     args = (p.sizes, p.bias, x0, theta0, masks, p.sched, theta_bar, p.gamma_values, p.gamma_steps, fpar, ipar, buf, traj,
             sums, counts, halt, ires, fres, x_out, th_out, snap, np.stack([q.noise for q in lane_p]))
     fn, args = bind(p, args, B, jitcache.netb_task(jitcache.batch_module(sizes, p.act_code, B)),
-                           lambda: jitcache.netb_address(sizes, p.act_code, B), _user_loop(B))
+                    lambda: jitcache.netb_address(sizes, p.act_code, B))
     t0 = time.perf_counter()
-    _run_halting(_returning(fn), args, halt)
+    _run_plant(p.plant, _returning(fn), args, halt)
     wall = time.perf_counter() - t0
     if (ires[:m, 0] == INTERRUPTED).any():
         raise KeyboardInterrupt
@@ -232,16 +237,3 @@ def _returning(fn):
         fn(*args)
         return (OK,)
     return call
-
-
-_user_loops = {}
-
-
-def _user_loop(B):
-    """The batched loop for a Plant built in Python (no source file), for B lanes."""
-    if B not in _user_loops:
-        src = codegen.user_batch_wrapper(B)
-        ns = {}
-        exec(compile(src, f"<lbexp batched user loop, {B} lanes>", "exec"), ns)
-        _user_loops[B] = ns["simulate_user"]
-    return _user_loops[B]

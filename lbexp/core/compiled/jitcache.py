@@ -1,8 +1,9 @@
 """Compiled kernels: generated modules, cached on disk.
 
-Three kinds, all from codegen: the closed loop for the built-in plants (loop), once per
-machine and lbexp version; the network pass, once per network shape and activation (module,
-net_address); the loop for a plant.target, once per plant file (user_module). Each text is
+Four kinds, all from codegen: the closed loop for the built-in plants and the one for user
+plants (loop), once per machine and lbexp version; the network pass, once per network shape and
+activation (module, net_address); a plant.target's functions, once per plant file (user_module,
+plant_address). Each text is
 written to the kernel directory under a name that is the hash of the text (so a change in the
 generator never reuses a stale file), imported, and compiled by numba with `cache=True`, whose
 object cache sits in __pycache__ beside it. A second process, or a second worker of a sweep,
@@ -45,6 +46,8 @@ NET_C_SIG = types.void(_F64P, types.CPointer(types.int64), _F64P, _F64P, types.i
 # The batched pass's (codegen.batch_netb_c): theta, buffer, masks, number of masks, mask offset,
 # delta0, out, dtheta, all lanes last
 NETB_C_SIG = types.void(_F64P, _F64P, _F64P, types.intp, types.intp, _F64P, _F64P, _F64P)
+# A user plant's entry point (codegen.plant_entry): which function, t, x, out; 1 if it raised
+PLANT_C_SIG = types.int64(types.intp, types.float64, _F64P, _F64P)
 # Estimated one-time compilation of the shape-independent loop (lbexp/config/cost.py has the network pass's)
 LOOP_COMPILE_S = 10
 
@@ -170,30 +173,56 @@ def _load(name, text):
     return mod
 
 
-def loop(B=1):
-    """The shape-independent closed loop for the built-in plants (simulate_builtin), single-seed or
-    batched over B lanes."""
-    key = ("loop", B)
+def loop(B=1, user=False):
+    """The shape-independent closed loop, single-seed or batched over B lanes: simulate_builtin for
+    the built-in plants, or simulate_user for every user plant (user=True)."""
+    key = ("loop", B, user)
     if key not in _loaded:
-        _loaded[key] = _load(codegen.loop_name(B), codegen.loop_source(B))
+        _loaded[key] = _load(codegen.loop_name(B, user), codegen.loop_source(B, user))
     return _loaded[key]
 
 
-def user_module(plant, B=1):
-    """The generated loop for a user's plant (Plant named custom:TARGET), single-seed or batched
-    over B lanes; None for other plants."""
+def user_module(plant):
+    """The generated module of a plant.target's functions (codegen.user_source); None for a plant
+    that is not a plant.target, or whose module has no file (a Plant built in Python)."""
     if not plant.name.startswith("custom:"):
         return None
     target = plant.name[len("custom:"):]
     src = getattr(sys.modules.get(target.partition(":")[0]), "__file__", None)
     if not src:
         return None
-    key = (target, Path(src).read_bytes(), B)
+    key = (target, Path(src).read_bytes(), plant.n)
     if key not in _loaded:
-        text = codegen.user_source(target, hashlib.sha256(key[1]).hexdigest()[:16], B)
-        prefix = "lbexp_user_" if B == 1 else "lbexp_buser_"
-        _loaded[key] = _load(prefix + hashlib.sha256(text.encode()).hexdigest()[:16], text)
+        text = codegen.user_source(target, hashlib.sha256(key[1]).hexdigest()[:16], plant.n)
+        _loaded[key] = _load("lbexp_user_" + hashlib.sha256(text.encode()).hexdigest()[:16], text)
     return _loaded[key]
+
+
+def plant_task(mod):
+    """(module, action) for build(): a plant.target's plant_c as a cfunc."""
+    return _cfunc_task(mod, "plant_c", PLANT_C_SIG, lambda: "compiling the functions of this plant (one-time, a few "
+                       "seconds)")
+
+
+_in_process = {}
+
+
+def plant_address(plant):
+    """Address of the plant_c of a user plant (what the user loop takes as plant_code).
+
+    A plant.target's is cached on disk like the network pass; a Plant built in Python without a
+    file is compiled in this process, once (numba cannot cache a function it finds in no file)."""
+    mod = user_module(plant)
+    if mod is not None:
+        return _address(mod, plant_task)
+    key = (plant.f, plant.xd, plant.xd_dot, plant.n)
+    if key not in _in_process:
+        from numba import carray, cfunc
+        ns = {"carray": carray, "_f": plant.f, "_xd": plant.xd, "_xd_dot": plant.xd_dot}
+        exec(compile("\n".join(codegen.plant_entry(plant.n)) + "\n", f"<lbexp plant {plant.name}>", "exec"), ns)
+        with slp_vectorize():
+            _in_process[key] = cfunc(PLANT_C_SIG, error_model="numpy")(ns["plant_c"])
+    return _in_process[key].address
 
 
 def module(sizes, code, slope_lag=False):

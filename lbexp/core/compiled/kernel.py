@@ -13,9 +13,9 @@ Python. Differences from the reference are in how, never in what:
 The loop itself does not depend on the network's shape: it calls the generated pass through
 its address (call_net), so it is compiled once per machine, and a new shape costs only the
 compilation of its network pass. Built-in plants are called through lbexp.core.plants'
-dispatchers by integer code (`plant_code`); a plant.target gets a generated loop of its own, cached
-the same way. Only a Plant built in Python without a source file is compiled per process
-(numba cannot cache a kernel keyed on function arguments).
+dispatchers by integer code (`plant_code`); user plants share one more loop, which calls a plant's
+functions through the address it gets as plant_code (calls.plant_f), so a new plant compiles only
+its own functions.
 """
 
 import math
@@ -284,10 +284,3 @@ def _simulate(f_fn, xd_fn, xdd_fn, net, plant_code, sizes, bias, x0, theta0, mas
     for i in range(m):
         ef += (x[i] - xd[i]) ** 2
     return status, stop, max_abs_u, proj_steps, rescaled, overshoot, evals, x, th, math.sqrt(ef)
-
-
-@njit(nogil=True, error_model="numpy")
-def user_simulate(f_fn, xd_fn, xdd_fn, net, plant_code, sizes, bias, x0, theta0, masks, sched,
-                  gamma_values, gamma_steps, fpar, ipar, buf, traj, sums, counts, halt, snap, diag, noise):
-    return _simulate(f_fn, xd_fn, xdd_fn, net, plant_code, sizes, bias, x0, theta0, masks, sched,
-                     gamma_values, gamma_steps, fpar, ipar, buf, traj, sums, counts, halt, snap, diag, noise)
