@@ -115,7 +115,7 @@ def _rhs_loop(reps, net, pid, t, x, th, th2, masks, mi, gamma, sizes, bias, fpar
     acc = 0.0
     for r in range(reps):
         kernel._rhs(plants.f, plants.xd, plants.xd_dot, net, pid, t + r * 1e-9, True, x, th, th2, masks, mi, gamma,
-                    sizes, bias, fpar, buf, delta0, xd, xdd, fx, e, u, out, dx, dth, True, aux, noise[0])
+                    sizes, bias, fpar, buf, delta0, xd, xdd, fx, e, u, out, dx, dth, kernel.NET_ON, aux, noise[0])
         acc += dth[0]
     return acc
 
@@ -649,7 +649,7 @@ def _batched_pass_loop(reps, netb, th, buf, masks, mo, delta0, out, dth):
     s = 0.0
     for _ in range(reps):
         buf[0] += 1e-9
-        netb(th, buf, masks, mo, delta0, out, dth)
+        netb(th, buf, masks, mo, delta0, out, dth, 1)
         s += dth[0]
     return s
 
@@ -659,7 +659,7 @@ def _single_loop(net, reps, th, dims, buf, masks, mi, delta0, out, dth):
     s = 0.0
     for _ in range(reps):
         buf[0] += 1e-9
-        net(th, dims, buf, masks, mi, delta0, out, dth)
+        net(th, dims, buf, masks, mi, delta0, out, dth, 1)
         s += dth[0]
     return s
 

@@ -135,7 +135,7 @@ def _net_reference_and_generated(sizes, code, masks, rng):
 
 @njit
 def _via_address(addr, th, dims, buf, masks, mi, delta0, out, dth):
-    calls.call_net(addr, th, dims, buf, masks, mi, delta0, out, dth)
+    calls.call_net(addr, th, dims, buf, masks, mi, delta0, out, dth, 1)
 
 
 # every shape with tanh, every activation on the small shapes (a large one compiles for ~9 s)

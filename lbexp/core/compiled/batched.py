@@ -26,9 +26,9 @@ from . import calls, kernel, lanes, weights
 
 @njit(cache=True, inline="always", error_model="numpy")
 def _rhs(f_fn, xd_fn, xdd_fn, net, plant_code, t, new_t, x, th, th2, masks, n_masks, mo, gamma, bias, ke, ks,
-         theta_bar, live, scratch, net_on, B, fpar, noise, kk):
+         theta_bar, live, scratch, net_mode, B, fpar, noise, kk):
     """kernel._rhs for the live seeds of a batch: dx (B, n), dth (P B, lanes last); active[s] set
-    where the projection acted. scratch: the arrays it fills, packed (a call of more than 30
+    where the projection acted; returns whether the backward pass was skipped (net_mode: kernel's). scratch: the arrays it fills, packed (a call of more than 30
     arguments is one numba cannot inline). noise[s, kk]: seed s's row of the disturbance table
     (first-order plants: no parameters, so no uncertainty)."""
     buf, delta0, xd, xdd, fx, e, u, out, dx, dth, ttau, coef, keep, active = scratch
@@ -50,11 +50,20 @@ def _rhs(f_fn, xd_fn, xdd_fn, net, plant_code, t, new_t, x, th, th2, masks, n_ma
             delta0[i * B + s] = gamma * e[s, i]
         if bias:
             buf[n * B + s] = 1.0
-    if net_on:
-        calls.call_netb(net, th, buf, masks, n_masks, mo, delta0, out, dth)
+    backward = 1
+    if net_mode != kernel.NET_OFF:
+        if net_mode == kernel.NET_FIXED:      # kernel._rhs's rule, for the batch: skipped unless a live delta0 is not finite
+            backward = 0
+            for s in range(B):
+                if live[s]:
+                    for i in range(n):
+                        if not math.isfinite(delta0[i * B + s]):
+                            backward = 1
+        calls.call_netb(net, th, buf, masks, n_masks, mo, delta0, out, dth, backward)
     else:               # the feedback baseline: no network, Phi_hat = 0, dth stays zero
         for i in range(n * B):
             out[i] = 0.0
+    skipped = net_mode == kernel.NET_OFF or backward == 0
     on = False
     for s in range(B):
         active[s] = False
@@ -69,7 +78,7 @@ def _rhs(f_fn, xd_fn, xdd_fn, net, plant_code, t, new_t, x, th, th2, masks, n_ma
                 dx[s, i] += value(kind, amp, start, freq, t, noise[s, kk], i)
             if noisy:
                 e[s, i] = x[s, i] - xd[i]         # the metrics' error is the true one
-        if net_on and th2[s] >= theta_bar[s] * theta_bar[s] * ON_SPHERE:
+        if not skipped and th2[s] >= theta_bar[s] * theta_bar[s] * ON_SPHERE:
             on = True
     if on:
         lanes.dot(th, dth, ttau, B)
@@ -84,6 +93,7 @@ def _rhs(f_fn, xd_fn, xdd_fn, net, plant_code, t, new_t, x, th, th2, masks, n_ma
                 acting = True
         if acting:
             lanes.remove(dth, th, coef, keep, B)
+    return skipped
 
 
 @njit(cache=True, inline="always", error_model="numpy")
@@ -95,8 +105,9 @@ def _simulate(f_fn, xd_fn, xdd_fn, net, plant_code, sizes, bias, x0, theta0, mas
     e_final, and kernel._simulate's diag; x_out[s], th_out (lanes last) the final state; snap the
     theta_hat snapshots, each lanes last."""
     ke, ks, dt, max_state, sat_thr = fpar[0], fpar[1], fpar[3], fpar[4], fpar[5]
-    _, until_steps, n_steps, method, record_every, transient_steps, net_on, snap_every = \
-        ipar[0], ipar[1], ipar[2], ipar[3], ipar[4], ipar[5], ipar[6] != 0, ipar[7]
+    _, until_steps, n_steps, method, record_every, transient_steps, net_on, snap_every, fixed = \
+        ipar[0], ipar[1], ipar[2], ipar[3], ipar[4], ipar[5], ipar[6] != 0, ipar[7], ipar[8] != 0
+    net_mode = kernel.NET_OFF if not net_on else (kernel.NET_FIXED if fixed else kernel.NET_ON)
     n = x0.shape[1]
     PB = theta0.shape[0]
     P = PB // B
@@ -144,6 +155,7 @@ def _simulate(f_fn, xd_fn, xdd_fn, net, plant_code, sizes, bias, x0, theta0, mas
         # One call site of _rhs for RK4's four stages (Euler's one): it is inlined, plant dispatch
         # and all, so a second site would double the loop's code and its compilation. Stage 0 is
         # the evaluation at t_n, which also gives the step's samples and sums.
+        moved = not fixed           # kernel._simulate's rule, for the batch
         for st in range(1 if method == 0 else 4):
             if st == 0:
                 X, TH, T2, ts, new_t = x, th, th2, t, True
@@ -151,10 +163,20 @@ def _simulate(f_fn, xd_fn, xdd_fn, net, plant_code, sizes, bias, x0, theta0, mas
                 c = dt if st == 3 else h2
                 for s in range(B):
                     kernel.stage_state(x[s], dx[s], kx[s], xs[s], c, st == 1)
-                lanes.rk4_stage(th, dth, kth, ths, s2, c, st == 1, B)
-                X, TH, T2, ts, new_t = xs, ths, s2, t + c, st != 2     # stages 1 and 2 share t + h/2
-            _rhs(f_fn, xd_fn, xdd_fn, net, plant_code, ts, new_t, X, TH, T2, masks, n_masks, mo, gamma, bias, ke, ks,
-                 theta_bar, live, scratch, net_on, B, fpar, noise, kk)
+                if moved:
+                    lanes.rk4_stage(th, dth, kth, ths, s2, c, st == 1, B)
+                    TH, T2 = ths, s2
+                else:
+                    TH, T2 = th, th2
+                X, ts, new_t = xs, t + c, st != 2     # stages 1 and 2 share t + h/2
+            skipped = _rhs(f_fn, xd_fn, xdd_fn, net, plant_code, ts, new_t, X, TH, T2, masks, n_masks, mo, gamma, bias,
+                           ke, ks, theta_bar, live, scratch, net_mode, B, fpar, noise, kk)
+            if fixed:
+                if not skipped and not moved:
+                    moved = True
+                    kth[:] = 0.0
+                elif skipped and moved:
+                    dth[:] = 0.0
             if st > 0:
                 continue
             if k % snap_every == 0:
@@ -213,7 +235,8 @@ def _simulate(f_fn, xd_fn, xdd_fn, net, plant_code, sizes, bias, x0, theta0, mas
                     for i in range(n):
                         x[s, i] += dt * dx[s, i]
                     evals[s] += 1
-            lanes.euler_step(th, dth, th2, dt, B)
+            if moved:
+                lanes.euler_step(th, dth, th2, dt, B)
         else:  # classical RK4: k1 was stage 0
             h6 = dt / 6.0
             for s in range(B):
@@ -221,7 +244,8 @@ def _simulate(f_fn, xd_fn, xdd_fn, net, plant_code, sizes, bias, x0, theta0, mas
                     for i in range(n):
                         x[s, i] += h6 * (kx[s, i] + dx[s, i])
                     evals[s] += 4
-            lanes.rk4_final(th, kth, dth, th2, h6, B)
+            if moved:
+                lanes.rk4_final(th, kth, dth, th2, h6, B)
         if white:        # Euler-Maruyama, after the deterministic step, as kernel._simulate
             for s in range(B):
                 if live[s]:
@@ -255,6 +279,7 @@ def _simulate(f_fn, xd_fn, xdd_fn, net, plant_code, sizes, bias, x0, theta0, mas
                 rescaled[s] += 1
                 overshoot[s] = max(overshoot[s], norm / theta_bar[s] - 1.0)
         if scaling:
+            fixed, net_mode = False, kernel.NET_ON if net_on else kernel.NET_OFF
             lanes.scale(th, s2, coef, keep, B)
             for s in range(B):
                 if keep[s] != 0.0:

@@ -16,8 +16,9 @@ from . import jitcache
 
 
 @intrinsic
-def call_net(typingctx, addr, th, dims, buf, masks, mi, delta0, out, dth):
-    """net_c at address `addr` on these arrays (C-contiguous, as the loop allocates them).
+def call_net(typingctx, addr, th, dims, buf, masks, mi, delta0, out, dth, backward):
+    """net_c at address `addr` on these arrays (C-contiguous, as the loop allocates them); the
+    backward pass unless `backward` is 0.
 
     Why an address: a dispatcher passed to a cached function is baked in as a dynamic global,
     which numba will not cache; an address passed at run time is an ordinary argument, so one
@@ -26,13 +27,13 @@ def call_net(typingctx, addr, th, dims, buf, masks, mi, delta0, out, dth):
     arrays = (th, dims, buf, masks, delta0, out, dth)
     if not isinstance(addr, types.Integer) or not all(isinstance(a, types.Array) and a.layout == "C" for a in arrays):
         return None                                      # net_c indexes its arguments as C arrays
-    sig = types.void(types.intp, th, dims, buf, masks, types.intp, delta0, out, dth)
+    sig = types.void(types.intp, th, dims, buf, masks, types.intp, delta0, out, dth, types.intp)
 
     def codegen_(context, builder, signature, args):
         fnty = ir.FunctionType(ir.VoidType(), [context.get_value_type(t) for t in jitcache.NET_C_SIG.args])
         vals = []
         for k, (ty, v) in enumerate(zip(signature.args[1:], args[1:])):
-            if k == 4:                                   # mi
+            if k in (4, 8):                              # mi, backward
                 vals.append(v)
                 continue
             ary = context.make_array(ty)(context, builder, v)
@@ -45,12 +46,13 @@ def call_net(typingctx, addr, th, dims, buf, masks, mi, delta0, out, dth):
 
 
 @intrinsic
-def call_netb(typingctx, addr, th, buf, masks, n_masks, mo, delta0, out, dth):
-    """netb_c at address `addr` (a generated batched pass) on these C-contiguous arrays."""
+def call_netb(typingctx, addr, th, buf, masks, n_masks, mo, delta0, out, dth, backward):
+    """netb_c at address `addr` (a generated batched pass) on these C-contiguous arrays; the
+    backward pass unless `backward` is 0."""
     arrays = (th, buf, masks, delta0, out, dth)
     if not isinstance(addr, types.Integer) or not all(isinstance(a, types.Array) and a.layout == "C" for a in arrays):
         return None
-    sig = types.void(types.intp, th, buf, masks, types.intp, types.intp, delta0, out, dth)
+    sig = types.void(types.intp, th, buf, masks, types.intp, types.intp, delta0, out, dth, types.intp)
 
     def codegen_(context, builder, signature, args):
         fnty = ir.FunctionType(ir.VoidType(), [context.get_value_type(t) for t in jitcache.NETB_C_SIG.args])

@@ -9,11 +9,11 @@ agree to the last bit wherever the dynamics let them. This module only writes te
 jitcache.py compiles and caches it.
 
 The generated module (source) defines, for sizes L_0 .. L_{k+1} and one activation:
-- net(th, dims, buf, masks, mi, delta0, out, dth): with dims = the layer sizes, the input
-  layer x_a in buf[0:L_0] and the masks R_j = masks[mi], the forward pass (out = Phi) and the
-  backward pass dth = Phi'^T delta0. buf (length buffer_size(sizes)) holds the masked layer
-  values from 0, phi' from A = sum(sizes), two delta vectors from 2A and 2A + W (W the widest
-  layer) and, for the activations computed lane by lane, the vector tanh's output from 2A + 2W.
+- net(th, dims, buf, masks, mi, delta0, out, dth, backward): with dims = the layer sizes, the
+  input layer x_a in buf[0:L_0] and the masks R_j = masks[mi], the forward pass (out = Phi) and,
+  unless backward is 0, the backward pass dth = Phi'^T delta0. buf (length buffer_size(sizes))
+  holds the masked layer values from 0, phi' from A = sum(sizes), two delta vectors from 2A and
+  2A + W (W the widest layer) and, for the activations computed lane by lane, the vector tanh's output from 2A + 2W.
 - net_c: the same with a C signature (jitcache.NET_C_SIG: pointers and the masks' shape), which
   jitcache compiles as a numba cfunc; the loop calls it through its address.
 Two more do not depend on the shape: loop_source (kernel._simulate bound to the built-in plants, or
@@ -247,18 +247,21 @@ def source(sizes, code, vector_activation=True, slope_lag=False):
             (["from lbexp.core.activations import act, dact"] if slope_lag else []) + ["",
              f"SIZES = {sizes}", f"CODE = {code}", f"P = {P}", "", "",
              "@njit(cache=True, error_model='numpy')",
-             "def net(th, dims, buf, masks, mi, delta0, out, dth):"]
+             "def net(th, dims, buf, masks, mi, delta0, out, dth, backward):"]
     for j in range(nl):
         lines += _forward_layer(j, sizes[j], sizes[j + 1], off[j], A[j], A[j + 1], j + 1 < nl, code, Atot, zb,
                                 vector_activation, slope_lag)
     bufs = (f"buf[{2 * Atot} + ", f"buf[{2 * Atot + W} + ")
+    back = []
     for i, j in enumerate(range(nl - 1, -1, -1)):
-        lines += _backward_layer(j, sizes[j], sizes[j + 1], off[j], A[j], bufs[(i + 1) % 2], bufs[i % 2], i == 0,
-                                 Atot)
-    lines += ["", "", "def net_c(th, dims, buf, masks, m0, m1, m2, mi, delta0, out, dth):",
+        back += _backward_layer(j, sizes[j], sizes[j + 1], off[j], A[j], bufs[(i + 1) % 2], bufs[i % 2], i == 0,
+                                Atot)
+    # backward = 0: the forward pass alone (a run whose weights cannot move: kernel._rhs)
+    lines += ["    if backward == 0:", "        return"] + back
+    lines += ["", "", "def net_c(th, dims, buf, masks, m0, m1, m2, mi, delta0, out, dth, backward):",
               '    """net on raw pointers (jitcache.NET_C_SIG); jitcache.net_address compiles it as a cfunc."""',
               f"    net(carray(th, ({P},)), carray(dims, ({len(sizes)},)), carray(buf, ({buffer_size(sizes)},)),",
-              f"        carray(masks, (m0, m1, m2)), mi, carray(delta0, ({n},)), carray(out, ({n},)), carray(dth, ({P},)))"]
+              f"        carray(masks, (m0, m1, m2)), mi, carray(delta0, ({n},)), carray(out, ({n},)), carray(dth, ({P},)), backward)"]
     return "\n".join(lines) + "\n"
 
 
@@ -295,7 +298,7 @@ def batch_buffer_rows(sizes):
 def batch_source(sizes, code, B):
     """Python source of the batched pass for `sizes`, activation `code` and B lanes.
 
-    netb(th, buf, masks, mo, delta0, out, dth): every array lanes last (lanes.py), masks the
+    netb(th, buf, masks, mo, delta0, out, dth, backward): every array lanes last (lanes.py), masks the
     flattened (periods, depth, width, B) array and mo the element offset of the mask in force;
     the input layer in buf rows 0 .. L_0 - 1. The same operations per lane as source(sizes, code):
     a vector activation in lanes.fwd_layer, the others finished lane by lane here from ACT."""
@@ -310,7 +313,7 @@ def batch_source(sizes, code, B):
              "from lbexp.core.compiled.lanes import bwd_layer, fwd_layer", "",
              f"SIZES = {sizes}", f"CODE = {code}", f"B = {B}", f"P = {P}", "", "",
              "@njit(cache=True, error_model='numpy')",
-             "def netb(th, buf, masks, mo, delta0, out, dth):"]
+             "def netb(th, buf, masks, mo, delta0, out, dth, backward):"]
     for j in range(nl):
         hidden = j + 1 < nl
         kind = 2 if not hidden else (0 if code in VECTOR_CODES else 1)
@@ -329,15 +332,16 @@ def batch_source(sizes, code, B):
                       "            buf[ia] = m * a",
                       f"            buf[id_] = m * ({dact.format(z='z')})"]
     drows = (2 * Atot, 2 * Atot + W)
+    lines += ["    if backward == 0:", "        return"]
     for i, j in enumerate(range(nl - 1, -1, -1)):
         src, cur = ("delta0", 0) if i == 0 else ("buf", drows[i % 2])
         nxt = drows[(i + 1) % 2] if j > 0 else -1
         lines.append(f"    bwd_layer(th, buf, {src}, buf, dth, {off[j]}, {sizes[j]}, {sizes[j + 1]}, {A[j]}, "
                      f"{Atot + A[j]}, {cur}, {nxt}, {B})")
     nm = f"{len(sizes) - 2} * {width} * {B}"
-    lines += ["", "", "def netb_c(th, buf, masks, n_masks, mo, delta0, out, dth):",
+    lines += ["", "", "def netb_c(th, buf, masks, n_masks, mo, delta0, out, dth, backward):",
               '    """netb on raw pointers (jitcache.NETB_C_SIG); compiled as a cfunc."""',
               f"    netb(carray(th, ({P * B},)), carray(buf, ({batch_buffer_rows(sizes) * B},)), "
               f"carray(masks, (n_masks * {nm},)), mo,",
-              f"         carray(delta0, ({n * B},)), carray(out, ({n * B},)), carray(dth, ({P * B},)))"]
+              f"         carray(delta0, ({n * B},)), carray(out, ({n * B},)), carray(dth, ({P * B},)), backward)"]
     return "\n".join(lines) + "\n"

@@ -17,6 +17,7 @@ import numpy as np
 from .. import plants
 from ..closed_loop import INTERRUPTED, OK, RawResult, n_samples, n_snaps, sat_threshold, snap_every, traj_columns
 from . import calls, codegen, jitcache, kernel
+from .simd import VECTOR_CODES
 
 _halting = False        # set by request_halt(): this process stops every run, now and later
 
@@ -79,7 +80,18 @@ def _run_plant(plant, fn, args, halt):
 FPAR = ("ke", "ks", "theta_bar", "dt", "max_state", "sat_threshold", "alpha",
         # the disturbance (core/disturbance.py), then the true plant's parameters from kernel.PRM on
         "dist_kind", "dist_amp", "dist_start", "dist_freq", "u_max", "noisy", "uncertain")
-IPAR = ("period_steps", "until_steps", "n_steps", "method", "record_every", "transient_steps", "net_on", "snap_every")
+IPAR = ("period_steps", "until_steps", "n_steps", "method", "record_every", "transient_steps", "net_on", "snap_every",
+        "fixed")
+
+
+def weights_fixed(p):
+    """Whether theta_hat provably never moves in Problem p, so that the loops may skip its passes:
+    no network (network.enabled=false), or Gamma = 0 throughout with a bounded activation (tanh,
+    sigmoid: every neuron's value finite, so dth = Phi'^T (0 e) is +-0 wherever e is finite); and
+    no weight is -0.0, the one value that adding +-0 can change (-0 + 0 = +0)."""
+    bounded = p.act_code in VECTOR_CODES
+    no_minus_zero = not np.any((p.theta0 == 0.0) & np.signbit(p.theta0))
+    return no_minus_zero and (not p.net_on or (bounded and not np.any(p.gamma_values != 0.0)))
 
 
 def simulate(p):
@@ -106,7 +118,7 @@ def simulate(p):
 def params(p):
     """(fpar, ipar): Problem p's scalars as the loops take them (FPAR, IPAR)."""
     derived = {"sat_threshold": sat_threshold(p.act_code), "period_steps": max(p.period_steps, 1),
-               "net_on": int(p.net_on), "snap_every": snap_every(p)}
+               "net_on": int(p.net_on), "snap_every": snap_every(p), "fixed": int(weights_fixed(p))}
     fpar = np.array([float(derived[k] if k in derived else getattr(p, k)) for k in FPAR] + list(p.prm))
     assert len(FPAR) == kernel.PRM
     ipar = np.array([int(derived[k] if k in derived else getattr(p, k)) for k in IPAR], dtype=np.int64)
@@ -207,6 +219,7 @@ def simulate_batch(problems, B):
     theta_bar = np.array([q.theta_bar for q in lane_p])
     x0 = np.array([q.x0 for q in lane_p], dtype=float)
     fpar, ipar = params(p)
+    ipar[IPAR.index("fixed")] = int(all(weights_fixed(q) for q in lane_p))     # theta0 differs by seed
     buf = aligned(np.zeros(codegen.batch_buffer_rows(sizes) * B))
     halt = np.zeros(1, dtype=np.int64)
     ires, fres = np.zeros((B, 5), dtype=np.int64), np.zeros((B, 5))

@@ -39,13 +39,14 @@ from . import codegen
 _loaded = {}
 
 # The C signature of a generated network pass (codegen's net_c): theta, layer sizes, scratch
-# buffer, masks and the masks' three dimensions, mask index, delta0, out, dtheta.
+# buffer, masks and the masks' three dimensions, mask index, delta0, out, dtheta, and whether to
+# run the backward pass.
 _F64P = types.CPointer(types.float64)
 NET_C_SIG = types.void(_F64P, types.CPointer(types.int64), _F64P, _F64P, types.intp, types.intp, types.intp,
-                       types.intp, _F64P, _F64P, _F64P)
+                       types.intp, _F64P, _F64P, _F64P, types.intp)
 # The batched pass's (codegen.batch_netb_c): theta, buffer, masks, number of masks, mask offset,
-# delta0, out, dtheta, all lanes last
-NETB_C_SIG = types.void(_F64P, _F64P, _F64P, types.intp, types.intp, _F64P, _F64P, _F64P)
+# delta0, out, dtheta, all lanes last; whether to run the backward pass
+NETB_C_SIG = types.void(_F64P, _F64P, _F64P, types.intp, types.intp, _F64P, _F64P, _F64P, types.intp)
 # A user plant's entry point (codegen.plant_entry): which function, t, x, out; 1 if it raised
 PLANT_C_SIG = types.int64(types.intp, types.float64, _F64P, _F64P)
 # Estimated one-time compilation of the shape-independent loop (lbexp/config/cost.py has the network pass's)

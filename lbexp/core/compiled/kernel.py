@@ -30,15 +30,20 @@ from ..projection import ON_SPHERE
 from . import calls, weights
 
 PRM = 14           # fpar[PRM:]: the true plant's parameters (host.FPAR)
+NET_OFF, NET_ON, NET_FIXED = 0, 1, 2    # _rhs's net_mode
 
 
 @njit(cache=True, inline="always", error_model="numpy")
 def _rhs(f_fn, xd_fn, xdd_fn, net, plant_code, t, new_t, x, th, th2, masks, mi, gamma, sizes, bias, fpar,
-         buf, delta0, xd, xdd, fx, e, u, out, dx, dth, net_on, aux, nz):
+         buf, delta0, xd, xdd, fx, e, u, out, dx, dth, net_mode, aux, nz):
     """dx, dth at (t, x, th) with ||th||^2 = th2 given (net: the address of the network pass).
 
-    Fills e, fx, u, out = phi_hat; returns whether the projection acted. net_on False (the
-    feedback baseline, network.enabled=false): no network, Phi_hat = 0 and dth left as it is (zero).
+    Fills e, fx, u, out = phi_hat; returns (whether the projection acted, whether the backward
+    pass was skipped). net_mode: NET_OFF (the feedback baseline, network.enabled=false): no network,
+    Phi_hat = 0 and dth left as it is (zero); NET_ON; NET_FIXED, a run whose weights cannot move
+    (host.weights_fixed): the backward pass is skipped, and dth left as it is, wherever delta0 is
+    finite, since dth = Phi'^T delta0 is then +-0 throughout and theta_hat + c dth = theta_hat bit
+    for bit; a non-finite delta0 runs it, for the NaNs the reference gets.
     A second-order plant (n = 2 m network outputs): the tracked signal is r = e_dot + alpha e, the
     torque u = M(q) v (controller.filtered) and q_ddot = fx[m:] + M(q)^-1 u; aux holds r, v,
     M^-1 u and the measured state. nz: the step's row of the disturbance table (host.DPAR's
@@ -77,8 +82,14 @@ def _rhs(f_fn, xd_fn, xdd_fn, net, plant_code, t, new_t, x, th, th2, masks, mi, 
             delta0[i] = gamma * r[i]
     if bias:
         buf[n] = 1.0
-    if net_on:
-        calls.call_net(net, th, sizes, buf, masks, mi, delta0, out, dth)
+    backward = 1
+    if net_mode != NET_OFF:
+        if net_mode == NET_FIXED:
+            backward = 0
+            for i in range(m):
+                if not math.isfinite(delta0[i]):
+                    backward = 1
+        calls.call_net(net, th, sizes, buf, masks, mi, delta0, out, dth, backward)
     else:
         for i in range(m):
             out[i] = 0.0
@@ -106,12 +117,14 @@ def _rhs(f_fn, xd_fn, xdd_fn, net, plant_code, t, new_t, x, th, th2, masks, mi, 
         for i in range(m):
             e[i] = x[i] - xd[i]           # the metrics' error is the true one
     active = False
-    if net_on and th2 >= theta_bar * theta_bar * ON_SPHERE:
+    skipped = net_mode == NET_OFF or backward == 0
+    # a skipped backward pass leaves dth = +-0: theta^T tau = +-0, and the projection cannot act
+    if not skipped and th2 >= theta_bar * theta_bar * ON_SPHERE:
         ttau = weights.dot(th, dth)
         if ttau > 0.0:
             weights.remove(dth, th, ttau / th2)
             active = True
-    return active
+    return active, skipped
 
 
 @njit(cache=True, inline="always", error_model="numpy")
@@ -149,8 +162,9 @@ def _simulate(f_fn, xd_fn, xdd_fn, net, plant_code, sizes, bias, x0, theta0, mas
     theta_hat at every snap_every-th step; diag = (sum over steps of the share of the hidden
     neurons in force whose slope is below sat_threshold, the number of those steps)."""
     theta_bar, dt, max_state, sat_thr = fpar[2], fpar[3], fpar[4], fpar[5]
-    _, until_steps, n_steps, method, record_every, transient_steps, net_on, snap_every = \
-        ipar[0], ipar[1], ipar[2], ipar[3], ipar[4], ipar[5], ipar[6] != 0, ipar[7]
+    _, until_steps, n_steps, method, record_every, transient_steps, net_on, snap_every, fixed = \
+        ipar[0], ipar[1], ipar[2], ipar[3], ipar[4], ipar[5], ipar[6] != 0, ipar[7], ipar[8] != 0
+    net_mode = NET_OFF if not net_on else (NET_FIXED if fixed else NET_ON)
     n = x0.shape[0]
     m = sizes[sizes.shape[0] - 1]      # the network's outputs: n, or n / 2 for a second-order plant
     P = theta0.shape[0]
@@ -188,16 +202,30 @@ def _simulate(f_fn, xd_fn, xdd_fn, net, plant_code, sizes, bias, x0, theta0, mas
         # One call site of _rhs for RK4's four stages (Euler's one), as in batched._simulate: it is
         # inlined, plant dispatch and all, so a second site would double the loop's code and its
         # compilation. Stage 0 is the evaluation at t_n, which also gives the step's samples and sums.
+        # moved: whether theta_hat's stages differ from theta_hat in this step. Where the weights
+        # cannot move (fixed), they do not until a stage runs its backward pass (a non-finite delta0),
+        # so the passes over the weights are skipped until then.
+        moved = not fixed
         for st in range(1 if method == 0 else 4):
             if st == 0:
                 X, TH, T2, ts, new_t = x, th, th2, t, True
             else:
                 c = dt if st == 3 else h2
                 stage_state(x, dx, kx, xs, c, st == 1)
-                T2 = weights.rk4_stage(th, dth, kth, ths, c, st == 1)
-                X, TH, ts, new_t = xs, ths, t + c, st != 2      # stages 1 and 2 share t + h/2
-            acted = _rhs(f_fn, xd_fn, xdd_fn, net, plant_code, ts, new_t, X, TH, T2, masks, mi, gamma, sizes, bias,
-                         fpar, buf, delta0, xd, xdd, fx, e, u, out, dx, dth, net_on, aux, nz)
+                if moved:
+                    T2 = weights.rk4_stage(th, dth, kth, ths, c, st == 1)
+                    TH = ths
+                else:               # theta_hat + c (+-0) = theta_hat, bit for bit
+                    TH, T2 = th, th2
+                X, ts, new_t = xs, t + c, st != 2      # stages 1 and 2 share t + h/2
+            acted, skipped = _rhs(f_fn, xd_fn, xdd_fn, net, plant_code, ts, new_t, X, TH, T2, masks, mi, gamma, sizes,
+                                  bias, fpar, buf, delta0, xd, xdd, fx, e, u, out, dx, dth, net_mode, aux, nz)
+            if fixed:
+                if not skipped and not moved:
+                    moved = True
+                    kth[:] = 0.0    # what the skipped stages' dth = +-0 would have summed to
+                elif skipped and moved:
+                    dth[:] = 0.0    # this stage's dth, after a stage that wrote its own
             if st > 0:
                 continue
             if k % snap_every == 0:
@@ -256,13 +284,15 @@ def _simulate(f_fn, xd_fn, xdd_fn, net, plant_code, sizes, bias, x0, theta0, mas
         if method == 0:  # forward Euler
             for i in range(n):
                 x[i] += dt * dx[i]
-            th2 = weights.euler_step(th, dth, dt)
+            if moved:
+                th2 = weights.euler_step(th, dth, dt)
             evals += 1
         else:  # classical RK4: k1 was stage 0
             h6 = dt / 6.0
             for i in range(n):
                 x[i] += h6 * (kx[i] + dx[i])
-            th2 = weights.rk4_final(th, kth, dth, h6)
+            if moved:
+                th2 = weights.rk4_final(th, kth, dth, h6)
             evals += 4
         if white:
             for i in range(n):
@@ -277,6 +307,7 @@ def _simulate(f_fn, xd_fn, xdd_fn, net, plant_code, sizes, bias, x0, theta0, mas
         if th2 > theta_bar * theta_bar:     # the discrete projection (projection.to_ball)
             norm = math.sqrt(th2)
             th2 = weights.scale(th, theta_bar / norm)
+            fixed, net_mode = False, NET_ON if net_on else NET_OFF     # rescaled: no longer known fixed
             rescaled += 1
             overshoot = max(overshoot, norm / theta_bar - 1.0)
     xd_fn(plant_code, stop * dt, xd)
