@@ -204,3 +204,37 @@ def test_learn_layers_counts_a_layer_only_past_the_threshold():
     assert s["learn_layers"] == 1 and math.isnan(s["sat_share"])
     final[40:] *= 1 + 0.5 * learning.LEARN_THRESHOLD        # V_1 by half of it: still not learning
     assert learning.summary(p, raw)["learn_layers"] == 1
+
+
+def test_a_fixed_run_whose_state_blows_up_gets_the_references_nans_bit_for_bit():
+    # Gamma = 0 skips the backward pass (host.weights_fixed) only while delta0 is finite: here x
+    # overflows within an RK4 step, delta0 = 0 * inf is NaN, and theta_hat must turn NaN as the
+    # reference's does, in the single-seed and the batched loop alike
+    over = ["horizon=3", "solver=rk4", "solver.dt=0.05", "record.interval=0.05", "solver.max_state=1e300",
+            "projection=none", "variant=frozen", "network.init_std=1", "gains.ke=0.1", "offtraj.points=0"]
+    cfgs = [compose(over + [f"seed={s}"]) for s in (0, 1, 4, 5)]      # 1 does not diverge: a lane that goes on
+    ps = [S.prepare(c) for c in cfgs]
+    assert all(host.weights_fixed(p) for p in ps)
+    batch = host.simulate_batch(ps, 4)
+    for p, b in zip(ps, batch):
+        k, r = host.simulate(p), closed_loop.simulate(p)
+        assert r.status == closed_loop.OK or np.isnan(r.theta_final).any()    # where it diverges, by the NaNs
+        for run in (k, b):
+            assert (run.status, run.stop_step) == (r.status, r.stop_step)
+            for a, ref in ((run.theta_final, r.theta_final), (run.x_final, r.x_final), (run.traj, r.traj)):
+                assert np.array_equal(a, ref, equal_nan=True)
+    assert sum(np.isnan(b.theta_final).any() for b in batch) == 3
+
+
+@pytest.mark.parametrize("variant", ["frozen", "feedback"])
+def test_a_minus_zero_weight_is_not_fixed_and_ends_as_the_reference_has_it(variant):
+    # -0 + 0 = +0: the one weight that adding dth = +-0 changes, so such a run takes every pass
+    p = S.prepare(compose(SHORT + [f"variant={variant}"]))
+    assert host.weights_fixed(p)
+    p.theta0 = p.theta0.copy()
+    p.theta0[[3, 200]] = -0.0
+    assert not host.weights_fixed(p)
+    k, r = host.simulate(p), closed_loop.simulate(p)
+    bits = np.ndarray.view
+    assert np.array_equal(bits(k.theta_final, np.int64), bits(r.theta_final, np.int64))      # the zeros' signs too
+    assert np.array_equal(k.traj, r.traj, equal_nan=True)
