@@ -67,6 +67,23 @@ def test_the_paper_network_with_its_projection_acting_in_some_lanes_and_not_othe
     assert len(set(steps)) > 1 and min(steps) > 0
 
 
+@pytest.mark.parametrize("method", ["rk4", "euler"])
+def test_the_update_fused_into_the_backward_pass_is_the_separate_passes_bit_for_bit(method, monkeypatch):
+    # host.FUSE off: every stage's weights by their own passes (lanes.rk4_stage, rk4_final,
+    # euler_step) and ||theta_hat||^2 summed at every step; on: written in the backward pass where
+    # the projection cannot act, the norm summed only where a bound cannot decide. Margin 6: the
+    # projection starts acting partway, so both kinds of stage and both kinds of norm occur
+    ps = _problems(SHORT + ["horizon=0.1", "projection.margin=6", "dropout.until=0.05", "gains.gamma_switch=[0.05]",
+                            "metrics.transient_end=0.05", f"solver={method}"])
+    fused = host.simulate_batch(ps, B)
+    monkeypatch.setattr(host, "FUSE", False)
+    separate = host.simulate_batch(ps, B)
+    assert max(r.proj_steps for r in fused) > 0 and min(r.proj_steps for r in fused) < ps[0].n_steps
+    for a, b in zip(fused, separate):
+        for f in FIELDS:
+            assert np.array_equal(getattr(a, f), getattr(b, f), equal_nan=True), f
+
+
 def test_a_lane_that_diverges_stops_at_its_own_step_and_leaves_the_others_alone():
     ps = _problems(["horizon=0.8", "solver=euler", "solver.dt=0.05", "record.interval=0.05", "dropout.period=0.1",
                     "offtraj.points=0", "projection=none", "solver.max_state=40"])

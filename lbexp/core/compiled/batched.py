@@ -26,10 +26,12 @@ from . import calls, kernel, lanes, weights
 
 @njit(cache=True, inline="always", error_model="numpy")
 def _rhs(f_fn, xd_fn, xdd_fn, net, plant_code, t, new_t, x, th, th2, masks, n_masks, mo, gamma, bias, ke, ks,
-         theta_bar, live, scratch, net_mode, B, fpar, noise, kk):
+         theta_bar, live, scratch, net_mode, B, fpar, noise, kk, upd):
     """kernel._rhs for the live seeds of a batch: dx (B, n), dth (P B, lanes last); active[s] set
-    where the projection acted; returns whether the backward pass was skipped (net_mode: kernel's). scratch: the arrays it fills, packed (a call of more than 30
-    arguments is one numba cannot inline). noise[s, kk]: seed s's row of the disturbance table
+    where the projection acted; returns whether the backward pass was skipped (net_mode: kernel's).
+    scratch: the arrays it fills, packed (a call of more than 30 arguments is one numba cannot
+    inline); upd = (w0, kth, P, Q, sc, gn), the weights' update the backward pass writes
+    (lanes.bwd_layer; dth is Q where the projection may act). noise[s, kk]: seed s's row of the disturbance table
     (first-order plants: no parameters, so no uncertainty)."""
     buf, delta0, xd, xdd, fx, e, u, out, dx, dth, ttau, coef, keep, active = scratch
     kind, amp, start, freq, u_max = int(fpar[7]), fpar[8], fpar[9], fpar[10], fpar[11]
@@ -59,7 +61,8 @@ def _rhs(f_fn, xd_fn, xdd_fn, net, plant_code, t, new_t, x, th, th2, masks, n_ma
                     for i in range(n):
                         if not math.isfinite(delta0[i * B + s]):
                             backward = 1
-        calls.call_netb(net, th, buf, masks, n_masks, mo, delta0, out, dth, backward)
+        w0, kth, Pu, Qu, sc, gn = upd
+        calls.call_netb(net, th, buf, masks, n_masks, mo, delta0, out, w0, kth, Pu, Qu, sc, gn, backward)
     else:               # the feedback baseline: no network, Phi_hat = 0, dth stays zero
         for i in range(n * B):
             out[i] = 0.0
@@ -126,9 +129,18 @@ def _simulate(f_fn, xd_fn, xdd_fn, net, plant_code, sizes, bias, x0, theta0, mas
         slopes += sizes[j]
     slopes += sizes[0]
     th2, s2, ttau = np.empty(B), np.empty(B), np.empty(B)
+    # Fused updates (lanes.bwd_layer writes a stage's weights in its backward pass, where the
+    # projection cannot act): th2 is then not summed; nb bounds ||theta_hat|| instead, and the
+    # norm itself is summed only where a decision needs it (fuse_stage).
+    junk, sc, gn, gprev, gsum = weights.empty(PB), np.zeros(3), np.zeros(B), np.zeros(B), np.zeros(B)
+    nb, T2b, s2x = np.empty(B), np.empty(B), np.empty(B)
+    exact = True                       # th2 holds ||theta_hat||^2 (else only nb bounds it)
+    fuse_on = ipar[9] != 0
+    upd = (th, kth, junk, dth, sc, gn)
     coef, keep = np.zeros(B), np.zeros(B)
     active, live = np.zeros(B, np.bool_), np.ones(B, np.bool_)
     lanes.dot(th, th, th2, B)
+    norm_bounds(th2, nb)
     max_abs_u, overshoot = np.zeros(B), np.zeros(B)
     proj_steps, rescaled, evals = np.zeros(B, np.int64), np.zeros(B, np.int64), np.zeros(B, np.int64)
     scratch = (buf, delta0, xd, xdd, fx, e, u, out, dx, dth, ttau, coef, keep, active)
@@ -155,22 +167,57 @@ def _simulate(f_fn, xd_fn, xdd_fn, net, plant_code, sizes, bias, x0, theta0, mas
         # One call site of _rhs for RK4's four stages (Euler's one): it is inlined, plant dispatch
         # and all, so a second site would double the loop's code and its compilation. Stage 0 is
         # the evaluation at t_n, which also gives the step's samples and sums.
+        if k % record_every == 0 and not exact:     # the sample's ||theta_hat||, summed
+            lanes.dot(th, th, th2, B)
+            norm_bounds(th2, nb)
+            exact = True
+        if k % snap_every == 0:     # before the stages: a fused Euler step writes theta_hat in its backward pass
+            r0 = (k // snap_every) * PB
+            for i in range(P):
+                for s in range(B):
+                    if live[s]:
+                        snap[r0 + i * B + s] = th[i * B + s]
         moved = not fixed           # kernel._simulate's rule, for the batch
+        fused = False               # whether the last stage's backward pass wrote this one's weights
+        for s in range(B):
+            gsum[s] = 0.0
         for st in range(1 if method == 0 else 4):
             if st == 0:
-                X, TH, T2, ts, new_t = x, th, th2, t, True
+                X, TH, ts, new_t = x, th, t, True
+                T2, t2_exact = stage_norm(th2, exact, nb, gprev, 0.0, T2b)
             else:
                 c = dt if st == 3 else h2
                 for s in range(B):
                     kernel.stage_state(x[s], dx[s], kx[s], xs[s], c, st == 1)
-                if moved:
+                if fused:
+                    TH = ths
+                    T2, t2_exact = stage_norm(th2, False, nb, gprev, c, T2b)
+                elif moved:
                     lanes.rk4_stage(th, dth, kth, ths, s2, c, st == 1, B)
-                    TH, T2 = ths, s2
+                    TH, T2, t2_exact = ths, s2, True
                 else:
-                    TH, T2 = th, th2
+                    TH = th
+                    T2, t2_exact = stage_norm(th2, exact, nb, gprev, 0.0, T2b)
                 X, ts, new_t = xs, t + c, st != 2     # stages 1 and 2 share t + h/2
+            fuse = False
+            if fuse_on and not fixed and k < n_steps:      # the last sample's evaluation updates nothing
+                fuse = not _near(T2, theta_bar, live, B)
+                if not fuse and not t2_exact:      # a bound could not rule the projection out: the norm itself
+                    lanes.dot(TH, TH, s2x, B)
+                    T2 = s2x
+                    fuse = not _near(T2, theta_bar, live, B)
+            if fuse:
+                upd = fuse_mode(th, kth, ths, junk, dth, sc, gn, method, st, h2, dt)
+            else:
+                upd = plain_mode(th, kth, junk, dth, sc, gn)
             skipped = _rhs(f_fn, xd_fn, xdd_fn, net, plant_code, ts, new_t, X, TH, T2, masks, n_masks, mo, gamma, bias,
-                           ke, ks, theta_bar, live, scratch, net_mode, B, fpar, noise, kk)
+                           ke, ks, theta_bar, live, scratch, net_mode, B, fpar, noise, kk, upd)
+            if not skipped:
+                w = 2.0 if st == 1 or st == 2 else 1.0
+                for s in range(B):
+                    gprev[s] = math.sqrt(gn[s])
+                    gsum[s] += w * gprev[s]
+            fused = fuse
             if fixed:
                 if not skipped and not moved:
                     moved = True
@@ -179,12 +226,6 @@ def _simulate(f_fn, xd_fn, xdd_fn, net, plant_code, sizes, bias, x0, theta0, mas
                     dth[:] = 0.0
             if st > 0:
                 continue
-            if k % snap_every == 0:
-                r0 = (k // snap_every) * PB
-                for i in range(P):
-                    for s in range(B):
-                        if live[s]:
-                            snap[r0 + i * B + s] = th[i * B + s]
             if k % record_every == 0:
                 r = k // record_every
                 for s in range(B):
@@ -235,8 +276,13 @@ def _simulate(f_fn, xd_fn, xdd_fn, net, plant_code, sizes, bias, x0, theta0, mas
                     for i in range(n):
                         x[s, i] += dt * dx[s, i]
                     evals[s] += 1
-            if moved:
+            if fused:
+                step_bounds(nb, gsum, dt)
+                exact = False
+            elif moved:
                 lanes.euler_step(th, dth, th2, dt, B)
+                norm_bounds(th2, nb)
+                exact = True
         else:  # classical RK4: k1 was stage 0
             h6 = dt / 6.0
             for s in range(B):
@@ -244,18 +290,30 @@ def _simulate(f_fn, xd_fn, xdd_fn, net, plant_code, sizes, bias, x0, theta0, mas
                     for i in range(n):
                         x[s, i] += h6 * (kx[s, i] + dx[s, i])
                     evals[s] += 4
-            if moved:
+            if fused:
+                step_bounds(nb, gsum, h6)
+                exact = False
+            elif moved:
                 lanes.rk4_final(th, kth, dth, th2, h6, B)
+                norm_bounds(th2, nb)
+                exact = True
         if white:        # Euler-Maruyama, after the deterministic step, as kernel._simulate
             for s in range(B):
                 if live[s]:
                     for i in range(n):
                         x[s, i] += noise[s, k, PROCESS, i]
+        if not exact:       # the norm itself where its bound cannot rule out divergence or the ball's edge
+            for s in range(B):
+                if live[s] and not (nb[s] < FINITE_NORM and nb[s] < theta_bar[s]):
+                    exact = True
+            if exact:
+                lanes.dot(th, th, th2, B)
+                norm_bounds(th2, nb)
         scaling = False
         for s in range(B):
             if not live[s]:
                 continue
-            bad = not math.isfinite(th2[s])
+            bad = exact and not math.isfinite(th2[s])
             for i in range(n):
                 if not (abs(x[s, i]) <= max_state):   # also catches NaN
                     bad = True
@@ -268,10 +326,10 @@ def _simulate(f_fn, xd_fn, xdd_fn, net, plant_code, sizes, bias, x0, theta0, mas
                     x[s, i] = 0.0
                 for i in range(P):
                     th[i * B + s] = 0.0
-                th2[s] = 0.0
+                th2[s], nb[s] = 0.0, 0.0
                 continue
             keep[s] = 0.0
-            if th2[s] > theta_bar[s] * theta_bar[s]:     # the discrete projection (projection.to_ball)
+            if exact and th2[s] > theta_bar[s] * theta_bar[s]:     # the discrete projection (projection.to_ball)
                 norm = math.sqrt(th2[s])
                 coef[s] = theta_bar[s] / norm
                 keep[s] = 1.0
@@ -284,6 +342,7 @@ def _simulate(f_fn, xd_fn, xdd_fn, net, plant_code, sizes, bias, x0, theta0, mas
             for s in range(B):
                 if keep[s] != 0.0:
                     th2[s] = s2[s]
+            norm_bounds(th2, nb)
         if n_live == 0:
             break
     for s in range(B):
@@ -293,6 +352,16 @@ def _simulate(f_fn, xd_fn, xdd_fn, net, plant_code, sizes, bias, x0, theta0, mas
     for s in range(B):
         ires[s, 2], ires[s, 3], ires[s, 4] = proj_steps[s], rescaled[s], evals[s]
         fres[s, 0], fres[s, 1] = max_abs_u[s], overshoot[s]
+
+
+@njit(cache=True, inline="always", error_model="numpy")
+def _near(T2, theta_bar, live, B):
+    """Whether the projection may act on a live seed: ||TH||^2 (or its bound) not below
+    theta_bar^2 ON_SPHERE (NaN included)."""
+    for s in range(B):
+        if live[s] and not (T2[s] < theta_bar[s] * theta_bar[s] * ON_SPHERE):
+            return True
+    return False
 
 
 @njit(cache=True, inline="always", error_model="numpy")
@@ -308,3 +377,55 @@ def _finish(xd_fn, plant_code, t, x, th, s, B, P, xd, x_out, th_out, fres):
         th_out[i * B + s] = th[i * B + s]
 
 
+# The fused update's bound on ||theta_hat|| (nb): ||theta + c dth|| <= ||theta|| + c ||dth||, with
+# ||dth||^2 = sum over layers of ||a_j||^2 ||delta_j||^2 exactly (an outer product a layer), which
+# the backward pass sums (gn), and the projection only shortens dth. GROW covers the rounding of
+# every sum (relative errors near 1e-13 at 670 weights). Below the ball's edge, below
+# theta_bar^2 ON_SPHERE, or below FINITE_NORM, a bound decides as the norm itself would.
+GROW = 1.0 + 1e-9
+FINITE_NORM = 1e150          # a norm below it has a finite square
+
+
+@njit(cache=True, inline="always", error_model="numpy")
+def norm_bounds(th2, nb):
+    for s in range(th2.shape[0]):
+        nb[s] = math.sqrt(th2[s]) * GROW
+
+
+@njit(cache=True, inline="always", error_model="numpy")
+def step_bounds(nb, gsum, h):
+    """After a fused step theta + h (sum of its stages' dth, weighted): nb grows by h gsum."""
+    for s in range(nb.shape[0]):
+        nb[s] = (nb[s] + h * gsum[s]) * GROW
+
+
+@njit(cache=True, inline="always", error_model="numpy")
+def stage_norm(th2, exact, nb, gprev, c, T2b):
+    """(||TH||^2 a seed or a bound on it, whether exact) for a stage at theta + c dth_prev."""
+    if exact:
+        return th2, True
+    for s in range(nb.shape[0]):
+        b = nb[s] if c == 0.0 else (nb[s] + c * gprev[s]) * GROW
+        T2b[s] = b * b
+    return T2b, False
+
+
+@njit(cache=True, inline="always", error_model="numpy")
+def fuse_mode(th, kth, ths, junk, dth, sc, gn, method, st, h2, dt):
+    """The update arrays (lanes.bwd_layer) for stage st written in its backward pass: Euler's step,
+    RK4's next stage (ths, kth) or RK4's final step (theta)."""
+    if method == 0:
+        sc[0], sc[1], sc[2] = dt, 1.0, 0.0
+        return th, kth, th, junk, sc, gn
+    if st < 3:
+        sc[0], sc[1], sc[2] = h2 if st < 2 else dt, 1.0 if st == 0 else 0.0, 0.0
+        return th, kth, ths, kth, sc, gn
+    sc[0], sc[1], sc[2] = dt / 6.0, 0.0, 1.0
+    return th, kth, th, junk, sc, gn
+
+
+@njit(cache=True, inline="always", error_model="numpy")
+def plain_mode(th, kth, junk, dth, sc, gn):
+    """The update arrays for a backward pass that writes dth alone (the projection may act)."""
+    sc[0], sc[1], sc[2] = 0.0, 1.0, 0.0
+    return th, kth, junk, dth, sc, gn

@@ -46,13 +46,13 @@ def call_net(typingctx, addr, th, dims, buf, masks, mi, delta0, out, dth, backwa
 
 
 @intrinsic
-def call_netb(typingctx, addr, th, buf, masks, n_masks, mo, delta0, out, dth, backward):
+def call_netb(typingctx, addr, th, buf, masks, n_masks, mo, delta0, out, w0, kth, P, Q, sc, gn, backward):
     """netb_c at address `addr` (a generated batched pass) on these C-contiguous arrays; the
-    backward pass unless `backward` is 0."""
-    arrays = (th, buf, masks, delta0, out, dth)
+    backward pass, with the update it writes (lanes.bwd_layer), unless `backward` is 0."""
+    arrays = (th, buf, masks, delta0, out, w0, kth, P, Q, sc, gn)
     if not isinstance(addr, types.Integer) or not all(isinstance(a, types.Array) and a.layout == "C" for a in arrays):
         return None
-    sig = types.void(types.intp, th, buf, masks, types.intp, types.intp, delta0, out, dth, types.intp)
+    sig = types.void(types.intp, th, buf, masks, types.intp, types.intp, delta0, out, w0, kth, P, Q, sc, gn, types.intp)
 
     def codegen_(context, builder, signature, args):
         fnty = ir.FunctionType(ir.VoidType(), [context.get_value_type(t) for t in jitcache.NETB_C_SIG.args])

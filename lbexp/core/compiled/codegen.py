@@ -298,9 +298,10 @@ def batch_buffer_rows(sizes):
 def batch_source(sizes, code, B):
     """Python source of the batched pass for `sizes`, activation `code` and B lanes.
 
-    netb(th, buf, masks, mo, delta0, out, dth, backward): every array lanes last (lanes.py), masks the
-    flattened (periods, depth, width, B) array and mo the element offset of the mask in force;
-    the input layer in buf rows 0 .. L_0 - 1. The same operations per lane as source(sizes, code):
+    netb(th, buf, masks, mo, delta0, out, w0, kth, P, Q, sc, gn, backward): every array lanes last
+    (lanes.py), masks the flattened (periods, depth, width, B) array and mo the element offset of the
+    mask in force; the input layer in buf rows 0 .. L_0 - 1. The backward pass (unless backward is
+    0) writes the weights' update through P and Q as lanes.bwd_layer says, and ||dth||^2 into gn. The same operations per lane as source(sizes, code):
     a vector activation in lanes.fwd_layer, the others finished lane by lane here from ACT."""
     sizes = tuple(int(s) for s in sizes)
     off = [int(o) for o in network.offsets(sizes)]
@@ -313,7 +314,7 @@ def batch_source(sizes, code, B):
              "from lbexp.core.compiled.lanes import bwd_layer, fwd_layer", "",
              f"SIZES = {sizes}", f"CODE = {code}", f"B = {B}", f"P = {P}", "", "",
              "@njit(cache=True, error_model='numpy')",
-             "def netb(th, buf, masks, mo, delta0, out, dth, backward):"]
+             "def netb(th, buf, masks, mo, delta0, out, w0, kth, P, Q, sc, gn, backward):"]
     for j in range(nl):
         hidden = j + 1 < nl
         kind = 2 if not hidden else (0 if code in VECTOR_CODES else 1)
@@ -336,12 +337,14 @@ def batch_source(sizes, code, B):
     for i, j in enumerate(range(nl - 1, -1, -1)):
         src, cur = ("delta0", 0) if i == 0 else ("buf", drows[i % 2])
         nxt = drows[(i + 1) % 2] if j > 0 else -1
-        lines.append(f"    bwd_layer(th, buf, {src}, buf, dth, {off[j]}, {sizes[j]}, {sizes[j + 1]}, {A[j]}, "
-                     f"{Atot + A[j]}, {cur}, {nxt}, {B})")
+        lines.append(f"    bwd_layer(th, buf, {src}, buf, w0, kth, P, Q, sc, gn, {off[j]}, {sizes[j]}, {sizes[j + 1]}, "
+                     f"{A[j]}, {Atot + A[j]}, {cur}, {nxt}, {int(i == 0)}, {B})")
     nm = f"{len(sizes) - 2} * {width} * {B}"
-    lines += ["", "", "def netb_c(th, buf, masks, n_masks, mo, delta0, out, dth, backward):",
+    lines += ["", "", "def netb_c(th, buf, masks, n_masks, mo, delta0, out, w0, kth, P, Q, sc, gn, backward):",
               '    """netb on raw pointers (jitcache.NETB_C_SIG); compiled as a cfunc."""',
               f"    netb(carray(th, ({P * B},)), carray(buf, ({batch_buffer_rows(sizes) * B},)), "
               f"carray(masks, (n_masks * {nm},)), mo,",
-              f"         carray(delta0, ({n * B},)), carray(out, ({n * B},)), carray(dth, ({P * B},)), backward)"]
+              f"         carray(delta0, ({n * B},)), carray(out, ({n * B},)), carray(w0, ({P * B},)), "
+              f"carray(kth, ({P * B},)), carray(P, ({P * B},)), carray(Q, ({P * B},)), carray(sc, (3,)), "
+              f"carray(gn, ({B},)), backward)"]
     return "\n".join(lines) + "\n"

@@ -81,7 +81,10 @@ FPAR = ("ke", "ks", "theta_bar", "dt", "max_state", "sat_threshold", "alpha",
         # the disturbance (core/disturbance.py), then the true plant's parameters from kernel.PRM on
         "dist_kind", "dist_amp", "dist_start", "dist_freq", "u_max", "noisy", "uncertain")
 IPAR = ("period_steps", "until_steps", "n_steps", "method", "record_every", "transient_steps", "net_on", "snap_every",
-        "fixed")
+        "fixed", "fuse")
+# Whether the loops write the weights' update in the backward pass (batched.fuse_mode): the same
+# bits either way; off only to measure it (benchmarks/bench.py rhs)
+FUSE = True
 
 
 def weights_fixed(p):
@@ -118,7 +121,7 @@ def simulate(p):
 def params(p):
     """(fpar, ipar): Problem p's scalars as the loops take them (FPAR, IPAR)."""
     derived = {"sat_threshold": sat_threshold(p.act_code), "period_steps": max(p.period_steps, 1),
-               "net_on": int(p.net_on), "snap_every": snap_every(p), "fixed": int(weights_fixed(p))}
+               "net_on": int(p.net_on), "snap_every": snap_every(p), "fixed": int(weights_fixed(p)), "fuse": int(FUSE)}
     fpar = np.array([float(derived[k] if k in derived else getattr(p, k)) for k in FPAR] + list(p.prm))
     assert len(FPAR) == kernel.PRM
     ipar = np.array([int(derived[k] if k in derived else getattr(p, k)) for k in IPAR], dtype=np.int64)

@@ -45,8 +45,10 @@ _F64P = types.CPointer(types.float64)
 NET_C_SIG = types.void(_F64P, types.CPointer(types.int64), _F64P, _F64P, types.intp, types.intp, types.intp,
                        types.intp, _F64P, _F64P, _F64P, types.intp)
 # The batched pass's (codegen.batch_netb_c): theta, buffer, masks, number of masks, mask offset,
-# delta0, out, dtheta, all lanes last; whether to run the backward pass
-NETB_C_SIG = types.void(_F64P, _F64P, _F64P, types.intp, types.intp, _F64P, _F64P, _F64P, types.intp)
+# delta0, out, the update's w0, kth, P and Q (lanes.bwd_layer), all lanes last; its three scalars;
+# ||dth||^2 a lane; whether to run the backward pass
+NETB_C_SIG = types.void(_F64P, _F64P, _F64P, types.intp, types.intp, _F64P, _F64P, _F64P, _F64P, _F64P, _F64P,
+                        _F64P, _F64P, types.intp)
 # A user plant's entry point (codegen.plant_entry): which function, t, x, out; 1 if it raised
 PLANT_C_SIG = types.int64(types.intp, types.float64, _F64P, _F64P)
 # Estimated one-time compilation of the shape-independent loop (lbexp/config/cost.py has the network pass's)

@@ -128,31 +128,62 @@ def fwd_layer(typingctx, th, buf, masks, mo, out, base, La, Lb, ain, aout, dout,
 
 
 @intrinsic(prefer_literal=True)
-def bwd_layer(typingctx, th, buf, dcur, dnext, dth, base, La, Lb, ain, dphi, cur, nxt, B):
-    """Backward pass of one layer for B seeds: with d_b = row cur + b of dcur, and v_a = buf row ain + a,
-    dth row base + a Lb + b = v_a d_b; if nxt >= 0, dnext row nxt + a = (buf row dphi + a) acc_a,
-    acc_a = sum over b (in order, from 0.0) of th row base + a Lb + b times d_b."""
-    if not (all(_is_vec(x) for x in (th, buf, dcur, dnext, dth)) and _lit(base, La, Lb, ain, dphi, cur, nxt, B)):
+def bwd_layer(typingctx, th, buf, dcur, dnext, w0, kth, P, Q, sc, gn, base, La, Lb, ain, dphi, cur, nxt, gfirst, B):
+    """Backward pass of one layer for B seeds, with the weights' RK4 or Euler arithmetic fused in.
+
+    With d_b = row cur + b of dcur and v_a = buf row ain + a, each weight's g = v_a d_b (its entry
+    of dth = Phi'^T delta0); if nxt >= 0, dnext row nxt + a = (buf row dphi + a) acc_a, acc_a = sum
+    over b (in order, from 0.0) of th row base + a Lb + b times d_b. Then, for i = base + a Lb + b,
+    with c, first, final = sc[0], sc[1] != 0, sc[2] != 0 (kernel.fuse_mode):
+        P[i] = w0[i] + c (final ? kth[i] + g : g),    Q[i] = first ? g : kth[i] + 2 g,
+    which is rk4_stage's update for the next stage (P = ths, Q = kth), rk4_final's (P = theta,
+    final, Q a scratch), Euler's (P = theta, c = dt, first), or dth alone (Q = dth, first, P a
+    scratch), operation for operation. gn row 0 = (gfirst ? 0 : gn) + ||v||^2 ||d||^2, this layer's
+    share of ||dth||^2 (exact for an outer product; the loops bound theta_hat's norm with it).
+    Each weight is read before it is written, so P may be th itself."""
+    arrays = (th, buf, dcur, dnext, w0, kth, P, Q, sc, gn)
+    if not (all(_is_vec(x) for x in arrays) and _lit(base, La, Lb, ain, dphi, cur, nxt, gfirst, B)):
         return None
-    sig = types.void(th, buf, dcur, dnext, dth, base, La, Lb, ain, dphi, cur, nxt, B)
-    base_, La_, Lb_, ain_, dphi_, cur_, nxt_, B_ = (x.literal_value for x in (base, La, Lb, ain, dphi, cur, nxt, B))
+    sig = types.void(*arrays, base, La, Lb, ain, dphi, cur, nxt, gfirst, B)
+    base_, La_, Lb_, ain_, dphi_, cur_, nxt_, gfirst_, B_ = (
+        x.literal_value for x in (base, La, Lb, ain, dphi, cur, nxt, gfirst, B))
 
     def codegen(context, builder, signature, args):
-        T, U, D, N, G = (_Rows(builder, _data(context, builder, signature.args[i], args[i]), B_) for i in range(5))
+        T, U, D, N, W, K, Pr, Qr, _, G = (_Rows(builder, _data(context, builder, signature.args[i], args[i]), B_)
+                                          for i in range(10))
+        scal = _data(context, builder, signature.args[8], args[8])
+        c, first, final = (_splat(builder, builder.load(builder.gep(scal, [_I64(k)])), B_) for k in range(3))
+        zero, two = _const(B_, 0.0), _const(B_, 2.0)
+        is_first, is_final = builder.fcmp_ordered("!=", first, zero), builder.fcmp_ordered("!=", final, zero)
         small = Lb_ <= COLUMNS
         ds = [D.load(cur_ + b) for b in range(Lb_)] if small else None
+        sd = zero
+        for b in range(Lb_):
+            d = ds[b] if small else D.load(cur_ + b)
+            sd = builder.fadd(sd, builder.fmul(d, d))
+        sa = cgutils.alloca_once_value(builder, zero)
         with cgutils.for_range(builder, _I64(La_)) as loop:
             a = loop.index
             v = U.load(builder.add(a, _I64(ain_)))
+            builder.store(builder.fadd(builder.load(sa), builder.fmul(v, v)), sa)
             r = builder.add(builder.mul(a, _I64(Lb_)), _I64(base_))
-            acc = _const(B_, 0.0)
+            acc = zero
             for b in range(Lb_):
                 d = ds[b] if small else D.load(cur_ + b)
-                G.store(builder.fmul(v, d), _add(builder, r, b))
+                i = _add(builder, r, b)
+                g = builder.fmul(v, d)
                 if nxt_ >= 0:
-                    acc = builder.fadd(acc, builder.fmul(T.load(_add(builder, r, b)), d))
+                    acc = builder.fadd(acc, builder.fmul(T.load(i), d))
+                k = K.load(i)
+                w = builder.select(is_final, builder.fadd(k, g), g)
+                q = builder.select(is_first, g, builder.fadd(k, builder.fmul(two, g)))
+                y = builder.fadd(W.load(i), builder.fmul(c, w))
+                Pr.store(y, i)
+                Qr.store(q, i)
             if nxt_ >= 0:
                 N.store(builder.fmul(U.load(builder.add(a, _I64(dphi_))), acc), builder.add(a, _I64(nxt_)))
+        share = builder.fmul(builder.load(sa), sd)
+        G.store(share if gfirst_ else builder.fadd(G.load(0), share), 0)
         return context.get_dummy_value()
     return sig, codegen
 
