@@ -199,13 +199,13 @@ def _simulate(f_fn, xd_fn, xdd_fn, net, plant_code, sizes, bias, x0, theta0, mas
                     TH = th
                     T2, t2_exact = stage_norm(th2, exact, nb, gprev, 0.0, T2b)
                 X, ts, new_t = xs, t + c, st != 2     # stages 1 and 2 share t + h/2
-            fuse = False
-            if fuse_on and not fixed and k < n_steps:      # the last sample's evaluation updates nothing
-                fuse = not _near(T2, theta_bar, live, B)
-                if not fuse and not t2_exact:      # a bound could not rule the projection out: the norm itself
-                    lanes.dot(TH, TH, s2x, B)
-                    T2 = s2x
-                    fuse = not _near(T2, theta_bar, live, B)
+            near = _near(T2, theta_bar, live, B)
+            if near and not t2_exact:      # a bound could not rule the projection out: the norm itself
+                lanes.dot(TH, TH, s2x, B)
+                T2 = s2x
+                near = _near(T2, theta_bar, live, B)
+            # the last sample's evaluation updates nothing; a fixed run's weights take kernel._simulate's path
+            fuse = fuse_on and not fixed and k < n_steps and not near
             if fuse:
                 upd = fuse_mode(th, kth, ths, junk, dth, sc, gn, method, st, h2, dt)
             else:
