@@ -36,6 +36,7 @@ memory:   peak resident memory of one run and of 100- and 500-run sweeps (flat i
 """
 
 import dataclasses
+import math
 import os
 import pickle
 import statistics
@@ -120,6 +121,85 @@ def _rhs_loop(reps, net, pid, t, x, th, th2, masks, mi, gamma, sizes, bias, fpar
     return acc
 
 
+@njit(error_model="numpy")
+def _plain_rhs_loop(reps, sizes, th, x, t, gamma, ke, ks, masks, mi, theta_bar, bias):
+    """The same evaluation as kernel._rhs (paper plant, network forward and backward, control law,
+    projection), written as plain numba: loops over runtime sizes, math.tanh, the weights read
+    in the reference's layout. What a user gets by writing the maths directly in numba; the
+    baseline of `rhs` (issue 32)."""
+    L, n, P = sizes.shape[0], x.shape[0], th.shape[0]
+    W = 0
+    for j in range(L):
+        W = max(W, sizes[j])
+    acts, slopes = np.zeros((L, W)), np.zeros((L, W))
+    delta, dnext, dth = np.zeros(W), np.zeros(W), np.zeros(P)
+    out, xd, xdd, fx, u, dx = np.zeros(n), np.zeros(n), np.zeros(n), np.zeros(n), np.zeros(n), np.zeros(n)
+    offs = np.zeros(L, np.int64)
+    for j in range(1, L):
+        offs[j] = offs[j - 1] + sizes[j - 1] * sizes[j]
+    acc = 0.0
+    for r in range(reps):
+        tt = t + r * 1e-9
+        plants.paper.xd(tt, xd)
+        plants.paper.xd_dot(tt, xdd)
+        plants.paper.f(x, fx)
+        for i in range(n):
+            acts[0, i] = x[i]
+        if bias:
+            acts[0, n] = 1.0
+        for j in range(L - 1):                       # forward: z = V_j^T a_j, then phi
+            La, Lb = sizes[j], sizes[j + 1]
+            for b in range(Lb):
+                z = 0.0
+                for a in range(La):
+                    z += th[offs[j] + a * Lb + b] * acts[j, a]
+                if j + 1 < L - 1:
+                    tz = math.tanh(z)
+                    acts[j + 1, b] = masks[mi, j, b] * tz
+                    slopes[j + 1, b] = masks[mi, j, b] * (1.0 - tz * tz)
+                else:
+                    out[b] = z
+        for i in range(n):
+            delta[i] = gamma * (x[i] - xd[i])
+        for j in range(L - 2, -1, -1):               # backward: dth_j = a_j delta^T, delta <- R phi' V_j delta
+            La, Lb = sizes[j], sizes[j + 1]
+            for a in range(La):
+                s = 0.0
+                for b in range(Lb):
+                    dth[offs[j] + a * Lb + b] = acts[j, a] * delta[b]
+                    s += th[offs[j] + a * Lb + b] * delta[b]
+                dnext[a] = slopes[j, a] * s
+            for a in range(La):
+                delta[a] = dnext[a]
+        for i in range(n):                           # the control law
+            e = x[i] - xd[i]
+            u[i] = xdd[i] - out[i] - ke * e - ks * np.sign(e)
+            dx[i] = fx[i] + u[i]
+        th2 = 0.0
+        for i in range(P):
+            th2 += th[i] * th[i]
+        if th2 >= theta_bar * theta_bar:             # the projection
+            ttau = 0.0
+            for i in range(P):
+                ttau += th[i] * dth[i]
+            if ttau > 0.0:
+                for i in range(P):
+                    dth[i] -= th[i] * ttau / th2
+        acc += dth[0] + dx[0]
+    return acc
+
+
+def _time_plain(p, mi, theta_bar, reps=50_000):
+    args = (p.sizes, p.theta0, p.x0, 0.3, 100.0, p.ke, p.ks, p.masks, mi, theta_bar, p.bias)
+    _plain_rhs_loop(10, *args)
+    ks = []
+    for _ in range(7):
+        t = time.perf_counter()
+        _plain_rhs_loop(reps, *args)
+        ks.append((time.perf_counter() - t) / reps * 1e6)
+    return ks
+
+
 def _rhs_args(p, mi, theta_bar):
     fpar, _ = host.params(p)
     fpar[2] = theta_bar
@@ -141,11 +221,18 @@ def _time_rhs(args, reps=200_000):
 
 def bench_rhs():
     print("## rhs: one right-hand-side evaluation of the paper network (670 weights): plant, network forward and")
-    print("##      backward, control law, projection; median of 7 runs of 200,000 (kernel) or 200 (reference)")
-    print(f"##      ({_clock()})")
+    print("##      backward, control law, projection; median of 7 runs of 200,000 (kernel), 50,000 (plain numba)")
+    print(f"##      or 200 (numpy reference), alternated ({_clock()})")
     cfg = compose(["offtraj.points=0"])
     p = problem.build(cfg, plant_of(cfg))
     th2 = float(p.theta0 @ p.theta0)
+    mi = 0
+    ks, ps_ = [], []
+    for _ in range(3):
+        ks += _time_rhs(_rhs_args(p, mi, p.theta_bar))
+        ps_ += _time_plain(p, mi, p.theta_bar)
+    print(f"with masks     lbexp {med(ks):6.3f} us   plain numba {med(ps_):6.3f} us   ratio {med(ps_) / med(ks):5.2f}x   "
+          f"(issue 32: >= 10x and <= 0.45 us)")
     for label, mi, theta_bar in (("with masks", 0, p.theta_bar), ("without masks", p.masks.shape[0] - 1, p.theta_bar),
                                  ("projection on", p.masks.shape[0] - 1, 0.5 * np.sqrt(th2))):
         ks = _time_rhs(_rhs_args(p, mi, theta_bar))
