@@ -450,6 +450,25 @@ def bench_profile(reps=7, horizon=3.0):
     for k, v in parts.items():
         print(f"{k:56s} {v:6.3f} us  {100 * v / full:5.1f} %")
     print(f"target: 0.45 us per evaluation single-seed (issue 32); now {full:.3f} us, ratio {full / 0.45:.2f}")
+    B = jitcache.host_lanes()
+    print(f"## the same runs seed-batched ({B} lanes, seeds 0..{B - 1}), per evaluation and seed, beside single-seed seed 0;")
+    print("##   with the update fused into the backward pass (host.FUSE, the default) and without; alternated")
+    rows = {k: v for k, v in runs.items() if k in ("paper (full)", "frozen (Gamma = 0)", "no network (feedback)")}
+    for k, v in rows.items():
+        ps = [problem.build(c, plant_of(c)) for c in (compose(base + v + [f"seed={s}"]) for s in range(B))]
+        ts = {"single": [], "fused": [], "separate": []}
+        host.simulate_batch(ps, B)
+        for _ in range(reps):
+            r = host.simulate(ps[0])
+            ts["single"].append(r.wall_s / r.rhs_evals * 1e6)
+            for label, fuse in (("fused", True), ("separate", False)):
+                host.FUSE = fuse
+                rb = host.simulate_batch(ps, B)
+                ts[label].append(rb[0].wall_s / rb[0].rhs_evals * 1e6)
+            host.FUSE = True
+        m = {a: med(b) for a, b in ts.items()}
+        print(f"{k:24s} single {m['single']:6.3f} us   batched {m['fused']:6.3f} us a seed (separate passes "
+              f"{m['separate']:6.3f})   single / batched {m['single'] / m['fused']:4.2f}x")
 
 
 def bench_overhead():
