@@ -299,3 +299,16 @@ def test_a_compilation_says_so_once(tmp_path, monkeypatch, capsys):
     monkeypatch.setattr(jitcache, "_loaded", {})            # as a fresh process finds the cache
     jitcache.net_address(sizes, 0)
     assert "compiling" not in capsys.readouterr().err
+
+
+def test_two_processes_on_an_empty_cache_compile_a_pass_once(tmp_path):
+    # compile once per machine, not once per worker: started together on an empty kernel
+    # directory, one process compiles (holding the module's lock) and the other loads its cache
+    env = {**os.environ, "LBEXP_KERNEL_DIR": str(tmp_path / "kernels")}
+    code = "from lbexp.core.compiled import jitcache; jitcache.net_address((3, 2, 2, 2), 0)"
+    procs = [subprocess.Popen([sys.executable, "-c", code], env=env, stderr=subprocess.PIPE, text=True)
+             for _ in range(2)]
+    errs = [p.communicate(timeout=300)[1] for p in procs]
+    assert all(p.returncode == 0 for p in procs), errs
+    said = sum(e.count("compiling the kernel for this network shape") for e in errs)
+    assert said == 1, errs
