@@ -157,3 +157,22 @@ def test_a_worker_killed_by_a_signal_is_one_line_and_releases_its_claims(tmp_pat
     assert p.returncode == 2, out
     assert "error: runner.executor: a worker process died while running" in out and "Traceback" not in out, out
     assert not [c for c in (store / "claims").iterdir() if not c.name.startswith(".")], out
+
+
+@pytest.mark.parametrize("batched", [False, True])
+def test_a_raise_inside_the_compiled_loop_is_the_users_own_exception(batched):
+    # offtraj.points=0: the raise comes from the loop itself (the plant's C entry point returns 1,
+    # the loop raises PlantError, the host calls f again in Python), not from the off-trajectory metric
+    import traceback
+
+    from lbexp.api import compose
+    from lbexp.config.plant import plant_of
+    from lbexp.core import problem
+    from lbexp.core.compiled import host
+    cfgs = [compose(["plant.name=custom", "plant.target=tests.user_plants:raising", "horizon=0.2", "offtraj.points=0",
+                     f"seed={s}"]) for s in range(2)]
+    ps = [problem.build(c, plant_of(c)) for c in cfgs]
+    with pytest.raises(ValueError, match="planted failure") as info:
+        host.simulate_batch(ps, 4) if batched else host.simulate(ps[0])
+    last = traceback.extract_tb(info.value.__traceback__)[-1]
+    assert last.filename.endswith("user_plants.py") and info.value.__context__ is None
