@@ -234,3 +234,18 @@ def _f(plant, x):
     out = np.empty(plant.n)
     plant.f(x, out)
     return out
+
+
+def test_docs_list_every_key_kept_out_of_the_run_id_at_its_neutral_value():
+    import re
+    from pathlib import Path
+
+    from lbexp.record import identity
+    text = (Path(__file__).parent.parent / "docs" / "metrics.md").read_text()
+    para = text[text.index("Keys added after the first stores"):text.index("tests/test_definitions.py holds")]
+    for group, key in identity.NEUTRAL:
+        named = (f"`{group}.{key}`" in para or (group == "deviation" and "`deviation.*`" in para)
+                 or (group == "disturbance" and f"`{key}`" in para))
+        assert named, (group, key)
+    assert re.search(r"eight `disturbance\.\*` keys", para)
+    assert sum(1 for g, _ in identity.NEUTRAL if g == "disturbance") == 8
