@@ -134,3 +134,17 @@ def test_a_truncated_summary_part_does_not_make_its_runs_files_orphans(store):
     v = invoke("verify", "--store", store)
     assert v.exit_code == 1 and "unreadable" in v.output and "orphan," not in v.output, v.output
     assert "orphans not checked" in v.output
+
+
+def test_trajectory_columns_are_the_stored_file_column_for_column(made):
+    # what the reports read (pyarrow to numpy, no DataFrame) against pandas' reading of the same file
+    import numpy as np
+    import pandas as pd
+    st = Store(made)
+    rid = st.summary()["run_id"].iloc[0]
+    cols = st.trajectory_columns(rid)
+    want = pd.read_parquet(st.run_files.path("trajectories", rid, ".parquet"))
+    assert list(cols) == list(want.columns)
+    for name in want.columns:
+        assert cols[name].dtype == want[name].dtype and np.array_equal(cols[name], want[name].to_numpy(), equal_nan=True)
+    pd.testing.assert_frame_equal(st.trajectory(rid), want)

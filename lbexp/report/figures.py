@@ -27,7 +27,7 @@ def norms(store, rid):
 def _norms(root, rid, stamp):
     from ..store import Store
     from .runs import trajectory_norms
-    s = trajectory_norms(Store(root).trajectory(rid))
+    s = trajectory_norms(Store(root).trajectory_columns(rid))
     return tuple(np.asarray(s[k], dtype=float) for k in ("t", "e", "ferr"))
 
 

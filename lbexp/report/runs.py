@@ -14,14 +14,16 @@ NORMS = (("e", r"$\|e\|$"), ("ferr", r"$\|f - \hat\Phi\|$"), ("u", r"$\|u\|$"), 
 
 
 def trajectory_norms(tr):
-    """{t, e, ferr, u, theta_norm}: the norms of a stored trajectory, one value per sample."""
-    n = sum(1 for c in tr.columns if c.startswith("x") and c[1:].isdigit())
+    """{t, e, ferr, u, theta_norm}: the norms of a stored trajectory (a DataFrame, or the columns
+    Store.trajectory_columns gives), one value per sample."""
+    names = tr.columns if hasattr(tr, "columns") else tr.keys()
+    n = sum(1 for c in names if c.startswith("x") and c[1:].isdigit())
 
     def cols(name):
-        return tr[[f"{name}{i + 1}" for i in range(n)]].to_numpy()
-    return {"t": tr["t"].to_numpy(), "e": np.linalg.norm(cols("e"), axis=1),
+        return np.column_stack([np.asarray(tr[f"{name}{i + 1}"], dtype=float) for i in range(n)])
+    return {"t": np.asarray(tr["t"]), "e": np.linalg.norm(cols("e"), axis=1),
             "ferr": np.linalg.norm(cols("f") - cols("phi_hat"), axis=1), "u": np.linalg.norm(cols("u"), axis=1),
-            "theta_norm": tr["theta_norm"].to_numpy()}
+            "theta_norm": np.asarray(tr["theta_norm"])}
 
 
 def first_difference(ta, tb, tol):
@@ -109,7 +111,7 @@ def plot(store, rids, out_dir):
     """The four norms of each run against time, overlaid (PNG, PDF, CSV); lines for the user."""
     rids = [store.resolve(r) for r in rids]
     out = output_dir(out_dir)
-    series = [trajectory_norms(store.trajectory(r)) for r in rids]
+    series = [trajectory_norms(store.trajectory_columns(r)) for r in rids]
     stem = "plot_" + "_".join(r[:8] for r in rids[:4]) + (f"_and_{len(rids) - 4}" if len(rids) > 4 else "")
     written = _figure(series, [r[:8] for r in rids], f"{len(rids)} run(s)", stem, out)
     written.append(_csv(series, [r[:8] for r in rids], stem, out))

@@ -107,11 +107,17 @@ class RunFiles:
 
     def trajectory(self, rid):
         import pandas as pd
+        return pd.DataFrame(self.trajectory_columns(rid), copy=False)
+
+    def trajectory_columns(self, rid):
+        """The stored trajectory as {column: numpy array}, in the file's order, without a DataFrame
+        (a report reads hundreds, and pandas' conversion was most of the reading)."""
         path = self.path("trajectories", rid, ".parquet")
         if not path.exists():
             raise UserError(f"no trajectory stored for run {rid}", "run_id")
         try:
-            return pd.read_parquet(path)
+            table = pq.read_table(path)
+            return {name: table.column(name).to_numpy() for name in table.column_names}
         except (pa.ArrowException, OSError) as exc:
             raise unreadable(path, exc, "trajectory") from None
 

@@ -278,6 +278,9 @@ class Store:
     def trajectory(self, rid):
         return self.run_files.trajectory(rid)
 
+    def trajectory_columns(self, rid):
+        return self.run_files.trajectory_columns(rid)
+
     def layers(self, rid):
         return self.run_files.layers(rid)
 
