@@ -189,15 +189,25 @@ def _plain_rhs_loop(reps, sizes, th, x, t, gamma, ke, ks, masks, mi, theta_bar, 
     return acc
 
 
-def _time_plain(p, mi, theta_bar, reps=50_000):
-    args = (p.sizes, p.theta0, p.x0, 0.3, 100.0, p.ke, p.ks, p.masks, mi, theta_bar, p.bias)
-    _plain_rhs_loop(10, *args)
+def _per_call(loop, args, reps, slp=False):
+    """Microseconds a call of `loop(reps, *args)` takes per repetition, 7 times, after a warm-up
+    that compiles it (with the kernel's SLP setting if slp)."""
+    if slp:
+        with jitcache.slp_vectorize():
+            loop(10, *args)
+    else:
+        loop(10, *args)
     ks = []
     for _ in range(7):
         t = time.perf_counter()
-        _plain_rhs_loop(reps, *args)
+        loop(reps, *args)
         ks.append((time.perf_counter() - t) / reps * 1e6)
     return ks
+
+
+def _time_plain(p, mi, theta_bar, reps=50_000):
+    return _per_call(_plain_rhs_loop, (p.sizes, p.theta0, p.x0, 0.3, 100.0, p.ke, p.ks, p.masks, mi, theta_bar, p.bias),
+                     reps)
 
 
 def _rhs_args(p, mi, theta_bar):
@@ -209,14 +219,7 @@ def _rhs_args(p, mi, theta_bar):
 
 
 def _time_rhs(args, reps=200_000):
-    with jitcache.slp_vectorize():
-        _rhs_loop(10, *args)
-    ks = []
-    for _ in range(7):
-        t = time.perf_counter()
-        _rhs_loop(reps, *args)
-        ks.append((time.perf_counter() - t) / reps * 1e6)
-    return ks
+    return _per_call(_rhs_loop, args, reps, slp=True)
 
 
 def bench_rhs():

@@ -31,8 +31,8 @@ def _rhs(f_fn, xd_fn, xdd_fn, net, plant_code, t, new_t, x, th, th2, masks, n_ma
     where the projection acted; returns whether the backward pass was skipped (net_mode: kernel's).
     scratch: the arrays it fills, packed (a call of more than 30 arguments is one numba cannot
     inline); upd = (w0, kth, P, Q, sc, gn), the weights' update the backward pass writes
-    (lanes.bwd_layer; dth is Q where the projection may act). noise[s, kk]: seed s's row of the disturbance table
-    (first-order plants: no parameters, so no uncertainty)."""
+    (lanes.bwd_layer; dth is Q where the projection may act). noise[s, kk]: seed s's row of the
+    disturbance table (first-order plants: no parameters, so no uncertainty)."""
     buf, delta0, xd, xdd, fx, e, u, out, dx, dth, ttau, coef, keep, active = scratch
     kind, amp, start, freq, u_max = int(fpar[7]), fpar[8], fpar[9], fpar[10], fpar[11]
     noisy = fpar[12] != 0.0
@@ -110,7 +110,7 @@ def _simulate(f_fn, xd_fn, xdd_fn, net, plant_code, sizes, bias, x0, theta0, mas
     ke, ks, dt, max_state, sat_thr = fpar[0], fpar[1], fpar[3], fpar[4], fpar[5]
     _, until_steps, n_steps, method, record_every, transient_steps, net_on, snap_every, fixed = \
         ipar[0], ipar[1], ipar[2], ipar[3], ipar[4], ipar[5], ipar[6] != 0, ipar[7], ipar[8] != 0
-    net_mode = kernel.NET_OFF if not net_on else (kernel.NET_FIXED if fixed else kernel.NET_ON)
+    net_mode = kernel.net_mode_of(net_on, fixed)
     n = x0.shape[1]
     PB = theta0.shape[0]
     P = PB // B
@@ -131,12 +131,11 @@ def _simulate(f_fn, xd_fn, xdd_fn, net, plant_code, sizes, bias, x0, theta0, mas
     th2, s2, ttau = np.empty(B), np.empty(B), np.empty(B)
     # Fused updates (lanes.bwd_layer writes a stage's weights in its backward pass, where the
     # projection cannot act): th2 is then not summed; nb bounds ||theta_hat|| instead, and the
-    # norm itself is summed only where a decision needs it (fuse_stage).
+    # norm itself is summed only where a decision needs it (stage_norm, _near and the step's end).
     junk, sc, gn, gprev, gsum = weights.empty(PB), np.zeros(3), np.zeros(B), np.zeros(B), np.zeros(B)
     nb, T2b, s2x = np.empty(B), np.empty(B), np.empty(B)
     exact = True                       # th2 holds ||theta_hat||^2 (else only nb bounds it)
     fuse_on = ipar[9] != 0
-    upd = (th, kth, junk, dth, sc, gn)
     coef, keep = np.zeros(B), np.zeros(B)
     active, live = np.zeros(B, np.bool_), np.ones(B, np.bool_)
     lanes.dot(th, th, th2, B)
@@ -337,7 +336,8 @@ def _simulate(f_fn, xd_fn, xdd_fn, net, plant_code, sizes, bias, x0, theta0, mas
                 rescaled[s] += 1
                 overshoot[s] = max(overshoot[s], norm / theta_bar[s] - 1.0)
         if scaling:
-            fixed, net_mode = False, kernel.NET_ON if net_on else kernel.NET_OFF
+            fixed = False                        # rescaled: no longer known fixed
+            net_mode = kernel.net_mode_of(net_on, fixed)
             lanes.scale(th, s2, coef, keep, B)
             for s in range(B):
                 if keep[s] != 0.0:

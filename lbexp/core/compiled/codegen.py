@@ -13,7 +13,8 @@ The generated module (source) defines, for sizes L_0 .. L_{k+1} and one activati
   input layer x_a in buf[0:L_0] and the masks R_j = masks[mi], the forward pass (out = Phi) and,
   unless backward is 0, the backward pass dth = Phi'^T delta0. buf (length buffer_size(sizes))
   holds the masked layer values from 0, phi' from A = sum(sizes), two delta vectors from 2A and
-  2A + W (W the widest layer) and, for the activations computed lane by lane, the vector tanh's output from 2A + 2W.
+  2A + W (W the widest layer) and, for the activations computed lane by lane, the vector tanh's
+  output from 2A + 2W.
 - net_c: the same with a C signature (jitcache.NET_C_SIG: pointers and the masks' shape), which
   jitcache compiles as a numba cfunc; the loop calls it through its address.
 Two more do not depend on the shape: loop_source (kernel._simulate bound to the built-in plants, or
@@ -301,8 +302,9 @@ def batch_source(sizes, code, B):
     netb(th, buf, masks, mo, delta0, out, w0, kth, P, Q, sc, gn, backward): every array lanes last
     (lanes.py), masks the flattened (periods, depth, width, B) array and mo the element offset of the
     mask in force; the input layer in buf rows 0 .. L_0 - 1. The backward pass (unless backward is
-    0) writes the weights' update through P and Q as lanes.bwd_layer says, and ||dth||^2 into gn. The same operations per lane as source(sizes, code):
-    a vector activation in lanes.fwd_layer, the others finished lane by lane here from ACT."""
+    0) writes the weights' update through P and Q as lanes.bwd_layer says, and ||dth||^2 into gn.
+    The same operations per lane as source(sizes, code): a vector activation in lanes.fwd_layer,
+    the others finished lane by lane here from ACT."""
     sizes = tuple(int(s) for s in sizes)
     off = [int(o) for o in network.offsets(sizes)]
     P, A = off[-1], _starts(sizes)

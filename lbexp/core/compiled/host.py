@@ -82,8 +82,8 @@ FPAR = ("ke", "ks", "theta_bar", "dt", "max_state", "sat_threshold", "alpha",
         "dist_kind", "dist_amp", "dist_start", "dist_freq", "u_max", "noisy", "uncertain")
 IPAR = ("period_steps", "until_steps", "n_steps", "method", "record_every", "transient_steps", "net_on", "snap_every",
         "fixed", "fuse")
-# Whether the loops write the weights' update in the backward pass (batched.fuse_mode): the same
-# bits either way; off only to measure it (benchmarks/bench.py rhs)
+# Whether the batched loop writes the weights' update in the backward pass (batched.fuse_mode):
+# the same bits either way; off only to measure it (benchmarks/bench.py profile)
 FUSE = True
 
 
@@ -118,10 +118,12 @@ def simulate(p):
                      float(ef), traj, wall, snap, diag[0], int(diag[1]))
 
 
-def params(p):
-    """(fpar, ipar): Problem p's scalars as the loops take them (FPAR, IPAR)."""
+def params(p, lanes=None):
+    """(fpar, ipar): Problem p's scalars as the loops take them (FPAR, IPAR); for a batch, `lanes`
+    are its Problems, whose weights are fixed only if every lane's are (theta0 differs by seed)."""
+    fixed = all(weights_fixed(q) for q in (lanes or [p]))
     derived = {"sat_threshold": sat_threshold(p.act_code), "period_steps": max(p.period_steps, 1),
-               "net_on": int(p.net_on), "snap_every": snap_every(p), "fixed": int(weights_fixed(p)), "fuse": int(FUSE)}
+               "net_on": int(p.net_on), "snap_every": snap_every(p), "fixed": int(fixed), "fuse": int(FUSE)}
     fpar = np.array([float(derived[k] if k in derived else getattr(p, k)) for k in FPAR] + list(p.prm))
     assert len(FPAR) == kernel.PRM
     ipar = np.array([int(derived[k] if k in derived else getattr(p, k)) for k in IPAR], dtype=np.int64)
@@ -144,12 +146,12 @@ def bind(p, args, B, net_task, net_address):
     mod = jitcache.loop(B, user)
     fn = mod.simulate_user if user else mod.simulate_builtin
     tasks = [net_task, jitcache.loop_task(mod, fn.__name__, _compile_task(fn, (0, max(plant_code, 0)) + args))]
-    target = jitcache.user_module(p.plant) if user else None
+    target = jitcache.user_module(p.plant) if user else None     # None too for a Plant built in Python
     if target is not None:
         tasks.append(jitcache.plant_task(target))
     jitcache.build(tasks)
     if user:
-        plant_code = jitcache.plant_address(p.plant)
+        plant_code = jitcache.plant_address(p.plant, target)
     if _halting:
         raise KeyboardInterrupt
     return fn, (net_address(), plant_code) + args
@@ -221,8 +223,7 @@ def simulate_batch(problems, B):
     masks = aligned(np.stack([q.masks for q in lane_p], axis=-1))
     theta_bar = np.array([q.theta_bar for q in lane_p])
     x0 = np.array([q.x0 for q in lane_p], dtype=float)
-    fpar, ipar = params(p)
-    ipar[IPAR.index("fixed")] = int(all(weights_fixed(q) for q in lane_p))     # theta0 differs by seed
+    fpar, ipar = params(p, lane_p)
     buf = aligned(np.zeros(codegen.batch_buffer_rows(sizes) * B))
     halt = np.zeros(1, dtype=np.int64)
     ires, fres = np.zeros((B, 5), dtype=np.int64), np.zeros((B, 5))

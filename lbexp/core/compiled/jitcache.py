@@ -210,12 +210,12 @@ def plant_task(mod):
 _in_process = {}
 
 
-def plant_address(plant):
-    """Address of the plant_c of a user plant (what the user loop takes as plant_code).
+def plant_address(plant, mod):
+    """Address of the plant_c of a user plant (what the user loop takes as plant_code); mod is
+    user_module(plant), which the caller has already (it reads the plant's file).
 
     A plant.target's is cached on disk like the network pass; a Plant built in Python without a
-    file is compiled in this process, once (numba cannot cache a function it finds in no file)."""
-    mod = user_module(plant)
+    file (mod None) is compiled in this process, once (numba cannot cache a function it finds in no file)."""
     if mod is not None:
         return _address(mod, plant_task)
     key = (plant.f, plant.xd, plant.xd_dot, plant.n)

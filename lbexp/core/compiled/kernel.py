@@ -33,6 +33,13 @@ PRM = 14           # fpar[PRM:]: the true plant's parameters (host.FPAR)
 NET_OFF, NET_ON, NET_FIXED = 0, 1, 2    # _rhs's net_mode
 
 
+@njit(cache=True, inline="always")
+def net_mode_of(net_on, fixed):
+    """_rhs's net_mode for a run with or without a network whose weights are, or are no longer,
+    known fixed (host.weights_fixed; a rescaled theta_hat is no longer known fixed)."""
+    return NET_OFF if not net_on else (NET_FIXED if fixed else NET_ON)
+
+
 @njit(cache=True, inline="always", error_model="numpy")
 def _rhs(f_fn, xd_fn, xdd_fn, net, plant_code, t, new_t, x, th, th2, masks, mi, gamma, sizes, bias, fpar,
          buf, delta0, xd, xdd, fx, e, u, out, dx, dth, net_mode, aux, nz):
@@ -164,7 +171,7 @@ def _simulate(f_fn, xd_fn, xdd_fn, net, plant_code, sizes, bias, x0, theta0, mas
     theta_bar, dt, max_state, sat_thr = fpar[2], fpar[3], fpar[4], fpar[5]
     _, until_steps, n_steps, method, record_every, transient_steps, net_on, snap_every, fixed = \
         ipar[0], ipar[1], ipar[2], ipar[3], ipar[4], ipar[5], ipar[6] != 0, ipar[7], ipar[8] != 0
-    net_mode = NET_OFF if not net_on else (NET_FIXED if fixed else NET_ON)
+    net_mode = net_mode_of(net_on, fixed)
     n = x0.shape[0]
     m = sizes[sizes.shape[0] - 1]      # the network's outputs: n, or n / 2 for a second-order plant
     P = theta0.shape[0]
@@ -307,7 +314,8 @@ def _simulate(f_fn, xd_fn, xdd_fn, net, plant_code, sizes, bias, x0, theta0, mas
         if th2 > theta_bar * theta_bar:     # the discrete projection (projection.to_ball)
             norm = math.sqrt(th2)
             th2 = weights.scale(th, theta_bar / norm)
-            fixed, net_mode = False, NET_ON if net_on else NET_OFF     # rescaled: no longer known fixed
+            fixed = False                        # rescaled: no longer known fixed
+            net_mode = net_mode_of(net_on, fixed)
             rescaled += 1
             overshoot = max(overshoot, norm / theta_bar - 1.0)
     xd_fn(plant_code, stop * dt, xd)
