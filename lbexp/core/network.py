@@ -85,19 +85,30 @@ def phi(xa, theta, sizes, masks, code):
     return forward(xa, theta, sizes, masks, code)[0]
 
 
-def grad_e_phi(xa, theta, sizes, masks, code, e, slope_lag=False):
+def grad_e_phi(xa, theta, sizes, masks, code, e, slope_lag=False, transposed=False):
     """Phi'^T e, the gradient of e^T Phi with respect to theta, by one backward pass."""
+    out, g, _ = backward(xa, theta, sizes, masks, code, e, slope_lag, transposed)
+    return out, g
+
+
+def backward(xa, theta, sizes, masks, code, e, slope_lag=False, transposed=False):
+    """(Phi, Phi'^T e, (d Phi / d xa)^T e): grad_e_phi and the gradient with respect to the input
+    (the block Jacobian Xi^T e a residual network carries back through its shortcuts, resnet.py).
+
+    transposed (deviation.grad_transposed): layer j's gradient written as vec of delta a_j^T in
+    place of vec of a_j delta^T, as the ResNet code's blockgrads.m builds Lambda with kron(I, a^T)
+    while unvec reads the weights column-major: every weight gets its transpose's gradient."""
     Vs = unpack(theta, sizes)
     out, zs, acts = forward(xa, theta, sizes, masks, code, slope_lag)
     g = np.empty(n_weights(sizes))
     off = offsets(sizes)
     delta = np.asarray(e, dtype=float)
     for j in range(len(Vs) - 1, -1, -1):
-        g[off[j]:off[j + 1]] = np.outer(acts[j], delta).ravel()
+        g[off[j]:off[j + 1]] = (np.outer(delta, acts[j]) if transposed else np.outer(acts[j], delta)).ravel()
         if j > 0:
             a = act_np(code, zs[j - 1])
             delta = masks[j - 1, : sizes[j]] * dact_np(code, zs[j - 1], a) * matvec(Vs[j], delta)
-    return out, g
+    return out, g, matvec(Vs[0], delta)
 
 
 def slopes(xa, theta, sizes, masks, code, slope_lag=False):
