@@ -57,14 +57,14 @@ def _kron_m2(x, theta, sizes, masks, arch):
     h2 = V2.T @ z2
     a2 = R2 @ np.tanh(h2)
     D1, D2 = np.diag(1 - np.tanh(h1) ** 2), np.diag(1 - np.tanh(h2) ** 2)
-    I = np.eye(n)
+    Id = np.eye(n)
     Xi2 = W2.T @ R2 @ D2 @ V2.T                         # d N_2 / d z_2
-    # the output is z_2 + N_2, x + N_2 or N_2, so d out / d N_2 = I, and d out / d N_1 = I + Xi_2
-    # for resnet (d z_2 / d N_1 = I), Xi_2 otherwise
-    G1 = I + Xi2 if arch == resnet.RESNET else Xi2
-    lam_W1 = np.kron(a1[None, :], I)
+    # the output is z_2 + N_2, x + N_2 or N_2, so d out / d N_2 = Id, and d out / d N_1 = Id + Xi_2
+    # for resnet (d z_2 / d N_1 = Id), Xi_2 otherwise
+    G1 = Id + Xi2 if arch == resnet.RESNET else Xi2
+    lam_W1 = np.kron(a1[None, :], Id)
     lam_V1 = W1.T @ R1 @ D1 @ np.kron(z1[None, :], np.eye(L))
-    lam_W2 = np.kron(a2[None, :], I)
+    lam_W2 = np.kron(a2[None, :], Id)
     lam_V2 = W2.T @ R2 @ D2 @ np.kron(z2[None, :], np.eye(L))
     return np.hstack([G1 @ lam_V1, G1 @ lam_W1, lam_V2, lam_W2])
 
