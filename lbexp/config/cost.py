@@ -32,7 +32,7 @@ def run_seconds(cfg, plant):
     """Estimated seconds of the simulation loop of `cfg` for `plant` (a Plant: its n and m)."""
     from ..core import network
     evals = 4 if cfg["solver"]["method"] == "rk4" else 1
-    return steps(cfg) * evals * network.n_weights(_sizes(cfg, plant)) * SECONDS_PER_WEIGHT_EVAL
+    return steps(cfg) * evals * network.n_weights(_sizes(cfg, plant)) * cfg["network"]["blocks"] * SECONDS_PER_WEIGHT_EVAL
 
 
 @lru_cache(maxsize=64)
@@ -49,10 +49,10 @@ def memory_bytes(cfg, plant):
     from ..core import network
     sizes = _sizes(cfg, plant)
     P = network.n_weights(sizes)
-    weights = WEIGHT_COPIES * 8 * P
+    weights = WEIGHT_COPIES * 8 * P * cfg["network"]["blocks"]
     d = cfg["dropout"]
     periods = 0 if d["period"] is None else min(d["until"], cfg["horizon"]) / d["period"]
-    masks = 8 * (periods + 1) * cfg["network"]["depth"] * cfg["network"]["width"]
+    masks = 8 * (periods + 1) * cfg["network"]["depth"] * cfg["network"]["blocks"] * cfg["network"]["width"]
     samples = cfg["horizon"] / cfg["record"]["interval"] + 1
     traj = 8 * samples * (2 * plant.n + 4 * plant.m + 3)
     width = cfg["network"]["width"]

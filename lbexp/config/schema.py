@@ -24,6 +24,8 @@ class NetworkConfig:
     init_high: Optional[float] = None   # authors [0, 10)
     init_file: Optional[str] = None
     enabled: bool = True                # false: no network (Phi_hat = 0, no update law): the feedback baseline
+    arch: str = "dense"                 # dense | resnet | mono | chain: blocks of depth x width composed (core/resnet.py)
+    blocks: int = 1                     # m, the blocks of a composed network (each n -> n); 1 with dense
 
 
 @dataclass
@@ -44,6 +46,7 @@ class DeviationConfig:
     xd1_dot_sign: bool = False          # second: the sign of d/dt x_d1 flipped
     offtraj_at_state: bool = False      # off-trajectory error with Phi_hat at the state, not at the test point
     drift_without_minv: bool = False    # two_link: q_ddot = -(V_m + F_d) q_dot + M^-1 tau, as the composite code
+    grad_transposed: bool = False       # each weight moved by its transpose's gradient (the ResNet code's blockgrads.m)
 
 
 @dataclass

@@ -7,7 +7,7 @@ import dataclasses
 import importlib.util
 import typing
 
-from ..core import activations, dropout, integrate, network
+from ..core import activations, dropout, integrate, network, resnet
 from ..errors import UserError
 from . import cost
 from .checks import choice, finite, steps
@@ -123,7 +123,7 @@ def _check_policy(cfg):
     if policy == "file":
         if masks_file is None:
             raise UserError("dropout.policy=file needs dropout.masks_file=PATH.npz", "dropout.masks_file")
-        load_masks_file(masks_file, int(net["depth"]), int(net["width"]), cap=cap_bytes(cfg))
+        load_masks_file(masks_file, int(net["depth"]) * int(net["blocks"]), int(net["width"]), cap=cap_bytes(cfg))
     elif masks_file is not None:
         raise UserError(f"only used with dropout.policy=file, not {policy}", "dropout.masks_file")
     if policy == "authors" and d["period"] is not None:
@@ -137,6 +137,19 @@ def _check_policy(cfg):
     if dev.get("dphi_point") and net["depth"] < 2:
         raise UserError("needs network.depth >= 2 (it moves the slope point of hidden layers 2..k)",
                         "deviation.dphi_point")
+
+
+def _check_arch(net, plant):
+    """network.arch and network.blocks: a composed network's blocks map R^n to R^n."""
+    choice("network.arch", net["arch"], resnet.ARCHS)
+    if net["blocks"] < 1:
+        raise UserError(f"must be >= 1, got {net['blocks']}", "network.blocks")
+    if net["arch"] == "dense" and net["blocks"] != 1:
+        raise UserError(f"has no effect with network.arch=dense (one network); choose one of {', '.join(resnet.ARCHS[1:])} "
+                        f"or leave it 1, got {net['blocks']}", "network.blocks")
+    if net["arch"] != "dense" and plant.n != plant.m:
+        raise UserError(f"{net['arch']} composes blocks from R^n to R^n, but plant {plant.name} gives the network "
+                        f"{plant.n} inputs and takes {plant.m} outputs: use network.arch=dense", "network.arch")
 
 
 def validate(cfg):
@@ -162,6 +175,7 @@ def validate(cfg):
     for key in ("depth", "width"):
         if net[key] < 1:
             raise UserError(f"must be >= 1, got {net[key]}", f"network.{key}")
+    _check_arch(net, plant)
     choice("network.activation", net["activation"], activations.NAMES)
     choice("network.init", net["init"], INITS)
     finite("network.init_std", net["init_std"], 0)
@@ -261,6 +275,9 @@ def validate(cfg):
         raise UserError("only used with plant.name=custom", "plant.depends")
     cost.check_memory(cfg, plant)
     if net["init_file"] is not None:
+        if net["arch"] != "dense":
+            raise UserError(f"holds one dense network's V0 .. Vk; a composed network (network.arch={net['arch']}) "
+                            "draws theta_hat(0) (network.init)", "network.init_file")
         sizes = network.layer_sizes(plant.n, plant.m, net["depth"], net["width"], net["bias"])
         load_init_file(net["init_file"], sizes, cap=cap_bytes(cfg))
     return plant

@@ -10,7 +10,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from . import disturbance, network
+from . import disturbance, resnet
 from .activations import MAX_SLOPE
 from .controller import control, filtered
 from .integrate import METHODS, STEP
@@ -112,8 +112,8 @@ def evaluate(p, t, x, theta, masks, gamma, nz=None):
         s = (y[m:] - xd[m:]) + p.alpha * e
     if p.net_on:
         # tau = Gamma Phi'^T s = Phi'^T (gamma s) for Gamma = gamma I
-        phi_hat, tau = network.grad_e_phi(network.augment(y, p.bias), theta, sizes, masks, p.act_code, gamma * s,
-                                          p.slope_lag)
+        phi_hat, tau = resnet.grad_e_phi(y, theta, sizes, p.blocks, p.arch, masks, p.act_code, gamma * s, p.bias,
+                                         p.slope_lag, p.transposed)
     else:                       # the feedback baseline: no network
         phi_hat, tau = np.zeros(m), np.zeros(len(theta))
     dtheta, active = project(theta, tau, p.theta_bar) if p.net_on else (tau, False)
@@ -164,8 +164,8 @@ def flat_share(p, x, theta, masks):
     """(hidden neurons in force, those whose |phi'| is below sat_threshold) at (x, theta)."""
     sizes = tuple(int(s) for s in p.sizes)
     kept = flat = 0
-    for j, sl in enumerate(network.slopes(network.augment(x, p.bias), theta, sizes, masks, p.act_code, p.slope_lag)):
-        on = masks[j, : sizes[j + 1]] != 0.0
+    for j, sl in enumerate(resnet.slopes(x, theta, sizes, p.blocks, p.arch, masks, p.act_code, p.bias, p.slope_lag)):
+        on = masks[j, : len(sl)] != 0.0
         kept += int(on.sum())
         flat += int((on & (np.abs(sl) < sat_threshold(p.act_code))).sum())
     return kept, flat

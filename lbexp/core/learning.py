@@ -17,7 +17,7 @@ import math
 
 import numpy as np
 
-from . import network
+from . import network, resnet
 
 LEARN_THRESHOLD = 1e-6
 
@@ -36,22 +36,23 @@ def _rel(a, b):
 
 def summary(p, raw):
     """theta_moved, learn_layers, sat_share for Problem p's RawResult."""
-    sizes = tuple(int(s) for s in p.sizes)
-    moved = [_rel(a, b) for a, b in zip(network.unpack(raw.theta_final, sizes), network.unpack(p.theta0, sizes))]
+    off = resnet.layer_offsets(p.sizes, p.blocks)
+    moved = [_rel(raw.theta_final[a:b], p.theta0[a:b]) for a, b in zip(off[:-1], off[1:])]
     return {"theta_moved": _rel(raw.theta_final, p.theta0),
             "learn_layers": int(sum(m > LEARN_THRESHOLD for m in moved)),
             "sat_share": raw.sat_sum / raw.sat_steps if raw.sat_steps else math.nan}
 
 
 def layer_columns(p):
-    k1 = len(p.sizes) - 1
-    return ["t"] + [f"jac_{j}" for j in range(k1)] + [f"moved_{j}" for j in range(k1)]
+    names = resnet.layer_names(p.sizes, p.blocks, p.arch)
+    return ["t"] + [f"jac_{j}" for j in names] + [f"moved_{j}" for j in names]
 
 
 def layer_table(p, raw, every):
     """(rows, layer_columns(p)) on the snapshot grid; rows after a divergence are NaN."""
     sizes = tuple(int(s) for s in p.sizes)
-    n, k1 = p.plant.n, len(sizes) - 1
+    off = resnet.layer_offsets(sizes, p.blocks)
+    n, k1 = p.plant.n, len(off) - 1
     out = np.full((raw.snap.shape[0], 1 + 2 * k1), np.nan)
     steps = np.arange(raw.snap.shape[0]) * every
     out[:, 0] = steps * p.dt
@@ -63,12 +64,24 @@ def layer_table(p, raw, every):
     if p.net_on:
         XA = np.hstack([X, np.ones((len(ks), 1))]) if p.bias else X
         mi = [p.mask_index(k) if k < p.n_steps else p.masks.shape[0] - 1 for k in ks]
-        out[good, 1:1 + k1] = network.layer_jacobian_norms_many(XA, TH, sizes, p.masks[mi], p.act_code, p.slope_lag)
+        if p.arch == resnet.DENSE:
+            out[good, 1:1 + k1] = network.layer_jacobian_norms_many(XA, TH, sizes, p.masks[mi], p.act_code, p.slope_lag)
+        else:
+            out[good, 1:1 + k1] = _composed_norms(p, X, TH, mi, off)
     else:
         out[good, 1:1 + k1] = 0.0
-    off = network.offsets(sizes)
     for j in range(k1):
         d0 = norm(p.theta0[off[j]:off[j + 1]])
         diff = np.linalg.norm(TH[:, off[j]:off[j + 1]] - p.theta0[off[j]:off[j + 1]], axis=1)
         out[good, 1 + k1 + j] = diff / d0 if d0 > 0 else np.where(diff > 0, np.inf, 0.0)
     return out, layer_columns(p)
+
+
+def _composed_norms(p, X, TH, mi, off):
+    """||d Phi / d V_j||_F of every layer of a composed network (network.arch), from its Jacobian
+    (resnet.jacobian: the blocks' Kronecker form times the shortcuts' product), one sample a row."""
+    out = np.empty((X.shape[0], len(off) - 1))
+    for i in range(X.shape[0]):
+        J = resnet.jacobian(X[i], TH[i], p.sizes, p.blocks, p.arch, p.masks[mi[i]], p.act_code, p.bias, p.slope_lag)
+        out[i] = [np.linalg.norm(J[:, a:b]) for a, b in zip(off[:-1], off[1:])]
+    return out

@@ -4,7 +4,7 @@ for a second-order plant, f is q_ddot's drift (the last m entries of the plant's
 import numpy as np
 from numba import njit
 
-from . import network, plants
+from . import network, plants, resnet
 from .activations import act_np
 
 
@@ -18,12 +18,12 @@ def phi_batch(X, theta, sizes, code, bias):
     return H
 
 
-def offtraj(plant, theta, sizes, code, bias, X, at=None, net_on=True):
+def offtraj(plant, theta, sizes, code, bias, X, at=None, net_on=True, blocks=1, arch=resnet.DENSE):
     """(rms, max) over the rows of X of ||f(x) - Phi_hat(x)||, Phi_hat(x) = Phi(x, I, theta).
 
     net_on=False (network.enabled=false, the feedback baseline): Phi_hat = 0, the estimate that
     controller uses, so the error is ||f(x)|| (the same definition as ferr_rms's), not the error of
-    a network it never evaluates.
+    a network it never evaluates. blocks, arch: a composed network's (network.arch, core/resnet.py).
 
     at (deviation.offtraj_at_state): Phi taken at this one state for every point, f at the point,
     as the authors' Off-Trajectory branch does (DNN_eval.m and RDNN_eval.m pass the current state)."""
@@ -36,7 +36,7 @@ def offtraj(plant, theta, sizes, code, bias, X, at=None, net_on=True):
             plant.f(X[i], F[i])
     Y = X if at is None else np.broadcast_to(np.asarray(at, dtype=float), X.shape)
     # the network estimates f's last m entries (all of f for a first-order plant; q_ddot's drift for a second-order one)
-    estimate = phi_batch(Y, theta, sizes, code, bias) if net_on else 0.0
+    estimate = resnet.phi_batch(Y, theta, sizes, blocks, arch, code, bias, phi_batch) if net_on else 0.0
     err = np.linalg.norm(F[:, X.shape[1] - int(sizes[-1]):] - estimate, axis=1)
     return float(np.sqrt(np.mean(err ** 2))), float(np.max(err))
 

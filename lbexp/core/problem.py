@@ -14,7 +14,7 @@ from dataclasses import dataclass
 import numpy as np
 from numba import njit
 
-from . import activations, disturbance, dropout, integrate, network, plants
+from . import activations, disturbance, dropout, integrate, network, plants, resnet
 from .plants.base import Plant
 
 STREAM_INIT, STREAM_MASKS, STREAM_OFFTRAJ, STREAM_PROCESS, STREAM_MEASURE, STREAM_PARAMS = range(6)
@@ -23,7 +23,7 @@ STREAM_INIT, STREAM_MASKS, STREAM_OFFTRAJ, STREAM_PROCESS, STREAM_MEASURE, STREA
 @dataclass
 class Problem:
     plant: Plant
-    sizes: np.ndarray          # L_0 .. L_{k+1}, int64
+    sizes: np.ndarray          # L_0 .. L_{k+1}, int64: the network's, or each block's of a composed one
     act_code: int
     bias: bool
     x0: np.ndarray             # (n,)
@@ -55,6 +55,9 @@ class Problem:
     noise: np.ndarray = None   # (n_steps + 1, 2, n) per-step draws, or (1, 2, n) of zeros (disturbance.table)
     uncertain: bool = False    # the true plant's parameters are prm, not the plant's nominal ones
     prm: np.ndarray = None     # (len(plant.nominal),) the true parameters
+    arch: int = 0              # network.arch (resnet.ARCHS): dense, or blocks composed with shortcuts
+    blocks: int = 1            # network.blocks: theta stacks the blocks', masks hold blocks * k hidden layers
+    transposed: bool = False   # deviation.grad_transposed (network.backward)
 
     def mask_index(self, n):
         """Index into `masks` used during step n (from t_n to t_n + dt)."""
@@ -102,7 +105,8 @@ def build(cfg, plant, init_weights=None, file_masks=None):
     dt, horizon = float(solver["dt"]), float(cfg["horizon"])
     n_steps = integrate.steps_for(horizon, dt, "horizon")
     sizes = np.array(network.layer_sizes(plant.n, plant.m, net["depth"], net["width"], net["bias"]), dtype=np.int64)
-    n_theta = network.n_weights(tuple(sizes))
+    blocks = int(net["blocks"])
+    n_theta = resnet.n_weights(tuple(sizes), blocks)
     streams = [np.random.default_rng(s) for s in np.random.SeedSequence(int(cfg["seed"])).spawn(6)]
 
     if init_weights is None:
@@ -121,7 +125,7 @@ def build(cfg, plant, init_weights=None, file_masks=None):
         window = min(until, horizon)
         until_steps = integrate.steps_for(window, dt, "dropout.until") if until < horizon else n_steps
     masks, sched, until_steps = dropout.schedule(
-        drop.get("policy") or "random", streams[STREAM_MASKS], period_steps, until_steps, depth, width,
+        drop.get("policy") or "random", streams[STREAM_MASKS], period_steps, until_steps, depth * blocks, width,
         int(drop["keep"] or 0), file_masks)
 
     gamma_values = np.array(gains["gamma"], dtype=float)
@@ -146,6 +150,8 @@ def build(cfg, plant, init_weights=None, file_masks=None):
         transient_steps=min(n_steps, integrate.steps_for(float(cfg["metrics"]["transient_end"]), dt, "metrics.transient_end")),
         max_state=float(solver["max_state"]), slope_lag=bool((cfg.get("deviation") or {}).get("dphi_point", False)),
         net_on=bool(net.get("enabled", True)), alpha=float(gains.get("alpha") or 0.0), **dist,
+        arch=resnet.ARCHS.index(net["arch"]), blocks=blocks,
+        transposed=bool((cfg.get("deviation") or {}).get("grad_transposed", False)),
     )
 
 

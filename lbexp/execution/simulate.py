@@ -50,7 +50,7 @@ def prepare(cfg, file_digests=None, plant=None):
     masks = None
     drop = cfg["dropout"]
     if drop.get("policy") == "file":
-        masks = load_masks_file(drop["masks_file"], int(net["depth"]), int(net["width"]),
+        masks = load_masks_file(drop["masks_file"], int(net["depth"]) * int(net["blocks"]), int(net["width"]),
                                 (file_digests or {}).get("masks_file"), cap_bytes(cfg))
     p = problem.build(cfg, plant, init, masks)
     norm0 = float(np.linalg.norm(p.theta0))
@@ -78,6 +78,8 @@ def lanes(cfg):
     b = str(cfg["solver"]["batch"])
     if cfg["solver"]["backend"] != "kernel" or (cfg.get("deviation") or {}).get("dphi_point"):
         return 1    # the authors' slope point has a single-seed pass only (codegen.source's slope_lag)
+    if cfg["network"]["arch"] != "dense" or (cfg.get("deviation") or {}).get("grad_transposed"):
+        return 1    # a composed network's pass (compiled/composed.py) is single-seed only
     if cfg["plant"]["name"] in plants.SECOND_ORDER:
         return 1    # the batched loop is first-order only: a second-order plant runs seed by seed
     return jitcache.host_lanes() if b == "auto" else int(b)
@@ -107,7 +109,7 @@ def _result(cfg, p, raw, batch):
         with np.errstate(all="ignore"):
             at = raw.x_final if (cfg.get("deviation") or {}).get("offtraj_at_state") else None
             m["offtraj_rms"], m["offtraj_max"] = offtraj(p.plant, raw.theta_final, tuple(int(s) for s in p.sizes),
-                                                         p.act_code, p.bias, X, at, p.net_on)
+                                                         p.act_code, p.bias, X, at, p.net_on, p.blocks, p.arch)
     else:
         m["offtraj_rms"] = m["offtraj_max"] = math.nan
     layers, layer_columns = learning.layer_table(p, raw, closed_loop.snap_every(p))

@@ -14,9 +14,10 @@ import time
 
 import numpy as np
 
-from .. import plants
+from .. import plants, resnet
 from ..closed_loop import INTERRUPTED, OK, RawResult, n_samples, n_snaps, sat_threshold, snap_every, traj_columns
 from . import calls, codegen, jitcache, kernel
+from . import composed as composed_pass
 from .simd import VECTOR_CODES
 
 _halting = False        # set by request_halt(): this process stops every run, now and later
@@ -103,19 +104,33 @@ def simulate(p):
     n, m = p.plant.n, p.plant.m
     traj = np.full((n_samples(p), len(traj_columns(n, m))), np.nan)
     sums, counts = np.zeros((3, 2, m)), np.zeros(2)
-    gen = jitcache.module(p.sizes, p.act_code, p.slope_lag)
+    gen, sizes, buf = _net_pass(p)
     fpar, ipar = params(p)
-    buf = np.zeros(codegen.buffer_size(p.sizes))
     halt = np.zeros(1, dtype=np.int64)
     snap, diag = np.full((n_snaps(p), p.theta0.shape[0]), np.nan), np.zeros(2)
-    args = (p.sizes, p.bias, p.x0, p.theta0, p.masks, p.sched, p.gamma_values, p.gamma_steps, fpar, ipar, buf, traj,
+    args = (sizes, p.bias, p.x0, p.theta0, p.masks, p.sched, p.gamma_values, p.gamma_steps, fpar, ipar, buf, traj,
             sums, counts, halt, snap, diag, p.noise)
-    fn, args = bind(p, args, 1, jitcache.net_task(gen), lambda: jitcache.net_address(p.sizes, p.act_code, p.slope_lag))
+    fn, args = bind(p, args, 1, jitcache.net_task(gen), lambda: jitcache._address(gen, jitcache.net_task))
     t0 = time.perf_counter()
     status, stop, mau, ps, rs, ov, ev, x, th, ef = _run_plant(p.plant, fn, args, halt)
     wall = time.perf_counter() - t0
     return RawResult(int(status), int(stop), sums, counts, float(mau), int(ps), int(rs), float(ov), int(ev), x, th,
                      float(ef), traj, wall, snap, diag[0], int(diag[1]))
+
+
+def composed(p):
+    """Whether Problem p's network pass is a composed one (composed.py): a network.arch other than
+    dense, or the transposed gradient (deviation.grad_transposed), which the dense pass lacks."""
+    return p.arch != resnet.DENSE or p.transposed
+
+
+def _net_pass(p):
+    """(the generated pass's module, the layer sizes the loop sees, its scratch buffer) for Problem p."""
+    if not composed(p):
+        return jitcache.module(p.sizes, p.act_code, p.slope_lag), p.sizes, np.zeros(codegen.buffer_size(p.sizes))
+    gen = jitcache.composed_module(p.sizes, p.act_code, p.slope_lag, p.blocks, p.arch, p.transposed)
+    sizes = np.array(resnet.flat_sizes(p.sizes, p.blocks), dtype=np.int64)
+    return gen, sizes, np.zeros(composed_pass.buffer_size(p.sizes, p.blocks))
 
 
 def params(p, lanes=None):

@@ -34,7 +34,7 @@ from numba import types
 from numba.core import config
 
 from ..numba_cache import kernel_dir
-from . import codegen
+from . import codegen, composed
 
 _loaded = {}
 
@@ -285,6 +285,15 @@ def net_address(sizes, code, slope_lag=False):
     load numba's cache.
     """
     return _address(module(sizes, code, slope_lag), net_task)
+
+
+def composed_module(sizes, code, slope_lag, blocks, arch, transposed):
+    """The generated pass of a composed network (composed.source): blocks of `sizes` by `arch`."""
+    key = ("composed", tuple(int(s) for s in sizes), int(code), bool(slope_lag), int(blocks), int(arch), bool(transposed))
+    if key not in _loaded:
+        text = composed.source(*key[1:])
+        _loaded[key] = _load(composed.name(text), text)
+    return _loaded[key]
 
 
 def batch_module(sizes, code, B):

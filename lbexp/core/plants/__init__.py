@@ -11,10 +11,10 @@ import dataclasses
 
 from numba import njit
 
-from . import five_state, paper, second, two_link
+from . import five_state, paper, resnet10, second, two_link
 from .base import from_module
 
-MODULES = {"paper": paper, "second": second, "five_state": five_state, "two_link": two_link}   # order = integer code
+MODULES = {"paper": paper, "second": second, "five_state": five_state, "two_link": two_link, "resnet10": resnet10}   # order = integer code
 BUILTIN = tuple(MODULES)
 SECOND_ORDER = tuple(name for name, mod in MODULES.items() if getattr(mod, "ORDER", 1) == 2)
 # The authors' deviations (deviation.xd5_dot, deviation.xd1_dot_sign, deviation.drift_without_minv):
@@ -25,7 +25,7 @@ DEVIATED = {"five_state+xd5_dot": (five_state, {"xd_dot": five_state.xd_dot_auth
             "two_link+drift_without_minv": (two_link, {"f": two_link.f_authors, "f_with": two_link.f_authors_with})}
 CODES = BUILTIN + tuple(DEVIATED)
 # the integer codes the dispatchers branch on (numba freezes module globals at compile time)
-PAPER, SECOND, FIVE, TWO_LINK, FIVE_XD5, SECOND_XD1, TWO_LINK_DRIFT = range(len(CODES))
+PAPER, SECOND, FIVE, TWO_LINK, RESNET10, FIVE_XD5, SECOND_XD1, TWO_LINK_DRIFT = range(len(CODES))
 
 
 def get(name, deviation=None):
@@ -53,6 +53,8 @@ def f(plant_code, x, out):
         five_state.f(x, out)
     elif plant_code == TWO_LINK:
         two_link.f(x, out)
+    elif plant_code == RESNET10:
+        resnet10.f(x, out)
     else:
         two_link.f_authors(x, out)
 
@@ -65,6 +67,8 @@ def xd(plant_code, t, out):
         second.xd(t, out)
     elif plant_code == FIVE or plant_code == FIVE_XD5:
         five_state.xd(t, out)
+    elif plant_code == RESNET10:
+        resnet10.xd(t, out)
     else:
         two_link.xd(t, out)
 
@@ -81,6 +85,8 @@ def xd_dot(plant_code, t, out):
         five_state.xd_dot_authors(t, out)
     elif plant_code == SECOND_XD1:
         second.xd_dot_authors(t, out)
+    elif plant_code == RESNET10:
+        resnet10.xd_dot(t, out)
     else:
         two_link.xd_dot(t, out)
 

@@ -1,0 +1,2 @@
+defaults: [plant_schema]
+name: resnet10

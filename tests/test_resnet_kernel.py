@@ -1,0 +1,80 @@
+"""network.arch in the compiled kernel: the composed pass (compiled/composed.py) against the
+reference (core/resnet.py) bit for bit, whole runs, for every arch, with dropout, bias, RK4, the
+projection and the transposed gradient; and the config's refusals."""
+
+import numpy as np
+import pytest
+
+from lbexp.api import compose
+from lbexp.core import closed_loop, metrics
+from lbexp.core.compiled import host
+from lbexp.execution.simulate import prepare
+
+from .helpers import invoke
+
+SHORT = ["horizon=0.3", "record.interval=0.01", "offtraj.points=0"]
+
+
+def _both(overrides):
+    p = prepare(compose(overrides))
+    return p, host.simulate(p), closed_loop.simulate(p)
+
+
+@pytest.mark.parametrize("variant", ["resnet_res", "resnet_chain", "resnet_mono"])
+@pytest.mark.parametrize("extra", [
+    [],
+    ["deviation.grad_transposed=false", "network.bias=true", "network.blocks=3", "network.depth=2", "network.width=5",
+     "dropout=paper", "dropout.period=0.05", "dropout.until=0.2", "dropout.keep=3", "solver=rk4", "solver.dt=0.005",
+     "projection=ball", "projection.margin=1.05", "network.activation=sigmoid"],
+])
+def test_composed_kernel_equals_reference_bit_for_bit(variant, extra):
+    p, a, b = _both([f"variant={variant}"] + SHORT + extra)
+    assert a.status == b.status == 0
+    assert np.array_equal(a.traj, b.traj, equal_nan=True)
+    assert np.array_equal(a.theta_final, b.theta_final)
+    assert np.array_equal(a.snap, b.snap, equal_nan=True)
+    assert (a.sat_sum, a.sat_steps, a.proj_steps, a.rescaled_steps) == (b.sat_sum, b.sat_steps, b.proj_steps, b.rescaled_steps)
+    ma, mb = (metrics.summarize(r, p.plant.n, p.dt, 0.01) for r in (a, b))
+    for k in set(ma) - {"wall_s"}:
+        assert ma[k] == mb[k] or (np.isnan(ma[k]) and np.isnan(mb[k])), k
+    if "dropout=paper" in extra:
+        assert p.masks.shape[1] == 3 * 2 and len(np.unique(p.sched)) > 1
+
+
+def test_dense_with_the_transposed_gradient_runs_the_composed_pass_bit_for_bit():
+    over = ["horizon=0.05", "solver.dt=1e-3", "network.depth=3", "network.width=6", "deviation.grad_transposed=true",
+            "offtraj.points=0", "dropout.until=0.02", "dropout.period=0.01", "dropout.keep=3", "gains.gamma_switch=[0.02]"]
+    p, a, b = _both(over)
+    assert host.composed(p)
+    assert np.array_equal(a.traj, b.traj, equal_nan=True) and np.array_equal(a.theta_final, b.theta_final)
+    _, c, _ = _both(over[:-6] + over[-5:])
+    assert not np.array_equal(a.theta_final, c.theta_final)     # the deviation moves the weights
+
+
+def test_every_arch_of_a_seed_starts_from_the_same_draw():
+    th = [prepare(compose([f"variant={v}", "seed=3"] + SHORT)).theta0 for v in ("resnet_res", "resnet_chain", "resnet_mono",
+                                                                               "resnet_frozen")]
+    assert all(np.array_equal(th[0], t) for t in th[1:]) and len(th[0]) == 10 * 200
+
+
+def test_dense_run_ids_are_unchanged_by_the_new_keys():
+    from lbexp.record import identity
+    a = compose(["seed=1"])
+    b = compose(["seed=1", "network.arch=dense", "network.blocks=1", "deviation.grad_transposed=false"])
+    assert identity.run_id(a) == identity.run_id(b)
+    assert identity.run_id(compose(["seed=1", "network.arch=chain"])) != identity.run_id(a)
+
+
+@pytest.mark.parametrize("override, key", [
+    (["network.blocks=0", "variant=resnet_res"], "network.blocks"),
+    (["network.arch=wide", "variant=resnet_res"], "network.arch"),
+    (["network.arch=resnet", "plant=two_link", "gains.alpha=1.0"], "network.arch"),
+    (["network.blocks=3"], "network.blocks"),
+])
+def test_bad_arch_input_is_one_line_exit_2_and_nothing_written(tmp_path, override, key):
+    store = tmp_path / "store"
+    r = invoke("run", *override, "horizon=0.01", "--store", str(store))
+    assert r.exit_code == 2, r.output
+    lines = [ln for ln in r.output.strip().splitlines() if ln]
+    assert len(lines) == 1 and key in lines[0] and "Traceback" not in r.output, r.output
+    assert not store.exists() or not any(store.rglob("*.parquet"))
