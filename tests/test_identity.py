@@ -301,6 +301,7 @@ HASHED_BY_VALUE = {
     "network.bias", "network.init", "network.init_std", "network.init_low", "network.init_high", "network.enabled",
     "dropout.period", "dropout.keep", "dropout.until", "dropout.policy", "deviation.xd5_dot", "deviation.dphi_point",
     "deviation.xd1_dot_sign", "deviation.offtraj_at_state", "deviation.drift_without_minv", "gains.ke", "gains.ks",
+    "network.arch", "network.blocks", "deviation.grad_transposed", "projection.sigma",
     "gains.alpha", "gains.gamma", "disturbance.kind", "disturbance.amplitude", "disturbance.start",
     "disturbance.frequency", "disturbance.noise_std", "disturbance.noise_snr_db", "disturbance.u_max",
     "disturbance.uncertainty",

@@ -196,7 +196,7 @@ def test_the_diagnostics_recomputed_from_theta_hat_and_the_snapshots():
 def test_learn_layers_counts_a_layer_only_past_the_threshold():
     from types import SimpleNamespace
     theta0 = np.ones(4 * 10 + 10 * 3)
-    p = SimpleNamespace(sizes=(4, 10, 3), theta0=theta0)
+    p = SimpleNamespace(sizes=(4, 10, 3), blocks=1, theta0=theta0)
     final = theta0.copy()
     final[:40] *= 1 + 2 * learning.LEARN_THRESHOLD          # V_0 moves by twice the threshold, V_1 not at all
     raw = SimpleNamespace(theta_final=final, sat_sum=0.0, sat_steps=0)

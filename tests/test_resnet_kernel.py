@@ -78,3 +78,38 @@ def test_bad_arch_input_is_one_line_exit_2_and_nothing_written(tmp_path, overrid
     lines = [ln for ln in r.output.strip().splitlines() if ln]
     assert len(lines) == 1 and key in lines[0] and "Traceback" not in r.output, r.output
     assert not store.exists() or not any(store.rglob("*.parquet"))
+
+
+@pytest.mark.parametrize("over", [["variant=resnet_res", "projection=sigma", "projection.sigma=0.5", "horizon=0.5"],
+                                  ["projection=sigma", "horizon=0.05", "solver.dt=1e-3", "offtraj.points=0",
+                                   "dropout.until=0.02", "dropout.period=0.01", "gains.gamma_switch=[0.02]"]])
+def test_sigma_modification_kernel_equals_reference_and_pulls_the_weights_in(over):
+    p, a, b = _both(over)
+    assert a.status == b.status == 0 and p.sigma > 0 and np.isinf(p.theta_bar)
+    assert np.array_equal(a.traj, b.traj, equal_nan=True) and np.array_equal(a.theta_final, b.theta_final)
+    free = [o for o in over if "sigma" not in o] + ["projection=none"]
+    _, c, _ = _both(free)
+    assert np.linalg.norm(a.theta_final) < np.linalg.norm(c.theta_final)   # the leakage term shrinks theta_hat
+
+
+def test_sigma_modification_is_the_update_law_written_out():
+    # one Euler step of theta: theta + dt Gamma (Phi'^T e - sigma theta), from the reference's pieces
+    from lbexp.core import resnet
+    p = prepare(compose(["variant=resnet_res", "projection=sigma", "projection.sigma=0.7", "horizon=0.01",
+                         "deviation.grad_transposed=false"]))
+    raw = closed_loop.simulate(p)
+    xd = np.empty(10)
+    p.plant.xd(0.0, xd)
+    e = p.x0 - xd
+    _, g = resnet.grad_e_phi(p.x0, p.theta0, p.sizes, p.blocks, p.arch, p.masks[-1], p.act_code, 5.0 * e, p.bias)
+    np.testing.assert_allclose(raw.theta_final, p.theta0 + 0.01 * (g - 5.0 * 0.7 * p.theta0), rtol=1e-14, atol=1e-15)
+
+
+@pytest.mark.parametrize("override, key", [
+    (["projection=sigma", "projection.sigma=-0.1"], "projection.sigma"),
+    (["projection=sigma", "projection.margin=2.0"], "projection.margin"),
+    (["projection.kind=sigma"], "projection.margin"),
+    (["projection.sigma=1.0"], "projection.sigma"),
+])
+def test_bad_sigma_input_is_one_line_exit_2_and_nothing_written(tmp_path, override, key):
+    test_bad_arch_input_is_one_line_exit_2_and_nothing_written(tmp_path, override, key)

@@ -77,6 +77,7 @@ class ProjectionConfig:
     kind: str = "ball"
     theta_bar: Optional[float] = None   # None: margin * ||theta_hat(0)||
     margin: Optional[float] = 2.0
+    sigma: Optional[float] = None       # kind=sigma: theta_dot = Gamma (Phi'^T e - sigma theta_hat) (sigma-modification)
 
 
 @dataclass

@@ -17,7 +17,7 @@ from .plant import check_disturbance, check_order, plant_of
 from .schema import Config
 
 INITS = ("normal", "uniform", "authors")
-PROJECTIONS = ("ball", "none")
+PROJECTIONS = ("ball", "none", "sigma")
 BACKENDS = ("kernel", "reference")
 BATCH = ("auto", "1", "2", "4", "8")   # solver.batch: seeds advanced together (lbexp/core/compiled/batched.py)
 EXECUTORS = ("process", "dask", "serial")
@@ -215,10 +215,17 @@ def validate(cfg):
 
     pr = cfg["projection"]
     choice("projection.kind", pr["kind"], PROJECTIONS)
-    if pr["kind"] == "none":
+    if pr["kind"] != "sigma" and pr["sigma"] is not None:
+        raise UserError(f"only used with projection.kind=sigma (use projection=sigma), not {pr['kind']}", "projection.sigma")
+    if pr["kind"] in ("none", "sigma"):
         for key in ("theta_bar", "margin"):
             if pr[key] is not None:
-                raise UserError("has no effect with projection=none", f"projection.{key}")
+                raise UserError(f"has no effect with projection.kind={pr['kind']} (there is no ball; use "
+                                f"projection={pr['kind']})", f"projection.{key}")
+        if pr["kind"] == "sigma":
+            if pr["sigma"] is None:
+                raise UserError("needs a value with projection.kind=sigma", "projection.sigma")
+            finite("projection.sigma", pr["sigma"], 0, strict=False)
     else:
         if pr["theta_bar"] is not None:
             finite("projection.theta_bar", pr["theta_bar"], 0)

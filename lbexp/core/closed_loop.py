@@ -117,6 +117,8 @@ def evaluate(p, t, x, theta, masks, gamma, nz=None):
     else:                       # the feedback baseline: no network
         phi_hat, tau = np.zeros(m), np.zeros(len(theta))
     dtheta, active = project(theta, tau, p.theta_bar) if p.net_on else (tau, False)
+    if p.sigma > 0.0 and p.net_on:
+        dtheta = dtheta - (gamma * p.sigma) * theta       # sigma-modification: Gamma (Phi'^T e - sigma theta_hat)
     d = None
     if p.dist_kind not in (disturbance.NONE, disturbance.WHITE):
         d = np.array([disturbance.value(p.dist_kind, p.dist_amp, p.dist_start, p.dist_freq, t, nz, i) for i in range(m)])

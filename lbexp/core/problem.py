@@ -58,6 +58,7 @@ class Problem:
     arch: int = 0              # network.arch (resnet.ARCHS): dense, or blocks composed with shortcuts
     blocks: int = 1            # network.blocks: theta stacks the blocks', masks hold blocks * k hidden layers
     transposed: bool = False   # deviation.grad_transposed (network.backward)
+    sigma: float = 0.0         # projection.kind=sigma: theta_dot = Gamma (Phi'^T e - sigma theta_hat)
 
     def mask_index(self, n):
         """Index into `masks` used during step n (from t_n to t_n + dt)."""
@@ -131,7 +132,7 @@ def build(cfg, plant, init_weights=None, file_masks=None):
     gamma_values = np.array(gains["gamma"], dtype=float)
     gamma_steps = np.array([integrate.steps_for(s, dt, "gains.gamma_switch") for s in gains["gamma_switch"]], dtype=np.int64)
 
-    if proj["kind"] == "none":
+    if proj["kind"] in ("none", "sigma"):
         theta_bar = math.inf
     elif proj["theta_bar"] is None:
         theta_bar = float(proj["margin"]) * float(np.linalg.norm(theta0))
@@ -152,6 +153,7 @@ def build(cfg, plant, init_weights=None, file_masks=None):
         net_on=bool(net.get("enabled", True)), alpha=float(gains.get("alpha") or 0.0), **dist,
         arch=resnet.ARCHS.index(net["arch"]), blocks=blocks,
         transposed=bool((cfg.get("deviation") or {}).get("grad_transposed", False)),
+        sigma=float(proj.get("sigma") or 0.0),
     )
 
 

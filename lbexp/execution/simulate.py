@@ -80,6 +80,8 @@ def lanes(cfg):
         return 1    # the authors' slope point has a single-seed pass only (codegen.source's slope_lag)
     if cfg["network"]["arch"] != "dense" or (cfg.get("deviation") or {}).get("grad_transposed"):
         return 1    # a composed network's pass (compiled/composed.py) is single-seed only
+    if cfg["projection"]["kind"] == "sigma":
+        return 1    # so is sigma-modification: the batched loop fuses the projection's update law
     if cfg["plant"]["name"] in plants.SECOND_ORDER:
         return 1    # the batched loop is first-order only: a second-order plant runs seed by seed
     return jitcache.host_lanes() if b == "auto" else int(b)

@@ -40,7 +40,8 @@ NEUTRAL = {("dropout", "policy"): "random", ("dropout", "masks_file"): None, ("n
            ("disturbance", "kind"): "none", ("disturbance", "amplitude"): 0.0, ("disturbance", "start"): 0.0,
            ("disturbance", "frequency"): 1.0, ("disturbance", "noise_std"): None,
            ("disturbance", "noise_snr_db"): None, ("disturbance", "u_max"): None, ("disturbance", "uncertainty"): 0.0,
-           ("network", "arch"): "dense", ("network", "blocks"): 1, ("deviation", "grad_transposed"): False}
+           ("network", "arch"): "dense", ("network", "blocks"): 1, ("deviation", "grad_transposed"): False,
+           ("projection", "sigma"): None}
 NEUTRAL_DIGESTS = ("masks_file",)
 # Corrections within NUMERICS_VERSION 3 that move the numbers of some runs only (lbexp/__init__.py
 # lists them): the runs a correction applies to hash its name, so they get new run ids and no run

@@ -80,7 +80,7 @@ def _run_plant(plant, fn, args, halt):
 # numba cannot inline.
 FPAR = ("ke", "ks", "theta_bar", "dt", "max_state", "sat_threshold", "alpha",
         # the disturbance (core/disturbance.py), then the true plant's parameters from kernel.PRM on
-        "dist_kind", "dist_amp", "dist_start", "dist_freq", "u_max", "noisy", "uncertain")
+        "dist_kind", "dist_amp", "dist_start", "dist_freq", "u_max", "noisy", "uncertain", "sigma")
 IPAR = ("period_steps", "until_steps", "n_steps", "method", "record_every", "transient_steps", "net_on", "snap_every",
         "fixed", "fuse")
 # Whether the batched loop writes the weights' update in the backward pass (batched.fuse_mode):

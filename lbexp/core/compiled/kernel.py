@@ -29,7 +29,7 @@ from ..disturbance import MEASURE, NONE, PROCESS, WHITE, saturate, value
 from ..projection import ON_SPHERE
 from . import calls, weights
 
-PRM = 14           # fpar[PRM:]: the true plant's parameters (host.FPAR)
+PRM = 15           # fpar[PRM:]: the true plant's parameters (host.FPAR)
 NET_OFF, NET_ON, NET_FIXED = 0, 1, 2    # _rhs's net_mode
 
 
@@ -125,6 +125,10 @@ def _rhs(f_fn, xd_fn, xdd_fn, net, plant_code, t, new_t, x, th, th2, masks, mi, 
             e[i] = x[i] - xd[i]           # the metrics' error is the true one
     active = False
     skipped = net_mode == NET_OFF or backward == 0
+    if fpar[14] > 0.0 and not skipped:            # sigma-modification (closed_loop.evaluate)
+        gs = gamma * fpar[14]
+        for i in range(th.shape[0]):
+            dth[i] = dth[i] - gs * th[i]
     # a skipped backward pass leaves dth = +-0: theta^T tau = +-0, and the projection cannot act
     if not skipped and th2 >= theta_bar * theta_bar * ON_SPHERE:
         ttau = weights.dot(th, dth)
