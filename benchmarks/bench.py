@@ -692,6 +692,23 @@ def bench_ladder(n_seeds=100, select=10):
           f"{stolen}")
 
 
+def bench_resnet(n_seeds=100):
+    """The Lb-ResNet's comparison and its report (issue 33's budget: 10 minutes on 2 cores), from an
+    empty store, with the caches as they are (a cold kernel cache adds the compilations)."""
+    import pandas as pd
+    print(f"## resnet: lbexp run --multirun experiment=resnet_main 'seed=range(0,{n_seeds})' && lbexp report resnet, "
+          "2 workers")
+    d = tempfile.mkdtemp()
+    t, ticks = time.perf_counter(), _cpu_ticks()
+    run = _cli(["run", "-m", "experiment=resnet_main", f"seed=range(0,{n_seeds})", "--store", f"{d}/s", "-q"], d)
+    rep = _cli(["report", "resnet", "--store", f"{d}/s", "--out", f"{d}/r"], d)
+    wall = time.perf_counter() - t
+    df = pd.read_parquet(f"{d}/s/summary")
+    print(f"sweep {run:5.1f} s + report {rep:4.1f} s = {wall:5.1f} s for {len(df)} runs (budget 600 s); simulation "
+          f"{df['wall_s'].sum():.1f} s over 2 workers, median {1e3 * df['wall_s'].median():.1f} ms a run; "
+          f"{_stolen(ticks, wall)}")
+
+
 def bench_factorial(n_seeds=30):
     """The 2^5 factorial over the authors' choices (issue 30's budget: 15 minutes on 2 cores warm) and its
     report: experiment=authors_factorial at n_seeds seeds, then lbexp report factorial."""
@@ -840,7 +857,7 @@ def bench_batch(reps=20000):
 
 SECTIONS = {"profile": bench_profile, "rhs": bench_rhs, "net": bench_net, "weights": bench_weights, "sim": bench_sim, "overhead": bench_overhead, "sweep": bench_sweep,
             "memory": bench_memory, "table1": bench_table1, "compile": bench_compile, "startup": bench_startup,
-            "batch": bench_batch, "ladder": bench_ladder, "factorial": bench_factorial}
+            "batch": bench_batch, "ladder": bench_ladder, "factorial": bench_factorial, "resnet": bench_resnet}
 
 if __name__ == "__main__":
     if {"-h", "--help"} & set(sys.argv[1:]):

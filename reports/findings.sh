@@ -47,6 +47,8 @@ lbexp tune experiment=fair_table1 --store "$S" -q
 lbexp report fair --store "$S" --out "$OUT/fair"
 lbexp tune experiment=fair_table1 tune.trials=80 study=fair_table1_80 --store "$S" -q
 lbexp report fair --study fair_table1_80 --store "$S" --out "$OUT/fair_80"
+# the Lb-ResNet (issue 33): its claim, its code's choices, dropout on it
+bash reports/resnet.sh "$S"
 # noise, disturbances and the two-link arm
 bash reports/stress.sh "$S"
 python -c "import lbexp; print('NUMERICS_VERSION', lbexp.NUMERICS_VERSION)" > "$OUT/VERSION"

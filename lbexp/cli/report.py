@@ -164,6 +164,17 @@ def report_ladder(
     echo_lines(write_ladder_report(open_store(store), study, out, select, factorial))
 
 
+@command(report_app, "resnet", help="The Lb-ResNet's claim over the fully connected network (experiment=resnet_main), "
+                                    "paired by seed and under the code's best-of-N selection.")
+def report_resnet(
+    store: StoreOpt = DEFAULT_STORE,
+    study: Annotated[str, typer.Option(help="Study holding the resnet_main runs.")] = "resnet_main",
+    out: Annotated[Path, typer.Option(help="Output directory.")] = Path("reports/resnet"),
+):
+    from ..report.resnet import write_resnet_report
+    echo_lines(write_resnet_report(open_store(store), study, out))
+
+
 @command(report_app, "factorial", help="The 2^5 factorial over the authors' choices (experiment=authors_factorial): "
                                        "main effects and interactions.")
 def report_factorial(

@@ -47,13 +47,13 @@ def variant(n, arm):
     return f"ladder_r{n}_{arm}"
 
 
-def select_improvement(base, other, N):
+def select_improvement(base, other, N, metrics=METRICS):
     """Median over blocks of N consecutive seeds of the improvement (outcomes.improvement) between the
     runs each arm keeps: its lowest e_rms^2 + 0.01 u_rms^2 in the block, a diverged run's cost +inf
     (kept only where the whole block diverged); per metric. base, other: frames (status and metrics)
     indexed by seed. Only whole blocks count (a last partial block is left out); NaN where there is none."""
     seeds = sorted(set(base.index) | set(other.index))
-    out = {m: [] for m in METRICS}
+    out = {m: [] for m in metrics}
     for b0 in range(0, len(seeds) - N + 1, N):
         block = seeds[b0:b0 + N]
         kept = []
@@ -65,7 +65,7 @@ def select_improvement(base, other, N):
             kept.append(sub.iloc[[int(np.argmin(cost))]])
         if len(kept) < 2:
             continue
-        for m in METRICS:
+        for m in metrics:
             out[m].append(improvement(scores(kept[0], m), scores(kept[1], m))[0])
     return {m: (median(v) if v else math.nan, len(v)) for m, v in out.items()}
 
