@@ -140,7 +140,7 @@ def params(p, lanes=None):
     derived = {"sat_threshold": sat_threshold(p.act_code), "period_steps": max(p.period_steps, 1),
                "net_on": int(p.net_on), "snap_every": snap_every(p), "fixed": int(fixed), "fuse": int(FUSE)}
     fpar = np.array([float(derived[k] if k in derived else getattr(p, k)) for k in FPAR] + list(p.prm))
-    assert len(FPAR) == kernel.PRM
+    assert len(FPAR) == kernel.PRM and FPAR.index("sigma") == kernel.SIGMA
     ipar = np.array([int(derived[k] if k in derived else getattr(p, k)) for k in IPAR], dtype=np.int64)
     return fpar, ipar
 

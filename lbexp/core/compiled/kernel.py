@@ -30,6 +30,7 @@ from ..projection import ON_SPHERE
 from . import calls, weights
 
 PRM = 15           # fpar[PRM:]: the true plant's parameters (host.FPAR)
+SIGMA = 14         # fpar[SIGMA]: projection.sigma (host.FPAR's "sigma"; host.params checks both)
 NET_OFF, NET_ON, NET_FIXED = 0, 1, 2    # _rhs's net_mode
 
 
@@ -125,8 +126,8 @@ def _rhs(f_fn, xd_fn, xdd_fn, net, plant_code, t, new_t, x, th, th2, masks, mi, 
             e[i] = x[i] - xd[i]           # the metrics' error is the true one
     active = False
     skipped = net_mode == NET_OFF or backward == 0
-    if fpar[14] > 0.0 and not skipped:            # sigma-modification (closed_loop.evaluate)
-        gs = gamma * fpar[14]
+    if fpar[SIGMA] > 0.0 and not skipped:         # sigma-modification (closed_loop.evaluate)
+        gs = gamma * fpar[SIGMA]
         for i in range(th.shape[0]):
             dth[i] = dth[i] - gs * th[i]
     # a skipped backward pass leaves dth = +-0: theta^T tau = +-0, and the projection cannot act
