@@ -115,3 +115,20 @@ def test_the_transposed_gradient_moves_each_weight_by_its_transposes_gradient():
     for (a, b), lo, hi in zip(shapes, off[:-1], off[1:]):
         np.testing.assert_array_equal(gt[lo:hi], g[lo:hi].reshape(a, b).T.ravel())
     assert not np.array_equal(g, gt)
+
+
+@pytest.mark.parametrize("arch", [resnet.RESNET, resnet.MONO, resnet.CHAIN])
+def test_layer_norms_at_many_points_are_the_jacobians_block_norms(arch):
+    rng = np.random.default_rng(11)
+    blocks, depth, width, n, bias = 3, 2, 4, 3, True
+    sizes = network.layer_sizes(n, n, depth, width, bias)
+    S = 5
+    X = rng.normal(size=(S, n))
+    TH = rng.normal(0, 0.4, (S, resnet.n_weights(sizes, blocks)))
+    M = (rng.uniform(size=(S, blocks * depth, width)) < 0.7).astype(float)
+    got = resnet.layer_jacobian_norms_many(X, TH, sizes, blocks, arch, M, 0, bias)
+    off = resnet.layer_offsets(sizes, blocks)
+    for i in range(S):
+        J = resnet.jacobian(X[i], TH[i], sizes, blocks, arch, M[i], 0, bias)
+        want = [np.linalg.norm(J[:, a:b]) for a, b in zip(off[:-1], off[1:])]
+        np.testing.assert_allclose(got[i], want, rtol=1e-12)

@@ -67,7 +67,8 @@ def layer_table(p, raw, every):
         if p.arch == resnet.DENSE:
             out[good, 1:1 + k1] = network.layer_jacobian_norms_many(XA, TH, sizes, p.masks[mi], p.act_code, p.slope_lag)
         else:
-            out[good, 1:1 + k1] = _composed_norms(p, X, TH, mi, off)
+            out[good, 1:1 + k1] = resnet.layer_jacobian_norms_many(X, TH, p.sizes, p.blocks, p.arch, p.masks[mi],
+                                                                   p.act_code, p.bias, p.slope_lag)
     else:
         out[good, 1:1 + k1] = 0.0
     for j in range(k1):
@@ -76,12 +77,3 @@ def layer_table(p, raw, every):
         out[good, 1 + k1 + j] = diff / d0 if d0 > 0 else np.where(diff > 0, np.inf, 0.0)
     return out, layer_columns(p)
 
-
-def _composed_norms(p, X, TH, mi, off):
-    """||d Phi / d V_j||_F of every layer of a composed network (network.arch), from its Jacobian
-    (resnet.jacobian: the blocks' Kronecker form times the shortcuts' product), one sample a row."""
-    out = np.empty((X.shape[0], len(off) - 1))
-    for i in range(X.shape[0]):
-        J = resnet.jacobian(X[i], TH[i], p.sizes, p.blocks, p.arch, p.masks[mi[i]], p.act_code, p.bias, p.slope_lag)
-        out[i] = [np.linalg.norm(J[:, a:b]) for a, b in zip(off[:-1], off[1:])]
-    return out

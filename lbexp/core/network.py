@@ -123,14 +123,18 @@ def layer_jacobian_norms(xa, theta, sizes, masks, code, slope_lag=False):
                                      np.asarray(masks, float)[None], code, slope_lag)[0]
 
 
-def layer_jacobian_norms_many(XA, THETA, sizes, MASKS, code, slope_lag=False):
+def layer_jacobian_norms_many(XA, THETA, sizes, MASKS, code, slope_lag=False, G0=None, through=False):
     """||d Phi / d V_j||_F for j = 0..k at S points at once (rows of XA (S, L_0), THETA (S, P), MASKS
     (S, k, width)), without forming the Jacobian.
 
     Phi'_j[i, (a, b)] = acts_j[a] G_j[i, b] with G_j = d Phi / d z_{j+1} (z_{k+1} = Phi), so its
     Frobenius norm is ||acts_j|| ||G_j||_F; G_k = I and G_{j-1} = (G_j V_j^T) R_j phi_j'; the slope
     points as forward's (slope_lag included). Stacked matrix products in numpy's order: a diagnostic,
-    equal to jacobian_kron's block norms to rounding, not to the bit."""
+    equal to jacobian_kron's block norms to rounding, not to the bit.
+
+    G0 (S, r, L_{k+1}): a left factor in place of G_k = I (the norms of G0 d Phi / d V_j: a block of a
+    composed network, resnet.layer_jacobian_norms_many); through: also return (Phi, G_{-1} = G_0 V_0^T,
+    the factor carried to the input), each (S, ...)."""
     S, k1 = XA.shape[0], len(sizes) - 1
     off = offsets(sizes)
     Vs = [THETA[:, off[j]:off[j + 1]].reshape(S, sizes[j], sizes[j + 1]) for j in range(k1)]
@@ -143,13 +147,15 @@ def layer_jacobian_norms_many(XA, THETA, sizes, MASKS, code, slope_lag=False):
         a = phi_j * MASKS[:, j - 1, : sizes[j]]
         acts.append(a)
         h = np.einsum("sa,sab->sb", a, Vs[j])
-    G = np.broadcast_to(np.eye(sizes[-1]), (S, sizes[-1], sizes[-1]))
+    G = np.broadcast_to(np.eye(sizes[-1]), (S, sizes[-1], sizes[-1])) if G0 is None else G0
     out = np.empty((S, k1))
     for j in range(k1 - 1, -1, -1):
         out[:, j] = np.linalg.norm(acts[j], axis=1) * np.linalg.norm(G, axis=(1, 2))
         if j > 0:
             z = zs[j - 1]
             G = np.matmul(G, np.swapaxes(Vs[j], 1, 2)) * (MASKS[:, j - 1, : sizes[j]] * dact_np(code, z, act_np(code, z)))[:, None, :]
+    if through:
+        return out, h, np.matmul(G, np.swapaxes(Vs[0], 1, 2))
     return out
 
 

@@ -124,6 +124,30 @@ def jacobian(x, theta, sizes, blocks, arch, masks, code, bias, slope_lag=False):
     return np.hstack(blocks_out)
 
 
+def layer_jacobian_norms_many(X, THETA, sizes, blocks, arch, MASKS, code, bias, slope_lag=False):
+    """||d Phi / d V_j||_F of every weight layer, block by block, at S points at once (rows of X (S, n),
+    THETA (S, P), MASKS (S, blocks k, width)): network.layer_jacobian_norms_many for each block, its
+    left factor the shortcuts' product prod_{q > p} (I + Xi_q) (Xi_q for mono and chain), carried
+    from the last block to the first. Equal to the norms of jacobian's blocks to rounding."""
+    S, n = X.shape
+    P = network.n_weights(tuple(sizes))
+    k = len(sizes) - 2
+    XA, eta = [], X
+    for p in range(int(blocks)):                      # each block's input, as _inputs forms it
+        xa = np.hstack([eta, np.ones((S, 1))]) if bias else eta
+        XA.append(xa)
+        _, out_p, _ = network.layer_jacobian_norms_many(xa, THETA[:, p * P:(p + 1) * P], sizes,
+                                                        MASKS[:, p * k:(p + 1) * k], code, slope_lag, through=True)
+        eta = eta + out_p if arch == RESNET else out_p
+    G = np.broadcast_to(np.eye(n), (S, n, n))
+    norms = [None] * int(blocks)
+    for p in range(int(blocks) - 1, -1, -1):
+        norms[p], _, G_in = network.layer_jacobian_norms_many(XA[p], THETA[:, p * P:(p + 1) * P], sizes,
+                                                              MASKS[:, p * k:(p + 1) * k], code, slope_lag, G, True)
+        G = G + G_in[:, :, :n] if arch == RESNET else G_in[:, :, :n]
+    return np.hstack(norms)
+
+
 def phi_batch(X, theta, sizes, blocks, arch, code, bias, phi_dense):
     """Phi(x, I, theta) for each row of X, no masks; phi_dense(X, theta_p, sizes, code, bias) is one
     block's (offtraj.phi_batch)."""
