@@ -21,7 +21,7 @@ from numba import njit
 from ..closed_loop import DIVERGED, INTERRUPTED, OK
 from ..disturbance import MEASURE, NONE, PROCESS, WHITE, saturate, value
 from ..projection import ON_SPHERE
-from . import calls, kernel, lanes, weights
+from . import calls, kernel, lanes, scalars, weights
 
 
 @njit(cache=True, inline="always", error_model="numpy")
@@ -34,8 +34,9 @@ def _rhs(f_fn, xd_fn, xdd_fn, net, plant_code, t, new_t, x, th, th2, masks, n_ma
     (lanes.bwd_layer; dth is Q where the projection may act). noise[s, kk]: seed s's row of the
     disturbance table (first-order plants: no parameters, so no uncertainty)."""
     buf, delta0, xd, xdd, fx, e, u, out, dx, dth, ttau, coef, keep, active = scratch
-    kind, amp, start, freq, u_max = int(fpar[7]), fpar[8], fpar[9], fpar[10], fpar[11]
-    noisy = fpar[12] != 0.0
+    kind, amp = int(fpar[scalars.F_DIST_KIND]), fpar[scalars.F_DIST_AMP]
+    start, freq = fpar[scalars.F_DIST_START], fpar[scalars.F_DIST_FREQ]
+    u_max, noisy = fpar[scalars.F_U_MAX], fpar[scalars.F_NOISY] != 0.0
     additive = kind != NONE and kind != WHITE
     n = x.shape[1]
     if new_t:
@@ -107,9 +108,12 @@ def _simulate(f_fn, xd_fn, xdd_fn, net, plant_code, sizes, bias, x0, theta0, mas
     Per seed s: ires[s] = status, stop, proj_steps, rescaled, evals; fres[s] = max|u|, overshoot,
     e_final, and kernel._simulate's diag; x_out[s], th_out (lanes last) the final state; snap the
     theta_hat snapshots, each lanes last."""
-    ke, ks, dt, max_state, sat_thr = fpar[0], fpar[1], fpar[3], fpar[4], fpar[5]
-    _, until_steps, n_steps, method, record_every, transient_steps, net_on, snap_every, fixed = \
-        ipar[0], ipar[1], ipar[2], ipar[3], ipar[4], ipar[5], ipar[6] != 0, ipar[7], ipar[8] != 0
+    ke, ks, dt, max_state = fpar[scalars.F_KE], fpar[scalars.F_KS], fpar[scalars.F_DT], fpar[scalars.F_MAX_STATE]
+    sat_thr = fpar[scalars.F_SAT_THRESHOLD]
+    until_steps, n_steps, method = ipar[scalars.I_UNTIL_STEPS], ipar[scalars.I_N_STEPS], ipar[scalars.I_METHOD]
+    record_every, snap_every = ipar[scalars.I_RECORD_EVERY], ipar[scalars.I_SNAP_EVERY]
+    transient_steps = ipar[scalars.I_TRANSIENT_STEPS]
+    net_on, fixed = ipar[scalars.I_NET_ON] != 0, ipar[scalars.I_FIXED] != 0
     net_mode = kernel.net_mode_of(net_on, fixed)
     n = x0.shape[1]
     PB = theta0.shape[0]
@@ -135,7 +139,7 @@ def _simulate(f_fn, xd_fn, xdd_fn, net, plant_code, sizes, bias, x0, theta0, mas
     junk, sc, gn, gprev, gsum = weights.empty(PB), np.zeros(3), np.zeros(B), np.zeros(B), np.zeros(B)
     nb, T2b, s2x = np.empty(B), np.empty(B), np.empty(B)
     exact = True                       # th2 holds ||theta_hat||^2 (else only nb bounds it)
-    fuse_on = ipar[9] != 0
+    fuse_on = ipar[scalars.I_FUSE] != 0
     coef, keep = np.zeros(B), np.zeros(B)
     active, live = np.zeros(B, np.bool_), np.ones(B, np.bool_)
     lanes.dot(th, th, th2, B)
@@ -144,7 +148,7 @@ def _simulate(f_fn, xd_fn, xdd_fn, net, plant_code, sizes, bias, x0, theta0, mas
     proj_steps, rescaled, evals = np.zeros(B, np.int64), np.zeros(B, np.int64), np.zeros(B, np.int64)
     scratch = (buf, delta0, xd, xdd, fx, e, u, out, dx, dth, ttau, coef, keep, active)
     n_live = B
-    white = int(fpar[7]) == WHITE
+    white = int(fpar[scalars.F_DIST_KIND]) == WHITE
     gi = 0
     h2 = 0.5 * dt
     ncols = traj.shape[2]

@@ -16,8 +16,9 @@ import numpy as np
 
 from .. import plants, resnet
 from ..closed_loop import INTERRUPTED, OK, RawResult, n_samples, n_snaps, sat_threshold, snap_every, traj_columns
-from . import calls, codegen, jitcache, kernel
+from . import calls, codegen, jitcache
 from . import composed as composed_pass
+from .scalars import FPAR, IPAR
 from .simd import VECTOR_CODES
 
 _halting = False        # set by request_halt(): this process stops every run, now and later
@@ -76,13 +77,6 @@ def _run_plant(plant, fn, args, halt):
                        "but not when called again there")
 
 
-# Scalars travel packed: a call with more than 30 arguments compiles to CALL_FUNCTION_EX, which
-# numba cannot inline.
-FPAR = ("ke", "ks", "theta_bar", "dt", "max_state", "sat_threshold", "alpha",
-        # the disturbance (core/disturbance.py), then the true plant's parameters from kernel.PRM on
-        "dist_kind", "dist_amp", "dist_start", "dist_freq", "u_max", "noisy", "uncertain", "sigma")
-IPAR = ("period_steps", "until_steps", "n_steps", "method", "record_every", "transient_steps", "net_on", "snap_every",
-        "fixed", "fuse")
 # Whether the batched loop writes the weights' update in the backward pass (batched.fuse_mode):
 # the same bits either way; off only to measure it (benchmarks/bench.py profile)
 FUSE = True
@@ -137,10 +131,8 @@ def params(p, lanes=None):
     """(fpar, ipar): Problem p's scalars as the loops take them (FPAR, IPAR); for a batch, `lanes`
     are its Problems, whose weights are fixed only if every lane's are (theta0 differs by seed)."""
     fixed = all(weights_fixed(q) for q in (lanes or [p]))
-    derived = {"sat_threshold": sat_threshold(p.act_code), "period_steps": max(p.period_steps, 1),
-               "net_on": int(p.net_on), "snap_every": snap_every(p), "fixed": int(fixed), "fuse": int(FUSE)}
+    derived = {"sat_threshold": sat_threshold(p.act_code), "net_on": int(p.net_on), "snap_every": snap_every(p), "fixed": int(fixed), "fuse": int(FUSE)}
     fpar = np.array([float(derived[k] if k in derived else getattr(p, k)) for k in FPAR] + list(p.prm))
-    assert len(FPAR) == kernel.PRM and FPAR.index("sigma") == kernel.SIGMA
     ipar = np.array([int(derived[k] if k in derived else getattr(p, k)) for k in IPAR], dtype=np.int64)
     return fpar, ipar
 

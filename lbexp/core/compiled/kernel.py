@@ -27,10 +27,8 @@ from .. import plants
 from ..closed_loop import DIVERGED, INTERRUPTED, OK
 from ..disturbance import MEASURE, NONE, PROCESS, WHITE, saturate, value
 from ..projection import ON_SPHERE
-from . import calls, weights
+from . import calls, scalars, weights
 
-PRM = 15           # fpar[PRM:]: the true plant's parameters (host.FPAR)
-SIGMA = 14         # fpar[SIGMA]: projection.sigma (host.FPAR's "sigma"; host.params checks both)
 NET_OFF, NET_ON, NET_FIXED = 0, 1, 2    # _rhs's net_mode
 
 
@@ -57,9 +55,11 @@ def _rhs(f_fn, xd_fn, xdd_fn, net, plant_code, t, new_t, x, th, th2, masks, mi, 
     M^-1 u and the measured state. nz: the step's row of the disturbance table (host.DPAR's
     fpar entries say what is on; core/disturbance.py). The gains come packed (fpar): a call of
     more than 30 arguments is not inlined."""
-    ke, ks, theta_bar, alpha = fpar[0], fpar[1], fpar[2], fpar[6]
-    kind, amp, start, freq, u_max = int(fpar[7]), fpar[8], fpar[9], fpar[10], fpar[11]
-    noisy, uncertain = fpar[12] != 0.0, fpar[13] != 0.0
+    ke, ks = fpar[scalars.F_KE], fpar[scalars.F_KS]
+    theta_bar, alpha = fpar[scalars.F_THETA_BAR], fpar[scalars.F_ALPHA]
+    kind, amp = int(fpar[scalars.F_DIST_KIND]), fpar[scalars.F_DIST_AMP]
+    start, freq = fpar[scalars.F_DIST_START], fpar[scalars.F_DIST_FREQ]
+    u_max, noisy, uncertain = fpar[scalars.F_U_MAX], fpar[scalars.F_NOISY] != 0.0, fpar[scalars.F_UNCERTAIN] != 0.0
     n = x.shape[0]
     m = out.shape[0]
     order = 1 if m == n else 2
@@ -68,7 +68,7 @@ def _rhs(f_fn, xd_fn, xdd_fn, net, plant_code, t, new_t, x, th, th2, masks, mi, 
         xd_fn(plant_code, t, xd)
         xdd_fn(plant_code, t, xdd)
     if uncertain:
-        plants.f_with(plant_code, x, fpar[PRM:], fx)
+        plants.f_with(plant_code, x, fpar[scalars.PRM:], fx)
     else:
         f_fn(plant_code, x, fx)
     xm = x                                # what the controller sees
@@ -126,8 +126,8 @@ def _rhs(f_fn, xd_fn, xdd_fn, net, plant_code, t, new_t, x, th, th2, masks, mi, 
             e[i] = x[i] - xd[i]           # the metrics' error is the true one
     active = False
     skipped = net_mode == NET_OFF or backward == 0
-    if fpar[SIGMA] > 0.0 and not skipped:         # sigma-modification (closed_loop.evaluate)
-        gs = gamma * fpar[SIGMA]
+    if fpar[scalars.F_SIGMA] > 0.0 and not skipped:    # sigma-modification (closed_loop.evaluate)
+        gs = gamma * fpar[scalars.F_SIGMA]
         for i in range(th.shape[0]):
             dth[i] = dth[i] - gs * th[i]
     # a skipped backward pass leaves dth = +-0: theta^T tau = +-0, and the projection cannot act
@@ -141,9 +141,9 @@ def _rhs(f_fn, xd_fn, xdd_fn, net, plant_code, t, new_t, x, th, th2, masks, mi, 
 
 @njit(cache=True, inline="always", error_model="numpy")
 def _true_mass_inv(plant_code, x, fpar, w, out):
-    """out = M(q)^-1 w of the true plant: fpar[PRM:] under disturbance.uncertainty, else nominal."""
-    if fpar[13] != 0.0:
-        plants.mass_inv_with(plant_code, x, fpar[PRM:], w, out)
+    """out = M(q)^-1 w of the true plant: fpar[scalars.PRM:] under disturbance.uncertainty, else nominal."""
+    if fpar[scalars.F_UNCERTAIN] != 0.0:
+        plants.mass_inv_with(plant_code, x, fpar[scalars.PRM:], w, out)
     else:
         plants.mass_inv(plant_code, x, w, out)
 
@@ -173,9 +173,12 @@ def _simulate(f_fn, xd_fn, xdd_fn, net, plant_code, sizes, bias, x0, theta0, mas
     INTERRUPTED at the first multiple of HALT_POLL steps after halt[0] is set. snap[r] takes
     theta_hat at every snap_every-th step; diag = (sum over steps of the share of the hidden
     neurons in force whose slope is below sat_threshold, the number of those steps)."""
-    theta_bar, dt, max_state, sat_thr = fpar[2], fpar[3], fpar[4], fpar[5]
-    _, until_steps, n_steps, method, record_every, transient_steps, net_on, snap_every, fixed = \
-        ipar[0], ipar[1], ipar[2], ipar[3], ipar[4], ipar[5], ipar[6] != 0, ipar[7], ipar[8] != 0
+    theta_bar, dt = fpar[scalars.F_THETA_BAR], fpar[scalars.F_DT]
+    max_state, sat_thr = fpar[scalars.F_MAX_STATE], fpar[scalars.F_SAT_THRESHOLD]
+    until_steps, n_steps, method = ipar[scalars.I_UNTIL_STEPS], ipar[scalars.I_N_STEPS], ipar[scalars.I_METHOD]
+    record_every, snap_every = ipar[scalars.I_RECORD_EVERY], ipar[scalars.I_SNAP_EVERY]
+    transient_steps = ipar[scalars.I_TRANSIENT_STEPS]
+    net_on, fixed = ipar[scalars.I_NET_ON] != 0, ipar[scalars.I_FIXED] != 0
     net_mode = net_mode_of(net_on, fixed)
     n = x0.shape[0]
     m = sizes[sizes.shape[0] - 1]      # the network's outputs: n, or n / 2 for a second-order plant
@@ -183,7 +186,7 @@ def _simulate(f_fn, xd_fn, xdd_fn, net, plant_code, sizes, bias, x0, theta0, mas
     delta0, out = np.empty(m), np.empty(m)
     xd, xdd, fx, e, u = np.empty(n), np.empty(n), np.empty(n), np.empty(m), np.empty(m)
     aux = np.empty((4, n))
-    white, wn, wacc, v2 = int(fpar[7]) == WHITE, np.zeros(n), np.empty(m), np.empty(m)
+    white, wn, wacc, v2 = int(fpar[scalars.F_DIST_KIND]) == WHITE, np.zeros(n), np.empty(m), np.empty(m)
     x, xs, dx, kx = x0.copy(), np.empty(n), np.empty(n), np.empty(n)
     th, ths, dth, kth = weights.empty(P), weights.empty(P), weights.empty(P), weights.empty(P)
     th[:] = theta0
