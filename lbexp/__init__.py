@@ -13,7 +13,7 @@ NUMERICS_VERSION = 3
 
 # The architecture: lbexp's packages, lowest first. A module may import its own package and those
 # below it, never one above (tests/test_core_purity.py reads the tree against this; docs/architecture.md).
-LAYERS = ("core",        # the numerics: the closed loop, the network, the compiled kernels; no I/O
+LAYERS = ("core",        # the numerics: the closed loop, the network, the compiled kernels; no I/O but the compile cache's
           "config",      # Hydra composition, the schema, validation, the cost of a run
           "record",      # what a run is and measured: its run id, provenance, the summary schema
           "store",       # the run store's files and tables, selection, SQL, migration

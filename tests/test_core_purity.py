@@ -121,3 +121,21 @@ def test_no_module_imports_one_above_it():
             if theirs > mine and (module, target) not in ENTRY:
                 bad.append(f"{module} (layer {mine}) imports {target} (layer {theirs})")
     assert not bad, "\n".join(bad)
+
+
+# The core's one kind of I/O is its compile cache: these modules write generated kernels and
+# numba's cache and say so on stderr; no other module of lbexp/core opens, writes or prints.
+COMPILE_CACHE = {"compiled/jitcache.py", "numba_cache.py"}
+IO_CALLS = ("open(", ".write(", "write_text(", "write_bytes(", "print(", "sys.stderr", "sys.stdout", "np.save",
+            "np.load(", "os.remove", "os.unlink", "mkdir(", "to_parquet", "read_text(", "read_bytes(")
+
+
+def test_core_does_no_io_but_its_compile_cache():
+    found = []
+    for path in (PKG / "core").rglob("*.py"):
+        rel = path.relative_to(PKG / "core").as_posix()
+        if rel in COMPILE_CACHE:
+            continue
+        code = [ln.split("#")[0] for ln in path.read_text().splitlines()]
+        found += [f"{rel}:{i + 1}: {ln.strip()}" for i, ln in enumerate(code) if any(c in ln for c in IO_CALLS)]
+    assert not found, found

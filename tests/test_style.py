@@ -39,3 +39,15 @@ def test_one_registry_of_metrics_and_the_docs_agree():
     assert names == set(REGISTRY), (sorted(names - set(REGISTRY)), sorted(set(REGISTRY) - names))
     assert shown_in("paired") == tuple(m for m, _, _ in CLAIMS)
     assert all(m.definition for m in REGISTRY.values())
+
+
+def test_no_private_name_is_imported_across_modules():
+    """A leading underscore means "this module's own": no module of lbexp imports another's (issue 34)."""
+    import ast
+    found = []
+    for path in (ROOT / "lbexp").rglob("*.py"):
+        for node in ast.walk(ast.parse(path.read_text())):
+            if isinstance(node, ast.ImportFrom):
+                found += [f"{path.relative_to(ROOT)}: {a.name}" for a in node.names
+                          if a.name.startswith("_") and not a.name.startswith("__")]
+    assert not found, found

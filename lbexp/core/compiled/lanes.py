@@ -9,7 +9,7 @@ numba was 2.9x slower a seed than the single-seed pass: benchmarks/results/2026-
 Same bits per lane as the single-seed kernel, by construction:
 - fwd_layer / bwd_layer are codegen's forward block and backward layer, operation for operation
   (z starts at 0.0 and adds th * v over the rows in order; phi and phi' from simd.tanh_ir and
-  simd._phi_dphi, then times the mask; dth = v d, acc starts at 0.0 and adds th d over the
+  simd.phi_dphi, then times the mask; dth = v d, acc starts at 0.0 and adds th d over the
   columns in order, delta = phi' acc);
 - the weight passes are weights.py's, with the 32 lanes of each seed's sum held as 32 vectors
   (one per lane of projection.dot, all seeds at once) and reduced by projection.combine's tree.
@@ -25,8 +25,8 @@ from numba import types
 from numba.core import cgutils
 from numba.extending import intrinsic
 
-from .simd import VECTOR_CODES, _phi_dphi, tanh_ir
-from .weights import _is_vec
+from .simd import VECTOR_CODES, phi_dphi, tanh_ir
+from .weights import is_vec
 
 _F64 = ir.DoubleType()
 _I64 = ir.IntType(64)
@@ -84,7 +84,7 @@ def fwd_layer(typingctx, th, buf, masks, mo, out, base, La, Lb, ain, aout, dout,
          z_c (codegen finishes phi and phi' lane by lane, as the single-seed pass does);
       2: the output layer: out row c = z_c.
     """
-    if not (_is_vec(th) and _is_vec(buf) and _is_vec(masks) and _is_vec(out) and isinstance(mo, types.Integer)
+    if not (is_vec(th) and is_vec(buf) and is_vec(masks) and is_vec(out) and isinstance(mo, types.Integer)
             and _lit(base, La, Lb, ain, aout, dout, mrow, code, kind, B)):
         return None
     sig = types.void(th, buf, masks, types.intp, out, base, La, Lb, ain, aout, dout, mrow, code, kind, B)
@@ -117,7 +117,7 @@ def fwd_layer(typingctx, th, buf, masks, mo, out, base, La, Lb, ain, aout, dout,
                     U.store(z, aout_ + c)
                     U.store(t, dout_ + c)
                     continue
-                phi, dphi = _phi_dphi(builder, code_, t)
+                phi, dphi = phi_dphi(builder, code_, t)
                 m = M.load(builder.add(mrow0, _I64(c)))
                 U.store(builder.fmul(m, phi), aout_ + c)
                 U.store(builder.fmul(m, dphi), dout_ + c)
@@ -142,7 +142,7 @@ def bwd_layer(typingctx, th, buf, dcur, dnext, w0, kth, P, Q, sc, gn, base, La, 
     share of ||dth||^2 (exact for an outer product; the loops bound theta_hat's norm with it).
     Each weight is read before it is written, so P may be th itself."""
     arrays = (th, buf, dcur, dnext, w0, kth, P, Q, sc, gn)
-    if not (all(_is_vec(x) for x in arrays) and _lit(base, La, Lb, ain, dphi, cur, nxt, gfirst, B)):
+    if not (all(is_vec(x) for x in arrays) and _lit(base, La, Lb, ain, dphi, cur, nxt, gfirst, B)):
         return None
     sig = types.void(*arrays, base, La, Lb, ain, dphi, cur, nxt, gfirst, B)
     base_, La_, Lb_, ain_, dphi_, cur_, nxt_, gfirst_, B_ = (
@@ -260,7 +260,7 @@ def _wpass(context, builder, sig, args, n_arrays, reads, body, B, sums=None, lan
 @intrinsic(prefer_literal=True)
 def rk4_stage(typingctx, th, dth, kth, ths, sums, c, first, B):
     """Per seed: kth = dth if first else kth + 2 dth; ths = th + c dth; sums = ||ths||^2."""
-    if not (all(_is_vec(a) for a in (th, dth, kth, ths, sums)) and c == types.float64 and first == types.boolean
+    if not (all(is_vec(a) for a in (th, dth, kth, ths, sums)) and c == types.float64 and first == types.boolean
             and _lit(B)):
         return None
     B_ = B.literal_value
@@ -283,7 +283,7 @@ def rk4_stage(typingctx, th, dth, kth, ths, sums, c, first, B):
 
 
 def _typed(arrays, floats, lane_vectors, B):
-    return (all(_is_vec(a) for a in arrays + lane_vectors) and all(f == types.float64 for f in floats) and _lit(B))
+    return (all(is_vec(a) for a in arrays + lane_vectors) and all(f == types.float64 for f in floats) and _lit(B))
 
 
 @intrinsic(prefer_literal=True)

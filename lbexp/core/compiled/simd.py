@@ -171,7 +171,7 @@ def tanh2(typingctx, dst, j, z0, z1):
 VECTOR_CODES = (0, 1)
 
 
-def _phi_dphi(builder, code, t):
+def phi_dphi(builder, code, t):
     one = _const(t.type, 1.0)
     if code == 0:
         return t, builder.fsub(one, builder.fmul(t, t))
@@ -202,7 +202,7 @@ def act_block(typingctx, buf, aout, dout, masks, mi, j, c0, code, w, z0, z1, z2,
     def codegen(context, builder, signature, args):
         v = _vector(builder, args[9:9 + lanes])
         vt = v.type
-        phi, dphi = _phi_dphi(builder, cv, tanh_ir(builder, v))
+        phi, dphi = phi_dphi(builder, cv, tanh_ir(builder, v))
         mp = _pointer(context, builder, signature.args[3], args[3], [args[4], args[5], args[6]])
         if wv == lanes:
             m = builder.load(builder.bitcast(mp, vt.as_pointer()), align=8)

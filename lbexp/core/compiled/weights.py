@@ -130,14 +130,14 @@ def _splat(builder, v):
     return out
 
 
-def _is_vec(a):
+def is_vec(a):
     return isinstance(a, types.Array) and a.dtype == types.float64 and a.ndim == 1 and a.layout == "C"
 
 
 @intrinsic
 def rk4_stage(typingctx, th, dth, kth, ths, c, first):
     """kth = dth if first else kth + 2 dth; ths = th + c dth; returns ||ths||^2 (lane order)."""
-    if not (all(_is_vec(a) for a in (th, dth, kth, ths)) and c == types.float64 and first == types.boolean):
+    if not (all(is_vec(a) for a in (th, dth, kth, ths)) and c == types.float64 and first == types.boolean):
         return None
     sig = types.float64(th, dth, kth, ths, types.float64, types.boolean)
 
@@ -161,7 +161,7 @@ def rk4_stage(typingctx, th, dth, kth, ths, c, first):
 @intrinsic
 def rk4_final(typingctx, th, kth, dth, h6):
     """th = th + h6 (kth + dth); returns ||th||^2 (lane order)."""
-    if not (all(_is_vec(a) for a in (th, kth, dth)) and h6 == types.float64):
+    if not (all(is_vec(a) for a in (th, kth, dth)) and h6 == types.float64):
         return None
     sig = types.float64(th, kth, dth, types.float64)
 
@@ -177,7 +177,7 @@ def rk4_final(typingctx, th, kth, dth, h6):
 @intrinsic
 def euler_step(typingctx, th, dth, dt):
     """th = th + dt dth; returns ||th||^2 (lane order)."""
-    if not (all(_is_vec(a) for a in (th, dth)) and dt == types.float64):
+    if not (all(is_vec(a) for a in (th, dth)) and dt == types.float64):
         return None
     sig = types.float64(th, dth, types.float64)
 
@@ -193,7 +193,7 @@ def euler_step(typingctx, th, dth, dt):
 @intrinsic
 def dot(typingctx, a, b):
     """a^T b (lane order: the same bits as projection.dot)."""
-    if not (_is_vec(a) and _is_vec(b)):
+    if not (is_vec(a) and is_vec(b)):
         return None
     sig = types.float64(a, b)
 
@@ -208,7 +208,7 @@ def dot(typingctx, a, b):
 @intrinsic
 def remove(typingctx, dth, th, c):
     """dth = dth - th c: the projection's removal of the outward component."""
-    if not (_is_vec(dth) and _is_vec(th) and c == types.float64):
+    if not (is_vec(dth) and is_vec(th) and c == types.float64):
         return None
     sig = types.void(dth, th, types.float64)
 
@@ -224,7 +224,7 @@ def remove(typingctx, dth, th, c):
 @intrinsic
 def scale(typingctx, th, c):
     """th = c th; returns ||th||^2 (lane order)."""
-    if not (_is_vec(th) and c == types.float64):
+    if not (is_vec(th) and c == types.float64):
         return None
     sig = types.float64(th, types.float64)
 
