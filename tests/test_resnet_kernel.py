@@ -42,12 +42,13 @@ def test_composed_kernel_equals_reference_bit_for_bit(variant, extra):
 
 
 def test_dense_with_the_transposed_gradient_runs_the_composed_pass_bit_for_bit():
-    over = ["horizon=0.05", "solver.dt=1e-3", "network.depth=3", "network.width=6", "deviation.grad_transposed=true",
-            "offtraj.points=0", "dropout.until=0.02", "dropout.period=0.01", "dropout.keep=3", "gains.gamma_switch=[0.02]"]
+    # the paper's network (its dense pass compiled by the other tests), with a mask and the switched gains
+    over = ["horizon=0.05", "solver.dt=1e-3", "network.init_std=0.316", "deviation.grad_transposed=true",
+            "offtraj.points=0", "dropout.until=0.02", "dropout.period=0.01", "gains.gamma_switch=[0.02]"]
     p, a, b = _both(over)
     assert host.composed(p)
     assert np.array_equal(a.traj, b.traj, equal_nan=True) and np.array_equal(a.theta_final, b.theta_final)
-    _, c, _ = _both(over[:-6] + over[-5:])
+    _, c, _ = _both([o for o in over if not o.startswith("deviation.")])
     assert not np.array_equal(a.theta_final, c.theta_final)     # the deviation moves the weights
 
 
