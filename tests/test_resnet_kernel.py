@@ -42,9 +42,11 @@ def test_composed_kernel_equals_reference_bit_for_bit(variant, extra):
 
 
 def test_dense_with_the_transposed_gradient_runs_the_composed_pass_bit_for_bit():
-    # the paper's network (its dense pass compiled by the other tests), with a mask and the switched gains
-    over = ["horizon=0.05", "solver.dt=1e-3", "network.init_std=0.316", "deviation.grad_transposed=true",
-            "offtraj.points=0", "dropout.until=0.02", "dropout.period=0.01", "gains.gamma_switch=[0.02]"]
+    # a small network: the composed pass compiles its block's dense pass again for the views it passes,
+    # which for the paper's network takes half a minute
+    over = ["horizon=0.05", "solver.dt=1e-3", "network.depth=2", "network.width=4", "dropout.keep=2",
+            "network.init_std=0.316", "deviation.grad_transposed=true", "offtraj.points=0", "dropout.until=0.02",
+            "dropout.period=0.01", "gains.gamma_switch=[0.02]"]
     p, a, b = _both(over)
     assert host.composed(p)
     assert np.array_equal(a.traj, b.traj, equal_nan=True) and np.array_equal(a.theta_final, b.theta_final)
