@@ -12,13 +12,13 @@ import signal
 import threading
 from concurrent.futures import FIRST_COMPLETED, Future, ProcessPoolExecutor, wait
 
+from ..config.validate import EXECUTORS
 from ..errors import UserError
 from .job import execute_batch
 
 # One thread per run: parallelism is across runs. Set before any worker starts.
 THREAD_VARS = ("OMP_NUM_THREADS", "OPENBLAS_NUM_THREADS", "MKL_NUM_THREADS", "NUMBA_NUM_THREADS",
                "NUMEXPR_NUM_THREADS", "VECLIB_MAXIMUM_THREADS")
-KINDS = ("serial", "process", "dask")
 # seconds a worker has to stop its run after an interrupt: the compiled loop polls its halt flag
 # every 1024 steps (milliseconds), so a worker still busy after this is inside code that never
 # polls it (a user plant's f that never returns), and is killed
@@ -177,7 +177,9 @@ class Dask:
 
 
 def executor(kind, workers, address):
-    """The executor runner.executor names."""
+    """The executor runner.executor names (one of config.validate.EXECUTORS, the one list of them)."""
+    if kind not in EXECUTORS:
+        raise ValueError(f"runner.executor {kind!r} is none of {EXECUTORS} (config.validate checks it first)")
     if kind == "serial":
         return Serial()
     if kind == "process":
