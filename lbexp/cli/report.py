@@ -1,5 +1,4 @@
-"""The commands that read the store and write tables and figures: report *, diff, plot, compare,
-and converge (a study of step sizes, which runs and then compares)."""
+"""The commands that read the store and write tables and figures: report *, diff, plot, compare, power."""
 
 from pathlib import Path
 from typing import Annotated, List, Optional
@@ -122,22 +121,6 @@ def power(
         typer.echo(f"seeds needed to detect {effect:g} % with {power_:g} power at alpha {alpha:g}: {need}")
     typer.echo(f"smallest improvement these {out['n']} seeds detect with {power_:g} power: "
                + (f"{least:.1f} %" if math.isfinite(least) else "none up to 100 %"))
-
-
-@command(help="Step-size study: rerun a configuration over seeds at dt, dt/2, dt/4; compare distributions.")
-def converge(
-    overrides: Annotated[Optional[List[str]], typer.Argument(help="Hydra overrides of the base configuration.")] = None,
-    seeds: Annotated[int, typer.Option(help="Seeds per step size.")] = 10,
-    store: StoreOpt = DEFAULT_STORE,
-    quiet: Annotated[bool, typer.Option("--quiet", "-q")] = False,
-    yes: Annotated[bool, typer.Option("--yes", help="Allow runs beyond runner.max_steps / max_sweep_steps.")] = False,
-):
-    import shlex
-
-    from ..studies.convergence import study
-    overrides = list(overrides or [])
-    command = shlex.join(["lbexp", "converge", *overrides, f"--seeds={seeds}", *(["--yes"] if yes else [])])
-    typer.echo(study(overrides, seeds, store, quiet, command=command, yes=yes))
 
 
 @command(report_app, "paper", help="Table I and Figures 2-4 over seeds, from the store.")

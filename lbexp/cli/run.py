@@ -1,4 +1,5 @@
-"""`lbexp run`: one simulation, or a sweep with --multirun."""
+"""The commands that run simulations: `lbexp run` (one, or a sweep with --multirun) and `lbexp converge`
+(a step-size study: sweeps at dt, dt/2, dt/4, then their comparison)."""
 
 import shlex
 from pathlib import Path
@@ -114,3 +115,17 @@ def _show_single(st, rid, tally):
     for k in shown_in("run"):
         typer.echo(f"{k:16s}{row[k]:.6g}")
     return 0
+
+
+@command(help="Step-size study: rerun a configuration over seeds at dt, dt/2, dt/4; compare distributions.")
+def converge(
+    overrides: Annotated[Optional[List[str]], typer.Argument(help="Hydra overrides of the base configuration.")] = None,
+    seeds: Annotated[int, typer.Option(help="Seeds per step size.")] = 10,
+    store: StoreOpt = DEFAULT_STORE,
+    quiet: Annotated[bool, typer.Option("--quiet", "-q")] = False,
+    yes: Annotated[bool, typer.Option("--yes", help="Allow runs beyond runner.max_steps / max_sweep_steps.")] = False,
+):
+    from ..studies.convergence import study
+    overrides = list(overrides or [])
+    command = shlex.join(["lbexp", "converge", *overrides, f"--seeds={seeds}", *(["--yes"] if yes else [])])
+    typer.echo(study(overrides, seeds, store, quiet, command=command, yes=yes))
