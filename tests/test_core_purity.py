@@ -139,3 +139,48 @@ def test_core_does_no_io_but_its_compile_cache():
         code = [ln.split("#")[0] for ln in path.read_text().splitlines()]
         found += [f"{rel}:{i + 1}: {ln.strip()}" for i, ln in enumerate(code) if any(c in ln for c in IO_CALLS)]
     assert not found, found
+
+
+def _import_graph():
+    """module -> the lbexp modules it imports, at module level or inside a function."""
+    root = PKG.parent
+    mods = {}
+    for p in PKG.rglob("*.py"):
+        parts = list(p.relative_to(root).with_suffix("").parts)
+        mods[".".join(parts[:-1] if parts[-1] == "__init__" else parts)] = p
+    graph = {}
+    for m, p in mods.items():
+        base = m.split(".") if p.name == "__init__.py" else m.split(".")[:-1]
+        out = set()
+        for node in ast.walk(ast.parse(p.read_text())):
+            if isinstance(node, ast.ImportFrom):
+                t = (base[:len(base) - node.level + 1] + (node.module.split(".") if node.module else [])) if node.level \
+                    else node.module.split(".")
+                out |= {".".join(t + [a.name]) if ".".join(t + [a.name]) in mods else ".".join(t) for a in node.names}
+            elif isinstance(node, ast.Import):
+                out |= {a.name for a in node.names}
+        graph[m] = {t for t in out if t in mods and t != m}
+    return graph
+
+
+def test_no_import_cycles_even_inside_functions():
+    # lbexp/__init__.py is both the bottom (NUMERICS_VERSION, LAYERS) and the entry point (main()
+    # imports the cli): its own imports are left out, as the layers' rule leaves them
+    graph = _import_graph()
+    graph["lbexp"] = set()
+    color, stack, cycles = {}, [], []
+
+    def visit(u):
+        color[u] = 1
+        stack.append(u)
+        for v in sorted(graph[u]):
+            if color.get(v) == 1:
+                cycles.append(" -> ".join(stack[stack.index(v):] + [v]))
+            elif not color.get(v):
+                visit(v)
+        stack.pop()
+        color[u] = 2
+    for m in sorted(graph):
+        if not color.get(m):
+            visit(m)
+    assert not cycles, cycles

@@ -5,6 +5,8 @@ from pathlib import Path
 
 import numpy as np
 
+from .series import trajectory_norms
+
 FIGURES = {"fig2": ("dnn", "dropout"), "fig3": ("period_0.2", "period_0.05"),
            "fig4": ("no_deactivation", "deactivation_1s")}
 COLORS = ("tab:blue", "tab:red")
@@ -26,7 +28,6 @@ def norms(store, rid):
 @lru_cache(maxsize=4096)
 def _norms(root, rid, stamp):
     from ..store import Store
-    from .runs import trajectory_norms
     s = trajectory_norms(Store(root).trajectory_columns(rid))
     return tuple(np.asarray(s[k], dtype=float) for k in ("t", "e", "ferr"))
 

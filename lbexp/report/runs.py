@@ -8,22 +8,11 @@ import numpy as np
 
 from ..record.columns import METRICS, flatten
 from . import output_dir
+from .figures import layer_figure, save_png_pdf
+from .series import trajectory_norms
 
 # what is overlaid, from a stored trajectory: (column prefix or name, label)
 NORMS = (("e", r"$\|e\|$"), ("ferr", r"$\|f - \hat\Phi\|$"), ("u", r"$\|u\|$"), ("theta_norm", r"$\|\hat\theta\|$"))
-
-
-def trajectory_norms(tr):
-    """{t, e, ferr, u, theta_norm}: the norms of a stored trajectory (a DataFrame, or the columns
-    Store.trajectory_columns gives), one value per sample."""
-    names = tr.columns if hasattr(tr, "columns") else tr.keys()
-    n = sum(1 for c in names if c.startswith("x") and c[1:].isdigit())
-
-    def cols(name):
-        return np.column_stack([np.asarray(tr[f"{name}{i + 1}"], dtype=float) for i in range(n)])
-    return {"t": np.asarray(tr["t"]), "e": np.linalg.norm(cols("e"), axis=1),
-            "ferr": np.linalg.norm(cols("f") - cols("phi_hat"), axis=1), "u": np.linalg.norm(cols("u"), axis=1),
-            "theta_norm": np.asarray(tr["theta_norm"])}
 
 
 def first_difference(ta, tb, tol):
@@ -57,7 +46,6 @@ def _figure(series, labels, title, stem, out):
     axes[0].legend(fontsize=6, loc="upper right")
     axes[-1].set_xlabel("t (s)", fontsize=8)
     fig.suptitle(title, fontsize=8)
-    from .figures import save_png_pdf
     return save_png_pdf(fig, out, stem, 200)
 
 
@@ -118,7 +106,6 @@ def plot(store, rids, out_dir):
     # each run's layers' Jacobian norms against time (the learning diagnostics), where stored
     import pandas as pd
 
-    from .figures import layer_figure
     one = pd.DataFrame({"run_id": rids, "status": "ok", "variant": [r[:8] for r in rids]})
     written += layer_figure(store, one, out, [r[:8] for r in rids], name=stem + "_layers")
     return [f"wrote {p}" for p in written]
