@@ -79,3 +79,11 @@ def test_e_final_is_summed_in_index_order_by_both():
         assert a.e_final == b.e_final == math.sqrt(fwd)
         sensitive += math.sqrt(rev) != math.sqrt(fwd)
     assert sensitive > 0
+
+
+def test_a_transient_of_zero_makes_the_whole_run_steady():
+    # metrics.transient_end=0 passes validation; it once failed every run in problem.build (0 steps)
+    p, a, b = _both(WELL + ["metrics.transient_end=0"])
+    assert p.transient_steps == 0 and a.status == b.status == 0
+    m = metrics.summarize(a, p.plant.n, p.dt, 0.01)
+    assert np.isnan(m["e_rms_transient"]) and m["e_rms_steady"] == m["e_rms"]

@@ -148,13 +148,20 @@ def build(cfg, plant, init_weights=None, file_masks=None):
         gamma_values=gamma_values, gamma_steps=gamma_steps, ke=float(gains["ke"]), ks=float(gains["ks"]),
         theta_bar=theta_bar, dt=dt, n_steps=n_steps, method=integrate.CODE[solver["method"]],
         record_every=integrate.steps_for(float(rec["interval"]), dt, "record.interval"),
-        transient_steps=min(n_steps, integrate.steps_for(float(cfg["metrics"]["transient_end"]), dt, "metrics.transient_end")),
+        transient_steps=_transient_steps(float(cfg["metrics"]["transient_end"]), dt, n_steps),
         max_state=float(solver["max_state"]), slope_lag=bool((cfg.get("deviation") or {}).get("dphi_point", False)),
         net_on=bool(net.get("enabled", True)), alpha=float(gains.get("alpha") or 0.0), **dist,
         arch=resnet.ARCHS.index(net["arch"]), blocks=blocks,
         transposed=bool((cfg.get("deviation") or {}).get("grad_transposed", False)),
         sigma=float(proj.get("sigma") or 0.0),
     )
+
+
+def _transient_steps(transient_end, dt, n_steps):
+    """Steps before metrics.transient_end: 0 for 0 (the whole run is steady), at most the run's."""
+    if transient_end == 0.0:
+        return 0
+    return min(n_steps, integrate.steps_for(transient_end, dt, "metrics.transient_end"))
 
 
 def _disturbance(d, plant, n_steps, dt, streams):
