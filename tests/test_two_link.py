@@ -190,7 +190,8 @@ def test_alpha_belongs_to_second_order_plants_only(tmp_path):
 
 def test_the_off_trajectory_error_is_that_of_the_drifts_estimate():
     # ||f_q(x) - Phi(x)|| over the points: the network estimates q_ddot's drift, f's last m entries
-    from lbexp.core.offtraj import offtraj, phi_batch
+    from lbexp.core.network import phi_batch
+    from lbexp.core.offtraj import offtraj
     cfg = compose(ARM + SHORT + ["network.depth=3", "network.width=6"])
     p = problem.build(cfg, plant_of(cfg))
     X = problem.offtraj_points(cfg, p.plant, 25, 1.0)

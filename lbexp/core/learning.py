@@ -17,7 +17,7 @@ import math
 
 import numpy as np
 
-from . import network, resnet
+from . import resnet
 
 LEARN_THRESHOLD = 1e-6
 
@@ -62,13 +62,9 @@ def layer_table(p, raw, every):
     TH, ks = raw.snap[good], steps[good]
     X = raw.traj[ks // p.record_every, 1:1 + n]
     if p.net_on:
-        XA = np.hstack([X, np.ones((len(ks), 1))]) if p.bias else X
         mi = [p.mask_index(k) if k < p.n_steps else p.masks.shape[0] - 1 for k in ks]
-        if p.arch == resnet.DENSE:
-            out[good, 1:1 + k1] = network.layer_jacobian_norms_many(XA, TH, sizes, p.masks[mi], p.act_code, p.slope_lag)
-        else:
-            out[good, 1:1 + k1] = resnet.layer_jacobian_norms_many(X, TH, p.sizes, p.blocks, p.arch, p.masks[mi],
-                                                                   p.act_code, p.bias, p.slope_lag)
+        out[good, 1:1 + k1] = resnet.layer_jacobian_norms_many(X, TH, sizes, p.blocks, p.arch, p.masks[mi], p.act_code,
+                                                               p.bias, p.slope_lag)
     else:
         out[good, 1:1 + k1] = 0.0
     for j in range(k1):
@@ -76,4 +72,3 @@ def layer_table(p, raw, every):
         diff = np.linalg.norm(TH[:, off[j]:off[j + 1]] - p.theta0[off[j]:off[j + 1]], axis=1)
         out[good, 1 + k1 + j] = diff / d0 if d0 > 0 else np.where(diff > 0, np.inf, 0.0)
     return out, layer_columns(p)
-

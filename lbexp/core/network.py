@@ -111,6 +111,17 @@ def backward(xa, theta, sizes, masks, code, e, slope_lag=False, transposed=False
     return out, g, matvec(Vs[0], delta)
 
 
+def phi_batch(X, theta, sizes, code, bias):
+    """Phi(x, I, theta) for each row of X (shape (M, n)) -> (M, n). Plain matrix
+    products (offtraj.py's points): equal to phi to rounding, not to the bit."""
+    Vs = unpack(theta, sizes)
+    H = np.hstack([X, np.ones((X.shape[0], 1))]) if bias else X
+    H = H @ Vs[0]
+    for V in Vs[1:]:
+        H = act_np(code, H) @ V
+    return H
+
+
 def slopes(xa, theta, sizes, masks, code, slope_lag=False):
     """[R_j phi_j'] for hidden layers j = 1..k: the masked slopes the backward pass multiplies by."""
     _, zs, _ = forward(xa, theta, sizes, masks, code, slope_lag)
@@ -123,6 +134,29 @@ def layer_jacobian_norms(xa, theta, sizes, masks, code, slope_lag=False):
                                      np.asarray(masks, float)[None], code, slope_lag)[0]
 
 
+def _stacked(THETA, sizes):
+    """[V_0, .., V_k] of S weight vectors at once, each (S, L_j, L_{j+1}) (views into THETA)."""
+    off = offsets(sizes)
+    return [THETA[:, off[j]:off[j + 1]].reshape(THETA.shape[0], sizes[j], sizes[j + 1]) for j in range(len(sizes) - 1)]
+
+
+def forward_many(XA, THETA, sizes, MASKS, code, slope_lag=False):
+    """forward at S points at once (rows of XA (S, L_0), THETA (S, P), MASKS (S, k, width)):
+    (Phi (S, L_{k+1}), zs, acts), each stacked over the points; numpy's stacked products, so equal
+    to forward to rounding, not to the bit."""
+    Vs = _stacked(THETA, sizes)
+    acts, zs = [XA], []
+    h = np.einsum("sa,sab->sb", XA, Vs[0])
+    for j in range(1, len(Vs)):
+        phi_j = act_np(code, h)
+        m_prev = MASKS[:, j - 2, : sizes[j]] if j >= 2 else None
+        zs.append(np.einsum("sa,sab->sb", m_prev * phi_j, Vs[j - 1]) if slope_lag and j >= 2 else h)
+        a = phi_j * MASKS[:, j - 1, : sizes[j]]
+        acts.append(a)
+        h = np.einsum("sa,sab->sb", a, Vs[j])
+    return h, zs, acts
+
+
 def layer_jacobian_norms_many(XA, THETA, sizes, MASKS, code, slope_lag=False, G0=None, through=False):
     """||d Phi / d V_j||_F for j = 0..k at S points at once (rows of XA (S, L_0), THETA (S, P), MASKS
     (S, k, width)), without forming the Jacobian.
@@ -133,20 +167,11 @@ def layer_jacobian_norms_many(XA, THETA, sizes, MASKS, code, slope_lag=False, G0
     equal to jacobian_kron's block norms to rounding, not to the bit.
 
     G0 (S, r, L_{k+1}): a left factor in place of G_k = I (the norms of G0 d Phi / d V_j: a block of a
-    composed network, resnet.layer_jacobian_norms_many); through: also return (Phi, G_{-1} = G_0 V_0^T,
-    the factor carried to the input), each (S, ...)."""
+    composed network, resnet.layer_jacobian_norms_many); through: also return G_{-1} = G_0 V_0^T,
+    the factor carried to the input (S, r, L_0)."""
     S, k1 = XA.shape[0], len(sizes) - 1
-    off = offsets(sizes)
-    Vs = [THETA[:, off[j]:off[j + 1]].reshape(S, sizes[j], sizes[j + 1]) for j in range(k1)]
-    acts, zs = [XA], []
-    h = np.einsum("sa,sab->sb", XA, Vs[0])
-    for j in range(1, k1):
-        phi_j = act_np(code, h)
-        m_prev = MASKS[:, j - 2, : sizes[j]] if j >= 2 else None
-        zs.append(np.einsum("sa,sab->sb", m_prev * phi_j, Vs[j - 1]) if slope_lag and j >= 2 else h)
-        a = phi_j * MASKS[:, j - 1, : sizes[j]]
-        acts.append(a)
-        h = np.einsum("sa,sab->sb", a, Vs[j])
+    Vs = _stacked(THETA, sizes)
+    _, zs, acts = forward_many(XA, THETA, sizes, MASKS, code, slope_lag)
     G = np.broadcast_to(np.eye(sizes[-1]), (S, sizes[-1], sizes[-1])) if G0 is None else G0
     out = np.empty((S, k1))
     for j in range(k1 - 1, -1, -1):
@@ -155,7 +180,7 @@ def layer_jacobian_norms_many(XA, THETA, sizes, MASKS, code, slope_lag=False, G0
             z = zs[j - 1]
             G = np.matmul(G, np.swapaxes(Vs[j], 1, 2)) * (MASKS[:, j - 1, : sizes[j]] * dact_np(code, z, act_np(code, z)))[:, None, :]
     if through:
-        return out, h, np.matmul(G, np.swapaxes(Vs[0], 1, 2))
+        return out, np.matmul(G, np.swapaxes(Vs[0], 1, 2))
     return out
 
 

@@ -4,18 +4,7 @@ for a second-order plant, f is q_ddot's drift (the last m entries of the plant's
 import numpy as np
 from numba import njit
 
-from . import network, plants, resnet
-from .activations import act_np
-
-
-def phi_batch(X, theta, sizes, code, bias):
-    """Phi(x, I, theta) for each row of X (shape (M, n)) -> (M, n). Plain matrix products."""
-    Vs = network.unpack(theta, sizes)
-    H = np.hstack([X, np.ones((X.shape[0], 1))]) if bias else X
-    H = H @ Vs[0]
-    for V in Vs[1:]:
-        H = act_np(code, H) @ V
-    return H
+from . import plants, resnet
 
 
 def offtraj(plant, theta, sizes, code, bias, X, at=None, net_on=True, blocks=1, arch=resnet.DENSE):
@@ -36,7 +25,7 @@ def offtraj(plant, theta, sizes, code, bias, X, at=None, net_on=True, blocks=1, 
             plant.f(X[i], F[i])
     Y = X if at is None else np.broadcast_to(np.asarray(at, dtype=float), X.shape)
     # the network estimates f's last m entries (all of f for a first-order plant; q_ddot's drift for a second-order one)
-    estimate = resnet.phi_batch(Y, theta, sizes, blocks, arch, code, bias, phi_batch) if net_on else 0.0
+    estimate = resnet.phi_batch(Y, theta, sizes, blocks, arch, code, bias) if net_on else 0.0
     err = np.linalg.norm(F[:, X.shape[1] - int(sizes[-1]):] - estimate, axis=1)
     return float(np.sqrt(np.mean(err ** 2))), float(np.max(err))
 

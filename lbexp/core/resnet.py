@@ -14,7 +14,7 @@ Jacobian: with Lambda_p = d N_p / d theta_p and Xi_p = d N_p / d eta_p,
     d Phi / d theta_p = (prod_{q = m}^{p + 1} (I + Xi_q)) Lambda_p     (resnet; Xi_q for mono and chain),
 the code's back-propagated product. The update law needs only Phi'^T e, computed by carrying
 delta = e back through the blocks: g_p = Lambda_p^T delta, then delta <- delta + Xi_p^T delta
-(resnet) or Xi_p^T delta. The compiled pass (codegen_resnet.py) does the same operations in the
+(resnet) or Xi_p^T delta. The compiled pass (compiled/composed.py) does the same operations in the
 same order, so the two agree to the bit.
 """
 
@@ -129,33 +129,35 @@ def layer_jacobian_norms_many(X, THETA, sizes, blocks, arch, MASKS, code, bias, 
     THETA (S, P), MASKS (S, blocks k, width)): network.layer_jacobian_norms_many for each block, its
     left factor the shortcuts' product prod_{q > p} (I + Xi_q) (Xi_q for mono and chain), carried
     from the last block to the first. Equal to the norms of jacobian's blocks to rounding."""
+    def augmented(Z):
+        return np.hstack([Z, np.ones((Z.shape[0], 1))]) if bias else Z
+    if arch == DENSE:
+        return network.layer_jacobian_norms_many(augmented(X), THETA, sizes, MASKS, code, slope_lag)
     S, n = X.shape
     P = network.n_weights(tuple(sizes))
     k = len(sizes) - 2
     XA, eta = [], X
     for p in range(int(blocks)):                      # each block's input, as _inputs forms it
-        xa = np.hstack([eta, np.ones((S, 1))]) if bias else eta
-        XA.append(xa)
-        _, out_p, _ = network.layer_jacobian_norms_many(xa, THETA[:, p * P:(p + 1) * P], sizes,
-                                                        MASKS[:, p * k:(p + 1) * k], code, slope_lag, through=True)
+        XA.append(augmented(eta))
+        out_p = network.forward_many(XA[p], THETA[:, p * P:(p + 1) * P], sizes, MASKS[:, p * k:(p + 1) * k], code,
+                                     slope_lag)[0]
         eta = eta + out_p if arch == RESNET else out_p
     G = np.broadcast_to(np.eye(n), (S, n, n))
     norms = [None] * int(blocks)
     for p in range(int(blocks) - 1, -1, -1):
-        norms[p], _, G_in = network.layer_jacobian_norms_many(XA[p], THETA[:, p * P:(p + 1) * P], sizes,
-                                                              MASKS[:, p * k:(p + 1) * k], code, slope_lag, G, True)
+        norms[p], G_in = network.layer_jacobian_norms_many(XA[p], THETA[:, p * P:(p + 1) * P], sizes,
+                                                           MASKS[:, p * k:(p + 1) * k], code, slope_lag, G, True)
         G = G + G_in[:, :, :n] if arch == RESNET else G_in[:, :, :n]
     return np.hstack(norms)
 
 
-def phi_batch(X, theta, sizes, blocks, arch, code, bias, phi_dense):
-    """Phi(x, I, theta) for each row of X, no masks; phi_dense(X, theta_p, sizes, code, bias) is one
-    block's (offtraj.phi_batch)."""
+def phi_batch(X, theta, sizes, blocks, arch, code, bias):
+    """Phi(x, I, theta) for each row of X, no masks, each block by network.phi_batch."""
     if arch == DENSE:
-        return phi_dense(X, theta, sizes, code, bias)
+        return network.phi_batch(X, theta, sizes, code, bias)
     eta = X
     for th_p in block_thetas(theta, sizes, blocks):
-        out_p = phi_dense(eta, th_p, sizes, code, bias)
+        out_p = network.phi_batch(eta, th_p, sizes, code, bias)
         eta = eta + out_p if arch == RESNET else out_p
     return X + eta if arch == MONO else eta
 
