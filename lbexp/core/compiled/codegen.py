@@ -223,6 +223,18 @@ def compile_seconds(lines):
     return lines * (COMPILE_A + COMPILE_B * lines)
 
 
+def delta_starts(sizes):
+    """Where net() keeps its two delta vectors in buf: layer j's backward pass (counted from the last,
+    i = 0) writes delta_{j-1} into the (i % 2)-th and reads the other."""
+    return 2 * sum(sizes), 2 * sum(sizes) + max(sizes)
+
+
+def first_hidden_delta(sizes):
+    """Start in buf of hidden layer 1's delta as net()'s backward pass leaves it (the last it writes,
+    at i = number of layers - 2): what a composed pass carries to the block's input (composed.py)."""
+    return delta_starts(sizes)[(len(sizes) - 3) % 2]
+
+
 def buffer_size(sizes):
     """Length of net()'s scratch buffer: layer values, phi', two delta vectors, a vector tanh's output."""
     return 2 * sum(sizes) + 2 * max(sizes) + 8
@@ -252,7 +264,7 @@ def source(sizes, code, vector_activation=True, slope_lag=False):
     for j in range(nl):
         lines += _forward_layer(j, sizes[j], sizes[j + 1], off[j], A[j], A[j + 1], j + 1 < nl, code, Atot, zb,
                                 vector_activation, slope_lag)
-    bufs = (f"buf[{2 * Atot} + ", f"buf[{2 * Atot + W} + ")
+    bufs = tuple(f"buf[{d} + " for d in delta_starts(sizes))
     back = []
     for i, j in enumerate(range(nl - 1, -1, -1)):
         back += _backward_layer(j, sizes[j], sizes[j + 1], off[j], A[j], bufs[(i + 1) % 2], bufs[i % 2], i == 0,

@@ -25,7 +25,7 @@ import hashlib
 from .. import network, resnet
 from ..numba_cache import fingerprint
 from .codegen import buffer_size as block_buffer_size
-from .codegen import layer_starts
+from .codegen import first_hidden_delta, layer_starts
 
 
 def layout(sizes, blocks):
@@ -51,8 +51,8 @@ def source(sizes, code, slope_lag, blocks, arch, transposed):
     Af, base, bs, scr, total = layout(sizes, blocks)
     n, L0, k = sizes[-1], sizes[0], len(sizes) - 2
     PB = network.n_weights(sizes)
-    A, W, nl = sum(sizes), max(sizes), len(sizes) - 1
-    delta1 = 2 * A + ((nl - 2) % 2) * W          # codegen.source's delta vector of hidden layer 1
+    A, nl = sum(sizes), len(sizes) - 1
+    delta1 = first_hidden_delta(sizes)
     starts = layer_starts(sizes)
     off = [int(o) for o in network.offsets(sizes)]
     eta, dlt, tmp, tsc = scr, scr + n, scr + 2 * n, scr + 3 * n
@@ -81,13 +81,11 @@ def source(sizes, code, slope_lag, blocks, arch, transposed):
     for j in range(1, k + 1):
         lines += [f"        for c in range({sizes[j]}):",
                   f"            buf[{Af + L0} + (p * {k} + {j - 1}) * {sizes[j]} + c] = buf[b + {A + starts[j]} + c]"]
-    lines.append(f"    for i in range({n}):")
     if arch == resnet.MONO:
-        lines.append("        out[i] = buf[i] + out[i]")
+        lines += [f"    for i in range({n}):", "        out[i] = buf[i] + out[i]"]
     elif arch == resnet.RESNET:
-        lines.append(f"        out[i] = buf[{eta} + i]")
-    else:
-        lines.append("        pass                                       # chain and dense: Phi_m is the output")
+        lines += [f"    for i in range({n}):", f"        out[i] = buf[{eta} + i]"]
+    # chain and dense: the last block's Phi_m, already in out, is the output
     lines += ["    if backward == 0:", "        return",
               f"    for i in range({n}):", f"        buf[{dlt} + i] = delta0[i]",
               f"    for p in range({blocks - 1}, -1, -1):",

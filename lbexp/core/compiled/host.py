@@ -104,7 +104,7 @@ def simulate(p):
     snap, diag = np.full((n_snaps(p), p.theta0.shape[0]), np.nan), np.zeros(2)
     args = (sizes, p.bias, p.x0, p.theta0, p.masks, p.sched, p.gamma_values, p.gamma_steps, fpar, ipar, buf, traj,
             sums, counts, halt, snap, diag, p.noise)
-    fn, args = bind(p, args, 1, jitcache.net_task(gen), lambda: jitcache._address(gen, jitcache.net_task))
+    fn, args = bind(p, args, 1, jitcache.net_task(gen), lambda: jitcache.pass_address(gen))
     t0 = time.perf_counter()
     status, stop, mau, ps, rs, ov, ev, x, th, ef = _run_plant(p.plant, fn, args, halt)
     wall = time.perf_counter() - t0
@@ -131,7 +131,8 @@ def params(p, lanes=None):
     """(fpar, ipar): Problem p's scalars as the loops take them (FPAR, IPAR); for a batch, `lanes`
     are its Problems, whose weights are fixed only if every lane's are (theta0 differs by seed)."""
     fixed = all(weights_fixed(q) for q in (lanes or [p]))
-    derived = {"sat_threshold": sat_threshold(p.act_code), "net_on": int(p.net_on), "snap_every": snap_every(p), "fixed": int(fixed), "fuse": int(FUSE)}
+    derived = {"sat_threshold": sat_threshold(p.act_code), "net_on": int(p.net_on), "snap_every": snap_every(p),
+               "fixed": int(fixed), "fuse": int(FUSE)}
     fpar = np.array([float(derived[k] if k in derived else getattr(p, k)) for k in FPAR] + list(p.prm))
     ipar = np.array([int(derived[k] if k in derived else getattr(p, k)) for k in IPAR], dtype=np.int64)
     return fpar, ipar

@@ -284,7 +284,13 @@ def net_address(sizes, code, slope_lag=False):
     The first process on a machine compiles it (seconds: codegen.compile_seconds), holding the module's lock; the others
     load numba's cache.
     """
-    return _address(module(sizes, code, slope_lag), net_task)
+    return pass_address(module(sizes, code, slope_lag))
+
+
+def pass_address(mod):
+    """Address of a generated single-seed pass's net_c (module, or composed_module's), compiled as a
+    cfunc by the first process to need it."""
+    return _address(mod, net_task)
 
 
 def composed_module(sizes, code, slope_lag, blocks, arch, transposed):
