@@ -47,6 +47,13 @@ def variant(n, arm):
     return f"ladder_r{n}_{arm}"
 
 
+def kept_run(side):
+    """The run a best-of-N protocol keeps of `side` (rows with status and the metrics): its lowest
+    e_rms^2 + 0.01 u_rms^2, a diverged run's cost +inf (kept only where every run diverged)."""
+    cost = scores(side, "e_rms") ** 2 + SELECT_COST_U * scores(side, "u_rms") ** 2
+    return side.iloc[[int(np.argmin(cost))]]
+
+
 def select_improvement(base, other, N, metrics=METRICS):
     """Median over blocks of N consecutive seeds of the improvement (outcomes.improvement) between the
     runs each arm keeps: its lowest e_rms^2 + 0.01 u_rms^2 in the block, a diverged run's cost +inf
@@ -61,8 +68,7 @@ def select_improvement(base, other, N, metrics=METRICS):
             sub = side.loc[[s for s in block if s in side.index]]
             if sub.empty:
                 break
-            cost = scores(sub, "e_rms") ** 2 + SELECT_COST_U * scores(sub, "u_rms") ** 2
-            kept.append(sub.iloc[[int(np.argmin(cost))]])
+            kept.append(kept_run(sub))
         if len(kept) < 2:
             continue
         for m in metrics:

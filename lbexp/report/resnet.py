@@ -18,7 +18,7 @@ import numpy as np
 
 from ..errors import UserError
 from . import fmt, fmt_pct, output_dir, stale_note
-from .ladder import SELECT_COST_U, select_improvement
+from .ladder import kept_run, select_improvement
 from .outcomes import DIVERGED, improvement, runs, scores
 from .stats import paired_table, pairs_note
 
@@ -32,25 +32,20 @@ CLAIM_PCT = 64.0
 BLOCK = 10
 
 
-def _kept(side):
-    """The row the code's selection keeps: the lowest e_rms^2 + 0.01 u_rms^2."""
-    cost = scores(side, "e_rms") ** 2 + SELECT_COST_U * scores(side, "u_rms") ** 2
-    return side.iloc[[int(np.argmin(cost))]]
-
-
 def tables(df):
     sides = {v: runs(df[df["variant"] == v]).set_index("seed") for v in VARIANTS}
     counts = [{"variant": v, "runs": len(s), "diverged": int((s["status"] == DIVERGED).sum()),
                "learn_layers": float(np.median(s["learn_layers"])) if len(s) else math.nan} for v, s in sides.items()]
     pairs = [({"base": b, "other": o}, sides[b], sides[o]) for b, o in COMPARISONS]
     rows = paired_table(pairs, list(METRICS))
+    selected = {}                     # the code's selection, once a comparison: its kept runs and blocks
+    for b, o in COMPARISONS:
+        selected[b, o] = (kept_run(sides[b]), kept_run(sides[o]), select_improvement(sides[b], sides[o], BLOCK, METRICS))
     for r in rows:
-        b, o = sides[r["base"]], sides[r["other"]]
-        kb, ko = _kept(b), _kept(o)
+        kb, ko, blocks = selected[r["base"], r["other"]]
         r["select_all_pct"] = improvement(scores(kb, r["metric"]), scores(ko, r["metric"]))[0]
         r["select_all_seeds"] = (int(kb.index[0]), int(ko.index[0]))
-        med, blocks = select_improvement(b, o, BLOCK, (r["metric"],))[r["metric"]]
-        r["select_block_pct"], r["select_blocks"] = med, blocks
+        r["select_block_pct"], r["select_blocks"] = blocks[r["metric"]]
     return rows, counts
 
 
