@@ -8,29 +8,22 @@ reports/findings/resnet/octave_runs.csv and octave_runs.json (provenance). docs/
 their outcomes beside lbexp's on the same draws.
 """
 
-import argparse
 import json
 import subprocess
-import sys
 import tempfile
 from pathlib import Path
 
 import numpy as np
+from make_traces import setup             # this folder is the script's: on sys.path when run
 
 HERE = Path(__file__).parent
 OUT = HERE.parents[2] / "reports" / "findings" / "resnet"
 
 
 def main():
-    ap = argparse.ArgumentParser()
-    ap.add_argument("code_dir")
-    ap.add_argument("--seeds", type=int, default=100)
-    a = ap.parse_args()
-    sys.path.insert(0, str(HERE.parents[2]))
+    a, commit, version = setup("--seeds", 100)
     from lbexp.api import compose
     from lbexp.execution.simulate import prepare
-    commit = subprocess.run(["git", "-C", a.code_dir, "rev-parse", "HEAD"], capture_output=True, text=True).stdout.strip()
-    version = subprocess.run(["octave-cli", "--version"], capture_output=True, text=True).stdout.splitlines()[0]
     OUT.mkdir(parents=True, exist_ok=True)
     with tempfile.TemporaryDirectory() as tmp:
         for s in range(a.seeds):

@@ -25,17 +25,24 @@ HERE = Path(__file__).parent
 ARCHS = ("Res", "Ful", "Mono")
 
 
-def main():
+def setup(flag, default):
+    """(the arguments: CODE_DIR and `flag`, the code's commit, Octave's version), lbexp importable:
+    what this script and code_runs.py both start with."""
     ap = argparse.ArgumentParser()
     ap.add_argument("code_dir")
-    ap.add_argument("--steps", type=int, default=100)
+    ap.add_argument(flag, type=int, default=default)
     a = ap.parse_args()
     sys.path.insert(0, str(HERE.parents[2]))
+    commit = subprocess.run(["git", "-C", a.code_dir, "rev-parse", "HEAD"], capture_output=True, text=True).stdout.strip()
+    version = subprocess.run(["octave-cli", "--version"], capture_output=True, text=True).stdout.splitlines()[0]
+    return a, commit, version
+
+
+def main():
+    a, commit, version = setup("--steps", 100)
     from lbexp.api import compose
     from lbexp.execution.simulate import prepare
     p = prepare(compose(["variant=resnet_res", "seed=0", "horizon=1"]))
-    commit = subprocess.run(["git", "-C", a.code_dir, "rev-parse", "HEAD"], capture_output=True, text=True).stdout.strip()
-    version = subprocess.run(["octave-cli", "--version"], capture_output=True, text=True).stdout.splitlines()[0]
     with tempfile.TemporaryDirectory() as tmp:
         w, x = Path(tmp) / "weights.txt", Path(tmp) / "x0.txt"
         np.savetxt(w, p.theta0, fmt="%.17g")
