@@ -58,7 +58,10 @@ def _compare(p, raw, arm):
     return out
 
 
-@pytest.mark.parametrize("backend", ["kernel", "reference"])
+# The kernel's arm is slow: each 25-layer pass takes 40-80 s to compile on an empty cache. The
+# kernel equals the reference bit for bit with both switches on (below, on a network that compiles
+# in seconds), so the reference arm carries the reproduction in the default suite.
+@pytest.mark.parametrize("backend", [pytest.param("kernel", marks=pytest.mark.slow), "reference"])
 @pytest.mark.parametrize("arm", ["dnn", "rdnn"])
 def test_reproduces_the_authors_trace(tmp_path, backend, arm):
     over = ["variant=authors_dnn"] if arm == "dnn" else ["variant=authors_dropout"] + _masks_file(tmp_path)
@@ -92,7 +95,7 @@ def test_authors_policy_has_the_codes_cycle():
 def test_without_the_switches_lbexp_departs_at_step_1(tmp_path, arm):
     over = ["variant=authors_dnn"] if arm == "dnn" else ["variant=authors_dropout"] + _masks_file(tmp_path)
     off = ["deviation.xd5_dot=false", "deviation.dphi_point=false"]
-    p, raw = _run(over + off + SHORT, "kernel")
+    p, raw = _run(over + off + SHORT, "reference")
     x = raw.traj[:, 1:6]
     # step 0 (t = 0, where both derivatives of x_d5 vanish) agrees; step 1 (t = 0.01 s) uses the
     # derivative with its cos t, so x(t_2) is the first state to differ
@@ -121,8 +124,8 @@ def test_slope_point_alone_is_invisible_at_the_authors_initialisation(tmp_path):
     # at U[0, 10) every hidden layer from the second on is saturated, so where phi' is taken does not
     # move the trajectory: the deviation is real (above) but inert in the authors' own experiment
     for over in (["variant=authors_dnn"], ["variant=authors_dropout"] + _masks_file(tmp_path)):
-        _, on = _run(over + SHORT, "kernel")
-        _, off = _run(over + ["deviation.dphi_point=false"] + SHORT, "kernel")
+        _, on = _run(over + SHORT, "reference")
+        _, off = _run(over + ["deviation.dphi_point=false"] + SHORT, "reference")
         assert _rel(off.traj[:, 1:6], on.traj[:, 1:6]) < 1e-12
 
 

@@ -46,14 +46,17 @@ CASES = [pytest.param(a, m, k, marks=() if (a, m, k) in IN_CI else pytest.mark.s
 def test_every_lane_is_the_single_seed_run(act, method, masks):
     # the networks of tests/test_plants.py, whose single-seed passes it compiles anyway
     from tests.test_plants import _net
-    extra = [f"solver={method}", f"network.activation={act}"] + _net(act)
+    extra = [f"solver={method}", f"network.activation={act}"] + _net("paper", act)
     base = SHORT + ["dropout.keep=3"] if masks else [o for o in SHORT if not o.startswith("dropout.")] + ["dropout=none"]
     _same_as_single(_problems(base + extra))
 
 
 @pytest.mark.parametrize("plant", ["paper", "second", "five_state"])
 def test_every_built_in_plant(plant):
-    _same_as_single(_problems(SHORT + [f"plant={plant}"]))
+    # the paper's network for the paper's plant; a small one for the others (each plant at the
+    # paper's size is two more kernels to compile, single-seed and batched)
+    from tests.test_plants import _net
+    _same_as_single(_problems(SHORT + [f"plant={plant}"] + _net(plant, "tanh")))
 
 
 def test_the_paper_network_with_its_projection_acting_in_some_lanes_and_not_others():

@@ -66,7 +66,8 @@ def test_diagnostics_agree_bit_for_bit_across_kernel_reference_and_batch():
 
 def test_sat_share_and_learn_layers_at_the_authors_initialisation_and_at_the_papers():
     # the authors' U[0, 10) weights: hidden layers 2..25 at tanh = +-1, only the output layer adapts
-    res = S.simulate(compose(["variant=authors_dnn", "horizon=1.0", "offtraj.points=0"]))
+    # (the reference backend: the 25-layer pass would take a minute to compile on an empty cache)
+    res = S.simulate(compose(["variant=authors_dnn", "horizon=1.0", "offtraj.points=0", "solver.backend=reference"]))
     assert res.metrics["sat_share"] > 0.8 and res.metrics["learn_layers"] <= 2
     jac = res.layers[:, 1:27]
     assert np.all(jac[:, :24] < 1e-20) and np.all(jac[:, 25] > 1e-3)

@@ -27,16 +27,19 @@ README = Path(__file__).resolve().parents[1] / "README.md"
 
 # Every plant with tanh, every activation on the paper's plant: each (shape, activation) is a
 # kernel compiled afresh on a clean machine, and the activations' arithmetic is checked bit for
-# bit on every shape class in test_codegen.py. The full cross is marked slow. The other
-# activations run on a smaller network (SMALL, which tests/test_batch.py shares): at the paper's
-# size each cost 12-19 s of compilation on an empty cache, and the shape is not what they test.
+# bit on every shape class in test_codegen.py. The full cross is marked slow. Every pair but the
+# paper's plant with tanh runs on a smaller network (SMALL, which tests/test_batch.py shares): at the
+# paper's size each cost 5-19 s of compilation on an empty cache, and the shape is not what they test.
 PAIRS = [(p, "tanh") for p in plants.BUILTIN] + [("paper", a) for a in activations.NAMES[1:]]
 CROSS = [pytest.param(p, a, marks=pytest.mark.slow) for p in plants.BUILTIN[1:] for a in activations.NAMES[1:]]
 SMALL = ["network.depth=3", "network.width=6"]
 
 
-def _net(activation):
-    return [] if activation == "tanh" else SMALL
+def _net(plant, activation):
+    """The paper's network for the paper's plant with tanh, SMALL for every other pair: each other
+    plant at the paper's size would be one more kernel of 7 hidden layers to compile (5-10 s on an
+    empty cache), and the network's size is not what these tests test."""
+    return [] if (plant, activation) == ("paper", "tanh") else SMALL
 
 
 def _plant(name):
@@ -46,7 +49,7 @@ def _plant(name):
 
 @pytest.mark.parametrize("plant, activation", PAIRS + CROSS)
 def test_kernel_matches_reference_for_every_plant_and_activation(plant, activation):
-    cfg = compose(WELL + _plant(plant) + [f"network.activation={activation}"] + _net(activation))
+    cfg = compose(WELL + _plant(plant) + [f"network.activation={activation}"] + _net(plant, activation))
     p = problem.build(cfg, plant_of(cfg))
     a, b = host.simulate(p), closed_loop.simulate(p)
     assert a.status == b.status == 0
@@ -56,7 +59,7 @@ def test_kernel_matches_reference_for_every_plant_and_activation(plant, activati
 
 @pytest.mark.parametrize("plant, activation", PAIRS + CROSS)
 def test_every_plant_and_activation_runs_through_the_cli(tmp_path, plant, activation):
-    r = R.invoke(app, ["run", *WELL, *_plant(plant), f"network.activation={activation}", *_net(activation),
+    r = R.invoke(app, ["run", *WELL, *_plant(plant), f"network.activation={activation}", *_net(plant, activation),
                        "--store", str(tmp_path / "runs")])
     assert r.exit_code == 0 and "status  ok" in r.output, r.output
 
