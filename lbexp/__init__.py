@@ -21,8 +21,8 @@ LAYERS = ("core",        # the numerics: the closed loop, the network, the compi
           "report",      # tables and figures from the store alone
           "studies",     # studies built of sweeps: tuning, the fair comparison, convergence
           )
-# top-level modules: lbexp/__init__.py and errors.py below every package, the entry points above
-BOTTOM = ("errors",)
+# top-level modules: lbexp/__init__.py, errors.py and status.py below every package, the entry points above
+BOTTOM = ("errors", "status")
 TOP = ("cli", "api", "__main__")
 
 

@@ -7,6 +7,7 @@ from typing import Annotated, List, Optional
 
 import typer
 
+from ..status import Status
 from .app import DEFAULT_STORE, StoreOpt, command, parse_tags
 
 
@@ -110,7 +111,7 @@ def _show_single(st, rid, tally):
         typer.echo(f"run {rid}: run by another lbexp process (see lbexp show {rid})")
         return 0
     row = tally.results(st)[rid]          # the row this sweep just made, not read back
-    typer.echo(f"run_id  {rid}\nstatus  {row['status']}" + (f" at t = {row['diverged_at']:g} s" if row["status"] == "diverged" else ""))
+    typer.echo(f"run_id  {rid}\nstatus  {row['status']}" + (f" at t = {row['diverged_at']:g} s" if row["status"] == Status.DIVERGED else ""))
     from ..record.columns import shown_in
     for k in shown_in("run"):
         typer.echo(f"{k:16s}{row[k]:.6g}")

@@ -10,14 +10,16 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from ..status import BY_CODE
 from . import disturbance, resnet
 from .activations import MAX_SLOPE
 from .controller import control, filtered
 from .integrate import METHODS, STEP
 from .projection import dot, project, to_ball
 
+# the stop codes the loops set (ints: the compiled loops set them too); status.BY_CODE names them
 OK, DIVERGED, INTERRUPTED = 0, 1, 2
-STATUS = ("ok", "diverged", "interrupted")
+STATUS = BY_CODE
 
 
 @dataclass

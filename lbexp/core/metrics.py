@@ -15,7 +15,7 @@ import math
 
 import numpy as np
 
-from .closed_loop import STATUS
+from .closed_loop import OK, STATUS
 
 NAMES = ("e", "ferr", "u")
 
@@ -40,7 +40,7 @@ def summarize(raw, n, dt, paper_dt):
     out["proj_active_share"] = raw.proj_steps / max(1.0, float(counts.sum()))
     out["proj_rescaled_share"] = raw.rescaled_steps / max(1.0, float(counts.sum()))
     out["proj_overshoot"] = raw.overshoot
-    out["diverged_at"] = raw.stop_step * dt if raw.status != 0 else math.nan
+    out["diverged_at"] = raw.stop_step * dt if raw.status != OK else math.nan
     out["rhs_evals"] = raw.rhs_evals
     out["wall_s"] = raw.wall_s
     return out

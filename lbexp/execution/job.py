@@ -15,6 +15,7 @@ from ..record import provenance
 from ..record.identity import DIGESTS
 from ..record.identity import digests as file_digests
 from ..record.run_record import Record
+from ..status import Status
 
 
 class Job(NamedTuple):
@@ -41,9 +42,9 @@ def execute(job):
         _check_inputs(cfg, want)       # a plant file edited while the run was computing
         return _finished(rec, res)
     except InputChanged as exc:
-        return dataclasses.replace(rec, status="refused", error=str(exc))
+        return dataclasses.replace(rec, status=Status.REFUSED, error=str(exc))
     except Exception as exc:  # recorded, never lost: the sweep goes on
-        return dataclasses.replace(rec, status="failed", error=f"{type(exc).__name__}: {exc}",
+        return dataclasses.replace(rec, status=Status.FAILED, error=f"{type(exc).__name__}: {exc}",
                                    traceback=traceback.format_exc())
 
 
@@ -62,7 +63,7 @@ def execute_batch(batch):
         try:
             _check_inputs(cfg, want)
         except InputChanged as exc:
-            rec = dataclasses.replace(rec, status="refused", error=str(exc))
+            rec = dataclasses.replace(rec, status=Status.REFUSED, error=str(exc))
         else:
             run.append(i)
         recs[i] = rec

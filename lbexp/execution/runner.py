@@ -21,6 +21,7 @@ from ..errors import UserError
 from ..record.columns import METRICS, summary_row, summary_table
 from ..record.identity import digests as file_digests
 from ..record.identity import files_named, physics, run_id
+from ..status import Status
 from .executors import drive, executor
 from .job import Job, Lanes
 from .progress import Progress, Tally
@@ -211,11 +212,11 @@ class Writer:
     def handle(self, rec):
         """Record one result; True if the sweep should stop (a failure with --fail-fast)."""
         store, tally, st = self.store, self.tally, rec.status
-        if st == "refused":          # an input file changed since composition: nothing is stored
+        if st == Status.REFUSED:          # an input file changed since composition: nothing is stored
             with store.writing():
                 self.release([rec.run_id])
             tally.refused.append((rec.run_id, rec.error))
-        elif st == "failed":
+        elif st == Status.FAILED:
             with deferred_signals(), store.writing():
                 store.write_failure(rec)
                 self.release([rec.run_id])
@@ -235,14 +236,14 @@ class Writer:
                 self.claimed_rows.append(rec.run_id)
             # the status and metrics only (a few hundred bytes), not the row's config and provenance
             tally.rows[rec.run_id] = {k: fields[k] for k in ("status", *METRICS)}
-            if st == "diverged":
+            if st == Status.DIVERGED:
                 tally.diverged += 1
             else:
                 tally.done += 1
         if len(self.rows) >= FLUSH_ROWS or time.perf_counter() - self.last_flush > FLUSH_SECONDS:
             self.flush()
         self.progress.update()
-        return st in ("failed", "refused") and self.o.fail_fast
+        return st in (Status.FAILED, Status.REFUSED) and self.o.fail_fast
 
 
 @contextlib.contextmanager

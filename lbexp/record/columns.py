@@ -17,6 +17,7 @@ from functools import lru_cache
 import pyarrow as pa
 
 from ..config import schema
+from ..status import STORED
 from . import provenance
 from .identity import DIGESTS, LABELS, NOT_HASHED, NOT_HASHED_KEYS
 
@@ -78,7 +79,7 @@ DIGEST_COLUMNS = tuple(f"digest.{d}" for d in DIGESTS)
 # a run stored before lbexp recorded them)
 STORED_FILES = ("trajectory", "layers", "config")
 STORED_COLUMNS = tuple(f"sha256.{f}" for f in STORED_FILES)
-STATUSES = ("ok", "diverged", "failed")
+STATUSES = STORED
 NOT_COLUMNS = NOT_HASHED + LABELS
 
 

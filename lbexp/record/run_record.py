@@ -2,17 +2,19 @@
 
 from dataclasses import dataclass
 
+from ..status import Status
+
 
 @dataclass(frozen=True)
 class Record:
-    """One run's outcome. `status` is 'ok' or 'diverged' (with metrics, traj, columns and the layer
-    table), 'failed' (with error and traceback; stored as a failure record), or 'refused' (an input
-    file changed after the sweep was composed: nothing is stored)."""
+    """One run's outcome. `status` (lbexp.status.Status) is OK or DIVERGED (with metrics, traj,
+    columns and the layer table), FAILED (with error and traceback; stored as a failure record), or
+    REFUSED (an input file changed after the sweep was composed: nothing is stored)."""
     run_id: str
     cfg: dict                   # the composed config
     digests: dict               # the input files' digests, as the run_id was computed
     provenance: dict            # record/provenance.py's fields and started_at
-    status: str = None
+    status: Status = None
     error: str = None
     traceback: str = None
     metrics: dict = None

@@ -5,6 +5,7 @@ from pathlib import Path
 
 import numpy as np
 
+from ..status import Status
 from .series import trajectory_norms
 
 FIGURES = {"fig2": ("dnn", "dropout"), "fig3": ("period_0.2", "period_0.05"),
@@ -74,7 +75,7 @@ def paper_figures(store, df, out):
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
     written = []
-    ok = df[df["status"] == "ok"]
+    ok = df[df["status"] == Status.OK]
     for name, variants in FIGURES.items():
         fig, axes = plt.subplots(2, 1, figsize=(3.5, 4.2), sharex=True, constrained_layout=True)
         for var, color in zip(variants, COLORS):
@@ -83,7 +84,7 @@ def paper_figures(store, df, out):
                 axes[0].text(0.5, 0.5, f"{var}: no finished runs", transform=axes[0].transAxes, ha="center")
                 continue
             t, qe, qf = band(store, list(sub["run_id"]))
-            ndiv = int((df[df["variant"] == var]["status"] == "diverged").sum())
+            ndiv = int((df[df["variant"] == var]["status"] == Status.DIVERGED).sum())
             label = f"{var} (n={len(sub)}" + (f", {ndiv} diverged)" if ndiv else ")")
             for ax, q in zip(axes, (qe, qf)):
                 # drawn at the figure's pixel width (envelopes of the full-resolution quantiles)
@@ -125,7 +126,7 @@ def layer_figure(store, df, out, variants, name="layers"):
     from ..errors import UserError
     maps = []
     for var in variants:
-        sub = df[(df["variant"] == var) & (df["status"] == "ok")] if "variant" in df else df[df["status"] == "ok"]
+        sub = df[(df["variant"] == var) & (df["status"] == Status.OK)] if "variant" in df else df[df["status"] == Status.OK]
         tabs = []
         for rid in sub["run_id"]:
             try:

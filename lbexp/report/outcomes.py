@@ -21,8 +21,9 @@ WORST is beyond the threshold, so it reads inf, as it should.
 
 import numpy as np
 
-FINISHED, DIVERGED = "ok", "diverged"
-OUTCOMES = (FINISHED, DIVERGED)
+from ..status import OUTCOMES, Status
+
+FINISHED, DIVERGED = Status.OK, Status.DIVERGED
 WORST = 1e300
 BEYOND = WORST / 1e6         # a mean of up to a million values, one of them WORST, still reads inf
 

@@ -17,6 +17,7 @@ import math
 import numpy as np
 
 from ..errors import UserError
+from ..status import Status
 from . import fmt, fmt_pct, output_dir, stale_note
 from .ladder import kept_run, select_improvement
 from .outcomes import DIVERGED, improvement, runs, scores
@@ -60,7 +61,7 @@ def learning(store, df):
     import pandas as pd
     out = []
     for v in LEARNERS:
-        ok = df[(df["variant"] == v) & (df["status"] == "ok")]
+        ok = df[(df["variant"] == v) & (df["status"] == Status.OK)]
         tabs = [store.layers(rid) for rid in ok["run_id"]]
         tabs = [t for t in tabs if t is not None and len(t)]
         if not tabs:

@@ -7,6 +7,7 @@ from pathlib import Path
 import numpy as np
 
 from ..record.columns import METRICS, flatten
+from ..status import Status
 from . import output_dir
 from .figures import layer_figure, save_png_pdf
 from .series import trajectory_norms
@@ -106,6 +107,6 @@ def plot(store, rids, out_dir):
     # each run's layers' Jacobian norms against time (the learning diagnostics), where stored
     import pandas as pd
 
-    one = pd.DataFrame({"run_id": rids, "status": "ok", "variant": [r[:8] for r in rids]})
+    one = pd.DataFrame({"run_id": rids, "status": Status.OK, "variant": [r[:8] for r in rids]})
     written += layer_figure(store, one, out, [r[:8] for r in rids], name=stem + "_layers")
     return [f"wrote {p}" for p in written]

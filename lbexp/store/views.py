@@ -4,6 +4,7 @@ the running NUMERICS_VERSION, one run's labels."""
 import pyarrow as pa
 
 from .. import NUMERICS_VERSION
+from ..status import Status
 from .files import LABEL_SCHEMA, PART_KINDS, TAG_SCHEMA, unreadable
 
 
@@ -18,7 +19,7 @@ def runs(store, with_failures=False):
         fails = store.failures()
         if fails:   # failed runs have no summary row; their configs still give every config column
             from ..record.columns import flatten
-            fdf = pd.DataFrame([{"run_id": k, "status": "failed", **flatten(v.get("cfg") or {}),
+            fdf = pd.DataFrame([{"run_id": k, "status": Status.FAILED, **flatten(v.get("cfg") or {}),
                                  "error": v.get("error")} for k, v in fails.items()])
             df = pd.concat([df, fdf], ignore_index=True)
     df = df.merge(store.labels(), on="run_id", how="left")

@@ -11,6 +11,7 @@ from ..config.sweep import expand
 from ..errors import UserError
 from ..execution import runner
 from ..record.columns import shown_in
+from ..status import Status
 from ..store import Store
 
 METRICS = shown_in("converge")
@@ -40,11 +41,11 @@ def study(overrides, seeds, store_dir, quiet=False, factors=(1, 2, 4), command="
     for dt in dts:
         ids = [rid for rid, c in zip(tally.run_ids, cfgs) if c["solver"]["dt"] == dt]
         sub = df.loc[[i for i in ids if i in df.index]]
-        ok = sub[sub["status"] == "ok"]
+        ok = sub[sub["status"] == Status.OK]
         cells = []
         for m in METRICS:
             q = np.nanpercentile(ok[m], [25, 50, 75]) if len(ok) else [np.nan] * 3
             cells.append(f"{q[1]:.3g} [{q[0]:.3g}, {q[2]:.3g}]")
-        lines.append(f"| {dt:g} | {int((sub['status'] == 'diverged').sum())}/{len(sub)} | " + " | ".join(cells)
+        lines.append(f"| {dt:g} | {int((sub['status'] == Status.DIVERGED).sum())}/{len(sub)} | " + " | ".join(cells)
                      + f" | {np.nanmedian(sub['wall_s']) if len(sub) else np.nan:.3g} |")
     return "\n".join(lines)

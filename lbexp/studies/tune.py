@@ -25,6 +25,7 @@ import warnings
 
 from ..config.compose import with_seed
 from ..errors import UserError
+from ..status import Status
 from . import trials
 from .search import STATISTICS, point
 
@@ -76,11 +77,11 @@ def evaluate(store, cfg, params, t, tags, options):
     for m in t["objectives"]:
         xs = []
         for rid in rids:
-            ok = rid in rows and rows[rid]["status"] == "ok" and math.isfinite(rows[rid][m])
+            ok = rid in rows and rows[rid]["status"] == Status.OK and math.isfinite(rows[rid][m])
             xs.append(float(rows[rid][m]) if ok else math.inf)
         per_seed[m] = xs
         values.append(float(stat(xs)))
-    n_div = int(sum(1 for r in rids if r in rows and rows[r]["status"] == "diverged"))
+    n_div = int(sum(1 for r in rids if r in rows and rows[r]["status"] == Status.DIVERGED))
     n_fail = int(sum(1 for r in rids if r not in rows))
     return values, {"run_ids": rids, "diverged": n_div, "failed": n_fail, "per_seed": per_seed}
 
