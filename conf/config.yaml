@@ -13,5 +13,4 @@ defaults:
   - optional variant: null
   - optional experiment: null
 
-seed: 0
-horizon: 10.0
+# seed, horizon and every key the groups leave: the schema's defaults (lbexp/config/schema.py)

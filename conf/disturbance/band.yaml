@@ -2,4 +2,4 @@
 defaults: [disturbance_schema]
 kind: band
 amplitude: 1.0
-frequency: 1.0
+# frequency: the schema's default (lbexp/config/schema.py), written there only

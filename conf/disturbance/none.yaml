@@ -1,3 +1,3 @@
 # No disturbance: the plant as the paper has it (the default).
 defaults: [disturbance_schema]
-kind: none
+# these values are the schema's defaults (lbexp/config/schema.py), written there and only there

@@ -1,2 +1,2 @@
 defaults: [plant_schema]
-name: paper
+# these values are the schema's defaults (lbexp/config/schema.py), written there and only there

@@ -1,4 +1,4 @@
 defaults: [projection_schema]
 kind: none
-theta_bar: null
 margin: null
+# theta_bar: the schema's default (lbexp/config/schema.py), written there only

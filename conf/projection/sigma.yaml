@@ -2,6 +2,6 @@
 # sigma 1 as the ResNet code's Sigma_Mod.m sets sigma_theta.
 defaults: [projection_schema]
 kind: sigma
-theta_bar: null
 margin: null
 sigma: 1.0
+# theta_bar: the schema's default (lbexp/config/schema.py), written there only

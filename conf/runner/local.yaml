@@ -1,3 +1,2 @@
 defaults: [runner_schema]
-workers: 2
-executor: process
+# these values are the schema's defaults (lbexp/config/schema.py), written there and only there

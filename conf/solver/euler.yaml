@@ -1,3 +1,3 @@
 defaults: [solver_schema]
 method: euler
-dt: 1.0e-4
+# dt: the schema's default (lbexp/config/schema.py), written there only

@@ -1,3 +1,2 @@
 defaults: [solver_schema]
-method: rk4
-dt: 1.0e-4
+# these values are the schema's defaults (lbexp/config/schema.py), written there and only there

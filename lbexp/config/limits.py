@@ -11,8 +11,8 @@ CAP_KEY = "runner.max_input_mb"
 
 def cap_bytes(cfg=None):
     """The largest input file lbexp reads, in bytes: runner.max_input_mb of `cfg` (its default
-    where a config carries no runner group: a stored one)."""
-    mb = (cfg or {}).get("runner", {}).get("max_input_mb", RunnerConfig.max_input_mb)
+    where a config carries no runner group: a stored one, which keeps the physics only)."""
+    mb = cfg["runner"]["max_input_mb"] if cfg is not None and "runner" in cfg else RunnerConfig.max_input_mb
     return int(mb * 2**20)
 
 

@@ -13,7 +13,7 @@ def normal_form(cfg):
     """The config with the disturbance's shape keys reset to their defaults under kind=none, where
     they change nothing: one grid then holds the undisturbed runs beside the disturbed, and they
     are the plain runs (the same run id). Under another kind an idle key is refused (check_disturbance)."""
-    d = cfg.get("disturbance")
-    if isinstance(d, dict) and d.get("kind") == "none":
+    d = cfg["disturbance"]
+    if d["kind"] == "none":
         cfg = {**cfg, "disturbance": {**d, **{k: getattr(DisturbanceConfig, k) for k in SHAPE_KEYS if k in d}}}
     return cfg

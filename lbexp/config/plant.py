@@ -18,11 +18,11 @@ def plant_of(cfg):
     choice("plant.name", p["name"], plants.BUILTIN + ("custom",))
     if p["target"] is not None:
         raise UserError("only used with plant.name=custom", "plant.target")
-    dev = cfg.get("deviation") or {}
+    dev = cfg["deviation"]
     for key, plant in DEVIATED_PLANT.items():
-        if dev.get(key) and p["name"] != plant:
+        if dev[key] and p["name"] != plant:
             raise UserError(f"applies to plant {plant} only, not {p['name']}", f"deviation.{key}")
-    on = [key for key in DEVIATED_PLANT if dev.get(key)]
+    on = [key for key in DEVIATED_PLANT if dev[key]]
     return plants.get(p["name"], on[0] if on else None)
 
 
@@ -37,8 +37,8 @@ def plant_resolver():
     seen = {}
 
     def resolve(cfg):
-        dev = cfg.get("deviation") or {}
-        key = (cfg["plant"]["name"], cfg["plant"]["target"], tuple(k for k in DEVIATED_PLANT if dev.get(k)))
+        dev = cfg["deviation"]
+        key = (cfg["plant"]["name"], cfg["plant"]["target"], tuple(k for k in DEVIATED_PLANT if dev[k]))
         if key not in seen:
             seen[key] = plant_of(cfg)
         return seen[key]
@@ -67,9 +67,7 @@ def check_disturbance(cfg, plant):
     """disturbance.*: each key checked against its kind; a value that would change nothing is refused."""
     from ..core.disturbance import KINDS
     from .schema import DisturbanceConfig
-    d = cfg.get("disturbance") or {}
-    if not d:
-        return
+    d = cfg["disturbance"]
     kind = d["kind"]
     choice("disturbance.kind", kind, KINDS)
     finite("disturbance.amplitude", d["amplitude"])

@@ -1,7 +1,27 @@
-"""Structured-config schemas: a typo, a wrong type or a missing value fails at composition."""
+"""Structured-config schemas: a typo, a wrong type or a missing value fails at composition.
 
-from dataclasses import dataclass, field
+Every default is written here and only here (tests/test_defaults.py holds the YAML group files,
+core and the run id to that). A field's metadata says what else a layer needs to know of it:
+- neutral: the key was added after the store's first runs at NUMERICS_VERSION 3, and at its default
+  it leaves the numbers as they were, so the run id leaves it out there (record/identity.py);
+- hashed=False: it says how a run is executed, not what is computed (kept out of the run id);
+- label: a membership the store records beside the run (study, variant), never hashed;
+- unit: of a physical quantity (docs/configuration.md).
+"""
+
+from dataclasses import MISSING, dataclass, fields, is_dataclass
+from dataclasses import field as _field
 from typing import Dict, List, Optional
+
+
+def field(default=MISSING, *, default_factory=MISSING, neutral=False, hashed=True, label=False, unit=None):
+    """dataclasses.field with lbexp's metadata (the module's docstring)."""
+    meta = {"neutral": neutral, "hashed": hashed and not label, "label": label, "unit": unit}
+    return _field(default=default, default_factory=default_factory, metadata=meta)
+
+
+def neutral(default):
+    return field(default, neutral=True)
 
 
 @dataclass
@@ -20,12 +40,12 @@ class NetworkConfig:
     bias: bool = True
     init: str = "normal"                # normal | uniform | authors (the authors' MATLAB stream)
     init_std: float = 3.1622776601683795   # sqrt(10): the paper's N(0, 10) read as variance 10
-    init_low: Optional[float] = None    # uniform / authors: U[init_low, init_high); None: uniform on +-sqrt(3) init_std,
-    init_high: Optional[float] = None   # authors [0, 10)
+    init_low: Optional[float] = neutral(None)    # uniform / authors: U[init_low, init_high); None: uniform on +-sqrt(3) init_std,
+    init_high: Optional[float] = neutral(None)   # authors [0, 10)
     init_file: Optional[str] = None
-    enabled: bool = True                # false: no network (Phi_hat = 0, no update law): the feedback baseline
-    arch: str = "dense"                 # dense | resnet | mono | chain: blocks of depth x width composed (core/resnet.py)
-    blocks: int = 1                     # m, the blocks of a composed network (each n -> n); 1 with dense
+    enabled: bool = neutral(True)                # false: no network (Phi_hat = 0, no update law): the feedback baseline
+    arch: str = neutral("dense")                 # dense | resnet | mono | chain: blocks of depth x width composed (core/resnet.py)
+    blocks: int = neutral(1)                     # m, the blocks of a composed network (each n -> n); 1 with dense
 
 
 @dataclass
@@ -33,41 +53,41 @@ class DropoutConfig:
     period: Optional[float] = 0.1
     keep: Optional[int] = 5
     until: Optional[float] = 2.0
-    policy: str = "random"              # random | authors | keep_last | file (lbexp/core/dropout.py)
-    masks_file: Optional[str] = None    # policy=file: an .npz with `masks` (P, depth, width) of 0/1
+    policy: str = neutral("random")              # random | authors | keep_last | file (lbexp/core/dropout.py)
+    masks_file: Optional[str] = neutral(None)    # policy=file: an .npz with `masks` (P, depth, width) of 0/1
 
 
 @dataclass
 class DeviationConfig:
     """The authors' code's departures from the mathematics, each reproducible on request and off
     in every experiment of lbexp's own (docs/authors-code.md names the file and line of each)."""
-    xd5_dot: bool = False               # five_state: d/dt x_d5 without its chain-rule factor cos t
-    dphi_point: bool = False            # phi' of hidden layers 2..k taken after phi is overwritten
-    xd1_dot_sign: bool = False          # second: the sign of d/dt x_d1 flipped
-    offtraj_at_state: bool = False      # off-trajectory error with Phi_hat at the state, not at the test point
-    drift_without_minv: bool = False    # two_link: q_ddot = -(V_m + F_d) q_dot + M^-1 tau, as the composite code
-    grad_transposed: bool = False       # each weight moved by its transpose's gradient (the ResNet code's blockgrads.m)
+    xd5_dot: bool = neutral(False)               # five_state: d/dt x_d5 without its chain-rule factor cos t
+    dphi_point: bool = neutral(False)            # phi' of hidden layers 2..k taken after phi is overwritten
+    xd1_dot_sign: bool = neutral(False)          # second: the sign of d/dt x_d1 flipped
+    offtraj_at_state: bool = neutral(False)      # off-trajectory error with Phi_hat at the state, not at the test point
+    drift_without_minv: bool = neutral(False)    # two_link: q_ddot = -(V_m + F_d) q_dot + M^-1 tau, as the composite code
+    grad_transposed: bool = neutral(False)       # each weight moved by its transpose's gradient (the ResNet code's blockgrads.m)
 
 
 @dataclass
 class DisturbanceConfig:
     """What the plant meets besides the controller, the same for every arm of a comparison (hashed);
     every random draw from the run's seed (core/disturbance.py, docs/configuration.md)."""
-    kind: str = "none"                  # on the dynamics, where u enters: none | constant | step | sine | white | band
-    amplitude: float = 0.0              # constant, step, sine: the value; white: the intensity; band: the std
-    start: float = 0.0                  # step: the time it starts
-    frequency: float = 1.0              # sine: Hz; band: the low-pass cutoff, Hz
-    noise_std: Optional[float] = None   # measurement noise on the state the controller sees, std ...
-    noise_snr_db: Optional[float] = None    # ... or by SNR in dB against the RMS of each x_d component
-    u_max: Optional[float] = None       # actuator saturation |u_i| <= u_max
-    uncertainty: float = 0.0            # second-order plants: each parameter scaled by U[1 - p, 1 + p] per seed
+    kind: str = neutral("none")                  # on the dynamics, where u enters: none | constant | step | sine | white | band
+    amplitude: float = neutral(0.0)              # constant, step, sine: the value; white: the intensity; band: the std
+    start: float = neutral(0.0)                  # step: the time it starts
+    frequency: float = neutral(1.0)              # sine: Hz; band: the low-pass cutoff, Hz
+    noise_std: Optional[float] = neutral(None)   # measurement noise on the state the controller sees, std ...
+    noise_snr_db: Optional[float] = neutral(None)    # ... or by SNR in dB against the RMS of each x_d component
+    u_max: Optional[float] = neutral(None)       # actuator saturation |u_i| <= u_max
+    uncertainty: float = neutral(0.0)            # second-order plants: each parameter scaled by U[1 - p, 1 + p] per seed
 
 
 @dataclass
 class GainsConfig:
     ke: float = 10.5                    # on the tracked error: e, or r for a second-order plant (k_r)
     ks: float = 1.5                     # on its sign
-    alpha: Optional[float] = None       # second-order plants only: r = e_dot + alpha e
+    alpha: Optional[float] = neutral(None)       # second-order plants only: r = e_dot + alpha e
     gamma: List[float] = field(default_factory=lambda: [100.0, 40.0])
     gamma_switch: List[float] = field(default_factory=lambda: [2.0])
 
@@ -77,7 +97,7 @@ class ProjectionConfig:
     kind: str = "ball"
     theta_bar: Optional[float] = None   # None: margin * ||theta_hat(0)||
     margin: Optional[float] = 2.0
-    sigma: Optional[float] = None       # kind=sigma: theta_dot = Gamma (Phi'^T e - sigma theta_hat) (sigma-modification)
+    sigma: Optional[float] = neutral(None)       # kind=sigma: theta_dot = Gamma (Phi'^T e - sigma theta_hat) (sigma-modification)
 
 
 @dataclass
@@ -86,7 +106,7 @@ class SolverConfig:
     dt: float = 1e-4
     max_state: float = 1e6              # |x_i| beyond this ends the run as diverged
     backend: str = "kernel"             # kernel (compiled) | reference (numpy, slow)
-    batch: str = "auto"                 # seeds per vector lane group: auto (the host's width) | 1 | 2 | 4 | 8; not hashed
+    batch: str = field("auto", hashed=False)   # seeds per vector lane group: auto (the host's width) | 1 | 2 | 4 | 8; not hashed
 
 
 @dataclass
@@ -143,8 +163,8 @@ class TuneConfig:
 class Config:
     seed: int = 0
     horizon: float = 10.0
-    study: str = "default"
-    variant: str = "default"           # a label (not hashed): the Table I row, or default
+    study: str = field("default", label=True)
+    variant: str = field("default", label=True)    # the Table I row, or default
     plant: PlantConfig = field(default_factory=PlantConfig)
     network: NetworkConfig = field(default_factory=NetworkConfig)
     dropout: DropoutConfig = field(default_factory=DropoutConfig)
@@ -156,8 +176,55 @@ class Config:
     record: RecordConfig = field(default_factory=RecordConfig)
     metrics: MetricsConfig = field(default_factory=MetricsConfig)
     offtraj: OfftrajConfig = field(default_factory=OfftrajConfig)
-    runner: RunnerConfig = field(default_factory=RunnerConfig)
-    tune: TuneConfig = field(default_factory=TuneConfig)
+    runner: RunnerConfig = field(default_factory=RunnerConfig, hashed=False)
+    tune: TuneConfig = field(default_factory=TuneConfig, hashed=False)
+
+
+def leaves(node, prefix=()):
+    """(path, dataclasses.Field) of every leaf of a schema node, in declaration order."""
+    for f in fields(node):
+        if is_dataclass(f.type if isinstance(f.type, type) else None):
+            yield from leaves(f.type, prefix + (f.name,))
+        else:
+            yield prefix + (f.name,), f
+
+
+def default_of(f):
+    return f.default_factory() if f.default_factory is not MISSING else f.default
+
+
+def neutral_values():
+    """{(group, key): its default} of the neutral fields: left out of the run id at that value."""
+    return {path: default_of(f) for path, f in leaves(Config) if f.metadata.get("neutral")}
+
+
+def unhashed():
+    """The groups (runner, tune) and the (group, key) leaves that say how a run is executed."""
+    groups = tuple(f.name for f in fields(Config) if not f.metadata.get("hashed", True) and not f.metadata["label"])
+    keys = tuple(path for path, f in leaves(Config) if len(path) == 2 and path[0] not in groups
+                 and not f.metadata.get("hashed", True))
+    return groups, keys
+
+
+def labels():
+    """The top-level keys that are memberships (study, variant)."""
+    return tuple(f.name for f in fields(Config) if f.metadata.get("label"))
+
+
+def fill(cfg, node=None):
+    """`cfg` (a dict) with every key of the schema it lacks set to the field's default, recursively;
+    keys the schema does not know are kept. The one migration of configs stored before a key
+    existed: it reads the schema, so no layer keeps a copy of a default."""
+    node = Config if node is None else node
+    out = dict(cfg)
+    for f in fields(node):
+        sub = f.type if isinstance(f.type, type) and is_dataclass(f.type) else None
+        if sub is not None:
+            have = out.get(f.name)
+            out[f.name] = fill(have if isinstance(have, dict) else {}, sub)
+        elif f.name not in out:
+            out[f.name] = default_of(f)
+    return out
 
 
 SCHEMA_SUFFIX = "_schema"

@@ -99,7 +99,7 @@ def _check_init_bounds(cfg):
     net = cfg["network"]
     check_seed_of(cfg)
     _check_init_file(net)
-    lo, hi = net.get("init_low"), net.get("init_high")
+    lo, hi = net["init_low"], net["init_high"]
     if lo is None and hi is None:
         return
     if net["init"] not in ("uniform", "authors"):
@@ -116,7 +116,7 @@ def _check_init_bounds(cfg):
 
 def _check_policy(cfg):
     d, net = cfg["dropout"], cfg["network"]
-    policy, masks_file = d.get("policy", "random"), d.get("masks_file")
+    policy, masks_file = d["policy"], d["masks_file"]
     choice("dropout.policy", policy, dropout.POLICIES)
     if policy != "random" and d["period"] is None:
         raise UserError(f"{policy} has no effect with dropout=none (set dropout=paper)", "dropout.policy")
@@ -131,10 +131,9 @@ def _check_policy(cfg):
         if integrate.steps_for(d["period"], cfg["solver"]["dt"], "dropout.period") < 2:
             raise UserError("dropout.policy=authors needs a cycle of at least 2 steps (one mask step, then zeros)",
                             "dropout.period")
-    if not net.get("enabled", True) and d["period"] is not None:
+    if not net["enabled"] and d["period"] is not None:
         raise UserError("has no effect without a network (network.enabled=false): set dropout=none", "dropout.period")
-    dev = cfg.get("deviation") or {}
-    if dev.get("dphi_point") and net["depth"] < 2:
+    if cfg["deviation"]["dphi_point"] and net["depth"] < 2:
         raise UserError("needs network.depth >= 2 (it moves the slope point of hidden layers 2..k)",
                         "deviation.dphi_point")
 

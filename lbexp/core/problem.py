@@ -96,7 +96,8 @@ def draw_theta0(rng, n, init, std, low=None, high=None, seed=0):
 
 
 def build(cfg, plant, init_weights=None, file_masks=None):
-    """Problem from a resolved config dict (see lbexp.config.schema) and a Plant.
+    """Problem from a resolved config dict (see lbexp.config.schema: every key present; a config
+    stored before a key existed goes through schema.fill first) and a Plant.
 
     `init_weights` is an optional theta_hat(0) already loaded (from network.init_file), `file_masks`
     the masks of dropout.masks_file (policy file). Raises ValueError with the offending key on
@@ -112,7 +113,7 @@ def build(cfg, plant, init_weights=None, file_masks=None):
 
     if init_weights is None:
         theta0 = draw_theta0(streams[STREAM_INIT], n_theta, net["init"], float(net["init_std"]),
-                             net.get("init_low"), net.get("init_high"), int(cfg["seed"]))
+                             net["init_low"], net["init_high"], int(cfg["seed"]))
     else:
         theta0 = np.asarray(init_weights, dtype=float)
 
@@ -126,7 +127,7 @@ def build(cfg, plant, init_weights=None, file_masks=None):
         window = min(until, horizon)
         until_steps = integrate.steps_for(window, dt, "dropout.until") if until < horizon else n_steps
     masks, sched, until_steps = dropout.schedule(
-        drop.get("policy") or "random", streams[STREAM_MASKS], period_steps, until_steps, depth * blocks, width,
+        drop["policy"], streams[STREAM_MASKS], period_steps, until_steps, depth * blocks, width,
         int(drop["keep"] or 0), file_masks)
 
     gamma_values = np.array(gains["gamma"], dtype=float)
@@ -141,7 +142,7 @@ def build(cfg, plant, init_weights=None, file_masks=None):
 
     x0 = np.array(plant.x0 if cfg["plant"]["x0"] is None else cfg["plant"]["x0"], dtype=float)
     rec = cfg["record"]
-    dist = _disturbance(cfg.get("disturbance") or {}, plant, n_steps, dt, streams)
+    dist = _disturbance(cfg["disturbance"], plant, n_steps, dt, streams)
     return Problem(
         plant=plant, sizes=sizes, act_code=activations.CODE[net["activation"]], bias=bool(net["bias"]),
         x0=x0, theta0=theta0, masks=masks, sched=sched, period_steps=period_steps, until_steps=until_steps,
@@ -149,11 +150,10 @@ def build(cfg, plant, init_weights=None, file_masks=None):
         theta_bar=theta_bar, dt=dt, n_steps=n_steps, method=integrate.CODE[solver["method"]],
         record_every=integrate.steps_for(float(rec["interval"]), dt, "record.interval"),
         transient_steps=_transient_steps(float(cfg["metrics"]["transient_end"]), dt, n_steps),
-        max_state=float(solver["max_state"]), slope_lag=bool((cfg.get("deviation") or {}).get("dphi_point", False)),
-        net_on=bool(net.get("enabled", True)), alpha=float(gains.get("alpha") or 0.0), **dist,
+        max_state=float(solver["max_state"]), slope_lag=bool(cfg["deviation"]["dphi_point"]),
+        net_on=bool(net["enabled"]), alpha=float(gains["alpha"] or 0.0), **dist,
         arch=resnet.ARCHS.index(net["arch"]), blocks=blocks,
-        transposed=bool((cfg.get("deviation") or {}).get("grad_transposed", False)),
-        sigma=float(proj.get("sigma") or 0.0),
+        transposed=bool(cfg["deviation"]["grad_transposed"]), sigma=float(proj["sigma"] or 0.0),
     )
 
 
@@ -165,9 +165,7 @@ def _transient_steps(transient_end, dt, n_steps):
 
 
 def _disturbance(d, plant, n_steps, dt, streams):
-    """The Problem's disturbance fields from the disturbance.* keys (defaults when absent)."""
-    d = {"kind": "none", "amplitude": 0.0, "start": 0.0, "frequency": 1.0, "noise_std": None, "noise_snr_db": None,
-         "u_max": None, "uncertainty": 0.0, **d}
+    """The Problem's disturbance fields from the disturbance.* keys."""
     xd_rms = _xd_rms(plant, n_steps, dt) if d["noise_snr_db"] is not None else np.zeros(plant.n)
     std = disturbance.noise_std(d, xd_rms)
     noise = disturbance.table(d, plant.n, plant.m, n_steps + 1, dt, std, streams[STREAM_PROCESS],

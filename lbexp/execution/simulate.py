@@ -49,7 +49,7 @@ def prepare(cfg, file_digests=None, plant=None):
         init = load_init_file(net["init_file"], sizes, (file_digests or {}).get("init_file"), cap_bytes(cfg))
     masks = None
     drop = cfg["dropout"]
-    if drop.get("policy") == "file":
+    if drop["policy"] == "file":
         masks = load_masks_file(drop["masks_file"], int(net["depth"]) * int(net["blocks"]), int(net["width"]),
                                 (file_digests or {}).get("masks_file"), cap_bytes(cfg))
     p = problem.build(cfg, plant, init, masks)
@@ -76,9 +76,9 @@ def lanes(cfg):
     differ). A batch larger than a worker's lanes fails there as a whole and job.execute_batch runs
     its seeds one by one: slower, never a different result (a batched run has the single-seed bits)."""
     b = str(cfg["solver"]["batch"])
-    if cfg["solver"]["backend"] != "kernel" or (cfg.get("deviation") or {}).get("dphi_point"):
+    if cfg["solver"]["backend"] != "kernel" or cfg["deviation"]["dphi_point"]:
         return 1    # the authors' slope point has a single-seed pass only (codegen.source's slope_lag)
-    if cfg["network"]["arch"] != "dense" or (cfg.get("deviation") or {}).get("grad_transposed"):
+    if cfg["network"]["arch"] != "dense" or cfg["deviation"]["grad_transposed"]:
         return 1    # a composed network's pass (compiled/composed.py) is single-seed only
     if cfg["projection"]["kind"] == "sigma":
         return 1    # so is sigma-modification: the batched loop fuses the projection's update law
@@ -109,7 +109,7 @@ def _result(cfg, p, raw, batch):
     if raw.status == closed_loop.OK and ot["points"] > 0:
         X = problem.offtraj_points(cfg, p.plant, int(ot["points"]), float(ot["radius"]))
         with np.errstate(all="ignore"):
-            at = raw.x_final if (cfg.get("deviation") or {}).get("offtraj_at_state") else None
+            at = raw.x_final if cfg["deviation"]["offtraj_at_state"] else None
             m["offtraj_rms"], m["offtraj_max"] = offtraj(p.plant, raw.theta_final, tuple(int(s) for s in p.sizes),
                                                          p.act_code, p.bias, X, at, p.net_on, p.blocks, p.arch)
     else:

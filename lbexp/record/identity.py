@@ -21,27 +21,23 @@ import os
 import sys
 
 from .. import NUMERICS_VERSION
+from ..config import schema
 from ..config.limits import cap_bytes, check_size
 from ..errors import UserError
 
-NOT_HASHED = ("runner", "tune")  # how a run is executed; how `lbexp tune` chooses runs
-NOT_HASHED_KEYS = (("solver", "batch"),)   # also how: a batched run gives the single-seed bits
-LABELS = ("study", "variant")     # membership, recorded beside the run (store.py), never hashed
+# what the schema's metadata says (config/schema.py): how a run is executed, and how `lbexp tune`
+# chooses runs (runner, tune); solver.batch (a batched run gives the single-seed bits); the labels
+# (membership, recorded beside the run by store.py, never hashed)
+NOT_HASHED, NOT_HASHED_KEYS = schema.unhashed()
+LABELS = schema.labels()
 # the files a config can name: digest (column digest.<name>) -> the config key that names it
 DIGESTS = {"init_file": "network.init_file", "plant": "plant.target", "depends": "plant.depends",
            "masks_file": "dropout.masks_file"}
-# Keys (and digests) added after the store's first runs at NUMERICS_VERSION 3, with the value that
-# leaves the numbers as they were: at that value a key is left out of the hashed text, so that
-# every run stored before it keeps its run_id; any other value is hashed as usual.
-NEUTRAL = {("dropout", "policy"): "random", ("dropout", "masks_file"): None, ("network", "init_low"): None,
-           ("network", "init_high"): None, ("deviation", "xd5_dot"): False, ("deviation", "dphi_point"): False,
-           ("deviation", "xd1_dot_sign"): False, ("deviation", "offtraj_at_state"): False,
-           ("network", "enabled"): True, ("gains", "alpha"): None, ("deviation", "drift_without_minv"): False,
-           ("disturbance", "kind"): "none", ("disturbance", "amplitude"): 0.0, ("disturbance", "start"): 0.0,
-           ("disturbance", "frequency"): 1.0, ("disturbance", "noise_std"): None,
-           ("disturbance", "noise_snr_db"): None, ("disturbance", "u_max"): None, ("disturbance", "uncertainty"): 0.0,
-           ("network", "arch"): "dense", ("network", "blocks"): 1, ("deviation", "grad_transposed"): False,
-           ("projection", "sigma"): None}
+# Keys (and digests) added after the store's first runs at NUMERICS_VERSION 3, at the value that
+# leaves the numbers as they were (the schema's neutral fields, at their defaults): at that value a
+# key is left out of the hashed text, so that every run stored before it keeps its run_id; any
+# other value is hashed as usual.
+NEUTRAL = schema.neutral_values()
 NEUTRAL_DIGESTS = ("masks_file",)
 # Corrections within NUMERICS_VERSION 3 that move the numbers of some runs only (lbexp/__init__.py
 # lists them): the runs a correction applies to hash its name, so they get new run ids and no run
@@ -115,13 +111,13 @@ def digests(cfg):
     init_file = cfg["network"]["init_file"]
     if init_file is not None:
         out["init_file"] = sha256_file(init_file, DIGESTS["init_file"], cap)
-    masks_file = (cfg.get("dropout") or {}).get("masks_file")
+    masks_file = cfg["dropout"]["masks_file"]
     if masks_file is not None:
         out["masks_file"] = sha256_file(masks_file, DIGESTS["masks_file"], cap)
     plant = cfg["plant"]
     if plant["name"] == "custom" and plant["target"]:
         out["plant"] = sha256_file(plant_file(plant["target"]), DIGESTS["plant"], cap)
-    if plant.get("depends"):
+    if plant["depends"]:
         h = hashlib.sha256()
         for path in depends_files(plant["depends"]):
             h.update(path.encode() + b"\0" + sha256_file(path, DIGESTS["depends"], cap).encode() + b"\0")

@@ -26,6 +26,7 @@ import pyarrow.parquet as pq
 import yaml
 
 from .. import NUMERICS_VERSION
+from ..config import schema
 from ..errors import UserError
 from ..record.columns import METRICS, canonical, flatten, summary_schema, summary_table
 from ..record.identity import DIGESTS, LABELS, NOT_HASHED, run_id
@@ -33,7 +34,6 @@ from .files import LAYOUT, MARKER, config_text, layout, read_part
 from .store import Store
 
 UNKNOWN = "unknown"
-SCHEMA_DEFAULTS = {"plant": {"depends": []}}     # keys added since layout 1, with their defaults
 RENAMED = {"eval": "offtraj"}                     # config groups renamed since layout 1
 
 
@@ -47,11 +47,8 @@ def _old_digests(cfg):
 
 
 def _upgrade(cfg):
-    cfg = {RENAMED.get(k, k): (dict(v) if isinstance(v, dict) else v) for k, v in cfg.items()}
-    for group, keys in SCHEMA_DEFAULTS.items():
-        for k, v in keys.items():
-            cfg.setdefault(group, {}).setdefault(k, v)
-    return cfg
+    # keys added since layout 1 get their defaults from the schema
+    return schema.fill({RENAMED.get(k, k): (dict(v) if isinstance(v, dict) else v) for k, v in cfg.items()})
 
 
 def _link(src, dst):

@@ -1,0 +1,75 @@
+"""Every default is written once, in the schema (lbexp/config/schema.py): the YAML group files say
+only what differs from it, and no module below the config writes a schema default again."""
+
+import ast
+import dataclasses
+from pathlib import Path
+
+import yaml
+
+from lbexp.api import compose
+from lbexp.config import schema
+from lbexp.record import identity
+
+ROOT = Path(__file__).resolve().parents[1]
+GROUPS = {f.name: f.type for f in dataclasses.fields(schema.Config) if dataclasses.is_dataclass(f.type)}
+LEAVES = {path: f for path, f in schema.leaves(schema.Config)}
+
+
+def test_no_yaml_group_file_repeats_a_schema_default():
+    repeated = []
+    for group, node in GROUPS.items():
+        fields = {f.name: f for f in dataclasses.fields(node)}
+        for path in sorted((ROOT / "conf" / group).glob("*.yaml")):
+            data = yaml.safe_load(path.read_text()) or {}
+            repeated += [f"{path.relative_to(ROOT)}: {k}" for k, v in data.items()
+                         if k in fields and v == schema.default_of(fields[k])]
+    top = yaml.safe_load((ROOT / "conf" / "config.yaml").read_text())
+    repeated += [f"conf/config.yaml: {f.name}" for f in dataclasses.fields(schema.Config)
+                 if f.name in top and top[f.name] == schema.default_of(f)]
+    assert not repeated, repeated
+
+
+def _schema_defaults_written(tree):
+    """(line, key) of each `.get("key", default)` and of each dict literal that gives two or more
+    schema keys of one group their schema defaults."""
+    by_name = {}
+    for path, f in LEAVES.items():
+        by_name.setdefault(path[-1], []).append(schema.default_of(f))
+    out = []
+    for node in ast.walk(tree):
+        if isinstance(node, ast.Call) and isinstance(node.func, ast.Attribute) and node.func.attr == "get" \
+                and len(node.args) == 2 and isinstance(node.args[0], ast.Constant) and node.args[0].value in by_name:
+            out.append((node.lineno, node.args[0].value))
+        if isinstance(node, ast.Dict):
+            hits = [k.value for k, v in zip(node.keys, node.values) if isinstance(k, ast.Constant)
+                    and k.value in by_name and isinstance(v, ast.Constant) and v.value in by_name[k.value]]
+            if len(hits) >= 2:
+                out.append((node.lineno, ",".join(hits)))
+    return out
+
+
+def test_no_module_writes_a_schema_default_again():
+    found = []
+    for path in sorted((ROOT / "lbexp").rglob("*.py")):
+        if path.name == "schema.py" or "compiled" in path.parts:
+            continue
+        found += [f"{path.relative_to(ROOT)}:{line}: {key}" for line, key in _schema_defaults_written(
+            ast.parse(path.read_text()))]
+    assert not found, found
+
+
+def test_the_check_finds_what_it_looks_for():
+    planted = ast.parse('d = {"kind": "none", "amplitude": 0.0, **d}\nx = net.get("enabled", True)\n')
+    assert [k for _, k in _schema_defaults_written(planted)] == ["kind,amplitude", "enabled"]
+
+
+def test_neutral_values_are_the_fields_defaults_and_fill_completes_an_old_config():
+    assert identity.NEUTRAL == {path: schema.default_of(f) for path, f in LEAVES.items() if f.metadata.get("neutral")}
+    assert identity.NOT_HASHED == ("runner", "tune") and identity.NOT_HASHED_KEYS == (("solver", "batch"),)
+    assert identity.LABELS == ("study", "variant")
+    cfg = compose(["seed=3"])
+    old = {g: ({k: v for k, v in sub.items() if (g, k) not in identity.NEUTRAL} if isinstance(sub, dict) else sub)
+           for g, sub in cfg.items() if g != "deviation" and g != "disturbance"}
+    assert schema.fill(old) == cfg
+    assert identity.run_id(schema.fill(old)) == identity.run_id(cfg)
