@@ -131,9 +131,7 @@ def test_a_user_plant_built_in_python():
     from tests import user_plants
     ps = _problems(SHORT + ["plant.name=custom", "plant.target=tests.user_plants:pendulum"])
     plant = dataclasses.replace(ps[0].plant, name="pendulum, built in Python", f=user_plants._f)
-    for p in ps:
-        p.plant = plant
-    _same_as_single(ps)
+    _same_as_single([dataclasses.replace(p, plant=plant) for p in ps])
 
 
 def test_a_batch_refuses_problems_that_differ_in_more_than_their_seed():

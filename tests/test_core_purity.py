@@ -1,5 +1,6 @@
-"""What each layer may import: the core no I/O, config or plotting library; Hydra only under
-lbexp/config/; numba not for the commands that only read the store; no module above its layer."""
+"""What each layer may import: the core no I/O, config or plotting library; Hydra only in
+config/hydra_adapter.py, Optuna's internals only in studies/trials.py; numba not for the commands
+that only read the store; no module above its layer."""
 
 import ast
 import subprocess
@@ -184,3 +185,31 @@ def test_no_import_cycles_even_inside_functions():
         if not color.get(m):
             visit(m)
     assert not cycles, cycles
+
+
+# the adapters: the one module that imports Hydra and OmegaConf, the one that reads Optuna's internals
+HYDRA_ADAPTER, OPTUNA_ADAPTER = PKG / "config" / "hydra_adapter.py", PKG / "studies" / "trials.py"
+PRIVATE_OF_LIBRARIES = {"_storage", "_trial_id", "_study_id", "_internal"}
+
+
+def _library_reach(tree):
+    """(imports of hydra or omegaconf, attributes of PRIVATE_OF_LIBRARIES read) in a module."""
+    imports = [n.lineno for n in ast.walk(tree) if isinstance(n, (ast.Import, ast.ImportFrom))
+               and any((a.name if isinstance(n, ast.Import) else n.module or "").split(".")[0] in ("hydra", "omegaconf")
+                       for a in (n.names if isinstance(n, ast.Import) else [n]))]
+    private = [n.lineno for n in ast.walk(tree) if isinstance(n, ast.Attribute) and n.attr in PRIVATE_OF_LIBRARIES]
+    return imports, private
+
+
+def test_hydra_and_optuna_internals_each_sit_in_one_adapter():
+    for path in sorted(PKG.rglob("*.py")):
+        imports, private = _library_reach(ast.parse(path.read_text()))
+        if path != HYDRA_ADAPTER:
+            assert not imports, f"{path.relative_to(PKG)}:{imports[0]} imports Hydra (only {HYDRA_ADAPTER.name} does)"
+        if path not in (HYDRA_ADAPTER, OPTUNA_ADAPTER):
+            assert not private, f"{path.relative_to(PKG)}:{private[0]} reads a library's private attribute"
+    # in the Optuna adapter, one function reads them
+    tree = ast.parse(OPTUNA_ADAPTER.read_text())
+    readers = {f.name for f in ast.walk(tree) if isinstance(f, ast.FunctionDef) and _library_reach(f)[1]}
+    assert readers == {"_heartbeat_target"}, readers
+    assert _library_reach(ast.parse("from hydra.core import x\nimport omegaconf\ny = s._storage"))[0] == [1, 2]

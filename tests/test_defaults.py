@@ -1,8 +1,10 @@
 """Every default is written once, in the schema (lbexp/config/schema.py): the YAML group files say
-only what differs from it, and no module below the config writes a schema default again."""
+only what differs from it, and no module below the config writes a schema default again. Every
+metric a report, study or command names is the one registry's (record/columns.py)."""
 
 import ast
 import dataclasses
+import re
 from pathlib import Path
 
 import yaml
@@ -73,3 +75,34 @@ def test_neutral_values_are_the_fields_defaults_and_fill_completes_an_old_config
            for g, sub in cfg.items() if g != "deviation" and g != "disturbance"}
     assert schema.fill(old) == cfg
     assert identity.run_id(schema.fill(old)) == identity.run_id(cfg)
+
+
+# a metric's name as the reports write it: a stem of the registry's and a suffix of its families
+METRIC_LIKE = re.compile(r"^(e|ferr|u|offtraj|proj|theta|sat|learn|rhs|wall)_(rms|paper|max|final|share|moved|layers|"
+                         r"evals|s|overshoot|active_share|rescaled_share|rms_transient|rms_steady|paper_transient|"
+                         r"paper_steady)$")
+
+
+def _metric_names(tree):
+    return {(n.lineno, n.value) for n in ast.walk(tree) if isinstance(n, ast.Constant) and isinstance(n.value, str)
+            and METRIC_LIKE.match(n.value)}
+
+
+def test_every_metric_a_report_names_is_the_registrys():
+    from lbexp.record.columns import REGISTRY
+    unknown = []
+    for pkg in ("report", "studies", "cli"):
+        for path in sorted((ROOT / "lbexp" / pkg).rglob("*.py")):
+            unknown += [f"{path.relative_to(ROOT)}:{line}: {name}" for line, name in _metric_names(
+                ast.parse(path.read_text())) if name not in REGISTRY]
+    assert not unknown, unknown
+    assert _metric_names(ast.parse('x = ["e_rms", "e_rmss", "ferr_max"]')) == {(1, "e_rms"), (1, "ferr_max")}
+
+
+def test_the_reports_metric_lists_come_from_the_registry():
+    from lbexp.record.columns import shown_in
+    from lbexp.report import factorial, fair, ladder, paper, resnet
+    assert (paper.COLUMNS, paper.EXTRA, paper.PAIRED) == (shown_in("paper"), shown_in("extra"), shown_in("paired"))
+    assert ladder.METRICS == fair.METRICS == factorial.METRICS == shown_in("paper") == ("e_rms", "ferr_rms", "u_paper")
+    assert resnet.METRICS == shown_in("resnet")
+    assert [what for _, _, what in paper.CLAIMS] == ["tracking error", "function approximation error", "control effort"]

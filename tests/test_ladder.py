@@ -1,10 +1,12 @@
 """The attribution ladder: its rungs are one change apart and end at lbexp's defaults, and its
 report's statistics are the definitions (recomputed here with scipy, on seed-sorted arrays)."""
 
+from pathlib import Path
 
 import numpy as np
 import pandas as pd
 import pytest
+import yaml
 from scipy import stats
 from typer.testing import CliRunner
 
@@ -15,6 +17,13 @@ from lbexp.record.identity import physics, run_id
 from lbexp.report import ladder
 
 RUNGS = ladder.rungs()
+ROOT = Path(__file__).resolve().parents[1]
+
+
+def compose_sweep_variants(experiment):
+    """The variants an experiment file sweeps, in order."""
+    spec = yaml.safe_load((ROOT / "conf" / "experiment" / f"{experiment}.yaml").read_text())
+    return spec["hydra"]["sweeper"]["params"]["variant"].split(",")
 
 
 def _flat(variant):
@@ -22,7 +31,7 @@ def _flat(variant):
 
 
 def test_each_rung_changes_what_it_says_and_only_that():
-    # what each rung may change, by config key (the variant files' text says it in words)
+    # what each rung may change, by config key (ladder.RUNGS says it in words)
     allowed = {1: {"deviation.xd5_dot"}, 2: {"deviation.dphi_point"}, 3: {"dropout.policy"}, 4: {"gains.gamma"},
                5: {"solver.method", "solver.dt"}, 6: {"gains.ke", "gains.ks"}, 7: {"dropout.period", "dropout.keep"},
                8: {"plant.name", "network.depth", "network.bias", "network.init"},
@@ -30,6 +39,12 @@ def test_each_rung_changes_what_it_says_and_only_that():
                11: {"gains.gamma", "gains.gamma_switch"}}
     dropout_only = {3, 4, 7, 11}
     assert [n for n, _ in RUNGS] == list(range(12))
+    # the report's captions are the variants' registry: each rung has its two variant files, the
+    # experiment sweeps them all, and no ladder variant is without a caption
+    files = {p.stem for p in (ROOT / "conf" / "variant").glob("ladder_r*.yaml")}
+    assert files == {ladder.variant(n, arm) for n, _ in RUNGS for arm in ladder.ARMS}
+    swept = compose_sweep_variants("authors_ladder")
+    assert swept == [ladder.variant(n, arm) for n, _ in RUNGS for arm in ladder.ARMS]
     for arm in ladder.ARMS:
         prev = _flat(ladder.variant(0, arm))
         assert prev == _flat(f"authors_{arm}")
@@ -139,8 +154,10 @@ def test_sentences_carry_each_rungs_share_of_the_claim():
 def test_report_ladder_from_a_store(tmp_path):
     r = CliRunner()
     store = tmp_path / "runs"
+    # the reference backend: rungs 0-7 have the authors' 25 hidden layers, whose two kernel passes
+    # (with and without their slope point) take 40-80 s each to compile on an empty cache
     out = r.invoke(app, ["run", "-m", "experiment=authors_ladder", "seed=range(0,2)", "horizon=0.05", "offtraj.points=0",
-                         "solver.batch=1", "--store", str(store), "-q"])
+                         "solver.batch=1", "solver.backend=reference", "--store", str(store), "-q"])
     assert out.exit_code == 0, out.output
     rep = r.invoke(app, ["report", "ladder", "--select", "2", "--store", str(store), "--out", str(tmp_path / "r")])
     assert rep.exit_code == 0, rep.output

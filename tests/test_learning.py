@@ -2,6 +2,7 @@
 learning diagnostics (theta_moved, learn_layers, sat_share, the per-layer table), in the kernel, the
 reference and the batched kernel alike, checked against their definitions."""
 
+import dataclasses
 import math
 
 import numpy as np
@@ -232,8 +233,9 @@ def test_a_minus_zero_weight_is_not_fixed_and_ends_as_the_reference_has_it(varia
     # -0 + 0 = +0: the one weight that adding dth = +-0 changes, so such a run takes every pass
     p = S.prepare(compose(SHORT + [f"variant={variant}"]))
     assert host.weights_fixed(p)
-    p.theta0 = p.theta0.copy()
-    p.theta0[[3, 200]] = -0.0
+    theta0 = p.theta0.copy()
+    theta0[[3, 200]] = -0.0
+    p = dataclasses.replace(p, theta0=theta0)
     assert not host.weights_fixed(p)
     k, r = host.simulate(p), closed_loop.simulate(p)
     bits = np.ndarray.view

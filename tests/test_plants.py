@@ -164,7 +164,7 @@ def test_a_plant_built_in_python_runs_on_the_uncached_path():
     from tests import user_plants
     cfg = compose(WELL + ["plant.name=custom", "plant.target=tests.user_plants:pendulum"])
     p = problem.build(cfg, plant_of(cfg))
-    p.plant = dataclasses.replace(p.plant, name="pendulum, built in Python", f=user_plants._f)
+    p = dataclasses.replace(p, plant=dataclasses.replace(p.plant, name="pendulum, built in Python", f=user_plants._f))
     a, b = host.simulate(p), closed_loop.simulate(p)
     assert a.status == b.status == 0
     assert np.array_equal(a.traj, b.traj, equal_nan=True)          # the same operations in the same order

@@ -20,7 +20,7 @@ def test_ruff_finds_nothing():
 
 def test_one_registry_of_metrics_and_the_docs_agree():
     """Every metric of record.columns.REGISTRY has a row in docs/metrics.md's summary table and every
-    name there is in the registry; the paired columns are the paper's claims."""
+    name there is in the registry; the paper's columns are its claims."""
     import re
     from pathlib import Path
 
@@ -37,7 +37,7 @@ def test_one_registry_of_metrics_and_the_docs_agree():
                 else:
                     names.add(name)
     assert names == set(REGISTRY), (sorted(names - set(REGISTRY)), sorted(set(REGISTRY) - names))
-    assert shown_in("paired") == tuple(m for m, _, _ in CLAIMS)
+    assert shown_in("paper") == tuple(m for m, _, _ in CLAIMS)
     assert all(m.definition for m in REGISTRY.values())
 
 

@@ -187,7 +187,7 @@ def test_where_on_bool_and_float_columns(tmp_path):
 def test_progress_line_on_a_terminal(monkeypatch):
     import io
 
-    from lbexp.execution.runner import Progress, Tally
+    from lbexp.execution.progress import Counts, Progress
 
     class Tty(io.StringIO):
         def isatty(self):
@@ -195,7 +195,7 @@ def test_progress_line_on_a_terminal(monkeypatch):
 
     s = Tty()
     monkeypatch.setattr(sys, "stderr", s)
-    tally = Tally(total=3, done=1)
+    tally = Counts(total=3, done=1)
     p = Progress(tally)                           # the default stream: stderr
     p.update()
     tally.done = 3
@@ -207,9 +207,9 @@ def test_progress_line_on_a_terminal(monkeypatch):
 def test_progress_off_a_terminal_is_plain_lines():
     import io
 
-    from lbexp.execution.runner import Progress, Tally
+    from lbexp.execution.progress import Counts, Progress
     s = io.StringIO()
-    tally = Tally(total=3, done=1)
+    tally = Counts(total=3, done=1)
     p = Progress(tally, stream=s)
     p.update()
     tally.done = 3

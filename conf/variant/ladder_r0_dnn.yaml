@@ -1,6 +1,6 @@
 # @package _global_
 # The attribution ladder (experiment=authors_ladder), rung 0, DNN arm:
-# the authors' code as it is (authors_dnn, authors_dropout).
+# what the rung changes: RUNGS[0] in lbexp/report/ladder.py (the report's caption).
 defaults:
   - authors_dnn
   - _self_

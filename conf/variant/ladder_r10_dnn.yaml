@@ -1,6 +1,6 @@
 # @package _global_
 # The attribution ladder (experiment=authors_ladder), rung 10, DNN arm:
-# the ball projection, margin 2: lbexp's defaults (variant=dnn, variant=dropout).
+# what the rung changes: RUNGS[10] in lbexp/report/ladder.py (the report's caption).
 defaults:
   - ladder_r9_dnn
   - override /projection: ball

@@ -1,6 +1,6 @@
 # @package _global_
 # The attribution ladder (experiment=authors_ladder), rung 11, DNN arm:
-# beyond the defaults: the dropout arm keeps the DNN's Gamma = 100 throughout, so the arms differ in dropout alone; this arm as the rung before.
+# what the rung changes: RUNGS[11] in lbexp/report/ladder.py (the report's caption); this arm as the rung before.
 defaults:
   - ladder_r10_dnn
   - _self_

@@ -1,6 +1,6 @@
 # @package _global_
 # The attribution ladder (experiment=authors_ladder), rung 11, Dropout DNN arm:
-# beyond the defaults: the dropout arm keeps the DNN's Gamma = 100 throughout, so the arms differ in dropout alone.
+# what the rung changes: RUNGS[11] in lbexp/report/ladder.py (the report's caption).
 defaults:
   - ladder_r10_dropout
   - _self_

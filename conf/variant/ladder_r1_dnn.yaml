@@ -1,6 +1,6 @@
 # @package _global_
 # The attribution ladder (experiment=authors_ladder), rung 1, DNN arm:
-# x_d5's derivative with its chain-rule factor cos t.
+# what the rung changes: RUNGS[1] in lbexp/report/ladder.py (the report's caption).
 defaults:
   - ladder_r0_dnn
   - _self_

@@ -1,6 +1,6 @@
 # @package _global_
 # The attribution ladder (experiment=authors_ladder), rung 2, Dropout DNN arm:
-# phi' taken at each layer's pre-activation.
+# what the rung changes: RUNGS[2] in lbexp/report/ladder.py (the report's caption).
 defaults:
   - ladder_r1_dropout
   - _self_

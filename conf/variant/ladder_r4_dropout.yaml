@@ -1,6 +1,6 @@
 # @package _global_
 # The attribution ladder (experiment=authors_ladder), rung 4, Dropout DNN arm:
-# the dropout arm's Gamma after 2 s: 40, as the paper says (the code has 20).
+# what the rung changes: RUNGS[4] in lbexp/report/ladder.py (the report's caption).
 defaults:
   - ladder_r3_dropout
   - _self_

@@ -1,6 +1,6 @@
 # @package _global_
 # The attribution ladder (experiment=authors_ladder), rung 5, Dropout DNN arm:
-# classical RK4 at dt = 1e-3 s instead of forward Euler at 1e-2 s.
+# what the rung changes: RUNGS[5] in lbexp/report/ladder.py (the report's caption).
 defaults:
   - ladder_r4_dropout
   - override /solver: rk4

@@ -1,6 +1,6 @@
 # @package _global_
 # The attribution ladder (experiment=authors_ladder), rung 6, Dropout DNN arm:
-# the paper's gains k_e = 10.5, k_s = 1.5.
+# what the rung changes: RUNGS[6] in lbexp/report/ladder.py (the report's caption).
 defaults:
   - ladder_r5_dropout
   - _self_

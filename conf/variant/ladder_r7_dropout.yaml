@@ -1,6 +1,6 @@
 # @package _global_
 # The attribution ladder (experiment=authors_ladder), rung 7, Dropout DNN arm:
-# the paper's delta_t = 0.1 s, and 5 of 10 neurons kept (lbexp's default where the paper is silent).
+# what the rung changes: RUNGS[7] in lbexp/report/ladder.py (the report's caption).
 defaults:
   - ladder_r6_dropout
   - _self_

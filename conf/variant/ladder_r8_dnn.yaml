@@ -1,6 +1,6 @@
 # @package _global_
 # The attribution ladder (experiment=authors_ladder), rung 8, DNN arm:
-# the paper's plant (n = 3, x(0) = [5, 1, -5]), 7 hidden layers with a bias input, N(0, 10) weights.
+# what the rung changes: RUNGS[8] in lbexp/report/ladder.py (the report's caption).
 defaults:
   - ladder_r7_dnn
   - _self_

@@ -1,6 +1,6 @@
 # @package _global_
 # The attribution ladder (experiment=authors_ladder), rung 9, DNN arm:
-# RK4's step dt = 1e-4 s, lbexp's default (trajectories recorded every 1 ms, which changes no metric).
+# what the rung changes: RUNGS[9] in lbexp/report/ladder.py (the report's caption).
 defaults:
   - ladder_r8_dnn
   - _self_

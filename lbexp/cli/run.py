@@ -58,34 +58,19 @@ def run(
 
 
 def run_job(overrides, store_dir, *, study, multirun, print_cfg, quiet, config_dir, sweep):
-    """Compose, then hand the configs to runner.sweep with `sweep` (runner.Options' fields).
-    `study` (--study) is a label given as text: set on the composed configs, never parsed by Hydra."""
-    from ..config.compose import compose
-    from ..config.sweep import expand
-    from ..config.validate import check_label
-    from ..execution import runner
-    from ..execution.executors import prestart
+    """execution.run's configs, printed (--cfg) or swept into the store, and the outcome printed."""
+    from ..execution import run
     from ..store import Store
 
     st = Store(store_dir)                      # a bad --store fails before anything runs
-    if study is not None:
-        check_label("--study", study, "study")
-    if multirun:
-        if not print_cfg:
-            prestart(overrides)                # the workers' fork server warms up meanwhile
-        cfgs = [c for c, _ in expand(overrides, config_dir, force_size=sweep["yes"])]
-    else:
-        cfgs = [compose(overrides, config_dir)]
-    if study is not None:
-        cfgs = [{**c, "study": study} for c in cfgs]
+    cfgs = run.configs(overrides, study=study, multirun=multirun, config_dir=config_dir, yes=sweep["yes"],
+                       warm=not print_cfg)
     if print_cfg:
         import yaml
         for c in cfgs:
             typer.echo(yaml.safe_dump(c, sort_keys=False))
         return 0
-    one = {} if multirun else {"executor": "serial"}      # a single run in this process
-    options = runner.Options.from_config(cfgs[0], quiet=quiet or not multirun, **one, **sweep)
-    tally = runner.sweep(cfgs, st, options)
+    tally = run.run(cfgs, st, multirun=multirun, quiet=quiet, **sweep)
     for rid, err in tally.refused:
         typer.echo(f"error: run {rid}: {err}", err=True)
     if not multirun:

@@ -20,13 +20,13 @@ def ls(
     fmt: FormatOpt = "table",
     columns: Annotated[Optional[str], typer.Option(help="Comma-separated columns to show.")] = None,
 ):
-    from ..record.columns import canonical
+    from ..record.columns import canonical, shown_in
     from ..store.select import select
     check_format(fmt)
     st = open_store(store)
     df = select(st.runs(with_failures=True), study, where or [], sort or [], limit)
     cols = [canonical(c) for c in columns.split(",")] if columns else \
-        ["run_id", "study", "variant", "seed", "status", "e_rms", "ferr_rms", "u_paper"]
+        ["run_id", "study", "variant", "seed", "status", *shown_in("paper")]
     bad = [c for c in cols if c not in df.columns]
     if bad:
         raise UserError(f"unknown column {bad[0]!r} (allowed: {', '.join(df.columns)})", "--columns")

@@ -9,15 +9,12 @@ import os
 import re
 
 import yaml
-from hydra import compose as hydra_compose
-from hydra import initialize_config_dir
-from hydra.core.global_hydra import GlobalHydra
-from hydra.errors import HydraException, MissingConfigException
-from omegaconf import OmegaConf
-from omegaconf.errors import OmegaConfBaseException
 
 from ..errors import UserError
 from . import aliases, conf_dir, schema
+from .hydra_adapter import ERRORS, GlobalHydra, OmegaConf, OmegaConfBaseException, initialize_config_dir
+from .hydra_adapter import compose as hydra_compose
+from .hydra_adapter import group_options as hydra_group_options
 from .normal import normal_form
 
 CONFIG_NAME = "config"
@@ -57,7 +54,7 @@ def group_options(group, config_dir=None):
     """The options of a config group: the packaged ones and a --config-dir's (schemas are not options)."""
     key = (group, config_dir)
     if key not in _known_options:
-        names = set(GlobalHydra.instance().config_loader().get_group_options(group))
+        names = set(hydra_group_options(group))
         if config_dir and os.path.isdir(os.path.join(config_dir, group)):
             names |= {f[:-5] for f in os.listdir(os.path.join(config_dir, group)) if f.endswith(".yaml")}
         _known_options[key] = sorted(n for n in names if not schema.is_schema(n))
@@ -83,7 +80,7 @@ def compose_raw(overrides, config_dir=None, with_hydra=False):
                              return_hydra_config=with_hydra)
     except yaml.YAMLError as exc:      # a config file (the user's, usually) that is not YAML
         raise UserError(_yaml_error(exc)) from None
-    except (HydraException, MissingConfigException, OmegaConfBaseException, ValueError) as exc:
+    except (*ERRORS, ValueError) as exc:
         raise UserError(one_line(exc)) from None
 
 

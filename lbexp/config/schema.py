@@ -238,7 +238,7 @@ def is_schema(name):
 def register():
     # imported here, not at module level: the store, the reports and the workers read these
     # dataclasses for the column schema and must not load Hydra for it
-    from hydra.core.config_store import ConfigStore
+    from .hydra_adapter import ConfigStore
     cs = ConfigStore.instance()
     cs.store(name="lbexp_schema", node=Config)
     for group, node in (("plant", PlantConfig), ("network", NetworkConfig), ("dropout", DropoutConfig),

@@ -8,15 +8,10 @@ changes nothing Hydra resolves.
 
 from collections import OrderedDict
 
-from hydra._internal.core_plugins.basic_sweeper import BasicSweeper
-from hydra.core.global_hydra import GlobalHydra
-from hydra.core.override_parser.overrides_parser import OverridesParser
-from hydra.errors import HydraException
-from omegaconf import OmegaConf
-
 from ..errors import UserError
 from . import aliases, schema
 from .compose import compose_raw, hydra_context, one_line, to_dict, with_seed
+from .hydra_adapter import HydraException, OmegaConf, parser, split_arguments
 from .validate import check_seed_of, validate
 
 
@@ -30,16 +25,16 @@ def _parse(parser, overrides):
 def grid(overrides, config_dir=None):
     """(list of override lists, the config of the plain overrides, those overrides) for a sweep."""
     with hydra_context(config_dir):
-        parser = OverridesParser.create(config_loader=GlobalHydra.instance().config_loader())
-        parsed = _parse(parser, overrides)
+        ps = parser()
+        parsed = _parse(ps, overrides)
         plain = [o.input_line for o in parsed if not o.is_sweep_override()]
         hcfg = compose_raw(plain, config_dir, with_hydra=True)
         node = hcfg.hydra.sweeper.get("params")
         params = OmegaConf.to_container(node, resolve=False) if node else {}
         base = to_dict(hcfg)
-        parsed = _parse(parser, [f"{k}={v}" for k, v in params.items()] + list(overrides))
+        parsed = _parse(ps, [f"{k}={v}" for k, v in params.items()] + list(overrides))
         try:
-            points = BasicSweeper.split_arguments(parsed, None)[0]
+            points = split_arguments(parsed)
         except HydraException as exc:
             raise UserError(f"bad sweep expression: {one_line(exc)}") from None
         except ValueError as exc:       # Python's own refusal of a sweep's values: range(0,10,0)

@@ -22,7 +22,7 @@ OK, DIVERGED, INTERRUPTED = 0, 1, 2
 STATUS = BY_CODE
 
 
-@dataclass
+@dataclass(frozen=True)
 class RawResult:
     """What one simulation leaves, before metrics are derived.
 

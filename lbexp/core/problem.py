@@ -20,7 +20,7 @@ from .plants.base import Plant
 STREAM_INIT, STREAM_MASKS, STREAM_OFFTRAJ, STREAM_PROCESS, STREAM_MEASURE, STREAM_PARAMS = range(6)
 
 
-@dataclass
+@dataclass(frozen=True)
 class Problem:
     plant: Plant
     sizes: np.ndarray          # L_0 .. L_{k+1}, int64: the network's, or each block's of a composed one

@@ -3,22 +3,25 @@
 import math
 import sys
 import time
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, fields
+from types import MappingProxyType
+from typing import Mapping
 
 
-@dataclass
+@dataclass(frozen=True)
 class Tally:
+    """What a sweep did: runner.sweep returns it, frozen (Counts is the running one)."""
     total: int = 0
     done: int = 0
     skipped: int = 0
     diverged: int = 0
     failed: int = 0
     busy: int = 0        # being run, or stored meanwhile, by another sweep on the same store
-    started: float = field(default_factory=time.perf_counter)
-    failures: list = field(default_factory=list)
-    refused: list = field(default_factory=list)    # (run_id, message): an input file changed; not stored
-    run_ids: list = field(default_factory=list)    # of every config, in grid order
-    rows: dict = field(default_factory=dict)       # run_id -> status and metrics of each run this sweep stored
+    started: float = 0.0
+    failures: tuple = ()
+    refused: tuple = ()     # (run_id, message): an input file changed; not stored
+    run_ids: tuple = ()     # of every config, in grid order
+    rows: Mapping = field(default_factory=lambda: MappingProxyType({}))   # run_id -> status, metrics of each stored
 
     def results(self, store, columns=None):
         """run_id -> {status, metric: value} of every run of the grid that is stored: what this sweep
@@ -33,6 +36,23 @@ class Tally:
             keep = list(columns) if columns is not None else [c for c in ("status", *METRICS) if c in df.columns]
             out.update({rid: row for rid, row in zip(df["run_id"], df[keep].to_dict(orient="records"))})
         return out
+
+
+class Counts:
+    """A sweep's tally while it runs: counted by runner.plan and its Writer, shown by Progress;
+    freeze() gives the Tally the sweep returns. Keyword arguments set counts (a test's display)."""
+
+    def __init__(self, total=0, **counts):
+        self.total, self.started = total, time.perf_counter()
+        self.done = self.skipped = self.diverged = self.failed = self.busy = 0
+        self.failures, self.refused, self.run_ids, self.rows = [], [], [], {}
+        for k, v in counts.items():
+            setattr(self, k, v)
+
+    def freeze(self):
+        def frozen(v):
+            return tuple(v) if isinstance(v, list) else MappingProxyType(dict(v)) if isinstance(v, dict) else v
+        return Tally(**{f.name: frozen(getattr(self, f.name)) for f in fields(Tally)})
 
     def line(self):
         n = self.done + self.diverged + self.failed
@@ -49,6 +69,7 @@ class Progress:
     place; elsewhere (a log file, CI) the tally as one line every 5 s and at the end."""
 
     def __init__(self, tally, stream=None, quiet=False):
+        # tally: the sweep's Counts, read at each update
         self.t, self.stream, self.quiet = tally, stream or sys.stderr, quiet
         self.tty = hasattr(self.stream, "isatty") and self.stream.isatty()
         self.last, self.bar = 0.0, None

@@ -24,13 +24,13 @@ from ..record.identity import files_named, physics, run_id
 from ..status import Status
 from .executors import drive, executor
 from .job import Job, Lanes
-from .progress import Progress, Tally
+from .progress import Counts, Progress
 from .simulate import lanes, prepare
 
 FLUSH_ROWS, FLUSH_SECONDS = 64, 2.0
 
 
-@dataclass
+@dataclass(frozen=True)
 class Options:
     """How a sweep runs (none of it enters a run_id)."""
     executor: str = "process"
@@ -64,13 +64,13 @@ def jobs(cfgs):
 
 
 def plan(store, cfgs, force=False, rerun_failed=False, preflight=True, plant=None):
-    """(jobs to run, tally, labels): drop runs already stored unless forced; labels are the
+    """(jobs to run, Counts, labels): drop runs already stored unless forced; labels are the
     memberships (run_id, study, variant) of every config, stored or not. Checks theta_hat(0) in
     the parent; `plant` resolves a config's Plant (config.plant.plant_resolver, one of its own if None)."""
     plant = plant or plant_resolver()
     finished, failed = store.finished_ids(), set(store.failures())
     all_jobs = jobs(cfgs)
-    tally, todo, seen = Tally(total=len(cfgs)), [], set()
+    tally, todo, seen = Counts(total=len(cfgs)), [], set()
     labels = sorted({(job.run_id, job.cfg["study"], job.cfg["variant"]) for job in all_jobs})
     for job in all_jobs:
         rid, cfg = job.run_id, job.cfg
@@ -122,8 +122,8 @@ def sweep(cfgs, store, options=None):
 
 
 def run(store, todo, tally, options=None, labels=(), tags=(), progress=None):
-    """Run `todo` [Job], writing each record as it arrives; `labels` and `tags`
-    are written first. Returns the tally."""
+    """Run `todo` [Job], counting into `tally` (Counts) and writing each record as it arrives;
+    `labels` and `tags` are written first. Returns the Tally, frozen."""
     o = options or Options()
     w = Writer(store, tally, o, progress or Progress(tally, quiet=True))
     ex = executor(o.executor, o.workers, o.address)   # before the store is touched: a scheduler
@@ -159,7 +159,7 @@ def run(store, todo, tally, options=None, labels=(), tags=(), progress=None):
             ex.close()
             w.release_held()
             w.progress.update(final=True)
-    return tally
+    return tally.freeze()
 
 
 class Writer:

@@ -21,7 +21,7 @@ from ..core.offtraj import offtraj
 from ..errors import UserError
 
 
-@dataclass
+@dataclass(frozen=True)
 class Result:
     metrics: dict
     traj: np.ndarray

@@ -25,24 +25,31 @@ from .identity import DIGESTS, LABELS, NOT_HASHED, NOT_HASHED_KEYS
 @dataclass(frozen=True)
 class Metric:
     """A summary metric: its column type, its definition in one line (docs/metrics.md has each at
-    length), and where it is shown besides ls, show and query: `run` (lbexp run's lines),
-    `compare` (lbexp compare's default), `paired` (the paired columns of report paper, ladder and
-    fair: the paper's Table I claims), `converge` (lbexp converge's table)."""
+    length), where it is shown besides show and query, and the quantity it measures, in words (a
+    report's verdicts name it so). Where: `run` (lbexp run's lines), `compare` (lbexp compare's
+    default), `paper` (the paper's Table I columns: report paper's table, the ladder's, the
+    factorial's and fair's claims, and ls's default columns), `extra` (report paper's further
+    columns), `paired` (report paper's paired table), `resnet` (report resnet's, whose selection
+    criterion is e_rms^2 + 0.01 u_rms^2), `converge` (lbexp converge's table)."""
     type: pa.DataType
     definition: str
     shown: tuple = ()
     later: bool = False      # added after the first stores of layout 2: a part written before lacks it
+    quantity: str = None
 
 
 F, INT = pa.float64(), pa.int64()
 _PHASES = {"transient": "t < metrics.transient_end", "steady": "t >= metrics.transient_end"}
-# the one registry of metric names: the summary schema, the commands' defaults and docs/metrics.md read it
+# the one registry of metric names: the summary schema, every report's and command's metric lists
+# (Metric.shown; tests/test_defaults.py fails on a name it lacks) and docs/metrics.md read it
 REGISTRY = {
-    "e_rms": Metric(F, "sqrt(sum_i (1/N) sum_t e_i(t)^2), e = x - x_d", ("run", "compare", "paired", "converge")),
-    "ferr_rms": Metric(F, "the same for f - Phi_hat", ("run", "compare", "paired", "converge")),
-    "u_rms": Metric(F, "the same for u", ("run", "converge")),
-    "u_paper": Metric(F, "u_rms on the paper's 0.01 s grid: u_rms sqrt(N_paper / n)", ("run", "compare", "paired",
-                                                                                        "converge")),
+    "e_rms": Metric(F, "sqrt(sum_i (1/N) sum_t e_i(t)^2), e = x - x_d",
+                    ("run", "compare", "paper", "paired", "resnet", "converge"), quantity="tracking error"),
+    "ferr_rms": Metric(F, "the same for f - Phi_hat", ("run", "compare", "paper", "paired", "resnet", "converge"),
+                       quantity="function approximation error"),
+    "u_rms": Metric(F, "the same for u", ("run", "extra", "resnet", "converge"), quantity="control effort per step"),
+    "u_paper": Metric(F, "u_rms on the paper's 0.01 s grid: u_rms sqrt(N_paper / n)",
+                      ("run", "compare", "paper", "paired", "converge"), quantity="control effort"),
     **{f"{m}_{ph}": Metric(F, f"{m} over the steps with {when}", ("run",) if m == "e_rms" else (), later=True)
        for ph, when in _PHASES.items() for m in ("e_rms", "ferr_rms", "u_rms", "u_paper")},
     "u_max": Metric(F, "max over steps and components of abs(u_i)", ("run",)),
@@ -52,7 +59,7 @@ REGISTRY = {
     "proj_overshoot": Metric(F, "the largest norm(theta_hat) / theta_bar - 1 that rescaling removed"),
     "diverged_at": Metric(F, "time of the step after which a state left solver.max_state (NaN if none)"),
     "offtraj_rms": Metric(F, "RMS of norm(f - Phi_hat(theta_hat(T))) at offtraj.points points off the trajectory",
-                          ("run", "compare")),
+                          ("run", "compare", "extra", "paired"), quantity="off-trajectory approximation error"),
     "offtraj_max": Metric(F, "the largest of those"),
     "theta_bar": Metric(F, "the projection radius"),
     "theta0_norm": Metric(F, "norm(theta_hat(0))"),
@@ -67,7 +74,7 @@ METRICS = {name: m.type for name, m in REGISTRY.items()}     # name -> column ty
 
 
 def shown_in(where):
-    """The metrics (registry order) shown in `where`: run, compare, paired or converge."""
+    """The metrics (registry order) shown in `where` (Metric's docstring lists the places)."""
     return tuple(name for name, m in REGISTRY.items() if where in m.shown)
 
 

@@ -20,12 +20,13 @@ import math
 import numpy as np
 
 from ..errors import UserError
+from ..record.columns import shown_in
 from . import fmt, fmt_pct, output_dir, stale_note
 from .outcomes import BEYOND, improvement, lift, runs, scores
 from .stats import BOOT_RESAMPLES, BOOT_SEED, holm
 
 STUDY = "authors_factorial"
-METRICS = ("e_rms", "ferr_rms", "u_paper")
+METRICS = shown_in("paper")
 DNN = "factorial_dnn"
 # the dropout arm's variants and their levels of (masks, gamma)
 DROPOUT = {"factorial_dropout": (0, 0), "factorial_dropout_held": (1, 0), "factorial_dropout_g100": (0, 1),

@@ -10,13 +10,12 @@ import math
 import numpy as np
 
 from ..errors import UserError
-from ..record.columns import shown_in
+from ..record.columns import REGISTRY, shown_in
 from . import fmt, fmt_pct, output_dir, stale_note
 from .outcomes import DIVERGED, runs, scores
 from .stats import beats, median_ci, paired_table, pairs_note, wilson
 
-METRICS = shown_in("paired")
-WHAT = {"e_rms": "tracking error", "ferr_rms": "function approximation error", "u_paper": "control effort"}
+METRICS = shown_in("paper")
 ALPHA = 0.05
 
 
@@ -145,7 +144,7 @@ def _markdown(plan, rows, paired, base, other, nulls=()):
             verdict = f"{better} is significantly better"
         else:
             verdict = "no significant difference"
-        out.append(f"- **{WHAT[m]} ({m})**: {verdict}: {other} vs {base} {fmt_pct(p['median'])} % "
+        out.append(f"- **{REGISTRY[m].quantity} ({m})**: {verdict}: {other} vs {base} {fmt_pct(p['median'])} % "
                    f"[{fmt_pct(p['lo'])}, {fmt_pct(p['hi'])}], Holm-corrected p = {fmt(p['p_holm'], 4)} "
                    f"({pairs_note(p)}).")
     if nulls:
@@ -157,7 +156,7 @@ def _markdown(plan, rows, paired, base, other, nulls=()):
                     p = next(q for q in paired if q["comparison"] == f"{c} vs {nv}, tuned gains" and q["metric"] == m)
                     parts.append(f"{beats(p, ALPHA)} {nv} ({fmt_pct(p['median'])} % [{fmt_pct(p['lo'])}, "
                                  f"{fmt_pct(p['hi'])}], Holm p = {fmt(p['p_holm'], 4)}, {pairs_note(p)})")
-                out.append(f"- **{c}, {WHAT[m]} ({m})**: " + "; ".join(parts) + ".")
+                out.append(f"- **{c}, {REGISTRY[m].quantity} ({m})**: " + "; ".join(parts) + ".")
     bounds = _bounds(plan)
     if bounds:
         out += ["", "## Chosen trials at a search bound", ""] + bounds

@@ -1,8 +1,8 @@
 """`lbexp report ladder`: the attribution ladder, from the authors' code to lbexp's defaults.
 
 experiment=authors_ladder runs, for each rung, a DNN arm and a Dropout DNN arm (variants
-ladder_rN_dnn, ladder_rN_dropout), each rung one change away from the rung before (its variant
-files say which; docs/authors-code.md says why in this order). Per rung and metric: the paired
+ladder_rN_dnn, ladder_rN_dropout), each rung one change away from the rung before (RUNGS says
+which; docs/authors-code.md says why in this order). Per rung and metric: the paired
 improvement of the Dropout DNN over the DNN, 100 (DNN - Dropout DNN) / DNN per seed (median,
 bootstrap 95 % CI, Wilcoxon p, the probability of improvement, McNemar's test of the
 divergences, Holm's adjustment across the whole ladder: report/stats), over every seed where both
@@ -24,23 +24,32 @@ from .outcomes import DIVERGED, improvement, median, runs, scores
 from .paper import CLAIMS
 from .stats import paired_table, pairs_note
 
-METRICS = tuple(m for m, _, _ in CLAIMS)          # e_rms, ferr_rms, u_paper: the paper's columns
+METRICS = tuple(m for m, _, _ in CLAIMS)          # the paper's columns (shown_in("paper"))
 ARMS = ("dnn", "dropout")
 SELECT_COST_U = 0.01                                 # Comparison.m: cost = e_rms^2 + 0.01 u_rms^2
 
 
-def rungs():
-    """[(rung number, what it changes)] from the ladder's variant files (conf/variant/ladder_rN_dropout.yaml,
-    whose third line says what the rung changes), in order."""
-    from pathlib import Path
+# The rungs (variants ladder_rN_dnn and ladder_rN_dropout of experiment=authors_ladder), each one change
+# from the rung before: what it changes, as the report captions it (docs/authors-code.md says why in this order).
+RUNGS = {
+    0: "the authors' code as it is (authors_dnn, authors_dropout)",
+    1: "x_d5's derivative with its chain-rule factor cos t",
+    2: "phi' taken at each layer's pre-activation",
+    3: 'each mask held for its whole period (dropout.policy=random), not one step then zeros',
+    4: "the dropout arm's Gamma after 2 s: 40, as the paper says (the code has 20)",
+    5: 'classical RK4 at dt = 1e-3 s instead of forward Euler at 1e-2 s',
+    6: "the paper's gains k_e = 10.5, k_s = 1.5",
+    7: "the paper's delta_t = 0.1 s, and 5 of 10 neurons kept (lbexp's default where the paper is silent)",
+    8: "the paper's plant (n = 3, x(0) = [5, 1, -5]), 7 hidden layers with a bias input, N(0, 10) weights",
+    9: "RK4's step dt = 1e-4 s, lbexp's default (trajectories recorded every 1 ms, which changes no metric)",
+    10: "the ball projection, margin 2: lbexp's defaults (variant=dnn, variant=dropout)",
+    11: "beyond the defaults: the dropout arm keeps the DNN's Gamma = 100 throughout, so the arms differ in dropout alone",
+}
 
-    from ..config import conf_dir
-    out = []
-    for path in Path(conf_dir(), "variant").glob("ladder_r*_dropout.yaml"):
-        n = int(re.match(r"ladder_r(\d+)_dropout", path.stem).group(1))
-        line = path.read_text().splitlines()[2]
-        out.append((n, line.lstrip("# ").rstrip(".")))
-    return sorted(out)
+
+def rungs():
+    """[(rung number, what it changes)], in order."""
+    return sorted(RUNGS.items())
 
 
 def variant(n, arm):

@@ -5,6 +5,7 @@ import math
 import numpy as np
 
 from ..errors import UserError
+from ..record.columns import REGISTRY, shown_in
 from . import fmt as _fmt
 from . import fmt_pct, output_dir, stale_note
 from .outcomes import DIVERGED, FINISHED, paired, runs, scores
@@ -23,13 +24,14 @@ CONTROLLERS = (("dnn", "DNN"), ("dropout", "Dropout DNN"))
 PAPER = {"dnn": (1.32, 41.81, 780.19), "dropout": (0.81, 19.44, 386.67), "period_0.2": (0.88, 23.87, 461.83),
          "period_0.05": (0.90, 22.64, 430.79), "no_deactivation": (0.78, 20.40, 399.93),
          "deactivation_1s": (0.86, 20.00, 387.32)}
-COLUMNS = ("e_rms", "ferr_rms", "u_paper")          # the paper's three columns, in its conventions
-EXTRA = ("u_rms", "offtraj_rms")                     # time-normalised effort; off-trajectory error (generalisation)
-# the paired table: u_rms is u_paper times a constant of the configuration, so its paired percentages
-# are u_paper's, and a second test of the same thing would only inflate the Holm correction
-PAIRED = COLUMNS + ("offtraj_rms",)
-CLAIMS = (("e_rms", 38.32, "tracking error"), ("ferr_rms", 53.67, "function approximation error"),
-          ("u_paper", 50.44, "control effort"))
+# the metrics, from the one registry (record/columns.py): the paper's three columns in its conventions;
+# time-normalised effort and the off-trajectory error (generalisation); the paired table, without
+# u_rms: it is u_paper times a constant of the configuration, so its paired percentages are
+# u_paper's, and a second test of the same thing would only inflate the Holm correction
+COLUMNS, EXTRA, PAIRED = shown_in("paper"), shown_in("extra"), shown_in("paired")
+# the paper's claimed improvements of the Dropout DNN over the DNN, % (Section V)
+CLAIMED = {"e_rms": 38.32, "ferr_rms": 53.67, "u_paper": 50.44}
+CLAIMS = tuple((m, CLAIMED[m], REGISTRY[m].quantity) for m in COLUMNS)
 ALPHA = 0.05
 POWER = 0.8          # the power at which report paper states the smallest effect its seeds detect
 

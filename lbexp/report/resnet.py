@@ -17,13 +17,14 @@ import math
 import numpy as np
 
 from ..errors import UserError
+from ..record.columns import shown_in
 from ..status import Status
 from . import fmt, fmt_pct, output_dir, stale_note
 from .ladder import kept_run, select_improvement
 from .outcomes import DIVERGED, improvement, runs, scores
 from .stats import paired_table, pairs_note
 
-METRICS = ("e_rms", "ferr_rms", "u_rms")
+METRICS = shown_in("resnet")
 # (base, other): the improvement of `other` over `base`
 COMPARISONS = (("resnet_chain", "resnet_res"), ("resnet_chain", "resnet_mono"), ("resnet_mono", "resnet_res"),
                ("resnet_frozen", "resnet_res"), ("resnet_frozen", "resnet_chain"), ("resnet_feedback", "resnet_res"),

@@ -21,11 +21,10 @@ STATISTICS = {"median": np.median, "mean": np.mean, "max": np.max}
 def distribution(key, expr):
     """The Optuna distribution for one search expression (Hydra Optuna sweeper's grammar)."""
     import optuna.distributions as od
-    from hydra.core.override_parser.overrides_parser import OverridesParser
-    from hydra.core.override_parser.types import ChoiceSweep, IntervalSweep, RangeSweep
-    from hydra.errors import HydraException
+
+    from ..config.hydra_adapter import ChoiceSweep, HydraException, IntervalSweep, RangeSweep, parse_override
     try:
-        o = OverridesParser.create().parse_override(f"x={expr}")
+        o = parse_override(f"x={expr}")
     except HydraException as exc:
         raise UserError(f"cannot parse {expr!r}: {str(exc).splitlines()[0]}", key) from None
     if not o.is_sweep_override():
@@ -60,15 +59,14 @@ def distribution(key, expr):
 
 def is_search(arg):
     """Whether a command-line argument KEY=VALUE is a search expression (a sweep) rather than an override."""
-    from hydra.core.override_parser.overrides_parser import OverridesParser
-    from hydra.errors import HydraException
+    from ..config.hydra_adapter import HydraException, parse_override
     key, eq, value = arg.partition("=")
     if not eq or key.startswith(("+", "~")):
         return False
     if value.strip().startswith(SEARCH_FUNCTIONS):   # malformed, but meant as one: distribution() names it
         return True
     try:
-        return OverridesParser.create().parse_override(f"x={value}").is_sweep_override()
+        return parse_override(f"x={value}").is_sweep_override()
     except HydraException:
         return False
 

@@ -5,6 +5,9 @@ The storage is opened and a study created under LOCK, so tuners starting togethe
 on the schema. A running trial beats every tune.heartbeat seconds (Heartbeat); one whose last
 beat is older than HEARTBEAT_GRACE intervals belongs to a tuner that died, and fail_stale marks
 it failed, while a live tuner's trial is left alone.
+
+The one module that reaches into Optuna: a heartbeat needs the study's storage and the trial's
+id, which Optuna keeps private (`_storage`, `_trial_id`); `_heartbeat_target` alone reads them.
 """
 
 import warnings
@@ -43,7 +46,13 @@ def beat(study, trial):
     """One heartbeat for a trial just asked: Optuna never takes a trial without a beat for stale,
     so a tuner killed before its first beat would leave the trial running for good (the window
     left is the ask's transaction and this one)."""
-    study._storage.record_heartbeat(trial._trial_id)
+    storage, trial_id = _heartbeat_target(study, trial)
+    storage.record_heartbeat(trial_id)
+
+
+def _heartbeat_target(study, trial):
+    """(the study's storage, the trial's id): Optuna's private attributes, read here only."""
+    return study._storage, trial._trial_id
 
 
 class Heartbeat:
@@ -51,7 +60,7 @@ class Heartbeat:
 
     def __init__(self, study, trial):
         import threading
-        self.storage, self.trial_id = study._storage, trial._trial_id
+        self.storage, self.trial_id = _heartbeat_target(study, trial)
         self.stop = threading.Event()
         self.thread = threading.Thread(target=self._beat, daemon=True)
 
