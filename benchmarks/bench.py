@@ -54,7 +54,7 @@ from numba import njit  # noqa: E402
 from lbexp.api import compose, simulate  # noqa: E402
 from lbexp.config.plant import plant_of  # noqa: E402
 from lbexp.core import closed_loop, plants, problem  # noqa: E402
-from lbexp.core.compiled import codegen, host, jitcache, kernel, lanes, weights  # noqa: E402
+from lbexp.core.compiled import codegen, host, jitcache, lanes, rhs, target, weights  # noqa: E402
 
 
 def med(xs):
@@ -115,15 +115,15 @@ def _rhs_loop(reps, net, pid, t, x, th, th2, masks, mi, gamma, sizes, bias, fpar
     aux = np.empty((4, n))
     acc = 0.0
     for r in range(reps):
-        kernel._rhs(plants.f, plants.xd, plants.xd_dot, net, pid, t + r * 1e-9, True, x, th, th2, masks, mi, gamma,
-                    sizes, bias, fpar, buf, delta0, xd, xdd, fx, e, u, out, dx, dth, kernel.NET_ON, aux, noise[0])
+        rhs.rhs(plants.f, plants.xd, plants.xd_dot, net, pid, t + r * 1e-9, True, x, th, th2, masks, mi, gamma,
+                    sizes, bias, fpar, buf, delta0, xd, xdd, fx, e, u, out, dx, dth, rhs.NET_ON, aux, noise[0])
         acc += dth[0]
     return acc
 
 
 @njit(error_model="numpy")
 def _plain_rhs_loop(reps, sizes, th, x, t, gamma, ke, ks, masks, mi, theta_bar, bias):
-    """The same evaluation as kernel._rhs (paper plant, network forward and backward, control law,
+    """The same evaluation as rhs.rhs (paper plant, network forward and backward, control law,
     projection), written as plain numba: loops over runtime sizes, math.tanh, the weights read
     in the reference's layout. What a user gets by writing the maths directly in numba; the
     baseline of `rhs` (issue 32)."""
@@ -193,7 +193,7 @@ def _per_call(loop, args, reps, slp=False):
     """Microseconds a call of `loop(reps, *args)` takes per repetition, 7 times, after a warm-up
     that compiles it (with the kernel's SLP setting if slp)."""
     if slp:
-        with jitcache.slp_vectorize():
+        with target.slp_vectorize():
             loop(10, *args)
     else:
         loop(10, *args)
@@ -278,11 +278,11 @@ def _flops(p):
 
 def _peak(clock_hz):
     """The core's double-precision peak: two FMA ports, vector_bits / 64 lanes, 2 operations an FMA."""
-    return 2 * (jitcache.cpu_target()[1] // 64) * 2 * clock_hz
+    return 2 * (target.cpu_target()[1] // 64) * 2 * clock_hz
 
 
 def _rhs_batched(reps=5):
-    B = jitcache.host_lanes()
+    B = target.host_lanes()
     print("## rhs, seed-batched (issue 15): a whole run (paper network, RK4, 1 s) per evaluation and seed, the")
     print(f"##      batched kernel ({B} seeds, one a lane) vs the single-seed kernel on the same seeds, alternated,")
     print(f"##      median of {reps}; every lane checked against its single-seed run bit for bit")
@@ -310,7 +310,7 @@ def _rhs_batched(reps=5):
         print(f"{label:14s} single {a * 1e6:5.3f} us   batched {b * 1e6:5.3f} us a seed   ratio {b / a:4.2f}x   "
               f"peak share {fl / a / _peak(hz) * 100:4.1f} % vs {fl / b / _peak(hz) * 100:4.1f} %   "
               f"(same bits: {same})")
-    print(f"##      peak: {_peak(hz) / 1e9:.1f} GFLOP/s ({jitcache.cpu_target()[1]}-bit vectors, two FMA ports, "
+    print(f"##      peak: {_peak(hz) / 1e9:.1f} GFLOP/s ({target.cpu_target()[1]}-bit vectors, two FMA ports, "
           f"{hz / 1e9:.2f} GHz); {_flops(ps[0])} operations an evaluation (bench.py _flops)")
 
 
@@ -333,7 +333,7 @@ def bench_net():
             def args(cf):
                 return (cf.address, 0, 0.3, p.x0, p.theta0, th2, p.masks, mi, 100.0, p.sizes, p.bias, p.ke, p.ks,
                         p.theta_bar, np.zeros(codegen.buffer_size(p.sizes)))
-            with jitcache.slp_vectorize():
+            with target.slp_vectorize():
                 same = [_rhs_loop(2000, *args(cf)) for cf in passes]
             assert same[0] == same[1], same
             ts = ([], [])
@@ -400,7 +400,7 @@ def bench_weights():
     rng = np.random.default_rng(0)
     a = [rng.normal(0, 1, 670) for _ in range(4)]
     b = [x.copy() for x in a]
-    with jitcache.slp_vectorize():
+    with target.slp_vectorize():
         _weight_loops(1, *a, 5e-5)
     _weight_vector(1, *b, 5e-5)
     assert _weight_loops(3, *a, 5e-5) == _weight_vector(3, *b, 5e-5) and all(np.array_equal(x, y) for x, y in zip(a, b))
@@ -453,7 +453,7 @@ def bench_profile(reps=7, horizon=3.0):
     for k, v in parts.items():
         print(f"{k:56s} {v:6.3f} us  {100 * v / full:5.1f} %")
     print(f"target: 0.45 us per evaluation single-seed (issue 32); now {full:.3f} us, ratio {full / 0.45:.2f}")
-    B = jitcache.host_lanes()
+    B = target.host_lanes()
     print(f"## the same runs seed-batched ({B} lanes, seeds 0..{B - 1}), per evaluation and seed, beside single-seed seed 0;")
     print("##   with the update fused into the backward pass (host.FUSE, the default) and without; alternated")
     rows = {k: v for k, v in runs.items() if k in ("paper (full)", "frozen (Gamma = 0)", "no network (feedback)")}
@@ -565,7 +565,7 @@ def bench_compile():
         w = _cli(["run", "offtraj.points=0", "horizon=0.01", *ov, "--store", f"{d}/s"], d, env)
         print(f"{label:72s} {w:6.1f} s")
     # the seed-batched kernel's own compilation: a sweep of one full batch (its loop and pass), then again
-    B = jitcache.host_lanes()
+    B = target.host_lanes()
     for label, s0 in ((f"the batched kernel, {B} lanes (its loop and the paper's batched pass compile)", 100),
                       ("the batched kernel, cached", 100 + B)):
         w = _cli(["run", "-m", "offtraj.points=0", "horizon=0.01", f"seed=range({s0},{s0 + B})", "--store",
@@ -823,7 +823,7 @@ def bench_batch(reps=20000):
     one = [host.aligned(a[0][::B]), dims, np.zeros(codegen.buffer_size(sizes)),
            np.ascontiguousarray(masks[..., 0]), 0, host.aligned(a[4][::B]), np.empty(3), host.aligned(np.zeros(P))]
     one[2][:sizes[0]] = a[1][:sizes[0] * B:B]
-    with jitcache.slp_vectorize():
+    with target.slp_vectorize():
         _batched_pass_loop(10, netb, *a)
         _single_loop(net, 10, *one)
     tb, t1 = [], []

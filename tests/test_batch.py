@@ -7,7 +7,7 @@ import pytest
 from lbexp.api import compose
 from lbexp.config.plant import plant_of
 from lbexp.core import closed_loop, problem
-from lbexp.core.compiled import host, jitcache
+from lbexp.core.compiled import host, target
 from lbexp.errors import UserError
 
 FIELDS = ("status", "stop_step", "sums", "counts", "max_abs_u", "proj_steps", "rescaled_steps", "overshoot",
@@ -112,7 +112,7 @@ def test_other_lane_counts(lanes):
 def test_a_user_plant_on_the_hosts_lanes():
     # in the default run (issue 24: a batched xd_dot bound to xd went unnoticed while only slow tests
     # ran this path): a small network keeps the compilation short, every lane of the host's width
-    lanes = jitcache.cpu_target()[1] // 64
+    lanes = target.cpu_target()[1] // 64
     small = ["network.depth=1", "network.width=3", "dropout.keep=2", "plant.name=custom",
              "plant.target=tests.user_plants:pendulum"]
     got = _same_as_single(_problems(SHORT + small, seeds=range(lanes)), lanes)
@@ -148,7 +148,7 @@ def test_wall_is_shared_between_the_seeds_of_a_batch():
 
 def test_auto_is_the_host_vector_width():
     from lbexp.execution.simulate import lanes
-    assert lanes(compose([])) == jitcache.cpu_target()[1] // 64
+    assert lanes(compose([])) == target.cpu_target()[1] // 64
     assert lanes(compose(["solver.batch=1"])) == 1
     assert lanes(compose(["solver.backend=reference"])) == 1
 

@@ -16,7 +16,7 @@ from numba import njit
 from numba.core import config
 
 from lbexp.core import activations, network
-from lbexp.core.compiled import calls, codegen, jitcache, simd
+from lbexp.core.compiled import calls, codegen, jitcache, simd, target
 
 
 def _inputs(rng):
@@ -154,7 +154,7 @@ def test_generated_pass_equals_reference_bit_for_bit(sizes, code):
 
 def test_slp_setting_is_restored():
     before = config.SLP_VECTORIZE
-    with jitcache.slp_vectorize():
+    with target.slp_vectorize():
         assert config.SLP_VECTORIZE == 1
     assert config.SLP_VECTORIZE == before
 

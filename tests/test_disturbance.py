@@ -170,9 +170,9 @@ def test_kernel_equals_reference_bit_for_bit_under_disturbance(plant, case):
 def test_the_same_seed_gives_the_same_bits_whatever_the_batching_and_workers(tmp_path):
     # the host's lanes (the batched loop the rest of the suite compiles): 2 B seeds make two batches,
     # run by two workers, against the same seeds one by one in one worker
-    from lbexp.core.compiled import jitcache
+    from lbexp.core.compiled import target
     from lbexp.store import Store
-    B = jitcache.host_lanes()
+    B = target.host_lanes()
     over = SHORT + CASES[0] + [f"seed=range(0,{2 * B})"]
     tables = {}
     for name, extra, want in (("b1", ["solver.batch=1", "runner.workers=1"], 1), ("bB", ["runner.workers=2"], B)):
@@ -255,11 +255,11 @@ def test_the_disturbance_experiment_is_one_grid_and_composes_under_cfg(tmp_path)
 
 @pytest.mark.parametrize("case", range(len(CASES)))
 def test_each_lane_of_a_disturbed_batch_is_its_single_seed_run(case):
-    from lbexp.core.compiled import jitcache
+    from lbexp.core.compiled import target
     ps = [_problem(CASES[case] + [f"seed={s}"]) for s in (0, 1)]
     assert not np.array_equal(ps[0].noise, ps[1].noise) or CASES[case][0].endswith("sine")
     # the host's lanes, so that the suite compiles one batched loop; lanes past 2 carry copies
-    for p, lane in zip(ps, host.simulate_batch(ps, jitcache.host_lanes())):
+    for p, lane in zip(ps, host.simulate_batch(ps, target.host_lanes())):
         one = host.simulate(p)
         for field in ("traj", "sums", "theta_final", "x_final", "snap"):
             assert np.array_equal(getattr(lane, field), getattr(one, field), equal_nan=True), field

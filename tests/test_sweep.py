@@ -444,7 +444,7 @@ def test_batched_sweeps_store_the_single_seed_bits_and_resume_seed_by_seed(tmp_p
     """Seeds of one grid point run in batches of solver.batch lanes, the leftovers in a part-filled
     one (no single-seed loop to compile); a resumed sweep batches only the seeds not yet stored.
     Every run is the single-seed run."""
-    from lbexp.core.compiled import jitcache
+    from lbexp.core.compiled import target
     one = tmp_path / "one"
     assert R.invoke(app, ["run", "-m", *TINY, "seed=range(0,10)", "solver.batch=1", "runner.executor=serial",
                           "--store", str(one), "-q"]).exit_code == 0
@@ -459,7 +459,7 @@ def test_batched_sweeps_store_the_single_seed_bits_and_resume_seed_by_seed(tmp_p
     assert len(df) == 10 and sorted(df["batch"]) == [3] * 6 + [4] * 4   # 7 new: batches of 4 and 3
     assert_same_results(one, lanes)
     assert set(Store(one).summary()["run_id"]) == set(df["run_id"])    # solver.batch is not hashed
-    assert jitcache.host_lanes() in (2, 4, 8)
+    assert target.host_lanes() in (2, 4, 8)
 
 
 def test_a_batched_sweep_never_runs_the_single_seed_loop(tmp_path, monkeypatch):
@@ -516,9 +516,9 @@ def test_a_sweep_resolves_each_plant_once_not_once_a_config(tmp_path, monkeypatc
     # three times a config. Now the sweep resolves it once and each batch (the host's lanes, whose
     # loop the suite compiles anyway) once more, in its worker
     from lbexp.core import plants
-    from lbexp.core.compiled import jitcache
+    from lbexp.core.compiled import target
     from lbexp.execution import runner
-    B = jitcache.host_lanes()
+    B = target.host_lanes()
     cfgs = [compose(TINY + ["projection.theta_bar=1e6", f"seed={s}"]) for s in range(2 * B)]
     calls = []
     real = plants.get

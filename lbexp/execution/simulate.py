@@ -16,7 +16,7 @@ from ..config.inputs import load_init_file, load_masks_file
 from ..config.limits import cap_bytes
 from ..config.plant import plant_of
 from ..core import closed_loop, learning, metrics, network, plants, problem
-from ..core.compiled import host, jitcache
+from ..core.compiled import host, target
 from ..core.offtraj import offtraj
 from ..errors import UserError
 
@@ -84,7 +84,7 @@ def lanes(cfg):
         return 1    # so is sigma-modification: the batched loop fuses the projection's update law
     if cfg["plant"]["name"] in plants.SECOND_ORDER:
         return 1    # the batched loop is first-order only: a second-order plant runs seed by seed
-    return jitcache.host_lanes() if b == "auto" else int(b)
+    return target.host_lanes() if b == "auto" else int(b)
 
 
 def simulate_batch(cfgs, file_digests=None):

@@ -73,8 +73,8 @@ def cpu_model():
 def static():
     """The columns that are the same for every run of this process."""
     commit, describe, dirty = git_state()
-    from ..core.compiled import jitcache  # numba is loaded already wherever a run is computed
-    name, bits = jitcache.cpu_target()
+    from ..core.compiled import target  # numba is loaded already wherever a run is computed
+    name, bits = target.cpu_target()
     out = {"numerics": str(NUMERICS_VERSION), "lbexp_version": __version__, "source_digest": source_digest(),
            "git_commit": commit, "git_describe": describe, "dirty": dirty, "python": platform.python_version(),
            "cpu": cpu_model(), "cpu_target": name, "vector_bits": bits, "host": socket.gethostname()}

@@ -1,10 +1,24 @@
 """The store's files: the layout, atomic writes, part files and what a stored config holds.
 
+    DIR/LBEXP_STORE                 marks a store; holds its layout version (LAYOUT)
+    DIR/summary/part-*.parquet      one row per finished run (ok or diverged); the commit point
+    DIR/trajectories/<run_id>.parquet
+    DIR/layers/<run_id>.parquet     per weight layer over time: ||d Phi / d V_j||, relative change (core/learning.py)
+    DIR/configs/<run_id>.yaml       the physics config and the input files' digests
+    DIR/failures/<run_id>.json      runs that raised: error and traceback (not in summary)
+    DIR/labels/part-*.parquet       membership: (run_id, study, variant), one row per study a run is in
+    DIR/tags/part-*.parquet         free-form labels: (run_id, key, value, at); the latest value wins
+    DIR/claims/<run_id>             a run in flight (pid@host), so two sweeps never run one twice
+    DIR/tune/studies.db             lbexp tune's Optuna studies (SQLite); tune/.lock while one is created
+    DIR/tune/fair-<study>.json      a fair comparison's plan (lbexp tune experiment=fair_table1)
+    DIR/.lock-claims                held while a claim of a dead process is removed
+
 Every file is written to '.tmp-<pid>-<uuid>-<name>' in its directory and renamed; readers skip
 dot-files; temporaries of dead processes are removed when a writer opens the store. A part that
 merges or rewrites others names them in its Parquet metadata (MERGED, REPLACES).
 """
 
+import json
 import os
 import re
 import socket
@@ -143,3 +157,21 @@ def castable(have, want):
 def config_text(cfg, digests):
     """What configs/<run_id>.yaml holds: the physics config and the digests of its input files."""
     return {**physics(cfg), "digests": dict(digests)}
+
+
+def merged_from(part):
+    """(the part names a merged part replaces, why its metadata was refused or None): () for an
+    ordinary part, None for one unreadable or gone (its reader names it as corrupt; asked again
+    next time). The metadata is a store's content, so it is trusted only as a list of part names
+    of the same table (PART_NAME, never a path): anything else replaces nothing."""
+    if not part.stem.endswith(MERGED):
+        return (), None
+    try:
+        meta = pq.read_schema(part).metadata or {}
+        names = json.loads(meta.get(REPLACES, b"[]"))
+    except (pa.ArrowException, OSError, ValueError):
+        return None, None
+    if isinstance(names, list) and all(isinstance(n, str) and PART_NAME.fullmatch(n) and n != part.name
+                                       for n in names):
+        return tuple(names), None
+    return (), f"{REPLACES.decode()} is {str(names)[:80]!r}, not a list of part names"

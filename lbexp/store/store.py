@@ -1,17 +1,6 @@
 """The run store: Parquet tables, content-addressed by run_id, safe against kills and neighbours.
 
-    DIR/LBEXP_STORE                 marks a store; holds its layout version (LAYOUT)
-    DIR/summary/part-*.parquet      one row per finished run (ok or diverged); the commit point
-    DIR/trajectories/<run_id>.parquet
-    DIR/layers/<run_id>.parquet     per weight layer over time: ||d Phi / d V_j||, relative change (core/learning.py)
-    DIR/configs/<run_id>.yaml       the physics config and the input files' digests
-    DIR/failures/<run_id>.json      runs that raised: error and traceback (not in summary)
-    DIR/labels/part-*.parquet       membership: (run_id, study, variant), one row per study a run is in
-    DIR/tags/part-*.parquet         free-form labels: (run_id, key, value, at); the latest value wins
-    DIR/claims/<run_id>             a run in flight (pid@host), so two sweeps never run one twice
-    DIR/tune/studies.db             lbexp tune's Optuna studies (SQLite); tune/.lock while one is created
-    DIR/tune/fair-<study>.json      a fair comparison's plan (lbexp tune experiment=fair_table1)
-    DIR/.lock-claims                held while a claim of a dead process is removed
+    the files: store/files.py's docstring draws the layout
 
 Labels are outside the run_id (identity.py): a sweep records the membership of every run of its
 grid, those it skips as already stored too, so a run is computed once and may belong to any
@@ -24,7 +13,6 @@ How files are written, and made durable: store/files.py and store/run_files.py.
 import contextlib
 import datetime
 import fcntl
-import json
 import os
 import time
 import uuid
@@ -42,15 +30,14 @@ from .files import (
     LABEL_SCHEMA,
     LAYOUT,
     MARKER,
-    MERGED,
     PART_KINDS,
     PART_NAME,
-    REPLACES,
     SUBDIRS,
     TAG_SCHEMA,
     TMP,
     atomic_write,
     layout,
+    merged_from,
     read_part,
     tmp_owner,
     write_bytes,
@@ -173,25 +160,15 @@ class Store:
         return sorted(p for p in (self.root / table).glob("part-*.parquet") if PART_NAME.fullmatch(p.name))
 
     def replaces(self, part):
-        """The part names a merged part replaces (none for an ordinary part, or one unreadable or gone).
-        The metadata is a store's content, so it is trusted only as a list of part names of the same
-        table (files.PART_NAME, never a path): anything else replaces nothing, and untrusted() says why."""
-        if not part.stem.endswith(MERGED):
-            return ()
+        """The part names a merged part replaces (files.merged_from); untrusted() says why none."""
         key = str(part)
         if key not in self._replaced:
-            try:
-                meta = pq.read_schema(part).metadata or {}
-                names = json.loads(meta.get(REPLACES, b"[]"))
-            except FileNotFoundError:
+            names, why = merged_from(part)
+            if names is None:
                 return ()
-            except (pa.ArrowException, OSError, ValueError):
-                return ()        # its reader names it as corrupt
-            ok = isinstance(names, list) and all(isinstance(n, str) and PART_NAME.fullmatch(n) and n != part.name
-                                                 for n in names)
-            if not ok:
-                self._untrusted[key] = f"{REPLACES.decode()} is {str(names)[:80]!r}, not a list of part names"
-            self._replaced[key] = tuple(names) if ok else ()
+            if why:
+                self._untrusted[key] = why
+            self._replaced[key] = names
         return self._replaced[key]
 
     def untrusted(self, part):

@@ -19,85 +19,8 @@ import numpy as np
 from numba import njit
 
 from ..closed_loop import DIVERGED, INTERRUPTED, OK
-from ..disturbance import MEASURE, NONE, PROCESS, WHITE, saturate, value
-from ..projection import ON_SPHERE
-from . import calls, kernel, lanes, scalars, weights
-
-
-@njit(cache=True, inline="always", error_model="numpy")
-def _rhs(f_fn, xd_fn, xdd_fn, net, plant_code, t, new_t, x, th, th2, masks, n_masks, mo, gamma, bias, ke, ks,
-         theta_bar, live, scratch, net_mode, B, fpar, noise, kk, upd):
-    """kernel._rhs for the live seeds of a batch: dx (B, n), dth (P B, lanes last); active[s] set
-    where the projection acted; returns whether the backward pass was skipped (net_mode: kernel's).
-    scratch: the arrays it fills, packed (a call of more than 30 arguments is one numba cannot
-    inline); upd = (w0, kth, P, Q, sc, gn), the weights' update the backward pass writes
-    (lanes.bwd_layer; dth is Q where the projection may act). noise[s, kk]: seed s's row of the
-    disturbance table (first-order plants: no parameters, so no uncertainty)."""
-    buf, delta0, xd, xdd, fx, e, u, out, dx, dth, ttau, coef, keep, active = scratch
-    kind, amp = int(fpar[scalars.F_DIST_KIND]), fpar[scalars.F_DIST_AMP]
-    start, freq = fpar[scalars.F_DIST_START], fpar[scalars.F_DIST_FREQ]
-    u_max, noisy = fpar[scalars.F_U_MAX], fpar[scalars.F_NOISY] != 0.0
-    additive = kind != NONE and kind != WHITE
-    n = x.shape[1]
-    if new_t:
-        xd_fn(plant_code, t, xd)
-        xdd_fn(plant_code, t, xdd)
-    for s in range(B):
-        if not live[s]:
-            continue
-        f_fn(plant_code, x[s], fx[s])
-        for i in range(n):
-            xi = x[s, i] + noise[s, kk, MEASURE, i] if noisy else x[s, i]     # what the controller sees
-            buf[i * B + s] = xi
-            e[s, i] = xi - xd[i]
-            delta0[i * B + s] = gamma * e[s, i]
-        if bias:
-            buf[n * B + s] = 1.0
-    backward = 1
-    if net_mode != kernel.NET_OFF:
-        if net_mode == kernel.NET_FIXED:      # kernel._rhs's rule, for the batch: skipped unless a live delta0 is not finite
-            backward = 0
-            for s in range(B):
-                if live[s]:
-                    for i in range(n):
-                        if not math.isfinite(delta0[i * B + s]):
-                            backward = 1
-        w0, kth, Pu, Qu, sc, gn = upd
-        calls.call_netb(net, th, buf, masks, n_masks, mo, delta0, out, w0, kth, Pu, Qu, sc, gn, backward)
-    else:               # the feedback baseline: no network, Phi_hat = 0, dth stays zero
-        for i in range(n * B):
-            out[i] = 0.0
-    skipped = net_mode == kernel.NET_OFF or backward == 0
-    on = False
-    for s in range(B):
-        active[s] = False
-        if not live[s]:
-            continue
-        for i in range(n):
-            ei = e[s, i]
-            sg = 1.0 if ei > 0.0 else (-1.0 if ei < 0.0 else 0.0)
-            u[s, i] = saturate(xdd[i] - out[i * B + s] - ke * ei - ks * sg, u_max)
-            dx[s, i] = fx[s, i] + u[s, i]
-            if additive:
-                dx[s, i] += value(kind, amp, start, freq, t, noise[s, kk], i)
-            if noisy:
-                e[s, i] = x[s, i] - xd[i]         # the metrics' error is the true one
-        if not skipped and th2[s] >= theta_bar[s] * theta_bar[s] * ON_SPHERE:
-            on = True
-    if on:
-        lanes.dot(th, dth, ttau, B)
-        acting = False
-        for s in range(B):
-            keep[s] = 0.0
-            coef[s] = 0.0
-            if live[s] and th2[s] >= theta_bar[s] * theta_bar[s] * ON_SPHERE and ttau[s] > 0.0:
-                keep[s] = 1.0
-                coef[s] = ttau[s] / th2[s]
-                active[s] = True
-                acting = True
-        if acting:
-            lanes.remove(dth, th, coef, keep, B)
-    return skipped
+from ..disturbance import PROCESS, WHITE
+from . import fusion, kernel, lanes, rhs, scalars, weights
 
 
 @njit(cache=True, inline="always", error_model="numpy")
@@ -114,7 +37,7 @@ def _simulate(f_fn, xd_fn, xdd_fn, net, plant_code, sizes, bias, x0, theta0, mas
     record_every, snap_every = ipar[scalars.I_RECORD_EVERY], ipar[scalars.I_SNAP_EVERY]
     transient_steps = ipar[scalars.I_TRANSIENT_STEPS]
     net_on, fixed = ipar[scalars.I_NET_ON] != 0, ipar[scalars.I_FIXED] != 0
-    net_mode = kernel.net_mode_of(net_on, fixed)
+    net_mode = rhs.net_mode_of(net_on, fixed)
     n = x0.shape[1]
     PB = theta0.shape[0]
     P = PB // B
@@ -143,7 +66,7 @@ def _simulate(f_fn, xd_fn, xdd_fn, net, plant_code, sizes, bias, x0, theta0, mas
     coef, keep = np.zeros(B), np.zeros(B)
     active, live = np.zeros(B, np.bool_), np.ones(B, np.bool_)
     lanes.dot(th, th, th2, B)
-    norm_bounds(th2, nb)
+    fusion.norm_bounds(th2, nb)
     max_abs_u, overshoot = np.zeros(B), np.zeros(B)
     proj_steps, rescaled, evals = np.zeros(B, np.int64), np.zeros(B, np.int64), np.zeros(B, np.int64)
     scratch = (buf, delta0, xd, xdd, fx, e, u, out, dx, dth, ttau, coef, keep, active)
@@ -172,7 +95,7 @@ def _simulate(f_fn, xd_fn, xdd_fn, net, plant_code, sizes, bias, x0, theta0, mas
         # the evaluation at t_n, which also gives the step's samples and sums.
         if k % record_every == 0 and not exact:     # the sample's ||theta_hat||, summed
             lanes.dot(th, th, th2, B)
-            norm_bounds(th2, nb)
+            fusion.norm_bounds(th2, nb)
             exact = True
         if k % snap_every == 0:     # before the stages: a fused Euler step writes theta_hat in its backward pass
             r0 = (k // snap_every) * PB
@@ -187,33 +110,33 @@ def _simulate(f_fn, xd_fn, xdd_fn, net, plant_code, sizes, bias, x0, theta0, mas
         for st in range(1 if method == 0 else 4):
             if st == 0:
                 X, TH, ts, new_t = x, th, t, True
-                T2, t2_exact = stage_norm(th2, exact, nb, gprev, 0.0, T2b)
+                T2, t2_exact = fusion.stage_norm(th2, exact, nb, gprev, 0.0, T2b)
             else:
                 c = dt if st == 3 else h2
                 for s in range(B):
                     kernel.stage_state(x[s], dx[s], kx[s], xs[s], c, st == 1)
                 if fused:
                     TH = ths
-                    T2, t2_exact = stage_norm(th2, False, nb, gprev, c, T2b)
+                    T2, t2_exact = fusion.stage_norm(th2, False, nb, gprev, c, T2b)
                 elif moved:
                     lanes.rk4_stage(th, dth, kth, ths, s2, c, st == 1, B)
                     TH, T2, t2_exact = ths, s2, True
                 else:
                     TH = th
-                    T2, t2_exact = stage_norm(th2, exact, nb, gprev, 0.0, T2b)
+                    T2, t2_exact = fusion.stage_norm(th2, exact, nb, gprev, 0.0, T2b)
                 X, ts, new_t = xs, t + c, st != 2     # stages 1 and 2 share t + h/2
-            near = _near(T2, theta_bar, live, B)
+            near = fusion.may_act(T2, theta_bar, live, B)
             if near and not t2_exact:      # a bound could not rule the projection out: the norm itself
                 lanes.dot(TH, TH, s2x, B)
                 T2 = s2x
-                near = _near(T2, theta_bar, live, B)
+                near = fusion.may_act(T2, theta_bar, live, B)
             # the last sample's evaluation updates nothing; a fixed run's weights take kernel._simulate's path
             fuse = fuse_on and not fixed and k < n_steps and not near
             if fuse:
-                upd = fuse_mode(th, kth, ths, junk, dth, sc, gn, method, st, h2, dt)
+                upd = fusion.fuse_mode(th, kth, ths, junk, dth, sc, gn, method, st, h2, dt)
             else:
-                upd = plain_mode(th, kth, junk, dth, sc, gn)
-            skipped = _rhs(f_fn, xd_fn, xdd_fn, net, plant_code, ts, new_t, X, TH, T2, masks, n_masks, mo, gamma, bias,
+                upd = fusion.plain_mode(th, kth, junk, dth, sc, gn)
+            skipped = rhs.rhs_batch(f_fn, xd_fn, xdd_fn, net, plant_code, ts, new_t, X, TH, T2, masks, n_masks, mo, gamma, bias,
                            ke, ks, theta_bar, live, scratch, net_mode, B, fpar, noise, kk, upd)
             if not skipped:
                 w = 2.0 if st == 1 or st == 2 else 1.0
@@ -280,11 +203,11 @@ def _simulate(f_fn, xd_fn, xdd_fn, net, plant_code, sizes, bias, x0, theta0, mas
                         x[s, i] += dt * dx[s, i]
                     evals[s] += 1
             if fused:
-                step_bounds(nb, gsum, dt)
+                fusion.step_bounds(nb, gsum, dt)
                 exact = False
             elif moved:
                 lanes.euler_step(th, dth, th2, dt, B)
-                norm_bounds(th2, nb)
+                fusion.norm_bounds(th2, nb)
                 exact = True
         else:  # classical RK4: k1 was stage 0
             h6 = dt / 6.0
@@ -294,11 +217,11 @@ def _simulate(f_fn, xd_fn, xdd_fn, net, plant_code, sizes, bias, x0, theta0, mas
                         x[s, i] += h6 * (kx[s, i] + dx[s, i])
                     evals[s] += 4
             if fused:
-                step_bounds(nb, gsum, h6)
+                fusion.step_bounds(nb, gsum, h6)
                 exact = False
             elif moved:
                 lanes.rk4_final(th, kth, dth, th2, h6, B)
-                norm_bounds(th2, nb)
+                fusion.norm_bounds(th2, nb)
                 exact = True
         if white:        # Euler-Maruyama, after the deterministic step, as kernel._simulate
             for s in range(B):
@@ -307,11 +230,11 @@ def _simulate(f_fn, xd_fn, xdd_fn, net, plant_code, sizes, bias, x0, theta0, mas
                         x[s, i] += noise[s, k, PROCESS, i]
         if not exact:       # the norm itself where its bound cannot rule out divergence or the ball's edge
             for s in range(B):
-                if live[s] and not (nb[s] < FINITE_NORM and nb[s] < theta_bar[s]):
+                if live[s] and not (nb[s] < fusion.FINITE_NORM and nb[s] < theta_bar[s]):
                     exact = True
             if exact:
                 lanes.dot(th, th, th2, B)
-                norm_bounds(th2, nb)
+                fusion.norm_bounds(th2, nb)
         scaling = False
         for s in range(B):
             if not live[s]:
@@ -341,12 +264,12 @@ def _simulate(f_fn, xd_fn, xdd_fn, net, plant_code, sizes, bias, x0, theta0, mas
                 overshoot[s] = max(overshoot[s], norm / theta_bar[s] - 1.0)
         if scaling:
             fixed = False                        # rescaled: no longer known fixed
-            net_mode = kernel.net_mode_of(net_on, fixed)
+            net_mode = rhs.net_mode_of(net_on, fixed)
             lanes.scale(th, s2, coef, keep, B)
             for s in range(B):
                 if keep[s] != 0.0:
                     th2[s] = s2[s]
-            norm_bounds(th2, nb)
+            fusion.norm_bounds(th2, nb)
         if n_live == 0:
             break
     for s in range(B):
@@ -356,16 +279,6 @@ def _simulate(f_fn, xd_fn, xdd_fn, net, plant_code, sizes, bias, x0, theta0, mas
     for s in range(B):
         ires[s, 2], ires[s, 3], ires[s, 4] = proj_steps[s], rescaled[s], evals[s]
         fres[s, 0], fres[s, 1] = max_abs_u[s], overshoot[s]
-
-
-@njit(cache=True, inline="always", error_model="numpy")
-def _near(T2, theta_bar, live, B):
-    """Whether the projection may act on a live seed: ||TH||^2 (or its bound) not below
-    theta_bar^2 ON_SPHERE (NaN included)."""
-    for s in range(B):
-        if live[s] and not (T2[s] < theta_bar[s] * theta_bar[s] * ON_SPHERE):
-            return True
-    return False
 
 
 @njit(cache=True, inline="always", error_model="numpy")
@@ -379,57 +292,3 @@ def _finish(xd_fn, plant_code, t, x, th, s, B, P, xd, x_out, th_out, fres):
     fres[s, 2] = math.sqrt(ef)
     for i in range(P):
         th_out[i * B + s] = th[i * B + s]
-
-
-# The fused update's bound on ||theta_hat|| (nb): ||theta + c dth|| <= ||theta|| + c ||dth||, with
-# ||dth||^2 = sum over layers of ||a_j||^2 ||delta_j||^2 exactly (an outer product a layer), which
-# the backward pass sums (gn), and the projection only shortens dth. GROW covers the rounding of
-# every sum (relative errors near 1e-13 at 670 weights). Below the ball's edge, below
-# theta_bar^2 ON_SPHERE, or below FINITE_NORM, a bound decides as the norm itself would.
-GROW = 1.0 + 1e-9
-FINITE_NORM = 1e150          # a norm below it has a finite square
-
-
-@njit(cache=True, inline="always", error_model="numpy")
-def norm_bounds(th2, nb):
-    for s in range(th2.shape[0]):
-        nb[s] = math.sqrt(th2[s]) * GROW
-
-
-@njit(cache=True, inline="always", error_model="numpy")
-def step_bounds(nb, gsum, h):
-    """After a fused step theta + h (sum of its stages' dth, weighted): nb grows by h gsum."""
-    for s in range(nb.shape[0]):
-        nb[s] = (nb[s] + h * gsum[s]) * GROW
-
-
-@njit(cache=True, inline="always", error_model="numpy")
-def stage_norm(th2, exact, nb, gprev, c, T2b):
-    """(||TH||^2 a seed or a bound on it, whether exact) for a stage at theta + c dth_prev."""
-    if exact:
-        return th2, True
-    for s in range(nb.shape[0]):
-        b = nb[s] if c == 0.0 else (nb[s] + c * gprev[s]) * GROW
-        T2b[s] = b * b
-    return T2b, False
-
-
-@njit(cache=True, inline="always", error_model="numpy")
-def fuse_mode(th, kth, ths, junk, dth, sc, gn, method, st, h2, dt):
-    """The update arrays (lanes.bwd_layer) for stage st written in its backward pass: Euler's step,
-    RK4's next stage (ths, kth) or RK4's final step (theta)."""
-    if method == 0:
-        sc[0], sc[1], sc[2] = dt, 1.0, 0.0
-        return th, kth, th, junk, sc, gn
-    if st < 3:
-        sc[0], sc[1], sc[2] = h2 if st < 2 else dt, 1.0 if st == 0 else 0.0, 0.0
-        return th, kth, ths, kth, sc, gn
-    sc[0], sc[1], sc[2] = dt / 6.0, 0.0, 1.0
-    return th, kth, th, junk, sc, gn
-
-
-@njit(cache=True, inline="always", error_model="numpy")
-def plain_mode(th, kth, junk, dth, sc, gn):
-    """The update arrays for a backward pass that writes dth alone (the projection may act)."""
-    sc[0], sc[1], sc[2] = 0.0, 1.0, 0.0
-    return th, kth, junk, dth, sc, gn

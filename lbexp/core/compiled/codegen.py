@@ -269,7 +269,7 @@ def source(sizes, code, vector_activation=True, slope_lag=False):
     for i, j in enumerate(range(nl - 1, -1, -1)):
         back += _backward_layer(j, sizes[j], sizes[j + 1], off[j], A[j], bufs[(i + 1) % 2], bufs[i % 2], i == 0,
                                 Atot)
-    # backward = 0: the forward pass alone (a run whose weights cannot move: kernel._rhs)
+    # backward = 0: the forward pass alone (a run whose weights cannot move: rhs.rhs)
     lines += ["    if backward == 0:", "        return"] + back
     lines += ["", "", "def net_c(th, dims, buf, masks, m0, m1, m2, mi, delta0, out, dth, backward):",
               '    """net on raw pointers (jitcache.NET_C_SIG); jitcache.net_address compiles it as a cfunc."""',

@@ -77,7 +77,7 @@ def _run_plant(plant, fn, args, halt):
                        "but not when called again there")
 
 
-# Whether the batched loop writes the weights' update in the backward pass (batched.fuse_mode):
+# Whether the batched loop writes the weights' update in the backward pass (fusion.fuse_mode):
 # the same bits either way; off only to measure it (benchmarks/bench.py profile)
 FUSE = True
 

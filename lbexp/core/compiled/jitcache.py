@@ -13,12 +13,7 @@ This is the compile cache, the same kind of I/O as numba's own; the numerics nev
 The directory is $LBEXP_KERNEL_DIR, else $XDG_CACHE_HOME/lbexp/kernels, else
 ~/.cache/lbexp/kernels.
 
-Compilation runs with LLVM's SLP (straight-line) vectoriser switched on for lbexp's kernel
-alone, restoring numba's setting afterwards. numba leaves it off by default since LLVM
-miscompilations were reported in 2023 (numba PR #8852); the generated code needs it to put
-the per-column locals into vector registers. tests/test_codegen.py checks the generated pass
-against the reference bit for bit for five shape classes and every activation, and
-tests/test_kernel.py and tests/test_plants.py whole runs for every plant and solver.
+Compilation runs with LLVM's SLP vectoriser switched on for lbexp's kernel alone (target.py says why).
 """
 
 import contextlib
@@ -31,10 +26,10 @@ import tempfile
 from pathlib import Path
 
 from numba import types
-from numba.core import config
 
 from ..numba_cache import kernel_dir
 from . import codegen, composed
+from .target import slp_vectorize
 
 _loaded = {}
 
@@ -55,24 +50,6 @@ PLANT_C_SIG = types.int64(types.intp, types.float64, _F64P, _F64P)
 LOOP_COMPILE_S = 10
 
 
-def cpu_target():
-    """(LLVM CPU name, widest vector in bits) that numba compiles the kernel for on this host."""
-    import llvmlite.binding as llvm
-    name = config.CPU_NAME or llvm.get_host_cpu_name()
-    feats = config.CPU_FEATURES
-    if feats is None:
-        on = {k for k, v in llvm.get_host_cpu_features().items() if v}
-    else:
-        on = {f[1:] for f in feats.split(",") if f.startswith("+")}
-    bits = 512 if "avx512f" in on else 256 if "avx" in on else 128
-    return name, bits
-
-
-def host_lanes():
-    """Doubles in the widest vector numba compiles for here: solver.batch=auto's lane count."""
-    return cpu_target()[1] // 64
-
-
 def _cached(mod, fn_name):
     """Whether numba's on-disk cache holds `fn_name` of generated module `mod` (its index file)."""
     return any((Path(mod.__file__).parent / "__pycache__").glob(f"{mod.__name__}.{fn_name}-*.nbi"))
@@ -83,16 +60,6 @@ def _say(text):
     # a silent one reads as a hang (stderr: a sweep's progress and results stay on stdout)
     sys.stderr.write(text + "\n")
     sys.stderr.flush()
-
-
-@contextlib.contextmanager
-def slp_vectorize():
-    old = config.SLP_VECTORIZE
-    config.SLP_VECTORIZE = 1
-    try:
-        yield
-    finally:
-        config.SLP_VECTORIZE = old
 
 
 @contextlib.contextmanager

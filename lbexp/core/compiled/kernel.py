@@ -23,129 +23,10 @@ import math
 import numpy as np
 from numba import njit
 
-from .. import plants
 from ..closed_loop import DIVERGED, INTERRUPTED, OK
-from ..disturbance import MEASURE, NONE, PROCESS, WHITE, saturate, value
-from ..projection import ON_SPHERE
-from . import calls, scalars, weights
-
-NET_OFF, NET_ON, NET_FIXED = 0, 1, 2    # _rhs's net_mode
-
-
-@njit(cache=True, inline="always")
-def net_mode_of(net_on, fixed):
-    """_rhs's net_mode for a run with or without a network whose weights are, or are no longer,
-    known fixed (host.weights_fixed; a rescaled theta_hat is no longer known fixed)."""
-    return NET_OFF if not net_on else (NET_FIXED if fixed else NET_ON)
-
-
-@njit(cache=True, inline="always", error_model="numpy")
-def _rhs(f_fn, xd_fn, xdd_fn, net, plant_code, t, new_t, x, th, th2, masks, mi, gamma, sizes, bias, fpar,
-         buf, delta0, xd, xdd, fx, e, u, out, dx, dth, net_mode, aux, nz):
-    """dx, dth at (t, x, th) with ||th||^2 = th2 given (net: the address of the network pass).
-
-    Fills e, fx, u, out = phi_hat; returns (whether the projection acted, whether the backward
-    pass was skipped). net_mode: NET_OFF (the feedback baseline, network.enabled=false): no network,
-    Phi_hat = 0 and dth left as it is (zero); NET_ON; NET_FIXED, a run whose weights cannot move
-    (host.weights_fixed): the backward pass is skipped, and dth left as it is, wherever delta0 is
-    finite, since dth = Phi'^T delta0 is then +-0 throughout and theta_hat + c dth = theta_hat bit
-    for bit; a non-finite delta0 runs it, for the NaNs the reference gets.
-    A second-order plant (n = 2 m network outputs): the tracked signal is r = e_dot + alpha e, the
-    torque u = M(q) v (controller.filtered) and q_ddot = fx[m:] + M(q)^-1 u; aux holds r, v,
-    M^-1 u and the measured state. nz: the step's row of the disturbance table (host.DPAR's
-    fpar entries say what is on; core/disturbance.py). The gains come packed (fpar): a call of
-    more than 30 arguments is not inlined."""
-    ke, ks = fpar[scalars.F_KE], fpar[scalars.F_KS]
-    theta_bar, alpha = fpar[scalars.F_THETA_BAR], fpar[scalars.F_ALPHA]
-    kind, amp = int(fpar[scalars.F_DIST_KIND]), fpar[scalars.F_DIST_AMP]
-    start, freq = fpar[scalars.F_DIST_START], fpar[scalars.F_DIST_FREQ]
-    u_max, noisy, uncertain = fpar[scalars.F_U_MAX], fpar[scalars.F_NOISY] != 0.0, fpar[scalars.F_UNCERTAIN] != 0.0
-    n = x.shape[0]
-    m = out.shape[0]
-    order = 1 if m == n else 2
-    r, v, acc, y = aux[0], aux[1], aux[2], aux[3]
-    if new_t:       # RK4's stages 2 and 3 share t + h/2: x_d and its derivative are already there
-        xd_fn(plant_code, t, xd)
-        xdd_fn(plant_code, t, xdd)
-    if uncertain:
-        plants.f_with(plant_code, x, fpar[scalars.PRM:], fx)
-    else:
-        f_fn(plant_code, x, fx)
-    xm = x                                # what the controller sees
-    if noisy:
-        for i in range(n):
-            y[i] = x[i] + nz[MEASURE, i]
-        xm = y
-    if order == 1:
-        for i in range(n):
-            buf[i] = xm[i]                # the input layer x_a
-            e[i] = xm[i] - xd[i]
-            delta0[i] = gamma * e[i]      # dth = Phi'^T (gamma e), which is Gamma Phi'^T e for Gamma = gamma I
-    else:
-        for i in range(n):
-            buf[i] = xm[i]
-        for i in range(m):
-            e[i] = xm[i] - xd[i]
-            r[i] = (xm[m + i] - xd[m + i]) + alpha * e[i]
-            delta0[i] = gamma * r[i]
-    if bias:
-        buf[n] = 1.0
-    backward = 1
-    if net_mode != NET_OFF:
-        if net_mode == NET_FIXED:
-            backward = 0
-            for i in range(m):
-                if not math.isfinite(delta0[i]):
-                    backward = 1
-        calls.call_net(net, th, sizes, buf, masks, mi, delta0, out, dth, backward)
-    else:
-        for i in range(m):
-            out[i] = 0.0
-    additive = kind != NONE and kind != WHITE
-    if order == 1:
-        for i in range(n):
-            sg = 1.0 if e[i] > 0.0 else (-1.0 if e[i] < 0.0 else 0.0)
-            u[i] = saturate(xdd[i] - out[i] - ke * e[i] - ks * sg, u_max)
-            dx[i] = fx[i] + u[i]
-            if additive:
-                dx[i] += value(kind, amp, start, freq, t, nz, i)
-    else:
-        for i in range(m):
-            sg = 1.0 if r[i] > 0.0 else (-1.0 if r[i] < 0.0 else 0.0)
-            v[i] = xdd[m + i] - out[i] - (alpha + ke) * r[i] + (alpha * alpha - 1.0) * e[i] - ks * sg
-        plants.mass(plant_code, xm, v, u)         # the controller's M: nominal, at the state it sees
-        for i in range(m):
-            u[i] = saturate(u[i], u_max)
-            v[i] = u[i] + value(kind, amp, start, freq, t, nz, i) if additive else u[i]   # the torque the arm meets
-        _true_mass_inv(plant_code, x, fpar, v, acc)
-        for i in range(m):
-            dx[i] = fx[i]
-            dx[m + i] = fx[m + i] + acc[i]
-    if noisy:
-        for i in range(m):
-            e[i] = x[i] - xd[i]           # the metrics' error is the true one
-    active = False
-    skipped = net_mode == NET_OFF or backward == 0
-    if fpar[scalars.F_SIGMA] > 0.0 and not skipped:    # sigma-modification (closed_loop.evaluate)
-        gs = gamma * fpar[scalars.F_SIGMA]
-        for i in range(th.shape[0]):
-            dth[i] = dth[i] - gs * th[i]
-    # a skipped backward pass leaves dth = +-0: theta^T tau = +-0, and the projection cannot act
-    if not skipped and th2 >= theta_bar * theta_bar * ON_SPHERE:
-        ttau = weights.dot(th, dth)
-        if ttau > 0.0:
-            weights.remove(dth, th, ttau / th2)
-            active = True
-    return active, skipped
-
-
-@njit(cache=True, inline="always", error_model="numpy")
-def _true_mass_inv(plant_code, x, fpar, w, out):
-    """out = M(q)^-1 w of the true plant: fpar[scalars.PRM:] under disturbance.uncertainty, else nominal."""
-    if fpar[scalars.F_UNCERTAIN] != 0.0:
-        plants.mass_inv_with(plant_code, x, fpar[scalars.PRM:], w, out)
-    else:
-        plants.mass_inv(plant_code, x, w, out)
+from ..disturbance import PROCESS, WHITE
+from . import scalars, weights
+from .rhs import net_mode_of, rhs, true_mass_inv
 
 
 @njit(cache=True, inline="always", error_model="numpy")
@@ -214,7 +95,7 @@ def _simulate(f_fn, xd_fn, xdd_fn, net, plant_code, sizes, bias, x0, theta0, mas
             gi += 1
         gamma = gamma_values[gi]
         nz = noise[k] if noise.shape[0] > 1 else noise[0]
-        # One call site of _rhs for RK4's four stages (Euler's one), as in batched._simulate: it is
+        # One call site of rhs for RK4's four stages (Euler's one), as in batched._simulate: it is
         # inlined, plant dispatch and all, so a second site would double the loop's code and its
         # compilation. Stage 0 is the evaluation at t_n, which also gives the step's samples and sums.
         # moved: whether theta_hat's stages differ from theta_hat in this step. Where the weights
@@ -233,7 +114,7 @@ def _simulate(f_fn, xd_fn, xdd_fn, net, plant_code, sizes, bias, x0, theta0, mas
                 else:               # theta_hat + c (+-0) = theta_hat, bit for bit
                     TH, T2 = th, th2
                 X, ts, new_t = xs, t + c, st != 2      # stages 1 and 2 share t + h/2
-            acted, skipped = _rhs(f_fn, xd_fn, xdd_fn, net, plant_code, ts, new_t, X, TH, T2, masks, mi, gamma, sizes,
+            acted, skipped = rhs(f_fn, xd_fn, xdd_fn, net, plant_code, ts, new_t, X, TH, T2, masks, mi, gamma, sizes,
                                   bias, fpar, buf, delta0, xd, xdd, fx, e, u, out, dx, dth, net_mode, aux, nz)
             if fixed:
                 if not skipped and not moved:
@@ -291,7 +172,7 @@ def _simulate(f_fn, xd_fn, xdd_fn, net, plant_code, sizes, bias, x0, theta0, mas
                 else:
                     for i in range(m):
                         v2[i] = nz[PROCESS, i]
-                    _true_mass_inv(plant_code, x, fpar, v2, wacc)
+                    true_mass_inv(plant_code, x, fpar, v2, wacc)
                     for i in range(m):
                         wn[n - m + i] = wacc[i]
         if k == n_steps:

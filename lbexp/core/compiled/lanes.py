@@ -134,7 +134,7 @@ def bwd_layer(typingctx, th, buf, dcur, dnext, w0, kth, P, Q, sc, gn, base, La, 
     With d_b = row cur + b of dcur and v_a = buf row ain + a, each weight's g = v_a d_b (its entry
     of dth = Phi'^T delta0); if nxt >= 0, dnext row nxt + a = (buf row dphi + a) acc_a, acc_a = sum
     over b (in order, from 0.0) of th row base + a Lb + b times d_b. Then, for i = base + a Lb + b,
-    with c, first, final = sc[0], sc[1] != 0, sc[2] != 0 (batched.fuse_mode):
+    with c, first, final = sc[0], sc[1] != 0, sc[2] != 0 (fusion.fuse_mode):
         P[i] = w0[i] + c (final ? kth[i] + g : g),    Q[i] = first ? g : kth[i] + 2 g,
     which is rk4_stage's update for the next stage (P = ths, Q = kth), rk4_final's (P = theta,
     final, Q a scratch), Euler's (P = theta, c = dt, first), or dth alone (Q = dth, first, P a
