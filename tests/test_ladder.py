@@ -156,8 +156,8 @@ def test_report_ladder_from_a_store(tmp_path):
     store = tmp_path / "runs"
     # the reference backend: rungs 0-7 have the authors' 25 hidden layers, whose two kernel passes
     # (with and without their slope point) take 40-80 s each to compile on an empty cache
-    out = r.invoke(app, ["run", "-m", "experiment=authors_ladder", "seed=range(0,2)", "horizon=0.05", "offtraj.points=0",
-                         "solver.batch=1", "solver.backend=reference", "--store", str(store), "-q"])
+    out = r.invoke(app, ["run", "-m", "experiment=authors_ladder", "seed=range(0,2)", "horizon=0.02", "offtraj.points=0",
+                         "solver.batch=1", "solver.backend=reference", "runner.executor=serial", "--store", str(store), "-q"])
     assert out.exit_code == 0, out.output
     rep = r.invoke(app, ["report", "ladder", "--select", "2", "--store", str(store), "--out", str(tmp_path / "r")])
     assert rep.exit_code == 0, rep.output
