@@ -106,3 +106,11 @@ def test_the_reports_metric_lists_come_from_the_registry():
     assert ladder.METRICS == fair.METRICS == factorial.METRICS == shown_in("paper") == ("e_rms", "ferr_rms", "u_paper")
     assert resnet.METRICS == shown_in("resnet")
     assert [what for _, _, what in paper.CLAIMS] == ["tracking error", "function approximation error", "control effort"]
+
+
+def test_the_units_docs_configuration_lists_are_the_schemas():
+    text = (ROOT / "docs" / "configuration.md").read_text()
+    line = next(x for x in text.splitlines() if x.startswith("Units (each field's `unit`"))
+    listed = dict(re.findall(r"`([a-z_.]+)` (\w+)", line.split(":", 1)[1]))
+    assert listed == schema.units()
+    assert schema.units()["solver.dt"] == "s" and schema.units()["disturbance.frequency"] == "Hz"

@@ -50,9 +50,9 @@ class NetworkConfig:
 
 @dataclass
 class DropoutConfig:
-    period: Optional[float] = 0.1
+    period: Optional[float] = field(0.1, unit="s")
     keep: Optional[int] = 5
-    until: Optional[float] = 2.0
+    until: Optional[float] = field(2.0, unit="s")
     policy: str = neutral("random")              # random | authors | keep_last | file (lbexp/core/dropout.py)
     masks_file: Optional[str] = neutral(None)    # policy=file: an .npz with `masks` (P, depth, width) of 0/1
 
@@ -75,8 +75,8 @@ class DisturbanceConfig:
     every random draw from the run's seed (core/disturbance.py, docs/configuration.md)."""
     kind: str = neutral("none")                  # on the dynamics, where u enters: none | constant | step | sine | white | band
     amplitude: float = neutral(0.0)              # constant, step, sine: the value; white: the intensity; band: the std
-    start: float = neutral(0.0)                  # step: the time it starts
-    frequency: float = neutral(1.0)              # sine: Hz; band: the low-pass cutoff, Hz
+    start: float = field(0.0, neutral=True, unit="s")   # step: the time it starts
+    frequency: float = field(1.0, neutral=True, unit="Hz")   # sine: its frequency; band: the low-pass cutoff
     noise_std: Optional[float] = neutral(None)   # measurement noise on the state the controller sees, std ...
     noise_snr_db: Optional[float] = neutral(None)    # ... or by SNR in dB against the RMS of each x_d component
     u_max: Optional[float] = neutral(None)       # actuator saturation |u_i| <= u_max
@@ -89,7 +89,7 @@ class GainsConfig:
     ks: float = 1.5                     # on its sign
     alpha: Optional[float] = neutral(None)       # second-order plants only: r = e_dot + alpha e
     gamma: List[float] = field(default_factory=lambda: [100.0, 40.0])
-    gamma_switch: List[float] = field(default_factory=lambda: [2.0])
+    gamma_switch: List[float] = field(default_factory=lambda: [2.0], unit="s")
 
 
 @dataclass
@@ -103,7 +103,7 @@ class ProjectionConfig:
 @dataclass
 class SolverConfig:
     method: str = "rk4"
-    dt: float = 1e-4
+    dt: float = field(1e-4, unit="s")
     max_state: float = 1e6              # |x_i| beyond this ends the run as diverged
     backend: str = "kernel"             # kernel (compiled) | reference (numpy, slow)
     batch: str = field("auto", hashed=False)   # seeds per vector lane group: auto (the host's width) | 1 | 2 | 4 | 8; not hashed
@@ -111,13 +111,13 @@ class SolverConfig:
 
 @dataclass
 class RecordConfig:
-    interval: float = 1e-3
+    interval: float = field(1e-3, unit="s")
 
 
 @dataclass
 class MetricsConfig:
-    transient_end: float = 2.0
-    paper_dt: float = 0.01
+    transient_end: float = field(2.0, unit="s")
+    paper_dt: float = field(0.01, unit="s")
 
 
 @dataclass
@@ -134,15 +134,15 @@ class RunnerConfig:
     max_jobs: int = 5000
     max_steps: int = 100_000_000        # a run of more steps asks for --yes (lbexp/config/cost.py)
     max_sweep_steps: int = 10_000_000_000
-    max_compile_s: float = 600.0        # a network pass whose compilation would take longer asks for --yes
-    max_input_mb: float = 64.0          # the largest input file (init, masks, plant sources) read, on disk and unpacked
+    max_compile_s: float = field(600.0, unit="s")   # a network pass whose compilation would take longer asks for --yes
+    max_input_mb: float = field(64.0, unit="MiB")   # the largest input file (init, masks, plant sources) read, on disk and unpacked
 
 
 @dataclass
 class TuneConfig:
     """`lbexp tune` (lbexp/studies/tune.py); not hashed: a trial's runs are ordinary runs."""
     trials: int = 20                    # completed trials to reach (a resumed study counts those it has)
-    timeout: Optional[float] = None     # seconds after which no new trial starts
+    timeout: Optional[float] = field(None, unit="s")    # after which no new trial starts
     seeds: int = 8                      # tuning seeds: seed_base .. seed_base + seeds - 1
     seed_base: int = 1000               # away from the held-out seeds 0 .. heldout - 1
     objectives: List[str] = field(default_factory=lambda: ["e_rms"])   # one: TPE; several: NSGA-II (Pareto)
@@ -156,13 +156,13 @@ class TuneConfig:
     # controller -> search keys it does not have (a null baseline has no Gamma to tune): left out of its search
     fixed: Dict[str, List[str]] = field(default_factory=dict)
     heldout: int = 30                   # held-out seeds of the comparison: 0 .. heldout - 1
-    heartbeat: int = 10                 # seconds between a running trial's heartbeats (a dead tuner's trial fails after 2)
+    heartbeat: int = field(10, unit="s")    # between a running trial's heartbeats (a dead tuner's trial fails after 2)
 
 
 @dataclass
 class Config:
     seed: int = 0
-    horizon: float = 10.0
+    horizon: float = field(10.0, unit="s")
     study: str = field("default", label=True)
     variant: str = field("default", label=True)    # the Table I row, or default
     plant: PlantConfig = field(default_factory=PlantConfig)
@@ -204,6 +204,11 @@ def unhashed():
     keys = tuple(path for path, f in leaves(Config) if len(path) == 2 and path[0] not in groups
                  and not f.metadata.get("hashed", True))
     return groups, keys
+
+
+def units():
+    """{dotted key: unit} of every field that has one (docs/configuration.md lists them)."""
+    return {".".join(path): f.metadata["unit"] for path, f in leaves(Config) if f.metadata.get("unit")}
 
 
 def labels():
