@@ -538,3 +538,22 @@ def test_runner_dask_without_the_extra_is_one_line(tmp_path, monkeypatch):
     r = R.invoke(app, ["run", *TINY, "runner=dask", "--store", str(tmp_path / "runs")])
     assert r.exit_code == 2 and r.output.startswith("error: runner.executor: dask is an optional extra"), r.output
     assert "pip install '.[dask]'" in r.output and not (tmp_path / "runs").exists()
+
+
+def test_a_sweeps_tally_is_frozen_and_answers_for_its_own_runs_without_reading_the_store(tmp_path, monkeypatch):
+    import dataclasses
+
+    from lbexp.execution import runner
+    from lbexp.status import Status
+    st = Store(tmp_path / "runs")
+    cfgs = [c for c, _ in expand(TINY + ["seed=range(0,2)", "offtraj.points=0"])]
+    tally = runner.sweep(cfgs, st, runner.Options(executor="serial"))
+    assert tally.done == 2 and isinstance(tally.run_ids, tuple) and len(tally.rows) == 2
+    with pytest.raises(dataclasses.FrozenInstanceError):
+        tally.done = 3
+    with pytest.raises(TypeError):
+        tally.rows["x"] = {}
+    # what this sweep made is in the tally: the store is not read for it
+    monkeypatch.setattr(Store, "summary", lambda *a, **k: pytest.fail("read the store for a run the sweep made"))
+    got = tally.results(st)
+    assert set(got) == set(tally.run_ids) and all(r["status"] == Status.OK for r in got.values())
