@@ -188,3 +188,13 @@ def test_a_reader_racing_a_merge_lists_the_parts_again(store, monkeypatch):
     assert len(Store(store).summary()) == 1 and len(calls) == 2
     r = invoke("query", "select count(*) as n from runs", "--store", store)
     assert r.exit_code == 0 and "Traceback" not in r.output, r.output
+
+
+def test_a_merged_part_that_names_itself_replaces_nothing(store):
+    # were it trusted, the part would replace itself and its rows (the store's only ones) would vanish
+    name = "part-20991231T000000-000000000000-compact.parquet"
+    part = _craft(store, json.dumps([name]).encode())
+    assert part.name == name
+    assert len(Store(store).runs()) == 1
+    v = invoke("verify", "--store", store)
+    assert v.exit_code != 0 and "lbexp.replaces" in v.output, v.output
