@@ -725,18 +725,23 @@ def bench_factorial(n_seeds=30):
 
 
 def _startup_store(n=1000):
-    """A store of n runs as a sweep writes them (one run's record, n ids, two studies' labels)."""
+    """A store of n runs as a sweep writes them (one run's record under n seeds' configs and run
+    ids, so that lbexp verify finds each config hashing to its id; two studies' labels)."""
+    from lbexp.config.compose import with_seed
     from lbexp.execution.job import execute
     from lbexp.execution.runner import jobs
     from lbexp.record.columns import summary_row
+    from lbexp.record.identity import run_id
     from lbexp.store import Store
     cfg = compose(["horizon=0.05", "solver.dt=1e-3", "dropout.period=0.01", "dropout.until=0.03",
                    "gains.gamma_switch=[0.02]", "metrics.transient_end=0.02", "offtraj.points=0"])
     rec = execute(jobs([cfg])[0])
     st = Store(tempfile.mkdtemp() + "/s").open_for_writing()
-    rows = []
+    rows, ids = [], []
     for i in range(n):
-        r = dataclasses.replace(rec, run_id=f"{i:016x}")
+        c = with_seed(cfg, i)
+        ids.append(run_id(c, rec.digests))
+        r = dataclasses.replace(rec, run_id=ids[-1], cfg=c)
         files_ = st.encode_run_files(r)
         st.write_run_files(files_)
         rows.append(summary_row(r, "lbexp run", files_.digests))
@@ -744,7 +749,7 @@ def _startup_store(n=1000):
             st.write_summary(rows)
             rows = []
     st.write_summary(rows)
-    st.add_labels([(f"{i:016x}", "paper_table1" if i % 2 else "ablate_init", "dnn") for i in range(n)])
+    st.add_labels([(rid, "paper_table1" if i % 2 else "ablate_init", "dnn") for i, rid in enumerate(ids)])
     return st.root
 
 
@@ -763,8 +768,10 @@ def bench_startup(reps=7):
     for _ in range(reps):                      # alternated, so that a busy minute hits every case alike
         for label, cmd in cases:
             t = time.perf_counter()
-            subprocess.run(cmd, capture_output=True, check=True)
+            out = subprocess.run(cmd, capture_output=True, text=True)
             times[label].append(time.perf_counter() - t)
+            if out.returncode:
+                sys.exit(f"{label} failed: {out.stdout[-300:]}{out.stderr[-300:]}")
     base = med(times["python -c pass"])
     for label, _ in cases:
         print(f"{label:30s} {med(times[label]):6.3f} s   ({med(times[label]) - base:+.3f} s beside python -c pass)")
