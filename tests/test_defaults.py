@@ -114,3 +114,9 @@ def test_the_units_docs_configuration_lists_are_the_schemas():
     listed = dict(re.findall(r"`([a-z_.]+)` (\w+)", line.split(":", 1)[1]))
     assert listed == schema.units()
     assert schema.units()["solver.dt"] == "s" and schema.units()["disturbance.frequency"] == "Hz"
+
+
+def test_fill_completes_missing_groups_and_keys_but_never_mends_a_corrupt_one():
+    out = schema.fill({"network": {"depth": 3}, "solver": 5})
+    assert out["network"]["depth"] == 3 and out["network"]["width"] == 10 and out["dropout"]["keep"] == 5
+    assert out["solver"] == 5             # not a mapping: left for its reader to call corrupt

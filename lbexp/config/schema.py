@@ -225,8 +225,11 @@ def fill(cfg, node=None):
     for f in fields(node):
         sub = f.type if isinstance(f.type, type) and is_dataclass(f.type) else None
         if sub is not None:
-            have = out.get(f.name)
-            out[f.name] = fill(have if isinstance(have, dict) else {}, sub)
+            if f.name not in out:
+                out[f.name] = fill({}, sub)
+            elif isinstance(out[f.name], dict):
+                out[f.name] = fill(out[f.name], sub)
+            # a group that is not a mapping is left as it is: whoever reads it says it is corrupt
         elif f.name not in out:
             out[f.name] = default_of(f)
     return out
