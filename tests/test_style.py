@@ -51,3 +51,17 @@ def test_no_private_name_is_imported_across_modules():
                 found += [f"{path.relative_to(ROOT)}: {a.name}" for a in node.names
                           if a.name.startswith("_") and not a.name.startswith("__")]
     assert not found, found
+
+
+def test_ci_runs_the_readmes_test_command_and_nothing_else():
+    import re
+    from pathlib import Path
+    root = Path(__file__).resolve().parents[1]
+    readme = (root / "README.md").read_text()
+    blocks = re.findall(r"```bash\n(.*?)\n```", readme, re.S)
+    tests = next(b for b in blocks if "pytest" in b)
+    ci = [line for line in (root / ".ci" / "run").read_text().splitlines()
+          if line.strip() and not line.startswith("#") and not line.startswith(("set ", "cd "))]
+    assert ci == [tests], (ci, tests)
+    assert (root / ".ci" / "run").read_text().splitlines()[2] == "set -euo pipefail"      # a failing test fails CI
+    assert blocks.index(tests) == 1          # the README's second command, after the main job
