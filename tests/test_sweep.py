@@ -404,7 +404,9 @@ def test_a_killed_sweep_leaves_no_process_behind(tmp_path):
 
         def group():
             return subprocess.run(["pgrep", "-g", str(proc.pid)], capture_output=True, text=True).stdout.split()
-        deadline = time.time() + 20
+        # a worker killed while it compiles a kernel on a cold cache (LLVM holds the GIL, so its
+        # watch of the parent cannot run) exits when the compilation ends: up to a loop's, tens of s
+        deadline = time.time() + 120
         while group() and time.time() < deadline:
             time.sleep(0.1)
         assert not group(), sig
