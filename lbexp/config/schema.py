@@ -180,10 +180,15 @@ class Config:
     tune: TuneConfig = field(default_factory=TuneConfig, hashed=False)
 
 
+def group_of(f):
+    """The schema node of a field that is a group (NetworkConfig for Config.network), else None."""
+    return f.type if isinstance(f.type, type) and is_dataclass(f.type) else None
+
+
 def leaves(node, prefix=()):
     """(path, dataclasses.Field) of every leaf of a schema node, in declaration order."""
     for f in fields(node):
-        if is_dataclass(f.type if isinstance(f.type, type) else None):
+        if group_of(f) is not None:
             yield from leaves(f.type, prefix + (f.name,))
         else:
             yield prefix + (f.name,), f
@@ -200,7 +205,7 @@ def neutral_values():
 
 def unhashed():
     """The groups (runner, tune) and the (group, key) leaves that say how a run is executed."""
-    groups = tuple(f.name for f in fields(Config) if not f.metadata.get("hashed", True) and not f.metadata["label"])
+    groups = tuple(f.name for f in fields(Config) if group_of(f) is not None and not f.metadata.get("hashed", True))
     keys = tuple(path for path, f in leaves(Config) if len(path) == 2 and path[0] not in groups
                  and not f.metadata.get("hashed", True))
     return groups, keys
@@ -223,7 +228,7 @@ def fill(cfg, node=None):
     node = Config if node is None else node
     out = dict(cfg)
     for f in fields(node):
-        sub = f.type if isinstance(f.type, type) and is_dataclass(f.type) else None
+        sub = group_of(f)
         if sub is not None:
             if f.name not in out:
                 out[f.name] = fill({}, sub)

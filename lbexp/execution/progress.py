@@ -3,7 +3,7 @@
 import math
 import sys
 import time
-from dataclasses import dataclass, field, fields
+from dataclasses import MISSING, dataclass, field, fields
 from types import MappingProxyType
 from typing import Mapping
 
@@ -42,10 +42,12 @@ class Counts:
     """A sweep's tally while it runs: counted by runner.plan and its Writer, shown by Progress;
     freeze() gives the Tally the sweep returns. Keyword arguments set counts (a test's display)."""
 
-    def __init__(self, total=0, **counts):
-        self.total, self.started = total, time.perf_counter()
-        self.done = self.skipped = self.diverged = self.failed = self.busy = 0
-        self.failures, self.refused, self.run_ids, self.rows = [], [], [], {}
+    def __init__(self, **counts):
+        # Tally's fields, each a mutable copy of its default: one list of what a sweep counts
+        for f in fields(Tally):
+            v = f.default_factory() if f.default_factory is not MISSING else f.default
+            setattr(self, f.name, list(v) if isinstance(v, tuple) else dict(v) if isinstance(v, Mapping) else v)
+        self.started = time.perf_counter()
         for k, v in counts.items():
             setattr(self, k, v)
 
