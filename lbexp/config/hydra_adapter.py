@@ -3,8 +3,8 @@
 Hydra's public API covers composition and the override grammar. The cartesian product of a sweep's
 overrides is Hydra's basic sweeper's `split_arguments`, which lives under `hydra._internal`: it is
 reached here alone, so a Hydra release that moves it breaks one function (tests/test_sweep.py's
-grids say when). Imported by config/compose.py on first composition; the store, the reports and
-the workers never import it.
+grids say when). config/compose.py imports it, so whatever composes loads Hydra; the store, the
+reports and the workers never import it (tests/test_core_purity.py).
 """
 
 from hydra import compose, initialize_config_dir
@@ -20,8 +20,8 @@ from omegaconf.errors import OmegaConfBaseException
 ERRORS = (HydraException, MissingConfigException, OmegaConfBaseException)
 
 __all__ = ["ChoiceSweep", "ConfigStore", "ERRORS", "GlobalHydra", "HydraException", "IntervalSweep", "OmegaConf",
-           "OmegaConfBaseException", "RangeSweep", "compose", "group_options", "initialize_config_dir", "parse_override", "parser",
-           "split_arguments"]
+           "OmegaConfBaseException", "RangeSweep", "compose", "group_options", "initialize_config_dir",
+           "parse_override", "parser", "split_arguments"]
 
 
 def parser():
