@@ -12,3 +12,23 @@ RUNNER = CliRunner()
 def invoke(*args):
     """The CLI called in-process with `args` (paths and numbers stringified)."""
     return RUNNER.invoke(app, [str(a) for a in args])
+
+
+def edit(cfg, changes):
+    """Another resolved config: `cfg` with the dotted keys of `changes` set (a test's way to make a
+    config that composition might refuse; validation is not run)."""
+    from lbexp.config.resolved import plain, resolve
+    out = plain(cfg)
+    for key, value in changes.items():
+        node, parts = out, key.split(".")
+        for part in parts[:-1]:
+            node = node[int(part) if isinstance(node, list) else part]
+        node[int(parts[-1]) if isinstance(node, list) else parts[-1]] = value
+    return resolve(out)
+
+
+def get(cfg, key):
+    """The value at the dotted `key` of a resolved config."""
+    for part in key.split("."):
+        cfg = cfg[int(part)] if isinstance(cfg, tuple) else getattr(cfg, part)
+    return cfg

@@ -70,11 +70,12 @@ def test_neutral_values_are_the_fields_defaults_and_fill_completes_an_old_config
     assert identity.NEUTRAL == {path: schema.default_of(f) for path, f in LEAVES.items() if f.metadata.get("neutral")}
     assert identity.NOT_HASHED == ("runner", "tune") and identity.NOT_HASHED_KEYS == (("solver", "batch"),)
     assert identity.LABELS == ("study", "variant")
+    from lbexp.config.resolved import plain, resolve
     cfg = compose(["seed=3"])
     old = {g: ({k: v for k, v in sub.items() if (g, k) not in identity.NEUTRAL} if isinstance(sub, dict) else sub)
-           for g, sub in cfg.items() if g != "deviation" and g != "disturbance"}
-    assert schema.fill(old) == cfg
-    assert identity.run_id(schema.fill(old)) == identity.run_id(cfg)
+           for g, sub in plain(cfg).items() if g != "deviation" and g != "disturbance"}
+    assert schema.fill(old) == plain(cfg)
+    assert resolve(schema.fill(old)) == cfg and identity.run_id(resolve(schema.fill(old))) == identity.run_id(cfg)
 
 
 # a metric's name as the reports write it: a stem of the registry's and a suffix of its families

@@ -103,11 +103,11 @@ def _seq_sum(v):
                          ids=["rk4", "euler", "dnn", "two_link"])
 def test_summary_metrics_recomputed_from_a_trajectory_of_every_step(extra):
     cfg, m, tr = _every_step(extra)
-    n, dt = sum(1 for c in tr.columns if c[0] == "u" and c[1:].isdigit()), cfg["solver"]["dt"]   # 3, or the arm's 2
+    n, dt = sum(1 for c in tr.columns if c[0] == "u" and c[1:].isdigit()), cfg.solver.dt   # 3, or the arm's 2
     assert n == (2 if "plant=two_link" in extra else 3)
     steps = tr.iloc[:-1]                          # the row at t = T starts no step
-    tr_end = round(cfg["metrics"]["transient_end"] / dt)
-    assert len(steps) == round(cfg["horizon"] / dt)
+    tr_end = round(cfg.metrics.transient_end / dt)
+    assert len(steps) == round(cfg.horizon / dt)
     cols = range(1, n + 1)
     q = {"e": steps[[f"e{i}" for i in cols]].to_numpy(),
          "ferr": (steps[[f"f{i}" for i in cols]].to_numpy() - steps[[f"phi_hat{i}" for i in cols]].to_numpy()),
@@ -123,10 +123,10 @@ def test_summary_metrics_recomputed_from_a_trajectory_of_every_step(extra):
         assert m[f"{name}_rms_transient"] == math.sqrt(sum(tr_sums) / tr_end)
         assert m[f"{name}_rms_steady"] == math.sqrt(sum(st_sums) / (len(steps) - tr_end))
     # the paper's convention: sqrt(sum_t (1/n) sum_i u_i^2) over its 0.01 s grid = u_rms sqrt(N_paper / n)
-    n_paper = cfg["horizon"] / cfg["metrics"]["paper_dt"]
+    n_paper = cfg.horizon / cfg.metrics.paper_dt
     assert m["u_paper"] == pytest.approx(m["u_rms"] * math.sqrt(n_paper / n), rel=1e-14)
     assert m["u_paper_transient"] == pytest.approx(
-        m["u_rms_transient"] * math.sqrt(cfg["metrics"]["transient_end"] / cfg["metrics"]["paper_dt"] / n), rel=1e-14)
+        m["u_rms_transient"] * math.sqrt(cfg.metrics.transient_end / cfg.metrics.paper_dt / n), rel=1e-14)
     assert m["u_max"] == np.max(np.abs(q["u"]))
     last = tr.iloc[-1]
     assert m["e_final"] == pytest.approx(math.sqrt(sum(last[f"e{i}"] ** 2 for i in cols)), rel=1e-14)
@@ -217,7 +217,7 @@ def test_the_feedback_baselines_offtraj_error_is_norm_f_and_its_run_ids_are_new(
     cfg = compose(over)
     res = simulate(cfg)
     p = plant_of(cfg)
-    X = problem.offtraj_points(cfg, p, 40, float(cfg["offtraj"]["radius"]))
+    X = problem.offtraj_points(cfg, p, 40, float(cfg.offtraj.radius))
     F = np.array([_f(p, x) for x in X])
     norms = np.sqrt((F ** 2).sum(axis=1))
     assert res.metrics["offtraj_rms"] == pytest.approx(math.sqrt(np.mean(norms ** 2)), rel=1e-12)

@@ -12,6 +12,7 @@ from typer.testing import CliRunner
 from lbexp.api import compose, simulate
 from lbexp.cli import app
 from lbexp.config.plant import plant_of
+from lbexp.config.schema import DisturbanceConfig
 from lbexp.core import closed_loop, disturbance, problem
 from lbexp.core.compiled import host
 
@@ -69,7 +70,7 @@ def test_the_band_process_starts_stationary_and_each_seed_draws_its_own():
     a, b = path(1), path(2)
     assert not np.array_equal(a, b)
     rng = np.random.default_rng(9)
-    out = disturbance.table({"kind": "band", "amplitude": 0.7, "frequency": 2.0}, 3, 3, 50, 1e-3, np.zeros(3),
+    out = disturbance.table(DisturbanceConfig(kind="band", amplitude=0.7, frequency=2.0), 3, 3, 50, 1e-3, np.zeros(3),
                             np.random.default_rng(4), rng)
     ref, xi_rng = np.empty((50, 3)), np.random.default_rng(4)
     xi = xi_rng.standard_normal((50, 3))
@@ -236,17 +237,17 @@ def test_kind_none_resets_the_keys_it_leaves_idle_so_one_grid_holds_both():
     plain = compose(SHORT)
     idle = compose(SHORT + ["disturbance.amplitude=0.5", "disturbance.start=0.1", "disturbance.frequency=3"])
     assert idle == plain and run_id(idle) == run_id(plain)
-    assert compose(SHORT + ["disturbance.kind=sine", "disturbance.amplitude=0.5"])["disturbance"]["amplitude"] == 0.5
+    assert compose(SHORT + ["disturbance.kind=sine", "disturbance.amplitude=0.5"]).disturbance.amplitude == 0.5
     from lbexp.config.sweep import expand
     jobs = expand(SHORT + ["disturbance.kind=none,sine", "disturbance.amplitude=0.5"])
-    assert [c["disturbance"]["amplitude"] for c, _ in jobs] == [0.0, 0.5]
+    assert [c.disturbance.amplitude for c, _ in jobs] == [0.0, 0.5]
     assert run_id(jobs[0][0]) == run_id(plain)
 
 
 def test_the_disturbance_experiment_is_one_grid_and_composes_under_cfg(tmp_path):
     from lbexp.config.sweep import expand
     jobs = expand(["experiment=ablate_disturbance", "seed=0", "horizon=6"])
-    kinds = sorted({c["disturbance"]["kind"] for c, _ in jobs})
+    kinds = sorted({c.disturbance.kind for c, _ in jobs})
     assert kinds == sorted(disturbance.KINDS) and len(jobs) == 2 * len(disturbance.KINDS)
     r = R.invoke(app, ["run", "--cfg", "experiment=ablate_disturbance", "--store", str(tmp_path / "runs")])
     assert r.exit_code == 0 and "study: ablate_disturbance" in r.output, r.output

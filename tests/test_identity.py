@@ -16,6 +16,7 @@ from lbexp.errors import UserError
 from lbexp.execution import runner
 from lbexp.record.identity import digests, run_id
 from lbexp.store import Store
+from tests.helpers import edit, get
 
 R = CliRunner()
 
@@ -33,7 +34,7 @@ def _weights(path, scale, seed=0):
 def test_labels_and_runner_are_not_hashed_numerics_is(short):
     a = compose(short)
     b = compose(short + ["study=elsewhere", "runner.workers=1", "runner=dask"])
-    b["variant"] = "another"
+    b = edit(b, {"variant": "another"})
     assert run_id(a) == run_id(b)
     assert run_id(a) != run_id(a, numerics=NUMERICS_VERSION + 1)
     assert run_id(a) != run_id(compose(short + ["seed=1"]))
@@ -48,8 +49,8 @@ def test_init_file_is_hashed_by_content_not_path(tmp_path, short):
     assert run_id(cfg) != first
     moved = tmp_path / "elsewhere.npz"
     os.rename(f, moved)
-    assert run_id(compose(short + [f"network.init_file={moved}"])) == run_id(cfg | {"network": {
-        **cfg["network"], "init_file": str(moved)}})
+    assert run_id(compose(short + [f"network.init_file={moved}"])) == run_id(
+        edit(cfg, {"network.init_file": str(moved)}))
     _weights(moved, 0.3)
     assert run_id(compose(short + [f"network.init_file={moved}"])) == first
 
@@ -338,29 +339,15 @@ def _changed(value):
         return value * 1.5 + 0.25
     if isinstance(value, str):
         return value + "_x"
-    if isinstance(value, list):
-        return value + [0.5] if value else [0.5]
+    if isinstance(value, tuple):
+        return [*value, 0.5]
     if isinstance(value, dict):
         return {**value, "a": "b"}
     return 0.75                                     # None: a number where there was none
 
 
 def _set(cfg, key, value):
-    import copy
-    out = copy.deepcopy(cfg)
-    node, *rest = key.split(".")
-    if rest:
-        out[node][rest[0]] = value
-    else:
-        out[node] = value
-    return out
-
-
-def _get(cfg, key):
-    node = cfg
-    for part in key.split("."):
-        node = node[part]
-    return node
+    return edit(cfg, {key: value})
 
 
 def test_every_schema_key_is_classified():
@@ -378,7 +365,7 @@ def test_every_schema_key_is_classified():
 @pytest.mark.parametrize("key", sorted(HASHED_BY_VALUE))
 def test_each_physics_key_changes_the_run_id(key):
     base = compose([])
-    changed = _set(base, key, _changed(_get(base, key)))
+    changed = _set(base, key, _changed(get(base, key)))
     assert run_id(changed, {}) != run_id(base, {}), key
 
 
@@ -390,7 +377,7 @@ def test_labels_and_how_keys_leave_the_run_id(key):
         [k for k in _leaves(Config) if k.split(".")[0] == key.split(".")[0]]
     changed = base
     for k in keys:                                     # every key of the group at once
-        changed = _set(changed, k, _changed(_get(base, k)))
+        changed = _set(changed, k, _changed(get(base, k)))
     assert run_id(changed, {}) == run_id(base, {}), keys
 
 

@@ -12,7 +12,7 @@ from typer.testing import CliRunner
 
 from lbexp.api import compose
 from lbexp.cli import app
-from lbexp.record.columns import flatten
+from lbexp.record.columns import flatten_stored
 from lbexp.record.identity import physics, run_id
 from lbexp.report import ladder
 
@@ -27,7 +27,7 @@ def compose_sweep_variants(experiment):
 
 
 def _flat(variant):
-    return flatten(physics(compose([f"variant={variant}"])))
+    return flatten_stored(physics(compose([f"variant={variant}"])))
 
 
 def test_each_rung_changes_what_it_says_and_only_that():

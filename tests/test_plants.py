@@ -128,7 +128,7 @@ def test_compiled_point_loops_equal_the_plant_called_point_by_point(plant):
     pl = plant_of(cfg)
     X = problem.offtraj_points(cfg, pl, 50, 1.0)
     rng = np.random.default_rng(np.random.SeedSequence(3).spawn(3)[problem.STREAM_OFFTRAJ])
-    ts, d = rng.uniform(0.0, cfg["horizon"], 50), rng.normal(size=(50, pl.n))
+    ts, d = rng.uniform(0.0, cfg.horizon, 50), rng.normal(size=(50, pl.n))
     d /= np.linalg.norm(d, axis=1, keepdims=True)
     r = rng.uniform(size=50) ** (1.0 / pl.n)
     xd, F, G = np.empty(pl.n), np.empty_like(X), np.empty_like(X)

@@ -45,12 +45,12 @@ def test_grammar(expr, expected):
 def test_experiment_grid_and_seed_applied_after_composition():
     jobs = expand(["horizon=0.2", "solver.dt=1e-3", "experiment=paper_table1", "seed=range(0,2)"])
     assert len(jobs) == 18                # nine rows x two seeds
-    assert sorted({c["variant"] for c, _ in jobs}) == sorted(
+    assert sorted({c.variant for c, _ in jobs}) == sorted(
         ["dnn", "control", "dropout", "period_0.2", "period_0.05", "no_deactivation", "deactivation_1s", "frozen",
          "feedback"])
-    assert {c["study"] for c, _ in jobs} == {"paper_table1"}
-    dnn = [c for c, _ in jobs if c["variant"] == "dnn"]
-    assert dnn[0]["dropout"]["period"] is None and dnn[0]["gains"]["gamma"] == [100.0]
+    assert {c.study for c, _ in jobs} == {"paper_table1"}
+    dnn = [c for c, _ in jobs if c.variant == "dnn"]
+    assert dnn[0].dropout.period is None and dnn[0].gains.gamma == (100.0,)
 
 
 @pytest.mark.parametrize("overrides", [["seed=range(0,3)", "horizon=2"], ["horizon=2", "seed=0,2", "dropout.keep=3"],
@@ -249,12 +249,12 @@ def test_fail_fast_stops_at_the_first_failure(tmp_path, executor):
 ])
 def test_ablation_experiments_expand_to_their_grids(name, key, values, variants):
     jobs = [c for c, _ in expand([f"experiment={name}", "seed=range(0,3)"])]
-    methods = {c["solver"]["method"] for c in jobs}
+    methods = {c.solver.method for c in jobs}
     assert len(jobs) == 3 * len(values) * len(variants) * (2 if name == "ablate_solver" else 1)
-    assert {c["study"] for c in jobs} == {name} and {c["variant"] for c in jobs} == variants
-    assert sorted({c[key[0]][key[1]] for c in jobs}) == sorted(values)
+    assert {c.study for c in jobs} == {name} and {c.variant for c in jobs} == variants
+    assert sorted({getattr(getattr(c, key[0]), key[1]) for c in jobs}) == sorted(values)
     assert methods == ({"euler", "rk4"} if name == "ablate_solver" else {"rk4"})
-    assert {c["seed"] for c in jobs} == {0, 1, 2}
+    assert {c.seed for c in jobs} == {0, 1, 2}
 
 
 def test_a_stale_plan_skips_runs_another_sweep_stored_meanwhile(tmp_path):
@@ -271,7 +271,7 @@ def test_a_stale_plan_skips_runs_another_sweep_stored_meanwhile(tmp_path):
     assert tally.busy == 3 and tally.done == 0 and st.parts() == before
     # the incremental finished-id cache survives a compaction of the parts it has read
     assert R.invoke(app, ["compact", "--store", str(store)]).exit_code == 0
-    assert set(st.finished_ids()) == {r for r, _, _ in todo}
+    assert set(st.finished_ids()) == {job.run_id for job in todo}
 
 
 def test_run_files_are_synced_before_the_summary_part_that_points_at_them(tmp_path, monkeypatch):
@@ -484,7 +484,7 @@ def test_batches_group_the_seeds_of_a_grid_point():
     assert sizes == [4, 4, 2, 4, 1, 1, 1]          # a grid point's last seeds: one part-filled batch
     assert [isinstance(b, Lanes) for b in batches(jobs(cfgs))] == [True] * 5 + [False] * 2
     for b in batches(jobs(cfgs)):
-        assert len({(c["gains"]["ke"], c["solver"]["batch"]) for _, c, _ in b}) == 1
+        assert len({(job.cfg.gains.ke, job.cfg.solver.batch) for job in b}) == 1
 
 
 def test_a_zero_range_step_is_one_line_naming_the_key(tmp_path):

@@ -57,7 +57,8 @@ def test_overrides_and_search_are_told_apart():
 
 
 def test_keys_may_index_lists_and_are_checked():
-    cfg = compose([])
+    from lbexp.config.resolved import plain
+    cfg = plain(compose([]))
     assert search.set_key(cfg, "gains.gamma.1", 7.0)["gains"]["gamma"] == [100.0, 7.0]
     for bad in ("gains.gamma.5", "gains.kx", "gains"):
         with pytest.raises(UserError):

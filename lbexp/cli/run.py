@@ -67,8 +67,10 @@ def run_job(overrides, store_dir, *, study, multirun, print_cfg, quiet, config_d
                        warm=not print_cfg)
     if print_cfg:
         import yaml
+
+        from ..config.resolved import plain
         for c in cfgs:
-            typer.echo(yaml.safe_dump(c, sort_keys=False))
+            typer.echo(yaml.safe_dump(plain(c), sort_keys=False))
         return 0
     tally = run.run(cfgs, st, multirun=multirun, quiet=quiet, **sweep)
     for rid, err in tally.refused:

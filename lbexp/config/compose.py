@@ -16,6 +16,7 @@ from .hydra_adapter import ERRORS, GlobalHydra, OmegaConf, OmegaConfBaseExceptio
 from .hydra_adapter import compose as hydra_compose
 from .hydra_adapter import group_options as hydra_group_options
 from .normal import normal_form
+from .resolved import replace, resolve
 
 CONFIG_NAME = "config"
 
@@ -102,8 +103,13 @@ def to_dict(cfg):
     return normal_form(out)
 
 
+def typed(cfg):
+    """The resolved config (schema.Config, frozen) of a composed OmegaConf config; not yet validated."""
+    return resolve(to_dict(cfg))
+
+
 def compose(overrides=(), config_dir=None):
-    """The resolved, validated config (a plain dict) for a list of Hydra override strings.
+    """The resolved, validated config (a frozen schema.Config) for a list of Hydra override strings.
 
     >>> cfg = compose(["dropout=none", "horizon=1"])
     """
@@ -111,15 +117,13 @@ def compose(overrides=(), config_dir=None):
     from .validate import validate
     overrides = aliases.rewrite(overrides)
     with hydra_context(config_dir):
-        cfg = to_dict(compose_raw(overrides, config_dir))
+        cfg = typed(compose_raw(overrides, config_dir))
     validate(cfg)
     return cfg
 
 
 def with_seed(cfg, seed):
-    out = dict(cfg)
-    out["seed"] = int(seed)
-    return out
+    return replace(cfg, seed=int(seed))
 
 
 def one_line(exc):

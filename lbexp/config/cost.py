@@ -19,20 +19,20 @@ WEIGHT_COPIES = 5           # theta_hat(0), theta_hat, an RK4 stage's, dtheta an
 
 
 def steps(cfg):
-    return round(cfg["horizon"] / cfg["solver"]["dt"])
+    return round(cfg.horizon / cfg.solver.dt)
 
 
 def _sizes(cfg, plant):
     from ..core import network
-    net = cfg["network"]
-    return tuple(network.layer_sizes(plant.n, plant.m, net["depth"], net["width"], net["bias"]))
+    net = cfg.network
+    return tuple(network.layer_sizes(plant.n, plant.m, net.depth, net.width, net.bias))
 
 
 def run_seconds(cfg, plant):
     """Estimated seconds of the simulation loop of `cfg` for `plant` (a Plant: its n and m)."""
     from ..core import network
-    evals = 4 if cfg["solver"]["method"] == "rk4" else 1
-    return steps(cfg) * evals * network.n_weights(_sizes(cfg, plant)) * cfg["network"]["blocks"] * SECONDS_PER_WEIGHT_EVAL
+    evals = 4 if cfg.solver.method == "rk4" else 1
+    return steps(cfg) * evals * network.n_weights(_sizes(cfg, plant)) * cfg.network.blocks * SECONDS_PER_WEIGHT_EVAL
 
 
 @lru_cache(maxsize=64)
@@ -49,17 +49,17 @@ def memory_bytes(cfg, plant):
     from ..core import network
     sizes = _sizes(cfg, plant)
     P = network.n_weights(sizes)
-    weights = WEIGHT_COPIES * 8 * P * cfg["network"]["blocks"]
-    d = cfg["dropout"]
-    periods = 0 if d["period"] is None else min(d["until"], cfg["horizon"]) / d["period"]
-    masks = 8 * (periods + 1) * cfg["network"]["depth"] * cfg["network"]["blocks"] * cfg["network"]["width"]
-    samples = cfg["horizon"] / cfg["record"]["interval"] + 1
+    weights = WEIGHT_COPIES * 8 * P * cfg.network.blocks
+    d = cfg.dropout
+    periods = 0 if d.period is None else min(d.until, cfg.horizon) / d.period
+    masks = 8 * (periods + 1) * cfg.network.depth * cfg.network.blocks * cfg.network.width
+    samples = cfg.horizon / cfg.record.interval + 1
     traj = 8 * samples * (2 * plant.n + 4 * plant.m + 3)
-    width = cfg["network"]["width"]
+    width = cfg.network.width
     # the pass's text grows with depth for narrow layers; wide ones loop (no faster growth)
     lines = code_lines(sizes) if P < 1e8 else 0
     compiler = (BASE_MIB + COMPILE_MIB_PER_LINE * lines) * 2 ** 20
-    parts = {"network.width" if width > cfg["network"]["depth"] else "network.depth": weights + masks + compiler,
+    parts = {"network.width" if width > cfg.network.depth else "network.depth": weights + masks + compiler,
              "record.interval": traj}
     key = max(parts, key=parts.get)
     return sum(parts.values()), key
@@ -101,20 +101,20 @@ def check_time(cfgs, plant_of, limits, yes):
         return
     counts = [steps(c) for c in cfgs]
     i = max(range(len(cfgs)), key=counts.__getitem__)
-    if counts[i] > limits["max_steps"]:
+    if counts[i] > limits.max_steps:
         raise UserError(f"{counts[i]:.3g} steps (horizon / solver.dt) is more than runner.max_steps = "
-                        f"{limits['max_steps']:.3g}; estimated {human_seconds(run_seconds(cfgs[i], plant_of(cfgs[i])))} "
+                        f"{limits.max_steps:.3g}; estimated {human_seconds(run_seconds(cfgs[i], plant_of(cfgs[i])))} "
                         "on one core: pass --yes to run it", "solver.dt")
-    if sum(counts) > limits["max_sweep_steps"]:
+    if sum(counts) > limits.max_sweep_steps:
         total = sum(run_seconds(c, plant_of(c)) for c in cfgs)
         raise UserError(f"the sweep's {len(cfgs)} runs take {sum(counts):.3g} steps, more than "
-                        f"runner.max_sweep_steps = {limits['max_sweep_steps']:.3g}; estimated {human_seconds(total)} "
+                        f"runner.max_sweep_steps = {limits.max_sweep_steps:.3g}; estimated {human_seconds(total)} "
                         "on one core: pass --yes to run it", "runner.max_sweep_steps")
     from ..core.compiled.codegen import compile_seconds
-    shapes = {(_sizes(c, plant_of(c)), c["network"]["activation"]): c for c in cfgs}
+    shapes = {(_sizes(c, plant_of(c)), c.network.activation): c for c in cfgs}
     for (sizes, _), c in shapes.items():
         secs = compile_seconds(code_lines(sizes))
-        if secs > limits["max_compile_s"]:
-            raise UserError(f"compiling the kernel for {len(sizes) - 2} hidden layers of {c['network']['width']} "
+        if secs > limits.max_compile_s:
+            raise UserError(f"compiling the kernel for {len(sizes) - 2} hidden layers of {c.network.width} "
                             f"would take about {human_seconds(secs)} (more than runner.max_compile_s = "
-                            f"{limits['max_compile_s']:g} s): pass --yes to compile it", "network.depth")
+                            f"{limits.max_compile_s:g} s): pass --yes to compile it", "network.depth")

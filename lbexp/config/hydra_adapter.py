@@ -21,7 +21,21 @@ ERRORS = (HydraException, MissingConfigException, OmegaConfBaseException)
 
 __all__ = ["ChoiceSweep", "ConfigStore", "ERRORS", "GlobalHydra", "HydraException", "IntervalSweep", "OmegaConf",
            "OmegaConfBaseException", "RangeSweep", "compose", "group_options", "initialize_config_dir",
-           "parse_override", "parser", "split_arguments"]
+           "parse_override", "parser", "split_arguments", "writable"]
+
+
+def writable(node):
+    """The OmegaConf node of a frozen schema dataclass, made writable: OmegaConf marks a frozen
+    dataclass's node read-only, and Hydra merges the group files and the overrides into it."""
+    def clear(cfg):
+        OmegaConf.set_readonly(cfg, None)
+        for key in (range(len(cfg)) if OmegaConf.is_list(cfg) else cfg):
+            child = cfg._get_node(key)
+            if OmegaConf.is_config(child):
+                clear(child)
+    out = OmegaConf.structured(node)
+    clear(out)
+    return out
 
 
 def parser():

@@ -10,9 +10,9 @@ CAP_KEY = "runner.max_input_mb"
 
 
 def cap_bytes(cfg=None):
-    """The largest input file lbexp reads, in bytes: runner.max_input_mb of `cfg` (its default
-    where a config carries no runner group: a stored one, which keeps the physics only)."""
-    mb = cfg["runner"]["max_input_mb"] if cfg is not None and "runner" in cfg else RunnerConfig.max_input_mb
+    """The largest input file lbexp reads, in bytes: runner.max_input_mb of a resolved `cfg`, or
+    its default without one."""
+    mb = RunnerConfig.max_input_mb if cfg is None else cfg.runner.max_input_mb
     return int(mb * 2**20)
 
 

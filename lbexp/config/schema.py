@@ -1,5 +1,8 @@
 """Structured-config schemas: a typo, a wrong type or a missing value fails at composition.
 
+The dataclasses are frozen: an instance is the resolved config (config/resolved.py), which nothing
+after composition can change. Hydra composes on writable copies of them (register()).
+
 Every default is written here and only here (tests/test_defaults.py holds the YAML group files,
 core and the run id to that). A field's metadata says what else a layer needs to know of it:
 - neutral: the key was added after the store's first runs at NUMERICS_VERSION 3, and at its default
@@ -24,7 +27,7 @@ def neutral(default):
     return field(default, neutral=True)
 
 
-@dataclass
+@dataclass(frozen=True)
 class PlantConfig:
     name: str = "paper"                 # a built-in plant (lbexp/core/plants) or "custom"
     x0: Optional[List[float]] = None    # None: the plant's own x(0)
@@ -32,7 +35,7 @@ class PlantConfig:
     depends: List[str] = field(default_factory=list)   # the user plant's other source files (paths, globs)
 
 
-@dataclass
+@dataclass(frozen=True)
 class NetworkConfig:
     depth: int = 7
     width: int = 10
@@ -48,7 +51,7 @@ class NetworkConfig:
     blocks: int = neutral(1)                     # m, the blocks of a composed network (each n -> n); 1 with dense
 
 
-@dataclass
+@dataclass(frozen=True)
 class DropoutConfig:
     period: Optional[float] = field(0.1, unit="s")
     keep: Optional[int] = 5
@@ -57,7 +60,7 @@ class DropoutConfig:
     masks_file: Optional[str] = neutral(None)    # policy=file: an .npz with `masks` (P, depth, width) of 0/1
 
 
-@dataclass
+@dataclass(frozen=True)
 class DeviationConfig:
     """The authors' code's departures from the mathematics, each reproducible on request and off
     in every experiment of lbexp's own (docs/authors-code.md names the file and line of each)."""
@@ -69,7 +72,7 @@ class DeviationConfig:
     grad_transposed: bool = neutral(False)       # each weight moved by its transpose's gradient (the ResNet code's blockgrads.m)
 
 
-@dataclass
+@dataclass(frozen=True)
 class DisturbanceConfig:
     """What the plant meets besides the controller, the same for every arm of a comparison (hashed);
     every random draw from the run's seed (core/disturbance.py, docs/configuration.md)."""
@@ -83,7 +86,7 @@ class DisturbanceConfig:
     uncertainty: float = neutral(0.0)            # second-order plants: each parameter scaled by U[1 - p, 1 + p] per seed
 
 
-@dataclass
+@dataclass(frozen=True)
 class GainsConfig:
     ke: float = 10.5                    # on the tracked error: e, or r for a second-order plant (k_r)
     ks: float = 1.5                     # on its sign
@@ -92,7 +95,7 @@ class GainsConfig:
     gamma_switch: List[float] = field(default_factory=lambda: [2.0], unit="s")
 
 
-@dataclass
+@dataclass(frozen=True)
 class ProjectionConfig:
     kind: str = "ball"
     theta_bar: Optional[float] = None   # None: margin * ||theta_hat(0)||
@@ -100,7 +103,7 @@ class ProjectionConfig:
     sigma: Optional[float] = neutral(None)       # kind=sigma: theta_dot = Gamma (Phi'^T e - sigma theta_hat) (sigma-modification)
 
 
-@dataclass
+@dataclass(frozen=True)
 class SolverConfig:
     method: str = "rk4"
     dt: float = field(1e-4, unit="s")
@@ -109,24 +112,24 @@ class SolverConfig:
     batch: str = field("auto", hashed=False)   # seeds per vector lane group: auto (the host's width) | 1 | 2 | 4 | 8; not hashed
 
 
-@dataclass
+@dataclass(frozen=True)
 class RecordConfig:
     interval: float = field(1e-3, unit="s")
 
 
-@dataclass
+@dataclass(frozen=True)
 class MetricsConfig:
     transient_end: float = field(2.0, unit="s")
     paper_dt: float = field(0.01, unit="s")
 
 
-@dataclass
+@dataclass(frozen=True)
 class OfftrajConfig:
     points: int = 1000
     radius: float = 1.0
 
 
-@dataclass
+@dataclass(frozen=True)
 class RunnerConfig:
     workers: int = 2
     executor: str = "process"           # process | dask | serial
@@ -138,7 +141,7 @@ class RunnerConfig:
     max_input_mb: float = field(64.0, unit="MiB")   # the largest input file (init, masks, plant sources) read, on disk and unpacked
 
 
-@dataclass
+@dataclass(frozen=True)
 class TuneConfig:
     """`lbexp tune` (lbexp/studies/tune.py); not hashed: a trial's runs are ordinary runs."""
     trials: int = 20                    # completed trials to reach (a resumed study counts those it has)
@@ -159,7 +162,7 @@ class TuneConfig:
     heartbeat: int = field(10, unit="s")    # between a running trial's heartbeats (a dead tuner's trial fails after 2)
 
 
-@dataclass
+@dataclass(frozen=True)
 class Config:
     seed: int = 0
     horizon: float = field(10.0, unit="s")
@@ -251,11 +254,11 @@ def is_schema(name):
 def register():
     # imported here, not at module level: the store, the reports and the workers read these
     # dataclasses for the column schema and must not load Hydra for it
-    from .hydra_adapter import ConfigStore
+    from .hydra_adapter import ConfigStore, writable
     cs = ConfigStore.instance()
-    cs.store(name="lbexp_schema", node=Config)
+    cs.store(name="lbexp_schema", node=writable(Config))
     for group, node in (("plant", PlantConfig), ("network", NetworkConfig), ("dropout", DropoutConfig),
                         ("gains", GainsConfig), ("projection", ProjectionConfig), ("solver", SolverConfig),
                         ("disturbance", DisturbanceConfig),
                         ("runner", RunnerConfig)):
-        cs.store(group=group, name=group + SCHEMA_SUFFIX, node=node)
+        cs.store(group=group, name=group + SCHEMA_SUFFIX, node=writable(node))

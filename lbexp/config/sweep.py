@@ -10,7 +10,7 @@ from collections import OrderedDict
 
 from ..errors import UserError
 from . import aliases, schema
-from .compose import compose_raw, hydra_context, one_line, to_dict, with_seed
+from .compose import compose_raw, hydra_context, one_line, typed, with_seed
 from .hydra_adapter import HydraException, OmegaConf, parser, split_arguments
 from .validate import check_seed_of, validate
 
@@ -31,7 +31,7 @@ def grid(overrides, config_dir=None):
         hcfg = compose_raw(plain, config_dir, with_hydra=True)
         node = hcfg.hydra.sweeper.get("params")
         params = OmegaConf.to_container(node, resolve=False) if node else {}
-        base = to_dict(hcfg)
+        base = typed(hcfg)
         parsed = _parse(ps, [f"{k}={v}" for k, v in params.items()] + list(overrides))
         try:
             points = split_arguments(parsed)
@@ -50,13 +50,13 @@ def grid(overrides, config_dir=None):
 
 
 def expand(overrides, config_dir=None, max_jobs=None, force_size=False):
-    """Every job of a sweep as (cfg dict, override list), validated, in grid order.
+    """Every job of a sweep as (resolved config, override list), validated, in grid order.
 
     Raises UserError before anything runs: bad expression, unknown key, empty sweep, a grid
     larger than runner.max_jobs without force_size.
     """
     points, base, plain = grid(aliases.rewrite(overrides), config_dir)
-    limit = max_jobs if max_jobs is not None else base["runner"]["max_jobs"]
+    limit = max_jobs if max_jobs is not None else base.runner.max_jobs
     if not points:
         raise UserError("the sweep has no jobs")
     if len(points) > limit and not force_size:
@@ -71,7 +71,7 @@ def expand(overrides, config_dir=None, max_jobs=None, force_size=False):
     with hydra_context(config_dir):
         for rest, members in groups.items():
             # a sweep over seeds alone has one grid point, the plain overrides grid() composed
-            cfg = base if list(rest) == plain else to_dict(compose_raw(list(rest), config_dir))
+            cfg = base if list(rest) == plain else typed(compose_raw(list(rest), config_dir))
             for i, (seed, ov) in enumerate(members):
                 c = cfg if seed is None else with_seed(cfg, _seed(seed))
                 if i == 0:

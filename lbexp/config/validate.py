@@ -3,9 +3,7 @@
 Everything here runs before anything is written: a bad value never reaches a worker or the store.
 """
 
-import dataclasses
 import importlib.util
-import typing
 
 from ..core import activations, dropout, integrate, network, resnet
 from ..errors import UserError
@@ -14,24 +12,12 @@ from .checks import choice, finite, steps
 from .inputs import load_init_file, load_masks_file
 from .limits import cap_bytes
 from .plant import check_disturbance, check_order, plant_of
-from .schema import Config
 
 INITS = ("normal", "uniform", "authors")
 PROJECTIONS = ("ball", "none", "sigma")
 BACKENDS = ("kernel", "reference")
 BATCH = ("auto", "1", "2", "4", "8")   # solver.batch: seeds advanced together (lbexp/core/compiled/batched.py)
 EXECUTORS = ("process", "dask", "serial")
-
-
-def _check_keys(cfg, schema=Config, prefix=""):
-    """A key the schema lacks (added with +key=...) would be hashed into the run_id and read by nothing."""
-    hints = typing.get_type_hints(schema)
-    names = [f.name for f in dataclasses.fields(schema)]
-    for k, v in cfg.items():
-        if k not in hints:
-            raise UserError(f"not a config key (keys here: {', '.join(names)})", prefix + k)
-        if dataclasses.is_dataclass(hints[k]) and isinstance(v, dict):
-            _check_keys(v, hints[k], f"{prefix}{k}.")
 
 
 LABEL_MAX = 200            # characters of a study, variant or tag key
@@ -77,33 +63,33 @@ def check_seed(seed):
 def check_seed_of(cfg):
     """Every check that depends on the seed: a sweep runs it for each seed of a grid point, whose other
     keys validate() checked once (the seed is the only key a grid point's configs differ in)."""
-    check_seed(cfg["seed"])
-    if cfg["network"]["init"] == "authors" and cfg["seed"] >= 2 ** 32:
-        raise UserError(f"must be below 2^32 with network.init=authors (MATLAB's rng(seed)), got {cfg['seed']}", "seed")
+    check_seed(cfg.seed)
+    if cfg.network.init == "authors" and cfg.seed >= 2 ** 32:
+        raise UserError(f"must be below 2^32 with network.init=authors (MATLAB's rng(seed)), got {cfg.seed}", "seed")
 
 
 def _check_init_file(net):
     """network.init_file gives theta_hat(0) whole: a key of the draw it replaces changes nothing."""
     from .schema import NetworkConfig
-    if net["init_file"] is None:
+    if net.init_file is None:
         return
     for key in ("init", "init_std", "init_low", "init_high"):
-        if net[key] != getattr(NetworkConfig, key):
+        if getattr(net, key) != getattr(NetworkConfig, key):
             raise UserError("has no effect with network.init_file (the file gives theta_hat(0)); leave one out",
                             f"network.{key}")
-    if not net["enabled"]:
+    if not net.enabled:
         raise UserError("has no effect with network.enabled=false (no network)", "network.init_file")
 
 
 def _check_init_bounds(cfg):
-    net = cfg["network"]
+    net = cfg.network
     check_seed_of(cfg)
     _check_init_file(net)
-    lo, hi = net["init_low"], net["init_high"]
+    lo, hi = net.init_low, net.init_high
     if lo is None and hi is None:
         return
-    if net["init"] not in ("uniform", "authors"):
-        raise UserError(f"only used with network.init=uniform or authors, not {net['init']}",
+    if net.init not in ("uniform", "authors"):
+        raise UserError(f"only used with network.init=uniform or authors, not {net.init}",
                         "network.init_low" if lo is not None else "network.init_high")
     if (lo is None) != (hi is None):
         raise UserError("network.init_low and network.init_high go together",
@@ -115,175 +101,175 @@ def _check_init_bounds(cfg):
 
 
 def _check_policy(cfg):
-    d, net = cfg["dropout"], cfg["network"]
-    policy, masks_file = d["policy"], d["masks_file"]
+    d, net = cfg.dropout, cfg.network
+    policy, masks_file = d.policy, d.masks_file
     choice("dropout.policy", policy, dropout.POLICIES)
-    if policy != "random" and d["period"] is None:
+    if policy != "random" and d.period is None:
         raise UserError(f"{policy} has no effect with dropout=none (set dropout=paper)", "dropout.policy")
     if policy == "file":
         if masks_file is None:
             raise UserError("dropout.policy=file needs dropout.masks_file=PATH.npz", "dropout.masks_file")
-        load_masks_file(masks_file, int(net["depth"]) * int(net["blocks"]), int(net["width"]), cap=cap_bytes(cfg))
+        load_masks_file(masks_file, int(net.depth) * int(net.blocks), int(net.width), cap=cap_bytes(cfg))
     elif masks_file is not None:
         raise UserError(f"only used with dropout.policy=file, not {policy}", "dropout.masks_file")
-    if policy == "authors" and d["period"] is not None:
-        steps("dropout.period", d["period"], cfg["solver"]["dt"])
-        if integrate.steps_for(d["period"], cfg["solver"]["dt"], "dropout.period") < 2:
+    if policy == "authors" and d.period is not None:
+        steps("dropout.period", d.period, cfg.solver.dt)
+        if integrate.steps_for(d.period, cfg.solver.dt, "dropout.period") < 2:
             raise UserError("dropout.policy=authors needs a cycle of at least 2 steps (one mask step, then zeros)",
                             "dropout.period")
-    if not net["enabled"] and d["period"] is not None:
+    if not net.enabled and d.period is not None:
         raise UserError("has no effect without a network (network.enabled=false): set dropout=none", "dropout.period")
-    if cfg["deviation"]["dphi_point"] and net["depth"] < 2:
+    if cfg.deviation.dphi_point and net.depth < 2:
         raise UserError("needs network.depth >= 2 (it moves the slope point of hidden layers 2..k)",
                         "deviation.dphi_point")
 
 
 def _check_arch(net, plant):
     """network.arch and network.blocks: a composed network's blocks map R^n to R^n."""
-    choice("network.arch", net["arch"], resnet.ARCHS)
-    if net["blocks"] < 1:
-        raise UserError(f"must be >= 1, got {net['blocks']}", "network.blocks")
-    if net["arch"] == "dense" and net["blocks"] != 1:
+    choice("network.arch", net.arch, resnet.ARCHS)
+    if net.blocks < 1:
+        raise UserError(f"must be >= 1, got {net.blocks}", "network.blocks")
+    if net.arch == "dense" and net.blocks != 1:
         raise UserError(f"has no effect with network.arch=dense (one network); choose one of {', '.join(resnet.ARCHS[1:])} "
-                        f"or leave it 1, got {net['blocks']}", "network.blocks")
-    if net["arch"] != "dense" and plant.n != plant.m:
-        raise UserError(f"{net['arch']} composes blocks from R^n to R^n, but plant {plant.name} gives the network "
+                        f"or leave it 1, got {net.blocks}", "network.blocks")
+    if net.arch != "dense" and plant.n != plant.m:
+        raise UserError(f"{net.arch} composes blocks from R^n to R^n, but plant {plant.name} gives the network "
                         f"{plant.n} inputs and takes {plant.m} outputs: use network.arch=dense", "network.arch")
 
 
 def validate(cfg):
-    """Raise UserError(key) on the first value that makes no run."""
-    _check_keys(cfg)
-    check_seed(cfg["seed"])
+    """Raise UserError(key) on the first value of a resolved config that makes no run (an unknown
+    or missing key is refused as the config is resolved: config/resolved.py)."""
+    check_seed(cfg.seed)
     for key in ("study", "variant"):
-        check_label(key, cfg[key])
-    if cfg["tune"]["name"] is not None:
-        check_label("tune.name", cfg["tune"]["name"], "study name")
-    finite("horizon", cfg["horizon"], 0)
+        check_label(key, getattr(cfg, key))
+    if cfg.tune.name is not None:
+        check_label("tune.name", cfg.tune.name, "study name")
+    finite("horizon", cfg.horizon, 0)
     plant = plant_of(cfg)
-    if cfg["plant"]["x0"] is not None:
-        if len(cfg["plant"]["x0"]) != plant.n:
-            raise UserError(f"needs {plant.n} values for plant {cfg['plant']['name']}, got {len(cfg['plant']['x0'])}", "plant.x0")
-        for v in cfg["plant"]["x0"]:
+    if cfg.plant.x0 is not None:
+        if len(cfg.plant.x0) != plant.n:
+            raise UserError(f"needs {plant.n} values for plant {cfg.plant.name}, got {len(cfg.plant.x0)}", "plant.x0")
+        for v in cfg.plant.x0:
             finite("plant.x0", v)
 
     check_order(cfg, plant)
     check_disturbance(cfg, plant)
 
-    net = cfg["network"]
+    net = cfg.network
     for key in ("depth", "width"):
-        if net[key] < 1:
-            raise UserError(f"must be >= 1, got {net[key]}", f"network.{key}")
+        if getattr(net, key) < 1:
+            raise UserError(f"must be >= 1, got {getattr(net, key)}", f"network.{key}")
     _check_arch(net, plant)
-    choice("network.activation", net["activation"], activations.NAMES)
-    choice("network.init", net["init"], INITS)
-    finite("network.init_std", net["init_std"], 0)
+    choice("network.activation", net.activation, activations.NAMES)
+    choice("network.init", net.init, INITS)
+    finite("network.init_std", net.init_std, 0)
     _check_init_bounds(cfg)
 
-    d = cfg["dropout"]
+    d = cfg.dropout
     _check_policy(cfg)
-    if d["period"] is None:
+    if d.period is None:
         for key in ("keep", "until"):
-            if d[key] is not None:
+            if getattr(d, key) is not None:
                 raise UserError("has no effect with dropout=none (set dropout=paper)", f"dropout.{key}")
-    elif d["keep"] is None and d["until"] is None:
+    elif d.keep is None and d.until is None:
         raise UserError("has no effect with dropout=none (set dropout=paper)", "dropout.period")
     else:
-        finite("dropout.period", d["period"], 0)
-        if d["keep"] is None or d["until"] is None:
+        finite("dropout.period", d.period, 0)
+        if d.keep is None or d.until is None:
             raise UserError("dropout.period, dropout.keep and dropout.until go together; dropout=none leaves them null "
-                            "(use dropout=paper)", "dropout.keep" if d["keep"] is None else "dropout.until")
-        if not 1 <= d["keep"] <= net["width"]:
-            raise UserError(f"must be between 1 and network.width = {net['width']}, got {d['keep']!r}", "dropout.keep")
-        finite("dropout.until", d["until"], 0, allow_inf=True)
+                            "(use dropout=paper)", "dropout.keep" if d.keep is None else "dropout.until")
+        if not 1 <= d.keep <= net.width:
+            raise UserError(f"must be between 1 and network.width = {net.width}, got {d.keep!r}", "dropout.keep")
+        finite("dropout.until", d.until, 0, allow_inf=True)
 
-    g = cfg["gains"]
-    finite("gains.ke", g["ke"], 0)
-    finite("gains.ks", g["ks"], 0, strict=False)
-    if not g["gamma"]:
+    g = cfg.gains
+    finite("gains.ke", g.ke, 0)
+    finite("gains.ks", g.ks, 0, strict=False)
+    if not g.gamma:
         raise UserError("needs at least one value", "gains.gamma")
-    for v in g["gamma"]:
+    for v in g.gamma:
         finite("gains.gamma", v, 0, strict=False)       # 0: the frozen baseline, theta_hat stays theta_hat(0)
-    if len(g["gamma_switch"]) != len(g["gamma"]) - 1:
-        raise UserError(f"needs len(gains.gamma) - 1 = {len(g['gamma']) - 1} switch times, got {len(g['gamma_switch'])}",
+    if len(g.gamma_switch) != len(g.gamma) - 1:
+        raise UserError(f"needs len(gains.gamma) - 1 = {len(g.gamma) - 1} switch times, got {len(g.gamma_switch)}",
                         "gains.gamma_switch")
     prev = 0.0
-    for v in g["gamma_switch"]:
+    for v in g.gamma_switch:
         finite("gains.gamma_switch", v, prev)
         prev = v
 
-    pr = cfg["projection"]
-    choice("projection.kind", pr["kind"], PROJECTIONS)
-    if pr["kind"] != "sigma" and pr["sigma"] is not None:
-        raise UserError(f"only used with projection.kind=sigma (use projection=sigma), not {pr['kind']}", "projection.sigma")
-    if pr["kind"] in ("none", "sigma"):
+    pr = cfg.projection
+    choice("projection.kind", pr.kind, PROJECTIONS)
+    if pr.kind != "sigma" and pr.sigma is not None:
+        raise UserError(f"only used with projection.kind=sigma (use projection=sigma), not {pr.kind}", "projection.sigma")
+    if pr.kind in ("none", "sigma"):
         for key in ("theta_bar", "margin"):
-            if pr[key] is not None:
-                raise UserError(f"has no effect with projection.kind={pr['kind']} (there is no ball; use "
-                                f"projection={pr['kind']})", f"projection.{key}")
-        if pr["kind"] == "sigma":
-            if pr["sigma"] is None:
+            if getattr(pr, key) is not None:
+                raise UserError(f"has no effect with projection.kind={pr.kind} (there is no ball; use "
+                                f"projection={pr.kind})", f"projection.{key}")
+        if pr.kind == "sigma":
+            if pr.sigma is None:
                 raise UserError("needs a value with projection.kind=sigma", "projection.sigma")
-            finite("projection.sigma", pr["sigma"], 0, strict=False)
+            finite("projection.sigma", pr.sigma, 0, strict=False)
     else:
-        if pr["theta_bar"] is not None:
-            finite("projection.theta_bar", pr["theta_bar"], 0)
-        elif pr["margin"] is None:
+        if pr.theta_bar is not None:
+            finite("projection.theta_bar", pr.theta_bar, 0)
+        elif pr.margin is None:
             raise UserError("needs a value when projection.theta_bar is null", "projection.margin")
         else:
-            finite("projection.margin", pr["margin"], 1.0, strict=False)
+            finite("projection.margin", pr.margin, 1.0, strict=False)
 
-    s = cfg["solver"]
-    choice("solver.method", s["method"], integrate.METHODS)
-    choice("solver.backend", s["backend"], BACKENDS)
-    choice("solver.batch", str(s["batch"]), BATCH)
-    finite("solver.dt", s["dt"], 0)
-    finite("solver.max_state", s["max_state"], 0)
-    finite("record.interval", cfg["record"]["interval"], 0)
-    finite("metrics.transient_end", cfg["metrics"]["transient_end"], 0, strict=False)
-    finite("metrics.paper_dt", cfg["metrics"]["paper_dt"], 0)
-    dt, horizon = s["dt"], cfg["horizon"]
+    s = cfg.solver
+    choice("solver.method", s.method, integrate.METHODS)
+    choice("solver.backend", s.backend, BACKENDS)
+    choice("solver.batch", str(s.batch), BATCH)
+    finite("solver.dt", s.dt, 0)
+    finite("solver.max_state", s.max_state, 0)
+    finite("record.interval", cfg.record.interval, 0)
+    finite("metrics.transient_end", cfg.metrics.transient_end, 0, strict=False)
+    finite("metrics.paper_dt", cfg.metrics.paper_dt, 0)
+    dt, horizon = s.dt, cfg.horizon
     if dt > horizon:
         raise UserError(f"must not exceed horizon = {horizon}, got {dt}", "solver.dt")
     # every switching instant on a step boundary
     steps("horizon", horizon, dt)
-    steps("record.interval", cfg["record"]["interval"], dt)
-    if d["period"] is not None:
-        steps("dropout.period", d["period"], dt)
-        if d["until"] < horizon:
-            steps("dropout.until", d["until"], dt)
-    for v in g["gamma_switch"]:
+    steps("record.interval", cfg.record.interval, dt)
+    if d.period is not None:
+        steps("dropout.period", d.period, dt)
+        if d.until < horizon:
+            steps("dropout.until", d.until, dt)
+    for v in g.gamma_switch:
         if v < horizon:
             steps("gains.gamma_switch", v, dt)
     # at or beyond the horizon the whole run is transient and the *_steady metrics are NaN, by
     # definition (docs/metrics.md): so they are for every run shorter than the default 2 s
-    if 0 < cfg["metrics"]["transient_end"] < horizon:
-        steps("metrics.transient_end", cfg["metrics"]["transient_end"], dt)
+    if 0 < cfg.metrics.transient_end < horizon:
+        steps("metrics.transient_end", cfg.metrics.transient_end, dt)
 
-    ot = cfg["offtraj"]
-    if ot["points"] < 0:
-        raise UserError(f"must be >= 0, got {ot['points']}", "offtraj.points")
-    finite("offtraj.radius", ot["radius"], 0, strict=False)
+    ot = cfg.offtraj
+    if ot.points < 0:
+        raise UserError(f"must be >= 0, got {ot.points}", "offtraj.points")
+    finite("offtraj.radius", ot.radius, 0, strict=False)
 
-    r = cfg["runner"]
-    choice("runner.executor", r["executor"], EXECUTORS)
-    if r["executor"] == "dask" and importlib.util.find_spec("distributed") is None:
+    r = cfg.runner
+    choice("runner.executor", r.executor, EXECUTORS)
+    if r.executor == "dask" and importlib.util.find_spec("distributed") is None:
         raise UserError("dask is an optional extra: install it with pip install 'lbexp[dask]' (from a checkout: "
                         "pip install '.[dask]')", "runner.executor")
-    if r["workers"] < 1:
-        raise UserError(f"must be >= 1, got {r['workers']}", "runner.workers")
+    if r.workers < 1:
+        raise UserError(f"must be >= 1, got {r.workers}", "runner.workers")
     for key in ("max_jobs", "max_steps", "max_sweep_steps"):
-        if r[key] < 1:
-            raise UserError(f"must be >= 1, got {r[key]}", f"runner.{key}")
-    finite("runner.max_compile_s", r["max_compile_s"], 0)
-    finite("runner.max_input_mb", r["max_input_mb"], 0)
-    if cfg["plant"]["name"] != "custom" and cfg["plant"]["depends"]:
+        if getattr(r, key) < 1:
+            raise UserError(f"must be >= 1, got {getattr(r, key)}", f"runner.{key}")
+    finite("runner.max_compile_s", r.max_compile_s, 0)
+    finite("runner.max_input_mb", r.max_input_mb, 0)
+    if cfg.plant.name != "custom" and cfg.plant.depends:
         raise UserError("only used with plant.name=custom", "plant.depends")
     cost.check_memory(cfg, plant)
-    if net["init_file"] is not None:
-        if net["arch"] != "dense":
-            raise UserError(f"holds one dense network's V0 .. Vk; a composed network (network.arch={net['arch']}) "
+    if net.init_file is not None:
+        if net.arch != "dense":
+            raise UserError(f"holds one dense network's V0 .. Vk; a composed network (network.arch={net.arch}) "
                             "draws theta_hat(0) (network.init)", "network.init_file")
-        sizes = network.layer_sizes(plant.n, plant.m, net["depth"], net["width"], net["bias"])
-        load_init_file(net["init_file"], sizes, cap=cap_bytes(cfg))
+        sizes = network.layer_sizes(plant.n, plant.m, net.depth, net.width, net.bias)
+        load_init_file(net.init_file, sizes, cap=cap_bytes(cfg))
     return plant

@@ -53,27 +53,27 @@ def saturate(u, u_max):
 
 def noise_std(d, xd_rms):
     """The measurement noise's standard deviation per state component (zeros: none)."""
-    if d["noise_std"] is not None:
-        return np.full(xd_rms.shape, float(d["noise_std"]))
-    if d["noise_snr_db"] is not None:
-        return xd_rms / 10.0 ** (float(d["noise_snr_db"]) / 20.0)
+    if d.noise_std is not None:
+        return np.full(xd_rms.shape, float(d.noise_std))
+    if d.noise_snr_db is not None:
+        return xd_rms / 10.0 ** (float(d.noise_snr_db) / 20.0)
     return np.zeros(xd_rms.shape)
 
 
 def table(d, n, m, n_steps, dt, std, process_rng, measure_rng):
     """The per-step draws, (n_steps, 2, n); (1, 2, n) of zeros when nothing is random."""
-    kind = KINDS.index(d["kind"])
+    kind = KINDS.index(d.kind)
     random_process = kind in (WHITE, BAND)
     if not random_process and not np.any(std > 0):
         return np.zeros((1, 2, n))
     out = np.zeros((n_steps, 2, n))
     if random_process:
         xi = process_rng.standard_normal((n_steps, m))
-        amp = float(d["amplitude"])
+        amp = float(d.amplitude)
         if kind == WHITE:
             out[:, PROCESS, :m] = amp * math.sqrt(dt) * xi
         else:
-            a = math.exp(-2.0 * math.pi * float(d["frequency"]) * dt)
+            a = math.exp(-2.0 * math.pi * float(d.frequency) * dt)
             b = amp * math.sqrt(1.0 - a * a)
             z = amp * process_rng.standard_normal(m)          # the stationary start
             for k in range(n_steps):

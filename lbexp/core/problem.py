@@ -1,4 +1,4 @@
-"""Everything one run needs, as plain arrays: built from a resolved config dict and a seed.
+"""Everything one run needs, as plain arrays: built from a resolved config (lbexp.config.schema.Config) and a seed.
 
 The compiled kernel and the reference both consume a Problem, so they run the same maths on
 the same data. Random streams come from numpy.random.SeedSequence(seed): stream 0 draws the
@@ -8,6 +8,7 @@ parameter factors), so the baseline and a dropout run with the same seed start f
 theta_hat(0) and meet the same noise.
 """
 
+import dataclasses
 import math
 from dataclasses import dataclass
 
@@ -96,64 +97,68 @@ def draw_theta0(rng, n, init, std, low=None, high=None, seed=0):
 
 
 def build(cfg, plant, init_weights=None, file_masks=None):
-    """Problem from a resolved config dict (see lbexp.config.schema: every key present; a config
+    """Problem from a resolved config (lbexp.config.schema.Config: every key present; a config
     stored before a key existed goes through schema.fill first) and a Plant.
 
     `init_weights` is an optional theta_hat(0) already loaded (from network.init_file), `file_masks`
     the masks of dropout.masks_file (policy file). Raises ValueError with the offending key on
     values that make no run.
     """
-    net, drop, gains, proj, solver = cfg["network"], cfg["dropout"], cfg["gains"], cfg["projection"], cfg["solver"]
-    dt, horizon = float(solver["dt"]), float(cfg["horizon"])
+    # core sits below config and names none of its types: a frozen dataclass is what it takes
+    # (Job, Record and run_id check for Config itself), and a dict is refused, not read
+    if not dataclasses.is_dataclass(cfg) or isinstance(cfg, type):
+        raise TypeError(f"problem.build takes a resolved config (lbexp.config.schema.Config), not {type(cfg).__name__}")
+    net, drop, gains, proj, solver = cfg.network, cfg.dropout, cfg.gains, cfg.projection, cfg.solver
+    dt, horizon = float(solver.dt), float(cfg.horizon)
     n_steps = integrate.steps_for(horizon, dt, "horizon")
-    sizes = np.array(network.layer_sizes(plant.n, plant.m, net["depth"], net["width"], net["bias"]), dtype=np.int64)
-    blocks = int(net["blocks"])
+    sizes = np.array(network.layer_sizes(plant.n, plant.m, net.depth, net.width, net.bias), dtype=np.int64)
+    blocks = int(net.blocks)
     n_theta = resnet.n_weights(tuple(sizes), blocks)
-    streams = [np.random.default_rng(s) for s in np.random.SeedSequence(int(cfg["seed"])).spawn(6)]
+    streams = [np.random.default_rng(s) for s in np.random.SeedSequence(int(cfg.seed)).spawn(6)]
 
     if init_weights is None:
-        theta0 = draw_theta0(streams[STREAM_INIT], n_theta, net["init"], float(net["init_std"]),
-                             net["init_low"], net["init_high"], int(cfg["seed"]))
+        theta0 = draw_theta0(streams[STREAM_INIT], n_theta, net.init, float(net.init_std),
+                             net.init_low, net.init_high, int(cfg.seed))
     else:
         theta0 = np.asarray(init_weights, dtype=float)
 
-    depth, width = int(net["depth"]), int(net["width"])
-    if drop["period"] is None:
+    depth, width = int(net.depth), int(net.width)
+    if drop.period is None:
         period_steps, until_steps = 0, 0
     else:
-        period = float(drop["period"])
+        period = float(drop.period)
         period_steps = integrate.steps_for(period, dt, "dropout.period")
-        until = float(drop["until"])
+        until = float(drop.until)
         window = min(until, horizon)
         until_steps = integrate.steps_for(window, dt, "dropout.until") if until < horizon else n_steps
     masks, sched, until_steps = dropout.schedule(
-        drop["policy"], streams[STREAM_MASKS], period_steps, until_steps, depth * blocks, width,
-        int(drop["keep"] or 0), file_masks)
+        drop.policy, streams[STREAM_MASKS], period_steps, until_steps, depth * blocks, width,
+        int(drop.keep or 0), file_masks)
 
-    gamma_values = np.array(gains["gamma"], dtype=float)
-    gamma_steps = np.array([integrate.steps_for(s, dt, "gains.gamma_switch") for s in gains["gamma_switch"]], dtype=np.int64)
+    gamma_values = np.array(gains.gamma, dtype=float)
+    gamma_steps = np.array([integrate.steps_for(s, dt, "gains.gamma_switch") for s in gains.gamma_switch], dtype=np.int64)
 
-    if proj["kind"] in ("none", "sigma"):
+    if proj.kind in ("none", "sigma"):
         theta_bar = math.inf
-    elif proj["theta_bar"] is None:
-        theta_bar = float(proj["margin"]) * float(np.linalg.norm(theta0))
+    elif proj.theta_bar is None:
+        theta_bar = float(proj.margin) * float(np.linalg.norm(theta0))
     else:
-        theta_bar = float(proj["theta_bar"])
+        theta_bar = float(proj.theta_bar)
 
-    x0 = np.array(plant.x0 if cfg["plant"]["x0"] is None else cfg["plant"]["x0"], dtype=float)
-    rec = cfg["record"]
-    dist = _disturbance(cfg["disturbance"], plant, n_steps, dt, streams)
+    x0 = np.array(plant.x0 if cfg.plant.x0 is None else cfg.plant.x0, dtype=float)
+    rec = cfg.record
+    dist = _disturbance(cfg.disturbance, plant, n_steps, dt, streams)
     return Problem(
-        plant=plant, sizes=sizes, act_code=activations.CODE[net["activation"]], bias=bool(net["bias"]),
+        plant=plant, sizes=sizes, act_code=activations.CODE[net.activation], bias=bool(net.bias),
         x0=x0, theta0=theta0, masks=masks, sched=sched, period_steps=period_steps, until_steps=until_steps,
-        gamma_values=gamma_values, gamma_steps=gamma_steps, ke=float(gains["ke"]), ks=float(gains["ks"]),
-        theta_bar=theta_bar, dt=dt, n_steps=n_steps, method=integrate.CODE[solver["method"]],
-        record_every=integrate.steps_for(float(rec["interval"]), dt, "record.interval"),
-        transient_steps=_transient_steps(float(cfg["metrics"]["transient_end"]), dt, n_steps),
-        max_state=float(solver["max_state"]), slope_lag=bool(cfg["deviation"]["dphi_point"]),
-        net_on=bool(net["enabled"]), alpha=float(gains["alpha"] or 0.0), **dist,
-        arch=resnet.ARCHS.index(net["arch"]), blocks=blocks,
-        transposed=bool(cfg["deviation"]["grad_transposed"]), sigma=float(proj["sigma"] or 0.0),
+        gamma_values=gamma_values, gamma_steps=gamma_steps, ke=float(gains.ke), ks=float(gains.ks),
+        theta_bar=theta_bar, dt=dt, n_steps=n_steps, method=integrate.CODE[solver.method],
+        record_every=integrate.steps_for(float(rec.interval), dt, "record.interval"),
+        transient_steps=_transient_steps(float(cfg.metrics.transient_end), dt, n_steps),
+        max_state=float(solver.max_state), slope_lag=bool(cfg.deviation.dphi_point),
+        net_on=bool(net.enabled), alpha=float(gains.alpha or 0.0), **dist,
+        arch=resnet.ARCHS.index(net.arch), blocks=blocks,
+        transposed=bool(cfg.deviation.grad_transposed), sigma=float(proj.sigma or 0.0),
     )
 
 
@@ -166,15 +171,15 @@ def _transient_steps(transient_end, dt, n_steps):
 
 def _disturbance(d, plant, n_steps, dt, streams):
     """The Problem's disturbance fields from the disturbance.* keys."""
-    xd_rms = _xd_rms(plant, n_steps, dt) if d["noise_snr_db"] is not None else np.zeros(plant.n)
+    xd_rms = _xd_rms(plant, n_steps, dt) if d.noise_snr_db is not None else np.zeros(plant.n)
     std = disturbance.noise_std(d, xd_rms)
     noise = disturbance.table(d, plant.n, plant.m, n_steps + 1, dt, std, streams[STREAM_PROCESS],
                               streams[STREAM_MEASURE])
-    factors = disturbance.factors(float(d["uncertainty"]), len(plant.nominal), streams[STREAM_PARAMS])
-    return dict(dist_kind=disturbance.KINDS.index(d["kind"]), dist_amp=float(d["amplitude"]),
-                dist_start=float(d["start"]), dist_freq=float(d["frequency"]),
-                u_max=math.inf if d["u_max"] is None else float(d["u_max"]), noisy=bool(np.any(std > 0)), noise=noise,
-                uncertain=float(d["uncertainty"]) > 0, prm=np.array(plant.nominal, dtype=float) * factors)
+    factors = disturbance.factors(float(d.uncertainty), len(plant.nominal), streams[STREAM_PARAMS])
+    return dict(dist_kind=disturbance.KINDS.index(d.kind), dist_amp=float(d.amplitude),
+                dist_start=float(d.start), dist_freq=float(d.frequency),
+                u_max=math.inf if d.u_max is None else float(d.u_max), noisy=bool(np.any(std > 0)), noise=noise,
+                uncertain=float(d.uncertainty) > 0, prm=np.array(plant.nominal, dtype=float) * factors)
 
 
 def _xd_rms(plant, n_steps, dt):
@@ -195,9 +200,9 @@ def offtraj_points(cfg, plant, n_points, radius):
 
     t uniform on [0, horizon]; the points fill balls of `radius` around the desired trajectory.
     """
-    rng = np.random.default_rng(np.random.SeedSequence(int(cfg["seed"])).spawn(3)[STREAM_OFFTRAJ])
+    rng = np.random.default_rng(np.random.SeedSequence(int(cfg.seed)).spawn(3)[STREAM_OFFTRAJ])
     n = plant.n
-    ts = rng.uniform(0.0, float(cfg["horizon"]), n_points)
+    ts = rng.uniform(0.0, float(cfg.horizon), n_points)
     d = rng.normal(size=(n_points, n))
     d /= np.linalg.norm(d, axis=1, keepdims=True)
     r = radius * rng.uniform(size=n_points) ** (1.0 / n)

@@ -8,8 +8,9 @@ stored), and the result (metrics, traj, columns, the layer table) or the error a
 import dataclasses
 import datetime
 import traceback
-from typing import NamedTuple
 
+from ..config.resolved import require
+from ..config.schema import Config
 from ..errors import InputChanged, UserError
 from ..record import provenance
 from ..record.identity import DIGESTS
@@ -18,11 +19,15 @@ from ..record.run_record import Record
 from ..status import Status
 
 
-class Job(NamedTuple):
-    """What a worker needs to compute one run (immutable; a tuple, so it pickles as plain data)."""
+@dataclasses.dataclass(frozen=True)
+class Job:
+    """What a worker needs to compute one run (immutable; it pickles as plain data)."""
     run_id: str
-    cfg: dict            # the composed, validated config
+    cfg: Config          # the resolved, validated config (frozen: lbexp.config.resolved)
     digests: dict        # digest name -> sha256 of the input files, as the run_id was computed
+
+    def __post_init__(self):
+        require(self.cfg, "Job")
 
 
 class Lanes(list):

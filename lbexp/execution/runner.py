@@ -17,6 +17,7 @@ from dataclasses import dataclass
 
 from ..config import cost
 from ..config.plant import plant_resolver
+from ..config.resolved import plain
 from ..errors import UserError
 from ..record.columns import METRICS, summary_row, summary_table
 from ..record.identity import digests as file_digests
@@ -47,8 +48,8 @@ class Options:
     @classmethod
     def from_config(cls, cfg, **flags):
         """The options a config's runner.* group chooses, with the command's flags on top."""
-        r = cfg["runner"]
-        return cls(**{"executor": r["executor"], "workers": r["workers"], "address": r["address"], **flags})
+        r = cfg.runner
+        return cls(**{"executor": r.executor, "workers": r.workers, "address": r.address, **flags})
 
 
 def jobs(cfgs):
@@ -71,7 +72,7 @@ def plan(store, cfgs, force=False, rerun_failed=False, preflight=True, plant=Non
     finished, failed = store.finished_ids(), set(store.failures())
     all_jobs = jobs(cfgs)
     tally, todo, seen = Counts(total=len(cfgs)), [], set()
-    labels = sorted({(job.run_id, job.cfg["study"], job.cfg["variant"]) for job in all_jobs})
+    labels = sorted({(job.run_id, job.cfg.study, job.cfg.variant) for job in all_jobs})
     for job in all_jobs:
         rid, cfg = job.run_id, job.cfg
         tally.run_ids.append(rid)
@@ -82,7 +83,7 @@ def plan(store, cfgs, force=False, rerun_failed=False, preflight=True, plant=Non
         if not force and (rid in finished or (rid in failed and not rerun_failed)):
             tally.skipped += 1
             continue
-        if preflight and cfg["projection"]["theta_bar"] is not None:
+        if preflight and cfg.projection.theta_bar is not None:
             prepare(cfg, plant=plant(cfg))     # raises UserError on theta_hat(0) outside the ball
         todo.append(job)
     return todo, tally, labels
@@ -100,7 +101,7 @@ def batches(todo, alone=False):
     import json
     groups = {}
     for job in todo:
-        cfg = {**physics(job.cfg), "solver": job.cfg["solver"], "seed": None}     # solver.batch included
+        cfg = {**physics(job.cfg), "solver": plain(job.cfg.solver), "seed": None}     # solver.batch included
         key = json.dumps(cfg, sort_keys=True, default=str) + json.dumps(job.digests, sort_keys=True)
         groups.setdefault(key, []).append(job)
     out = []
@@ -116,7 +117,7 @@ def sweep(cfgs, store, options=None):
     o = options or Options()
     plant = plant_resolver()
     todo, tally, labels = plan(store, cfgs, force=o.force, rerun_failed=o.rerun_failed, plant=plant)
-    cost.check_time([cfg for _, cfg, _ in todo], plant, cfgs[0]["runner"] if cfgs else {}, o.yes)
+    cost.check_time([job.cfg for job in todo], plant, cfgs[0].runner if cfgs else None, o.yes)
     tags = [(rid, k, v) for rid in dict.fromkeys(tally.run_ids) for k, v in o.tags]
     return run(store, todo, tally, o, labels, tags, Progress(tally, quiet=o.quiet))
 

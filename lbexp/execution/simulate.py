@@ -1,4 +1,4 @@
-"""One run: resolved config dict -> Problem -> core simulation -> metrics and trajectories.
+"""One run: resolved config (schema.Config) -> Problem -> core simulation -> metrics and trajectories.
 
 No I/O beyond reading a user's network.init_file; usable from a notebook:
 
@@ -42,20 +42,20 @@ def prepare(cfg, file_digests=None, plant=None):
     still hold the bytes its digest names. `plant`: the config's Plant if the caller has it
     (config.plant.plant_resolver), else resolved here."""
     plant = plant or plant_of(cfg)
-    net = cfg["network"]
+    net = cfg.network
     init = None
-    if net["init_file"] is not None:
-        sizes = network.layer_sizes(plant.n, plant.m, net["depth"], net["width"], net["bias"])
-        init = load_init_file(net["init_file"], sizes, (file_digests or {}).get("init_file"), cap_bytes(cfg))
+    if net.init_file is not None:
+        sizes = network.layer_sizes(plant.n, plant.m, net.depth, net.width, net.bias)
+        init = load_init_file(net.init_file, sizes, (file_digests or {}).get("init_file"), cap_bytes(cfg))
     masks = None
-    drop = cfg["dropout"]
-    if drop["policy"] == "file":
-        masks = load_masks_file(drop["masks_file"], int(net["depth"]) * int(net["blocks"]), int(net["width"]),
+    drop = cfg.dropout
+    if drop.policy == "file":
+        masks = load_masks_file(drop.masks_file, int(net.depth) * int(net.blocks), int(net.width),
                                 (file_digests or {}).get("masks_file"), cap_bytes(cfg))
     p = problem.build(cfg, plant, init, masks)
     norm0 = float(np.linalg.norm(p.theta0))
     if norm0 > p.theta_bar:
-        raise UserError(f"{p.theta_bar:g} is smaller than ||theta_hat(0)|| = {norm0:g} for seed {cfg['seed']}",
+        raise UserError(f"{p.theta_bar:g} is smaller than ||theta_hat(0)|| = {norm0:g} for seed {cfg.seed}",
                         "projection.theta_bar")
     return p
 
@@ -63,7 +63,7 @@ def prepare(cfg, file_digests=None, plant=None):
 def simulate(cfg, p=None, file_digests=None):
     """Run one config (validated dict); never raises on divergence (status 'diverged')."""
     p = p or prepare(cfg, file_digests)
-    sim = host.simulate if cfg["solver"]["backend"] == "kernel" else closed_loop.simulate
+    sim = host.simulate if cfg.solver.backend == "kernel" else closed_loop.simulate
     return _result(cfg, p, sim(p), 1)
 
 
@@ -75,14 +75,14 @@ def lanes(cfg):
     worker that runs a batch asks again for the vector width of its own CPU (a Dask worker's may
     differ). A batch larger than a worker's lanes fails there as a whole and job.execute_batch runs
     its seeds one by one: slower, never a different result (a batched run has the single-seed bits)."""
-    b = str(cfg["solver"]["batch"])
-    if cfg["solver"]["backend"] != "kernel" or cfg["deviation"]["dphi_point"]:
+    b = str(cfg.solver.batch)
+    if cfg.solver.backend != "kernel" or cfg.deviation.dphi_point:
         return 1    # the authors' slope point has a single-seed pass only (codegen.source's slope_lag)
-    if cfg["network"]["arch"] != "dense" or cfg["deviation"]["grad_transposed"]:
+    if cfg.network.arch != "dense" or cfg.deviation.grad_transposed:
         return 1    # a composed network's pass (compiled/composed.py) is single-seed only
-    if cfg["projection"]["kind"] == "sigma":
+    if cfg.projection.kind == "sigma":
         return 1    # so is sigma-modification: the batched loop fuses the projection's update law
-    if cfg["plant"]["name"] in plants.SECOND_ORDER:
+    if cfg.plant.name in plants.SECOND_ORDER:
         return 1    # the batched loop is first-order only: a second-order plant runs seed by seed
     return target.host_lanes() if b == "auto" else int(b)
 
@@ -100,16 +100,16 @@ def simulate_batch(cfgs, file_digests=None):
 
 
 def _result(cfg, p, raw, batch):
-    m = metrics.summarize(raw, p.plant.m, p.dt, float(cfg["metrics"]["paper_dt"]))
+    m = metrics.summarize(raw, p.plant.m, p.dt, float(cfg.metrics.paper_dt))
     m.update(learning.summary(p, raw))
     m["batch"] = batch
     m["theta_bar"] = p.theta_bar
     m["theta0_norm"] = float(np.linalg.norm(p.theta0))   # as theta_bar is computed (core/problem.py): BLAS, see CHANGELOG
-    ot = cfg["offtraj"]
-    if raw.status == closed_loop.OK and ot["points"] > 0:
-        X = problem.offtraj_points(cfg, p.plant, int(ot["points"]), float(ot["radius"]))
+    ot = cfg.offtraj
+    if raw.status == closed_loop.OK and ot.points > 0:
+        X = problem.offtraj_points(cfg, p.plant, int(ot.points), float(ot.radius))
         with np.errstate(all="ignore"):
-            at = raw.x_final if cfg["deviation"]["offtraj_at_state"] else None
+            at = raw.x_final if cfg.deviation.offtraj_at_state else None
             m["offtraj_rms"], m["offtraj_max"] = offtraj(p.plant, raw.theta_final, tuple(int(s) for s in p.sizes),
                                                          p.act_code, p.bias, X, at, p.net_on, p.blocks, p.arch)
     else:

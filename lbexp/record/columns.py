@@ -17,6 +17,7 @@ from functools import lru_cache
 import pyarrow as pa
 
 from ..config import schema
+from ..config.resolved import plain, require
 from ..status import STORED
 from . import provenance
 from .identity import DIGESTS, LABELS, NOT_HASHED, NOT_HASHED_KEYS
@@ -150,14 +151,20 @@ def required_columns():
             *(name for name, m in REGISTRY.items() if not m.later))
 
 
-def flatten(cfg, prefix=""):
-    """Dotted key -> value for every physics leaf of a config (lists as JSON text)."""
+def flatten(cfg):
+    """Dotted key -> value for every physics leaf of a resolved config (lists as JSON text)."""
+    require(cfg, "flatten")
+    return flatten_stored(plain(cfg))
+
+
+def flatten_stored(cfg, prefix=""):
+    """flatten of a config as the store holds it (a plain dict, perhaps of an older layout)."""
     out = {}
     for k, v in cfg.items():
         if prefix == "" and k in NOT_COLUMNS:
             continue
         if isinstance(v, dict):
-            out.update(flatten(v, f"{prefix}{k}."))
+            out.update(flatten_stored(v, f"{prefix}{k}."))
         elif isinstance(v, list):
             out[prefix + k] = json.dumps(v)
         else:

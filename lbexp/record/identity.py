@@ -23,6 +23,7 @@ import sys
 from .. import NUMERICS_VERSION
 from ..config import schema
 from ..config.limits import cap_bytes, check_size
+from ..config.resolved import plain, require
 from ..errors import UserError
 
 # what the schema's metadata says (config/schema.py): how a run is executed, and how `lbexp tune`
@@ -97,37 +98,40 @@ def files_named(cfg):
     """What decides digests(cfg): plant.name and the value of every config key DIGESTS names.
     Configs equal in it have the same digests (a sweep reads each distinct set of files once)."""
     def value(key):
-        node = cfg
-        for part in key.split("."):
-            node = node.get(part) if isinstance(node, dict) else None
-        return node
-    return json.dumps([cfg["plant"]["name"], *(value(k) for k in DIGESTS.values())], sort_keys=True)
+        group, leaf = key.split(".")
+        return getattr(getattr(cfg, group), leaf)
+    return json.dumps([cfg.plant.name, *(value(k) for k in DIGESTS.values())], sort_keys=True)
 
 
 def digests(cfg):
-    """{name: sha256 hex or None} of the files `cfg` names (None where it names none)."""
+    """{name: sha256 hex or None} of the files a resolved config names (None where it names none)."""
     out = dict.fromkeys(DIGESTS)
     cap = cap_bytes(cfg)
-    init_file = cfg["network"]["init_file"]
+    init_file = cfg.network.init_file
     if init_file is not None:
         out["init_file"] = sha256_file(init_file, DIGESTS["init_file"], cap)
-    masks_file = cfg["dropout"]["masks_file"]
+    masks_file = cfg.dropout.masks_file
     if masks_file is not None:
         out["masks_file"] = sha256_file(masks_file, DIGESTS["masks_file"], cap)
-    plant = cfg["plant"]
-    if plant["name"] == "custom" and plant["target"]:
-        out["plant"] = sha256_file(plant_file(plant["target"]), DIGESTS["plant"], cap)
-    if plant["depends"]:
+    plant = cfg.plant
+    if plant.name == "custom" and plant.target:
+        out["plant"] = sha256_file(plant_file(plant.target), DIGESTS["plant"], cap)
+    if plant.depends:
         h = hashlib.sha256()
-        for path in depends_files(plant["depends"]):
+        for path in depends_files(plant.depends):
             h.update(path.encode() + b"\0" + sha256_file(path, DIGESTS["depends"], cap).encode() + b"\0")
         out["depends"] = h.hexdigest()
     return out
 
 
 def physics(cfg):
-    """The config less what cannot change a number: runner.*, solver.batch and the labels."""
-    out = {k: v for k, v in cfg.items() if k not in NOT_HASHED and k not in LABELS}
+    """The plain dict (resolved.plain) of a resolved config less what cannot change a number:
+    runner.*, solver.batch and the labels. What the store writes of a run's config."""
+    return _physics(plain(cfg))
+
+
+def _physics(body):
+    out = {k: v for k, v in body.items() if k not in NOT_HASHED and k not in LABELS}
     for group, key in NOT_HASHED_KEYS:
         if isinstance(out.get(group), dict) and key in out[group]:
             out[group] = {k: v for k, v in out[group].items() if k != key}
@@ -135,12 +139,18 @@ def physics(cfg):
 
 
 def run_id(cfg, file_digests=None, numerics=NUMERICS_VERSION):
-    """The run's content address. `file_digests` as digests(cfg) gives them (computed if None).
+    """The run's content address: of a resolved config (schema.Config, config/resolved.py) and
+    `file_digests` as digests(cfg) gives them (computed if None)."""
+    require(cfg, "run_id")
+    return stored_run_id(plain(cfg), digests(cfg) if file_digests is None else file_digests, numerics)
 
-    Paths of the files the digests cover (network.init_file, plant.depends) are not hashed:
-    the content is what a run reads."""
-    file_digests = digests(cfg) if file_digests is None else file_digests
-    body = physics(cfg)
+
+def stored_run_id(body, file_digests, numerics=NUMERICS_VERSION):
+    """The run id of a config as the store holds it: a plain dict in the layout it was written
+    with, hashed as it is (store/verify.py checks a stored config by it, store/migrate.py moves
+    old runs). Paths of the files the digests cover (network.init_file, plant.depends,
+    dropout.masks_file) are not hashed: the content is what a run reads."""
+    body = _physics(body)
     body["network"] = {**body["network"], "init_file": None}
     body["plant"] = {**body["plant"], "depends": []}
     if isinstance(body.get("dropout"), dict) and "masks_file" in body["dropout"]:

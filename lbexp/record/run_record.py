@@ -2,6 +2,8 @@
 
 from dataclasses import dataclass
 
+from ..config.resolved import require
+from ..config.schema import Config
 from ..status import Status
 
 
@@ -11,7 +13,7 @@ class Record:
     columns and the layer table), FAILED (with error and traceback; stored as a failure record), or
     REFUSED (an input file changed after the sweep was composed: nothing is stored)."""
     run_id: str
-    cfg: dict                   # the composed config
+    cfg: Config                 # the resolved config (frozen: lbexp.config.resolved)
     digests: dict               # the input files' digests, as the run_id was computed
     provenance: dict            # record/provenance.py's fields and started_at
     status: Status = None
@@ -22,3 +24,6 @@ class Record:
     columns: tuple = None       # the trajectory's column names
     layers: object = None       # (rows, layer columns) float array, or None
     layer_columns: tuple = None
+
+    def __post_init__(self):
+        require(self.cfg, "Record")

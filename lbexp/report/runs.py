@@ -6,7 +6,7 @@ from pathlib import Path
 
 import numpy as np
 
-from ..record.columns import METRICS, flatten
+from ..record.columns import METRICS, flatten_stored
 from ..status import Status
 from . import output_dir
 from .figures import layer_figure, save_png_pdf
@@ -73,7 +73,7 @@ def diff(store, a, b, out_dir, tol=1e-9):
             from ..errors import UserError
             raise UserError(f"run {rid} failed: it has no metrics or trajectory (lbexp show {rid})", "run_id")
     out = output_dir(out_dir)
-    ca, cb = ({**flatten({k: v for k, v in cfg.items() if k != "digests"}),
+    ca, cb = ({**flatten_stored({k: v for k, v in cfg.items() if k != "digests"}),
                **{f"digest.{k}": v for k, v in (cfg.get("digests") or {}).items()}}
               for cfg in (store.config(a), store.config(b)))
     lines = [f"A = {a}   B = {b}", "", "config (only what differs):"]

@@ -27,9 +27,10 @@ import yaml
 
 from .. import NUMERICS_VERSION
 from ..config import schema
+from ..config.resolved import resolve
 from ..errors import UserError
 from ..record.columns import METRICS, canonical, flatten, summary_schema, summary_table
-from ..record.identity import DIGESTS, LABELS, NOT_HASHED, run_id
+from ..record.identity import DIGESTS, physics, run_id
 from .files import LAYOUT, MARKER, config_text, layout, read_part
 from .store import Store
 
@@ -39,16 +40,16 @@ RENAMED = {"eval": "offtraj"}                     # config groups renamed since 
 
 def _old_digests(cfg):
     out = dict.fromkeys(DIGESTS)
-    if cfg["network"].get("init_file") is not None:
+    if cfg.network.init_file is not None:
         out["init_file"] = UNKNOWN
-    if cfg["plant"].get("name") == "custom":
+    if cfg.plant.name == "custom":
         out["plant"] = UNKNOWN
     return out
 
 
 def _upgrade(cfg):
-    # keys added since layout 1 get their defaults from the schema
-    return schema.fill({RENAMED.get(k, k): (dict(v) if isinstance(v, dict) else v) for k, v in cfg.items()})
+    """The resolved config of a stored one: keys added since layout 1 get their defaults from the schema."""
+    return resolve(schema.fill({RENAMED.get(k, k): (dict(v) if isinstance(v, dict) else v) for k, v in cfg.items()}))
 
 
 def _link(src, dst):
@@ -123,7 +124,7 @@ def _convert(old, new, rows):
         unknown += any(v == UNKNOWN for v in digests.values())
         numerics = int(row.get("numerics") or 1)
         rid = run_id(cfg, digests, numerics=numerics)
-        labels.add((rid, row.get("study") or cfg.get("study"), row.get("variant") or cfg.get("variant")))
+        labels.add((rid, row.get("study") or cfg.study, row.get("variant") or cfg.variant))
         if rid in seen:
             first = seen[rid]
             same = all(_same(first[m], row.get(k)) for k, m in ((k, canonical(k)) for k in row)
@@ -154,8 +155,8 @@ def _convert(old, new, rows):
         cfg = _upgrade(cfg)
         digests = _old_digests(cfg)
         rid = run_id(cfg, digests, numerics=NUMERICS_VERSION)
-        labels.add((rid, cfg.get("study"), cfg.get("variant")))
-        body = {**body, "run_id": rid, "cfg": {k: v for k, v in cfg.items() if k not in NOT_HASHED + LABELS},
+        labels.add((rid, cfg.study, cfg.variant))
+        body = {**body, "run_id": rid, "cfg": physics(cfg),
                 "digests": digests}
         (new.root / "failures" / f"{rid}.json").write_text(json.dumps(body, indent=1))
         nfail += 1

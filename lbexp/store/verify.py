@@ -15,7 +15,7 @@ import pyarrow.parquet as pq
 from .. import NUMERICS_VERSION
 from ..errors import first_line
 from ..record.columns import STATUSES, STORED_COLUMNS, canonical, required_columns, summary_schema
-from ..record.identity import file_sha256, run_id
+from ..record.identity import file_sha256, stored_run_id
 from .files import (
     LABEL_SCHEMA,
     MARKER,
@@ -182,7 +182,7 @@ def _config(path, rid, numerics, problems):
         problems.append(f"{path}: config lacks {', '.join(missing)}")
     else:
         body = {k: v for k, v in cfg.items() if k != "digests"}
-        have = run_id(body, cfg["digests"] or {}, numerics=int(numerics or NUMERICS_VERSION))
+        have = stored_run_id(body, cfg["digests"] or {}, numerics=int(numerics or NUMERICS_VERSION))
         if have != rid:
             problems.append(f"{path}: does not hash to its run id (it gives {have}): edited since it was "
                             "written; restore it, or rerun its run with --force")

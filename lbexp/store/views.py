@@ -18,8 +18,8 @@ def runs(store, with_failures=False):
     if with_failures:
         fails = store.failures()
         if fails:   # failed runs have no summary row; their configs still give every config column
-            from ..record.columns import flatten
-            fdf = pd.DataFrame([{"run_id": k, "status": Status.FAILED, **flatten(v.get("cfg") or {}),
+            from ..record.columns import flatten_stored
+            fdf = pd.DataFrame([{"run_id": k, "status": Status.FAILED, **flatten_stored(v.get("cfg") or {}),
                                  "error": v.get("error")} for k, v in fails.items()])
             df = pd.concat([df, fdf], ignore_index=True)
     df = df.merge(store.labels(), on="run_id", how="left")

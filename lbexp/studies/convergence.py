@@ -23,7 +23,7 @@ def study(overrides, seeds, store_dir, quiet=False, factors=(1, 2, 4), command="
     if seeds < 1:
         raise UserError(f"must be >= 1, got {seeds}", "--seeds")
     base = expand(overrides)[0][0]
-    dt0 = base["solver"]["dt"]
+    dt0 = base.solver.dt
     dts = [dt0 / f for f in factors]
     cfgs = []
     for dt in dts:
@@ -35,11 +35,11 @@ def study(overrides, seeds, store_dir, quiet=False, factors=(1, 2, 4), command="
         raise UserError(tally.refused[0][1])
     import pandas as pd
     df = pd.DataFrame.from_dict(tally.results(st, columns=["status", "wall_s", *METRICS]), orient="index")
-    lines = [f"step-size study: {' '.join(overrides) or '(defaults)'}, {seeds} seeds, solver.method={base['solver']['method']}",
+    lines = [f"step-size study: {' '.join(overrides) or '(defaults)'}, {seeds} seeds, solver.method={base.solver.method}",
              "| solver.dt | diverged | " + " | ".join(f"{m} median [IQR]" for m in METRICS) + " | wall_s median |",
              "|---" * (3 + len(METRICS)) + "|"]
     for dt in dts:
-        ids = [rid for rid, c in zip(tally.run_ids, cfgs) if c["solver"]["dt"] == dt]
+        ids = [rid for rid, c in zip(tally.run_ids, cfgs) if c.solver.dt == dt]
         sub = df.loc[[i for i in ids if i in df.index]]
         ok = sub[sub["status"] == Status.OK]
         cells = []

@@ -6,7 +6,8 @@ import dataclasses
 import hashlib
 import math
 
-from ..config.compose import compose, with_seed
+from ..config.compose import compose
+from ..config.resolved import replace
 from ..errors import UserError
 from ..store.tune_files import ControllerPlan, FairPlan
 from .search import BOUND_SHARE, at_bounds, check, point, space_of
@@ -27,7 +28,7 @@ def choose(study, t, budget):
     trial with the lowest first objective among those whose second does not exceed `budget`
     (the baseline's value at the paper's gains), else the Pareto trial with the lowest second."""
     front = study.best_trials
-    if len(t["objectives"]) == 1:
+    if len(t.objectives) == 1:
         return study.best_trial
     within = [tr for tr in front if tr.values[1] <= budget]
     return min(within, key=lambda tr: tr.values[0]) if within else min(front, key=lambda tr: tr.values[1])
@@ -40,36 +41,36 @@ def fair(store, base, overrides, cli_search, config_dir, options, say=print):
     (TuneFiles.write_plan) that `lbexp report fair` reads. `base` is the config `overrides` compose
     to. Returns the FairPlan."""
     from ..execution import runner
-    t, label = base["tune"], base["study"]
-    heldout = range(t["heldout"])
+    t, label = base.tune, base.study
+    heldout = range(t.heldout)
     entries, paper_on_tuning, setups, studies = {}, {}, {}, {}
     from ..config.validate import check_label
-    for ctl, tuned_variant in t["controllers"].items():   # they name studies and variants
+    for ctl, tuned_variant in t.controllers.items():   # they name studies and variants
         check_label("tune.controllers", ctl, "controller")
         check_label("tune.controllers", tuned_variant, "variant")
-    for ctl in t["fixed"]:
-        if ctl not in t["controllers"]:
-            raise UserError(f"names {ctl!r}, not one of tune.controllers ({', '.join(t['controllers'])})", "tune.fixed")
-    for ctl, tuned_variant in t["controllers"].items():     # every check before anything is written
+    for ctl in t.fixed:
+        if ctl not in t.controllers:
+            raise UserError(f"names {ctl!r}, not one of tune.controllers ({', '.join(t.controllers)})", "tune.fixed")
+    for ctl, tuned_variant in t.controllers.items():     # every check before anything is written
         cfg = compose(list(overrides) + [f"variant={tuned_variant}"], config_dir)
-        cfg["tune"]["sampler_seed"] = controller_seed(t["sampler_seed"], ctl)
-        space, exprs = space_of(cfg, cli_search, t["fixed"].get(ctl, ()))
+        cfg = replace(cfg, tune__sampler_seed=controller_seed(t.sampler_seed, ctl))
+        space, exprs = space_of(cfg, cli_search, t.fixed.get(ctl, ()))
         check(cfg, space)
         setups[ctl] = cfg, space, exprs, compose(list(overrides) + [f"variant={ctl}"], config_dir)
-    for ctl, tuned_variant in t["controllers"].items():
+    for ctl, tuned_variant in t.controllers.items():
         cfg, space, exprs, paper = setups[ctl]
-        name = f"{study_name(cfg, exprs, list(overrides))}-{ctl}" if not t["name"] else f"{t['name']}-{ctl}"
-        say(f"{ctl}: tuning {', '.join(space)} of variant {tuned_variant} ({t['trials']} trials, study {name})")
+        name = f"{study_name(cfg, exprs, list(overrides))}-{ctl}" if not t.name else f"{t.name}-{ctl}"
+        say(f"{ctl}: tuning {', '.join(space)} of variant {tuned_variant} ({t.trials} trials, study {name})")
         studies[ctl] = tune(store, cfg, space, name, options, progress=say_trial(say))
         # the paper's gains on the tuning seeds: the budget of the choice
-        values, _ = evaluate(store, {**paper, "study": name, "variant": "paper"}, {}, t,
+        values, _ = evaluate(store, replace(paper, study=name, variant="paper"), {}, t,
                              (("tune.study", name), ("tune.trial", "paper")), options)
         paper_on_tuning[ctl] = values
         entries[ctl] = {"study": name, "tuned_variant": tuned_variant, "paper_variant": ctl,
-                        "sampler_seed": cfg["tune"]["sampler_seed"],
+                        "sampler_seed": cfg.tune.sampler_seed,
                         "search": exprs, "paper_on_tuning_seeds": values, "paper": _gains(paper)}
-    first = next(iter(t["controllers"]))
-    budget = paper_on_tuning[first][1] if len(t["objectives"]) > 1 else math.inf
+    first = next(iter(t.controllers))
+    budget = paper_on_tuning[first][1] if len(t.objectives) > 1 else math.inf
     for ctl, entry in entries.items():
         cfg, _, _, paper = setups[ctl]
         best = choose(studies[ctl], t, budget)
@@ -78,21 +79,21 @@ def fair(store, base, overrides, cli_search, config_dir, options, say=print):
         entry.update(trial=best.number, params=best.params, values=best.values, tuned=_gains(tuned),
                      at_bounds=[list(b) for b in bounds])
         say(f"{ctl}: judged at trial {best.number} {format_params(best.params)} -> "
-            + ", ".join(f"{m} {v:.4g}" for m, v in zip(t["objectives"], best.values)))
+            + ", ".join(f"{m} {v:.4g}" for m, v in zip(t.objectives, best.values)))
         for k, side, v in bounds:
             say(f"{ctl}: warning: {k} = {v:.4g} is within {100 * BOUND_SHARE:g} % of its search range's {side} "
                 "bound: the range, not the controller, may be what the verdict reflects")
-        cfgs = [with_seed({**paper, "study": label, "variant": f"{ctl}_paper"}, s) for s in heldout]
-        cfgs += [with_seed({**tuned, "study": label, "variant": f"{ctl}_tuned"}, s) for s in heldout]
+        cfgs = [replace(paper, study=label, variant=f"{ctl}_paper", seed=s) for s in heldout]
+        cfgs += [replace(tuned, study=label, variant=f"{ctl}_tuned", seed=s) for s in heldout]
         runner.sweep(cfgs, store, dataclasses.replace(options, tags=()))
-    plan = FairPlan(study=label, objectives=list(t["objectives"]), statistic=t["statistic"], trials=t["trials"],
-                    tuning_seeds=[t["seed_base"], t["seed_base"] + t["seeds"] - 1], heldout_seeds=[0, t["heldout"] - 1],
+    plan = FairPlan(study=label, objectives=list(t.objectives), statistic=t.statistic, trials=t.trials,
+                    tuning_seeds=[t.seed_base, t.seed_base + t.seeds - 1], heldout_seeds=[0, t.heldout - 1],
                     controllers={ctl: ControllerPlan(**e) for ctl, e in entries.items()},
-                    budget={"controller": first, "objective": t["objectives"][-1], "value": budget})
+                    budget={"controller": first, "objective": t.objectives[-1], "value": budget})
     store.tune.write_plan(label, plan)
     return plan
 
 
 def _gains(cfg):
-    g = cfg["gains"]
-    return {"ke": g["ke"], "ks": g["ks"], "gamma": list(g["gamma"]), "gamma_switch": list(g["gamma_switch"])}
+    g = cfg.gains
+    return {"ke": g.ke, "ks": g.ks, "gamma": list(g.gamma), "gamma_switch": list(g.gamma_switch)}

@@ -11,6 +11,7 @@ import math
 import numpy as np
 
 from ..config.normal import normal_form
+from ..config.resolved import plain, resolve
 from ..config.validate import validate
 from ..errors import UserError
 
@@ -72,7 +73,8 @@ def is_search(arg):
 
 
 def set_key(cfg, key, value):
-    """A copy of the config dict with the dotted `key` (list items by index: gains.gamma.0) set."""
+    """A copy of a plain config dict (resolved.plain) with the dotted `key` (list items by index:
+    gains.gamma.0) set."""
     out = json.loads(json.dumps(cfg))
     node, parts = out, key.split(".")
     for i, part in enumerate(parts):
@@ -95,11 +97,11 @@ def set_key(cfg, key, value):
 
 
 def point(base, params):
-    """The validated config of one point of the search space."""
-    cfg = base
+    """The resolved, validated config of one point of the search space about `base` (resolved)."""
+    cfg = plain(base)
     for k, v in params.items():
         cfg = set_key(cfg, k, v)
-    cfg = normal_form(cfg)
+    cfg = resolve(normal_form(cfg))
     validate(cfg)
     return cfg
 
@@ -107,22 +109,22 @@ def point(base, params):
 def check(cfg, space):
     """One-line errors for the tune.* settings and the search space, before anything runs."""
     from ..record.columns import MEASUREMENTS, METRICS
-    t = cfg["tune"]
+    t = cfg.tune
     for k in ("trials", "seeds", "heldout", "heartbeat"):
-        if t[k] < 1:
-            raise UserError(f"must be >= 1, got {t[k]}", f"tune.{k}")
-    if t["seed_base"] < t["heldout"]:
-        raise UserError(f"the tuning seeds {t['seed_base']}.. must not overlap the held-out seeds "
-                        f"0..{t['heldout'] - 1} (raise tune.seed_base or lower tune.heldout)", "tune.seed_base")
-    if t["timeout"] is not None and not t["timeout"] > 0:
-        raise UserError(f"must be > 0 seconds, got {t['timeout']}", "tune.timeout")
-    if t["statistic"] not in STATISTICS:
-        raise UserError(f"unknown value {t['statistic']!r} (allowed: {', '.join(STATISTICS)})", "tune.statistic")
+        if getattr(t, k) < 1:
+            raise UserError(f"must be >= 1, got {getattr(t, k)}", f"tune.{k}")
+    if t.seed_base < t.heldout:
+        raise UserError(f"the tuning seeds {t.seed_base}.. must not overlap the held-out seeds "
+                        f"0..{t.heldout - 1} (raise tune.seed_base or lower tune.heldout)", "tune.seed_base")
+    if t.timeout is not None and not t.timeout > 0:
+        raise UserError(f"must be > 0 seconds, got {t.timeout}", "tune.timeout")
+    if t.statistic not in STATISTICS:
+        raise UserError(f"unknown value {t.statistic!r} (allowed: {', '.join(STATISTICS)})", "tune.statistic")
     allowed = [m for m in METRICS if m not in MEASUREMENTS + ("rhs_evals",)]   # what a controller achieves
-    bad = [m for m in t["objectives"] if m not in allowed]
-    if bad or not t["objectives"]:
+    bad = [m for m in t.objectives if m not in allowed]
+    if bad or not t.objectives:
         raise UserError(f"unknown metric {bad[0] if bad else None!r} (allowed: {', '.join(allowed)})", "tune.objectives")
-    twice = sorted({m for m in t["objectives"] if t["objectives"].count(m) > 1})
+    twice = sorted({m for m in t.objectives if t.objectives.count(m) > 1})
     if twice:
         raise UserError(f"names {', '.join(twice)} more than once (each objective once)", "tune.objectives")
     if not space:
@@ -135,7 +137,7 @@ def check(cfg, space):
 
 
 def space_of(cfg, cli_search, fixed=()):
-    exprs = {k: v for k, v in {**cfg["tune"]["search"], **cli_search}.items() if k not in fixed}
+    exprs = {k: v for k, v in {**cfg.tune.search, **cli_search}.items() if k not in fixed}
     return {k: distribution(k, str(v)) for k, v in exprs.items()}, exprs
 
 

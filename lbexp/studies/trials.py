@@ -36,8 +36,8 @@ def storage(store, t):
     with store.lock(LOCK), warnings.catch_warnings():
         warnings.simplefilter("ignore", optuna.exceptions.ExperimentalWarning)
         try:
-            return optuna.storages.RDBStorage(url, heartbeat_interval=int(t["heartbeat"]),
-                                              grace_period=HEARTBEAT_GRACE * int(t["heartbeat"]))
+            return optuna.storages.RDBStorage(url, heartbeat_interval=int(t.heartbeat),
+                                              grace_period=HEARTBEAT_GRACE * int(t.heartbeat))
         except (sqlalchemy.exc.SQLAlchemyError, optuna.exceptions.OptunaError, RuntimeError, ValueError) as exc:
             raise _unreadable_db(store, exc) from None
 
@@ -92,10 +92,10 @@ def open_study(store, name, t, sampler):
     try:
         with store.lock(LOCK):
             study = optuna.create_study(storage=st, study_name=name, load_if_exists=True,
-                                        directions=["minimize"] * len(t["objectives"]), sampler=sampler)
+                                        directions=["minimize"] * len(t.objectives), sampler=sampler)
     except sqlalchemy.exc.SQLAlchemyError as exc:
         raise _unreadable_db(store, exc) from None
-    if len(study.directions) != len(t["objectives"]):
+    if len(study.directions) != len(t.objectives):
         raise UserError(f"study {name!r} exists with {len(study.directions)} objectives; name another (tune.name)",
                         "tune.objectives")
     fail_stale(study)

@@ -24,6 +24,7 @@ import time
 import warnings
 
 from ..config.compose import with_seed
+from ..config.resolved import replace
 from ..errors import UserError
 from ..status import Status
 from . import trials
@@ -35,21 +36,21 @@ MERGE_EVERY = 25           # trials between merges of the parts they wrote
 def study_name(cfg, exprs, overrides):
     """The study's name: tune.name, else a digest of what defines the study (the overrides, the
     search, the objectives, statistic, seeds and sampler seed), so the same command resumes it."""
-    t = cfg["tune"]
-    if t["name"]:
-        return t["name"]
+    t = cfg.tune
+    if t.name:
+        return t.name
     key = {"overrides": sorted(o for o in overrides if not o.startswith(("tune.trials=", "tune.timeout="))),
-           "search": exprs, **{k: t[k] for k in ("objectives", "statistic", "seeds", "seed_base", "sampler_seed")}}
+           "search": exprs, **{k: getattr(t, k) for k in ("objectives", "statistic", "seeds", "seed_base", "sampler_seed")}}
     return "tune-" + hashlib.sha256(json.dumps(key, sort_keys=True).encode()).hexdigest()[:10]
 
 
 def _sampler(t, n_done):
     import optuna
-    seed = (int(t["sampler_seed"]) * 1_000_003 + n_done) % 2**32
-    if len(t["objectives"]) > 1:
+    seed = (int(t.sampler_seed) * 1_000_003 + n_done) % 2**32
+    if len(t.objectives) > 1:
         # Optuna's default population (50) would leave a budget of tens of trials a random search:
         # a fifth of the budget gives five generations
-        return optuna.samplers.NSGAIISampler(seed=seed, population_size=max(4, int(t["trials"]) // 5))
+        return optuna.samplers.NSGAIISampler(seed=seed, population_size=max(4, int(t.trials) // 5))
     return optuna.samplers.TPESampler(seed=seed)
 
 
@@ -58,7 +59,7 @@ def evaluate(store, cfg, params, t, tags, options):
     failed run; attrs: run ids, counts of diverged and failed runs, and every objective's per-seed values."""
     from ..execution import runner
     base = point(cfg, params)
-    seeds = range(t["seed_base"], t["seed_base"] + t["seeds"])
+    seeds = range(t.seed_base, t.seed_base + t.seeds)
     cfgs = [with_seed(base, s) for s in seeds]
     opts = dataclasses.replace(options, tags=tuple(tags), quiet=True)
     tally = runner.sweep(cfgs, store, opts)
@@ -70,11 +71,11 @@ def evaluate(store, cfg, params, t, tags, options):
         tally = runner.sweep(cfgs, store, opts)
     if tally.refused:
         raise UserError(f"an input file changed while tuning: {tally.refused[0][1]}")
-    rows = tally.results(store, columns=["status", *t["objectives"]])
+    rows = tally.results(store, columns=["status", *t.objectives])
     rids = tally.run_ids
-    stat = STATISTICS[t["statistic"]]
+    stat = STATISTICS[t.statistic]
     values, per_seed = [], {}
-    for m in t["objectives"]:
+    for m in t.objectives:
         xs = []
         for rid in rids:
             ok = rid in rows and rows[rid]["status"] == Status.OK and math.isfinite(rows[rid][m])
@@ -89,7 +90,7 @@ def evaluate(store, cfg, params, t, tags, options):
 def tune(store, cfg, space, name, options, progress=None):
     """Run the study `name` until tune.trials trials are complete or tune.timeout has passed;
     returns the study."""
-    t = cfg["tune"]
+    t = cfg.tune
     study = trials.open_study(store, name, t, _sampler(t, 0))
     try:
         return _loop(store, cfg, space, name, options, progress, study, t)
@@ -103,9 +104,9 @@ def _loop(store, cfg, space, name, options, progress, study, t):
     start = time.perf_counter()
     while True:
         done = [tr for tr in study.get_trials(deepcopy=False) if tr.state == TrialState.COMPLETE]
-        if len(done) >= t["trials"]:
+        if len(done) >= t.trials:
             break
-        if t["timeout"] is not None and time.perf_counter() - start > t["timeout"]:
+        if t.timeout is not None and time.perf_counter() - start > t.timeout:
             break
         trials.fail_stale(study)      # trials of tuners killed meanwhile
         study.sampler = _sampler(t, len(done))
@@ -118,7 +119,7 @@ def _loop(store, cfg, space, name, options, progress, study, t):
         trial.set_user_attr("error", "interrupted")
         params = {k: trial.params[k] for k in space}
         tags = (("tune.study", name), ("tune.trial", str(trial.number)))
-        cfgs_labels = {**cfg, "study": name, "variant": f"trial{trial.number:04d}"}
+        cfgs_labels = replace(cfg, study=name, variant=f"trial{trial.number:04d}")
         try:
             with trials.Heartbeat(study, trial):
                 values, attrs = evaluate(store, cfgs_labels, params, t, tags, options)

@@ -38,15 +38,15 @@ def run(store, args, config_dir, say, **flags):
     cfg = compose(overrides, config_dir)
     options = runner.Options.from_config(cfg, quiet=True, **flags)
     prestart(overrides)
-    t = cfg["tune"]
-    if t["controllers"]:
+    t = cfg.tune
+    if t.controllers:
         plan = fair(store, cfg, overrides, search, config_dir, options, say)
-        return Result(name=plan.study, objectives=tuple(t["objectives"]), plan=plan)
+        return Result(name=plan.study, objectives=tuple(t.objectives), plan=plan)
     space, exprs = space_of(cfg, search)
     check(cfg, space)
     name = study_name(cfg, exprs, overrides)
-    say(f"study {name}: {len(space)} parameters, {t['trials']} trials of {t['seeds']} seeds")
+    say(f"study {name}: {len(space)} parameters, {t.trials} trials of {t.seeds} seeds")
     study = tune(store, cfg, space, name, options, progress=say_trial(say))
     best = sorted((Trial(tr.number, dict(tr.params), tuple(tr.values)) for tr in study.best_trials),
                   key=lambda tr: tr.values)
-    return Result(name=name, objectives=tuple(t["objectives"]), best=tuple(best))
+    return Result(name=name, objectives=tuple(t.objectives), best=tuple(best))

@@ -1,0 +1,93 @@
+"""The resolved config: composition makes the schema's frozen dataclasses once, nothing below can
+change them, the layers that take a config take only that type, and `plain` gives back the dict
+that is hashed and stored."""
+
+import dataclasses
+import pickle
+
+import pytest
+
+from lbexp.config import schema
+from lbexp.config.compose import compose, with_seed
+from lbexp.config.plant import plant_of
+from lbexp.config.resolved import FrozenDict, plain, replace, resolve
+from lbexp.core import problem
+from lbexp.errors import UserError
+from lbexp.execution.job import Job
+from lbexp.record.columns import flatten, flatten_stored
+from lbexp.record.identity import digests, run_id
+from lbexp.record.run_record import Record
+
+SHORT = ["horizon=0.05", "solver.dt=1e-3", "offtraj.points=10"]
+# configs of every shape: lists of floats, nulls, a tune search (a mapping leaf), another plant
+SHAPES = [[], ["variant=dnn"], ["plant=two_link", "gains.alpha=5", "gains.ke=5"], ["experiment=fair_table1"],
+          ["disturbance.kind=band", "disturbance.amplitude=0.5"], ["variant=ladder_r5_dropout"]]
+
+
+def _groups(cfg):
+    return [getattr(cfg, f.name) for f in dataclasses.fields(cfg) if dataclasses.is_dataclass(getattr(cfg, f.name))]
+
+
+@pytest.mark.parametrize("over", SHAPES, ids=lambda o: o[0] if o else "default")
+def test_composition_gives_the_frozen_schema_and_plain_gives_its_dict_back(over):
+    cfg = compose(over)
+    assert type(cfg) is schema.Config
+    assert [type(g) for g in _groups(cfg)] == [schema.group_of(f) for f in dataclasses.fields(cfg)
+                                               if schema.group_of(f) is not None]
+    d = plain(cfg)
+    assert resolve(d) == cfg and plain(resolve(d)) == d
+    leaves = [v for g in _groups(cfg) for v in vars(g).values()]
+    assert not any(isinstance(v, (list, dict)) and not isinstance(v, FrozenDict) for v in leaves)
+    assert any(isinstance(v, tuple) for v in leaves)                   # gains.gamma at least
+    assert all(type(v) is list for v in plain(cfg)["gains"].values() if isinstance(v, (list, tuple)))
+    back = pickle.loads(pickle.dumps(cfg))
+    assert back == cfg and run_id(back) == run_id(cfg)
+    assert type(back.tune.search) is FrozenDict
+
+
+def test_nothing_below_composition_can_change_it():
+    cfg = compose(["experiment=fair_table1"])
+    with pytest.raises(dataclasses.FrozenInstanceError):
+        cfg.seed = 3
+    with pytest.raises(dataclasses.FrozenInstanceError):
+        cfg.gains.ke = 1.0
+    with pytest.raises(AttributeError):
+        cfg.gains.gamma.append(1.0)                  # a tuple
+    search = cfg.tune.search
+    assert search                                    # the experiment's search space
+    for change in (lambda: search.__setitem__("gains.ke", "1"), lambda: search.update(a=1),
+                   lambda: search.pop(next(iter(search))), search.clear, lambda: search.setdefault("x", 1)):
+        with pytest.raises(TypeError, match="frozen"):
+            change()
+    assert cfg == compose(["experiment=fair_table1"])
+
+
+def test_replace_makes_another_and_leaves_the_first():
+    cfg = compose(SHORT)
+    other = replace(cfg, seed=4, study="s", gains__gamma=[1.0, 2.0], tune__sampler_seed=9)
+    assert (other.seed, other.study, other.gains.gamma, other.tune.sampler_seed) == (4, "s", (1.0, 2.0), 9)
+    assert other.gains.ke == cfg.gains.ke and other.network == cfg.network
+    assert (cfg.seed, cfg.study, cfg.gains.gamma, cfg.tune.sampler_seed) == (0, "default", (100.0, 40.0), 0)
+    assert with_seed(cfg, 7) == replace(cfg, seed=7) and run_id(with_seed(cfg, 7)) == run_id(compose(SHORT + ["seed=7"]))
+
+
+def test_resolve_refuses_what_is_not_the_schema_in_one_line():
+    d = plain(compose([]))
+    for bad, key in (({**d, "extra": 1}, "extra"), ({**d, "gains": {**d["gains"], "kx": 1}}, "gains.kx"),
+                     ({k: v for k, v in d.items() if k != "solver"}, "solver"), ({**d, "plant": 3}, "plant")):
+        with pytest.raises(UserError) as exc:
+            resolve(bad)
+        assert exc.value.key == key and "\n" not in str(exc.value)
+
+
+def test_every_layer_that_takes_a_config_refuses_a_dict():
+    cfg = compose(SHORT)
+    d = plain(cfg)
+    for call, who in ((lambda c: Job("x", c, {}), "Job"), (lambda c: Record("x", c, {}, {}), "Record"),
+                      (lambda c: run_id(c, {}), "run_id"), (flatten, "flatten"),
+                      (lambda c: problem.build(c, plant_of(cfg)), "problem.build")):
+        call(cfg)                                   # the resolved config passes
+        with pytest.raises(TypeError, match=f"{who} takes a resolved config"):
+            call(d)
+    assert flatten(cfg) == flatten_stored(d)
+    assert run_id(cfg) == run_id(cfg, digests(cfg))
