@@ -68,6 +68,8 @@ def test_replace_makes_another_and_leaves_the_first():
     assert (other.seed, other.study, other.gains.gamma, other.tune.sampler_seed) == (4, "s", (1.0, 2.0), 9)
     assert other.gains.ke == cfg.gains.ke and other.network == cfg.network
     assert (cfg.seed, cfg.study, cfg.gains.gamma, cfg.tune.sampler_seed) == (0, "default", (100.0, 40.0), 0)
+    from lbexp import api
+    assert api.replace(cfg, gains__ke=5.0) == replace(cfg, gains__ke=5.0) != cfg
     assert with_seed(cfg, 7) == replace(cfg, seed=7) and run_id(with_seed(cfg, 7)) == run_id(compose(SHORT + ["seed=7"]))
 
 
@@ -89,5 +91,11 @@ def test_every_layer_that_takes_a_config_refuses_a_dict():
         call(cfg)                                   # the resolved config passes
         with pytest.raises(TypeError, match=f"{who} takes a resolved config"):
             call(d)
+    job = Job("x", cfg, {"init_file": "abc"})
+    with pytest.raises(TypeError, match="frozen"):
+        job.digests["init_file"] = "def"
+    with pytest.raises(dataclasses.FrozenInstanceError):
+        job.cfg = cfg
+    assert pickle.loads(pickle.dumps(job)) == job
     assert flatten(cfg) == flatten_stored(d)
     assert run_id(cfg) == run_id(cfg, digests(cfg))

@@ -9,7 +9,7 @@ import dataclasses
 import datetime
 import traceback
 
-from ..config.resolved import require
+from ..config.resolved import FrozenDict, require
 from ..config.schema import Config
 from ..errors import InputChanged, UserError
 from ..record import provenance
@@ -28,6 +28,7 @@ class Job:
 
     def __post_init__(self):
         require(self.cfg, "Job")
+        object.__setattr__(self, "digests", FrozenDict(self.digests))   # frozen all through, as cfg is
 
 
 class Lanes(list):
