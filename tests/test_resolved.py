@@ -41,7 +41,8 @@ def test_composition_gives_the_frozen_schema_and_plain_gives_its_dict_back(over)
     assert any(isinstance(v, tuple) for v in leaves)                   # gains.gamma at least
     assert all(type(v) is list for v in plain(cfg)["gains"].values() if isinstance(v, (list, tuple)))
     back = pickle.loads(pickle.dumps(cfg))
-    assert back == cfg and run_id(back) == run_id(cfg)
+    assert back == cfg and run_id(back) == run_id(cfg) and hash(back) == hash(cfg)
+    assert len({cfg, back, replace(cfg, seed=1)}) == 2
     assert type(back.tune.search) is FrozenDict
 
 

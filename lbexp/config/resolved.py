@@ -15,8 +15,8 @@ from .schema import Config, group_of
 
 
 class FrozenDict(dict):
-    """A dict that refuses every change (a resolved config's tune.search and the like); it pickles,
-    and json writes it as the dict it is."""
+    """A dict that refuses every change (a resolved config's tune.search and the like); it pickles
+    and hashes, and json writes it as the dict it is."""
     __slots__ = ()
 
     def _refuse(self, *args, **kwargs):
@@ -26,6 +26,9 @@ class FrozenDict(dict):
 
     def __reduce__(self):
         return FrozenDict, (dict(self),)
+
+    def __hash__(self):             # so that a resolved config hashes, as a frozen value should
+        return hash(frozenset(self.items()))
 
 
 def _freeze(value):
