@@ -61,7 +61,7 @@ def prepare(cfg, file_digests=None, plant=None):
 
 
 def simulate(cfg, p=None, file_digests=None):
-    """Run one config (validated dict); never raises on divergence (status 'diverged')."""
+    """Run one resolved, validated config; never raises on divergence (status 'diverged')."""
     p = p or prepare(cfg, file_digests)
     sim = host.simulate if cfg.solver.backend == "kernel" else closed_loop.simulate
     return _result(cfg, p, sim(p), 1)
