@@ -32,6 +32,17 @@ def _hand_built():
     return pd.DataFrame(rows)
 
 
+def test_a_report_reads_the_runs_in_one_order_whatever_order_they_were_stored_in():
+    """Row order moves the bootstrap intervals (the store's order is the order runs finished in):
+    store.current() gives the rows in one order, so two stores of the same runs report the same."""
+    from lbexp.store.views import canonical
+    df = _hand_built()
+    shuffled = df.sample(frac=1, random_state=5)
+    assert repr(tables(shuffled)) != repr(tables(df))              # the order does matter to the numbers
+    assert repr(tables(canonical(shuffled))) == repr(tables(canonical(df)))
+    pd.testing.assert_frame_equal(canonical(shuffled), canonical(df))
+
+
 def test_table_numbers_match_an_independent_computation():
     df = _hand_built()
     rows, paired, verdicts = tables(df)
@@ -103,6 +114,13 @@ def test_report_end_to_end_and_byte_identical(tmp_path):
     for name in ("table1.md", "table1.csv", "table1.tex", "paired.csv", "report.html"):
         assert (outs[0] / name).read_bytes() == (outs[1] / name).read_bytes()
     _check_html(outs[0])
+    # what every report reads: the same rows in the same order, stored in whatever order
+    from lbexp.store import Store, views
+    first, _ = Store(store).current()
+    rows = views.runs
+    with pytest.MonkeyPatch.context() as mp:
+        mp.setattr(views, "runs", lambda st, with_failures=False: rows(st, with_failures).iloc[::-1])
+        pd.testing.assert_frame_equal(Store(store).current()[0], first)
     md = (outs[0] / "table1.md").read_text()
     assert "| DNN | 3 | 0 | 1.32 |" in md and "38.32 %" in md
     for fig in ("fig2", "fig3", "fig4"):

@@ -39,7 +39,18 @@ def current(store):
     """
     df = store.runs()
     keep = df["numerics"] == str(NUMERICS_VERSION)
-    return df[keep], int((~keep).sum())
+    return canonical(df[keep]), int((~keep).sum())
+
+
+# A report's bootstrap resamples rows by position and its sums run in row order, and the store holds
+# rows in the order the runs finished, which the workers' timing sets: in that order two stores of
+# the same runs would give intervals that differ in the third digit.
+ORDER = ("study", "variant", "seed", "run_id")
+
+
+def canonical(df):
+    """The rows of `df` in one order that the runs alone decide (ORDER), whatever order they were stored in."""
+    return df.sort_values(list(ORDER), kind="stable", na_position="last", ignore_index=True)
 
 
 def labels_of(store, rid):
