@@ -1,6 +1,6 @@
 #!/usr/bin/env bash
-# Regenerates every figure of docs/findings.md into reports/findings/ (about an hour on 2 cores from an
-# empty store, docs/findings.md; the fair comparisons need the tune extra: pip install '.[tune]').
+# Regenerates every figure of docs/findings.md into reports/findings/ (20 minutes to an hour on 2 cores from
+# an empty store, as fast as the machine is; docs/findings.md; the fair comparisons need the tune extra: pip install '.[tune]').
 #   bash reports/findings.sh [STORE]      (default store: runs/)
 set -euo pipefail
 S=${1:-runs}
