@@ -9,7 +9,11 @@ __version__ = "0.1.0"
 #    new run ids and stored ones are never served): feedback_offtraj, offtraj_rms and offtraj_max of
 #    network.enabled=false runs (the feedback baseline) are ||f|| (Phi_hat = 0, what that controller
 #    uses), no longer the error of the initial network it never evaluates.
-NUMERICS_VERSION = 3
+# 4: no CPU-dependent arithmetic in anything a run stores (core/sums.py): ||theta_hat(0)|| (theta_bar,
+#    theta0_norm) exactly rounded, not BLAS's dot; the off-trajectory error, the layer table and the
+#    noise's x_d RMS in lbexp's order, not BLAS's or numpy's; the off-trajectory radii by libm's pow,
+#    not numpy's SIMD power. Runs whose projection never acts keep version 3's trajectories.
+NUMERICS_VERSION = 4
 
 # The architecture: lbexp's packages, lowest first. A module may import its own package and those
 # below it, never one above (tests/test_core_purity.py reads the tree against this; docs/architecture.md).

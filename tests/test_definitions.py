@@ -223,11 +223,12 @@ def test_the_feedback_baselines_offtraj_error_is_norm_f_and_its_run_ids_are_new(
     assert res.metrics["offtraj_rms"] == pytest.approx(math.sqrt(np.mean(norms ** 2)), rel=1e-12)
     assert res.metrics["offtraj_max"] == pytest.approx(norms.max(), rel=1e-12)
     plain = compose(over[:3] + ["dropout=none"])
-    ids = identity.run_id(cfg), identity.run_id(plain)
-    at_2 = identity.run_id(cfg, numerics=2)              # an amendment of version 3 leaves version 2's ids
+    ids = identity.run_id(cfg, numerics=3), identity.run_id(plain, numerics=3)
+    at_2, at_4 = identity.run_id(cfg, numerics=2), identity.run_id(cfg, numerics=4)
     monkeypatch.setattr(identity, "AMENDMENTS", {})
-    assert identity.run_id(cfg) != ids[0] and identity.run_id(plain) == ids[1]
-    assert identity.run_id(cfg, numerics=2) == at_2
+    assert identity.run_id(cfg, numerics=3) != ids[0] and identity.run_id(plain, numerics=3) == ids[1]
+    # an amendment of version 3 leaves the other versions' ids: version 4 holds it from the start
+    assert identity.run_id(cfg, numerics=2) == at_2 and identity.run_id(cfg, numerics=4) == at_4
 
 
 def _f(plant, x):

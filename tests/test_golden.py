@@ -35,33 +35,44 @@ def test_every_version_recorded_is_distinct():
     assert len(set(values)) == len(values), [f.name for f in files]
 
 
-def test_a_version_bump_moves_only_what_it_says():
+def test_version_3_moved_only_what_it_said():
     """NUMERICS_VERSION 3 added the discrete projection: a case in which theta_hat never left the
-    ball (proj_rescaled_share = 0) must keep version 2's bits in every metric version 2 had, as
-    run now (not only as recorded)."""
+    ball (proj_rescaled_share = 0) kept version 2's bits in every metric version 2 had (as recorded:
+    version 3's code is gone)."""
     old, new = (golden.load(v) for v in (2, 3))
     kept = 0
     for name in sorted(set(old) & set(new)):
         if float.fromhex(new[name]["values"]["proj_rescaled_share"]) == 0.0 and name in golden.SHORT_CASES:
-            got = golden.compute(new[name]["overrides"])
-            assert float.fromhex(got["proj_rescaled_share"]) == 0.0, name
-            assert {k: got[k] for k in old[name]["values"]} == old[name]["values"], name
+            assert {k: new[name]["values"][k] for k in old[name]["values"]} == old[name]["values"], name
             kept += 1
     assert kept >= 1
 
 
+# what NUMERICS_VERSION 4 (no CPU-dependent arithmetic) may move in a run whose projection never acts:
+# ||theta_hat(0)|| exactly rounded (theta_bar with it, the radius never reached), and the
+# off-trajectory error's points and products in lbexp's order
+MOVED_BY_4 = {"theta_bar", "theta0_norm", "offtraj_rms", "offtraj_max"}
+
+
+def test_version_4_moves_only_what_it_says():
+    """As run now: a case whose projection never acted keeps version 3's bits in everything else,
+    its trajectory included; where it acted, theta_bar's last bit may move the trajectory too."""
+    old = golden.load(3)
+    kept = 0
+    for name, case in sorted(old.items()):
+        v = case["values"]
+        if float.fromhex(v["proj_active_share"]) == 0.0 and float.fromhex(v["proj_rescaled_share"]) == 0.0:
+            got = golden.compute(case["overrides"])
+            assert {k: got[k] for k in v if k not in MOVED_BY_4} == {k: x for k, x in v.items() if k not in MOVED_BY_4}, name
+            kept += 1
+    assert kept >= 2
+
+
 @pytest.mark.parametrize("name", sorted(golden.SHORT_CASES))
-def test_the_reference_backend_gives_the_recorded_values(name):
-    """The numpy reference (an independent implementation, not bit-identical: another order of
-    summation) against the same recorded values, to 1e-9 relative; integer counts exactly."""
+def test_the_reference_backend_gives_the_recorded_bits(name):
+    """The numpy reference (an independent implementation of the same operations in the same order)
+    gives every recorded value and the trajectory's digest bit for bit: since NUMERICS_VERSION 4 the
+    metrics, theta_bar and the off-trajectory error are computed in one order for both (core/sums.py)."""
     rec = _recorded()[name]
     got = golden.compute(rec["overrides"] + ["solver.backend=reference"])
-    assert got["status"] == rec["values"]["status"]
-    for k, want in rec["values"].items():
-        if k in ("status", "traj_sha256"):
-            continue
-        if isinstance(want, int):
-            assert got[k] == want, k
-        else:
-            a, b = float.fromhex(got[k]), float.fromhex(want)
-            assert a == pytest.approx(b, rel=1e-9, abs=1e-12, nan_ok=True), (k, a, b)
+    assert got == rec["values"]

@@ -120,6 +120,13 @@ def test_offtraj_matches_a_direct_numpy_evaluation():
     assert simulate(cfg).metrics["offtraj_rms"] > 0
 
 
+def sum_in_order(v):
+    s = 0.0
+    for x in v:
+        s += x
+    return s
+
+
 @pytest.mark.parametrize("plant", plants.BUILTIN)
 def test_compiled_point_loops_equal_the_plant_called_point_by_point(plant):
     # offtraj_points and offtraj loop over the points in compiled code for built-in plants; a user
@@ -129,8 +136,10 @@ def test_compiled_point_loops_equal_the_plant_called_point_by_point(plant):
     X = problem.offtraj_points(cfg, pl, 50, 1.0)
     rng = np.random.default_rng(np.random.SeedSequence(3).spawn(3)[problem.STREAM_OFFTRAJ])
     ts, d = rng.uniform(0.0, cfg.horizon, 50), rng.normal(size=(50, pl.n))
-    d /= np.linalg.norm(d, axis=1, keepdims=True)
-    r = rng.uniform(size=50) ** (1.0 / pl.n)
+    # the definition in lbexp's order (core/sums.py): each direction's squares summed in index order,
+    # each radius by libm's pow
+    d /= np.array([[math.sqrt(sum_in_order(row * row))] for row in d])
+    r = np.array([math.pow(u, 1.0 / pl.n) for u in rng.uniform(size=50)])
     xd, F, G = np.empty(pl.n), np.empty_like(X), np.empty_like(X)
     for i in range(50):
         pl.xd(ts[i], xd)

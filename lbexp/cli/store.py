@@ -4,6 +4,7 @@ from typing import Annotated, List, Optional
 
 import typer
 
+from .. import NUMERICS_VERSION as NUMERICS
 from ..errors import UserError
 from .app import DEFAULT_STORE, FormatOpt, StoreOpt, check_format, command, open_store, parse_tags, plain, print_table
 
@@ -84,10 +85,26 @@ def tag(
     typer.echo(f"tagged {len(rids)} run(s): {', '.join(f'{k}={v}' for k, v in tags)}")
 
 
-@command(help="Check the store; exit non-zero on any problem.")
-def verify(store: StoreOpt = DEFAULT_STORE):
+@command(interrupted="the store is as it was (a rerun writes only to a scratch store, deleted)",
+         help="Check the store; exit non-zero on any problem. --rerun K: compute K stored runs again here "
+              "(chosen at random, or all) and compare their bits with the store's instead.")
+def verify(
+    store: StoreOpt = DEFAULT_STORE,
+    rerun: Annotated[Optional[str], typer.Option(
+        help="Re-execute K stored runs of this NUMERICS_VERSION (a positive integer, or all) on this machine, in a "
+             "scratch store, and compare every column but provenance and timing, and the digests of their files, "
+             "bit for bit; exit 1 on any difference.")] = None,
+    rerun_seed: Annotated[Optional[int], typer.Option(
+        help="Choose the runs to rerun with this seed (printed when not given), to repeat an audit.")] = None,
+):
+    if rerun is not None:
+        return _rerun(store, rerun, rerun_seed)
+    from ..store.views import other_versions
     st = open_store(store)
     problems = st.verify()
+    note = other_versions(st)
+    if note:
+        typer.echo(note)
     for p in problems:
         typer.echo(p)
     if problems:
@@ -95,6 +112,35 @@ def verify(store: StoreOpt = DEFAULT_STORE):
         return 1
     typer.echo(f"ok: {len(st.finished_ids())} runs, {len(st.failures())} failed, {len(st.parts())} summary part(s) in {store}")
     return 0
+
+
+def _rerun(store, text, seed):
+    from ..config.validate import escaped as escape
+    from ..execution.audit import audit, parse_count
+    k = parse_count(text)
+    st = open_store(store)
+    result = audit(st, k, seed)
+    side = lambda pairs: ", ".join(f"{n} {escape(str(v)) if v not in (None, '') else '(not recorded)'}"  # noqa: E731
+                                   for n, v in pairs)
+    typer.echo(f"rerun {len(result.runs)} of {result.considered} runs of NUMERICS_VERSION {NUMERICS} in {store} "
+               f"on this machine (--rerun-seed {result.sample_seed})")
+    for version, n in sorted(result.other_versions.items()):
+        typer.echo(f"not rerun: {n} run(s) of NUMERICS_VERSION {version}: this lbexp computes version {NUMERICS}, "
+                   "and never serves them as its results (their ids name version-" + version + " results)")
+    for r in result.runs:
+        if r.error:
+            typer.echo(f"{r.run_id}: {escape(r.error)}")
+        elif r.column is None:
+            typer.echo(f"{r.run_id}: same bits")
+        else:
+            typer.echo(f"{r.run_id}: differs, first in {r.column}: stored {escape(repr(r.stored))}, "
+                       f"here {escape(repr(r.here))}")
+            typer.echo(f"  stored on: {side(r.stored_side)}")
+            typer.echo(f"  here:      {side(result.here_side)}")
+    bad = len(result.different)
+    typer.echo(f"{len(result.runs) - bad} of {len(result.runs)} rerun run(s) gave the stored bits"
+               + (f"; {bad} did not" if bad else ""), err=bool(bad))
+    return 1 if bad else 0
 
 
 @command(help="Merge small summary Parquet files; what pandas reads is unchanged.")

@@ -170,8 +170,8 @@ def flat_share(p, x, theta, masks):
     kept = flat = 0
     for j, sl in enumerate(resnet.slopes(x, theta, sizes, p.blocks, p.arch, masks, p.act_code, p.bias, p.slope_lag)):
         on = masks[j, : len(sl)] != 0.0
-        kept += int(on.sum())
-        flat += int((on & (np.abs(sl) < sat_threshold(p.act_code))).sum())
+        kept += int(on.sum())       # exact: a count of booleans, an integer in any order
+        flat += int((on & (np.abs(sl) < sat_threshold(p.act_code))).sum())      # exact: a count too
     return kept, flat
 
 

@@ -17,16 +17,14 @@ import math
 
 import numpy as np
 
-from . import resnet
+from . import resnet, sums
 
 LEARN_THRESHOLD = 1e-6
 
 
-def norm(x):
-    """||x||_2 with the squares summed exactly (math.fsum): the same bits on every CPU. np.linalg.norm
-    of a vector is BLAS's dot, whose summation order depends on the kernel OpenBLAS picks for the
-    CPU, so its last bit moved between machines (tests/golden's theta_moved did)."""
-    return math.sqrt(math.fsum(np.square(np.asarray(x, dtype=float)).ravel()))
+# ||x||_2 exactly rounded (sums.py): np.linalg.norm of a vector is BLAS's dot, whose summation order
+# follows the CPU kernel OpenBLAS picks, so its last bit moved between machines
+norm = sums.norm
 
 
 def _rel(a, b):
@@ -69,6 +67,7 @@ def layer_table(p, raw, every):
         out[good, 1:1 + k1] = 0.0
     for j in range(k1):
         d0 = norm(p.theta0[off[j]:off[j + 1]])
-        diff = np.linalg.norm(TH[:, off[j]:off[j + 1]] - p.theta0[off[j]:off[j + 1]], axis=1)
+        D = TH[:, off[j]:off[j + 1]] - p.theta0[off[j]:off[j + 1]]
+        diff = np.sqrt(sums.rows_fsum(D * D))      # each snapshot's ||V_j(t) - V_j(0)||, as norm() rounds it
         out[good, 1 + k1 + j] = diff / d0 if d0 > 0 else np.where(diff > 0, np.inf, 0.0)
     return out, layer_columns(p)

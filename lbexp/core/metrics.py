@@ -13,32 +13,33 @@
 
 import math
 
-import numpy as np
-
+from . import sums
 from .closed_loop import OK, STATUS
 
 NAMES = ("e", "ferr", "u")
 
 
-def _norm_rms(sums, count):
-    return math.sqrt(float(np.sum(sums)) / count) if count > 0 else math.nan
+def _norm_rms(s, count):
+    """sqrt(sum_i s_i / count), the components summed in order (sums.sequential)."""
+    return math.sqrt(sums.sequential(s) / count) if count > 0 else math.nan
 
 
 def summarize(raw, n, dt, paper_dt):
     """The metrics of `raw`; n: the components of u (the plant's m)."""
     out = {"status": STATUS[raw.status]}
     counts = raw.counts
+    steps = float(counts[0] + counts[1])     # step counts: integers, so their sum is exact
     for q, name in enumerate(NAMES):
-        out[f"{name}_rms"] = _norm_rms(raw.sums[q].sum(axis=0), counts.sum())
+        out[f"{name}_rms"] = _norm_rms(raw.sums[q, 0] + raw.sums[q, 1], steps)     # per component: transient + steady
         out[f"{name}_rms_transient"] = _norm_rms(raw.sums[q, 0], counts[0])
         out[f"{name}_rms_steady"] = _norm_rms(raw.sums[q, 1], counts[1])
-    for suffix, c in (("", counts.sum()), ("_transient", counts[0]), ("_steady", counts[1])):
+    for suffix, c in (("", steps), ("_transient", counts[0]), ("_steady", counts[1])):
         n_paper = c * dt / paper_dt
         out[f"u_paper{suffix}"] = out[f"u_rms{suffix}"] * math.sqrt(n_paper / n) if c > 0 else math.nan
     out["u_max"] = raw.max_abs_u
     out["e_final"] = raw.e_final
-    out["proj_active_share"] = raw.proj_steps / max(1.0, float(counts.sum()))
-    out["proj_rescaled_share"] = raw.rescaled_steps / max(1.0, float(counts.sum()))
+    out["proj_active_share"] = raw.proj_steps / max(1.0, steps)
+    out["proj_rescaled_share"] = raw.rescaled_steps / max(1.0, steps)
     out["proj_overshoot"] = raw.overshoot
     out["diverged_at"] = raw.stop_step * dt if raw.status != OK else math.nan
     out["rhs_evals"] = raw.rhs_evals

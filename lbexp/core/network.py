@@ -9,6 +9,7 @@ multiplies the activation output of hidden layer j (R_0 = I always).
 
 import numpy as np
 
+from . import sums
 from .activations import act_np, dact_np
 
 
@@ -112,13 +113,13 @@ def backward(xa, theta, sizes, masks, code, e, slope_lag=False, transposed=False
 
 
 def phi_batch(X, theta, sizes, code, bias):
-    """Phi(x, I, theta) for each row of X (shape (M, n)) -> (M, n). Plain matrix
-    products (offtraj.py's points): equal to phi to rounding, not to the bit."""
+    """Phi(x, I, theta) for each row of X (shape (M, n)) -> (M, n) (offtraj.py's points): each
+    product in matvec_t's order (sums.matmul_rows), so each row is phi's bits with no masks."""
     Vs = unpack(theta, sizes)
     H = np.hstack([X, np.ones((X.shape[0], 1))]) if bias else X
-    H = H @ Vs[0]
+    H = sums.matmul_rows(H, Vs[0])
     for V in Vs[1:]:
-        H = act_np(code, H) @ V
+        H = sums.matmul_rows(act_np(code, H), V)
     return H
 
 
@@ -142,18 +143,18 @@ def _stacked(THETA, sizes):
 
 def forward_many(XA, THETA, sizes, MASKS, code, slope_lag=False):
     """forward at S points at once (rows of XA (S, L_0), THETA (S, P), MASKS (S, k, width)):
-    (Phi (S, L_{k+1}), zs, acts), each stacked over the points; numpy's stacked products, so equal
-    to forward to rounding, not to the bit."""
+    (Phi (S, L_{k+1}), zs, acts), each stacked over the points; each product in matvec_t's order
+    (sums.stacked_matvec), so each point has forward's bits."""
     Vs = _stacked(THETA, sizes)
     acts, zs = [XA], []
-    h = np.einsum("sa,sab->sb", XA, Vs[0])
+    h = sums.stacked_matvec(XA, Vs[0])
     for j in range(1, len(Vs)):
         phi_j = act_np(code, h)
         m_prev = MASKS[:, j - 2, : sizes[j]] if j >= 2 else None
-        zs.append(np.einsum("sa,sab->sb", m_prev * phi_j, Vs[j - 1]) if slope_lag and j >= 2 else h)
+        zs.append(sums.stacked_matvec(m_prev * phi_j, Vs[j - 1]) if slope_lag and j >= 2 else h)
         a = phi_j * MASKS[:, j - 1, : sizes[j]]
         acts.append(a)
-        h = np.einsum("sa,sab->sb", a, Vs[j])
+        h = sums.stacked_matvec(a, Vs[j])
     return h, zs, acts
 
 
@@ -163,8 +164,8 @@ def layer_jacobian_norms_many(XA, THETA, sizes, MASKS, code, slope_lag=False, G0
 
     Phi'_j[i, (a, b)] = acts_j[a] G_j[i, b] with G_j = d Phi / d z_{j+1} (z_{k+1} = Phi), so its
     Frobenius norm is ||acts_j|| ||G_j||_F; G_k = I and G_{j-1} = (G_j V_j^T) R_j phi_j'; the slope
-    points as forward's (slope_lag included). Stacked matrix products in numpy's order: a diagnostic,
-    equal to jacobian_kron's block norms to rounding, not to the bit.
+    points as forward's (slope_lag included). Every product and norm in an order sums.py fixes (the
+    same bits on every CPU): a diagnostic, equal to jacobian_kron's block norms to rounding.
 
     G0 (S, r, L_{k+1}): a left factor in place of G_k = I (the norms of G0 d Phi / d V_j: a block of a
     composed network, resnet.layer_jacobian_norms_many); through: also return G_{-1} = G_0 V_0^T,
@@ -175,12 +176,12 @@ def layer_jacobian_norms_many(XA, THETA, sizes, MASKS, code, slope_lag=False, G0
     G = np.broadcast_to(np.eye(sizes[-1]), (S, sizes[-1], sizes[-1])) if G0 is None else G0
     out = np.empty((S, k1))
     for j in range(k1 - 1, -1, -1):
-        out[:, j] = np.linalg.norm(acts[j], axis=1) * np.linalg.norm(G, axis=(1, 2))
+        out[:, j] = sums.rows_norm(acts[j]) * sums.rows_norm(G)
         if j > 0:
             z = zs[j - 1]
-            G = np.matmul(G, np.swapaxes(Vs[j], 1, 2)) * (MASKS[:, j - 1, : sizes[j]] * dact_np(code, z, act_np(code, z)))[:, None, :]
+            G = sums.stacked_matmul_t(G, Vs[j]) * (MASKS[:, j - 1, : sizes[j]] * dact_np(code, z, act_np(code, z)))[:, None, :]
     if through:
-        return out, np.matmul(G, np.swapaxes(Vs[0], 1, 2))
+        return out, sums.stacked_matmul_t(G, Vs[0])
     return out
 
 

@@ -1,10 +1,12 @@
 """Off-trajectory approximation error ||f(x) - Phi(x, I, theta)|| at given points (no dropout);
 for a second-order plant, f is q_ddot's drift (the last m entries of the plant's f)."""
 
+import math
+
 import numpy as np
 from numba import njit
 
-from . import plants, resnet
+from . import plants, resnet, sums
 
 
 def offtraj(plant, theta, sizes, code, bias, X, at=None, net_on=True, blocks=1, arch=resnet.DENSE):
@@ -26,8 +28,8 @@ def offtraj(plant, theta, sizes, code, bias, X, at=None, net_on=True, blocks=1, 
     Y = X if at is None else np.broadcast_to(np.asarray(at, dtype=float), X.shape)
     # the network estimates f's last m entries (all of f for a first-order plant; q_ddot's drift for a second-order one)
     estimate = resnet.phi_batch(Y, theta, sizes, blocks, arch, code, bias) if net_on else 0.0
-    err = np.linalg.norm(F[:, X.shape[1] - int(sizes[-1]):] - estimate, axis=1)
-    return float(np.sqrt(np.mean(err ** 2))), float(np.max(err))
+    err = sums.rows_norm(F[:, X.shape[1] - int(sizes[-1]):] - estimate)
+    return math.sqrt(sums.mean_fsum(err * err)), float(np.max(err))
 
 
 @njit(cache=True, error_model="numpy")

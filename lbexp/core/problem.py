@@ -15,7 +15,7 @@ from dataclasses import dataclass
 import numpy as np
 from numba import njit
 
-from . import activations, disturbance, dropout, integrate, network, plants, resnet
+from . import activations, disturbance, dropout, integrate, network, plants, resnet, sums
 from .plants.base import Plant
 
 STREAM_INIT, STREAM_MASKS, STREAM_OFFTRAJ, STREAM_PROCESS, STREAM_MEASURE, STREAM_PARAMS = range(6)
@@ -141,7 +141,7 @@ def build(cfg, plant, init_weights=None, file_masks=None):
     if proj.kind in ("none", "sigma"):
         theta_bar = math.inf
     elif proj.theta_bar is None:
-        theta_bar = float(proj.margin) * float(np.linalg.norm(theta0))
+        theta_bar = float(proj.margin) * sums.norm(theta0)     # exactly rounded: it enters the dynamics
     else:
         theta_bar = float(proj.theta_bar)
 
@@ -192,7 +192,7 @@ def _xd_rms(plant, n_steps, dt):
     else:
         for i, t in enumerate(ts):
             plant.xd(t, X[i])
-    return np.sqrt(np.mean(X * X, axis=0))
+    return np.sqrt(sums.rows_fsum((X * X).T) / len(ts))        # each component's mean square, exactly rounded
 
 
 def offtraj_points(cfg, plant, n_points, radius):
@@ -204,8 +204,10 @@ def offtraj_points(cfg, plant, n_points, radius):
     n = plant.n
     ts = rng.uniform(0.0, float(cfg.horizon), n_points)
     d = rng.normal(size=(n_points, n))
-    d /= np.linalg.norm(d, axis=1, keepdims=True)
-    r = radius * rng.uniform(size=n_points) ** (1.0 / n)
+    d /= sums.rows_norm(d)[:, None]
+    # u^(1/n) by libm's pow, one scalar at a time: numpy's power on an array dispatches to SIMD
+    # kernels (SVML's with AVX-512) whose last bit differs from the scalar one (tests/test_portable.py)
+    r = radius * np.array([math.pow(u, 1.0 / n) for u in rng.uniform(size=n_points)], dtype=float)
     out = np.empty((n_points, n))
     plant_code = plants.code(plant)
     if plant_code >= 0:

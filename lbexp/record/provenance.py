@@ -18,8 +18,8 @@ from .. import NUMERICS_VERSION, __version__
 # every package whose version can move the last bits of a result, as columns (hydra-core as hydra_core)
 PACKAGES = ("numpy", "numba", "llvmlite", "scipy", "pyarrow", "hydra-core", "omegaconf")
 COLUMNS = ("numerics", "lbexp_version", "source_digest", "git_commit", "git_describe", "dirty", "python",
-           *(p.replace("-", "_") for p in PACKAGES), "cpu", "cpu_target", "vector_bits", "host", "started_at",
-           "command")
+           *(p.replace("-", "_") for p in PACKAGES), "cpu", "cpu_target", "vector_bits", "blas_core", "host",
+           "started_at", "command")
 TYPES = {"dirty": "bool", "vector_bits": "int"}     # the rest are text
 PACKAGE_DIR = Path(__file__).resolve().parent
 
@@ -69,6 +69,35 @@ def cpu_model():
     return platform.processor() or platform.machine()
 
 
+# the functions OpenBLAS builds export that name the kernel they picked for this CPU (numpy's wheels
+# bundle scipy-openblas, whose symbols carry a prefix and suffix)
+CORENAME = ("scipy_openblas_get_corename64_", "scipy_openblas_get_corename", "openblas_get_corename64_",
+            "openblas_get_corename")
+
+
+def blas_core():
+    """The kernel numpy's OpenBLAS runs on this CPU (Haswell, SkylakeX, Zen, ...: OPENBLAS_CORETYPE
+    overrides it), or '' where it cannot be asked. Since NUMERICS_VERSION 4 nothing a run stores
+    depends on it; it is recorded so that a difference found by lbexp verify --rerun names it."""
+    import ctypes
+    import glob
+    import os
+
+    import numpy
+    base = os.path.dirname(os.path.dirname(numpy.__file__))
+    for path in sorted(glob.glob(os.path.join(base, "numpy.libs", "*openblas*"))) + ["libopenblas.so.0"]:
+        try:
+            lib = ctypes.CDLL(path)
+        except OSError:
+            continue
+        for name in CORENAME:
+            fn = getattr(lib, name, None)
+            if fn is not None:
+                fn.restype = ctypes.c_char_p
+                return (fn() or b"").decode(errors="replace").strip()
+    return ""
+
+
 @lru_cache(maxsize=1)
 def static():
     """The columns that are the same for every run of this process."""
@@ -77,6 +106,7 @@ def static():
     name, bits = target.cpu_target()
     out = {"numerics": str(NUMERICS_VERSION), "lbexp_version": __version__, "source_digest": source_digest(),
            "git_commit": commit, "git_describe": describe, "dirty": dirty, "python": platform.python_version(),
-           "cpu": cpu_model(), "cpu_target": name, "vector_bits": bits, "host": socket.gethostname()}
+           "cpu": cpu_model(), "cpu_target": name, "vector_bits": bits, "blas_core": blas_core(),
+           "host": socket.gethostname()}
     out.update({p.replace("-", "_"): _version(p) for p in PACKAGES})
     return out

@@ -33,6 +33,7 @@ from ..record.columns import METRICS, canonical, flatten, summary_schema, summar
 from ..record.identity import DIGESTS, physics, run_id
 from .files import LAYOUT, MARKER, config_text, layout, read_part
 from .store import Store
+from .views import other_versions
 
 UNKNOWN = "unknown"
 RENAMED = {"eval": "offtraj"}                     # config groups renamed since layout 1
@@ -75,7 +76,8 @@ def migrate(root):
         raise UserError(f"no lbexp store at {root}", "--store")
     have = layout(root)
     if have == LAYOUT:
-        return [f"{root} already has layout {LAYOUT}: nothing to do"]
+        note = other_versions(old)
+        return [f"{root} already has layout {LAYOUT}: nothing to do"] + ([note] if note else [])
     if have != 1:
         raise UserError(f"{root} has layout {have}, which this release cannot convert", "--store")
     if backup.exists():
@@ -98,8 +100,9 @@ def migrate(root):
             raise
     os.rename(root, backup)
     os.rename(tmp, root)
+    note = other_versions(Store(root))
     return lines + [f"converted {root} to layout {LAYOUT}; the original is kept as {backup} (delete it when "
-                    "satisfied)"]
+                    "satisfied)"] + ([note] if note else [])
 
 
 def _leftovers(root):

@@ -42,6 +42,22 @@ def current(store):
     return canonical(df[keep]), int((~keep).sum())
 
 
+def other_versions(store):
+    """One line for the user on the store's runs of other NUMERICS_VERSIONs, or None: they keep their
+    ids (the version enters every run id), so no run of this version is ever served from them."""
+    if not store.exists():
+        return None
+    df = store.summary(columns=["numerics"])
+    old = df["numerics"].astype(str).value_counts().to_dict() if len(df) else {}
+    old.pop(str(NUMERICS_VERSION), None)
+    if not old:
+        return None
+    counts = ", ".join(f"{n} of NUMERICS_VERSION {v}" for v, n in sorted(old.items()))
+    return (f"{counts}: kept under their run ids, never served as NUMERICS_VERSION {NUMERICS_VERSION} results "
+            f"(reports and ls read version {NUMERICS_VERSION} only; `lbexp run` computes such configs anew; "
+            "`lbexp query` reads them, numerics = 'N')")
+
+
 # A report's bootstrap resamples rows by position and its sums run in row order, and the store holds
 # rows in the order the runs finished, which the workers' timing sets: in that order two stores of
 # the same runs would give intervals that differ in the third digit.

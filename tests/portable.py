@@ -1,0 +1,79 @@
+"""Every code path of a run, stored, in one process: `python -m tests.portable STORE`.
+
+tests/test_portable.py runs this under several CPU kernels (OPENBLAS_CORETYPE, NPY_DISABLE_CPU_FEATURES)
+and compares the stores it leaves: their summary rows (every column but timing and provenance) and
+the digests of every run's files must be equal, for a run id names one result on every machine.
+The cases are short, so the whole set costs seconds once the kernels are compiled.
+"""
+
+import sys
+
+# one short run: 0.06 s at dt 1e-3, masks every 0.01 s, the projection ball tight enough to act
+BASE = ["horizon=0.06", "solver.dt=1e-3", "record.interval=0.002", "dropout.period=0.01", "dropout.until=0.04",
+        "gains.gamma_switch=[0.03]", "metrics.transient_end=0.03", "offtraj.points=40"]
+SMALL = ["network.depth=2", "network.width=4", "dropout.keep=2"]
+COMPOSED = ["horizon=0.06", "record.interval=0.01", "offtraj.points=40", "network.blocks=3", "solver.dt=0.002"]
+# name -> (overrides, seeds); a name is a stored study, so the comparison says which case moved
+CASES = {
+    "dense_random": (BASE + ["projection.margin=1.05"], (0, 1)),
+    "dense_euler": (BASE + ["solver=euler", "projection.margin=1.05"], (0,)),
+    "policy_authors": (BASE + ["dropout.policy=authors"], (0,)),
+    "policy_keep_last": (BASE + ["dropout.policy=keep_last"], (0,)),
+    "no_dropout": ([o for o in BASE if not o.startswith("dropout.")] + ["dropout=none"], (0,)),
+    "sigma": (BASE + ["projection=sigma", "projection.sigma=0.5"], (0,)),
+    "resnet": (COMPOSED + ["variant=resnet_res"], (0,)),
+    "mono": (COMPOSED + ["variant=resnet_mono", "projection=ball", "projection.margin=1.05"], (0,)),
+    "chain": (COMPOSED + ["variant=resnet_chain", "projection=sigma", "projection.sigma=0.5"], (0,)),
+    "second": (BASE + SMALL + ["plant=second"], (0,)),
+    "five_state": (BASE + SMALL + ["plant=five_state"], (0,)),
+    "two_link": (BASE + SMALL + ["plant=two_link", "gains.alpha=5", "disturbance.uncertainty=0.2"], (0,)),
+    "resnet10": (BASE + SMALL + ["plant=resnet10"], (0,)),
+    "user_plant": (BASE + SMALL + ["plant.name=custom", "plant.target=tests.user_plants:pendulum"], (0,)),
+    "noise_sine": (BASE + ["disturbance=sine", "disturbance.amplitude=0.5", "disturbance.noise_snr_db=20"], (0,)),
+    "white": (BASE + ["disturbance=white", "disturbance.amplitude=0.5"], (0,)),
+    "band": (BASE + ["disturbance=band", "disturbance.amplitude=0.5", "disturbance.frequency=3"], (0,)),
+    # solver.batch is not hashed: each lane count gets configs of its own, or its runs would be served
+    "batch_1": (BASE + ["solver.batch=1", "projection.margin=1.05", "gains.ke=4"], range(2)),
+    "batch_4": (BASE + ["solver.batch=4", "projection.margin=1.05", "gains.ke=6"], range(4)),
+    "batch_8": (BASE + ["solver.batch=8", "projection.margin=1.05", "gains.ke=7"], range(8)),
+}
+# what a row may differ in between machines: how long it took and where it ran
+TIMING = ("wall_s", "started_at")
+
+
+def fill(store_dir, names=None):
+    """Run CASES (or those named) into the store at store_dir, serially, in this process."""
+    from lbexp.config.compose import compose
+    from lbexp.config.resolved import replace
+    from lbexp.execution import runner
+    from lbexp.store import Store
+    store = Store(store_dir)
+    for name in names or CASES:
+        overrides, seeds = CASES[name]
+        cfg = compose(overrides)
+        cfgs = [replace(cfg, seed=s, study=name) for s in seeds]
+        tally = runner.sweep(cfgs, store, runner.Options(executor="serial", quiet=True))
+        if tally.failed:
+            raise SystemExit(f"case {name}: {tally.failed} run(s) failed")
+    return store
+
+
+def results(store_dir):
+    """The store's summary rows, one per run id, without the columns a machine may change
+    (record.provenance's, timing): {run_id: {column: value}}, NaN as the text 'nan' so that
+    rows compare with ==."""
+    import math
+
+    from lbexp.record.provenance import COLUMNS as PROVENANCE
+    from lbexp.store import Store
+    df = Store(store_dir).summary()
+    drop = [c for c in df.columns if c in PROVENANCE or c in TIMING]
+    out = {}
+    for row in df.drop(columns=drop).to_dict("records"):
+        out[row.pop("run_id")] = {k: ("nan" if isinstance(v, float) and math.isnan(v) else
+                                      (v.hex() if isinstance(v, float) else v)) for k, v in row.items()}
+    return out
+
+
+if __name__ == "__main__":
+    fill(sys.argv[1], sys.argv[2:] or None)
