@@ -4,6 +4,7 @@ the running NUMERICS_VERSION, one run's labels."""
 import pyarrow as pa
 
 from .. import NUMERICS_VERSION
+from ..errors import UserError
 from ..status import Status
 from .files import LABEL_SCHEMA, PART_KINDS, TAG_SCHEMA, unreadable
 
@@ -47,7 +48,10 @@ def other_versions(store):
     ids (the version enters every run id), so no run of this version is ever served from them."""
     if not store.exists():
         return None
-    df = store.summary(columns=["numerics"])
+    try:
+        df = store.summary(columns=["numerics"])
+    except UserError:       # an unreadable part: verify names it, and this note waits for a readable store
+        return None
     old = df["numerics"].astype(str).value_counts().to_dict() if len(df) else {}
     old.pop(str(NUMERICS_VERSION), None)
     if not old:
