@@ -164,3 +164,32 @@ def test_verify_and_migrate_say_plainly_that_older_versions_are_never_served(tmp
     assert note in r.output
     r = invoke("verify", "--store", store, "--rerun", "1")
     assert r.exit_code == 2 and "no runs of NUMERICS_VERSION 4 to rerun" in r.output and "of version 2" in r.output
+
+
+def test_a_store_of_version_3_keeps_its_ids_and_is_never_served_as_version_4(tmp_path):
+    """Runs stored by an lbexp of NUMERICS_VERSION 3 (made here by one whose version is set to 3
+    before anything reads it): verify finds them sound under their own ids, a sweep of the same
+    configs computes them anew instead of serving them, ls shows the new runs only, and
+    verify --rerun leaves the old ones alone, saying so."""
+    store = tmp_path / "runs"
+    code = ("import sys, lbexp; lbexp.NUMERICS_VERSION = 3\n"
+            "from lbexp.cli import main\n"
+            f"sys.argv = ['lbexp', 'run', '--multirun', *{TINY!r}, 'seed=0,1', 'runner.executor=serial', '--store', {str(store)!r}, '-q']\n"
+            "main()\n")
+    out = subprocess.run([sys.executable, "-c", code], cwd=ROOT, capture_output=True, text=True, timeout=600)
+    assert out.returncode == 0, out.stderr[-2000:]
+    old = Store(store).summary()
+    assert set(old["numerics"]) == {"3"} and len(old) == 2
+    r = invoke("verify", "--store", store)
+    assert r.exit_code == 0 and "2 of NUMERICS_VERSION 3: kept under their run ids" in r.output, r.output
+    r = invoke("run", "--multirun", *TINY, "seed=0,1", "--store", store)
+    assert r.exit_code == 0 and "2 ok" in r.output and "0 skipped" in r.output, r.output
+    now = Store(store).summary()
+    assert len(now) == 4 and not set(now["run_id"][now["numerics"] == "4"]) & set(old["run_id"])
+    from lbexp.store.views import current
+    rows, n_old = current(Store(store))                  # what every report reads
+    assert n_old == 2 and set(rows["numerics"]) == {"4"} and len(rows) == 2
+    r = invoke("ls", "--store", store, "--where", "numerics=4", "--format", "csv")
+    assert r.exit_code == 0 and not any(rid in r.output for rid in old["run_id"])
+    r = invoke("verify", "--store", store, "--rerun", "all")
+    assert r.exit_code == 0 and r.output.count("same bits") == 2 and "not rerun: 2 run(s) of NUMERICS_VERSION 3" in r.output

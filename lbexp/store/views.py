@@ -58,8 +58,8 @@ def other_versions(store):
         return None
     counts = ", ".join(f"{n} of NUMERICS_VERSION {v}" for v, n in sorted(old.items()))
     return (f"{counts}: kept under their run ids, never served as NUMERICS_VERSION {NUMERICS_VERSION} results "
-            f"(reports and ls read version {NUMERICS_VERSION} only; `lbexp run` computes such configs anew; "
-            "`lbexp query` reads them, numerics = 'N')")
+            f"(`lbexp run` computes such configs anew; reports read version {NUMERICS_VERSION} only; ls and query "
+            "list every version's rows, with their numerics)")
 
 
 # A report's bootstrap resamples rows by position and its sums run in row order, and the store holds
