@@ -19,6 +19,7 @@ CASES = {
     "dense_euler": (BASE + ["solver=euler", "projection.margin=1.05"], (0,)),
     "policy_authors": (BASE + ["dropout.policy=authors"], (0,)),
     "policy_keep_last": (BASE + ["dropout.policy=keep_last"], (0,)),
+    "policy_file": (BASE + ["dropout.policy=file", "dropout.masks_file={masks}"], (0,)),
     "no_dropout": ([o for o in BASE if not o.startswith("dropout.")] + ["dropout=none"], (0,)),
     "sigma": (BASE + ["projection=sigma", "projection.sigma=0.5"], (0,)),
     "resnet": (COMPOSED + ["variant=resnet_res"], (0,)),
@@ -41,16 +42,43 @@ CASES = {
 TIMING = ("wall_s", "started_at")
 
 
+def masks_file(path, depth=7, width=10, periods=3):
+    """dropout.masks_file's masks, a fixed pattern, written with fixed zip metadata: the same bytes
+    (so the same digest and run id) in every process that writes it."""
+    import io
+    import zipfile
+
+    import numpy as np
+    masks = np.zeros((periods, depth, width))
+    for q in range(periods):
+        for j in range(depth):
+            masks[q, j, [(q + j + i) % width for i in range(1 + (q + j) % width)]] = 1.0
+    import os
+    buf = io.BytesIO()
+    np.lib.format.write_array(buf, masks, allow_pickle=False)
+    tmp = f"{path}.{os.getpid()}"
+    with zipfile.ZipFile(tmp, "w") as z:
+        z.writestr(zipfile.ZipInfo("masks.npy", date_time=(1980, 1, 1, 0, 0, 0)), buf.getvalue())
+    os.replace(tmp, path)        # whole, whoever reads it meanwhile
+    return path
+
+
 def fill(store_dir, names=None):
     """Run CASES (or those named) into the store at store_dir, serially, in this process."""
+    from pathlib import Path
+
     from lbexp.config.compose import compose
     from lbexp.config.resolved import replace
     from lbexp.execution import runner
     from lbexp.store import Store
     store = Store(store_dir)
+    # beside the store, not in it (a store holds only what lbexp writes), and one path for the stores
+    # of one directory: the path is in the stored config file, whose digest is compared
+    Path(store_dir).parent.mkdir(parents=True, exist_ok=True)
+    masks = masks_file(Path(store_dir).parent / "masks.npz")
     for name in names or CASES:
         overrides, seeds = CASES[name]
-        cfg = compose(overrides)
+        cfg = compose([o.format(masks=masks) for o in overrides])
         cfgs = [replace(cfg, seed=s, study=name) for s in seeds]
         tally = runner.sweep(cfgs, store, runner.Options(executor="serial", quiet=True))
         if tally.failed:
@@ -60,14 +88,17 @@ def fill(store_dir, names=None):
 
 def results(store_dir):
     """The store's summary rows, one per run id, without the columns a machine may change
-    (record.provenance's, timing): {run_id: {column: value}}, NaN as the text 'nan' so that
+    (record.provenance's, timing, the paths of input files): {run_id: {column: value}}, NaN as the text 'nan' so that
     rows compare with ==."""
     import math
 
     from lbexp.record.provenance import COLUMNS as PROVENANCE
     from lbexp.store import Store
+    from lbexp.record.identity import DIGESTS
     df = Store(store_dir).summary()
-    drop = [c for c in df.columns if c in PROVENANCE or c in TIMING]
+    # where the input files lay differs between stores; what they hold is compared (digest.<name>)
+    paths = {DIGESTS["init_file"], DIGESTS["masks_file"], DIGESTS["depends"]}
+    drop = [c for c in df.columns if c in PROVENANCE or c in TIMING or c in paths]
     out = {}
     for row in df.drop(columns=drop).to_dict("records"):
         out[row.pop("run_id")] = {k: ("nan" if isinstance(v, float) and math.isnan(v) else

@@ -76,7 +76,8 @@ def _first_difference(a, b):
 def stores(tmp_path_factory):
     envs = environments()
     base = tmp_path_factory.mktemp("portable")
-    with ThreadPoolExecutor(2) as pool:
+    # one at a time: beside the suite's own workers, two more processes would only share the same two cores
+    with ThreadPoolExecutor(1) as pool:
         futures = {name: pool.submit(_fill, base / name, env) for name, env in envs.items()}
         return {name: f.result() for name, f in futures.items()}
 
@@ -107,7 +108,7 @@ def test_the_cases_exercise_what_they_claim(stores):
         assert len(seen) >= 2, (key, seen)
     assert {"dense", "resnet", "mono", "chain"} <= {r["network.arch"] for r in vals}
     assert {"paper", "second", "five_state", "two_link", "resnet10", "custom"} <= {r["plant.name"] for r in vals}
-    assert {"random", "authors", "keep_last"} <= {r["dropout.policy"] for r in vals}
+    assert {"random", "authors", "keep_last", "file"} <= {r["dropout.policy"] for r in vals}
     assert {"ball", "sigma"} <= {r["projection.kind"] for r in vals}
     assert any(r["disturbance.noise_snr_db"] not in (None, "nan") for r in vals)
 
