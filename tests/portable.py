@@ -92,9 +92,9 @@ def results(store_dir):
     rows compare with ==."""
     import math
 
+    from lbexp.record.identity import DIGESTS
     from lbexp.record.provenance import COLUMNS as PROVENANCE
     from lbexp.store import Store
-    from lbexp.record.identity import DIGESTS
     df = Store(store_dir).summary()
     # where the input files lay differs between stores; what they hold is compared (digest.<name>)
     paths = {DIGESTS["init_file"], DIGESTS["masks_file"], DIGESTS["depends"]}
