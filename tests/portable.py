@@ -11,8 +11,11 @@ import sys
 # one short run: 0.06 s at dt 1e-3, masks every 0.01 s, the projection ball tight enough to act
 BASE = ["horizon=0.06", "solver.dt=1e-3", "record.interval=0.002", "dropout.period=0.01", "dropout.until=0.04",
         "gains.gamma_switch=[0.03]", "metrics.transient_end=0.03", "offtraj.points=40"]
-SMALL = ["network.depth=2", "network.width=4", "dropout.keep=2"]
-COMPOSED = ["horizon=0.06", "record.interval=0.01", "offtraj.points=40", "network.blocks=3", "solver.dt=0.002"]
+# the shapes other tests compile too (tests/test_plants.py's SMALL for the other plants, the golden
+# user plant's, the Lb-ResNet variants' own): on an empty kernel cache each new shape is a compilation
+SMALL = ["network.depth=3", "network.width=6"]
+USER = ["network.depth=2", "network.width=4", "dropout.keep=2"]
+COMPOSED = ["horizon=0.06", "record.interval=0.01", "offtraj.points=40", "solver.dt=0.002"]
 # name -> (overrides, seeds); a name is a stored study, so the comparison says which case moved
 CASES = {
     "dense_random": (BASE + ["projection.margin=1.05"], (0, 1)),
@@ -29,7 +32,7 @@ CASES = {
     "five_state": (BASE + SMALL + ["plant=five_state"], (0,)),
     "two_link": (BASE + SMALL + ["plant=two_link", "gains.alpha=5", "disturbance.uncertainty=0.2"], (0,)),
     "resnet10": (BASE + SMALL + ["plant=resnet10"], (0,)),
-    "user_plant": (BASE + SMALL + ["plant.name=custom", "plant.target=tests.user_plants:pendulum"], (0,)),
+    "user_plant": (BASE + USER + ["plant.name=custom", "plant.target=tests.user_plants:pendulum"], (0,)),
     "noise_sine": (BASE + ["disturbance=sine", "disturbance.amplitude=0.5", "disturbance.noise_snr_db=20"], (0,)),
     "white": (BASE + ["disturbance=white", "disturbance.amplitude=0.5"], (0,)),
     "band": (BASE + ["disturbance=band", "disturbance.amplitude=0.5", "disturbance.frequency=3"], (0,)),

@@ -1,7 +1,6 @@
 """lbexp verify --rerun: stored runs computed again here, compared bit for bit with the store's rows
 and file digests; old versions named, never rerun; bad input one line, exit 2, nothing written."""
 
-import os
 import subprocess
 import sys
 from pathlib import Path
@@ -132,20 +131,6 @@ def test_a_store_without_runs_is_one_line_exit_2(tmp_path):
     assert _listing(empty) == before
     r = invoke("verify", "--store", tmp_path / "nothing", "--rerun", "1")
     assert r.exit_code == 2 and not (tmp_path / "nothing").exists()
-
-
-def test_a_store_filled_under_other_cpu_kernels_gives_the_same_bits_here(tmp_path):
-    """The audit a user runs on a store from another machine: filled under OpenBLAS's Prescott kernels
-    and numpy without SIMD, in another process, and rerun here."""
-    from .test_portable import _numpy_dispatch
-    store = tmp_path / "other"
-    env = {**os.environ, "OPENBLAS_CORETYPE": "Prescott", "NPY_DISABLE_CPU_FEATURES": _numpy_dispatch()}
-    out = subprocess.run([sys.executable, "-m", "tests.portable", str(store), "dense_random", "batch_4", "sigma"],
-                         cwd=ROOT, env=env, capture_output=True, text=True, timeout=600)
-    assert out.returncode == 0, out.stderr[-2000:]
-    r = invoke("verify", "--store", store, "--rerun", "all")
-    assert r.exit_code == 0, r.output
-    assert r.output.count("same bits") == 7
 
 
 def test_verify_and_migrate_say_plainly_that_older_versions_are_never_served(tmp_path):

@@ -73,9 +73,14 @@ def _first_difference(a, b):
 
 
 @pytest.fixture(scope="module")
-def stores(tmp_path_factory):
+def base(tmp_path_factory):
+    return tmp_path_factory.mktemp("portable")
+
+
+@pytest.fixture(scope="module")
+def stores(base):
+    """name -> the results() of the store filled under that environment (base / name)."""
     envs = environments()
-    base = tmp_path_factory.mktemp("portable")
     # one at a time: beside the suite's own workers, two more processes would only share the same two cores
     with ThreadPoolExecutor(1) as pool:
         futures = {name: pool.submit(_fill, base / name, env) for name, env in envs.items()}
@@ -89,6 +94,15 @@ def test_every_code_path_stores_the_same_rows_and_digests_under_every_cpu_kernel
     for name in names[1:]:
         diff = _first_difference(ref, stores[name])
         assert diff is None, f"{names[0]} against {name}: run {diff[0]}, column {diff[1]}: {diff[2]!r} != {diff[3]!r}"
+
+
+def test_a_store_filled_under_other_cpu_kernels_gives_the_same_bits_here(stores, base):
+    """The audit a user runs on a store from another machine: filled under OpenBLAS's Prescott
+    kernels in another process, six of its runs chosen at random and computed again here."""
+    from tests.helpers import invoke
+    r = invoke("verify", "--store", base / "Prescott", "--rerun", "6", "--rerun-seed", "1")
+    assert r.exit_code == 0, r.output
+    assert r.output.count("same bits") == 6
 
 
 def test_the_cases_exercise_what_they_claim(stores):
