@@ -1,8 +1,33 @@
-"""The Python API for notebooks: compose a config, run it, get metrics and trajectories. No store."""
+"""The Python API for notebooks: compose a config, run it, get metrics and trajectories. No store.
 
-from .config.compose import compose, with_seed  # noqa: F401
-from .config.resolved import replace  # noqa: F401
-from .execution.simulate import Result, simulate  # noqa: F401
+It checks what it is given exactly as the command line does: a config made by `replace` (which
+changes keys without validating) is validated before it runs, so a plant.x0 of the wrong length
+is the CLI's one-line error, not a state array read past its end; a string where a list of
+overrides belongs, or a dict where a config belongs, is one clear TypeError.
+"""
+
+from .config.compose import compose as _compose
+from .config.compose import with_seed  # noqa: F401
+from .config.resolved import replace, require  # noqa: F401
+from .execution.simulate import Result
+from .execution.simulate import simulate as _simulate
 from .record.identity import run_id  # noqa: F401
 
 __all__ = ["compose", "with_seed", "replace", "simulate", "run_id", "Result"]
+
+
+def compose(overrides=(), config_dir=None):
+    """The resolved, validated config for a list of Hydra override strings:
+    compose(["dropout=none", "horizon=1"])."""
+    if isinstance(overrides, (str, bytes)):
+        raise TypeError(f"compose takes a list of override strings, not a string: compose([{overrides!r}])")
+    return _compose(overrides, config_dir)
+
+
+def simulate(cfg, p=None, file_digests=None):
+    """Run a resolved config (compose's, or replace's of one), validated first as `lbexp run`
+    validates it; never raises on divergence (status 'diverged')."""
+    from .config.validate import validate
+    require(cfg, "simulate")
+    validate(cfg)
+    return _simulate(cfg, p, file_digests)

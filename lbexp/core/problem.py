@@ -146,6 +146,8 @@ def build(cfg, plant, init_weights=None, file_masks=None):
         theta_bar = float(proj.theta_bar)
 
     x0 = np.array(plant.x0 if cfg.plant.x0 is None else cfg.plant.x0, dtype=float)
+    if x0.shape != (plant.n,):      # the compiled loops index the state by the plant's n: never past it
+        raise ValueError(f"plant.x0: needs {plant.n} values for this plant, got {x0.size}")
     rec = cfg.record
     dist = _disturbance(cfg.disturbance, plant, n_steps, dt, streams)
     return Problem(

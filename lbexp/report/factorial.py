@@ -22,6 +22,7 @@ import numpy as np
 from ..errors import UserError
 from ..record.columns import shown_in
 from . import fmt, fmt_pct, output_dir, stale_note
+from .figures import error_bars
 from .outcomes import BEYOND, improvement, lift, runs, scores
 from .stats import BOOT_RESAMPLES, BOOT_SEED, holm
 
@@ -223,7 +224,7 @@ def _figure(rows, path):
         main = [r for r in rows if r["metric"] == m and r["order"] == 1]
         ax = axes[0, col]
         y = np.array([r["estimate"] for r in main])
-        err = [np.nan_to_num(y - [r["lo"] for r in main]), np.nan_to_num(np.array([r["hi"] for r in main]) - y)]
+        err = error_bars(y, [r["lo"] for r in main], [r["hi"] for r in main])
         ax.errorbar(range(k), y, yerr=err, fmt="o", capsize=3)
         ax.axhline(0, color="0.5", lw=0.8)
         ax.set_xticks(range(k), FACTORS, fontsize=7)

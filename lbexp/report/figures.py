@@ -13,6 +13,17 @@ FIGURES = {"fig2": ("dnn", "dropout"), "fig3": ("period_0.2", "period_0.05"),
 COLORS = ("tab:blue", "tab:red")
 
 
+def error_bars(estimate, lo, hi):
+    """matplotlib's yerr for intervals [lo, hi] around estimates: (2, n), never negative. An estimate
+    that rounding puts 1e-16 outside its own interval, or a bound that is not finite, gets a bar of
+    0 on that side, where matplotlib would refuse the figure (and the report with it)."""
+    y, lo, hi = (np.asarray(v, dtype=float) for v in (estimate, lo, hi))
+    with np.errstate(invalid="ignore"):
+        below, above = y - lo, hi - y
+    return np.vstack([np.where(np.isfinite(below), np.maximum(below, 0.0), 0.0),
+                      np.where(np.isfinite(above), np.maximum(above, 0.0), 0.0)])
+
+
 def norms(store, rid):
     """(t, ||e(t)||, ||f - Phi_hat(t)||) from a stored trajectory, read once per file version (the
     figures of a report read the DNN's runs four times): keyed on the file's size and mtime, so a

@@ -13,6 +13,7 @@ import numpy as np
 from ..errors import UserError
 from ..record.columns import METRICS, canonical, config_columns
 from . import file_stem, output_dir, stale_note
+from .figures import error_bars
 from .outcomes import DIVERGED, runs, scores
 from .stats import median_ci, wilson
 
@@ -129,8 +130,8 @@ def write_grid_report(store, study, x, y, metric, heatmap, out_dir, where=()):
             else:           # categories have no order between them: points with error bars, side by side
                 at = pos + (g - (len(groups) - 1) / 2) * 0.8 / max(1, len(groups))
                 med = sub["median"].to_numpy()
-                err = np.vstack([med - sub["lo"].to_numpy(), sub["hi"].to_numpy() - med])
-                ax.errorbar(at, med, yerr=np.where(np.isnan(err), 0, err), fmt="o", ms=3, lw=0.8, capsize=2,
+                err = error_bars(med, sub["lo"].to_numpy(), sub["hi"].to_numpy())
+                ax.errorbar(at, med, yerr=err, fmt="o", ms=3, lw=0.8, capsize=2,
                             label=label)
             if lost.any():
                 ax.plot(at[lost], np.ones(lost.sum()), "^", color="k", ms=4, transform=ax.get_xaxis_transform())

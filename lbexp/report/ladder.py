@@ -20,6 +20,7 @@ import numpy as np
 
 from ..errors import UserError
 from . import fmt, fmt_pct, output_dir, stale_note
+from .figures import error_bars
 from .outcomes import DIVERGED, improvement, median, runs, scores
 from .paper import CLAIMS
 from .stats import paired_table, pairs_note
@@ -192,7 +193,7 @@ def _figure(rows, path, select):
         hi = np.array([r["ci_high"] for r in sub])
         fin = np.isfinite(y)            # a median of -inf (over half the pairs lost to a divergence) has no point
         y = np.where(fin, y, np.nan)
-        err = [np.where(np.isfinite(y - lo), y - lo, 0.0), np.where(np.isfinite(hi - y), hi - y, 0.0)]
+        err = error_bars(y, lo, hi)
         ax.errorbar(x, y, yerr=err, fmt="o-", color="tab:blue", capsize=3, label="every seed: median, 95 % CI")
         ax.plot(x, [r["surv_median_pct"] for r in sub], "x", color="0.4", label="survivors only: median")
         for xi in x[~fin]:
