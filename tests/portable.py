@@ -66,23 +66,31 @@ def masks_file(path, depth=7, width=10, periods=3):
     return path
 
 
-def fill(store_dir, names=None):
-    """Run CASES (or those named) into the store at store_dir, serially, in this process."""
+def configs(directory, names=None):
+    """name -> the resolved configs of CASES (or those named), one per seed, their masks file in
+    `directory` (beside the stores, not in one: a store holds only what lbexp writes; and one path
+    for every store of a directory, since the path is in the stored config file, whose digest is
+    compared). Composition is pure Python, the same on every CPU: done once, in the caller."""
     from pathlib import Path
 
     from lbexp.config.compose import compose
     from lbexp.config.resolved import replace
-    from lbexp.execution import runner
-    from lbexp.store import Store
-    store = Store(store_dir)
-    # beside the store, not in it (a store holds only what lbexp writes), and one path for the stores
-    # of one directory: the path is in the stored config file, whose digest is compared
-    Path(store_dir).parent.mkdir(parents=True, exist_ok=True)
-    masks = masks_file(Path(store_dir).parent / "masks.npz")
+    Path(directory).mkdir(parents=True, exist_ok=True)
+    masks = masks_file(Path(directory) / "masks.npz")
+    out = {}
     for name in names or CASES:
         overrides, seeds = CASES[name]
         cfg = compose([o.format(masks=masks) for o in overrides])
-        cfgs = [replace(cfg, seed=s, study=name) for s in seeds]
+        out[name] = [replace(cfg, seed=s, study=name) for s in seeds]
+    return out
+
+
+def fill(store_dir, cfgs_by_name):
+    """Run the configs configs() gave into the store at store_dir, serially, in this process."""
+    from lbexp.execution import runner
+    from lbexp.store import Store
+    store = Store(store_dir)
+    for name, cfgs in cfgs_by_name.items():
         tally = runner.sweep(cfgs, store, runner.Options(executor="serial", quiet=True))
         if tally.failed:
             raise SystemExit(f"case {name}: {tally.failed} run(s) failed")
@@ -110,4 +118,12 @@ def results(store_dir):
 
 
 if __name__ == "__main__":
-    fill(sys.argv[1], sys.argv[2:] or None)
+    # python -m tests.portable STORE [NAME...]: compose and run; or STORE --configs PICKLE: run the
+    # configs a caller composed once for every environment (tests/test_portable.py)
+    import pickle
+    from pathlib import Path
+    if sys.argv[2:3] == ["--configs"]:
+        cfgs = pickle.loads(Path(sys.argv[3]).read_bytes())
+    else:
+        cfgs = configs(Path(sys.argv[1]).parent, sys.argv[2:] or None)
+    fill(sys.argv[1], cfgs)

@@ -54,8 +54,9 @@ def environments():
     return out
 
 
-def _fill(store, env, names=()):
-    out = subprocess.run([sys.executable, "-m", "tests.portable", str(store), *names], cwd=ROOT,
+def _fill(store, env, names=(), configs=None):
+    args = ["--configs", str(configs)] if configs else list(names)
+    out = subprocess.run([sys.executable, "-m", "tests.portable", str(store), *args], cwd=ROOT,
                          env={**os.environ, **env}, capture_output=True, text=True, timeout=900)
     assert out.returncode == 0, out.stderr[-3000:]
     return portable.results(store)
@@ -80,10 +81,13 @@ def base(tmp_path_factory):
 @pytest.fixture(scope="module")
 def stores(base):
     """name -> the results() of the store filled under that environment (base / name)."""
+    import pickle
     envs = environments()
+    cfgs = base / "configs.pickle"             # composed once here (Hydra's compose is most of a fill's time)
+    cfgs.write_bytes(pickle.dumps(portable.configs(base)))
     # one at a time: beside the suite's own workers, two more processes would only share the same two cores
     with ThreadPoolExecutor(1) as pool:
-        futures = {name: pool.submit(_fill, base / name, env) for name, env in envs.items()}
+        futures = {name: pool.submit(_fill, base / name, env, configs=cfgs) for name, env in envs.items()}
         return {name: f.result() for name, f in futures.items()}
 
 
@@ -128,11 +132,11 @@ def test_the_cases_exercise_what_they_claim(stores):
 
 
 @pytest.mark.slow
-def test_a_kernel_compiled_for_a_generic_x86_64_gives_the_same_bits(tmp_path, stores):
+def test_a_kernel_compiled_for_a_generic_x86_64_gives_the_same_bits(tmp_path, stores, base):
     """numba compiled for no CPU in particular (its own kernel directory: a cache is keyed by CPU)."""
     env = {"NUMBA_CPU_NAME": "generic", "LBEXP_KERNEL_DIR": str(tmp_path / "kernels"),
            "NUMBA_CACHE_DIR": str(tmp_path / "numba")}
-    got = _fill(tmp_path / "generic", env)
+    got = _fill(base / "generic", env, configs=base / "configs.pickle")
     name = sorted(stores)[0]
     assert _first_difference(stores[name], got) is None
 
