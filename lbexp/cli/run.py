@@ -100,8 +100,10 @@ def _show_single(st, rid, tally):
     row = tally.results(st)[rid]          # the row this sweep just made, not read back
     typer.echo(f"run_id  {rid}\nstatus  {row['status']}" + (f" at t = {row['diverged_at']:g} s" if row["status"] == Status.DIVERGED else ""))
     from ..record.columns import shown_in
-    for k in shown_in("run"):
-        typer.echo(f"{k:16s}{row[k]:.6g}")
+    names = shown_in("run")
+    width = max(map(len, names)) + 2        # proj_active_share, 17 characters, ran into its value at 16
+    for k in names:
+        typer.echo(f"{k:{width}s}{row[k]:.6g}")
     return 0
 
 

@@ -99,6 +99,8 @@ class RunFiles:
         """run_id -> the failure record of every run that raised."""
         out = {}
         for p in store_files(self.root / "failures", "*.json"):
+            if not RUN_ID.fullmatch(p.stem):      # not a file lbexp writes (verify reports it): no run of ours
+                continue
             try:
                 out[p.stem] = json.loads(p.read_text())
             except (OSError, ValueError):

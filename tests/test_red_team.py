@@ -1,0 +1,31 @@
+"""Issue 46's red-team cases, each fixed by rule and tested from the behaviour it breaks."""
+
+import re
+
+from lbexp.store import Store
+
+from .helpers import TINY, invoke
+
+
+def test_a_foreign_file_in_failures_is_no_run(tmp_path):
+    """A file lbexp did not write in failures/ (not a run id's name) is not listed by ls as a run
+    (verify reports it as not ours)."""
+    store = tmp_path / "runs"
+    r = invoke("run", *TINY, "--store", store)
+    assert r.exit_code == 0, r.output
+    (store / "failures" / "notes.json").write_text('{"error": "mine"}')
+    (store / "failures" / "README.json").write_text("not json")
+    assert Store(store).failures() == {}
+    r = invoke("ls", "--store", store, "--format", "csv")
+    assert r.exit_code == 0 and "notes" not in r.output and "README" not in r.output
+    assert len(r.output.strip().splitlines()) == 2           # the header and the one run
+    r = invoke("verify", "--store", store)
+    assert "notes.json: not a file lbexp writes: left alone" in r.output
+
+
+def test_the_run_printout_separates_every_name_from_its_value(tmp_path):
+    r = invoke("run", *TINY, "--store", tmp_path / "runs")
+    assert r.exit_code == 0, r.output
+    lines = [ln for ln in r.output.splitlines() if ln and not ln.startswith(("run_id", "status"))]
+    assert lines and all(re.fullmatch(r"[a-z_]+ {2,}\S+", ln) for ln in lines), lines
+    assert any(ln.startswith("proj_active_share ") for ln in lines)
