@@ -29,3 +29,22 @@ def test_the_run_printout_separates_every_name_from_its_value(tmp_path):
     lines = [ln for ln in r.output.splitlines() if ln and not ln.startswith(("run_id", "status"))]
     assert lines and all(re.fullmatch(r"[a-z_]+ {2,}\S+", ln) for ln in lines), lines
     assert any(ln.startswith("proj_active_share ") for ln in lines)
+
+
+def test_store_text_reaches_the_terminal_escaped(tmp_path):
+    """A crafted failure record whose error and config carry terminal escape sequences: ls (table
+    and csv) and show print them as escapes, never as the control characters themselves."""
+    import json
+    store = tmp_path / "runs"
+    r = invoke("run", *TINY, "--store", store)
+    assert r.exit_code == 0, r.output
+    rid = "0123456789abcdef"
+    evil = "boom\x1b]0;pwned\x07\x1b[2J\x9b"
+    (store / "failures" / f"{rid}.json").write_text(json.dumps(
+        {"run_id": rid, "error": evil, "traceback": evil, "cfg": {"plant": {"name": "pa\x1b[31mper"}}}))
+    for args in (["ls", "--columns", "run_id,status,plant.name"], ["ls", "--columns", "run_id,plant.name", "--format", "csv"],
+                 ["show", rid]):
+        r = invoke(*args, "--store", store)
+        assert r.exit_code == 0, r.output
+        assert not any(c in r.output for c in "\x1b\x07\x9b"), (args, r.output)
+        assert "\\x1b" in r.output, (args, r.output)

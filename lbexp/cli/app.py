@@ -6,6 +6,7 @@ here; a Ctrl-C or `kill PID` during a command that computes says what was kept a
 
 import functools
 import math
+import re
 import signal
 from pathlib import Path
 from typing import Annotated
@@ -68,7 +69,19 @@ def check_format(fmt):
         raise UserError(f"unknown value {fmt!r} (allowed: {', '.join(FORMATS)})", "--format")
 
 
+# control characters (C0 but newline and tab, DEL, C1): a store's text could move the cursor, retitle
+# the terminal or hide lines; what lbexp prints of a store shows them as escapes instead
+_CONTROL = re.compile(r"[\x00-\x08\x0b-\x1f\x7f-\x9f]")
+
+
+def printable(text):
+    """`text` with every control character but newline and tab shown as its escape (\\x1b)."""
+    return _CONTROL.sub(lambda m: f"\\x{ord(m.group()):02x}", str(text))
+
+
 def print_table(out, fmt):
+    if fmt != "json":            # json.dumps escapes them itself
+        out = out.map(lambda v: printable(v) if isinstance(v, str) else v)
     if fmt == "csv":
         typer.echo(out.to_csv(index=False), nl=False)
     elif fmt == "json":

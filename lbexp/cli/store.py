@@ -6,7 +6,18 @@ import typer
 
 from .. import NUMERICS_VERSION as NUMERICS
 from ..errors import UserError
-from .app import DEFAULT_STORE, FormatOpt, StoreOpt, check_format, command, open_store, parse_tags, plain, print_table
+from .app import (
+    DEFAULT_STORE,
+    FormatOpt,
+    StoreOpt,
+    check_format,
+    command,
+    open_store,
+    parse_tags,
+    plain,
+    print_table,
+    printable,
+)
 
 
 @command(name="ls", help="List runs in the store: one row per run and study it belongs to.")
@@ -58,7 +69,8 @@ def show(run_id: Annotated[str, typer.Argument(help="The run_id (a unique prefix
     fails = st.failures()
     if rid in fails:
         body = fails[rid]
-        typer.echo(f"run_id: {rid}\nstatus: failed\nerror: {body.get('error')}\n\n{body.get('traceback', '')}")
+        typer.echo(f"run_id: {rid}\nstatus: failed\nerror: {printable(body.get('error'))}\n\n"
+                   f"{printable(body.get('traceback', ''))}")
         typer.echo(yaml.safe_dump({"config": body.get("cfg"), **labels}, sort_keys=False))
         return 0
     row = df[df["run_id"] == rid].iloc[0]
