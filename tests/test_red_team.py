@@ -2,6 +2,8 @@
 
 import re
 
+import pytest
+
 from lbexp.store import Store
 
 from .helpers import TINY, invoke
@@ -48,3 +50,22 @@ def test_store_text_reaches_the_terminal_escaped(tmp_path):
         assert r.exit_code == 0, r.output
         assert not any(c in r.output for c in "\x1b\x07\x9b"), (args, r.output)
         assert "\\x1b" in r.output, (args, r.output)
+
+
+BIG = "1" + "0" * 400
+
+
+@pytest.mark.parametrize("override, key", [
+    (f"horizon={BIG}", "horizon"),                       # OmegaConf's bare OverflowError converting it to a float
+    (f"gains.gamma=[1.0,{BIG}]", "gains.gamma"),
+    (f"network.width={BIG}", "network.width"),
+    (f"network.width={BIG[:301]}", "network.width"),      # an int whose square overflowed a float in the estimate
+    (f"network.width={BIG[:151]}", "network.width"),      # numpy's int64 overflowed in the estimate
+    ("network.depth=9999999999", "network.depth"),        # built a tuple of 10^10 layer sizes
+])
+def test_a_number_beyond_what_a_run_can_hold_is_refused_before_any_run(tmp_path, override, key):
+    for args in (["run", override], ["run", "--multirun", override, "seed=0,1"]):
+        r = invoke(*args, "--store", tmp_path / "runs")
+        assert r.exit_code == 2, r.output
+        assert r.output.count("\n") == 1 and r.output.startswith(f"error: {key}: "), r.output
+        assert len(r.output) < 400 and not (tmp_path / "runs").exists()

@@ -73,8 +73,29 @@ def _check_optional_groups(overrides, config_dir):
             raise UserError(f"no option {value!r} (allowed: {', '.join(group_options(key, config_dir))})", key)
 
 
+# an integer literal of 309 digits or more: OmegaConf raises a bare OverflowError converting one
+# beyond 1.8e308 to a float field (a smaller one is the validators' to judge, by the key's rules)
+_LONG_INT = re.compile(r"(?<![\w.])[-+]?\d{309,}(?![\w.])")
+
+
+def check_numbers(overrides):
+    """UserError naming the key of the first override holding an integer beyond a float's range,
+    before Hydra meets it."""
+    for ov in overrides:
+        key, eq, value = str(ov).partition("=")
+        if not eq:
+            continue
+        for tok in _LONG_INT.findall(value):
+            try:
+                float(int(tok))
+            except OverflowError:
+                raise UserError(f"{tok[:12]}... ({len(tok.lstrip('+-'))} digits) is beyond a number's range "
+                                "(1.8e308)", key.lstrip("+~").strip()) from None
+
+
 def compose_raw(overrides, config_dir=None, with_hydra=False):
     """OmegaConf config for `overrides` inside an active hydra_context, errors as UserError."""
+    check_numbers(overrides)
     _check_optional_groups(overrides, config_dir)
     try:
         return hydra_compose(CONFIG_NAME, overrides=list(overrides) + _searchpath(config_dir),

@@ -6,6 +6,7 @@ constants are estimates fitted on this project's benchmark machines (2-3.5 GHz x
 benchmarks/README.md): good to a factor of two, which is all a refusal needs.
 """
 
+import math
 from functools import lru_cache
 
 from ..errors import UserError
@@ -28,11 +29,19 @@ def _sizes(cfg, plant):
     return tuple(network.layer_sizes(plant.n, plant.m, net.depth, net.width, net.bias))
 
 
+def weights(cfg, plant):
+    """The weights of one block, P = sum_j L_j L_{j+1}, from the layer sizes' formula in Python
+    integers: a cost is asked before the config is known to be sane, and network.depth=9999999999
+    would build a tuple of 10^10 sizes, a width of 300 digits overflow numpy's int64."""
+    net = cfg.network
+    n_in, d, w = plant.n + (1 if net.bias else 0), int(net.depth), int(net.width)
+    return n_in * plant.m if d == 0 else n_in * w + (d - 1) * w * w + w * plant.m
+
+
 def run_seconds(cfg, plant):
     """Estimated seconds of the simulation loop of `cfg` for `plant` (a Plant: its n and m)."""
-    from ..core import network
     evals = 4 if cfg.solver.method == "rk4" else 1
-    return steps(cfg) * evals * network.n_weights(_sizes(cfg, plant)) * cfg.network.blocks * SECONDS_PER_WEIGHT_EVAL
+    return steps(cfg) * evals * weights(cfg, plant) * cfg.network.blocks * SECONDS_PER_WEIGHT_EVAL
 
 
 @lru_cache(maxsize=64)
@@ -46,10 +55,10 @@ def code_lines(sizes, code=0):
 def memory_bytes(cfg, plant):
     """(bytes, what dominates as a config key): weights, masks, trajectory, and the compiler's
     memory for the network pass (as if not cached)."""
-    from ..core import network
-    sizes = _sizes(cfg, plant)
-    P = network.n_weights(sizes)
-    weights = WEIGHT_COPIES * 8 * P * cfg.network.blocks
+    P = weights(cfg, plant)
+    # an integer beyond a float's range (a width of 300 digits squared) is infinitely many bytes
+    weight_bytes = WEIGHT_COPIES * 8 * P * cfg.network.blocks
+    weight_bytes = float(weight_bytes) if weight_bytes < 1e308 else math.inf
     d = cfg.dropout
     periods = 0 if d.period is None else min(d.until, cfg.horizon) / d.period
     masks = 8 * (periods + 1) * cfg.network.depth * cfg.network.blocks * cfg.network.width
@@ -57,9 +66,10 @@ def memory_bytes(cfg, plant):
     traj = 8 * samples * (2 * plant.n + 4 * plant.m + 3)
     width = cfg.network.width
     # the pass's text grows with depth for narrow layers; wide ones loop (no faster growth)
-    lines = code_lines(sizes) if P < 1e8 else 0
+    # (the pass is generated only for a shape that could fit: its text grows with the depth)
+    lines = code_lines(_sizes(cfg, plant)) if P < 1e8 and cfg.network.depth <= 10_000 else 0
     compiler = (BASE_MIB + COMPILE_MIB_PER_LINE * lines) * 2 ** 20
-    parts = {"network.width" if width > cfg.network.depth else "network.depth": weights + masks + compiler,
+    parts = {"network.width" if width > cfg.network.depth else "network.depth": weight_bytes + masks + compiler,
              "record.interval": traj}
     key = max(parts, key=parts.get)
     return sum(parts.values()), key
@@ -71,9 +81,11 @@ def available_bytes():
 
 
 def human_bytes(b):
+    if not math.isfinite(b):
+        return "over 1e308 B"
     for unit, s in (("TiB", 2 ** 40), ("GiB", 2 ** 30), ("MiB", 2 ** 20)):
         if b >= s:
-            return f"{b / s:.1f} {unit}"
+            return f"{b / s:.1f} {unit}" if b / s < 1e6 else f"{b / s:.3g} {unit}"
     return f"{b:.0f} B"
 
 
