@@ -38,6 +38,7 @@ class Problem:
     ke: float
     ks: float
     theta_bar: float           # inf: no projection
+    theta0_norm: float         # ||theta_hat(0)||, exactly rounded (sums.norm): theta_bar's, the prepare check's, the metric's
     dt: float
     n_steps: int
     method: int                # integrate.CODE
@@ -138,10 +139,11 @@ def build(cfg, plant, init_weights=None, file_masks=None):
     gamma_values = np.array(gains.gamma, dtype=float)
     gamma_steps = np.array([integrate.steps_for(s, dt, "gains.gamma_switch") for s in gains.gamma_switch], dtype=np.int64)
 
+    theta0_norm = sums.norm(theta0)        # exactly rounded: through theta_bar it enters the dynamics
     if proj.kind in ("none", "sigma"):
         theta_bar = math.inf
     elif proj.theta_bar is None:
-        theta_bar = float(proj.margin) * sums.norm(theta0)     # exactly rounded: it enters the dynamics
+        theta_bar = float(proj.margin) * theta0_norm
     else:
         theta_bar = float(proj.theta_bar)
 
@@ -154,7 +156,7 @@ def build(cfg, plant, init_weights=None, file_masks=None):
         plant=plant, sizes=sizes, act_code=activations.CODE[net.activation], bias=bool(net.bias),
         x0=x0, theta0=theta0, masks=masks, sched=sched, period_steps=period_steps, until_steps=until_steps,
         gamma_values=gamma_values, gamma_steps=gamma_steps, ke=float(gains.ke), ks=float(gains.ks),
-        theta_bar=theta_bar, dt=dt, n_steps=n_steps, method=integrate.CODE[solver.method],
+        theta_bar=theta_bar, theta0_norm=theta0_norm, dt=dt, n_steps=n_steps, method=integrate.CODE[solver.method],
         record_every=integrate.steps_for(float(rec.interval), dt, "record.interval"),
         transient_steps=_transient_steps(float(cfg.metrics.transient_end), dt, n_steps),
         max_state=float(solver.max_state), slope_lag=bool(cfg.deviation.dphi_point),

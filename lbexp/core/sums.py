@@ -7,7 +7,7 @@ Nothing a run stores may call them on a run's values (tests/test_portable.py rea
 Elementwise operations (+, -, *, /, sqrt) are single IEEE operations, the same bits everywhere,
 so everything here is written with them and with math.fsum, in one of two orders:
 
-- exactly rounded (fsum, norm, rows_fsum): math.fsum sums the terms (each an IEEE product)
+- exactly rounded (norm, rows_fsum, mean_fsum): math.fsum sums the terms (each an IEEE product)
   without intermediate rounding, so the result is the correctly rounded value, independent of
   any order. Used for the norms of whole weight vectors (theta_bar = margin ||theta_hat(0)||,
   which enters the dynamics, and the learning diagnostics), where a running sum's error would
@@ -24,11 +24,6 @@ The kernel's own sums (compiled/) are its loops, in the order the reference writ
 import math
 
 import numpy as np
-
-
-def fsum(x):
-    """sum(x), exactly rounded (math.fsum over the flattened array)."""
-    return math.fsum(np.asarray(x, dtype=float).ravel())
 
 
 def norm(x):
@@ -54,20 +49,18 @@ def rows_norm(X):
     return np.sqrt(s)
 
 
-def matmul_rows(H, V):
-    """H @ V (H (M, a), V (a, b)): each output row is network.matvec_t(V, H[i]), the same bits."""
-    out = np.zeros((H.shape[0], V.shape[1]))
-    for i in range(V.shape[0]):
-        out = out + H[:, i:i + 1] * V[i][None, :]
-    return out
-
-
 def stacked_matvec(A, V):
-    """out[s] = A[s] @ V[s] (A (S, a), V (S, a, b)): matmul_rows's order, one matrix per sample."""
+    """out[s] = A[s] @ V[s] (A (S, a), V (S, a, b), or V (1, a, b) for one matrix): each row is
+    network.matvec_t(V[s], A[s]), the same bits."""
     out = np.zeros((A.shape[0], V.shape[2]))
     for i in range(V.shape[1]):
         out = out + A[:, i:i + 1] * V[:, i, :]
     return out
+
+
+def matmul_rows(H, V):
+    """H @ V (H (M, a), V (a, b)): stacked_matvec with one matrix for every row."""
+    return stacked_matvec(H, V[None])
 
 
 def stacked_matmul_t(G, V):

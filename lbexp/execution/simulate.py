@@ -15,7 +15,7 @@ import numpy as np
 from ..config.inputs import load_init_file, load_masks_file
 from ..config.limits import cap_bytes
 from ..config.plant import plant_of
-from ..core import closed_loop, learning, metrics, network, plants, problem, sums
+from ..core import closed_loop, learning, metrics, network, plants, problem
 from ..core.compiled import host, target
 from ..core.offtraj import offtraj
 from ..errors import UserError
@@ -53,9 +53,8 @@ def prepare(cfg, file_digests=None, plant=None):
         masks = load_masks_file(drop.masks_file, int(net.depth) * int(net.blocks), int(net.width),
                                 (file_digests or {}).get("masks_file"), cap_bytes(cfg))
     p = problem.build(cfg, plant, init, masks)
-    norm0 = sums.norm(p.theta0)
-    if norm0 > p.theta_bar:
-        raise UserError(f"{p.theta_bar:g} is smaller than ||theta_hat(0)|| = {norm0:g} for seed {cfg.seed}",
+    if p.theta0_norm > p.theta_bar:
+        raise UserError(f"{p.theta_bar:g} is smaller than ||theta_hat(0)|| = {p.theta0_norm:g} for seed {cfg.seed}",
                         "projection.theta_bar")
     return p
 
@@ -104,7 +103,7 @@ def _result(cfg, p, raw, batch):
     m.update(learning.summary(p, raw))
     m["batch"] = batch
     m["theta_bar"] = p.theta_bar
-    m["theta0_norm"] = sums.norm(p.theta0)      # as theta_bar is computed (core/problem.py): exactly rounded
+    m["theta0_norm"] = p.theta0_norm
     ot = cfg.offtraj
     if raw.status == closed_loop.OK and ot.points > 0:
         X = problem.offtraj_points(cfg, p.plant, int(ot.points), float(ot.radius))

@@ -189,7 +189,7 @@ def aligned(a):
 
 
 # What may differ between the Problems of one batch (the rest must be equal)
-PER_SEED = ("theta0", "masks", "theta_bar", "x0", "noise")
+PER_SEED = ("theta0", "theta0_norm", "masks", "theta_bar", "x0", "noise")
 
 
 def batchable(a, b):
