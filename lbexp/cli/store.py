@@ -127,12 +127,11 @@ def verify(
 
 
 def _rerun(store, text, seed):
-    from ..config.validate import escaped as escape
     from ..execution.audit import audit, parse_count
     k = parse_count(text)
     st = open_store(store)
     result = audit(st, k, seed)
-    side = lambda pairs: ", ".join(f"{n} {escape(str(v)) if v not in (None, '') else '(not recorded)'}"  # noqa: E731
+    side = lambda pairs: ", ".join(f"{n} {printable(str(v)) if v not in (None, '') else '(not recorded)'}"  # noqa: E731
                                    for n, v in pairs)
     typer.echo(f"rerun {len(result.runs)} of {result.considered} runs of NUMERICS_VERSION {NUMERICS} in {store} "
                f"on this machine (--rerun-seed {result.sample_seed})")
@@ -141,12 +140,12 @@ def _rerun(store, text, seed):
                    "and never serves them as its results (their ids name version-" + version + " results)")
     for r in result.runs:
         if r.error:
-            typer.echo(f"{r.run_id}: {escape(r.error)}")
+            typer.echo(f"{r.run_id}: {printable(r.error)}")
         elif r.column is None:
             typer.echo(f"{r.run_id}: same bits")
         else:
-            typer.echo(f"{r.run_id}: differs, first in {r.column}: stored {escape(repr(r.stored))}, "
-                       f"here {escape(repr(r.here))}")
+            typer.echo(f"{r.run_id}: differs, first in {r.column}: stored {printable(repr(r.stored))}, "
+                       f"here {printable(repr(r.here))}")
             typer.echo(f"  stored on: {side(r.stored_side)}")
             typer.echo(f"  here:      {side(result.here_side)}")
     bad = len(result.different)

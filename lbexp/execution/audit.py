@@ -25,6 +25,7 @@ from ..errors import UserError
 from ..record import provenance
 from ..record.columns import MEASUREMENTS, PROVENANCE
 from ..record.identity import NOT_HASHED_KEYS
+from ..store.views import older_counts
 from . import runner
 
 # what a rerun's row may differ in: where and when it ran, how long it took, how it was batched
@@ -105,9 +106,8 @@ def audit(store, k, seed=None, options=None):
     if not store.exists():
         raise UserError(f"{store.root}: not an lbexp store", "--store")
     df = store.summary()
-    versions = df["numerics"].astype(str).value_counts().to_dict() if len(df) else {}
     current = df[df["numerics"].astype(str) == str(NUMERICS_VERSION)]
-    other = {v: n for v, n in versions.items() if v != str(NUMERICS_VERSION)}
+    other = older_counts(df["numerics"])
     if current.empty:
         old = ", ".join(f"{n} of version {v}" for v, n in sorted(other.items()))
         raise UserError(f"{store.root}: no runs of NUMERICS_VERSION {NUMERICS_VERSION} to rerun"

@@ -43,6 +43,12 @@ def current(store):
     return canonical(df[keep]), int((~keep).sum())
 
 
+def older_counts(numerics):
+    """{version: runs} of the versions other than this NUMERICS_VERSION in a summary's numerics column."""
+    counts = numerics.astype(str).value_counts() if len(numerics) else {}
+    return {v: int(n) for v, n in dict(counts).items() if v != str(NUMERICS_VERSION)}
+
+
 def other_versions(store):
     """One line for the user on the store's runs of other NUMERICS_VERSIONs, or None: they keep their
     ids (the version enters every run id), so no run of this version is ever served from them."""
@@ -52,8 +58,7 @@ def other_versions(store):
         df = store.summary(columns=["numerics"])
     except UserError:       # an unreadable part: verify names it, and this note waits for a readable store
         return None
-    old = df["numerics"].astype(str).value_counts().to_dict() if len(df) else {}
-    old.pop(str(NUMERICS_VERSION), None)
+    old = older_counts(df["numerics"])
     if not old:
         return None
     counts = ", ".join(f"{n} of NUMERICS_VERSION {v}" for v, n in sorted(old.items()))
