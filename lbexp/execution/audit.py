@@ -149,7 +149,7 @@ def _recompute(store, chosen, scratch, options):
     """run id -> its new summary row, or the reason it could not be computed again."""
     from ..record.identity import run_id
     from ..store import Store
-    out, cfgs = {}, []
+    out, cfgs, ids = {}, [], []
     for rid in chosen:
         try:
             cfg = _config(store, rid)
@@ -162,14 +162,14 @@ def _recompute(store, chosen, scratch, options):
                         "or the config was edited)")
             continue
         cfgs.append(cfg)
+        ids.append(rid)
     if cfgs:
         tmp = Store(scratch)
         opts = options or runner.Options(executor="serial", quiet=True)
         runner.sweep(cfgs, tmp, opts)
         new = {r["run_id"]: r for r in tmp.summary().to_dict("records")}
         fails = tmp.failures()
-        for cfg in cfgs:
-            rid = run_id(cfg)
+        for rid in ids:             # each config's run id is its stored one (checked above)
             if rid in new:
                 out[rid] = new[rid]
             else:
