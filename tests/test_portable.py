@@ -12,7 +12,6 @@ import ast
 import os
 import subprocess
 import sys
-from concurrent.futures import ThreadPoolExecutor
 from pathlib import Path
 
 import pytest
@@ -54,9 +53,8 @@ def environments():
     return out
 
 
-def _fill(store, env, names=(), configs=None):
-    args = ["--configs", str(configs)] if configs else list(names)
-    out = subprocess.run([sys.executable, "-m", "tests.portable", str(store), *args], cwd=ROOT,
+def _fill(store, env, configs):
+    out = subprocess.run([sys.executable, "-m", "tests.portable", str(store), "--configs", str(configs)], cwd=ROOT,
                          env={**os.environ, **env}, capture_output=True, text=True, timeout=900)
     assert out.returncode == 0, out.stderr[-3000:]
     return portable.results(store)
@@ -86,9 +84,7 @@ def stores(base):
     cfgs = base / "configs.pickle"             # composed once here (Hydra's compose is most of a fill's time)
     cfgs.write_bytes(pickle.dumps(portable.configs(base)))
     # one at a time: beside the suite's own workers, two more processes would only share the same two cores
-    with ThreadPoolExecutor(1) as pool:
-        futures = {name: pool.submit(_fill, base / name, env, configs=cfgs) for name, env in envs.items()}
-        return {name: f.result() for name, f in futures.items()}
+    return {name: _fill(base / name, env, cfgs) for name, env in envs.items()}
 
 
 def test_every_code_path_stores_the_same_rows_and_digests_under_every_cpu_kernel(stores):
@@ -136,7 +132,7 @@ def test_a_kernel_compiled_for_a_generic_x86_64_gives_the_same_bits(tmp_path, st
     """numba compiled for no CPU in particular (its own kernel directory: a cache is keyed by CPU)."""
     env = {"NUMBA_CPU_NAME": "generic", "LBEXP_KERNEL_DIR": str(tmp_path / "kernels"),
            "NUMBA_CACHE_DIR": str(tmp_path / "numba")}
-    got = _fill(base / "generic", env, configs=base / "configs.pickle")
+    got = _fill(base / "generic", env, base / "configs.pickle")
     name = sorted(stores)[0]
     assert _first_difference(stores[name], got) is None
 
@@ -277,6 +273,6 @@ def test_a_dask_cluster_of_mixed_cpu_kernels_stores_the_process_pools_bits(tmp_p
     assert_same_results(tmp_path / "dask", tmp_path / "pool")
     a, b = Store(tmp_path / "dask").summary(), Store(tmp_path / "pool").summary()
     assert len(set(a["blas_core"])) == 2, set(a["blas_core"])          # both kinds of worker computed runs
-    cols = [c for c in portable.results(tmp_path / "pool")[a["run_id"][0]]]
-    assert portable.results(tmp_path / "dask") == portable.results(tmp_path / "pool"), cols[:3]
+    # every column but provenance and timing, the files' digests included
+    assert _first_difference(portable.results(tmp_path / "dask"), portable.results(tmp_path / "pool")) is None
     assert list(b["sha256.layers"].sort_values()) == list(a["sha256.layers"].sort_values())
