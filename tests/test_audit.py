@@ -1,6 +1,7 @@
 """lbexp verify --rerun: stored runs computed again here, compared bit for bit with the store's rows
 and file digests; old versions named, never rerun; bad input one line, exit 2, nothing written."""
 
+import shutil
 import subprocess
 import sys
 from pathlib import Path
@@ -23,12 +24,6 @@ def filled(tmp_path_factory):
     r = invoke("run", "--multirun", *TINY, "seed=range(0,3)", "projection.margin=1.05", "--store", store, "-q")
     assert r.exit_code == 0, r.output
     return store
-
-
-def _copy(src, dst):
-    import shutil
-    shutil.copytree(src, dst)
-    return dst
 
 
 def _listing(store):
@@ -66,7 +61,7 @@ def test_k_runs_are_chosen_at_random_and_the_seed_repeats_the_choice(filled):
 def test_every_difference_is_found_and_named_with_both_sides_provenance(filled, tmp_path):
     """A metric off by one ulp in one run, only a file digest in another, only a config column in a
     third: each is reported by its column, and the exit is 1."""
-    store = _copy(filled, tmp_path / "runs")
+    store = shutil.copytree(filled, tmp_path / "runs")
     ids = sorted(Store(store).finished_ids())
 
     def edit(rows):
@@ -77,7 +72,6 @@ def test_every_difference_is_found_and_named_with_both_sides_provenance(filled, 
                 row["sha256.layers"] = "0" * 64
             if row["run_id"] == ids[2]:
                 row["blas_core"] = "Elsewhere"                 # provenance: not compared
-                row["theta_bar"] = row["theta_bar"]
                 row["offtraj_max"] = -row["offtraj_max"]
     _edit_rows(store, edit)
     r = invoke("verify", "--store", store, "--rerun", "all")
@@ -94,7 +88,7 @@ def test_every_difference_is_found_and_named_with_both_sides_provenance(filled, 
 
 
 def test_runs_of_an_older_version_are_named_and_never_rerun(filled, tmp_path):
-    store = _copy(filled, tmp_path / "runs")
+    store = shutil.copytree(filled, tmp_path / "runs")
     ids = sorted(Store(store).finished_ids())
 
     def older(rows):
@@ -136,7 +130,6 @@ def test_a_store_without_runs_is_one_line_exit_2(tmp_path):
 def test_verify_and_migrate_say_plainly_that_older_versions_are_never_served(tmp_path):
     """A store of NUMERICS_VERSION 2 (tests/data/store_layout1): migrate keeps its runs under their
     ids and says they are not this version's results; verify says it too."""
-    import shutil
     store = tmp_path / "runs"
     shutil.copytree(ROOT / "tests" / "data" / "store_layout1", store)
     r = invoke("migrate", "--store", store)
