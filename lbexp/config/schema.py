@@ -49,6 +49,7 @@ class NetworkConfig:
     enabled: bool = neutral(True)                # false: no network (Phi_hat = 0, no update law): the feedback baseline
     arch: str = neutral("dense")                 # dense | resnet | mono | chain: blocks of depth x width composed (core/resnet.py)
     blocks: int = neutral(1)                     # m, the blocks of a composed network (each n -> n); 1 with dense
+    bias_every: bool = neutral(False)            # a bias on every layer, not the input's alone (law.kind other than gradient)
 
 
 @dataclass(frozen=True)
@@ -70,6 +71,8 @@ class DeviationConfig:
     offtraj_at_state: bool = neutral(False)      # off-trajectory error with Phi_hat at the state, not at the test point
     drift_without_minv: bool = neutral(False)    # two_link: q_ddot = -(V_m + F_d) q_dot + M^-1 tau, as the composite code
     grad_transposed: bool = neutral(False)       # each weight moved by its transpose's gradient (the ResNet code's blockgrads.m)
+    gamma_first: bool = neutral(False)           # law.kind=composite: theta_dot uses Gamma after this step's update (DNNSim.m)
+    fhat_lag: bool = neutral(False)              # law observer: f_hat from r_n and r_hat_{n+1}, one step behind (DNNSim.m)
 
 
 @dataclass(frozen=True)
@@ -93,6 +96,29 @@ class GainsConfig:
     alpha: Optional[float] = neutral(None)       # second-order plants only: r = e_dot + alpha e
     gamma: List[float] = field(default_factory=lambda: [100.0, 40.0])
     gamma_switch: List[float] = field(default_factory=lambda: [2.0], unit="s")
+
+
+@dataclass(frozen=True)
+class LawConfig:
+    """The update law (core/composite.py, docs/composite.md): lbexp's gradient law of the Lb-DDNN
+    paper, or the composite Lb-DNN's family on a second-order plant, Gamma(0) = gains.gamma[0] I,
+    k_r = gains.ke, alpha_1 = gains.alpha."""
+    kind: str = neutral("gradient")              # gradient | traditional | composite | observer
+    beta0: float = neutral(10.0)                 # composite: the largest forgetting rate
+    kappa0: Optional[float] = neutral(None)      # composite: the bound on ||Gamma||; None: 2 ||Gamma(0)||
+    k_theta: float = neutral(1e-4)               # traditional, composite: the leakage -k_theta Gamma theta_hat
+    alpha2: float = neutral(10.0)                # the observer's gain on r - r_hat
+    alpha3: float = neutral(20.0)                # composite: the prediction error's weight
+    kf: float = neutral(10.0)                    # the observer's k_f (the paper's 10; the code's 20)
+    gamma_norm: str = neutral("bound")           # composite: ||Gamma|| as bound (c_n, exact while a direction is unexcited) | power
+
+
+@dataclass(frozen=True)
+class TestsetConfig:
+    """The composite paper's test set: points uniform in the box [-half_width, half_width)^n, drawn
+    once per run from its seed; testset_ferr is the mean of norm(f - Phi_hat(theta_hat(T))) over them."""
+    points: int = neutral(0)
+    half_width: float = neutral(0.25)
 
 
 @dataclass(frozen=True)
@@ -139,6 +165,7 @@ class RunnerConfig:
     max_sweep_steps: int = 10_000_000_000
     max_compile_s: float = field(600.0, unit="s")   # a network pass whose compilation would take longer asks for --yes
     max_input_mb: float = field(64.0, unit="MiB")   # the largest input file (init, masks, plant sources) read, on disk and unpacked
+    max_gamma_mb: float = field(2048.0, unit="MiB")   # the composite law's Gamma and its Cholesky factor, 16 P^2 bytes
 
 
 @dataclass(frozen=True)
@@ -174,11 +201,13 @@ class Config:
     deviation: DeviationConfig = field(default_factory=DeviationConfig)
     disturbance: DisturbanceConfig = field(default_factory=DisturbanceConfig)
     gains: GainsConfig = field(default_factory=GainsConfig)
+    law: LawConfig = field(default_factory=LawConfig)
     projection: ProjectionConfig = field(default_factory=ProjectionConfig)
     solver: SolverConfig = field(default_factory=SolverConfig)
     record: RecordConfig = field(default_factory=RecordConfig)
     metrics: MetricsConfig = field(default_factory=MetricsConfig)
     offtraj: OfftrajConfig = field(default_factory=OfftrajConfig)
+    testset: TestsetConfig = field(default_factory=TestsetConfig)
     runner: RunnerConfig = field(default_factory=RunnerConfig, hashed=False)
     tune: TuneConfig = field(default_factory=TuneConfig, hashed=False)
 
@@ -258,7 +287,7 @@ def register():
     cs = ConfigStore.instance()
     cs.store(name="lbexp_schema", node=writable(Config))
     for group, node in (("plant", PlantConfig), ("network", NetworkConfig), ("dropout", DropoutConfig),
-                        ("gains", GainsConfig), ("projection", ProjectionConfig), ("solver", SolverConfig),
+                        ("gains", GainsConfig), ("law", LawConfig), ("projection", ProjectionConfig), ("solver", SolverConfig),
                         ("disturbance", DisturbanceConfig),
                         ("runner", RunnerConfig)):
         cs.store(group=group, name=group + SCHEMA_SUFFIX, node=writable(node))

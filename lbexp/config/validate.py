@@ -10,6 +10,7 @@ from ..errors import UserError
 from . import cost
 from .checks import choice, finite, steps
 from .inputs import load_init_file, load_masks_file
+from .law import check_law
 from .limits import cap_bytes
 from .plant import check_disturbance, check_order, plant_of
 
@@ -198,6 +199,8 @@ def validate(cfg):
         finite("gains.gamma_switch", v, prev)
         prev = v
 
+    check_law(cfg, plant)
+
     pr = cfg.projection
     choice("projection.kind", pr.kind, PROJECTIONS)
     if pr.kind != "sigma" and pr.sigma is not None:
@@ -263,6 +266,7 @@ def validate(cfg):
             raise UserError(f"must be >= 1, got {getattr(r, key)}", f"runner.{key}")
     finite("runner.max_compile_s", r.max_compile_s, 0)
     finite("runner.max_input_mb", r.max_input_mb, 0)
+    finite("runner.max_gamma_mb", r.max_gamma_mb, 0)
     if cfg.plant.name != "custom" and cfg.plant.depends:
         raise UserError("only used with plant.name=custom", "plant.depends")
     cost.check_memory(cfg, plant)

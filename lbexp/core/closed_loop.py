@@ -47,6 +47,7 @@ class RawResult:
     snap: np.ndarray = None    # (n_snaps, P): theta_hat every snap_every steps (NaN after a divergence)
     sat_sum: float = 0.0       # sum over steps of the share of hidden neurons in force with a flat slope
     sat_steps: int = 0         # steps counted in sat_sum (those with a network and a neuron in force)
+    extra: dict = None         # the composite family's own diagnostics (core/composite.py)
 
 
 def traj_columns(n, m=None):

@@ -15,10 +15,10 @@ from dataclasses import dataclass
 import numpy as np
 from numba import njit
 
-from . import activations, disturbance, dropout, integrate, network, plants, resnet, sums
+from . import activations, composite, disturbance, dropout, integrate, network, plants, resnet, sums
 from .plants.base import Plant
 
-STREAM_INIT, STREAM_MASKS, STREAM_OFFTRAJ, STREAM_PROCESS, STREAM_MEASURE, STREAM_PARAMS = range(6)
+STREAM_INIT, STREAM_MASKS, STREAM_OFFTRAJ, STREAM_PROCESS, STREAM_MEASURE, STREAM_PARAMS, STREAM_TESTSET = range(7)
 
 
 @dataclass(frozen=True)
@@ -61,6 +61,7 @@ class Problem:
     blocks: int = 1            # network.blocks: theta stacks the blocks', masks hold blocks * k hidden layers
     transposed: bool = False   # deviation.grad_transposed (network.backward)
     sigma: float = 0.0         # projection.kind=sigma: theta_dot = Gamma (Phi'^T e - sigma theta_hat)
+    law: object = None         # composite.Law for law.kind other than gradient (core/composite.py); None: the gradient law
 
     def mask_index(self, n):
         """Index into `masks` used during step n (from t_n to t_n + dt)."""
@@ -112,9 +113,13 @@ def build(cfg, plant, init_weights=None, file_masks=None):
     net, drop, gains, proj, solver = cfg.network, cfg.dropout, cfg.gains, cfg.projection, cfg.solver
     dt, horizon = float(solver.dt), float(cfg.horizon)
     n_steps = integrate.steps_for(horizon, dt, "horizon")
-    sizes = np.array(network.layer_sizes(plant.n, plant.m, net.depth, net.width, net.bias), dtype=np.int64)
+    law = _law(cfg)
+    if law is None:
+        sizes = np.array(network.layer_sizes(plant.n, plant.m, net.depth, net.width, net.bias), dtype=np.int64)
+    else:                       # a bias on every layer: sizes without it (composite.offsets)
+        sizes = np.array((plant.n,) + (int(net.width),) * int(net.depth) + (plant.m,), dtype=np.int64)
     blocks = int(net.blocks)
-    n_theta = resnet.n_weights(tuple(sizes), blocks)
+    n_theta = resnet.n_weights(tuple(sizes), blocks) if law is None else composite.n_weights(tuple(int(s) for s in sizes))
     streams = [np.random.default_rng(s) for s in np.random.SeedSequence(int(cfg.seed)).spawn(6)]
 
     if init_weights is None:
@@ -162,8 +167,28 @@ def build(cfg, plant, init_weights=None, file_masks=None):
         max_state=float(solver.max_state), slope_lag=bool(cfg.deviation.dphi_point),
         net_on=bool(net.enabled), alpha=float(gains.alpha or 0.0), **dist,
         arch=resnet.ARCHS.index(net.arch), blocks=blocks,
-        transposed=bool(cfg.deviation.grad_transposed), sigma=float(proj.sigma or 0.0),
+        transposed=bool(cfg.deviation.grad_transposed), sigma=float(proj.sigma or 0.0), law=law,
     )
+
+
+def _law(cfg):
+    """The composite family's composite.Law, or None for the gradient law."""
+    lw = cfg.law
+    if lw.kind == "gradient":
+        return None
+    gamma0 = float(cfg.gains.gamma[0])
+    return composite.Law(kind=composite.LAWS.index(lw.kind), gamma0=gamma0,
+                         kappa0=2.0 * abs(gamma0) if lw.kappa0 is None else float(lw.kappa0), beta0=float(lw.beta0),
+                         k_theta=float(lw.k_theta), alpha2=float(lw.alpha2), alpha3=float(lw.alpha3), kf=float(lw.kf),
+                         power=lw.gamma_norm == "power",
+                         gamma_first=bool(cfg.deviation.gamma_first), fhat_lag=bool(cfg.deviation.fhat_lag))
+
+
+def testset_points(cfg, n):
+    """The test set (testset.*): testset.points points uniform in [-half_width, half_width)^n, from the seed's own stream."""
+    rng = np.random.default_rng(np.random.SeedSequence(int(cfg.seed)).spawn(STREAM_TESTSET + 1)[STREAM_TESTSET])
+    h = float(cfg.testset.half_width)
+    return rng.uniform(-h, h, (int(cfg.testset.points), n))
 
 
 def _transient_steps(transient_end, dt, n_steps):

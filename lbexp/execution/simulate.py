@@ -15,7 +15,7 @@ import numpy as np
 from ..config.inputs import load_init_file, load_masks_file
 from ..config.limits import cap_bytes
 from ..config.plant import plant_of
-from ..core import closed_loop, learning, metrics, network, plants, problem
+from ..core import closed_loop, composite, learning, metrics, network, plants, problem, sums
 from ..core.compiled import host, target
 from ..core.offtraj import offtraj
 from ..errors import UserError
@@ -62,6 +62,9 @@ def prepare(cfg, file_digests=None, plant=None):
 def simulate(cfg, p=None, file_digests=None):
     """Run one resolved, validated config; never raises on divergence (status 'diverged')."""
     p = p or prepare(cfg, file_digests)
+    if p.law is not None:
+        sim = host.simulate_composite if cfg.solver.backend == "kernel" else composite.simulate
+        return _composite_result(cfg, p, sim(p))
     sim = host.simulate if cfg.solver.backend == "kernel" else closed_loop.simulate
     return _result(cfg, p, sim(p), 1)
 
@@ -79,6 +82,8 @@ def lanes(cfg):
         return 1    # the authors' slope point has a single-seed pass only (codegen.source's slope_lag)
     if cfg.network.arch != "dense" or cfg.deviation.grad_transposed:
         return 1    # a composed network's pass (compiled/composed.py) is single-seed only
+    if cfg.law.kind != "gradient":
+        return 1    # the composite family's loop is single-seed: its cost is Gamma's P^2, not the network
     if cfg.projection.kind == "sigma":
         return 1    # so is sigma-modification: the batched loop fuses the projection's update law
     if cfg.plant.name in plants.SECOND_ORDER:
@@ -115,3 +120,30 @@ def _result(cfg, p, raw, batch):
         m["offtraj_rms"] = m["offtraj_max"] = math.nan
     layers, layer_columns = learning.layer_table(p, raw, closed_loop.snap_every(p))
     return Result(m, raw.traj, closed_loop.traj_columns(p.plant.n, p.plant.m), layers, layer_columns)
+
+
+def _composite_result(cfg, p, raw):
+    """A composite-family run's Result: the metrics of _result's registry, Gamma's, the test set's;
+    no layer table (it reads the gradient law's layout)."""
+    m = metrics.summarize(raw, p.plant.m, p.dt, float(cfg.metrics.paper_dt))
+    m["theta_moved"] = learning.norm(raw.theta_final - p.theta0) / p.theta0_norm if p.theta0_norm > 0 else math.nan
+    off = composite.offsets(tuple(int(s) for s in p.sizes))
+    m["learn_layers"] = int(sum(learning.norm(raw.theta_final[a:b] - p.theta0[a:b]) >
+                                learning.LEARN_THRESHOLD * learning.norm(p.theta0[a:b]) for a, b in zip(off[:-1], off[1:])))
+    m["sat_share"] = math.nan
+    m["batch"] = 1
+    m["theta_bar"] = p.theta_bar
+    m["theta0_norm"] = p.theta0_norm
+    m.update(raw.extra)
+    ok, sizes = raw.status == closed_loop.OK, tuple(int(s) for s in p.sizes)
+    usable = ok and p.law.kind != composite.OBSERVER       # the observer arm has no model to evaluate
+    m["offtraj_rms"] = m["offtraj_max"] = m["testset_ferr"] = math.nan
+    with np.errstate(all="ignore"):
+        if usable and cfg.offtraj.points > 0:
+            X = problem.offtraj_points(cfg, p.plant, int(cfg.offtraj.points), float(cfg.offtraj.radius))
+            err = composite.model_error(p, raw.theta_final, X)
+            m["offtraj_rms"], m["offtraj_max"] = math.sqrt(sums.mean_fsum(err * err)), float(np.max(err))
+        if usable and cfg.testset.points > 0:
+            m["testset_ferr"] = sums.mean_fsum(composite.model_error(p, raw.theta_final,
+                                                                     problem.testset_points(cfg, p.plant.n)))
+    return Result(m, raw.traj, composite.columns(p.plant.n, p.plant.m))

@@ -9,6 +9,7 @@ simulate_batch(problems, B) return the RawResults closed_loop.simulate would, bi
 (tests/test_kernel.py, tests/test_batch.py).
 """
 
+import math
 import threading
 import time
 
@@ -110,6 +111,41 @@ def simulate(p):
     wall = time.perf_counter() - t0
     return RawResult(int(status), int(stop), sums, counts, float(mau), int(ps), int(rs), float(ov), int(ev), x, th,
                      float(ef), traj, wall, snap, diag[0], int(diag[1]))
+
+
+def simulate_composite(p):
+    """Integrate Problem `p` of the composite family (p.law set) with its compiled loop
+    (composite_loop.py); the RawResult composite.simulate gives, with wall_s of the loop alone."""
+    from .. import composite
+    from . import composite_loop
+    n, m, law = p.plant.n, p.plant.m, p.law
+    sizes = np.array(p.sizes, dtype=np.int64)
+    traj = np.full((n_samples(p), len(composite.columns(n, m))), np.nan)
+    sums, counts = np.zeros((3, 2, m)), np.zeros(2)
+    snap = np.full((n_snaps(p), p.theta0.shape[0]), np.nan)
+    x, th = p.x0.copy(), p.theta0.copy()
+    ints, floats = np.zeros(6, dtype=np.int64), np.zeros(4)
+    lam = np.full(composite.LAMBDA_SAMPLES + 2, np.nan)
+    halt = np.zeros(1, dtype=np.int64)
+    args = (plants.code(p.plant), p.x0, p.theta0, sizes, composite.offsets(tuple(int(s) for s in p.sizes)), p.act_code,
+            law.kind, law.gamma0, law.kappa0, law.beta0, law.k_theta, law.alpha2, law.alpha3, law.kf,
+            law.power, law.gamma_first, law.fhat_lag, p.net_on, p.alpha, p.ke, p.ks, p.theta_bar, p.dt, p.n_steps,
+            p.record_every, p.transient_steps, p.max_state, p.noisy, p.noise, p.uncertain, p.prm, p.dist_kind,
+            p.dist_amp, p.dist_start, p.dist_freq, p.u_max, snap_every(p), composite.lambda_every(p.n_steps),
+            traj, snap, sums, counts, x, th, ints, floats, lam, halt)
+    _compile_task(composite_loop.run, args)()       # numba compiles or loads its cache before the clock starts
+    t0 = time.perf_counter()
+    _run_halting(_returning(composite_loop.run), args, halt)
+    wall = time.perf_counter() - t0
+    status, stop, ps, rs, itmax, n_lam = (int(v) for v in ints)
+    if status == INTERRUPTED:
+        raise KeyboardInterrupt
+    mau, ov, gmax, ef = (float(v) for v in floats)
+    comp = law.kind == composite.COMPOSITE
+    extra = {"gamma_norm_max": gmax if comp else math.nan, "gamma_iters_max": itmax,
+             "gamma_min": float(np.min(lam[:n_lam])) if n_lam else math.nan,
+             "gamma_final_min": float(lam[n_lam - 1]) if (n_lam and status == OK) else math.nan}
+    return RawResult(status, stop, sums, counts, mau, ps, rs, ov, stop, x, th, ef, traj, wall, snap, 0.0, 0, extra)
 
 
 def composed(p):
