@@ -34,9 +34,6 @@ def check_law(cfg, plant):
             if getattr(net, key):
                 raise UserError("is the composite family's network (law.kind traditional, composite or observer); "
                                 "the gradient law's has the input's bias only", f"network.{key}")
-        for key in ("gamma_first", "fhat_lag"):
-            if getattr(dev, key):
-                raise UserError("only used with law.kind=composite (or observer, for fhat_lag)", f"deviation.{key}")
         return
     if plant.order != 2 or plant.name not in ("two_link", "two_link+drift_without_minv"):
         raise UserError(f"{lw.kind} runs on the built-in second-order plant two_link, not {cfg.plant.name}", "law.kind")
@@ -59,11 +56,6 @@ def check_law(cfg, plant):
     for key in ("dphi_point", "grad_transposed", "offtraj_at_state"):
         if getattr(dev, key):
             raise UserError(f"is a deviation of another code, not used with law.kind={lw.kind}", f"deviation.{key}")
-    if dev.gamma_first and lw.kind != "composite":
-        raise UserError(f"only used with law.kind=composite, not {lw.kind}", "deviation.gamma_first")
-    if dev.fhat_lag and lw.kind not in ("composite", "observer"):
-        raise UserError(f"only used with law.kind composite or observer (the observer's), not {lw.kind}",
-                        "deviation.fhat_lag")
     g = cfg.gains
     if len(g.gamma) != 1:
         raise UserError(f"law.kind={lw.kind} takes one value, Gamma(0) = gamma I (the composite law moves Gamma "

@@ -26,4 +26,8 @@ def normal_form(cfg):
     if isinstance(law, dict) and law.get("kind") in LAW_USES:
         uses = LAW_USES[law["kind"]]
         cfg = {**cfg, "law": {**law, **{k: getattr(LawConfig, k) for k in LAW_KEYS if k in law and k not in uses}}}
+        dev = cfg.get("deviation")
+        if isinstance(dev, dict):       # the composite code's two departures, idle under the other laws
+            idle = {"gamma_first": law["kind"] != "composite", "fhat_lag": law["kind"] not in ("composite", "observer")}
+            cfg = {**cfg, "deviation": {**dev, **{k: False for k, off in idle.items() if off and k in dev}}}
     return cfg

@@ -1,0 +1,211 @@
+"""The composite Lb-DNN family (core/composite.py): against the lab's code under Octave, kernel =
+reference, Gamma's invariants along whole runs, the network with a bias on every layer, the test
+set's metric from its definition, and the refusals."""
+
+import json
+import math
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from lbexp import api
+from lbexp.core import activations, composite, problem
+from lbexp.core.compiled import host
+from lbexp.execution import simulate as sim
+
+from .helpers import invoke
+
+DATA = Path(__file__).parent / "data" / "composite"
+
+
+def cfg_of(*overrides, experiment="composite_authors", variant="comp_composite"):
+    return api.compose([f"experiment={experiment}", f"variant={variant}", *overrides])
+
+
+# --- the lab's code, under GNU Octave (tests/data/composite/make_traces.py) -----------------------
+
+@pytest.fixture(scope="module")
+def traces():
+    return np.load(DATA / "traces.npz")
+
+
+def _rel(a, b):
+    """The largest difference relative to the trace's largest value (test_resnet_code's measure): per
+    step, a norm passing near zero would inflate the ratio without any error growing."""
+    return float(np.max(np.abs(a - b)) / np.max(np.abs(b)))
+
+
+def _cols(res, names):
+    return res.traj[:, [res.columns.index(c) for c in names]]
+
+
+@pytest.mark.parametrize("size", ["5x5", "10x10"])
+@pytest.mark.parametrize("law", ["Traditional", "Composite"])
+def test_octave_traces(traces, size, law):
+    """lbexp's kernel against DNNSim.m run under Octave, 100 steps from lbexp's own theta_hat(0)
+    and test set: ||e||, ||f - Phi||, ||u|| per step and ||Gamma|| after each update to 1e-12 of
+    each trace's largest value."""
+    depth, width = (int(v) for v in size.split("x"))
+    steps = json.loads((DATA / "provenance.json").read_text())["steps"]
+    cfg = cfg_of(f"horizon={steps * 0.01}", f"network.depth={depth}", f"network.width={width}",
+                 variant="comp_" + law.lower())
+    p = sim.prepare(cfg)
+    assert np.array_equal(p.theta0, traces[f"{size}_theta0"])          # the inputs the code was given
+    assert np.array_equal(problem.testset_points(cfg, 4), traces[f"{size}_xrand"])
+    res = sim.simulate(cfg, p)
+    t = lambda name: traces[f"{size}_{law}_{name}"]     # noqa: E731
+    e = np.linalg.norm(_cols(res, ["e1", "e2"])[:steps], axis=1)
+    ferr = np.linalg.norm(_cols(res, ["f1", "f2"])[:steps] - _cols(res, ["phi_hat1", "phi_hat2"])[:steps], axis=1)
+    u = np.linalg.norm(_cols(res, ["u1", "u2"])[:steps], axis=1)
+    assert _rel(e[1:], np.linalg.norm(t("e"), axis=1)[1:]) < 1e-12      # e(0) is the same x(0) - x_d(0)
+    assert _rel(ferr, np.linalg.norm(t("ferr"), axis=1)) < 1e-12
+    assert _rel(u, np.linalg.norm(t("u"), axis=1)) < 1e-12
+    assert abs(res.metrics["testset_ferr"] - t("test")[-1]) / t("test")[-1] < 1e-12
+    if law == "Composite":
+        assert _rel(_cols(res, ["gamma_norm"])[1:steps + 1, 0], t("gnorm")) < 1e-12
+    else:
+        assert t("gnorm").size == 0
+
+
+# --- kernel = reference ------------------------------------------------------------------------
+
+CASES = {
+    "authors composite 5x5": ("composite_authors", "comp_composite", ["network.depth=5", "network.width=5", "horizon=0.5"]),
+    "authors traditional 5x5": ("composite_authors", "comp_traditional", ["network.depth=5", "network.width=5", "horizon=0.5"]),
+    "authors composite 10x10": ("composite_authors", "comp_composite", ["horizon=0.03"]),
+    "main composite, noise, ball": ("composite_main", "comp_composite", ["horizon=0.5", "projection.theta_bar=3.5"]),
+    "main traditional, noise, ball": ("composite_main", "comp_traditional", ["horizon=0.5", "projection.theta_bar=3.5"]),
+    "main observer": ("composite_main", "comp_observer", ["horizon=0.5"]),
+    "main feedback": ("composite_main", "comp_feedback", ["horizon=0.5"]),
+    "main composite, power norm": ("composite_main", "comp_composite", ["horizon=0.3", "law.gamma_norm=power"]),
+    "main composite, disturbed, saturated": ("composite_main", "comp_composite",
+                                             ["horizon=0.3", "disturbance.kind=sine", "disturbance.amplitude=0.5",
+                                              "disturbance.u_max=20", "disturbance.uncertainty=0.2"]),
+}
+
+
+@pytest.mark.parametrize("case", list(CASES))
+def test_kernel_equals_reference(case):
+    experiment, variant, extra = CASES[case]
+    cfg = cfg_of(*extra, "seed=3", experiment=experiment, variant=variant)
+    p = sim.prepare(cfg)
+    a, b = host.simulate_composite(p), composite.simulate(p)
+    assert a.status == b.status == 0
+    for name in ("traj", "sums", "counts", "x_final", "theta_final", "snap"):
+        assert np.array_equal(getattr(a, name), getattr(b, name), equal_nan=True), name
+    for name in ("max_abs_u", "proj_steps", "rescaled_steps", "overshoot", "e_final"):
+        assert getattr(a, name) == getattr(b, name), name
+    assert a.extra == pytest.approx(b.extra, nan_ok=True, rel=0, abs=0)
+
+
+def test_batched_is_single():
+    """simulate_batch (the sweep's path) gives each seed the bits of its own run."""
+    cfgs = [cfg_of("horizon=0.3", "network.depth=5", "network.width=5", f"seed={s}") for s in (0, 1)]
+    assert sim.lanes(cfgs[0]) == 1
+    for cfg, res in zip(cfgs, sim.simulate_batch(cfgs)):
+        assert np.array_equal(res.traj, sim.simulate(cfg).traj, equal_nan=True)
+
+
+# --- Gamma's invariants along whole runs ----------------------------------------------------------
+
+def test_gamma_invariants_along_a_run():
+    """Gamma symmetric to the bit, positive definite, ||Gamma|| <= c_n (the bound the law uses) <=
+    kappa_0, at every step of a whole run (the paper's setup, 3 s); the power norm is a lower bound."""
+    cfg = cfg_of("horizon=3", "seed=1", experiment="composite_main")
+    p = sim.prepare(cfg)
+    seen = []
+
+    def watch(k, G):
+        assert np.array_equal(G, G.T)
+        w = np.linalg.eigvalsh(G)
+        seen.append((w[0], w[-1]))
+    raw = composite.simulate(p, watch)
+    assert raw.status == 0 and len(seen) == p.n_steps + 1
+    lo, hi = np.array(seen).T
+    c = raw.traj[:, raw_col("gamma_norm")]
+    assert np.all(lo > 0)
+    assert np.all(hi <= c * (1 + 1e-13)) and np.all(c <= p.law.kappa0)
+    assert raw.extra["gamma_min"] == pytest.approx(lo.min(), rel=1e-6)     # the sampled grid holds the smallest here
+    pw = composite.simulate(sim.prepare(cfg_of("horizon=1", "seed=1", "law.gamma_norm=power",
+                                               experiment="composite_main")), None)
+    assert pw.extra["gamma_iters_max"] > 1
+
+
+def raw_col(name):
+    return composite.columns(4, 2).index(name)
+
+
+def test_bound_is_the_norm_while_a_direction_is_unexcited():
+    """c_n equals ||Gamma_n|| (eigvalsh) to rounding over the first steps."""
+    cfg = cfg_of("horizon=0.5", "seed=2", "network.depth=5", "network.width=5")
+    p = sim.prepare(cfg)
+    tops = []
+    composite.simulate(p, lambda k, G: tops.append(np.linalg.eigvalsh(G)[-1]))
+    c = host.simulate_composite(p).traj[:, raw_col("gamma_norm")]
+    assert np.max(np.abs(c - np.array(tops)) / c) < 1e-14
+
+
+# --- the network with a bias on every layer -------------------------------------------------------
+
+def _dense_forward(x, theta, sizes):
+    """Phi by matrices (an independent formula): z_{j+1} = V_j^T (a_j, 1)."""
+    a, off = np.asarray(x, float), composite.offsets(sizes)
+    for j in range(len(sizes) - 1):
+        V = theta[off[j]:off[j + 1]].reshape(sizes[j] + 1, sizes[j + 1])
+        z = V.T @ np.append(a, 1.0)
+        a = np.tanh(z) if j < len(sizes) - 2 else z
+    return a
+
+
+def test_jacobian_against_finite_differences():
+    sizes = (4, 5, 5, 5, 2)
+    rng = np.random.default_rng(0)
+    theta = rng.uniform(-0.5, 0.5, composite.n_weights(sizes))
+    x = rng.uniform(-1, 1, 4)
+    phi, J = composite.jacobian(x, theta, sizes, activations.CODE["tanh"])
+    assert np.allclose(phi, _dense_forward(x, theta, sizes), rtol=1e-13, atol=1e-15)
+    h = 1e-6
+    for i in range(0, theta.size, 7):
+        d = np.zeros_like(theta)
+        d[i] = h
+        fd = (_dense_forward(x, theta + d, sizes) - _dense_forward(x, theta - d, sizes)) / (2 * h)
+        assert np.allclose(J[:, i], fd, rtol=1e-6, atol=1e-9), i
+
+
+def test_testset_metric_from_its_definition():
+    cfg = cfg_of("horizon=0.2", "network.depth=5", "network.width=5", "seed=4")
+    res = sim.simulate(cfg)
+    p = sim.prepare(cfg)
+    X = problem.testset_points(cfg, 4)
+    assert X.shape == (100, 4) and np.all(np.abs(X) <= 0.25)
+    theta = host.simulate_composite(p).theta_final
+    errs = []
+    for x in X:
+        f = np.empty(4)
+        p.plant.f(x, f)
+        errs.append(np.linalg.norm(f[2:] - _dense_forward(x, theta, tuple(int(s) for s in p.sizes))))
+    assert res.metrics["testset_ferr"] == pytest.approx(np.mean(errs), rel=1e-12)
+
+
+# --- refusals: one line, exit 2, nothing written --------------------------------------------------
+
+@pytest.mark.parametrize("override, key", [
+    ("network.arch=resnet", "network.arch"),
+    ("law.beta0=-1", "law.beta0"),
+    ("law.kf=0", "law.kf"),
+    ("runner.max_gamma_mb=1", "network.width"),
+    ("solver=rk4", "solver.method"),
+    ("plant=paper gains.alpha=null deviation.drift_without_minv=false", "law.kind"),
+    ("law.kind=bogus", "law.kind"),
+    ("law.kappa0=0.5", "law.kappa0"),
+    ("network.bias_every=false", "network.bias_every"),
+    ("law.gamma_norm=exact", "law.gamma_norm"),
+])
+def test_bad_input_is_one_line(tmp_path, override, key):
+    store = tmp_path / "store"
+    r = invoke("run", "experiment=composite_authors", "variant=comp_composite", *override.split(), "--store", str(store))
+    assert r.exit_code == 2, r.output
+    lines = [ln for ln in r.output.splitlines() if ln.strip()]
+    assert len(lines) == 1 and key in lines[0], r.output
+    assert not store.exists()
