@@ -3,7 +3,6 @@ reference, Gamma's invariants along whole runs, the network with a bias on every
 set's metric from its definition, and the refusals."""
 
 import json
-import math
 from pathlib import Path
 
 import numpy as np
@@ -163,7 +162,7 @@ def test_jacobian_against_finite_differences():
     rng = np.random.default_rng(0)
     theta = rng.uniform(-0.5, 0.5, composite.n_weights(sizes))
     x = rng.uniform(-1, 1, 4)
-    phi, J = composite.jacobian(x, theta, sizes, activations.CODE["tanh"])
+    phi, J = composite.phi_and_jacobian(x, theta, sizes, activations.CODE["tanh"])
     assert np.allclose(phi, _dense_forward(x, theta, sizes), rtol=1e-13, atol=1e-15)
     h = 1e-6
     for i in range(0, theta.size, 7):

@@ -309,7 +309,9 @@ HASHED_BY_VALUE = {
     "disturbance.uncertainty",
     "gains.gamma_switch", "projection.kind", "projection.theta_bar", "projection.margin", "solver.method",
     "solver.dt", "solver.max_state", "solver.backend", "record.interval", "metrics.transient_end",
-    "metrics.paper_dt", "offtraj.points", "offtraj.radius",
+    "metrics.paper_dt", "offtraj.points", "offtraj.radius", "network.bias_every", "deviation.gamma_first",
+    "deviation.fhat_lag", "law.kind", "law.beta0", "law.kappa0", "law.k_theta", "law.alpha2", "law.alpha3", "law.kf",
+    "law.gamma_norm", "testset.points", "testset.half_width",
     "plant.target"}                               # module:prefix picks the functions; the module's file enters too
 BY_CONTENT = {"network.init_file": "init_file", "dropout.masks_file": "masks_file", "plant.depends": "depends"}
 ALSO_BY_CONTENT = {"plant.target": "plant"}

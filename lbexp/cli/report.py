@@ -158,6 +158,17 @@ def report_resnet(
     echo_lines(write_resnet_report(open_store(store), study, out))
 
 
+@command(report_app, "composite", help="The composite Lb-DNN's Table I over seeds (experiment=composite_main), "
+                                       "its claims paired by seed beside the paper's single run.")
+def report_composite(
+    store: StoreOpt = DEFAULT_STORE,
+    study: Annotated[str, typer.Option(help="Study holding the composite_main (or composite_authors) runs.")] = "composite_main",
+    out: Annotated[Path, typer.Option(help="Output directory.")] = Path("reports/composite"),
+):
+    from ..report.composite import write_composite_report
+    echo_lines(write_composite_report(open_store(store), study, out))
+
+
 @command(report_app, "factorial", help="The 2^5 factorial over the authors' choices (experiment=authors_factorial): "
                                        "main effects and interactions.")
 def report_factorial(

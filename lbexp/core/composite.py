@@ -45,7 +45,7 @@ GRADIENT, TRADITIONAL, COMPOSITE, OBSERVER = range(len(LAWS))
 SPECTRAL_TOL = 4.0 * np.finfo(float).eps
 SPECTRAL_CAP = 200          # iterations at most per step; the most any step took is a metric
 LAMBDA_SAMPLES = 20         # lambda_min(Gamma) at most this many times a run, and at its end
-EXTRA_COLUMNS = ("gamma_norm", "fhat_err")
+EXTRA_COLUMNS = ("gamma_norm", "fhat_err", "gamma_min")
 
 
 @dataclass(frozen=True)
@@ -65,7 +65,8 @@ class Law:
 
 
 def columns(n, m):
-    """The trajectory's columns: closed_loop's and ||Gamma|| and ||f - f_hat|| (the observer's error)."""
+    """The trajectory's columns: closed_loop's, ||Gamma||, ||f - f_hat|| (the observer's error) and
+    lambda_min(Gamma) (on the samples that fall on its grid, lambda_every; NaN between)."""
     return traj_columns(n, m) + list(EXTRA_COLUMNS)
 
 
@@ -109,7 +110,7 @@ def forward(x, theta, sizes, code):
     return h, acts, slopes
 
 
-def jacobian(x, theta, sizes, code):
+def phi_and_jacobian(x, theta, sizes, code):
     """(Phi, Phi') with Phi' of shape (m, P): one backward pass per output."""
     off = offsets(sizes)
     out, acts, slopes = forward(x, theta, sizes, code)
@@ -183,7 +184,7 @@ def spectral(G, v):
     return mu, v, it
 
 
-def cholesky(G):
+def lower_factor(G):
     """The lower factor of G = L L^T, or None where a pivot is not positive (G not positive definite)."""
     P = G.shape[0]
     L = np.zeros((P, P))
@@ -214,7 +215,7 @@ def _solve(L, b):
 
 def lambda_min(G):
     """lambda_min(G) by inverse iteration on its Cholesky factor; -inf where G is not positive definite."""
-    L = cholesky(G)
+    L = lower_factor(G)
     if L is None:
         return -math.inf
     v = np.full(G.shape[0], 1.0 / math.sqrt(G.shape[0]))
@@ -293,7 +294,7 @@ def simulate(p, watch=None):
             rh = r.copy()               # the observer starts at r(0): r_tilde(0) = 0, f_hat(0) = 0
         fhn = fh if law.fhat_lag else law.kf * (r - rh) + ig
         if p.net_on and law.kind != OBSERVER:
-            phi, J = jacobian(y, th, sizes, p.act_code)
+            phi, J = phi_and_jacobian(y, th, sizes, p.act_code)
         else:
             phi, J = np.zeros(m), None
         ff = fhn if law.kind == OBSERVER else phi
@@ -313,9 +314,11 @@ def simulate(p, watch=None):
         if k % p.record_every == 0:
             traj[k // p.record_every] = np.concatenate(
                 [[t], x, xd, et, f[n - m:], ff, u, [math.sqrt(dot(th, th))], [-1.0],
-                 [gnorm if comp else math.nan], [_norm(f[n - m:] - fhn) if obs else math.nan]])
+                 [gnorm if comp else math.nan], [_norm(f[n - m:] - fhn) if obs else math.nan], [math.nan]])
         if comp and (k % lam_every == 0 or k == p.n_steps):
             lam.append(lambda_min(G))
+            if k % p.record_every == 0:
+                traj[k // p.record_every, -1] = lam[-1]
         if k == p.n_steps:
             break
         phase = 0 if k < p.transient_steps else 1

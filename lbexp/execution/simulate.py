@@ -126,17 +126,16 @@ def _composite_result(cfg, p, raw):
     """A composite-family run's Result: the metrics of _result's registry, Gamma's, the test set's;
     no layer table (it reads the gradient law's layout)."""
     m = metrics.summarize(raw, p.plant.m, p.dt, float(cfg.metrics.paper_dt))
-    m["theta_moved"] = learning.norm(raw.theta_final - p.theta0) / p.theta0_norm if p.theta0_norm > 0 else math.nan
+    m["theta_moved"] = sums.norm(raw.theta_final - p.theta0) / p.theta0_norm if p.theta0_norm > 0 else math.nan
     off = composite.offsets(tuple(int(s) for s in p.sizes))
-    m["learn_layers"] = int(sum(learning.norm(raw.theta_final[a:b] - p.theta0[a:b]) >
-                                learning.LEARN_THRESHOLD * learning.norm(p.theta0[a:b]) for a, b in zip(off[:-1], off[1:])))
+    m["learn_layers"] = int(sum(sums.norm(raw.theta_final[a:b] - p.theta0[a:b]) >
+                                learning.LEARN_THRESHOLD * sums.norm(p.theta0[a:b]) for a, b in zip(off[:-1], off[1:])))
     m["sat_share"] = math.nan
     m["batch"] = 1
     m["theta_bar"] = p.theta_bar
     m["theta0_norm"] = p.theta0_norm
     m.update(raw.extra)
-    ok, sizes = raw.status == closed_loop.OK, tuple(int(s) for s in p.sizes)
-    usable = ok and p.law.kind != composite.OBSERVER       # the observer arm has no model to evaluate
+    usable = raw.status == closed_loop.OK and p.law.kind != composite.OBSERVER       # the observer arm has no model to evaluate
     m["offtraj_rms"] = m["offtraj_max"] = m["testset_ferr"] = math.nan
     with np.errstate(all="ignore"):
         if usable and cfg.offtraj.points > 0:

@@ -77,7 +77,7 @@ REGISTRY = {
     "gamma_min": Metric(F, "the smallest lambda_min(Gamma) on its sample grid; -inf where Gamma lost definiteness",
                         later=True),
     "gamma_final_min": Metric(F, "lambda_min(Gamma(T))", later=True),
-    "gamma_iters_max": Metric(INT, "the most power iterations one step's norm(Gamma) took", later=True),
+    "gamma_iters_max": Metric(F, "the most power iterations one step's norm(Gamma) took (law.gamma_norm=power)", later=True),
 }
 METRICS = {name: m.type for name, m in REGISTRY.items()}     # name -> column type, in the schema's order
 

@@ -100,7 +100,7 @@ def lambda_min(G, L, s, v, w):
 
 @njit(cache=True, nogil=True)
 def _jacobian(x, th, sizes, off, code, acts, slopes, h, g, gn, J, phi):
-    """composite.jacobian: phi = Phi(x, theta), J = Phi' (m x P)."""
+    """composite.phi_and_jacobian: phi = Phi(x, theta), J = Phi' (m x P)."""
     nl = sizes.shape[0] - 1
     for i in range(sizes[0]):
         acts[0, i] = x[i]
@@ -143,6 +143,57 @@ def _jacobian(x, th, sizes, off, code, acts, slopes, h, g, gn, J, phi):
                         gn[i] = gn[i] + th[base + i * lout + o] * go
                 for i in range(lin):
                     g[i] = gn[i] * slopes[j - 1, i]
+
+
+@njit(cache=True, nogil=True)
+def _law_pass(G, J, A, q, th, dth, Gt, gamma_first, with_gt):
+    """One pass over Gamma_n's rows: A = Gamma_n Phi'^T and, when theta_dot uses Gamma_n, Gamma_n q and
+    Gamma_n theta; each entry summed over the rows in order (composite.gamma_times's order)."""
+    P, m = G.shape[0], A.shape[0]
+    after = gamma_first
+    for i in range(P):
+        for c in range(m):
+            A[c, i] = 0.0
+        dth[i] = 0.0
+        Gt[i] = 0.0
+    for j in range(P):
+        for c in range(m):
+            a = J[c, j]
+            for i in range(P):
+                A[c, i] = A[c, i] + G[j, i] * a
+        if not after:
+            qj, tj = q[j], th[j]
+            for i in range(P):
+                dth[i] = dth[i] + G[j, i] * qj
+            if with_gt:
+                for i in range(P):
+                    Gt[i] = Gt[i] + G[j, i] * tj
+
+
+@njit(cache=True, nogil=True)
+def _gamma_pass(G, A, beta, dt, q, th, dth, Gt, gamma_first, with_gt):
+    """Gamma_{n+1} = Gamma_n + dt (beta Gamma_n - A A^T) in place, row by row; when theta_dot uses
+    Gamma_{n+1} (deviation.gamma_first), Gamma_{n+1} q and Gamma_{n+1} theta accumulated from each
+    new row, in row order."""
+    P, m = G.shape[0], A.shape[0]
+    for i in range(P):
+        if m == 2:
+            a0, a1 = A[0, i], A[1, i]
+            for j in range(P):
+                G[i, j] = G[i, j] + dt * (beta * G[i, j] - (a0 * A[0, j] + a1 * A[1, j]))
+        else:
+            for j in range(P):
+                sij = A[0, i] * A[0, j]
+                for c in range(1, m):
+                    sij = sij + A[c, i] * A[c, j]
+                G[i, j] = G[i, j] + dt * (beta * G[i, j] - sij)
+        if gamma_first:
+            qi, ti = q[i], th[i]
+            for j in range(P):
+                dth[j] = dth[j] + G[i, j] * qi
+            if with_gt:
+                for j in range(P):
+                    Gt[j] = Gt[j] + G[i, j] * ti
 
 
 @njit(cache=True, nogil=True)
@@ -262,6 +313,8 @@ def run(plant_code, x0, theta0, sizes, off, code, kind, gamma0, kappa0, beta0, k
             traj[rr, c1 + 3] = math.sqrt(fe) if obs else math.nan
         if comp and (k % lam_every == 0 or k == n_steps):
             lam[n_lam] = lambda_min(G, L, s, v.copy(), w)
+            if k % record_every == 0:
+                traj[k // record_every, traj.shape[1] - 1] = lam[n_lam]
             n_lam += 1
         if k == n_steps:
             break
@@ -282,25 +335,11 @@ def run(plant_code, x0, theta0, sizes, off, code, kind, gamma0, kappa0, beta0, k
                     acc_q = acc_q + J[c, p_] * wq[c]
                 q[p_] = acc_q - k_theta * th[p_]
             if comp:
-                for c in range(m):
-                    _times(G, J[c], A[c])
                 beta = beta0 * (1.0 - gnorm / kappa0)
-                if not gamma_first:
-                    _times(G, q, dth)
-                    if finite_bar:
-                        _times(G, th, Gt)
-                        proj_steps += int(_project(th, dth, theta_bar, Gt))
-                for i in range(P):
-                    for j in range(P):
-                        sij = A[0, i] * A[0, j]
-                        for c in range(1, m):
-                            sij = sij + A[c, i] * A[c, j]
-                        G[i, j] = G[i, j] + dt * (beta * G[i, j] - sij)
-                if gamma_first:
-                    _times(G, q, dth)
-                    if finite_bar:
-                        _times(G, th, Gt)
-                        proj_steps += int(_project(th, dth, theta_bar, Gt))
+                _law_pass(G, J, A, q, th, dth, Gt, gamma_first, finite_bar)
+                _gamma_pass(G, A, beta, dt, q, th, dth, Gt, gamma_first, finite_bar)
+                if finite_bar:
+                    proj_steps += int(_project(th, dth, theta_bar, Gt))
             else:
                 for p_ in range(P):
                     dth[p_] = gamma0 * q[p_]
