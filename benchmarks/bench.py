@@ -1,7 +1,7 @@
 """lbexp benchmarks, measured side by side in one run; medians and ratios (the machines are noisy).
 
     python benchmarks/bench.py            # all sections
-    python benchmarks/bench.py rhs sim    # some of: profile rhs net weights sim overhead sweep memory table1 compile startup batch ladder
+    python benchmarks/bench.py rhs sim    # some of: profile rhs net weights sim overhead sweep memory table1 compile startup batch ladder composite
 
 profile:  where one right-hand-side evaluation of a real paper run goes, by ablation: the network
           (and, of it, the update law), the projection, the recording, and the rest (plant, control
@@ -31,6 +31,11 @@ startup:  `lbexp --help`, `lbexp ls` and `lbexp verify` on a 1000-run store, in 
           beside `python -c pass`
 ladder:   the attribution ladder at 100 seeds and its report with --select 10, warm caches, from the command
           to the report written, and the per-run wall that is not simulation
+composite: the composite Lb-DNN's loop (law.kind=composite, Gamma a P x P state): microseconds per
+          Euler step at 5 x 5 (P = 157) and at the code's 10 x 10 (P = 1062), beside the traditional law's
+          step (Gamma = I) and, at 5 x 5, the numpy reference; lambda_min(Gamma)'s sampling apart; then
+          experiment=composite_main at 100 seeds (500 runs, 2 workers, warm caches) from the command to the
+          last record
 memory:   peak resident memory of one run and of 100- and 500-run sweeps (flat if records stream),
           and the marginal non-simulation cost of a run in a long sweep
 """
@@ -862,9 +867,58 @@ def bench_batch(reps=20000):
               f"ratio {med(tb) / med(t1):.2f}x   ({4 * n_w * B * 8 / 1024:.0f} KiB of weight vectors a batch)")
 
 
+def _composite_step(variant, depth, width, steps, backend="kernel"):
+    """(microseconds per step without lambda_min's samples, seconds per lambda_min sample)."""
+    from lbexp.core import composite
+    from lbexp.execution.simulate import prepare
+    cfg = compose(["experiment=composite_authors", f"variant={variant}", f"network.depth={depth}",
+                   f"network.width={width}", f"horizon={steps * 0.01:g}"])
+    p = prepare(cfg)
+    every = composite.lambda_every
+    composite.lambda_every = lambda n: n + 1            # two samples: at t = 0 and at the end
+    try:
+        run = host.simulate_composite if backend == "kernel" else composite.simulate
+        run(p)
+        t = time.perf_counter()
+        raw = run(p)
+        wall = time.perf_counter() - t
+    finally:
+        composite.lambda_every = every
+    if variant != "comp_composite":
+        return wall / steps * 1e6, 0.0
+    G = np.eye(len(p.theta0)) * 1.5
+    from lbexp.core.compiled import composite_loop
+    P = G.shape[0]
+    bufs = [np.zeros((P, P))] + [np.zeros(P) for _ in range(3)]
+    composite_loop.lambda_min(G, *bufs)
+    t = time.perf_counter()
+    composite_loop.lambda_min(G, *bufs)
+    lam = time.perf_counter() - t
+    return (wall - 2 * lam) / steps * 1e6, lam if raw.status == 0 else math.nan
+
+
+def bench_composite(n_seeds=100):
+    print(f"## composite: the composite Lb-DNN's Euler step, kernel, median of 3 ({_clock()})")
+    for depth, width, steps in ((5, 5, 2000), (10, 10, 100)):
+        comp = [_composite_step("comp_composite", depth, width, steps) for _ in range(3)]
+        trad = [_composite_step("comp_traditional", depth, width, steps)[0] for _ in range(3)]
+        c, lam = med([x for x, _ in comp]), med([y for _, y in comp])
+        print(f"{depth:2d} x {width:<2d} composite {c:9.1f} us/step   traditional {med(trad):7.1f} us/step   ratio "
+              f"{c / med(trad):6.1f}x   lambda_min(Gamma) {lam * 1e3:7.1f} ms a sample (about 21 a run)")
+    ref = _composite_step("comp_composite", 5, 5, 100, backend="reference")[0]
+    ker = med([_composite_step("comp_composite", 5, 5, 2000)[0] for _ in range(3)])
+    print(f" 5 x 5  reference {ref:9.1f} us/step   kernel {ker:7.1f} us/step   ratio {ref / ker:6.0f}x")
+    with tempfile.TemporaryDirectory() as d:
+        wall = _cli(["run", "--multirun", "experiment=composite_main", f"seed=range(0,{n_seeds})", "--store",
+                     f"{d}/runs", "-q"], d)
+        print(f"experiment=composite_main, {n_seeds} seeds x 5 arms, 2 workers: {wall:.0f} s from the command to the "
+              "last record")
+
+
 SECTIONS = {"profile": bench_profile, "rhs": bench_rhs, "net": bench_net, "weights": bench_weights, "sim": bench_sim, "overhead": bench_overhead, "sweep": bench_sweep,
             "memory": bench_memory, "table1": bench_table1, "compile": bench_compile, "startup": bench_startup,
-            "batch": bench_batch, "ladder": bench_ladder, "factorial": bench_factorial, "resnet": bench_resnet}
+            "batch": bench_batch, "ladder": bench_ladder, "factorial": bench_factorial, "resnet": bench_resnet,
+            "composite": bench_composite}
 
 if __name__ == "__main__":
     if {"-h", "--help"} & set(sys.argv[1:]):

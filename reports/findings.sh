@@ -51,5 +51,7 @@ lbexp report fair --study fair_table1_80 --store "$S" --out "$OUT/fair_80"
 bash reports/resnet.sh "$S"
 # noise, disturbances and the two-link arm
 bash reports/stress.sh "$S"
+# the composite Lb-DNN (issue 43): its claims over seeds, its code as it runs, every arm tuned
+bash reports/composite.sh "$S"
 python -c "import lbexp; print('NUMERICS_VERSION', lbexp.NUMERICS_VERSION)" > "$OUT/VERSION"
 git rev-parse HEAD >> "$OUT/VERSION" 2>/dev/null || true

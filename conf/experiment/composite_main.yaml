@@ -19,7 +19,7 @@ network: {depth: 5, width: 5, init: uniform, init_low: -0.5, init_high: 0.5, bia
 gains: {ke: 5.0, ks: 0.0, alpha: 5.0}
 law: {alpha2: 10.0, alpha3: 20.0, kf: 10.0, k_theta: 0.0001, beta0: 10.0, kappa0: 2.0}
 disturbance: {noise_snr_db: 50.0}
-solver: {dt: 0.01}
+solver: {dt: 0.005}     # lbexp converge: at 0.01 the composite arm's median ferr_rms is 8 % above 0.0025's; 0.005 within 0.3 %
 record: {interval: 0.01}
 metrics: {transient_end: 50.0}
 testset: {points: 100}

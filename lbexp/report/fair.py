@@ -16,6 +16,12 @@ from .outcomes import DIVERGED, runs, scores
 from .stats import beats, median_ci, paired_table, pairs_note, wilson
 
 METRICS = shown_in("paper")
+
+
+def metrics_of(plan):
+    """The paper's columns, then any objective the study was tuned on that they lack (the composite
+    comparison tunes e_rms_steady and u_rms)."""
+    return METRICS + tuple(o for o in plan.objectives if o not in METRICS)
 ALPHA = 0.05
 
 
@@ -67,7 +73,7 @@ def write_fair_report(store, study, out_dir):
             r = {"controller": ctl, "gains": kind, "ke": g["ke"], "ks": g["ks"], "gamma": g["gamma"],
                  "seeds": len(arm), "diverged": int((arm["status"] == DIVERGED).sum())}
             r["fail_rate"], r["fail_lo"], r["fail_hi"] = wilson(r["diverged"], r["seeds"])
-            for m in METRICS:           # every seed: a diverged run is +inf (outcomes.py)
+            for m in metrics_of(plan):           # every seed: a diverged run is +inf (outcomes.py)
                 med, lo, hi = median_ci(scores(arm, m)) if len(arm) >= 2 else (math.nan,) * 3
                 r[f"{m}_median"], r[f"{m}_lo"], r[f"{m}_hi"] = med, lo, hi
             rows.append(r)
@@ -79,7 +85,7 @@ def write_fair_report(store, study, out_dir):
     pairs += [({"comparison": f"{c}: tuned vs paper gains"}, frames[(c, "paper")], frames[(c, "tuned")]) for c in ctls]
     pairs += [({"comparison": f"{c} vs {nv}, tuned gains"}, frames[(nv, "tuned")], frames[(c, "tuned")])
               for c in (base, other) for nv in nulls]
-    paired = paired_table(pairs, METRICS)
+    paired = paired_table(pairs, metrics_of(plan))
     out = output_dir(out_dir)
     lines = _markdown(plan, rows, paired, base, other, nulls)
     (out / "fair.md").write_text("\n".join(lines) + "\n")
@@ -117,13 +123,13 @@ def _markdown(plan, rows, paired, base, other, nulls=()):
            "sampler has its own seed, derived from its name: "
            + ", ".join(f"{c} {e.sampler_seed}" for c, e in plan.controllers.items()) + ".", "",
            "| controller | gains | k_e | k_s | Gamma | seeds | diverged [95 % CI] | " + " | ".join(
-               f"{m} median [95 % CI]" for m in METRICS) + " |",
-           "|---|---|---|---|---|---|---|" + "---|" * len(METRICS)]
+               f"{m} median [95 % CI]" for m in metrics_of(plan)) + " |",
+           "|---|---|---|---|---|---|---|" + "---|" * len(metrics_of(plan))]
     for r in rows:
         gam = " then ".join(f"{g:.4g}" for g in r["gamma"])
         out.append(f"| {r['controller']} | {r['gains']} | {r['ke']:.4g} | {r['ks']:.4g} | {gam} | {r['seeds']} | "
                    f"{r['diverged']} [{fmt(100 * r['fail_lo'], 0)}, {fmt(100 * r['fail_hi'], 0)} %] | " + " | ".join(
-                       f"{fmt(r[f'{m}_median'], 3)} [{fmt(r[f'{m}_lo'], 3)}, {fmt(r[f'{m}_hi'], 3)}]" for m in METRICS)
+                       f"{fmt(r[f'{m}_median'], 3)} [{fmt(r[f'{m}_lo'], 3)}, {fmt(r[f'{m}_hi'], 3)}]" for m in metrics_of(plan))
                    + " |")
     out += ["", "Paired improvements (percent of the first named's value, positive = the second is lower; +100 % "
             "where only the first diverged, -inf where only the second did), bootstrap 95 % CI of the median, "
@@ -136,7 +142,7 @@ def _markdown(plan, rows, paired, base, other, nulls=()):
                    f"[{fmt_pct(p['lo'])}, {fmt_pct(p['hi'])}] | {fmt(p['p'], 4)} | {fmt(p['p_holm'], 4)} | "
                    f"{fmt(p['poi'], 2)} | {fmt(p['mcnemar_holm'], 4)} | {fmt_pct(p['surv_median'])} |")
     out += ["", "## Verdicts: tuned against tuned", ""]
-    for m in METRICS:
+    for m in metrics_of(plan):
         p = next(q for q in paired if q["comparison"].endswith("tuned gains") and q["metric"] == m)
         sig = p["n"] >= 2 and not math.isnan(p["p_holm"]) and p["p_holm"] < ALPHA
         if sig:
@@ -144,19 +150,19 @@ def _markdown(plan, rows, paired, base, other, nulls=()):
             verdict = f"{better} is significantly better"
         else:
             verdict = "no significant difference"
-        out.append(f"- **{REGISTRY[m].quantity} ({m})**: {verdict}: {other} vs {base} {fmt_pct(p['median'])} % "
+        out.append(f"- **{REGISTRY[m].quantity or m} ({m})**: {verdict}: {other} vs {base} {fmt_pct(p['median'])} % "
                    f"[{fmt_pct(p['lo'])}, {fmt_pct(p['hi'])}], Holm-corrected p = {fmt(p['p_holm'], 4)} "
                    f"({pairs_note(p)}).")
     if nulls:
         out += ["", "## Against the null baselines, each at its own tuned k_e, k_s", ""]
         for c in (base, other):
-            for m in METRICS:
+            for m in metrics_of(plan):
                 parts = []
                 for nv in nulls:
                     p = next(q for q in paired if q["comparison"] == f"{c} vs {nv}, tuned gains" and q["metric"] == m)
                     parts.append(f"{beats(p, ALPHA)} {nv} ({fmt_pct(p['median'])} % [{fmt_pct(p['lo'])}, "
                                  f"{fmt_pct(p['hi'])}], Holm p = {fmt(p['p_holm'], 4)}, {pairs_note(p)})")
-                out.append(f"- **{c}, {REGISTRY[m].quantity} ({m})**: " + "; ".join(parts) + ".")
+                out.append(f"- **{c}, {REGISTRY[m].quantity or m} ({m})**: " + "; ".join(parts) + ".")
     bounds = _bounds(plan)
     if bounds:
         out += ["", "## Chosen trials at a search bound", ""] + bounds
