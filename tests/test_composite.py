@@ -3,6 +3,7 @@ reference, Gamma's invariants along whole runs, the network with a bias on every
 set's metric from its definition, and the refusals."""
 
 import json
+import math
 from pathlib import Path
 
 import numpy as np
@@ -208,3 +209,30 @@ def test_bad_input_is_one_line(tmp_path, override, key):
     lines = [ln for ln in r.output.splitlines() if ln.strip()]
     assert len(lines) == 1 and key in lines[0], r.output
     assert not store.exists()
+
+
+# --- the report -----------------------------------------------------------------------------------
+
+def test_report_composite(tmp_path):
+    """Table I over seeds, the paired claims and Gamma's figure from a small store; a missing arm is one line."""
+    store = tmp_path / "store"
+    r = invoke("run", "--multirun", "experiment=composite_main", "seed=range(0,3)", "horizon=1",
+               "metrics.transient_end=0.5", "--store", store, "-q")
+    assert r.exit_code == 0, r.output
+    r = invoke("report", "composite", "--store", store, "--out", tmp_path / "rep")
+    assert r.exit_code == 0, r.output
+    text = (tmp_path / "rep" / "composite.md").read_text()
+    for v in ("comp_traditional", "comp_composite", "comp_observer", "comp_feedback", "comp_frozen"):
+        assert f"`{v}`" in text
+    assert "the paper (one run)" in text and (tmp_path / "rep" / "composite_gamma.png").exists()
+    import pandas as pd
+    t1 = pd.read_csv(tmp_path / "rep" / "table1.csv").set_index("variant")
+    assert t1.loc["comp_composite", "runs"] == 3
+    from lbexp.store import Store
+    summary = Store(store).current()[0]
+    deg = [180 / math.pi * v for v in sorted(summary[summary["variant"] == "comp_composite"]["e_rms_steady"])]
+    assert t1.loc["comp_composite", "e_rms_steady"] == pytest.approx(deg[1], rel=1e-5)     # the median, in degrees (CSV: 6 digits)
+    paired = pd.read_csv(tmp_path / "rep" / "paired.csv")
+    assert set(paired["family"]) == {"the paper's claims", "against the baselines", "does the network learn"}
+    r = invoke("report", "composite", "--store", store, "--study", "nothing", "--out", tmp_path / "rep2")
+    assert r.exit_code == 2 and "--study" in r.output and not (tmp_path / "rep2").exists()
