@@ -12,5 +12,6 @@ defaults:
   - runner: local
   - optional variant: null
   - optional experiment: null
+  - optional shape: null           # network depth and width by name, over an experiment's (composite_arch)
 
 # seed, horizon and every key the groups leave: the schema's defaults (lbexp/config/schema.py)

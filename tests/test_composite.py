@@ -236,3 +236,22 @@ def test_report_composite(tmp_path):
     assert set(paired["family"]) == {"the paper's claims", "against the baselines", "does the network learn"}
     r = invoke("report", "composite", "--store", store, "--study", "nothing", "--out", tmp_path / "rep2")
     assert r.exit_code == 2 and "--study" in r.output and not (tmp_path / "rep2").exists()
+
+
+def test_report_composite_table2(tmp_path):
+    """Table II over seeds: each architecture's pairs, the paper's percent beside; the shapes are conf/shape's."""
+    store = tmp_path / "store"
+    base = ["horizon=0.3", "metrics.transient_end=0.1", "seed=range(0,3)", "--store", store, "-q"]
+    assert invoke("run", "--multirun", "experiment=composite_main", *base).exit_code == 0
+    r = invoke("run", "--multirun", "experiment=composite_arch", "shape=l3_n3,l4_n3", *base)
+    assert r.exit_code == 0, r.output
+    r = invoke("report", "composite", "--store", store, "--arch-study", "composite_arch", "--out", tmp_path / "rep")
+    assert r.exit_code == 0, r.output
+    import pandas as pd
+    arch = pd.read_csv(tmp_path / "rep" / "arch.csv")
+    assert sorted(set(zip(arch["depth"], arch["width"]))) == [(3, 3), (4, 3)]
+    assert (arch["n"] == 3).all() and len(arch) == 8
+    row = arch[(arch["depth"] == 4) & (arch["metric"] == "testset_ferr")].iloc[0]
+    assert row["paper_pct"] == pytest.approx(55.024)
+    r = invoke("report", "composite", "--store", store, "--arch-study", "nothing", "--out", tmp_path / "rep2")
+    assert r.exit_code == 2 and "--arch-study" in r.output and not (tmp_path / "rep2").exists()

@@ -164,9 +164,11 @@ def report_composite(
     store: StoreOpt = DEFAULT_STORE,
     study: Annotated[str, typer.Option(help="Study holding the composite_main (or composite_authors) runs.")] = "composite_main",
     out: Annotated[Path, typer.Option(help="Output directory.")] = Path("reports/composite"),
+    arch_study: Annotated[Optional[str], typer.Option(help="Also Table II over seeds from this study "
+                                                           "(experiment=composite_arch).")] = None,
 ):
     from ..report.composite import write_composite_report
-    echo_lines(write_composite_report(open_store(store), study, out))
+    echo_lines(write_composite_report(open_store(store), study, out, arch_study))
 
 
 @command(report_app, "factorial", help="The 2^5 factorial over the authors' choices (experiment=authors_factorial): "

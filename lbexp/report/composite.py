@@ -42,6 +42,12 @@ FAMILIES = (
      ("e_rms_steady", "ferr_rms_steady", "testset_ferr")),
 )
 CLAIMS = {"e_rms_steady": 50.0, "testset_ferr": 72.04}
+# Table II: (depth, width) -> the paper's percent decrease, composite against tracking error-based, of
+# e_rms (steady), u_rms, the f error on the trajectory and the test-set error (one run each)
+TABLE2 = {(3, 3): (56.97, -6.14, 67.77, 85.29), (4, 3): (89.87, -13.33, 90.58, 55.024),
+          (4, 4): (54.85, -2.87, 68.93, 79.64), (5, 5): (53.69, -1.99, 66.87, 72.04),
+          (5, 10): (12.41, -0.235, 32.13, 89.07), (10, 10): (47.34, 9.75, 90.22, 92.15)}
+TABLE2_METRICS = ("e_rms_steady", "u_rms", "ferr_rms_steady", "testset_ferr")
 
 
 def _quartiles(x):
@@ -163,7 +169,37 @@ def _markdown(rows, prs, study, curve, gm):
     return "\n".join(out)
 
 
-def write_composite_report(store, study, out_dir):
+def arch_rows(df):
+    """Table II over seeds: per architecture (network.depth, network.width), composite against
+    tracking error-based, paired by seed; one Holm family (the table)."""
+    pairs = []
+    for (d, w), g in df.groupby(["network.depth", "network.width"]):
+        sides = {v: runs(g[g["variant"] == v]).set_index("seed") for v in ("comp_traditional", "comp_composite")}
+        if all(len(x) for x in sides.values()):
+            pairs.append(({"depth": int(d), "width": int(w)}, sides["comp_traditional"], sides["comp_composite"]))
+    rows = paired_table(pairs, list(TABLE2_METRICS))
+    for r in rows:
+        paper = TABLE2.get((r["depth"], r["width"]))
+        r["paper_pct"] = paper[TABLE2_METRICS.index(r["metric"])] if paper else math.nan
+    return rows
+
+
+def _arch_markdown(rows, study):
+    out = [f"# Table II over seeds (study `{study}`)", "",
+           "Per architecture, the composite law's improvement over the tracking-error-based law, 100 (base - other) "
+           "/ base per seed: the median, its bootstrap 95 % interval and the signed-rank p, Holm-adjusted over the "
+           "table; beside it the paper's percent decrease (one run).", "",
+           "| layers | neurons | metric | pairs | median % | 95 % CI | Holm p | the paper % | inside |",
+           "|---|---|---|---|---|---|---|---|---|"]
+    for r in rows:
+        inside = "n/a" if not (np.isfinite(r["lo"]) and np.isfinite(r["hi"])) else \
+            ("yes" if r["lo"] <= r["paper_pct"] <= r["hi"] else "no")
+        out.append(f"| {r['depth']} | {r['width']} | `{r['metric']}` | {pairs_note(r)} | {fmt_pct(r['median'])} | "
+                   f"[{fmt_pct(r['lo'])}, {fmt_pct(r['hi'])}] | {fmt(r['p_holm'], 3)} | {r['paper_pct']:g} | {inside} |")
+    return "\n".join(out)
+
+
+def write_composite_report(store, study, out_dir, arch_study=None):
     import pandas as pd
     summary, stale = store.current()
     df = summary[summary["study"] == study]
@@ -172,6 +208,10 @@ def write_composite_report(store, study, out_dir):
         raise UserError(f"study {study!r} lacks variants {', '.join(missing)}; run: lbexp run --multirun "
                         "experiment=composite_main 'seed=range(0,100)'"
                         + (f" study={study}" if study != "composite_main" else ""), "--study")
+    arch = None if arch_study is None else summary[summary["study"] == arch_study]
+    if arch is not None and arch.empty:           # refused before anything is written
+        raise UserError(f"no runs of study {arch_study!r}; run: lbexp run --multirun experiment=composite_arch "
+                        "'seed=range(0,10)'", "--arch-study")
     sides = {v: runs(df[df["variant"] == v]).set_index("seed") for v in ARMS if v in set(df["variant"])}
     out = output_dir(out_dir)
     rows, prs = table(sides), paired(sides)
@@ -183,6 +223,12 @@ def write_composite_report(store, study, out_dir):
     if curve is not None:
         written += _gamma_figure(curve, out)
     (out / "composite.md").write_text(_markdown(rows, prs, study, curve, gm) + "\n")
+    if arch is not None:
+        ar = arch_rows(arch)
+        (out / "arch.md").write_text(_arch_markdown(ar, arch_study) + "\n")
+        pd.DataFrame(ar)[["depth", "width", "metric", "n", "failures", "median", "lo", "hi", "p_holm", "paper_pct"]] \
+            .to_csv(out / "arch.csv", index=False, float_format="%.6g")
+        written += [out / "arch.md", out / "arch.csv"]
     pd.DataFrame(rows).to_csv(out / "table1.csv", index=False, float_format="%.6g")
     cols = ["family", "base", "other", "metric", "n", "failures", "median", "lo", "hi", "p", "p_holm", "mcnemar_holm"]
     pd.DataFrame(prs)[cols].to_csv(out / "paired.csv", index=False, float_format="%.6g")
