@@ -13,5 +13,6 @@ defaults:
   - optional variant: null
   - optional experiment: null
   - optional shape: null           # network depth and width by name, over an experiment's (composite_arch)
+  - optional departure: null       # a rung from the composite paper's setup to its code's (composite_ladder)
 
 # seed, horizon and every key the groups leave: the schema's defaults (lbexp/config/schema.py)

@@ -8,6 +8,7 @@
 #   lbexp report composite --study composite_authors
 defaults:
   - override /plant: two_link
+  - override /variant: comp_composite      # the base an experiment-wide command (lbexp tune) composes; a sweep sets each arm
   - override /dropout: none
   - override /gains: constant
   - override /solver: euler
