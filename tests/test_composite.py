@@ -123,10 +123,11 @@ def test_gamma_invariants_along_a_run():
     raw = composite.simulate(p, watch)
     assert raw.status == 0 and len(seen) == p.n_steps + 1
     lo, hi = np.array(seen).T
-    c = raw.traj[:, raw_col("gamma_norm")]
+    c = raw.traj[:, raw_col("gamma_norm")]          # on the trajectory's rows, every record_every steps
     assert np.all(lo > 0)
-    assert np.all(hi <= c * (1 + 1e-13)) and np.all(c <= p.law.kappa0)
-    assert raw.extra["gamma_min"] == pytest.approx(lo.min(), rel=1e-6)     # the sampled grid holds the smallest here
+    assert np.all(hi[::p.record_every] <= c * (1 + 1e-13)) and np.all(c <= p.law.kappa0)
+    grid = [k for k in range(p.n_steps + 1) if k % composite.lambda_every(p.n_steps) == 0 or k == p.n_steps]
+    assert raw.extra["gamma_min"] == pytest.approx(lo[grid].min(), rel=1e-9)   # lambda_min on its grid, from eigvalsh
     pw = composite.simulate(sim.prepare(cfg_of("horizon=1", "seed=1", "law.gamma_norm=power",
                                                experiment="composite_main")), None)
     assert pw.extra["gamma_iters_max"] > 1
