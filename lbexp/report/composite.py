@@ -98,7 +98,9 @@ def gamma_curve(store, df):
         return None
     n = min(len(c) for c in curves)
     Y = np.array([c[:n] for c in curves])
-    return t[:n], np.median(Y, axis=0), np.quantile(Y, 0.25, axis=0), np.quantile(Y, 0.75, axis=0), len(curves)
+    # order statistics, not interpolation: a run whose Gamma lost definiteness holds -inf
+    q = [np.quantile(Y, v, axis=0, method="inverted_cdf") for v in (0.25, 0.5, 0.75)]
+    return t[:n], q[1], q[0], q[2], len(curves)
 
 
 def _gamma_figure(curve, out):
