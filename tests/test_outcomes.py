@@ -267,3 +267,21 @@ def test_paired_takes_the_common_seeds_in_order_and_marks_every_divergence():
     pct, fixed = outcomes.paired(a.set_index("seed"), b.set_index("seed"), "e_rms")
     # seeds 1, 2, 3: only A diverged, only B diverged, both finished
     assert list(pct) == [100.0, -INF, 50.0] and list(fixed) == [True, True, False]
+
+
+def test_the_boundary_sentences_at_exactly_a_tenth_and_exactly_half():
+    """docs/metrics.md: p90 is inf where at least a tenth diverged, and a median is -inf where at least
+    half the pairs lost the second arm; both at exactly the boundary, for several sizes."""
+    from lbexp.report.stats import tail
+    for n in (10, 20, 30, 100, 101):
+        k = math.ceil(n / 10)
+        x = np.concatenate([np.linspace(1.0, 2.0, n - k), np.full(k, np.inf)])
+        assert tail(x) == np.inf, n
+        y = np.concatenate([np.linspace(1.0, 2.0, n - k + 1), np.full(k - 1, np.inf)])
+        assert np.isfinite(tail(y)), n
+    for n in (10, 100, 11):
+        k = math.ceil(n / 2)
+        pct = np.concatenate([np.full(k, -np.inf), np.linspace(1.0, 5.0, n - k)])
+        assert outcomes.median(pct) == -np.inf, n
+        pct = np.concatenate([np.full(k - 1, -np.inf), np.linspace(1.0, 5.0, n - k + 1)])
+        assert np.isfinite(outcomes.median(pct)), n

@@ -4,7 +4,7 @@ Per cell (a value of --x, and of --y if given): finished runs, diverged runs wit
 rate's Wilson 95 % interval, the median over every seed (a diverged run counts as worse than every
 finished one: report/outcomes.py) and a bootstrap 95 % interval of it, and, labelled, the median
 over the finished runs alone. Cells with no run stay empty (NaN in the CSV, a gap in a line, a
-marked square in a heatmap); a cell whose median is a divergence (over half its seeds diverged) is
+marked square in a heatmap); a cell whose median is a divergence (at least half its seeds diverged) is
 inf in the CSV and a triangle at the top of a line plot; nothing is interpolated.
 """
 
@@ -106,7 +106,7 @@ def write_grid_report(store, study, x, y, metric, heatmap, out_dir, where=()):
         Z = np.array([[table[(table[x] == xv) & (table[y] == yv)]["median"].iloc[0] for xv in xs] for yv in ys])
         im = ax.imshow(np.ma.masked_invalid(Z), origin="lower", aspect="auto", cmap="viridis")
         for i, j in zip(*np.where(~np.isfinite(Z))):
-            ax.text(j, i, "no runs" if np.isnan(Z[i, j]) else "over half\ndiverged", ha="center", va="center",
+            ax.text(j, i, "no runs" if np.isnan(Z[i, j]) else "half or more\ndiverged", ha="center", va="center",
                     fontsize=5, color="0.4")
         ax.set_xticks(range(len(xs)), [str(v) for v in xs], fontsize=6)
         ax.set_yticks(range(len(ys)), [str(v) for v in ys], fontsize=6)

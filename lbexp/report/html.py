@@ -126,7 +126,7 @@ def write_html(store, df, out, study, rows, paired, verdicts, figures, columns, 
     parts.append(_table(header, body))
     parts.append("<h2>Every seed counted</h2><p>A diverged run is worse than every finished one (docs/metrics.md): "
                  "failure rate [Wilson 95 % CI]; per metric the interquartile mean [bootstrap 95 % CI] and the 90th "
-                 "percentile over seeds (inf where more than a tenth diverged).</p>")
+                 "percentile over seeds (inf where at least a tenth diverged).</p>")
     parts.append(_table(["row", "seeds", "failure rate"] + [h for m in columns for h in (f"{m} IQM", f"{m} p90")],
                         [[r["label"], r["seeds"], f"{_fmt(100 * r['fail_rate'], 0)} % [{_fmt(100 * r['fail_lo'], 0)}, "
                           f"{_fmt(100 * r['fail_hi'], 0)}]"]

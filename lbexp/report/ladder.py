@@ -191,7 +191,7 @@ def _figure(rows, path, select):
         y = np.array([r["median_pct"] for r in sub])
         lo = np.array([r["ci_low"] for r in sub])
         hi = np.array([r["ci_high"] for r in sub])
-        fin = np.isfinite(y)            # a median of -inf (over half the pairs lost to a divergence) has no point
+        fin = np.isfinite(y)            # a median of -inf (at least half the pairs lost to a divergence) has no point
         y = np.where(fin, y, np.nan)
         err = error_bars(y, lo, hi)
         ax.errorbar(x, y, yerr=err, fmt="o-", color="tab:blue", capsize=3, label="every seed: median, 95 % CI")

@@ -100,7 +100,7 @@ def iqm_ci(x, level=0.95):
     return (iqm(x), *_boot(lambda a, axis: stats.trim_mean(a, 0.25, axis=axis), (x,), level))
 
 
-TAIL_Q = 0.9        # the tail figure: the 90th percentile over seeds (inf where more than 10 % diverged)
+TAIL_Q = 0.9        # the tail figure: the 90th percentile over seeds (inf where at least 10 % diverged)
 
 
 def tail(x, q=TAIL_Q):
