@@ -256,3 +256,14 @@ def test_report_composite_table2(tmp_path):
     assert row["paper_pct"] == pytest.approx(55.024)
     r = invoke("report", "composite", "--store", store, "--arch-study", "nothing", "--out", tmp_path / "rep2")
     assert r.exit_code == 2 and "--arch-study" in r.output and not (tmp_path / "rep2").exists()
+
+
+def test_a_study_run_again_with_another_config_is_refused_not_mispaired(tmp_path):
+    store = tmp_path / "store"
+    base = ["--multirun", "experiment=composite_main", "seed=range(0,2)", "horizon=0.2", "metrics.transient_end=0.1",
+            "--store", store, "-q"]
+    assert invoke("run", *base).exit_code == 0
+    assert invoke("run", *base, "law.kf=12").exit_code == 0          # the same study, another config
+    r = invoke("report", "composite", "--store", store, "--out", tmp_path / "rep")
+    assert r.exit_code == 2 and "more than one run" in r.output and len(r.output.strip().splitlines()) == 1
+    assert not (tmp_path / "rep").exists()

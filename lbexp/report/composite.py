@@ -19,7 +19,7 @@ from ..errors import UserError
 from ..status import Status
 from . import fmt, fmt_pct, output_dir, stale_note
 from .outcomes import DIVERGED, runs, scores
-from .stats import paired_table, pairs_note
+from .stats import check_unique, paired_table, pairs_note
 
 DEG = 180.0 / math.pi
 ARMS = ("comp_traditional", "comp_composite", "comp_observer", "comp_feedback", "comp_frozen")
@@ -215,6 +215,11 @@ def write_composite_report(store, study, out_dir, arch_study=None):
         raise UserError(f"no runs of study {arch_study!r}; run: lbexp run --multirun experiment=composite_arch "
                         "'seed=range(0,10)'", "--arch-study")
     sides = {v: runs(df[df["variant"] == v]).set_index("seed") for v in ARMS if v in set(df["variant"])}
+    for v, side in sides.items():       # before anything is written
+        check_unique(side, {"study": study, "variant": v})
+    if arch is not None:
+        for key, g in runs(arch).groupby(["network.depth", "network.width", "variant"]):
+            check_unique(g.set_index("seed"), {"study": arch_study, "shape": f"{key[0]} x {key[1]}", "variant": key[2]})
     out = output_dir(out_dir)
     rows, prs = table(sides), paired(sides)
     comp = runs(df[df["variant"] == "comp_composite"])

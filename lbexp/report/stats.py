@@ -186,6 +186,8 @@ def paired_table(pairs, metrics, level=0.95):
     every metric). The survivors-only p values are a family of their own, beside, not instead."""
     rows, mcn = [], []
     for label, base, other in pairs:
+        for side in (base, other):
+            check_unique(side, label)
         keys = sorted(set(base.index) & set(other.index))
         b, o = base.loc[keys], other.loc[keys]
         first = len(rows)
@@ -201,6 +203,20 @@ def paired_table(pairs, metrics, level=0.95):
     for r, a in zip(rows, holm([r["surv_p"] for r in rows])):
         r["surv_p_holm"] = float(a)
     return rows
+
+
+def check_unique(frame, label):
+    """UserError where a side of a comparison holds two runs for one pairing key: a study that was run
+    again after its config changed holds both (the old runs keep their membership), and pairing them
+    by position would compare the wrong runs."""
+    dup = frame.index[frame.index.duplicated()]
+    if len(dup):
+        from ..errors import UserError
+        what = ", ".join(f"{k}={v}" for k, v in label.items())
+        ids = ", ".join(str(r) for r in frame.loc[[dup[0]], "run_id"]) if "run_id" in frame else ""
+        raise UserError(f"{what}: {len(dup)} pairing keys hold more than one run (first: {dup[0]!r}, runs {ids}); "
+                        "a study run again after its config changed keeps the old runs: run it under a new study "
+                        "name (study=...), or in a new store", "--study")
 
 
 def pairs_note(row):
