@@ -37,7 +37,7 @@ import numpy as np
 from . import disturbance, sums
 from .activations import act_np, dact_np
 from .closed_loop import DIVERGED, OK, RawResult, n_samples, n_snaps, snap_every, traj_columns
-from .projection import ON_SPHERE, dot, to_ball
+from .projection import dot, project, to_ball
 
 LAWS = ("gradient", "traditional", "composite", "observer")
 GRADIENT, TRADITIONAL, COMPOSITE, OBSERVER = range(len(LAWS))
@@ -244,17 +244,6 @@ def _law_update(G, J, beta, law, dt):
     return Gn, (Gn if law.gamma_first else G)
 
 
-def _project(theta, tau, theta_bar, Gt):
-    """The ball projection (projection.project), Gamma-weighted: tau - Gamma theta (theta^T tau) / (theta^T Gamma theta)."""
-    tt = dot(theta, theta)
-    if tt < theta_bar * theta_bar * ON_SPHERE:
-        return tau, False
-    ttau = dot(theta, tau)
-    if ttau <= 0.0:
-        return tau, False
-    return tau - Gt * (ttau / dot(theta, Gt)), True
-
-
 def simulate(p, watch=None):
     """Integrate Problem p (p.law set) by the reference code; never raises on divergence.
 
@@ -340,12 +329,12 @@ def simulate(p, watch=None):
                 Gn, Gu = _law_update(G, J, beta, law, dt)
                 dth = gamma_times(Gu, q)
                 if not math.isinf(p.theta_bar):
-                    dth, active = _project(th, dth, p.theta_bar, gamma_times(Gu, th))
+                    dth, active = project(th, dth, p.theta_bar, gamma_times(Gu, th))
                     proj_steps += int(active)
             else:
                 dth = law.gamma0 * q
                 if not math.isinf(p.theta_bar):
-                    dth, active = _project(th, dth, p.theta_bar, law.gamma0 * th)
+                    dth, active = project(th, dth, p.theta_bar, law.gamma0 * th)
                     proj_steps += int(active)
         # the plant, and the torque it meets
         wt = u.copy()

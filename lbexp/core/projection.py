@@ -58,12 +58,16 @@ def to_ball(theta, theta_bar):
     return True, norm / theta_bar - 1.0
 
 
-def project(theta, tau, theta_bar):
-    """Return (proj(tau), active). theta_bar = inf disables the projection."""
+def project(theta, tau, theta_bar, gamma_theta=None):
+    """Return (proj(tau), active). theta_bar = inf disables the projection. gamma_theta: Gamma theta
+    for a matrix gain (the composite law): the outward component removed along it, tau - Gamma theta
+    (theta^T tau) / (theta^T Gamma theta), so that theta_dot stays tangent to the sphere."""
     tt = dot(theta, theta)
     if tt < theta_bar * theta_bar * ON_SPHERE:
         return tau, False
     ttau = dot(theta, tau)
     if ttau <= 0.0:
         return tau, False
-    return tau - theta * (ttau / tt), True
+    if gamma_theta is None:
+        return tau - theta * (ttau / tt), True
+    return tau - gamma_theta * (ttau / dot(theta, gamma_theta)), True

@@ -198,7 +198,7 @@ def _gamma_pass(G, A, beta, dt, q, th, dth, Gt, gamma_first, with_gt):
 
 @njit(cache=True, nogil=True)
 def _project(th, tau, theta_bar, Gt):
-    """composite._project in place on tau; Gt = Gamma theta. True where it acted."""
+    """projection.project with gamma_theta = Gt, in place on tau. True where it acted."""
     tt = dot(th, th)
     if tt < theta_bar * theta_bar * ON_SPHERE:
         return False
