@@ -267,3 +267,21 @@ def test_a_study_run_again_with_another_config_is_refused_not_mispaired(tmp_path
     r = invoke("report", "composite", "--store", store, "--out", tmp_path / "rep")
     assert r.exit_code == 2 and "more than one run" in r.output and len(r.output.strip().splitlines()) == 1
     assert not (tmp_path / "rep").exists()
+
+
+def test_plot_and_diff_of_a_second_order_plant_use_its_m_components(tmp_path):
+    """The run commands' norms count each quantity's own components: a two-link run has e1, e2 beside
+    x1 .. x4 (they read e3 and crashed, for every second-order plant)."""
+    from lbexp.report.series import trajectory_norms
+    res = sim.simulate(cfg_of("horizon=0.2", "network.depth=5", "network.width=5"))
+    norms = trajectory_norms(res.trajectories)
+    tr = res.trajectories
+    assert np.array_equal(norms["e"], np.linalg.norm(tr[["e1", "e2"]].to_numpy(), axis=1))
+    store = tmp_path / "store"
+    assert invoke("run", "--multirun", "experiment=composite_main", "variant=comp_traditional,comp_composite",
+                  "horizon=0.2", "metrics.transient_end=0.1", "--store", store, "-q").exit_code == 0
+    from lbexp.store import Store
+    rids = list(Store(store).current()[0]["run_id"])
+    assert invoke("plot", *rids, "--store", store, "--out", tmp_path / "p").exit_code == 0
+    r = invoke("diff", *rids, "--store", store, "--out", tmp_path / "d")
+    assert r.exit_code == 0, r.output
