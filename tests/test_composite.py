@@ -285,3 +285,20 @@ def test_plot_and_diff_of_a_second_order_plant_use_its_m_components(tmp_path):
     assert invoke("plot", *rids, "--store", store, "--out", tmp_path / "p").exit_code == 0
     r = invoke("diff", *rids, "--store", store, "--out", tmp_path / "d")
     assert r.exit_code == 0, r.output
+
+
+def test_the_composite_loop_says_it_compiles_only_when_numba_has_no_cache(tmp_path, capsys):
+    from types import SimpleNamespace
+
+    from lbexp.core.compiled import jitcache
+
+    def run():
+        pass
+    fn = SimpleNamespace(overloads={}, py_func=run, _cache=SimpleNamespace(_cache_path=str(tmp_path)))
+    jitcache.note_compile(fn, "the composite loop", 15)
+    assert capsys.readouterr().err.count("compiling the composite loop") == 1
+    (tmp_path / f"{run.__module__.rsplit('.', 1)[-1]}.{run.__qualname__}-12.py311.nbi").write_text("")
+    jitcache.note_compile(fn, "the composite loop", 15)
+    fn.overloads["sig"] = object()
+    jitcache.note_compile(fn, "the composite loop", 15)
+    assert capsys.readouterr().err == ""

@@ -133,6 +133,7 @@ def simulate_composite(p):
             p.record_every, p.transient_steps, p.max_state, p.noisy, p.noise, p.uncertain, p.prm, p.dist_kind,
             p.dist_amp, p.dist_start, p.dist_freq, p.u_max, snap_every(p), composite.lambda_every(p.n_steps),
             traj, snap, sums, counts, x, th, ints, floats, lam, halt)
+    jitcache.note_compile(composite_loop.run, "the composite loop", 15)
     _compile_task(composite_loop.run, args)()       # numba compiles or loads its cache before the clock starts
     t0 = time.perf_counter()
     _run_halting(_returning(composite_loop.run), args, halt)

@@ -55,6 +55,17 @@ def _cached(mod, fn_name):
     return any((Path(mod.__file__).parent / "__pycache__").glob(f"{mod.__name__}.{fn_name}-*.nbi"))
 
 
+def note_compile(fn, what, seconds):
+    """Say that `fn` (a cached numba function of lbexp.core) is about to compile, where numba's cache
+    (numba_cache.CoreLocator's directory) holds no index for it: the one line a compilation says,
+    from the process that compiles."""
+    if fn.overloads:
+        return
+    name = f"{fn.py_func.__module__.rsplit('.', 1)[-1]}.{fn.py_func.__qualname__}-*.nbi"
+    if not any(Path(fn._cache._cache_path).glob(name)):      # numba's cache locator's directory
+        _say(f"compiling {what} (one-time per machine and lbexp version, about {seconds:.0f} s)")
+
+
 def _say(text):
     # the one thing the compile cache prints: a compilation is a pause of seconds to minutes, and
     # a silent one reads as a hang (stderr: a sweep's progress and results stay on stdout)
