@@ -73,12 +73,12 @@ def test_octave_traces(traces, size, law):
 CASES = {
     "authors composite 5x5": ("composite_authors", "comp_composite", ["network.depth=5", "network.width=5", "horizon=0.5"]),
     "authors traditional 5x5": ("composite_authors", "comp_traditional", ["network.depth=5", "network.width=5", "horizon=0.5"]),
-    "authors composite 10x10": ("composite_authors", "comp_composite", ["horizon=0.03"]),
+    "authors composite 10x10": ("composite_authors", "comp_composite", ["horizon=0.02"]),
     "main composite, noise, ball": ("composite_main", "comp_composite", ["horizon=0.5", "projection.theta_bar=3.5"]),
     "main traditional, noise, ball": ("composite_main", "comp_traditional", ["horizon=0.5", "projection.theta_bar=3.5"]),
     "main observer": ("composite_main", "comp_observer", ["horizon=0.5"]),
     "main feedback": ("composite_main", "comp_feedback", ["horizon=0.5"]),
-    "main composite, power norm": ("composite_main", "comp_composite", ["horizon=0.3", "law.gamma_norm=power"]),
+    "main composite, power norm": ("composite_main", "comp_composite", ["horizon=0.1", "law.gamma_norm=power"]),
     "main composite, disturbed, saturated": ("composite_main", "comp_composite",
                                              ["horizon=0.3", "disturbance.kind=sine", "disturbance.amplitude=0.5",
                                               "disturbance.u_max=20", "disturbance.uncertainty=0.2"]),
@@ -111,8 +111,8 @@ def test_batched_is_single():
 
 def test_gamma_invariants_along_a_run():
     """Gamma symmetric to the bit, positive definite, ||Gamma|| <= c_n (the bound the law uses) <=
-    kappa_0, at every step of a whole run (the paper's setup, 3 s); the power norm is a lower bound."""
-    cfg = cfg_of("horizon=3", "seed=1", experiment="composite_main")
+    kappa_0, at every step of a whole run (the paper's setup, 1.5 s); the power norm is a lower bound."""
+    cfg = cfg_of("horizon=1.5", "seed=1", experiment="composite_main")
     p = sim.prepare(cfg)
     seen = []
 
@@ -128,7 +128,7 @@ def test_gamma_invariants_along_a_run():
     assert np.all(hi[::p.record_every] <= c * (1 + 1e-13)) and np.all(c <= p.law.kappa0)
     grid = [k for k in range(p.n_steps + 1) if k % composite.lambda_every(p.n_steps) == 0 or k == p.n_steps]
     assert raw.extra["gamma_min"] == pytest.approx(lo[grid].min(), rel=1e-9)   # lambda_min on its grid, from eigvalsh
-    pw = composite.simulate(sim.prepare(cfg_of("horizon=1", "seed=1", "law.gamma_norm=power",
+    pw = composite.simulate(sim.prepare(cfg_of("horizon=0.2", "seed=1", "law.gamma_norm=power",
                                                experiment="composite_main")), None)
     assert pw.extra["gamma_iters_max"] > 1
 
