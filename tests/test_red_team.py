@@ -62,10 +62,25 @@ BIG = "1" + "0" * 400
     (f"network.width={BIG[:301]}", "network.width"),      # an int whose square overflowed a float in the estimate
     (f"network.width={BIG[:151]}", "network.width"),      # numpy's int64 overflowed in the estimate
     ("network.depth=9999999999", "network.depth"),        # built a tuple of 10^10 layer sizes
+    ("dropout.period=1e308", "dropout.period"),          # inf steps: round() raised OverflowError, a traceback
+    ("dropout.period=1e300", "dropout.period"),          # 1e303 steps: numpy's C long overflowed in a worker
+    ("offtraj.points=100000000000000", "offtraj.points"),   # a 728 TiB allocation in a worker
+    ("testset.points=100000000000000", "testset.points"),
+    ("network.blocks=100000 network.arch=resnet plant=second gains.alpha=null", "network.blocks"),   # 54 GiB of snapshots
 ])
 def test_a_number_beyond_what_a_run_can_hold_is_refused_before_any_run(tmp_path, override, key):
-    for args in (["run", override], ["run", "--multirun", override, "seed=0,1"]):
+    for args in (["run", *override.split()], ["run", "--multirun", *override.split(), "seed=0,1"]):
         r = invoke(*args, "--store", tmp_path / "runs")
         assert r.exit_code == 2, r.output
         assert r.output.count("\n") == 1 and r.output.startswith(f"error: {key}: "), r.output
         assert len(r.output) < 400 and not (tmp_path / "runs").exists()
+
+
+@pytest.mark.parametrize("override", ["gains.gamma_switch=[1e308]", "metrics.transient_end=1e308",
+                                      "gains.gamma_switch=[10.00005]"])
+def test_a_switch_after_the_horizon_never_happens_and_the_run_finishes(tmp_path, override):
+    """Beyond the horizon the whole-number rule does not apply and no step count is formed: these ran,
+    failed with OverflowError (or ValueError) and wrote a failure record."""
+    r = invoke("run", "dropout=none", "gains=switched", override, "horizon=0.02", "solver.dt=1e-3",
+               "offtraj.points=0", "--store", tmp_path / "runs")
+    assert r.exit_code == 0 and "ok" in r.output and "failed" not in r.output, r.output

@@ -64,15 +64,27 @@ def memory_bytes(cfg, plant):
     masks = 8 * (periods + 1) * cfg.network.depth * cfg.network.blocks * cfg.network.width
     samples = cfg.horizon / cfg.record.interval + 1
     traj = 8 * samples * (2 * plant.n + 4 * plant.m + 3)
+    # theta_hat's snapshots (at most 101: closed_loop.SNAP_INTERVALS + 1) hold every block's weights
+    snapshots = _bytes(8 * 101 * P * int(cfg.network.blocks))
+    # the evaluation points, their f and Phi_hat and the network's layers for all of them at once
+    points = _bytes(8 * (int(cfg.offtraj.points) + int(cfg.testset.points)) * (3 * plant.n + 2 * max(1, int(cfg.network.width))))
     width = cfg.network.width
     # the pass's text grows with depth for narrow layers; wide ones loop (no faster growth)
     # (the pass is generated only for a shape that could fit: its text grows with the depth)
     lines = code_lines(_sizes(cfg, plant)) if P < 1e8 and cfg.network.depth <= 10_000 else 0
     compiler = (BASE_MIB + COMPILE_MIB_PER_LINE * lines) * 2 ** 20
     parts = {"network.width" if width > cfg.network.depth else "network.depth": weight_bytes + masks + compiler,
-             "record.interval": traj}
+             "record.interval": traj, "network.blocks": snapshots if cfg.network.blocks > 1 else 0.0,
+             "offtraj.points" if cfg.offtraj.points >= cfg.testset.points else "testset.points": points}
+    if cfg.network.blocks == 1:
+        parts["network.width" if width > cfg.network.depth else "network.depth"] += snapshots
     key = max(parts, key=parts.get)
     return sum(parts.values()), key
+
+
+def _bytes(b):
+    """A count of bytes in Python integers as a float: beyond a float's range, infinitely many."""
+    return float(b) if b < 1e308 else math.inf
 
 
 def available_bytes():
@@ -101,8 +113,9 @@ def check_memory(cfg, plant):
     need, key = memory_bytes(cfg, plant)
     have = available_bytes()
     if need > have:
-        raise UserError(f"a run needs about {human_bytes(need)} of memory (network weights, masks, trajectory and "
-                        f"the kernel's compilation), more than the {human_bytes(have)} available here", key)
+        raise UserError(f"a run needs about {human_bytes(need)} of memory (network weights and their snapshots, "
+                        f"masks, trajectory, evaluation points and the kernel's compilation), more than the "
+                        f"{human_bytes(have)} available here", key)
 
 
 def check_time(cfgs, plant_of, limits, yes):

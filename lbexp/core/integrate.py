@@ -23,9 +23,17 @@ def rk4_step(F, t, y, dt):
 STEP = {"euler": euler_step, "rk4": rk4_step}
 
 
+# the most steps a run can count: the loops index steps with int64
+MAX_STEPS = 2 ** 62
+
+
 def steps_for(duration, dt, what):
-    """duration / dt as an int, or ValueError naming `what` when it is not a whole number."""
+    """duration / dt as an int, or ValueError naming `what` when it is not a whole number or more
+    steps than a run can count (1e308 s is inf steps: round() raised OverflowError)."""
     q = duration / dt
+    if not q <= MAX_STEPS:
+        raise ValueError(f"{what} = {duration!r} is {q:.3g} solver steps (solver.dt = {dt!r}), more than a run "
+                         f"can count ({MAX_STEPS:.3g})")
     n = round(q)
     if n < 1 or abs(q - n) > 1e-9 * max(1.0, q):
         raise ValueError(f"{what} = {duration!r} is not a whole number of solver steps (solver.dt = {dt!r})")

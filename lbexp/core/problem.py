@@ -142,7 +142,10 @@ def build(cfg, plant, init_weights=None, file_masks=None):
         int(drop.keep or 0), file_masks)
 
     gamma_values = np.array(gains.gamma, dtype=float)
-    gamma_steps = np.array([integrate.steps_for(s, dt, "gains.gamma_switch") for s in gains.gamma_switch], dtype=np.int64)
+    # a switch after the horizon never happens: its step is past the last (validation checks the
+    # whole-number rule only within the run, and 1e308 s would be more steps than int64 holds)
+    gamma_steps = np.array([integrate.steps_for(s, dt, "gains.gamma_switch") if s <= horizon else n_steps + 1
+                            for s in gains.gamma_switch], dtype=np.int64)
 
     theta0_norm = sums.norm(theta0)        # exactly rounded: through theta_bar it enters the dynamics
     if proj.kind in ("none", "sigma"):
@@ -195,6 +198,8 @@ def _transient_steps(transient_end, dt, n_steps):
     """Steps before metrics.transient_end: 0 for 0 (the whole run is steady), at most the run's."""
     if transient_end == 0.0:
         return 0
+    if transient_end >= n_steps * dt:       # at or past the horizon: the whole run is transient
+        return n_steps
     return min(n_steps, integrate.steps_for(transient_end, dt, "metrics.transient_end"))
 
 

@@ -71,7 +71,7 @@ REGISTRY = {
     "wall_s": Metric(F, "seconds of the simulation loop alone (a batch's, divided by its seeds)", ("run",)),
     "batch": Metric(INT, "seeds the run's batch carried (1: run alone)", later=True),
     # the composite family (law.kind other than gradient; NaN for the gradient law's runs)
-    "testset_ferr": Metric(F, "mean over testset.points box points of norm(f - Phi_hat(theta_hat(T)))", ("run",),
+    "testset_ferr": Metric(F, "mean over testset.points box points of norm(f - Phi_hat(theta_hat(T)))", (),
                            later=True, quantity="test-set approximation error"),
     "gamma_norm_max": Metric(F, "the largest norm(Gamma(t)) (spectral) over the run (law.kind=composite)", later=True),
     "gamma_min": Metric(F, "the smallest lambda_min(Gamma) on its sample grid; -inf where Gamma lost definiteness",
