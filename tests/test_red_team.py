@@ -84,3 +84,67 @@ def test_a_switch_after_the_horizon_never_happens_and_the_run_finishes(tmp_path,
     r = invoke("run", "dropout=none", "gains=switched", override, "horizon=0.02", "solver.dt=1e-3",
                "offtraj.points=0", "--store", tmp_path / "runs")
     assert r.exit_code == 0 and "ok" in r.output and "failed" not in r.output, r.output
+
+
+def _lbexp(*args, timeout=60):
+    """lbexp in a process of its own: a read that blocks (a FIFO) fails the test by its timeout, not the suite."""
+    import subprocess
+    import sys
+    return subprocess.run([sys.executable, "-m", "lbexp", *map(str, args)], capture_output=True, text=True,
+                          timeout=timeout)
+
+
+@pytest.fixture(scope="module")
+def one_run_store(tmp_path_factory):
+    root = tmp_path_factory.mktemp("crafted") / "store"
+    assert invoke("run", *TINY, "--store", root).exit_code == 0
+    return root
+
+
+def _crafted(one_run_store, tmp_path, name, make):
+    """A copy of the one-run store whose file `name` (a config, the marker) is replaced by make(path)."""
+    import shutil
+    root = tmp_path / "store"
+    shutil.copytree(one_run_store, root)
+    rid = next((root / "configs").glob("*.yaml")).stem
+    path = root / (name.format(rid=rid))
+    path.unlink()
+    make(path)
+    return root, rid
+
+
+def _fifo(path):
+    import os
+    os.mkfifo(path)
+
+
+def _alias_bomb(path):
+    lines = ['a0: &a0 ["x", "x", "x", "x", "x", "x", "x", "x", "x"]']
+    lines += [f"a{i}: &a{i} [" + ", ".join([f"*a{i - 1}"] * 9) + "]" for i in range(1, 12)]
+    path.write_text("\n".join(lines) + "\n")          # 9^12 strings once expanded
+
+
+def _sparse(path):
+    with open(path, "wb") as fh:
+        fh.truncate(8 * 2 ** 30)
+
+
+@pytest.mark.parametrize("make, why", [(_fifo, "not a regular file"), (_alias_bomb, "alias"), (_sparse, "bytes, more than")],
+                         ids=["fifo", "alias bomb", "sparse 8 GiB"])
+def test_a_crafted_config_is_one_line_never_a_hang_or_a_memory_blowup(one_run_store, tmp_path, make, why):
+    """Only regular files are read, their size checked first, YAML without aliases (store/files.read_text
+    and load_yaml): a FIFO blocked show and verify forever, an alias bomb exhausted memory, a sparse file
+    was read whole."""
+    root, rid = _crafted(one_run_store, tmp_path, "configs/{rid}.yaml", make)
+    r = _lbexp("show", rid, "--store", root)
+    assert r.returncode == 2 and r.stderr.count("\n") == 1 and "config" in r.stderr and why in r.stderr, r.stderr
+    r = _lbexp("verify", "--store", root)
+    assert r.returncode == 1 and rid in r.stdout + r.stderr
+    assert _lbexp("ls", "--store", root).returncode == 0
+
+
+def test_a_marker_that_is_a_fifo_is_refused(one_run_store, tmp_path):
+    root, _ = _crafted(one_run_store, tmp_path, "LBEXP_STORE", _fifo)
+    for cmd in ("ls", "verify"):
+        r = _lbexp(cmd, "--store", root)
+        assert r.returncode == 2 and "LBEXP_STORE" in r.stderr, r.stderr

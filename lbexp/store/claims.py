@@ -7,7 +7,7 @@ import time
 
 import psutil
 
-from .files import HOST, TMP
+from .files import HOST, TMP, read_text
 
 CLAIMS_LOCK = ".lock-claims"   # held only while removing stale claims
 CLAIM_WRITE_S = 60.0           # an unwritten claim older than this was left by a process that died
@@ -19,7 +19,7 @@ class Claims:
     def state(self, path):
         """'gone', 'stale' (its owner is a dead process of this host) or 'live'."""
         try:
-            text = path.read_text()
+            text = read_text(path)
             age = time.time() - path.stat().st_mtime
         except FileNotFoundError:
             return "gone"

@@ -22,6 +22,7 @@ import json
 import os
 import re
 import socket
+import stat
 import uuid
 from functools import lru_cache
 from pathlib import Path
@@ -123,9 +124,34 @@ def stored_keys():
     return tuple(k for k, _ in config_columns() if k not in skip) + ("digests",)
 
 
+# the largest small file lbexp reads from a store (a config, a failure record, a plan, the marker):
+# it writes a few kB; a sparse file of gigabytes would be read whole
+MAX_TEXT_BYTES = 4 * 2 ** 20
+
+
+def read_text(path, cap=MAX_TEXT_BYTES):
+    """The text of a small store file: only a regular file is opened (a FIFO blocked ls, verify and
+    show forever, a device never ends), its size checked before a byte is read. OSError otherwise."""
+    st = os.stat(path)
+    if not stat.S_ISREG(st.st_mode):
+        raise OSError(f"{path} is not a regular file")
+    if st.st_size > cap:
+        raise OSError(f"{path} holds {st.st_size} bytes, more than the {cap} a store file lbexp writes holds")
+    fd = os.open(path, os.O_RDONLY | os.O_NONBLOCK)     # a file swapped for a FIFO since the stat: no block
+    with os.fdopen(fd, "rb") as fh:
+        data = fh.read(cap + 1)
+    if len(data) > cap:
+        raise OSError(f"{path} grew past {cap} bytes while read")
+    return data.decode()
+
+
 def load_yaml(text):
     """A stored YAML file's content, by libyaml where PyYAML has it (YAML_DUMPER's twin: the pure
-    Python loader takes most of `lbexp verify`'s time on a large store)."""
+    Python loader takes most of `lbexp verify`'s time on a large store). An alias is refused: lbexp
+    never writes one, and a 2 kB alias bomb expands to gigabytes (the events are scanned only where
+    an anchor or alias character appears at all)."""
+    if ("&" in text or "*" in text) and any(isinstance(e, yaml.AliasEvent) for e in yaml.parse(text, Loader=YAML_LOADER)):
+        raise yaml.YAMLError("holds a YAML alias, which lbexp never writes")
     return yaml.load(text, Loader=YAML_LOADER)
 
 
@@ -144,7 +170,7 @@ def missing_keys(cfg):
 
 def layout(root):
     """The layout version of the store at `root` (1 for a marker written before versions)."""
-    text = (Path(root) / MARKER).read_text().strip()
+    text = read_text(Path(root) / MARKER).strip()
     return int(text.split()[-1]) if text else 1
 
 

@@ -23,7 +23,17 @@ import yaml
 
 from ..errors import UserError
 from ..record.identity import physics
-from .files import RUN_ID, YAML_DUMPER, config_text, load_yaml, missing_keys, store_files, unreadable, write_bytes
+from .files import (
+    RUN_ID,
+    YAML_DUMPER,
+    config_text,
+    load_yaml,
+    missing_keys,
+    read_text,
+    store_files,
+    unreadable,
+    write_bytes,
+)
 
 
 def parquet_bytes(table, **options):
@@ -102,7 +112,7 @@ class RunFiles:
             if not RUN_ID.fullmatch(p.stem):      # not a file lbexp writes (verify reports it): no run of ours
                 continue
             try:
-                out[p.stem] = json.loads(p.read_text())
+                out[p.stem] = json.loads(read_text(p))
             except (OSError, ValueError):
                 out[p.stem] = {"run_id": p.stem, "error": "unreadable failure file"}
         return out
@@ -141,7 +151,7 @@ class RunFiles:
         if not path.exists():
             raise UserError(f"no config stored for run {rid}", "run_id")
         try:
-            cfg = load_yaml(path.read_text())
+            cfg = load_yaml(read_text(path))
         except (yaml.YAMLError, OSError, UnicodeDecodeError) as exc:
             raise unreadable(path, exc, "config") from None
         if not isinstance(cfg, dict):

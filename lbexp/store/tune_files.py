@@ -5,7 +5,7 @@ import json
 from dataclasses import dataclass
 
 from ..errors import UserError
-from .files import write_bytes
+from .files import read_text, write_bytes
 
 
 @dataclass(frozen=True)
@@ -86,7 +86,7 @@ class TuneFiles:
         if not path.exists():
             return None
         try:
-            return FairPlan.from_json(json.loads(path.read_text()))
+            return FairPlan.from_json(json.loads(read_text(path)))
         except (OSError, ValueError, TypeError, KeyError, AttributeError) as exc:
             raise UserError(f"{path} is not a readable plan ({exc}); run lbexp tune experiment=fair_table1 again",
                             "--study") from None

@@ -28,6 +28,7 @@ from .files import (
     castable,
     load_yaml,
     missing_keys,
+    read_text,
     store_files,
     tmp_owner,
 )
@@ -174,7 +175,7 @@ def _run_files(store, rows, problems):
 
 
 def _config(path, rid, numerics, problems):
-    cfg = load_yaml(path.read_text())
+    cfg = load_yaml(read_text(path))
     missing = missing_keys(cfg) if isinstance(cfg, dict) else None
     if missing is None:
         problems.append(f"{path}: not a config mapping")
@@ -206,7 +207,7 @@ def _tune(store, problems):
             problems.append(f"{db}: not a readable SQLite database ({first_line(exc)})")
     for plan in store_files(store.root / "tune", "fair-*.json") if (store.root / "tune").is_dir() else ():
         try:
-            json.loads(plan.read_text())
+            json.loads(read_text(plan))
         except (OSError, ValueError) as exc:
             problems.append(f"{plan}: unreadable fair-comparison plan ({first_line(exc)})")
 
@@ -228,6 +229,6 @@ def _orphans(store, rows, problems):
                 problems.append(f"{fp}: unreadable ({first_line(exc)})")
     for fp in store_files(store.root / "failures", "*.json"):
         try:
-            json.loads(fp.read_text())
+            json.loads(read_text(fp))
         except Exception:
             problems.append(f"{fp}: unreadable")
