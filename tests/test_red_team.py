@@ -136,11 +136,15 @@ def test_a_crafted_config_is_one_line_never_a_hang_or_a_memory_blowup(one_run_st
     and load_yaml): a FIFO blocked show and verify forever, an alias bomb exhausted memory, a sparse file
     was read whole."""
     root, rid = _crafted(one_run_store, tmp_path, "configs/{rid}.yaml", make)
-    r = _lbexp("show", rid, "--store", root)
-    assert r.returncode == 2 and r.stderr.count("\n") == 1 and "config" in r.stderr and why in r.stderr, r.stderr
-    r = _lbexp("verify", "--store", root)
-    assert r.returncode == 1 and rid in r.stdout + r.stderr
-    assert _lbexp("ls", "--store", root).returncode == 0
+    if make is _fifo:       # a read that blocks: in a process of its own, under a timeout
+        run = lambda *a: (lambda r: (r.returncode, r.stdout + r.stderr))(_lbexp(*a))   # noqa: E731
+    else:
+        run = lambda *a: (lambda r: (r.exit_code, r.output))(invoke(*a))     # noqa: E731
+    code, out = run("show", rid, "--store", root)
+    assert code == 2 and out.count("\n") == 1 and "config" in out and why in out, out
+    code, out = run("verify", "--store", root)
+    assert code == 1 and rid in out
+    assert run("ls", "--store", root)[0] == 0
 
 
 def test_a_marker_that_is_a_fifo_is_refused(one_run_store, tmp_path):

@@ -19,6 +19,7 @@ from ..record.identity import file_sha256, stored_run_id
 from .files import (
     LABEL_SCHEMA,
     MARKER,
+    MAX_TEXT_BYTES,
     PART_KINDS,
     PART_NAME,
     RUN_ID,
@@ -163,6 +164,10 @@ def _run_files(store, rows, problems):
                     problems.append(f"run {rid}: {name} missing ({path})")
                 continue
             try:
+                if name == "config" and path.stat().st_size > MAX_TEXT_BYTES:   # not hashed: read_text's bound
+                    problems.append(f"{path}: holds {path.stat().st_size} bytes, more than the {MAX_TEXT_BYTES} a "
+                                    "config lbexp writes holds: restore it, or rerun its run with --force")
+                    continue
                 if digest and file_sha256(path) != digest:
                     problems.append(f"{path}: its bytes are not those written (sha256 differs from the one "
                                     "its summary row recorded): restore it, or rerun its run with --force")
