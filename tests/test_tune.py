@@ -144,6 +144,50 @@ def test_a_trial_killed_while_it_reported_reads_interrupted():
     assert trials.trial_error(create_trial(state=TrialState.COMPLETE, value=1.0, user_attrs={"error": None})) is None
 
 
+def test_a_dead_tuners_trial_fails_as_interrupted_on_resume_and_none_stays_running(tmp_path):
+    """The default suite's twin of the slow kill-and-resume test (issue 46): a trial a tuner asked and
+    never told, its last heartbeat older than the grace period, is what a killed tuner leaves; the
+    next `lbexp tune` of the study fails it as interrupted, leaves no trial RUNNING, and completes the
+    trials it was asked for."""
+    store = tmp_path / "s"
+    _tune(store, "tune.trials=1", "tune.heartbeat=1")
+    url = trials.storage_url(Store(store))
+    storage = optuna.storages.RDBStorage(url, heartbeat_interval=1, grace_period=trials.HEARTBEAT_GRACE)
+    study = optuna.load_study(study_name="t", storage=storage)
+    dead = study.ask()                       # a killed tuner's trial: asked, one beat, never told
+    trials.beat(study, dead)
+    time.sleep(trials.HEARTBEAT_GRACE * 1 + 1.0)
+    _tune(store, "tune.trials=2", "tune.heartbeat=1")
+    s = optuna.load_study(study_name="t", storage=url)
+    states = [t.state.name for t in s.trials]
+    assert states.count("COMPLETE") == 2 and "RUNNING" not in states, states
+    failed = [t for t in s.trials if t.state.name == "FAIL"]
+    assert [t.number for t in failed] == [dead.number] and trials.trial_error(failed[0]) == "interrupted"
+
+
+def test_a_tuner_killed_mid_trial_leaves_it_failed_as_interrupted_after_resume(tmp_path):
+    """The fast twin of the slow kill-and-resume test, with a real tuner killed mid-trial (its own
+    heartbeats, not the test's): after the resume, the killed trial alone is FAIL, reading interrupted,
+    and none is RUNNING."""
+    store = tmp_path / "k"
+    args = [sys.executable, "-m", "lbexp", "tune", *TINY, *SEARCH, "tune.name=k", "tune.heartbeat=1", "-q",
+            "--store", str(store)]
+    proc = subprocess.Popen(args + ["tune.trials=2"], stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL,
+                            start_new_session=True)
+    deadline = time.time() + 120            # the first trial's first run stored: the tuner is mid-trial
+    while time.time() < deadline and not list((store / "trajectories").glob("*.parquet")):
+        time.sleep(0.05)
+    os.killpg(proc.pid, signal.SIGKILL)
+    proc.wait()
+    time.sleep(trials.HEARTBEAT_GRACE * 1 + 1.5)       # its last beat is stale now
+    assert subprocess.run(args + ["tune.trials=1"], capture_output=True).returncode == 0
+    s = optuna.load_study(study_name="k", storage=trials.storage_url(Store(store)))
+    states = [t.state.name for t in s.trials]
+    assert "RUNNING" not in states and states.count("COMPLETE") >= 1, states
+    failed = [t for t in s.trials if t.state.name == "FAIL"]
+    assert len(failed) == 1 and trials.trial_error(failed[0]) == "interrupted", states
+
+
 @pytest.mark.slow   # a stress test of tens of seconds: python -m pytest -m slow
 def test_resume_after_sigkill_gives_the_uninterrupted_sequence(tmp_path):
     args = [sys.executable, "-m", "lbexp", "tune", *TINY, *SEARCH, "tune.name=k", "tune.trials=6", "tune.heartbeat=1",
