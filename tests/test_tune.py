@@ -156,13 +156,15 @@ def test_a_dead_tuners_trial_fails_as_interrupted_on_resume_and_none_stays_runni
     study = optuna.load_study(study_name="t", storage=storage)
     dead = study.ask()                       # a killed tuner's trial: asked, one beat, never told
     trials.beat(study, dead)
-    time.sleep(trials.HEARTBEAT_GRACE * 1 + 1.0)
+    unbeaten = study.ask()                   # killed between its ask and its first beat: no beat at all
+    time.sleep(trials.UNBEATEN_GRACES * trials.HEARTBEAT_GRACE * 1 + 1.0)
     _tune(store, "tune.trials=2", "tune.heartbeat=1")
     s = optuna.load_study(study_name="t", storage=url)
     states = [t.state.name for t in s.trials]
     assert states.count("COMPLETE") == 2 and "RUNNING" not in states, states
     failed = [t for t in s.trials if t.state.name == "FAIL"]
-    assert [t.number for t in failed] == [dead.number] and trials.trial_error(failed[0]) == "interrupted"
+    assert [t.number for t in failed] == [dead.number, unbeaten.number]
+    assert all(trials.trial_error(t) == "interrupted" for t in failed)
 
 
 def test_a_tuner_killed_mid_trial_leaves_it_failed_as_interrupted_after_resume(tmp_path):
@@ -179,7 +181,8 @@ def test_a_tuner_killed_mid_trial_leaves_it_failed_as_interrupted_after_resume(t
         time.sleep(0.05)
     os.killpg(proc.pid, signal.SIGKILL)
     proc.wait()
-    time.sleep(trials.HEARTBEAT_GRACE * 1 + 1.5)       # its last beat is stale now
+    # its last beat is stale now, or, killed before its first beat, it is old enough to be dead
+    time.sleep(trials.UNBEATEN_GRACES * trials.HEARTBEAT_GRACE * 1 + 1.5)
     assert subprocess.run(args + ["tune.trials=1"], capture_output=True).returncode == 0
     s = optuna.load_study(study_name="k", storage=trials.storage_url(Store(store)))
     states = [t.state.name for t in s.trials]

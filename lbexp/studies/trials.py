@@ -111,13 +111,36 @@ def trial_error(trial):
     return trial.user_attrs.get("error") or "interrupted"
 
 
+# a running trial that never got its first beat and its "interrupted" mark (a tuner killed between its
+# ask and its beat) is dead once it is this many heartbeat grace periods old: a live tuner marks it
+# within milliseconds of asking
+UNBEATEN_GRACES = 2
+
+
 def fail_stale(study):
     """Fail the running trials whose heartbeat is stale (Optuna's fail_stale_trials, still marked
-    experimental though unchanged since Optuna 2.9)."""
+    experimental though unchanged since Optuna 2.9), and those a tuner killed before their first
+    beat left: Optuna never takes a trial without a beat for stale, so one stayed RUNNING for good
+    (the default suite's kill-and-resume twin caught it under load)."""
+    import datetime
+
     import optuna
+    from optuna.trial import TrialState
     with warnings.catch_warnings():
         warnings.simplefilter("ignore", optuna.exceptions.ExperimentalWarning)
         optuna.storages.fail_stale_trials(study)
+    interval = study._storage.get_heartbeat_interval() if hasattr(study._storage, "get_heartbeat_interval") else None
+    if not interval:
+        return
+    now = datetime.datetime.now()
+    for tr in study.get_trials(deepcopy=False, states=(TrialState.RUNNING,)):
+        age = (now - tr.datetime_start).total_seconds() if tr.datetime_start else 0.0
+        if "error" not in tr.user_attrs and age > UNBEATEN_GRACES * HEARTBEAT_GRACE * interval:
+            try:
+                study._storage.set_trial_user_attr(tr._trial_id, "error", "interrupted")
+                study.tell(tr.number, state=TrialState.FAIL)
+            except optuna.exceptions.UpdateFinishedTrialError:
+                pass
 
 
 def fail(study, trial, error):
