@@ -129,15 +129,15 @@ def fail_stale(study):
     with warnings.catch_warnings():
         warnings.simplefilter("ignore", optuna.exceptions.ExperimentalWarning)
         optuna.storages.fail_stale_trials(study)
-    interval = study._storage.get_heartbeat_interval() if hasattr(study._storage, "get_heartbeat_interval") else None
-    if not interval:
-        return
     now = datetime.datetime.now()
     for tr in study.get_trials(deepcopy=False, states=(TrialState.RUNNING,)):
-        age = (now - tr.datetime_start).total_seconds() if tr.datetime_start else 0.0
-        if "error" not in tr.user_attrs and age > UNBEATEN_GRACES * HEARTBEAT_GRACE * interval:
+        if "error" in tr.user_attrs or tr.datetime_start is None:
+            continue
+        storage, trial_id = _heartbeat_target(study, tr)
+        interval = storage.get_heartbeat_interval()
+        if interval and (now - tr.datetime_start).total_seconds() > UNBEATEN_GRACES * HEARTBEAT_GRACE * interval:
             try:
-                study._storage.set_trial_user_attr(tr._trial_id, "error", "interrupted")
+                storage.set_trial_user_attr(trial_id, "error", "interrupted")
                 study.tell(tr.number, state=TrialState.FAIL)
             except optuna.exceptions.UpdateFinishedTrialError:
                 pass
