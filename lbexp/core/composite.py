@@ -161,10 +161,8 @@ def gamma_times(G, v):
 
 
 def _norm(w):
-    s = 0.0
-    for wi in w:
-        s += wi * wi
-    return math.sqrt(s)
+    """norm(w), its squares summed in index order (the compiled loop's _norm)."""
+    return math.sqrt(sums.sequential(w * w))
 
 
 def spectral(G, v):
@@ -228,6 +226,15 @@ def lambda_min(G):
             break
         mu = nw
     return 1.0 / nw
+
+
+def diagnostics(comp, gmax, itmax, lam, status):
+    """RawResult.extra of a composite-family run, from either backend: the largest norm(Gamma), the
+    most power iterations a step took, and lambda_min(Gamma) over its samples `lam` and at the end."""
+    lam = [float(v) for v in lam]
+    return {"gamma_norm_max": gmax if comp else math.nan, "gamma_iters_max": itmax,
+            "gamma_min": min(lam) if lam else math.nan,
+            "gamma_final_min": lam[-1] if (lam and status == OK) else math.nan}
 
 
 def lambda_every(n_steps):
@@ -388,8 +395,6 @@ def simulate(p, watch=None):
     ef = 0.0
     for vi in (x - xd)[:m]:
         ef += vi * vi
-    extra = {"gamma_norm_max": gmax if comp else math.nan, "gamma_iters_max": itmax,
-             "gamma_min": min(lam) if lam else math.nan,
-             "gamma_final_min": lam[-1] if (lam and status == OK) else math.nan}
+    extra = diagnostics(comp, gmax, itmax, lam, status)
     return RawResult(status, stop, sums, counts, max_abs_u, proj_steps, rescaled, overshoot, stop, x.copy(),
                      th.copy(), float(math.sqrt(ef)), traj, 0.0, snap, 0.0, 0, extra)

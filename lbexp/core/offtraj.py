@@ -29,6 +29,11 @@ def offtraj(plant, theta, sizes, code, bias, X, at=None, net_on=True, blocks=1, 
     # the network estimates f's last m entries (all of f for a first-order plant; q_ddot's drift for a second-order one)
     estimate = resnet.phi_batch(Y, theta, sizes, blocks, arch, code, bias) if net_on else 0.0
     err = sums.rows_norm(F[:, X.shape[1] - int(sizes[-1]):] - estimate)
+    return rms_max(err)
+
+
+def rms_max(err):
+    """(RMS, max) of the per-point errors: the offtraj_rms and offtraj_max metrics, whichever network made them."""
     return math.sqrt(sums.mean_fsum(err * err)), float(np.max(err))
 
 

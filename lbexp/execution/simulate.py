@@ -17,7 +17,7 @@ from ..config.limits import cap_bytes
 from ..config.plant import plant_of
 from ..core import closed_loop, composite, learning, metrics, network, plants, problem, sums
 from ..core.compiled import host, target
-from ..core.offtraj import offtraj
+from ..core.offtraj import offtraj, rms_max
 from ..errors import UserError
 
 
@@ -141,7 +141,7 @@ def _composite_result(cfg, p, raw):
         if usable and cfg.offtraj.points > 0:
             X = problem.offtraj_points(cfg, p.plant, int(cfg.offtraj.points), float(cfg.offtraj.radius))
             err = composite.model_error(p, raw.theta_final, X)
-            m["offtraj_rms"], m["offtraj_max"] = math.sqrt(sums.mean_fsum(err * err)), float(np.max(err))
+            m["offtraj_rms"], m["offtraj_max"] = rms_max(err)
         if usable and cfg.testset.points > 0:
             m["testset_ferr"] = sums.mean_fsum(composite.model_error(p, raw.theta_final,
                                                                      problem.testset_points(cfg, p.plant.n)))

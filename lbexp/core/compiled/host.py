@@ -9,7 +9,6 @@ simulate_batch(problems, B) return the RawResults closed_loop.simulate would, bi
 (tests/test_kernel.py, tests/test_batch.py).
 """
 
-import math
 import threading
 import time
 
@@ -142,10 +141,7 @@ def simulate_composite(p):
     if status == INTERRUPTED:
         raise KeyboardInterrupt
     mau, ov, gmax, ef = (float(v) for v in floats)
-    comp = law.kind == composite.COMPOSITE
-    extra = {"gamma_norm_max": gmax if comp else math.nan, "gamma_iters_max": itmax,
-             "gamma_min": float(np.min(lam[:n_lam])) if n_lam else math.nan,
-             "gamma_final_min": float(lam[n_lam - 1]) if (n_lam and status == OK) else math.nan}
+    extra = composite.diagnostics(law.kind == composite.COMPOSITE, gmax, itmax, lam[:n_lam], status)
     return RawResult(status, stop, sums, counts, mau, ps, rs, ov, stop, x, th, ef, traj, wall, snap, 0.0, 0, extra)
 
 
