@@ -65,11 +65,13 @@ def test_the_factorial_figure_draws_an_estimate_rounding_put_outside_its_interva
     gave matplotlib a negative error bar, and the report stopped with its .md and .csv written."""
     from lbexp.report import factorial
     rows = []
-    for m in factorial.METRICS:
+    for part, m in [("failure", "divergence")] + [("performance", m) for m in factorial.METRICS]:
         for i, f in enumerate(factorial.FACTORS):
             est = 1.0 + i
-            rows.append({"metric": m, "order": 1, "effect": f, "estimate": est, "lo": est + 1e-16 * 8, "hi": est + 2})
+            rows.append({"part": part, "metric": m, "order": 1, "effect": f, "estimate": est, "lo": est + 1e-16 * 8,
+                         "hi": est + 2})
         for a, b in zip(factorial.FACTORS, factorial.FACTORS[1:]):
-            rows.append({"metric": m, "order": 2, "effect": f"{a} x {b}", "estimate": 0.5, "lo": 0.0, "hi": 1.0})
+            rows.append({"part": part, "metric": m, "order": 2, "effect": f"{a} x {b}", "estimate": 0.5, "lo": 0.0,
+                         "hi": 1.0})
     factorial._figure(rows, tmp_path / "factorial.png")
     assert (tmp_path / "factorial.png").stat().st_size > 0

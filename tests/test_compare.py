@@ -1,6 +1,7 @@
 """Run against run (diff, plot) and study against study (compare), from the store alone."""
 
 import json
+import math
 from pathlib import Path
 
 import numpy as np
@@ -72,8 +73,8 @@ def test_compare_pairs_by_seed_with_the_report_statistics(store):
     a = runs.query("study == 't' and variant == 'dropout'").sort_values("seed")
     b = runs.query("study == 'k'").sort_values("seed")
     want = paired_improvement(a["e_rms"].to_numpy(), b["e_rms"].to_numpy())
-    assert rows["e_rms"]["median"] == want["median"] and rows["e_rms"]["n"] == 4
-    assert rows["e_rms"]["p_holm"] >= rows["e_rms"]["p"]
+    assert rows["e_rms"]["effect"] == want["effect"] and rows["e_rms"]["n"] == 4
+    assert rows["e_rms"]["p_holm"] >= rows["e_rms"]["p"] and {r["family"] for r in rows.values()} == {"all"}
     table = invoke("compare", "--study", "t", "--study", "k", "--where-a", "variant=dropout", "--store", store)
     assert table.exit_code == 0 and "p (Holm)" in table.output, table.output
 
@@ -157,6 +158,24 @@ def _holm_by_definition(ps):
     return out
 
 
+def test_compare_family_declares_which_tests_holm_corrects_together(store):
+    from lbexp.report.stats import holm
+    base = ["compare", "--study", "t", "--study", "k", "--where-a", "variant=dropout", "--store", store,
+            "--metric", "e_rms", "--metric", "ferr_rms", "--metric", "u_paper"]
+    r = invoke(*base, "--family", "e_rms,ferr_rms", "--format", "json")
+    assert r.exit_code == 0, r.output
+    rows = {row["metric"]: row for row in json.loads(r.output)}
+    assert rows["e_rms"]["family"] == rows["ferr_rms"]["family"] == "e_rms,ferr_rms" and rows["u_paper"]["family"] == "rest"
+    assert [rows[m]["p_holm"] for m in ("e_rms", "ferr_rms")] == list(holm([rows["e_rms"]["p"], rows["ferr_rms"]["p"]]))
+    # the rest: u_paper and McNemar (no divergence here, so no test): u_paper's p is its own
+    assert rows["u_paper"]["p_holm"] == rows["u_paper"]["p"] and rows["u_paper"]["family_size"] == 1
+    for args in (["--family", "e_rms", "--family", "e_rms,u_paper"], ["--family", "offtraj_rms"], ["--family", ","]):
+        bad = invoke(*base, *args)
+        assert bad.exit_code == 2 and bad.output.startswith("error: --family") and bad.output.count("\n") == 1, bad.output
+    both = invoke(*base, "--family", "e_rms,divergence", "--format", "json")
+    assert both.exit_code == 0 and json.loads(both.output)[0]["mcnemar_family"] == "e_rms,divergence", both.output
+
+
 def test_compare_pairs_by_seed_whatever_the_stored_order(store):
     # issue 24: pairing by row position passed while both sides were stored in seed order
     from scipy import stats as st
@@ -178,14 +197,15 @@ def test_compare_pairs_by_seed_whatever_the_stored_order(store):
     ps = []
     for m in metrics:
         x, y = a[m].to_numpy(), b[m].to_numpy()
-        pct = 100 * (x - y) / x
-        boot = st.bootstrap((pct,), np.median, confidence_level=0.95, n_resamples=stats.BOOT_RESAMPLES,
-                            method="percentile", random_state=np.random.default_rng(stats.BOOT_SEED))
+        r = np.log(x) - np.log(y)
+        walsh = np.sort([(r[i] + r[j]) / 2 for i in range(4) for j in range(i, 4)])
         row = rows[m]
-        assert row["n"] == 4 and row["median"] == float(np.median(pct)), m
-        assert row["lo"] == boot.confidence_interval.low and row["hi"] == boot.confidence_interval.high, m
-        assert row["p"] == st.wilcoxon(x, y).pvalue and row["share"] == float(np.mean(pct > 0)), m
+        assert row["n"] == 4 and row["effect"] == pytest.approx(100 * (1 - math.exp(-np.median(walsh))), rel=1e-12), m
+        # four pairs: no two-sided p reaches 0.05 (the smallest is 2 / 16), so the interval is the whole line
+        assert row["lo"] == -math.inf and row["hi"] == 100.0, m
+        assert row["p"] == pytest.approx(st.wilcoxon(r).pvalue, rel=1e-12) and row["share"] == float(np.mean(r > 0)), m
         ps.append(row["p"])
+    assert stats.BOOT_SEED == 0
     for m, want in zip(metrics, _holm_by_definition(ps)):
         assert rows[m]["p_holm"] == pytest.approx(want, rel=1e-15, abs=0), m
 
@@ -210,7 +230,7 @@ def test_paired_table_intersects_unequal_seed_sets():
     other = pd.DataFrame({"seed": [6, 2, 3, 4, 5], "e_rms": [1.0, 2.5, 3.0, 3.5, 0.1], "status": "ok"}).set_index("seed")
     (row,) = paired_table([({}, base, other)], ["e_rms"])
     want = paired_improvement(np.array([3.0, 4.0, 5.0]), np.array([2.5, 3.0, 3.5]))
-    assert row["n"] == 3 and row["median"] == want["median"] and row["lo"] == want["lo"] and row["p"] == want["p"]
+    assert row["n"] == 3 and row["effect"] == want["effect"] and row["lo"] == want["lo"] and row["p"] == want["p"]
 
 
 def test_compare_names_the_conditions_of_a_split_study(store):
@@ -226,11 +246,20 @@ def test_power_from_a_studys_pairs(store):
     assert r.exit_code == 0, r.output
     assert "4 pairs, 0 with a failure" in r.output and "seeds needed to detect 20 %" in r.output, r.output
     # four seeds cannot reach p < 0.05 two-sided: no effect is detectable at the study's own N
-    assert "smallest improvement these 4 seeds detect with 0.8 power: none up to 100 %" in r.output, r.output
+    assert "smallest improvement these 4 seeds detect with 0.8 power at alpha 0.05: none up to 99.9 %" in r.output, \
+        r.output
+    # a family of three: each test at 0.05 / 3, and more seeds for the same effect
+    fam = invoke("power", "--study", "t", "--where-a", "variant=dnn", "--where-b", "variant=dropout", "--metric",
+                 "e_rms", "--effect", "20", "--family-size", "3", "--store", store)
+    assert fam.exit_code == 0 and "alpha 0.05 over 3 tests (one test at 0.0167)" in fam.output, fam.output
+    need = [int(x.rsplit(": ", 1)[1]) for x in (r.output, fam.output) for x in x.splitlines()
+            if x.startswith("seeds needed") and x.rsplit(": ", 1)[1].isdigit()]
+    assert len(need) == 2 and need[1] > need[0], (r.output, fam.output)
 
 
 @pytest.mark.parametrize("args, key", [
     (["--effect", "0"], "--effect"), (["--effect", "nan"], "--effect"), (["--effect", "101"], "--effect"),
+    (["--effect", "100"], "--effect"), (["--family-size", "0"], "--family-size"),
     (["--power", "1"], "--power"), (["--alpha", "0"], "--alpha"), (["--metric", "nometric"], "--metric"),
     (["--where-b", "seed<2"], "--pair-by"),
 ])

@@ -1,6 +1,7 @@
 """The attribution ladder: its rungs are one change apart and end at lbexp's defaults, and its
 report's statistics are the definitions (recomputed here with scipy, on seed-sorted arrays)."""
 
+import math
 from pathlib import Path
 
 import numpy as np
@@ -14,7 +15,7 @@ from lbexp.api import compose
 from lbexp.cli import app
 from lbexp.record.columns import flatten_stored
 from lbexp.record.identity import physics, run_id
-from lbexp.report import ladder
+from lbexp.report import ladder, outcomes, signed_rank
 
 RUNGS = ladder.rungs()
 ROOT = Path(__file__).resolve().parents[1]
@@ -82,19 +83,12 @@ def _holm(ps):
 
 
 def _by_hand(x, dx, y, dy):
-    """The outcome rules written out pair by pair (docs/metrics.md, "Outcomes"): percent improvement of
-    y over x, and the paired difference with a divergence beyond every finite one."""
-    pct, d = [], []
+    """The outcome rules written out pair by pair (docs/metrics.md, "Outcomes"): the log ratio of x to y,
+    +inf where only x diverged, -inf where only y did, 0 where both did."""
+    out = []
     for a, da, b, db in zip(x, dx, y, dy):
-        if da and db:
-            pct.append(0.0), d.append(0.0)
-        elif da:
-            pct.append(100.0), d.append(1e9)
-        elif db:
-            pct.append(-np.inf), d.append(-1e9)
-        else:
-            pct.append(100 * (a - b) / a), d.append(a - b)
-    return np.array(pct), np.array(d)
+        out.append(0.0 if da and db else np.inf if da else -np.inf if db else math.log(a) - math.log(b))
+    return np.array(out)
 
 
 def test_every_field_is_its_definition():
@@ -110,16 +104,21 @@ def test_every_field_is_its_definition():
         b = df[df["variant"] == ladder.variant(r["rung"], "dropout")].set_index("seed").sort_index()
         x, y = a[r["metric"]].to_numpy(), b[r["metric"]].to_numpy()
         dx, dy = (a["status"] == "diverged").to_numpy(), (b["status"] == "diverged").to_numpy()
-        pct, d = _by_hand(x, dx, y, dy)
         # every seed is a pair, diverged or not
         assert r["n"] == 12 and r["failures"] == int(np.sum(dx | dy)) == {4: 3, 5: 1}.get(r["rung"], 0)
-        assert r["median_pct"] == pytest.approx(np.median(pct), rel=1e-12)
-        nz = d[d != 0]
-        ties = len(np.unique(np.abs(nz))) < len(nz)            # divergences tie: the normal approximation
-        assert r["p"] == pytest.approx(stats.wilcoxon(nz, method="approx" if ties else "exact").pvalue, rel=1e-12)
-        assert r["ci_low"] <= r["median_pct"] <= r["ci_high"]
+        lr = _by_hand(x, dx, y, dy)
+        # numpy's vectorised log and libm's may differ in the last bit
+        np.testing.assert_allclose(outcomes.log_ratio(np.where(dx, np.inf, x), np.where(dy, np.inf, y)), lr, rtol=1e-15)
+        lr = outcomes.log_ratio(np.where(dx, np.inf, x), np.where(dy, np.inf, y))
+        est, lo, hi, p = signed_rank.shift(lr)
+        assert r["effect_pct"] == signed_rank.percent(est) and r["p"] == p
+        if not (dx | dy).any():         # nothing diverged: the Walsh averages' median, and scipy's signed-rank test
+            walsh = [(lr[i] + lr[j]) / 2 for i in range(12) for j in range(i, 12)]
+            assert est == pytest.approx(np.median(walsh), rel=1e-12)
+            assert p == pytest.approx(stats.wilcoxon(lr).pvalue, rel=1e-12)
+        assert r["ci_low"] <= r["effect_pct"] <= r["ci_high"] and r["family_size"] == 3 * len(RUNGS) + 1
         fin = ~dx & ~dy
-        assert r["surv_n"] == fin.sum() and r["surv_median_pct"] == pytest.approx(np.median(pct[fin]), rel=1e-12)
+        assert r["surv_n"] == fin.sum() and r["surv_effect_pct"] == signed_rank.percent(signed_rank.shift(lr[fin])[0])
         wins = np.where(dx & dy, 0.5, np.where(dy, 0.0, np.where(dx, 1.0, (y < x) + 0.5 * (y == x))))
         assert r["poi"] == pytest.approx(wins.mean(), rel=1e-12)
         ps.append(r["p"])
@@ -141,7 +140,7 @@ def test_every_field_is_its_definition():
 
 
 def test_sentences_carry_each_rungs_share_of_the_claim():
-    rows = [{"rung": n, "change": c, "metric": m, "median_pct": v, "n": 12, "failures": 1}
+    rows = [{"rung": n, "change": c, "metric": m, "effect_pct": v, "n": 12, "failures": 1}
             for n, c in RUNGS[:2] for m, v in zip(ladder.METRICS, (10.0, 20.0, 30.0) if n == 0 else (29.16, 20.0, 5.0))]
     s = ladder.sentences(rows)
     assert len(s) == 2
@@ -162,9 +161,9 @@ def test_report_ladder_from_a_store(tmp_path):
     rep = r.invoke(app, ["report", "ladder", "--select", "2", "--store", str(store), "--out", str(tmp_path / "r")])
     assert rep.exit_code == 0, rep.output
     csv = pd.read_csv(tmp_path / "r" / "ladder.csv")
-    assert list(csv.columns) == ["rung", "change", "metric", "n", "failures", "median_pct", "ci_low", "ci_high", "p",
-                                 "p_holm", "poi", "mcnemar_p", "mcnemar_holm", "surv_n", "surv_median_pct",
-                                 "surv_p_holm", "select_pct"]
+    assert list(csv.columns) == ["rung", "change", "metric", "n", "failures", "effect_pct", "ci_low", "ci_high", "p",
+                                 "p_holm", "poi", "mcnemar_p", "mcnemar_holm", "family_size", "surv_n",
+                                 "surv_effect_pct", "surv_p_holm", "select_pct"]
     assert len(csv) == 36 and (tmp_path / "r" / "ladder.png").stat().st_size > 0
     assert (tmp_path / "r" / "ladder.md").read_text().count("- Rung ") == 12
     bad = r.invoke(app, ["report", "ladder", "--study", "nope", "--store", str(store), "--out", str(tmp_path / "x")])

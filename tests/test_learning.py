@@ -147,7 +147,7 @@ def test_the_summary_columns_reach_the_cli(tmp_path):
 def test_null_verdicts_are_paired_by_seed_one_line_per_claim():
     import pandas as pd
 
-    from lbexp.report.paper import null_verdicts
+    from lbexp.report.paper import null_rows, null_sentences
     rng = np.random.default_rng(2)
     seeds = list(rng.permutation(20))
     rows = []
@@ -157,12 +157,16 @@ def test_null_verdicts_are_paired_by_seed_one_line_per_claim():
             rows.append({"variant": v, "seed": s, "status": "ok",
                          **{m: base * scale * (1 + 0.01 * rng.normal()) for m in ("e_rms", "ferr_rms", "u_paper")}})
     df = pd.DataFrame(rows)
-    table, lines = null_verdicts(df)
+    table = null_rows(df)
+    lines = null_sentences(table)
     assert len(lines) == 3 and all(line.count("frozen") == 2 and line.count("feedback") == 2 for line in lines)
     by = {v: df[df["variant"] == v].set_index("seed").sort_index() for v in ("dnn", "dropout", "frozen", "feedback")}
     for r in table:
-        null, ctl = by[r["null"]][r["metric"]], by[r["controller"]][r["metric"]]
-        assert r["median"] == pytest.approx(np.median(100 * (null - ctl) / null), rel=1e-12)
+        null, ctl = by[r["null"]][r["metric"]], by[r["variant"]][r["metric"]]
+        x = (np.log(null) - np.log(ctl)).to_numpy()
+        walsh = [(x[i] + x[j]) / 2 for i in range(len(x)) for j in range(i, len(x))]
+        assert r["effect"] == pytest.approx(100 * (1 - np.exp(-np.median(walsh))), rel=1e-12)
+        assert r["family"] == "null baselines" and r["family_size"] == 4 * 3
     # the DNN (half the baselines' values) beats both; the Dropout DNN only feedback (twice its values)
     assert lines[0].startswith("tracking error (`e_rms`): the DNN beats frozen (49.") and "and beats feedback (7" in lines[0]
     assert "the Dropout DNN does not significantly beat frozen" in lines[0] and "and beats feedback (50." in lines[0]

@@ -1,7 +1,6 @@
 """Every seed counted: the outcome rules, the effect sizes, seed planning and the factorial, each
 against its definition computed by hand (docs/metrics.md, "Outcomes")."""
 
-import itertools
 import math
 
 import numpy as np
@@ -9,8 +8,9 @@ import pandas as pd
 import pytest
 from scipy import stats
 
-from lbexp.report import factorial, outcomes, power
+from lbexp.report import factorial, outcomes
 from lbexp.report.stats import (
+    holm,
     iqm,
     iqm_ci,
     mcnemar,
@@ -41,54 +41,14 @@ BASE = np.array([2.0, 4.0, 5.0, 10.0, 8.0, INF, 3.0, INF])
 OTHER = np.array([1.0, 5.0, 4.0, 6.0, 9.0, 2.0, INF, INF])
 
 
-def test_improvement_and_difference_by_the_rules():
+def test_improvement_and_log_ratio_by_the_rules():
     pct = outcomes.improvement(BASE, OTHER)
     assert list(pct) == [50.0, -25.0, 20.0, 40.0, -12.5, 100.0, -INF, 0.0]
-    d = outcomes.difference(BASE, OTHER)
-    assert list(d) == [1.0, -1.0, 1.0, 4.0, -1.0, INF, -INF, 0.0]
-
-
-def test_median_ranks_and_p_computed_by_hand():
-    r = paired_improvement(BASE, OTHER)
-    # sorted: -inf, -25, -12.5, 0, 20, 40, 50, 100: the median is (0 + 20) / 2
-    assert r["median"] == 10.0 and r["n"] == 8 and r["failures"] == 3
-    assert r["base_diverged"] == 2 and r["other_diverged"] == 2
-    assert r["share"] == 4 / 8
-    # signed ranks of d without the zero: |d| = 1, 1, 1, 4, 1, inf, inf -> ranks 2.5 x4, 5, 6.5 x2
-    d = np.array([1.0, -1.0, 1.0, 4.0, -1.0, INF, -INF])
-    ranks = np.array([2.5, 2.5, 2.5, 5.0, 2.5, 6.5, 6.5])
-    w_plus = ranks[d > 0].sum()
-    assert w_plus == 2.5 + 2.5 + 5 + 6.5
-    # ties: the normal approximation with the tie correction, written out (scipy's default for ties)
-    n = 7
-    mean = n * (n + 1) / 4
-    ties = [4, 1, 2]                                  # groups of equal |d|
-    var = n * (n + 1) * (2 * n + 1) / 24 - sum(t ** 3 - t for t in ties) / 48
-    z = (min(w_plus, ranks.sum() - w_plus) - mean) / math.sqrt(var)
-    p_hand = 2 * stats.norm.cdf(z)
-    # with ties the report takes the normal approximation with the tie correction
-    assert r["p"] == pytest.approx(p_hand, rel=1e-12)
-    # which stays close to the exact permutation test over the 2^7 sign flips of the mid-ranks
-    allw = np.array([ranks[np.array(signs, bool)].sum() for signs in itertools.product((0, 1), repeat=n)])
-    p_perm = min(1.0, 2 * min(np.mean(allw <= w_plus), np.mean(allw >= w_plus)))
-    assert abs(r["p"] - p_perm) < 0.15
-    # survivors: the five finished pairs alone
-    assert r["surv_n"] == 5 and r["surv_median"] == 20.0
-    assert r["surv_p"] == stats.wilcoxon(BASE[:5] - OTHER[:5], method="approx").pvalue      # |d| ties
-
-
-def test_exact_signed_rank_p_by_enumeration_with_one_sided_divergences():
-    # no ties: |d| distinct, one pair where only the other arm diverged (the largest |d|)
-    b = np.array([3.0, 5.0, 2.0, 7.0, 4.0, 9.0])
-    o = np.array([2.5, 3.0, 2.9, 3.6, 4.2, INF])
-    r = paired_improvement(b, o)
-    d = np.array([0.5, 2.0, -0.9, 3.4, -0.2, -INF])
-    ranks = stats.rankdata(np.abs(d))
-    w = ranks[d > 0].sum()
-    allw = [sum(rk for rk, s in zip(ranks, signs) if s) for signs in itertools.product((0, 1), repeat=6)]
-    p = min(1.0, 2 * min(np.mean([x <= w for x in allw]), np.mean([x >= w for x in allw])))
-    assert r["p"] == pytest.approx(p, rel=1e-12)
-    assert r["median"] == pytest.approx((100 * 0.5 / 3 - 5.0) / 2, rel=1e-12)      # between 16.7 and -5
+    r = outcomes.log_ratio(BASE, OTHER)
+    assert np.array_equal(r[:5], np.log(BASE[:5]) - np.log(OTHER[:5])) and list(r[5:]) == [INF, -INF, 0.0]
+    # equal metrics tie (0 and 0 too); a negative metric has no ratio
+    assert list(outcomes.log_ratio([0.0, 2.0, -1.0], [0.0, 2.0, 1.0])[:2]) == [0.0, 0.0]
+    assert math.isnan(outcomes.log_ratio([-1.0], [1.0])[0])
 
 
 def test_the_median_of_outcomes_maps_a_divergence_back():
@@ -156,7 +116,8 @@ def test_paired_table_counts_every_seed_and_holm_covers_mcnemar_once():
     b.loc[b["status"] == "diverged", ["e_rms", "ferr_rms"]] = np.nan       # as the store keeps them
     o.loc[o["status"] == "diverged", ["e_rms", "ferr_rms"]] = np.nan
     rows = paired_table([({}, b, o)], ["e_rms", "ferr_rms"])
-    assert [r["n"] for r in rows] == [8, 8] and rows[0]["median"] == 10.0
+    assert [r["n"] for r in rows] == [8, 8] and rows[0]["effect"] == paired_improvement(BASE, OTHER)["effect"]
+    assert {r["family"] for r in rows} == {"all"} and rows[0]["family_size"] == 3
     ps = [rows[0]["p"], rows[1]["p"], rows[0]["mcnemar_p"]]
     m = 3
     order = np.argsort(ps)
@@ -168,42 +129,10 @@ def test_paired_table_counts_every_seed_and_holm_covers_mcnemar_once():
     assert rows[0]["p_holm"] == adj[0] and rows[1]["p_holm"] == adj[1] and rows[0]["mcnemar_holm"] == adj[2]
 
 
-def _t_sample_size(delta, sd, alpha=0.05, power_=0.8):
-    for n in range(2, 10000):
-        df, nc = n - 1, delta / sd * math.sqrt(n)
-        tc = stats.t.ppf(1 - alpha / 2, df)
-        if 1 - stats.nct.cdf(tc, df, nc) + stats.nct.cdf(-tc, df, nc) >= power_:
-            return n
-
-
-@pytest.mark.parametrize("delta", [0.5, 0.8])
-def test_power_on_normal_pairs_gives_the_paired_t_sample_size(delta):
-    rng = np.random.default_rng(11)
-    d = rng.normal(0.0, 1.0, 3000)
-    need = power.seeds_needed(d, np.zeros(len(d), bool), delta)
-    # the population lbexp resamples: shifted so that its median is delta; the paired t test of the same
-    # population needs the sample size of its mean. The signed-rank test's efficiency under normality is
-    # 3/pi of the t test's: within 10 %
-    pop = power.shifted(d, np.zeros(len(d), bool), delta)
-    want = _t_sample_size(pop.mean(), pop.std(ddof=1))
-    assert abs(need - want) <= 0.1 * want, (need, want)
-    # and the smallest effect the t sample size detects is about delta
-    least = power.smallest_effect(d, np.zeros(len(d), bool), need)
-    assert least == pytest.approx(delta, rel=0.1)
-
-
-def test_power_keeps_divergences_fixed_and_refuses_an_impossible_median():
-    pct = np.array([10.0, 20.0, 30.0, -INF, -INF, -INF, -INF])
-    fixed = np.isinf(pct)
-    assert power.shifted(pct, fixed, 5.0) is None       # four of seven pairs are fixed at -inf
-    pop = power.shifted(pct[:5], fixed[:5], 50.0)
-    assert np.median(outcomes.lift(pop)) == pytest.approx(50.0) and (pop[3:] == -INF).all()
-    assert power.seeds_needed(pct, fixed, 5.0) is None
-
-
-def _synthetic_factorial(response, seeds=40, noise=1.0, seed=0):
-    """A summary frame of the factorial's runs whose Dropout DNN improvement in each cell is
-    response(levels) + noise, the DNN's e_rms 100 everywhere."""
+def _synthetic_factorial(response, seeds=40, noise=0.01, seed=0, diverges=lambda lv: 0.0):
+    """A summary frame of the factorial's runs: in each cell the Dropout DNN's log ratio to the DNN is
+    response(levels) + noise, the DNN's e_rms 100 everywhere; the Dropout DNN diverges with probability
+    diverges(levels), independently of its metric."""
     rng = np.random.default_rng(seed)
     rows = []
     for s in range(seeds):
@@ -212,8 +141,9 @@ def _synthetic_factorial(response, seeds=40, noise=1.0, seed=0):
                               (("euler", "rk4")[lv[2]], (15.0, 10.5)[lv[3]], ("five_state", "paper")[lv[4]])))
             var = next(v for v, ab in factorial.DROPOUT.items() if ab == tuple(lv[:2]))
             y = response(lv) + noise * rng.normal()
-            rows.append({"variant": var, "seed": s, "status": "ok", **shared,
-                         **{m: 100.0 - y for m in factorial.METRICS}})
+            lost = rng.random() < diverges(lv)
+            rows.append({"variant": var, "seed": s, "status": "diverged" if lost else "ok", **shared,
+                         **{m: np.nan if lost else 100.0 * math.exp(-y) for m in factorial.METRICS}})
             if lv[0] == 0 and lv[1] == 0:
                 rows.append({"variant": factorial.DNN, "seed": s, "status": "ok", **shared,
                              **{m: 100.0 for m in factorial.METRICS}})
@@ -222,51 +152,87 @@ def _synthetic_factorial(response, seeds=40, noise=1.0, seed=0):
 
 def test_the_factorial_recovers_an_additive_model_and_a_planted_interaction(monkeypatch):
     monkeypatch.setattr(factorial, "METRICS", ("e_rms",))        # one metric: the others are the same code
-    a = np.array([6.0, -3.0, 10.0, 0.0, 4.0])
-    rows, _ = factorial.tables(_synthetic_factorial(lambda lv: 20.0 + a @ lv, noise=0.5))
-    e = {r["effect"]: r for r in rows if r["metric"] == "e_rms"}
+    a = np.array([0.06, -0.03, 0.1, 0.0, 0.04])
+    rows, _ = factorial.tables(_synthetic_factorial(lambda lv: 0.2 + a @ lv, noise=0.005))
+    e = {r["effect"]: r for r in rows if r["part"] == "performance"}
     for f, want in zip(factorial.FACTORS, a):
-        assert e[f]["estimate"] == pytest.approx(want, abs=0.5) and e[f]["lo"] <= e[f]["estimate"] <= e[f]["hi"]
+        assert e[f]["estimate"] == pytest.approx(want, abs=0.005) and e[f]["lo"] <= e[f]["estimate"] <= e[f]["hi"]
     for name, r in e.items():
         if " x " in name:
-            assert abs(r["estimate"]) < 0.5 and r["lo"] <= 0.0 <= r["hi"] or r["p_holm"] > 0.05, name
+            assert abs(r["estimate"]) < 0.005 and r["lo"] <= 0.0 <= r["hi"] or r["p_holm"] > 0.05, name
     assert e["solver"]["p_holm"] < 0.01 and e["solver"]["same_sign"] == 16 and e["gains"]["p_holm"] > 0.05
+    # nothing diverged: every failure effect is 0, and no test of it rejects
+    assert all(r["estimate"] == 0.0 and not r["p_holm"] < 0.05 for r in rows if r["part"] == "failure")
     # a planted interaction: c more where masks and solver are both changed; its effect is c / 2
-    c = 8.0
-    rows, _ = factorial.tables(_synthetic_factorial(lambda lv: 20.0 + a @ lv + c * lv[0] * lv[2], noise=0.5, seed=1))
-    e = {r["effect"]: r for r in rows if r["metric"] == "e_rms"}
-    assert e["masks x solver"]["estimate"] == pytest.approx(c / 2, abs=0.5) and e["masks x solver"]["p_holm"] < 0.01
-    assert e["masks"]["estimate"] == pytest.approx(a[0] + c / 2, abs=0.5)
-    assert abs(e["gamma x setup"]["estimate"]) < 0.5
+    c = 0.08
+    rows, _ = factorial.tables(_synthetic_factorial(lambda lv: 0.2 + a @ lv + c * lv[0] * lv[2], noise=0.005, seed=1))
+    e = {r["effect"]: r for r in rows if r["part"] == "performance"}
+    assert e["masks x solver"]["estimate"] == pytest.approx(c / 2, abs=0.005) and e["masks x solver"]["p_holm"] < 0.01
+    assert e["masks"]["estimate"] == pytest.approx(a[0] + c / 2, abs=0.005)
+    assert abs(e["gamma x setup"]["estimate"]) < 0.005
+
+
+def test_the_factorial_finds_a_failure_factor_on_failure_and_a_performance_factor_on_performance(monkeypatch):
+    """masks changed makes the Dropout DNN diverge on half the seeds and changes nothing else; solver
+    changed improves its ratio where it finishes by 0.1 and changes no divergence."""
+    monkeypatch.setattr(factorial, "METRICS", ("e_rms",))
+    df = _synthetic_factorial(lambda lv: 0.2 + 0.1 * lv[2], seeds=60, noise=0.05, diverges=lambda lv: 0.5 * lv[0])
+    rows, cellv = factorial.tables(df)
+    e = {(r["part"], r["effect"]): r for r in rows}
+    fail, perf = e["failure", "masks"], e["performance", "solver"]
+    # the Dropout DNN's reduction of the divergence rate falls by 50 points where masks change
+    assert fail["estimate"] == pytest.approx(-50.0, abs=8) and fail["p_holm"] < 0.01 and fail["hi"] < 0
+    assert perf["estimate"] == pytest.approx(0.1, abs=0.02) and perf["p_holm"] < 0.01 and perf["lo"] > 0
+    assert not e["performance", "masks"]["p_holm"] < 0.05 and not e["failure", "solver"]["p_holm"] < 0.05
+    acts = factorial.acts_on(rows)
+    assert acts["masks"] == "failure" and acts["solver"] == "performance (e_rms)" and acts["gains"] == "neither"
+    # the failure family is the failure effects alone: its Holm is theirs
+    fr = [r for r in rows if r["part"] == "failure"]
+    assert [r["p_holm"] for r in fr] == list(holm([r["p"] for r in fr]))
+    # the cells: the failure value is the discordance's mean, in points
+    changed = factorial.cells()[:, 0] == 1
+    assert cellv["failure"][changed] == pytest.approx(-100.0 * cellv["dropout_diverged"][changed] / 60, rel=1e-15)
+
+
+def test_the_factorial_failure_part_counts_a_pair_where_both_diverged_as_no_discordance():
+    dnn = np.array([[INF, INF, 1.0, 1.0]]).T
+    drop = np.array([[INF, 1.0, INF, 1.0]]).T
+    assert list(factorial.failure_response(dnn, drop)[:, 0]) == [0.0, 1.0, -1.0, 0.0]
+    L = factorial.performance_response(dnn, drop)
+    assert np.isnan(L[:3, 0]).all() and L[3, 0] == 0.0
+
+
+def test_the_factorials_interval_excludes_zero_exactly_when_its_p_is_below_alpha():
+    rng = np.random.default_rng(4)
+    for _ in range(200):
+        R = int(rng.integers(20, 400))
+        boot = rng.normal(rng.normal(0, 1.5), 1.0, (R, 1))
+        boot[rng.random(R) < 0.01] = np.nan
+        lo, hi, p = factorial.bootstrap_test(boot, np.array([0.0]))
+        if not math.isnan(p[0]):
+            assert (lo[0] > 0 or hi[0] < 0) == (p[0] < 0.05)
 
 
 def test_the_factorial_pairs_each_cell_with_its_own_dnn_run():
-    df = _synthetic_factorial(lambda lv: 10.0 * lv[4], noise=0.0)
-    # the DNN of the paper setup does worse: every paper-setup cell's improvement moves, no other
+    df = _synthetic_factorial(lambda lv: 0.1 * lv[4], noise=0.0)
+    # the DNN of the paper setup does worse: every paper-setup cell's ratio moves, no other
     paper = (df["variant"] == factorial.DNN) & (df["plant.name"] == "paper")
     df.loc[paper, "e_rms"] = 200.0
-    Y, levels, seeds, div = factorial.responses(df, "e_rms")
-    want = np.where(levels[:, 4] == 1, 100 * (200 - 90) / 200, 0.0)
-    assert np.allclose(Y, want) and len(seeds) == 40 and not div.any()
+    dnn, drop, levels, seeds = factorial.responses(df, "e_rms")
+    assert np.array_equal(dnn[0], np.where(levels[:, 4] == 1, 200.0, 100.0)) and len(seeds) == 40
+    L = factorial.performance_response(dnn, drop)
+    assert np.allclose(L, np.where(levels[:, 4] == 1, math.log(200 / (100 * math.exp(-0.1))), 0.0))
     with pytest.raises(Exception, match="one run per seed"):
         factorial.responses(pd.concat([df, df.iloc[:1]]), "e_rms")
-
-
-def test_power_counts_only_detections_of_the_effects_sign():
-    rng = np.random.default_rng(2)
-    pop = power.shifted(rng.normal(0.0, 10.0, 2000), np.zeros(2000, bool), 10.0)      # median +10 %
-    assert power.power_at(pop, 30, 0.05, 10.0) > 0.9
-    # the same population read as a degradation: a significant test of an improvement is no detection of it
-    assert power.power_at(pop, 30, 0.05, -10.0) < 0.01
 
 
 def test_paired_takes_the_common_seeds_in_order_and_marks_every_divergence():
     a = pd.DataFrame({"seed": [3, 1, 2], "e_rms": [2.0, np.nan, 4.0], "status": ["ok", "diverged", "ok"]})
     b = pd.DataFrame({"seed": [2, 3, 1, 9], "e_rms": [np.nan, 1.0, 5.0, 1.0],
                       "status": ["diverged", "ok", "ok", "ok"]})
-    pct, fixed = outcomes.paired(a.set_index("seed"), b.set_index("seed"), "e_rms")
+    r, fixed = outcomes.paired(a.set_index("seed"), b.set_index("seed"), "e_rms")
     # seeds 1, 2, 3: only A diverged, only B diverged, both finished
-    assert list(pct) == [100.0, -INF, 50.0] and list(fixed) == [True, True, False]
+    assert list(r) == [INF, -INF, math.log(2.0)] and list(fixed) == [True, True, False]
 
 
 def test_the_boundary_sentences_at_exactly_a_tenth_and_exactly_half():

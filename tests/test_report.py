@@ -45,7 +45,7 @@ def test_a_report_reads_the_runs_in_one_order_whatever_order_they_were_stored_in
 
 def test_table_numbers_match_an_independent_computation():
     df = _hand_built()
-    rows, paired, verdicts = tables(df)
+    rows, paired, verdicts, _ = tables(df)
     drop = df[(df.variant == "dropout")]
     r = next(r for r in rows if r["variant"] == "dropout")
     x = drop["e_rms"].to_numpy()
@@ -58,26 +58,27 @@ def test_table_numbers_match_an_independent_computation():
     assert d["diverged"] == 1 and d["seeds"] == 12
     base = df[df.variant == "dnn"].sort_values("seed")["ferr_rms"].to_numpy()
     other = drop.sort_values("seed")["ferr_rms"].to_numpy()
-    pct = 100 * (base - other) / base
+    r = np.log(base) - np.log(other)
+    walsh = [(r[i] + r[j]) / 2 for i in range(len(r)) for j in range(i, len(r))]
     p = next(p for p in paired if p["variant"] == "dropout" and p["metric"] == "ferr_rms")
-    assert p["median"] == pytest.approx(np.median(pct))
+    assert p["effect"] == pytest.approx(100 * (1 - math.exp(-np.median(walsh))), rel=1e-12)
     assert p["share"] == 1.0
     assert p["p"] == pytest.approx(stats.wilcoxon(base, other).pvalue)
-    assert p["lo"] <= p["median"] <= p["hi"]
+    assert p["lo"] <= p["effect"] <= p["hi"] and p["family"] == "headline"
     v = next(v for v in verdicts if v["metric"] == "ferr_rms")
     assert v["significant"] and v["claimed"] == 53.67
     assert v["inside"] == (p["lo"] <= 53.67 <= p["hi"])
     o = next(p for p in paired if p["variant"] == "dropout" and p["metric"] == "offtraj_rms")
-    assert o["median"] < 0 and o["share"] == 0.0            # built worse off the trajectory
+    assert o["effect"] < 0 and o["share"] == 0.0 and o["family"] == "generalisation"     # built worse off it
     c = next(p for p in paired if p["variant"] == "control" and p["metric"] == "e_rms")
-    assert c["median"] == 0.0 and math.isnan(c["p"])
+    assert c["effect"] == 0.0 and math.isnan(c["p"]) and c["family"] == "ablation"
 
 
 def test_a_diverged_run_never_enters_a_finished_runs_cell_and_each_row_is_its_variant():
     df = _hand_built()
     bad = (df.variant == "period_0.2") & (df.seed == 0)
     df.loc[bad, ["e_rms", "ferr_rms", "u_paper"]] = 1e6          # what a diverged row may hold
-    rows, _, _ = tables(df)
+    rows, _, _, _ = tables(df)
     for r in rows:
         fin = df[(df.variant == r["variant"]) & (df.status == "ok")]
         assert r["e_rms_mean"] == pytest.approx(fin["e_rms"].mean(), rel=1e-12), r["variant"]
@@ -96,8 +97,9 @@ def test_stats_edge_cases():
         warnings.simplefilter("error")
         assert all(math.isnan(v) for v in median_ci([1.0, math.nan, 2.0]))
         p = paired_improvement([1.0, math.nan, 2.0], [0.5, 1.0, 1.0])
-        assert math.isnan(p["median"]) and math.isnan(p["lo"]) and math.isnan(p["hi"])
-        assert math.isnan(paired_improvement([0.0, 1.0], [0.0, 0.5])["median"])   # 0/0 is undefined
+        assert math.isnan(p["effect"]) and math.isnan(p["lo"]) and math.isnan(p["hi"])
+        assert math.isnan(paired_improvement([-1.0, 1.0], [0.5, 0.5])["effect"])   # a negative metric: no ratio
+        assert paired_improvement([0.0, 1.0], [0.0, 0.5])["effect"] > 0            # 0 and 0 tie
 
 
 def test_report_end_to_end_and_byte_identical(tmp_path):
@@ -265,19 +267,26 @@ def test_holm_from_its_definition():
     assert list(holm([0.5, 0.9])) == [1.0, 1.0] and len(holm([])) == 0
 
 
-def test_the_paired_table_is_holm_corrected_and_leaves_out_u_rms():
+def test_the_paired_table_is_holm_corrected_within_each_family_and_leaves_out_u_rms():
+    from lbexp.report.paper import FAMILIES
     from lbexp.report.stats import holm
-    rows, paired, verdicts = tables(_hand_built())
+    rows, paired, verdicts, nulls = tables(_hand_built())
     assert "u_rms" not in {p["metric"] for p in paired}
-    # one family: every row's signed-rank p and each comparison's McNemar p, counted once per comparison
-    firsts = [i for i, p in enumerate(paired) if i == 0 or p["variant"] != paired[i - 1]["variant"]]
-    family = holm([p["p"] for p in paired] + [paired[i]["mcnemar_p"] for i in firsts])
-    assert np.allclose([p["p_holm"] for p in paired], family[:len(paired)], equal_nan=True)
-    for i, a in zip(firsts, family[len(paired):]):
-        assert all(p["mcnemar_holm"] == a or (a != a) for p in paired if p["variant"] == paired[i]["variant"])
-    assert np.allclose([p["surv_p_holm"] for p in paired], holm([p["surv_p"] for p in paired]), equal_nan=True)
+    every = paired + nulls
+    assert {p["family"] for p in every} == set(FAMILIES)
+    for fam in FAMILIES:
+        # a family: its rows' signed-rank p and the McNemar p of each comparison whose McNemar it holds, once
+        mine = [p for p in every if p["family"] == fam]
+        comps = list(dict.fromkeys((p["base"], p["variant"]) for p in every if p["mcnemar_family"] == fam))
+        mcn = [next(p["mcnemar_p"] for p in every if (p["base"], p["variant"]) == c) for c in comps]
+        adj = holm([p["p"] for p in mine] + mcn)
+        assert np.allclose([p["p_holm"] for p in mine], adj[:len(mine)], equal_nan=True)
+        for c, a in zip(comps, adj[len(mine):]):
+            assert all(p["mcnemar_holm"] == a or (a != a) for p in every if (p["base"], p["variant"]) == c)
+        assert np.allclose([p["surv_p_holm"] for p in mine], holm([p["surv_p"] for p in mine]), equal_nan=True)
     for v in verdicts:
-        assert v["p_holm"] >= v["p"] and v["significant"] == (v["p_holm"] < 0.05 and v["median"] > 0)
+        assert v["p_holm"] >= v["p"] and v["significant"] == (v["p_holm"] < 0.05 and v["effect"] > 0)
+        assert v["family"] == "headline" and v["alpha_test"] == 0.05 / v["family_size"]
 
 
 def _check_html(out):

@@ -44,8 +44,9 @@ def plot(
     echo_lines(run_plot(open_store(store), run_ids, out))
 
 
-@command(help="One study against another, paired by seed (and --pair-by keys): per metric the median "
-              "improvement of the second over the first, bootstrap 95 % CI, Wilcoxon p, Holm-corrected p.")
+@command(help="One study against another, paired by seed (and --pair-by keys): per metric the improvement of "
+              "the second over the first (Hodges-Lehmann shift of the log ratios, as a percent), the 95 % interval "
+              "that inverts its Wilcoxon signed-rank test, p, and Holm-corrected p within each --family.")
 def compare(
     study: Annotated[List[str], typer.Option(help="The two studies, A then B (give --study twice).")],
     pair_by: Annotated[Optional[List[str]], typer.Option(help="Config keys runs are matched by, besides the seed.")] = None,
@@ -54,6 +55,9 @@ def compare(
     where_b: Annotated[Optional[List[str]], typer.Option(help="A condition on B's runs only.")] = None,
     metric: Annotated[Optional[List[str]], typer.Option(help="Metrics (repeatable; default e_rms ferr_rms u_paper "
                                                              "offtraj_rms).")] = None,
+    family: Annotated[Optional[List[str]], typer.Option(
+        help="Tests that form one Holm family, comma-separated: metrics, and 'divergence' for McNemar's test "
+             "(repeatable; the tests no --family names are one more; default: every test one family).")] = None,
     store: StoreOpt = DEFAULT_STORE,
     fmt: FormatOpt = "table",
 ):
@@ -63,24 +67,27 @@ def compare(
     from ..report.compare import compare as run_compare
     check_format(fmt)
     rows, notes = run_compare(open_store(store), study, pair_by or [], where or [], metric or METRICS, where_a or [],
-                              where_b or [])
+                              where_b or [], family or [])
     for note in notes:
         typer.echo(note, err=True)
-    df = pd.DataFrame(rows)[["a", "b", "metric", "n", "failures", "median", "lo", "hi", "p", "p_holm", "share", "poi",
-                             "mcnemar_p", "mcnemar_holm", "surv_n", "surv_median", "surv_p_holm"]]
+    df = pd.DataFrame(rows)[["a", "b", "metric", "family", "family_size", "n", "failures", "effect", "lo", "hi", "p",
+                             "p_holm", "share", "poi", "mcnemar_p", "mcnemar_family", "mcnemar_holm", "surv_n",
+                             "surv_effect", "surv_p_holm"]]
     if fmt == "table":
         a, b = rows[0]["a"], rows[0]["b"]
         typer.echo(f"improvement of {b!r} over {a!r}, paired by seed"
-                   + (f" and {', '.join(pair_by)}" if pair_by else "") + ": 100 (A - B) / A per pair, every seed "
-                   f"counted ({rows[0]['n']} pairs, {rows[0]['failures']} with a failure: +100 where only A "
-                   "diverged, -inf where only B did, 0 where both did); survivors: the pairs where both finished")
-        df = df.drop(columns=["a", "b", "mcnemar_p"]).round({"median": 1, "lo": 1, "hi": 1, "share": 2, "poi": 2,
-                                                             "surv_median": 1})
+                   + (f" and {', '.join(pair_by)}" if pair_by else "") + ": per pair log(A / B), every seed counted "
+                   f"({rows[0]['n']} pairs, {rows[0]['failures']} with a failure: +inf where only A diverged, -inf "
+                   "where only B did, 0 where both did); effect: its Hodges-Lehmann shift as a percent, CI: the "
+                   "interval that inverts the signed-rank test (it excludes 0 exactly where p < 0.05); Holm within "
+                   "each family; survivors: the pairs where both finished")
+        df = df.drop(columns=["a", "b", "mcnemar_p", "mcnemar_family", "family_size"]).round({"effect": 1, "lo": 1, "hi": 1, "share": 2, "poi": 2,
+                                                             "surv_effect": 1})
         for c in ("p", "p_holm", "mcnemar_holm", "surv_p_holm"):
             df[c] = df[c].map(lambda v: "n/a" if v != v else f"{v:.2g}")
-        df = df.rename(columns={"median": "median %", "lo": "CI lo", "hi": "CI hi", "p_holm": "p (Holm)",
+        df = df.rename(columns={"effect": "effect %", "lo": "CI lo", "hi": "CI hi", "p_holm": "p (Holm)",
                                 "share": "improves", "failures": "failed", "poi": "P(improve)",
-                                "mcnemar_holm": "McNemar (Holm)", "surv_n": "surv n", "surv_median": "surv median %",
+                                "mcnemar_holm": "McNemar (Holm)", "surv_n": "surv n", "surv_effect": "surv effect %",
                                 "surv_p_holm": "surv p (Holm)"})
     print_table(df, fmt)
 
@@ -91,7 +98,10 @@ def power(
     metric: Annotated[str, typer.Option(help="The metric compared.")] = "e_rms",
     effect: Annotated[float, typer.Option(help="The improvement to detect, percent of A (100 (A - B) / A).")] = 10.0,
     power_: Annotated[float, typer.Option("--power", help="The power wanted.")] = 0.8,
-    alpha: Annotated[float, typer.Option(help="The test's level (two-sided signed-rank).")] = 0.05,
+    alpha: Annotated[float, typer.Option(help="The level of the test's family (two-sided signed-rank, as the "
+                                              "reports test).")] = 0.05,
+    family_size: Annotated[int, typer.Option(help="Tests in the family: one test meets alpha / m, Holm's first "
+                                                  "step.")] = 1,
     where: Annotated[Optional[List[str]], typer.Option(help="A condition both sides' runs must meet.")] = None,
     where_a: Annotated[Optional[List[str]], typer.Option(help="A condition on A's runs only.")] = None,
     where_b: Annotated[Optional[List[str]], typer.Option(help="A condition on B's runs only.")] = None,
@@ -101,26 +111,27 @@ def power(
     import math
 
     from ..report.compare import plan
+    from ..report.power import EFFECT_MAX as POWER_EFFECT_MAX
     from ..report.power import N_MAX as POWER_N_MAX
     studies = list(study) * 2 if len(study) == 1 else list(study)
     out, notes = plan(open_store(store), studies, metric, effect, power_, alpha, where or [], where_a or [],
-                      where_b or [], pair_by or [])
+                      where_b or [], pair_by or [], family_size)
     for note in notes:
         typer.echo(note, err=True)
     a, b = out["names"]
     need, least = out["needed"], out["smallest"]
-    typer.echo(f"{b} against {a}, {metric}: {out['n']} pairs, {out['failures']} with a failure; observed median "
-               f"improvement {out['median']:.1f} %")
+    level = f"alpha {alpha:g}" + (f" over {family_size} tests (one test at {out['alpha_test']:.3g})"
+                                   if family_size > 1 else "")
+    typer.echo(f"{b} against {a}, {metric}: {out['n']} pairs, {out['failures']} with a failure; observed effect "
+               f"{out['effect']:.1f} % (Hodges-Lehmann shift of the log ratios)")
     if need is None:
-        typer.echo(f"an improvement of {effect:g} % cannot be the median of these pairs: over half of them are fixed "
-                   "by a divergence")
+        typer.echo(f"an improvement of {effect:g} % cannot be these pairs' shift: their divergences hold it")
     elif need == math.inf:
-        typer.echo(f"seeds needed to detect {effect:g} % with {power_:g} power at alpha {alpha:g}: more than "
-                   f"{POWER_N_MAX}")
+        typer.echo(f"seeds needed to detect {effect:g} % with {power_:g} power at {level}: more than {POWER_N_MAX}")
     else:
-        typer.echo(f"seeds needed to detect {effect:g} % with {power_:g} power at alpha {alpha:g}: {need}")
-    typer.echo(f"smallest improvement these {out['n']} seeds detect with {power_:g} power: "
-               + (f"{least:.1f} %" if math.isfinite(least) else "none up to 100 %"))
+        typer.echo(f"seeds needed to detect {effect:g} % with {power_:g} power at {level}: {need}")
+    typer.echo(f"smallest improvement these {out['n']} seeds detect with {power_:g} power at {level}: "
+               + (f"{least:.1f} %" if math.isfinite(least) else f"none up to {POWER_EFFECT_MAX:g} %"))
 
 
 @command(report_app, "paper", help="Table I and Figures 2-4 over seeds, from the store.")

@@ -1,10 +1,12 @@
 """`lbexp compare --study A --study B`: one study's runs against another's, paired.
 
 Runs are matched by seed and by the `--pair-by` keys; finished and diverged runs alike are pairs
-(report/outcomes.py). Each metric gets the paired improvement of B over A (100 (A - B) / A per
-pair: median, bootstrap 95 % CI, Wilcoxon p, the probability of improvement, McNemar's test of
-the divergences, Holm's adjustment across the table, and the survivors-only figures beside), by
-the same code as `report paper` (report/stats.paired_table). A pairing that leaves a run without a
+(report/outcomes.py). Each metric gets the paired improvement of B over A by the reports' one
+paired procedure (report/signed_rank.py: the Hodges-Lehmann shift of log(A / B) per pair as a
+percent, the interval that inverts its signed-rank test, the test's p), the probability of
+improvement, McNemar's test of the divergences, Holm's adjustment within the families --family
+declares (default: the whole table), and the survivors-only figures beside, by the same code as
+`report paper` (report/stats.paired_table). A pairing that leaves a run without a
 partner, or gives a run two, is refused, naming the keys that tell the runs apart. `lbexp power`
 plans seeds from the same pairs (report/power.py).
 """
@@ -17,8 +19,8 @@ from ..errors import UserError
 from ..record.columns import config_columns, shown_in
 from ..store.select import select
 from . import stale_note
-from .outcomes import median, paired, runs
-from .power import seeds_needed, smallest_effect
+from .outcomes import paired, runs
+from .power import EFFECT_MAX, corrected, observed, seeds_needed, smallest_effect
 from .stats import paired_table
 
 METRICS = shown_in("compare")              # the default --metric
@@ -83,31 +85,69 @@ def _check_metrics(metrics):
     return list(dict.fromkeys(metrics))
 
 
-def compare(store, studies, pair_by=(), where=(), metrics=METRICS, where_a=(), where_b=()):
+MCNEMAR = "divergence"       # how --family names the comparison's McNemar test
+
+
+def families(groups, metrics):
+    """(metric or None for McNemar) -> family name, from --family groups ("e_rms,ferr_rms" each): a
+    group's tests are one family, named by its members; the tests no group names are one more family,
+    "rest". No groups: one family of every test."""
+    allowed = list(metrics) + [MCNEMAR]
+    of = {}
+    for g in groups:
+        names = [x.strip() for x in g.split(",") if x.strip()]
+        if not names:
+            raise UserError(f"{g!r} names no test (allowed: {', '.join(allowed)})", "--family")
+        for x in names:
+            if x not in allowed:
+                raise UserError(f"{x!r} is no test of this comparison (allowed: {', '.join(allowed)}; a metric "
+                                "must also be given to --metric)", "--family")
+            if x in of:
+                raise UserError(f"{x!r} is in two families ({of[x]!r} and {','.join(names)!r}): a test belongs "
+                                "to one", "--family")
+            of[x] = ",".join(names)
+    return {m: of.get(m, "rest" if groups else "all") for m in list(metrics)} | \
+        {None: of.get(MCNEMAR, "rest" if groups else "all")}
+
+
+def compare(store, studies, pair_by=(), where=(), metrics=METRICS, where_a=(), where_b=(), family=()):
     """(rows of paired_table: B (studies[1]) against A (studies[0]), notes of rows left out). `where`
-    selects both sides' runs, `where_a` and `where_b` one side's (e.g. two variants of one study)."""
+    selects both sides' runs, `where_a` and `where_b` one side's (e.g. two variants of one study);
+    `family` the --family groups (`families`)."""
     metrics = _check_metrics(metrics)
+    of = families(family, metrics)
     a, b, notes = sides(store, studies, pair_by, where, where_a, where_b)
+    for m in metrics:
+        for side, name in ((a, studies[0]), (b, studies[1])):
+            if (side[m] < 0).any():
+                raise UserError(f"{m} is negative in runs of study {name!r}: the paired log ratio needs a metric "
+                                "of one sign; choose another", "--metric")
     names = side_names(studies, where_a, where_b)
-    rows = paired_table([({"a": names[0], "b": names[1]}, a, b)], list(metrics))
+    rows = paired_table([({"a": names[0], "b": names[1]}, a, b)], list(metrics), family=lambda _, m: of[m])
     return rows, notes
 
 
-def plan(store, studies, metric, effect, power=0.8, alpha=0.05, where=(), where_a=(), where_b=(), pair_by=()):
-    """`lbexp power`: (the seeds needed to detect `effect` % with `power` at `alpha`, the smallest effect
-    the study's own N detects, N, failures, the observed median, notes)."""
+def plan(store, studies, metric, effect, power=0.8, alpha=0.05, where=(), where_a=(), where_b=(), pair_by=(),
+         family_size=1):
+    """`lbexp power`: (the seeds needed to detect `effect` % with `power` by one test at `alpha` /
+    `family_size` (Holm's first step over a family of that many tests), the smallest effect the study's
+    own N detects so, N, failures, the observed effect, the test's level, notes)."""
     metric = _check_metrics([metric])[0]
-    if not (math.isfinite(effect) and effect != 0 and -1000 <= effect <= 100):
-        raise UserError(f"must be a non-zero percent improvement in [-1000, 100], got {effect:g}", "--effect")
+    if not (math.isfinite(effect) and effect != 0 and -1000 <= effect <= EFFECT_MAX):
+        raise UserError(f"must be a non-zero percent improvement in [-1000, {EFFECT_MAX:g}], got {effect:g}",
+                        "--effect")
     if not 0 < power < 1:
         raise UserError(f"must be in (0, 1), got {power:g}", "--power")
     if not 0 < alpha < 1:
         raise UserError(f"must be in (0, 1), got {alpha:g}", "--alpha")
+    if not (isinstance(family_size, int) and family_size >= 1):
+        raise UserError(f"must be a whole number of tests, at least 1, got {family_size!r}", "--family-size")
     a, b, notes = sides(store, studies, pair_by, where, where_a, where_b)
-    pct, fixed = paired(a, b, metric)
-    if np.isnan(pct).any():
-        raise UserError(f"{metric} is undefined (NaN) in some pairs; choose another", "--metric")
-    need = seeds_needed(pct, fixed, effect, alpha, power)
-    least = smallest_effect(pct, fixed, len(pct), alpha, power)
-    return {"needed": need, "smallest": least, "n": len(pct), "failures": int(fixed.sum()),
-            "median": median(pct), "names": side_names(studies, where_a, where_b)}, notes
+    r, fixed = paired(a, b, metric)
+    if np.isnan(r).any():
+        raise UserError(f"{metric} has no ratio in some pairs (NaN or negative values); choose another", "--metric")
+    level = corrected(alpha, family_size)
+    need = seeds_needed(r, fixed, effect, level, power)
+    least = smallest_effect(r, fixed, len(r), level, power)
+    return {"needed": need, "smallest": least, "n": len(r), "failures": int(fixed.sum()), "alpha_test": level,
+            "effect": observed(r), "names": side_names(studies, where_a, where_b)}, notes

@@ -129,7 +129,7 @@ def _verdict(r):
         where = (f" The paper's {claim:g} % is {'inside' if inside else 'outside'} that interval"
                  + ("." if inside else f": the claim {'overstates' if claim > r['hi'] else 'understates'} "
                                         "the improvement over seeds."))
-    return (f"- `{r['metric']}`: composite against tracking error-based, median {fmt_pct(r['median'])} % "
+    return (f"- `{r['metric']}`: composite against tracking error-based, effect {fmt_pct(r['effect'])} % "
             f"[{fmt_pct(r['lo'])}, {fmt_pct(r['hi'])}] ({pairs_note(r)}), Holm p {fmt(r['p_holm'], 3)} "
             f"within its family.{where}")
 
@@ -149,14 +149,18 @@ def _markdown(rows, prs, study, curve, gm):
     claims = [r for r in prs if r["family"] == FAMILIES[0][0]]
     out += ["", "## The paper's claims, paired by seed", ""] + [_verdict(r) for r in claims]
     out += ["", "## Every paired comparison", "",
-            "Improvement of `other` over `base`, 100 (base - other) / base per seed: the median, its bootstrap 95 % "
-            "interval, the signed-rank p Holm-adjusted within its family (the families are fixed in "
-            "lbexp/report/composite.py before any data is read), McNemar's on the divergences.", "",
-            "| family | base | other | metric | pairs | median % | 95 % CI | Holm p | McNemar Holm p |",
+            "Improvement of `other` over `base`: per seed the log ratio log(base / other) (+inf where only the base "
+            "diverged, -inf where only the other did, 0 where both did), its Hodges-Lehmann shift as a percent, the "
+            "95 % interval that inverts the Wilcoxon signed-rank test (it excludes 0 exactly where p < 0.05), p "
+            "Holm-adjusted within its family, McNemar's on the divergences. The families, fixed in "
+            "lbexp/report/composite.py before any data is read: "
+            + "; ".join(f"**{name}** ({next((r['family_size'] for r in prs if r['family'] == name), 0)} tests)"
+                        for name, _, _ in FAMILIES) + ".", "",
+            "| family | base | other | metric | pairs | effect % | 95 % CI | Holm p | McNemar Holm p |",
             "|---|---|---|---|---|---|---|---|---|"]
     for r in prs:
         out.append(f"| {r['family']} | {r['base']} | {r['other']} | `{r['metric']}` | {pairs_note(r)} | "
-                   f"{fmt_pct(r['median'])} | [{fmt_pct(r['lo'])}, {fmt_pct(r['hi'])}] | {fmt(r['p_holm'], 3)} | "
+                   f"{fmt_pct(r['effect'])} | [{fmt_pct(r['lo'])}, {fmt_pct(r['hi'])}] | {fmt(r['p_holm'], 3)} | "
                    f"{fmt(r['mcnemar_holm'], 3)} |")
     out += ["", "## Does the forgetting keep Gamma away from singular?", ""]
     if curve is None:
@@ -178,7 +182,8 @@ def arch_rows(df):
     for (d, w), g in df.groupby(["network.depth", "network.width"]):
         sides = {v: runs(g[g["variant"] == v]).set_index("seed") for v in ("comp_traditional", "comp_composite")}
         if all(len(x) for x in sides.values()):
-            pairs.append(({"depth": int(d), "width": int(w)}, sides["comp_traditional"], sides["comp_composite"]))
+            pairs.append(({"depth": int(d), "width": int(w), "family": "Table II"}, sides["comp_traditional"],
+                          sides["comp_composite"]))
     rows = paired_table(pairs, list(TABLE2_METRICS))
     for r in rows:
         paper = TABLE2.get((r["depth"], r["width"]))
@@ -188,15 +193,17 @@ def arch_rows(df):
 
 def _arch_markdown(rows, study):
     out = [f"# Table II over seeds (study `{study}`)", "",
-           "Per architecture, the composite law's improvement over the tracking-error-based law, 100 (base - other) "
-           "/ base per seed: the median, its bootstrap 95 % interval and the signed-rank p, Holm-adjusted over the "
-           "table; beside it the paper's percent decrease (one run).", "",
-           "| layers | neurons | metric | pairs | median % | 95 % CI | Holm p | the paper % | inside |",
+           "Per architecture, the composite law's improvement over the tracking-error-based law: per seed the log "
+           "ratio log(base / other), its Hodges-Lehmann shift as a percent, the 95 % interval that inverts the "
+           "signed-rank test (it excludes 0 exactly where p < 0.05), p Holm-adjusted within one family declared "
+           f"before the data, the table ({rows[0]['family_size'] if rows else 0} tests); beside it the paper's "
+           "percent decrease (one run).", "",
+           "| layers | neurons | metric | pairs | effect % | 95 % CI | Holm p | the paper % | inside |",
            "|---|---|---|---|---|---|---|---|---|"]
     for r in rows:
         inside = "n/a" if not (np.isfinite(r["lo"]) and np.isfinite(r["hi"])) else \
             ("yes" if r["lo"] <= r["paper_pct"] <= r["hi"] else "no")
-        out.append(f"| {r['depth']} | {r['width']} | `{r['metric']}` | {pairs_note(r)} | {fmt_pct(r['median'])} | "
+        out.append(f"| {r['depth']} | {r['width']} | `{r['metric']}` | {pairs_note(r)} | {fmt_pct(r['effect'])} | "
                    f"[{fmt_pct(r['lo'])}, {fmt_pct(r['hi'])}] | {fmt(r['p_holm'], 3)} | {r['paper_pct']:g} | {inside} |")
     return "\n".join(out)
 
@@ -233,11 +240,12 @@ def write_composite_report(store, study, out_dir, arch_study=None):
     if arch is not None:
         ar = arch_rows(arch)
         (out / "arch.md").write_text(_arch_markdown(ar, arch_study) + "\n")
-        pd.DataFrame(ar)[["depth", "width", "metric", "n", "failures", "median", "lo", "hi", "p_holm", "paper_pct"]] \
+        pd.DataFrame(ar)[["depth", "width", "metric", "n", "failures", "effect", "lo", "hi", "p_holm", "paper_pct"]] \
             .to_csv(out / "arch.csv", index=False, float_format="%.6g")
         written += [out / "arch.md", out / "arch.csv"]
     pd.DataFrame(rows).to_csv(out / "table1.csv", index=False, float_format="%.6g")
-    cols = ["family", "base", "other", "metric", "n", "failures", "median", "lo", "hi", "p", "p_holm", "mcnemar_holm"]
+    cols = ["family", "base", "other", "metric", "n", "failures", "effect", "lo", "hi", "p", "p_holm", "mcnemar_holm",
+            "family_size"]
     pd.DataFrame(prs)[cols].to_csv(out / "paired.csv", index=False, float_format="%.6g")
     return [f"wrote {out / n}" for n in ("composite.md", "table1.csv", "paired.csv")] + \
         [f"wrote {p}" for p in written] + stale_note(stale)

@@ -1,16 +1,26 @@
 """`lbexp report factorial`: which of the authors' choices matter in every context, and which only in
 combination (experiment=authors_factorial, a full 2^5 factorial over the ladder's principal changes).
 
-Per seed and cell, the response is the Dropout DNN's paired improvement over the DNN of the same
-seed and shared levels (outcomes.improvement: every seed counted); a cell's value is the median
-over seeds. With the levels coded -1 (the code's) and +1 (changed), factor F's main effect is
-(2 / C) sum_c x_F(c) m_c, the mean of the cell medians at F changed less the mean at F as coded,
+Two parts per seed and cell, so that an effect on failure and an effect on performance are never
+added into one number (a cell's median of outcome-coded improvements sits on the atoms 0 and +100
+where most seeds diverge, and one seed can move it by 100 points):
+- failure: the discordance d = [the DNN diverged] - [the Dropout DNN diverged] (+1, -1, or 0 where
+  both or neither did); a cell's value is its mean over seeds, the Dropout DNN's reduction of the
+  divergence rate, in points (each arm's rate is shown with its Wilson interval). It does not
+  depend on the metric.
+- performance: the log ratio log(DNN / Dropout DNN) (signed_rank.py's scale) over the seeds where
+  both arms finished; a cell's value is its median over them (a continuous value: no atoms), NaN
+  where none finished.
+With the levels coded -1 (the code's) and +1 (changed), factor F's main effect is
+(2 / C) sum_c x_F(c) m_c, the mean of the cell values at F changed less the mean at F as coded,
 and the interaction of F and G is (2 / C) sum_c x_F(c) x_G(c) m_c, half the difference between
 F's effect with G changed and with G as coded (Yates' definitions; C = 2^k cells). A simple effect
 is F's change in one context of the other factors' levels. Intervals and p values come from a
-bootstrap that resamples seeds, each seed with all its cells, so that the cells' dependence through
-the shared seed (the same initial weights, masks) is kept; a p value is the two-sided percentile
-bootstrap's, 2 min(P*(effect <= 0), P*(effect >= 0)), and Holm's correction covers every effect of
+bootstrap that resamples seeds, each seed with all its cells (the cells' dependence through the
+shared seed, the same initial weights and masks, is kept): p is the two-sided bootstrap test of
+0, min(1, 2 min(#{B* <= 0} + 1, #{B* >= 0} + 1) / (R + 1)), and the interval is the set of
+values that test does not reject, so that it excludes 0 exactly where p < alpha. Holm's correction
+runs within two families declared here: the failure effects, and the performance effects of
 every metric.
 """
 
@@ -23,8 +33,9 @@ from ..errors import UserError
 from ..record.columns import shown_in
 from . import fmt, fmt_pct, output_dir, stale_note
 from .figures import error_bars
-from .outcomes import BEYOND, improvement, lift, runs, scores
-from .stats import BOOT_RESAMPLES, BOOT_SEED, holm
+from .outcomes import diverged, log_ratio, runs, scores
+from .signed_rank import ALPHA, percent
+from .stats import BOOT_RESAMPLES, BOOT_SEED, family_lines, holm_by, wilson
 
 STUDY = "authors_factorial"
 METRICS = shown_in("paper")
@@ -63,34 +74,76 @@ def contrasts(levels):
     return names, np.array(rows)
 
 
-def _cell_medians(Y):
-    """Median over seeds (axis -2) of each cell; NaN where a median is a divergence (-inf), where no
-    effect is defined."""
-    m = np.median(lift(Y), axis=-2)
-    return np.where(np.abs(m) >= BEYOND, np.nan, m)
+FAMILIES = {"failure": "the effects on the divergence rates (one set: divergence does not depend on the metric)",
+            "performance": "the effects on the log ratio where both arms finished, every metric"}
 
 
-def effects(Y, levels, level=0.95, resamples=BOOT_RESAMPLES, seed=BOOT_SEED):
-    """Y: (N seeds, C cells) responses, levels: (C, k). Returns (names, est, lo, hi, p, medians), one entry
-    per effect of `contrasts`; est is NaN where a cell's median is a divergence."""
+def failure_response(dnn, dropout):
+    """(seeds, cells) of +1 (only the DNN diverged), -1 (only the Dropout DNN), 0 (both or neither), from
+    the two arms' scores (+inf where diverged)."""
+    return diverged(dnn).astype(float) - diverged(dropout).astype(float)
+
+
+def performance_response(dnn, dropout):
+    """(seeds, cells) log ratios log(dnn / dropout) where both finished, NaN elsewhere."""
+    fin = ~diverged(dnn) & ~diverged(dropout)
+    return np.where(fin, log_ratio(dnn, dropout), np.nan)
+
+
+def failure_cells(F):
+    """Each cell's mean discordance over seeds (axis -2), in points: the Dropout DNN's reduction of the
+    divergence rate."""
+    return 100.0 * np.mean(F, axis=-2)
+
+
+def performance_cells(L):
+    """Each cell's median over its finished seeds (axis -2, NaN skipped), NaN where none finished."""
+    s = np.sort(L, axis=-2)                   # NaNs sort last
+    k = np.sum(~np.isnan(L), axis=-2, keepdims=True)
+    lo = np.take_along_axis(s, np.maximum((k - 1) // 2, 0), axis=-2)
+    hi = np.take_along_axis(s, np.maximum(k // 2, 0), axis=-2)
+    return np.where(k > 0, 0.5 * (lo + hi), np.nan)[..., 0, :]
+
+
+def bootstrap_test(boot, est, alpha=ALPHA):
+    """(lo, hi, p) per column of bootstrap replicates `boot` (R, E): the two-sided bootstrap p of 0 and
+    the set of values that test does not reject at alpha (module docstring), so that the
+    interval excludes 0 exactly where p < alpha. NaN where est is NaN or more than alpha / 2 of the
+    replicates are undefined (a resample without a value: too few for an interval)."""
+    E = boot.shape[1]
+    lo, hi, p = np.full(E, np.nan), np.full(E, np.nan), np.full(E, np.nan)
+    for e in range(E):
+        b = np.sort(boot[:, e][~np.isnan(boot[:, e])])
+        R = len(b)
+        if math.isnan(est[e]) or R < (1 - alpha / 2) * len(boot[:, e]) or R == 0:
+            continue
+        # the smallest count c with 2 (c + 1) / (R + 1) >= alpha: a value t is accepted where at least
+        # c replicates lie on each side of it (at or beyond t)
+        c = next(c for c in range(R + 1) if 2 * (c + 1) / (R + 1) >= alpha)
+        lo[e], hi[e] = (b[c - 1], b[R - c]) if c > 0 else (-math.inf, math.inf)
+        below, above = int(np.sum(b <= 0)), int(np.sum(b >= 0))
+        p[e] = min(1.0, 2 * (min(below, above) + 1) / (R + 1))
+    return lo, hi, p
+
+
+def effects(Y, levels, cell_values, alpha=ALPHA, resamples=BOOT_RESAMPLES, seed=BOOT_SEED):
+    """Y: (N seeds, C cells) responses, levels: (C, k), cell_values: Y -> (C,) (vectorised over leading
+    axes). Returns (names, est, lo, hi, p, cell values), one entry per effect of `contrasts`; est is
+    NaN where a cell has no value."""
     names, W = contrasts(levels)
-    med = _cell_medians(Y)
-    est = W @ med
+    med = cell_values(Y)
+    est = W @ np.nan_to_num(med, nan=0.0)
+    est = np.where(np.isnan(med) @ (W != 0).T, np.nan, est)
     rng = np.random.default_rng(seed)
     n = Y.shape[0]
     boot = np.empty((resamples, len(names)))
     for start in range(0, resamples, CHUNK):
         b = min(CHUNK, resamples - start)
         idx = rng.integers(0, n, size=(b, n))
-        boot[start:start + b] = _cell_medians(Y[idx]) @ W.T
-    a = (1 - level) / 2
-    undefined = np.isnan(boot).mean(axis=0) > a         # too many resamples without an effect: no interval
-    with np.errstate(invalid="ignore"):
-        lo = np.where(undefined, np.nan, np.nanquantile(boot, a, axis=0))
-        hi = np.where(undefined, np.nan, np.nanquantile(boot, 1 - a, axis=0))
-        below = (np.sum(boot <= 0, axis=0) + 1) / (resamples + 1)
-        above = (np.sum(boot >= 0, axis=0) + 1) / (resamples + 1)
-    p = np.where(np.isnan(est) | undefined, np.nan, np.minimum(1.0, 2 * np.minimum(below, above)))
+        v = cell_values(Y[idx])
+        e = np.nan_to_num(v, nan=0.0) @ W.T
+        boot[start:start + b] = np.where(np.isnan(v) @ (W != 0).T, np.nan, e)
+    lo, hi, p = bootstrap_test(boot, est, alpha)
     return names, est, lo, hi, p, med
 
 
@@ -109,8 +162,8 @@ def simple_effects(med, levels, i):
 
 
 def responses(df, metric):
-    """(Y (seeds, 32 cells), levels (32, 5), seeds, diverged (32, 2): each cell's DNN and Dropout DNN
-    divergences) from a factorial study's runs (finished and diverged)."""
+    """(dnn, dropout (seeds, 32 cells): each arm's scores, +inf where diverged, levels (32, 5), seeds) from
+    a factorial study's runs (finished and diverged)."""
     out = runs(df).copy()
     for name, col, changed in SHARED:
         out[name] = (out[col] == changed).astype(int)
@@ -122,8 +175,7 @@ def responses(df, metric):
     dnn = out[out["variant"] == DNN].set_index(["seed", *shared])
     levels = cells()
     seeds = sorted(set(dnn.index.get_level_values("seed")))
-    Y = np.full((len(seeds), len(levels)), np.nan)
-    div = np.zeros((len(levels), 2), dtype=int)
+    base_s, drop_s = np.full((len(seeds), len(levels)), np.nan), np.full((len(seeds), len(levels)), np.nan)
     for c, lv in enumerate(levels):
         var = next(v for v, ab in DROPOUT.items() if ab == tuple(lv[:2]))
         drop = out[(out["variant"] == var) & (out[shared] == lv[2:]).all(axis=1)].set_index("seed")
@@ -133,84 +185,140 @@ def responses(df, metric):
             raise UserError(f"cell {dict(zip(FACTORS, map(int, lv)))} of study has {len(have)} paired seeds of "
                             f"{len(seeds)}; run: lbexp run --multirun experiment=authors_factorial 'seed=range(0,N)'",
                             "--study")
-        b, o = scores(base.loc[seeds], metric), scores(drop.loc[seeds], metric)
-        Y[:, c] = improvement(b, o)
-        div[c] = np.isposinf(b).sum(), np.isposinf(o).sum()
-    return Y, levels, seeds, div
+        base_s[:, c], drop_s[:, c] = scores(base.loc[seeds], metric), scores(drop.loc[seeds], metric)
+    return base_s, drop_s, levels, seeds
+
+
+def _rows(part, metric, names, est, lo, hi, p, cellv, levels, seeds):
+    out = []
+    for name, e, a, b, q in zip(names, est, lo, hi, p):
+        r = {"part": part, "metric": metric, "effect": " x ".join(FACTORS[i] for i in name), "order": len(name),
+             "estimate": e, "lo": a, "hi": b, "p": q, "seeds": seeds}
+        if len(name) == 1:
+            _, d = simple_effects(cellv, levels, name[0])
+            r["contexts"] = len(d)
+            r["same_sign"] = int(np.sum(np.sign(d) == np.sign(e))) if not math.isnan(e) else 0
+        out.append(r)
+    return out
+
+
+def analyse(levels, metrics):
+    """(rows, cells) of the two parts from each metric's arms (metrics: {metric: (dnn, dropout)}): the failure
+    part once (from the first metric's statuses), the performance part per metric; rows carry part,
+    metric ("divergence" for the failure part), effect, order, estimate, lo, hi, p, p_holm, and for
+    main effects contexts and same_sign. Estimates: failure in points of the divergence rate,
+    performance in log ratio."""
+    first = next(iter(metrics.values()))
+    n = first[0].shape[0]
+    F = failure_response(*first)
+    res = effects(F, levels, failure_cells)
+    rows = _rows("failure", "divergence", *res[:5], res[5], levels, n)
+    cellv = {"failure": res[5], "dnn_diverged": diverged(first[0]).sum(axis=0),
+             "dropout_diverged": diverged(first[1]).sum(axis=0)}
+    for m, (b, o) in metrics.items():
+        res = effects(performance_response(b, o), levels, performance_cells)
+        rows += _rows("performance", m, *res[:5], res[5], levels, n)
+        cellv[m] = res[5]
+        cellv[m + "_finished"] = (~diverged(b) & ~diverged(o)).sum(axis=0)
+    adj = holm_by([r["p"] for r in rows], [r["part"] for r in rows])
+    for r, a in zip(rows, adj):
+        r["p_holm"] = float(a)
+    return rows, cellv
 
 
 def tables(df):
-    """Rows (metric, effect, factors, estimate, lo, hi, p, p_holm, same_sign) and the cell medians per metric."""
-    rows, meds = [], {}
+    """(rows, cells): `analyse` of a factorial study's runs."""
+    metrics, levels = {}, cells()
     for m in METRICS:
-        Y, levels, seeds, div = responses(df, m)
-        meds["diverged"] = div
-        names, est, lo, hi, p, med = effects(Y, levels)
-        meds[m] = med
-        for name, e, a, b, q in zip(names, est, lo, hi, p):
-            r = {"metric": m, "effect": " x ".join(FACTORS[i] for i in name), "order": len(name), "estimate": e,
-                 "lo": a, "hi": b, "p": q, "seeds": len(seeds)}
-            if len(name) == 1:
-                _, d = simple_effects(med, levels, name[0])
-                r["contexts"] = len(d)
-                r["same_sign"] = int(np.sum(np.sign(d) == np.sign(e))) if not math.isnan(e) else 0
-            rows.append(r)
-    for r, adj in zip(rows, holm([r["p"] for r in rows])):
-        r["p_holm"] = float(adj)
-    return rows, meds
+        b, o, levels, _ = responses(df, m)
+        metrics[m] = (b, o)
+    return analyse(levels, metrics)
 
 
-def context_sentences(rows, alpha=0.05):
-    """rung -> the sentence the ladder adds: does the rung's change act in every context of the factorial?"""
+def acts_on(rows, alpha=ALPHA):
+    """effect -> "failure", "performance (metrics)", "both (...)" or "neither": where its Holm-corrected
+    p falls below alpha."""
+    out = {}
+    for eff in dict.fromkeys(r["effect"] for r in rows):
+        sig = [r for r in rows if r["effect"] == eff and not math.isnan(r["p_holm"]) and r["p_holm"] < alpha]
+        fail = any(r["part"] == "failure" for r in sig)
+        perf = [r["metric"] for r in sig if r["part"] == "performance"]
+        out[eff] = ("both" if fail and perf else "failure" if fail else "performance" if perf else "neither") + \
+            (f" ({', '.join(perf)})" if perf else "")
+    return out
+
+
+def _fmt_effect(r, digits=1):
+    """An estimate and its interval as shown: points of divergence rate, or the log ratio as a percent."""
+    f = (lambda v: fmt(v, digits)) if r["part"] == "failure" else (lambda v: fmt_pct(percent(v)))
+    return f"{f(r['estimate'])} [{f(r['lo'])}, {f(r['hi'])}]"
+
+
+def context_sentences(rows, alpha=ALPHA):
+    """rung -> the sentence the ladder adds: does the rung's change act in every context of the factorial,
+    on failure, on performance?"""
     out = {}
     for rung, factor in RUNG_FACTOR.items():
         parts = []
         for r in (r for r in rows if r["effect"] == factor):
             sig = not math.isnan(r["p_holm"]) and r["p_holm"] < alpha
-            every = r["same_sign"] == r["contexts"]
-            parts.append(f"`{r['metric']}` {fmt(r['estimate'], 1)} points [{fmt(r['lo'], 1)}, {fmt(r['hi'], 1)}], Holm "
-                         f"p {fmt(r['p_holm'], 4)}, {'significant' if sig else 'not significant'}, the same sign in "
-                         f"{r['same_sign']} of {r['contexts']} contexts" + (" (every context)" if every else ""))
+            what = "the divergence rate's reduction" if r["part"] == "failure" else f"`{r['metric']}` where both finished"
+            unit = " points" if r["part"] == "failure" else " %"
+            parts.append(f"{what} {_fmt_effect(r)}{unit}, Holm p {fmt(r['p_holm'], 4)}, "
+                         f"{'significant' if sig else 'not significant'}, the same sign in {r['same_sign']} of "
+                         f"{r['contexts']} contexts" + (" (every context)" if r["same_sign"] == r["contexts"] else ""))
         if parts:
-            out[rung] = (f" In the factorial ({rows[0]['seeds']} seeds), {WHAT[factor]} moves the improvement by "
+            out[rung] = (f" In the factorial ({rows[0]['seeds']} seeds), {WHAT[factor]} moves "
                          + "; ".join(parts) + (" (the factorial's Gamma is the DNN's 100, this rung's 40)"
                                                if factor == "gamma" else "") + ".")
     return out
 
 
-def _markdown(rows, meds, study):
+def _markdown(rows, cellv, study):
     n = rows[0]["seeds"]
+    act = acts_on(rows)
+    sizes = {part: sum(not math.isnan(r["p"]) for r in rows if r["part"] == part) for part in FAMILIES}
     out = [f"# Which of the authors' choices matter, and where (study `{study}`)", "",
-           f"A full 2^{len(FACTORS)} factorial, {n} seeds, both arms in every cell. Response: the Dropout DNN's paired "
-           "improvement over the DNN of the same seed, 100 (DNN - Dropout DNN) / DNN, every seed counted (+100 % "
-           "where only the DNN diverged, -inf where only the Dropout DNN did, 0 where both did); a cell's value is the "
-           "median over seeds. Effects in points of that median (Yates: a main effect is the mean at the changed "
-           "level less the mean at the code's; an interaction is half the difference of one factor's effect between "
-           "the other's two levels); bootstrap 95 % CIs resampling seeds with all their cells; Holm's correction "
-           f"across all {len(rows)} effects.", "", "Factors (the code's level first):", ""]
+           f"A full 2^{len(FACTORS)} factorial, {n} seeds, both arms in every cell, in two parts that are never added: "
+           "**failure**, per seed +1 where only the DNN diverged, -1 where only the Dropout DNN did, 0 where both or "
+           "neither did, a cell's value its mean (the Dropout DNN's reduction of the divergence rate, in points); "
+           "and **performance**, per seed the log ratio log(DNN / Dropout DNN) where both arms finished, a cell's "
+           "value its median over those seeds, shown as the percent improvement 100 (1 - exp(-x)) it means. "
+           "Effects (Yates: a main effect is the mean at the changed level less the mean at the code's; an "
+           "interaction is half the difference of one factor's effect between the other's two levels); bootstrap "
+           "resampling seeds with all their cells; the interval is the set of values the bootstrap test does not "
+           "reject, so it excludes 0 exactly where p < 0.05. Holm families, declared in "
+           "lbexp/report/factorial.py before any data is read:", ""]
+    out += family_lines(FAMILIES, sizes)
+    out += ["", "Factors (the code's level first):", ""]
     out += [f"- `{f}`: {WHAT[f]}" for f in FACTORS]
-    out += ["", "## Main effects", "", "| metric | factor | effect (points) | 95 % CI | p | p (Holm) | same sign in |",
-            "|---|---|---|---|---|---|---|"]
-    for r in (r for r in rows if r["order"] == 1):
-        out.append(f"| {r['metric']} | {r['effect']} | {fmt(r['estimate'], 1)} | [{fmt(r['lo'], 1)}, {fmt(r['hi'], 1)}] "
-                   f"| {fmt(r['p'], 4)} | {fmt(r['p_holm'], 4)} | {r['same_sign']} of {r['contexts']} contexts |")
-    out += ["", "## Two-factor interactions", "", "| metric | factors | effect (points) | 95 % CI | p | p (Holm) |",
-            "|---|---|---|---|---|---|"]
-    for r in (r for r in rows if r["order"] == 2):
-        out.append(f"| {r['metric']} | {r['effect']} | {fmt(r['estimate'], 1)} | [{fmt(r['lo'], 1)}, {fmt(r['hi'], 1)}] "
-                   f"| {fmt(r['p'], 4)} | {fmt(r['p_holm'], 4)} |")
+    out += ["", "## What each effect acts on", "", "| effect | acts on (Holm p < 0.05) |", "|---|---|"]
+    out += [f"| {e} | {a} |" for e, a in act.items()]
+    for order, title in ((1, "Main effects"), (2, "Two-factor interactions")):
+        out += ["", f"## {title}", "", "| part | metric | effect | estimate [95 % CI] | p | p (Holm) |"
+                + (" same sign in |" if order == 1 else ""), "|---|---|---|---|---|---|" + ("---|" if order == 1 else "")]
+        for r in (r for r in rows if r["order"] == order):
+            unit = " points" if r["part"] == "failure" else " %"
+            out.append(f"| {r['part']} | {r['metric']} | {r['effect']} | {_fmt_effect(r)}{unit} | {fmt(r['p'], 4)} | "
+                       f"{fmt(r['p_holm'], 4)} |" + (f" {r['same_sign']} of {r['contexts']} contexts |" if order == 1 else ""))
     lv = cells()
-    out += ["", "## Cells: median percent improvement, and divergences", "",
-            "A cell where most seeds diverge in one arm or both measures stability more than approximation: its median "
-            "is +100 (only the DNN diverged) or 0 (both did) whatever the finished runs do.", "",
-            "| " + " | ".join(FACTORS) + " | " + " | ".join(METRICS) + " | DNN diverged | Dropout DNN diverged |",
-            "|" + "---|" * (len(FACTORS) + len(METRICS) + 2)]
+    out += ["", "## Cells", "",
+            f"Each arm's divergences of {n} seeds with the Wilson 95 % interval of the rate, the failure part's value "
+            "(points), and per metric the performance part's value (percent) over the seeds where both finished "
+            "(how many in parentheses).", "",
+            "| " + " | ".join(FACTORS) + " | DNN diverged | Dropout DNN diverged | failure (points) | "
+            + " | ".join(METRICS) + " |", "|" + "---|" * (len(FACTORS) + 3 + len(METRICS))]
     for c, row in enumerate(lv):
-        out.append("| " + " | ".join("changed" if v else "code" for v in row) + " | "
-                   + " | ".join(fmt_pct(meds[m][c]) for m in METRICS)
-                   + f" | {meds['diverged'][c][0]} | {meds['diverged'][c][1]} |")
+        rates = []
+        for k in ("dnn_diverged", "dropout_diverged"):
+            _, a, b = wilson(int(cellv[k][c]), n)
+            rates.append(f"{int(cellv[k][c])} [{fmt(100 * a, 0)}, {fmt(100 * b, 0)} %]")
+        out.append("| " + " | ".join("changed" if v else "code" for v in row) + " | " + " | ".join(rates)
+                   + f" | {fmt(cellv['failure'][c], 1)} | "
+                   + " | ".join(f"{fmt_pct(percent(cellv[m][c]))} ({int(cellv[m + '_finished'][c])})" for m in METRICS)
+                   + " |")
     out += ["", "Figure: `factorial.png`, each factor's main effect with its CI (top) and the two-factor interactions "
-            "(bottom) per metric."]
+            "(bottom), for the failure part and per metric for the performance part."]
     return "\n".join(out) + "\n"
 
 
@@ -218,19 +326,22 @@ def _figure(rows, path):
     import matplotlib
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
-    fig, axes = plt.subplots(2, len(METRICS), figsize=(11, 6.2), constrained_layout=True)
+    panels = [("failure", "divergence")] + [("performance", m) for m in METRICS]
+    fig, axes = plt.subplots(2, len(panels), figsize=(3.2 * len(panels), 6.2), constrained_layout=True)
     k = len(FACTORS)
-    for col, m in enumerate(METRICS):
-        main = [r for r in rows if r["metric"] == m and r["order"] == 1]
+    for col, (part, m) in enumerate(panels):
+        unit = "points" if part == "failure" else "log ratio"
+        mine = [r for r in rows if r["part"] == part and r["metric"] == m]
+        main = [r for r in mine if r["order"] == 1]
         ax = axes[0, col]
         y = np.array([r["estimate"] for r in main])
         err = error_bars(y, [r["lo"] for r in main], [r["hi"] for r in main])
         ax.errorbar(range(k), y, yerr=err, fmt="o", capsize=3)
         ax.axhline(0, color="0.5", lw=0.8)
         ax.set_xticks(range(k), FACTORS, fontsize=7)
-        ax.set_title(f"{m}: main effects (points)", fontsize=9)
+        ax.set_title(f"{part}{'' if part == 'failure' else ': ' + m}: main effects ({unit})", fontsize=8)
         M = np.full((k, k), np.nan)
-        for r in (r for r in rows if r["metric"] == m and r["order"] == 2):
+        for r in (r for r in mine if r["order"] == 2):
             i, j = (FACTORS.index(f) for f in r["effect"].split(" x "))
             M[i, j] = M[j, i] = r["estimate"]
         ax = axes[1, col]
@@ -238,10 +349,10 @@ def _figure(rows, path):
         im = ax.imshow(M, cmap="RdBu", vmin=-lim, vmax=lim)
         for i, j in itertools.product(range(k), range(k)):
             if np.isfinite(M[i, j]):
-                ax.text(j, i, f"{M[i, j]:.1f}", ha="center", va="center", fontsize=6)
+                ax.text(j, i, f"{M[i, j]:.2g}", ha="center", va="center", fontsize=6)
         ax.set_xticks(range(k), FACTORS, fontsize=6, rotation=45)
         ax.set_yticks(range(k), FACTORS, fontsize=6)
-        ax.set_title(f"{m}: interactions (points)", fontsize=9)
+        ax.set_title(f"interactions ({unit})", fontsize=8)
         fig.colorbar(im, ax=ax, shrink=0.8)
     fig.savefig(path, dpi=130, metadata={"Software": None})
     plt.close(fig)
@@ -263,8 +374,8 @@ def write_factorial_report(store, study, out_dir):
     import pandas as pd
     df, stale = study_runs(store, study)
     out = output_dir(out_dir)
-    rows, meds = tables(df)
-    (out / "factorial.md").write_text(_markdown(rows, meds, study))
+    rows, cellv = tables(df)
+    (out / "factorial.md").write_text(_markdown(rows, cellv, study))
     pd.DataFrame(rows).drop(columns=["order"]).to_csv(out / "factorial.csv", index=False, float_format="%.6g")
     _figure(rows, out / "factorial.png")
     return [f"wrote {out / n}" for n in ("factorial.md", "factorial.csv", "factorial.png")] + stale_note(stale)

@@ -13,7 +13,7 @@ from ..errors import UserError
 from ..record.columns import REGISTRY, shown_in
 from . import fmt, fmt_pct, output_dir, stale_note
 from .outcomes import DIVERGED, runs, scores
-from .stats import beats, median_ci, paired_table, pairs_note, wilson
+from .stats import beats, family_lines, median_ci, paired_table, pairs_note, significant, wilson
 
 METRICS = shown_in("paper")
 
@@ -23,6 +23,11 @@ def metrics_of(plan):
     comparison tunes e_rms_steady and u_rms)."""
     return METRICS + tuple(o for o in plan.objectives if o not in METRICS)
 ALPHA = 0.05
+# the Holm families, declared before any data is read: a comparison's family is in its label
+FAMILIES = {"tuned": "the second controller against the first, both at their tuned gains (the verdicts)",
+            "paper gains": "the same two at the paper's gains",
+            "tuning": "each controller at its tuned gains against itself at the paper's",
+            "null baselines": "each of the two against each null baseline, all at their tuned gains"}
 
 
 def _plan(store, study):
@@ -80,11 +85,14 @@ def write_fair_report(store, study, out_dir):
     # the first two controllers are the comparison; any further ones are null baselines both must beat
     base, other = ctls[0], ctls[1] if len(ctls) > 1 else ctls[0]
     nulls = ctls[2:]
-    pairs = [({"comparison": f"{other} vs {base}, tuned gains"}, frames[(base, "tuned")], frames[(other, "tuned")]),
-             ({"comparison": f"{other} vs {base}, paper gains"}, frames[(base, "paper")], frames[(other, "paper")])]
-    pairs += [({"comparison": f"{c}: tuned vs paper gains"}, frames[(c, "paper")], frames[(c, "tuned")]) for c in ctls]
-    pairs += [({"comparison": f"{c} vs {nv}, tuned gains"}, frames[(nv, "tuned")], frames[(c, "tuned")])
-              for c in (base, other) for nv in nulls]
+    pairs = [({"comparison": f"{other} vs {base}, tuned gains", "family": "tuned"}, frames[(base, "tuned")],
+              frames[(other, "tuned")]),
+             ({"comparison": f"{other} vs {base}, paper gains", "family": "paper gains"}, frames[(base, "paper")],
+              frames[(other, "paper")])]
+    pairs += [({"comparison": f"{c}: tuned vs paper gains", "family": "tuning"}, frames[(c, "paper")],
+               frames[(c, "tuned")]) for c in ctls]
+    pairs += [({"comparison": f"{c} vs {nv}, tuned gains", "family": "null baselines"}, frames[(nv, "tuned")],
+               frames[(c, "tuned")]) for c in (base, other) for nv in nulls]
     paired = paired_table(pairs, metrics_of(plan))
     out = output_dir(out_dir)
     lines = _markdown(plan, rows, paired, base, other, nulls)
@@ -131,26 +139,30 @@ def _markdown(plan, rows, paired, base, other, nulls=()):
                    f"{r['diverged']} [{fmt(100 * r['fail_lo'], 0)}, {fmt(100 * r['fail_hi'], 0)} %] | " + " | ".join(
                        f"{fmt(r[f'{m}_median'], 3)} [{fmt(r[f'{m}_lo'], 3)}, {fmt(r[f'{m}_hi'], 3)}]" for m in metrics_of(plan))
                    + " |")
-    out += ["", "Paired improvements (percent of the first named's value, positive = the second is lower; +100 % "
-            "where only the first diverged, -inf where only the second did), bootstrap 95 % CI of the median, "
-            "Wilcoxon p, the probability of improvement, McNemar's exact p on the divergences, Holm-corrected over "
-            "the whole table's signed-rank and McNemar tests; the survivors-only median beside:", "",
-            "| comparison | metric | pairs | with a failure | median % [95 % CI] | p | p (Holm) | P(improve) | "
-            "McNemar p (Holm) | survivors' median % |", "|---|---|---|---|---|---|---|---|---|---|"]
+    sizes = {p["family"]: p["family_size"] for p in paired}
+    out += ["", "Paired improvements of the second named over the first: per seed the log ratio log(first / "
+            "second), +inf where only the first diverged, -inf where only the second did; its Hodges-Lehmann "
+            "shift as a percent (positive = the second is lower), the 95 % interval that inverts the Wilcoxon "
+            "signed-rank test (it excludes 0 exactly where p < 0.05), p, the probability of improvement, McNemar's "
+            "exact p on the divergences, Holm-corrected within each family; the survivors-only effect beside. "
+            "The families, declared in lbexp/report/fair.py before any data is read:", ""]
+    out += family_lines({f: w for f, w in FAMILIES.items() if f in sizes}, sizes)
+    out += ["", "| comparison | metric | family | pairs | with a failure | effect % [95 % CI] | p | p (Holm) | "
+            "P(improve) | McNemar p (Holm) | survivors' effect % |", "|---|---|---|---|---|---|---|---|---|---|---|"]
     for p in paired:
-        out.append(f"| {p['comparison']} | {p['metric']} | {p['n']} | {p['failures']} | {fmt_pct(p['median'])} "
-                   f"[{fmt_pct(p['lo'])}, {fmt_pct(p['hi'])}] | {fmt(p['p'], 4)} | {fmt(p['p_holm'], 4)} | "
-                   f"{fmt(p['poi'], 2)} | {fmt(p['mcnemar_holm'], 4)} | {fmt_pct(p['surv_median'])} |")
+        out.append(f"| {p['comparison']} | {p['metric']} | {p['family']} | {p['n']} | {p['failures']} | "
+                   f"{fmt_pct(p['effect'])} [{fmt_pct(p['lo'])}, {fmt_pct(p['hi'])}] | {fmt(p['p'], 4)} | "
+                   f"{fmt(p['p_holm'], 4)} | {fmt(p['poi'], 2)} | {fmt(p['mcnemar_holm'], 4)} | "
+                   f"{fmt_pct(p['surv_effect'])} |")
     out += ["", "## Verdicts: tuned against tuned", ""]
     for m in metrics_of(plan):
         p = next(q for q in paired if q["comparison"].endswith("tuned gains") and q["metric"] == m)
-        sig = p["n"] >= 2 and not math.isnan(p["p_holm"]) and p["p_holm"] < ALPHA
-        if sig:
-            better = other if p["median"] > 0 else base
+        if significant(p, ALPHA):
+            better = other if p["effect"] > 0 else base
             verdict = f"{better} is significantly better"
         else:
             verdict = "no significant difference"
-        out.append(f"- **{REGISTRY[m].quantity or m} ({m})**: {verdict}: {other} vs {base} {fmt_pct(p['median'])} % "
+        out.append(f"- **{REGISTRY[m].quantity or m} ({m})**: {verdict}: {other} vs {base} {fmt_pct(p['effect'])} % "
                    f"[{fmt_pct(p['lo'])}, {fmt_pct(p['hi'])}], Holm-corrected p = {fmt(p['p_holm'], 4)} "
                    f"({pairs_note(p)}).")
     if nulls:
@@ -160,7 +172,7 @@ def _markdown(plan, rows, paired, base, other, nulls=()):
                 parts = []
                 for nv in nulls:
                     p = next(q for q in paired if q["comparison"] == f"{c} vs {nv}, tuned gains" and q["metric"] == m)
-                    parts.append(f"{beats(p, ALPHA)} {nv} ({fmt_pct(p['median'])} % [{fmt_pct(p['lo'])}, "
+                    parts.append(f"{beats(p, ALPHA)} {nv} ({fmt_pct(p['effect'])} % [{fmt_pct(p['lo'])}, "
                                  f"{fmt_pct(p['hi'])}], Holm p = {fmt(p['p_holm'], 4)}, {pairs_note(p)})")
                 out.append(f"- **{c}, {REGISTRY[m].quantity or m} ({m})**: " + "; ".join(parts) + ".")
     bounds = _bounds(plan)

@@ -105,8 +105,9 @@ def provenance(df):
     return out, commands
 
 
-def write_html(store, df, out, study, rows, paired, verdicts, figures, columns, extra, nulls=()):
-    """Write out/report.html; returns its path."""
+def write_html(store, df, out, study, rows, paired, text, figures, columns, extra):
+    """Write out/report.html; returns its path. `text`: report paper's prose, the same as its markdown's
+    (families, verdicts, nulls: lists of lines; paired_note)."""
     parts = [f"<!DOCTYPE html><html><head><meta charset='utf-8'><title>lbexp: Table I, study {html.escape(study)}"
              f"</title><style>{STYLE}</style></head><body>",
              f"<h1>Table I over seeds (study <code>{html.escape(study)}</code>)</h1>",
@@ -133,29 +134,20 @@ def write_html(store, df, out, study, rows, paired, verdicts, figures, columns, 
                          + [c for m in columns for c in (f"{_fmt(r[f'{m}_iqm'])} [{_fmt(r[f'{m}_iqm_lo'])}, "
                                                          f"{_fmt(r[f'{m}_iqm_hi'])}]", _fmt(r[f"{m}_p90"]))]
                          for r in rows]))
-    parts.append("<h2>The paper's headline claims (Dropout DNN against DNN)</h2><ul>")
-    for v in verdicts:
-        holds = "holds" if v["significant"] else "does not hold"
-        parts.append(f"<li>{v['claimed']:.2f} % lower {html.escape(v['what'])} (<code>{v['metric']}</code>): a "
-                     f"significant improvement {holds} here: median {_fmt(v['median'], 1)} %, 95 % CI "
-                     f"[{_fmt(v['lo'], 1)}, {_fmt(v['hi'], 1)}], p = {_fmt(v['p'], 4)}, Holm-corrected "
-                     f"{_fmt(v['p_holm'], 4)}, {v['n']} pairs, {v['failures']} with a failure; P(improve) "
-                     f"{_fmt(v['poi'], 2)}; these seeds detect {_fmt(v['detectable'], 1)} % or more with 80 % "
-                     "power.</li>")
-    if nulls:
+    parts.append("<h2>The paper's headline claims (Dropout DNN against DNN)</h2><p>Holm families, declared before "
+                 "any data is read:</p><ul>" + "".join(f"<li>{html.escape(x[2:])}</li>" for x in text["families"])
+                 + "</ul><ul>")
+    parts += [f"<li>{html.escape(line)}</li>" for line in text["verdicts"]]
+    if text["nulls"]:
         parts.append("</ul><h2>Against the null baselines (does the network learn?)</h2><ul>")
-        parts += [f"<li>{html.escape(line)}</li>" for line in nulls]
-    parts.append("</ul><h2>Paired improvement over the DNN row (same seed)</h2>"
-                 "<p>Every seed where both rows ran: median of 100 (DNN - row) / DNN (+100 % where only the DNN "
-                 "diverged, -inf where only the row did, 0 where both did); p by Wilcoxon signed-rank, and after "
-                 "Holm's correction across the table's signed-rank and McNemar tests; the probability of "
-                 "improvement; the survivors-only median beside.</p>")
-    parts.append(_table(["row", "metric", "pairs", "with a failure", "median %", "95 % CI", "p", "p (Holm)", "improves",
-                         "P(improve)", "McNemar p (Holm)", "survivors", "survivors' median %"],
-                        [[p["label"], p["metric"], p["n"], p["failures"], pct(p["median"]),
+        parts += [f"<li>{html.escape(line)}</li>" for line in text["nulls"]]
+    parts.append(f"</ul><h2>Paired improvement over the DNN row (same seed)</h2><p>{html.escape(text['paired_note'])}</p>")
+    parts.append(_table(["row", "metric", "family", "pairs", "with a failure", "effect %", "95 % CI", "p", "p (Holm)",
+                         "improves", "P(improve)", "McNemar p (Holm)", "survivors", "survivors' effect %"],
+                        [[p["label"], p["metric"], p["family"], p["n"], p["failures"], pct(p["effect"]),
                           f"[{pct(p['lo'])}, {pct(p['hi'])}]", _fmt(p["p"], 4), _fmt(p["p_holm"], 4),
                           f"{_fmt(100 * p['share'], 0)} %", f"{_fmt(p['poi'], 2)} [{_fmt(p['poi_lo'], 2)}, "
-                          f"{_fmt(p['poi_hi'], 2)}]", _fmt(p["mcnemar_holm"], 4), p["surv_n"], pct(p["surv_median"])]
+                          f"{_fmt(p['poi_hi'], 2)}]", _fmt(p["mcnemar_holm"], 4), p["surv_n"], pct(p["surv_effect"])]
                          for p in paired]))
     parts.append("<h2>Figures 2-4: median and interquartile band over seeds; the layers' Jacobian norms; "
                  "performance profiles</h2>")

@@ -3,11 +3,12 @@
 experiment=authors_ladder runs, for each rung, a DNN arm and a Dropout DNN arm (variants
 ladder_rN_dnn, ladder_rN_dropout), each rung one change away from the rung before (RUNGS says
 which; docs/authors-code.md says why in this order). Per rung and metric: the paired
-improvement of the Dropout DNN over the DNN, 100 (DNN - Dropout DNN) / DNN per seed (median,
-bootstrap 95 % CI, Wilcoxon p, the probability of improvement, McNemar's test of the
-divergences, Holm's adjustment across the whole ladder: report/stats), over every seed where both
-arms ran (a divergence counts as the worst outcome: report/outcomes.py), with the survivors-only
-median beside; and, with --select N, the improvement a best-of-N protocol
+improvement of the Dropout DNN over the DNN by the reports' one procedure (report/signed_rank.py:
+the Hodges-Lehmann shift of log(DNN / Dropout DNN) per seed as a percent, the interval that inverts
+its signed-rank test, p), the probability of improvement, McNemar's test of the divergences, and
+Holm's adjustment within one family declared here, the whole ladder (FAMILY); over every seed where
+both arms ran (a divergence counts as the worst outcome: report/outcomes.py), with the
+survivors-only effect beside; and, with --select N, the improvement a best-of-N protocol
 would report: each arm keeps, in each block of N consecutive seeds, the run of lowest
 e_rms^2 + 0.01 u_rms^2 (the cost the authors' Comparison.m computes, lines 38-39), and the
 median over blocks of the improvement between the two kept runs is `select_pct`. No new runs.
@@ -28,6 +29,8 @@ from .stats import paired_table, pairs_note
 METRICS = tuple(m for m, _, _ in CLAIMS)          # the paper's columns (shown_in("paper"))
 ARMS = ("dnn", "dropout")
 SELECT_COST_U = 0.01                                 # Comparison.m: cost = e_rms^2 + 0.01 u_rms^2
+# the one Holm family, declared before any data is read: every rung's signed-rank tests and McNemar tests
+FAMILY = "ladder"
 
 
 # The rungs (variants ladder_rN_dnn and ladder_rN_dropout of experiment=authors_ladder), each one change
@@ -87,7 +90,7 @@ def select_improvement(base, other, N, metrics=METRICS):
 
 
 def tables(df, select=None):
-    """(rows, counts): one row per rung and metric (rung, change, metric, n, median_pct, ci_low, ci_high,
+    """(rows, counts): one row per rung and metric (rung, change, metric, n, effect_pct, ci_low, ci_high,
     p, p_holm, share, and select_pct / select_blocks with --select); counts: runs and diverged per rung and arm."""
     ladder = rungs()
     pairs, counts = [], []
@@ -98,13 +101,13 @@ def tables(df, select=None):
             counts.append({"rung": n, "arm": arm, "runs": len(sub), "diverged": int((sub["status"] == DIVERGED).sum())})
             sides.append(runs(sub).set_index("seed"))
         pairs.append(({"rung": n, "change": change}, sides[0], sides[1]))
-    rows = paired_table(pairs, list(METRICS))
+    rows = paired_table(pairs, list(METRICS), family=lambda label, metric: FAMILY)
     out = []
     for r in rows:
         out.append({"rung": r["rung"], "change": r["change"], "metric": r["metric"], "n": r["n"],
-                    "failures": r["failures"], "median_pct": r["median"], "ci_low": r["lo"], "ci_high": r["hi"],
+                    "failures": r["failures"], "effect_pct": r["effect"], "ci_low": r["lo"], "ci_high": r["hi"],
                     "p": r["p"], "p_holm": r["p_holm"], "share": r["share"], "poi": r["poi"], "mcnemar_p": r["mcnemar_p"],
-                    "mcnemar_holm": r["mcnemar_holm"], "surv_n": r["surv_n"], "surv_median_pct": r["surv_median"],
+                    "mcnemar_holm": r["mcnemar_holm"], "family_size": r["family_size"], "surv_n": r["surv_n"], "surv_effect_pct": r["surv_effect"],
                     "surv_p_holm": r["surv_p_holm"]})
     if select:
         for (label, base, other) in pairs:
@@ -116,7 +119,7 @@ def tables(df, select=None):
 
 
 def sentences(rows, contexts=None):
-    """One sentence per rung: its pairs, how the paired median improvement moved against the rung
+    """One sentence per rung: its pairs, how the paired improvement (the effect) moved against the rung
     before, as points and as a share of the paper's claim, per metric; and `contexts` (rung -> text,
     from the factorial: report/factorial.py) where the rung's change is a factor there."""
     contexts = contexts or {}
@@ -129,13 +132,13 @@ def sentences(rows, contexts=None):
         cur = by[n]
         change = cur[METRICS[0]]["change"]
         if prev is None:
-            parts = [f"`{m}` {fmt_pct(cur[m]['median_pct'])} % (paper {claim[m]:.2f} %)" for m in METRICS]
+            parts = [f"`{m}` {fmt_pct(cur[m]['effect_pct'])} % (paper {claim[m]:.2f} %)" for m in METRICS]
             out.append(f"Rung {n} ({change}; {pairs_note(cur[METRICS[0]])}): the Dropout DNN improves on the DNN "
                        "by " + ", ".join(parts) + "." + contexts.get(n, ""))
         else:
             parts = []
             for m in METRICS:
-                a, b = prev[m]["median_pct"], cur[m]["median_pct"]
+                a, b = prev[m]["effect_pct"], cur[m]["effect_pct"]
                 d = b - a if math.isfinite(a) and math.isfinite(b) else math.nan
                 share = "n/a" if math.isnan(d) else f"{100 * d / claim[m]:+.0f} % of the claimed {claim[m]:.2f} %"
                 parts.append(f"`{m}` {fmt_pct(a)} -> {fmt_pct(b)} % ({'n/a' if math.isnan(d) else f'{d:+.1f}'} "
@@ -149,24 +152,27 @@ def sentences(rows, contexts=None):
 def _markdown(rows, counts, study, select, contexts=None):
     out = [f"# The attribution ladder (study `{study}`)", "",
            "From the authors' code as it runs (rung 0) to lbexp's defaults (rung 10), one change per rung; rung 11 "
-           "goes one step beyond. Per rung: the paired improvement of the Dropout DNN over the DNN, 100 (DNN - "
-           "Dropout DNN) / DNN per seed, over every seed where both arms ran (+100 % where only the DNN diverged, "
-           "-inf where only the Dropout DNN did, 0 where both did): median, bootstrap 95 % CI, Wilcoxon signed-rank "
-           "p, p after Holm's correction across the ladder's signed-rank and McNemar tests, the probability of "
-           "improvement P(Dropout DNN better on the same seed); McNemar's exact p (Holm) on which arm diverged; "
-           "and, labelled, the median over the survivors (the seeds where both arms finished).", ""]
+           "goes one step beyond. Per rung: the paired improvement of the Dropout DNN over the DNN, per seed the log "
+           "ratio log(DNN / Dropout DNN) over every seed where both arms ran (+inf where only the DNN diverged, "
+           "-inf where only the Dropout DNN did, 0 where both did): its Hodges-Lehmann shift as a percent, the 95 % "
+           "interval that inverts the Wilcoxon signed-rank test (it excludes 0 exactly where p < 0.05), p, p after "
+           "Holm's correction, the probability of improvement P(Dropout DNN better on the same seed); McNemar's "
+           "exact p (Holm) on which arm diverged; and, labelled, the effect over the survivors (the seeds where "
+           "both arms finished).", "",
+           f"Holm family (declared in lbexp/report/ladder.py before any data is read): **{FAMILY}**, every rung's "
+           f"signed-rank and McNemar tests together ({rows[0]['family_size'] if rows else 0} tests).", ""]
     if select:
         out += [f"`select %`: the improvement a best-of-{select} protocol reports (each arm keeps the lowest "
                 "e_rms^2 + 0.01 u_rms^2 in each block of "
                 f"{select} consecutive seeds, as the authors' Comparison.m computes its cost; median over blocks).", ""]
-    head = ("| rung | change | metric | pairs | with a failure | median % | 95 % CI | p | p (Holm) | P(improve) | "
-            "McNemar p (Holm) | survivors | survivors' median % |" + (" select % |" if select else ""))
+    head = ("| rung | change | metric | pairs | with a failure | effect % | 95 % CI | p | p (Holm) | P(improve) | "
+            "McNemar p (Holm) | survivors | survivors' effect % |" + (" select % |" if select else ""))
     out += [head, "|---|---|---|---|---|---|---|---|---|---|---|---|---|" + ("---|" if select else "")]
     for r in rows:
         line = (f"| {r['rung']} | {r['change']} | {r['metric']} | {r['n']} | {r['failures']} | "
-                f"{fmt_pct(r['median_pct'])} | [{fmt_pct(r['ci_low'])}, {fmt_pct(r['ci_high'])}] | {fmt(r['p'], 4)} | "
+                f"{fmt_pct(r['effect_pct'])} | [{fmt_pct(r['ci_low'])}, {fmt_pct(r['ci_high'])}] | {fmt(r['p'], 4)} | "
                 f"{fmt(r['p_holm'], 4)} | {fmt(r['poi'], 2)} | {fmt(r['mcnemar_holm'], 4)} | {r['surv_n']} | "
-                f"{fmt_pct(r['surv_median_pct'])} |")
+                f"{fmt_pct(r['surv_effect_pct'])} |")
         if select:
             line += f" {fmt_pct(r['select_pct'])} |"
         out.append(line)
@@ -188,14 +194,14 @@ def _figure(rows, path, select):
     for ax, (m, claimed, what) in zip(axes, CLAIMS):
         sub = sorted((r for r in rows if r["metric"] == m), key=lambda r: r["rung"])
         x = np.array([r["rung"] for r in sub])
-        y = np.array([r["median_pct"] for r in sub])
+        y = np.array([r["effect_pct"] for r in sub])
         lo = np.array([r["ci_low"] for r in sub])
         hi = np.array([r["ci_high"] for r in sub])
-        fin = np.isfinite(y)            # a median of -inf (at least half the pairs lost to a divergence) has no point
+        fin = np.isfinite(y)            # an effect of -inf (the Dropout DNN's divergences dominate) has no point
         y = np.where(fin, y, np.nan)
         err = error_bars(y, lo, hi)
-        ax.errorbar(x, y, yerr=err, fmt="o-", color="tab:blue", capsize=3, label="every seed: median, 95 % CI")
-        ax.plot(x, [r["surv_median_pct"] for r in sub], "x", color="0.4", label="survivors only: median")
+        ax.errorbar(x, y, yerr=err, fmt="o-", color="tab:blue", capsize=3, label="every seed: effect, 95 % CI")
+        ax.plot(x, [r["surv_effect_pct"] for r in sub], "x", color="0.4", label="survivors only: effect")
         for xi in x[~fin]:
             ax.annotate("-inf", (xi, 0.0), fontsize=6, color="tab:blue", ha="center")
         if select:
@@ -239,8 +245,8 @@ def write_ladder_report(store, study, out_dir, select=None, factorial=None):
     out = output_dir(out_dir)
     rows, counts = tables(df, select)
     (out / "ladder.md").write_text(_markdown(rows, counts, study, select, contexts))
-    cols = ["rung", "change", "metric", "n", "failures", "median_pct", "ci_low", "ci_high", "p", "p_holm", "poi",
-            "mcnemar_p", "mcnemar_holm", "surv_n", "surv_median_pct", "surv_p_holm"] + \
+    cols = ["rung", "change", "metric", "n", "failures", "effect_pct", "ci_low", "ci_high", "p", "p_holm", "poi",
+            "mcnemar_p", "mcnemar_holm", "family_size", "surv_n", "surv_effect_pct", "surv_p_holm"] + \
         (["select_pct"] if select else [])
     pd.DataFrame(rows)[cols].to_csv(out / "ladder.csv", index=False, float_format="%.6g")
     _figure(rows, out / "ladder.png", select)

@@ -5,12 +5,13 @@ went non-finite) scores +inf on every metric: worse than every finished run, tie
 diverged run. All of lbexp's compared metrics are lower-is-better. A failure record (lbexp or a
 user plant raised) is not an outcome of the controller: it has no summary row, so its seed is no pair.
 
-Per seed, the improvement of `other` over `base` (percent of base):
-  both finished        100 (b - o) / b
-  only base diverged   +100  (the other arm removed the whole of a failure)
-  only other diverged  -inf
-  both diverged        0     (a tie)
-and the paired difference b - o: +inf, -inf and 0 in the same three cases.
+Per seed, the log ratio of `base` to `other`, the scale of every paired statistic (signed_rank.py),
+and the improvement of `other` over `base` in percent of base, a single realisation's figure:
+                       log ratio           improvement
+  both finished        log b - log o       100 (b - o) / b
+  only base diverged   +inf                +100  (the other arm removed the whole of a failure)
+  only other diverged  -inf                -inf
+  both diverged        0 (a tie)           0
 
 scipy's bootstrap interpolates between order statistics, and inf - inf is NaN: statistics that
 meet infinities compute on `lift`ed values (+-inf -> +-WORST, a finite number far beyond any
@@ -61,14 +62,18 @@ def improvement(b, o):
     return out
 
 
-def difference(b, o):
-    """Per-seed b - o under the outcome rules: +inf where only b diverged, -inf where only o did, 0 where both."""
+def log_ratio(b, o):
+    """Per seed log b - log o under the outcome rules (module docstring): exactly antisymmetric (swapping
+    the arms negates it to the bit); 0 where b == o (a metric of 0 in both too); NaN where a metric is
+    negative or NaN (no ratio)."""
     b, o = np.asarray(b, float), np.asarray(o, float)
     db, do = diverged(b), diverged(o)
-    with np.errstate(invalid="ignore"):
-        d = b - o
-    d[db & do] = 0.0
-    return d
+    with np.errstate(divide="ignore", invalid="ignore"):
+        r = np.log(b) - np.log(o)
+    r[b == o] = 0.0
+    r[db & ~do] = np.inf
+    r[do & ~db] = -np.inf
+    return r
 
 
 def lift(x):
@@ -89,8 +94,8 @@ def median(x):
 
 
 def paired(base, other, metric):
-    """(pct, fixed): over the seeds both frames (indexed by the pairing key) hold, in key order, the
-    per-seed improvement of other over base and which pairs hold a divergence."""
+    """(r, fixed): over the seeds both frames (indexed by the pairing key) hold, in key order, the
+    per-seed log ratio of base to other and which pairs hold a divergence."""
     keys = sorted(set(base.index) & set(other.index))
     b, o = scores(base.loc[keys], metric), scores(other.loc[keys], metric)
-    return improvement(b, o), diverged(b) | diverged(o)
+    return log_ratio(b, o), diverged(b) | diverged(o)

@@ -9,8 +9,8 @@ from ..record.columns import REGISTRY, shown_in
 from . import fmt as _fmt
 from . import fmt_pct, output_dir, stale_note
 from .outcomes import DIVERGED, FINISHED, paired, runs, scores
-from .power import smallest_effect
-from .stats import TAIL_Q, arm, beats, mean_ci, paired_table, pairs_note, wilson
+from .power import corrected, smallest_effect
+from .stats import TAIL_Q, arm, beats, family_lines, mean_ci, paired_table, pairs_note, significant, wilson
 
 # Table I of the paper, one realisation each (docs/paper.md); control is lbexp's own row.
 ROWS = [("dnn", "DNN"), ("control", "DNN, Gamma 100 then 40 (control)"), ("dropout", "Dropout DNN"),
@@ -34,13 +34,35 @@ CLAIMED = {"e_rms": 38.32, "ferr_rms": 53.67, "u_paper": 50.44}
 CLAIMS = tuple((m, CLAIMED[m], REGISTRY[m].quantity) for m in COLUMNS)
 ALPHA = 0.05
 POWER = 0.8          # the power at which report paper states the smallest effect its seeds detect
+# the Holm families, declared here before any data is read: a test's family follows from its
+# comparison and metric alone, so a row added to the table moves no adjusted p outside its family
+FAMILIES = {
+    "headline": "the paper's headline claims: the Dropout DNN against the DNN on e_rms, ferr_rms and u_paper, "
+                "and McNemar's test of their divergences",
+    "ablation": "the ablation rows (every other row of Table I) against the DNN on the same three metrics, and "
+                "McNemar's test of each row's divergences",
+    "null baselines": "the DNN and the Dropout DNN against each null baseline (frozen network, feedback alone) on "
+                      "the three metrics, and McNemar's test of each pair of arms",
+    "generalisation": "offtraj_rms (the error off the trajectory) of the Dropout DNN and of each ablation row "
+                      "against the DNN",
+}
+
+
+def family(label, metric):
+    """The family of a comparison's test of `metric` (None: its McNemar test); FAMILIES says what each holds."""
+    if "null" in label:
+        return "null baselines"
+    if metric == "offtraj_rms":
+        return "generalisation"
+    return "headline" if label["variant"] == "dropout" else "ablation"
 
 
 def tables(df, with_nulls=True):
-    """(table rows, paired rows, verdicts) as lists of dicts from a summary DataFrame of one study.
-    Table rows carry each metric's mean [CI] and median over the finished seeds (the paper's kind of
-    number), and over every seed (outcomes.py) the failure rate with its Wilson interval, the IQM
-    [CI] and the tail figure; paired rows and verdicts count every seed where both arms ran."""
+    """(table rows, paired rows, verdicts, null rows) as lists of dicts from a summary DataFrame of one
+    study. Table rows carry each metric's mean [CI] and median over the finished seeds (the paper's
+    kind of number), and over every seed (outcomes.py) the failure rate with its Wilson interval, the
+    IQM [CI] and the tail figure; paired rows (each row against the DNN, and each controller against
+    each null baseline) and verdicts count every seed where both arms ran."""
     out = runs(df)
     ok = out[out["status"] == FINISHED]
     rows = []
@@ -58,57 +80,78 @@ def tables(df, with_nulls=True):
                 every = arm(scores(sub, m))
                 r.update({f"{m}_{k}": every[k] for k in ("iqm", "iqm_lo", "iqm_hi", "p90")})
         rows.append(r)
-    base = out[out["variant"] == "dnn"].set_index("seed")
-    paired = paired_table([({"variant": var, "label": label}, base, out[out["variant"] == var].set_index("seed"))
-                           for var, label in ROWS[1:] if with_nulls or var not in NULLS], PAIRED)
-    other = out[out["variant"] == "dropout"].set_index("seed")
+    side = {v: out[out["variant"] == v].set_index("seed") for v in set(out["variant"])}
+    base = side.get("dnn", out.iloc[:0].set_index("seed"))
+    paired = paired_table([({"base": "dnn", "variant": var, "label": label}, base, side[var])
+                           for var, label in ROWS[1:] if var not in NULLS], PAIRED, family=family)
+    nulls = null_rows(out) if with_nulls else []
+    sizes = {r["family"]: r["family_size"] for r in paired + nulls}
+    other = side["dropout"]
     verdicts = []
     for m, claimed, what in CLAIMS:
         imp = next(p for p in paired if p["variant"] == "dropout" and p["metric"] == m)
-        # significant after Holm's correction across the whole paired table, every seed counted
-        sig = imp["n"] >= 2 and not math.isnan(imp["p_holm"]) and imp["p_holm"] < ALPHA and imp["median"] > 0
         inside = not math.isnan(imp["lo"]) and imp["lo"] <= claimed <= imp["hi"]
-        verdicts.append({"metric": m, "what": what, "claimed": claimed, **imp, "significant": sig, "inside": inside,
-                         "detectable": _detectable(base, other, m)})
-    return rows, paired, verdicts
+        # the smallest effect at the level Holm's first step gives one test of the claims' family
+        alpha = corrected(ALPHA, max(1, sizes[imp["family"]]))
+        verdicts.append({"metric": m, "what": what, "claimed": claimed, **imp,
+                         "significant": significant(imp, ALPHA) and imp["effect"] > 0, "inside": inside,
+                         "alpha_test": alpha, "detectable": _detectable(base, other, m, alpha)})
+    return rows, paired, verdicts, nulls
 
 
-def _detectable(base, other, metric):
+def _detectable(base, other, metric, alpha):
     """The smallest improvement the pairs' own seeds detect with 80 % power at alpha (report/power.py)."""
-    pct, fixed = paired(base, other, metric)
-    if len(pct) < 2 or np.isnan(pct).any():
+    r, fixed = paired(base, other, metric)
+    if len(r) < 2 or np.isnan(r).any():
         return math.nan
-    return smallest_effect(pct, fixed, len(pct), ALPHA, POWER)
+    return smallest_effect(r, fixed, len(r), alpha, POWER)
 
 
-def null_verdicts(df):
-    """Per claim metric, for the DNN and the Dropout DNN: do they beat each null baseline? The paired
-    improvement of the controller over the baseline (100 (null - controller) / null), every seed
-    counted, Holm across these tests."""
+def null_rows(df):
+    """The null baselines family: each controller against each null baseline of the same seed, on the
+    paper's columns, every seed counted."""
     out = runs(df)
     side = {v: out[out["variant"] == v].set_index("seed") for v in NULLS + tuple(c for c, _ in CONTROLLERS)}
-    pairs = [({"controller": c, "clabel": cl, "null": nv}, side[nv], side[c]) for c, cl in CONTROLLERS for nv in NULLS]
-    rows = paired_table(pairs, list(COLUMNS))
+    return paired_table([({"base": nv, "variant": c, "label": f"{cl} against {nv}", "null": nv}, side[nv], side[c])
+                         for c, cl in CONTROLLERS for nv in NULLS], list(COLUMNS), family=family)
+
+
+def null_sentences(rows):
+    """Per claim metric, for the DNN and the Dropout DNN: do they beat each null baseline? (rows: the
+    null baselines family of `tables`.)"""
     out = []
     for m, _, what in CLAIMS:          # one line per claim
         parts = []
         for c, cl in CONTROLLERS:
             said = []
             for nv in NULLS:
-                r = next(x for x in rows if x["controller"] == c and x["null"] == nv and x["metric"] == m)
-                said.append(f"{beats(r, ALPHA)} {nv} ({_fmt(r['median'], 1)} %, Holm p {_fmt(r['p_holm'], 4)}, "
-                            f"{pairs_note(r)})")
+                r = next(x for x in rows if x["variant"] == c and x["null"] == nv and x["metric"] == m)
+                said.append(f"{beats(r, ALPHA)} {nv} ({_fmt(r['effect'], 1)} % [{_fmt(r['lo'], 1)}, "
+                            f"{_fmt(r['hi'], 1)}], Holm p {_fmt(r['p_holm'], 4)}, {pairs_note(r)})")
             parts.append(f"the {cl} " + " and ".join(said))
         out.append(f"{what} (`{m}`): " + "; ".join(parts) + ".")
-    return rows, out
+    return out
+
+
+PAIRED_NOTE = ("Over every seed where both arms ran, per seed the log ratio log(base / row) (+inf where only the "
+               "base diverged, -inf where only the row did, 0 where both did: docs/metrics.md, \"Paired "
+               "comparisons\"). The effect is its Hodges-Lehmann shift, shown as the percent improvement "
+               "100 (1 - base/row ratio) it means; the 95 % interval inverts the Wilcoxon signed-rank test whose p "
+               "is beside, so the interval excludes 0 exactly where p < 0.05. Beside them: the share of seeds that "
+               "improve, the probability of improvement P(row better on the same seed, ties half) with its "
+               "bootstrap 95 % CI, and McNemar's exact p on which arm diverged. Holm's correction runs within each "
+               "family; the survivors only (the seeds where both finished) are beside, labelled, Holm within their "
+               "own family.")
 
 
 def _markdown(rows, paired, verdicts, study, nulls=()):
+    sizes = {r["family"]: r["family_size"] for r in paired + list(nulls)}
     out = [f"# Table I over seeds (study `{study}`)", "",
            "Each cell: paper (one realisation) | lbexp mean [95 % CI] (median) over finished seeds. "
            "`u_paper` is the paper's control-effort convention on its 0.01 s grid; `u_rms` is time-normalised.", "",
            "`offtraj_rms`: ||f - Phi(x, I, theta_hat(T))|| off the trajectory, the generalisation dropout is meant to improve.",
-           "",
+           "", "Holm families (declared in lbexp/report/paper.py before any data is read; Holm's correction runs "
+           "within each, never across):", "", *family_lines(FAMILIES, sizes), "",
            "| row | seeds | diverged | e_rms: paper | lbexp | ferr_rms: paper | lbexp | u_paper: paper | lbexp | u_rms lbexp "
            "| offtraj_rms lbexp |",
            "|---|---|---|---|---|---|---|---|---|---|---|"]
@@ -131,39 +174,44 @@ def _markdown(rows, paired, verdicts, study, nulls=()):
                  for m in COLUMNS]
         out.append(f"| {r['label']} | {r['seeds']} | {_fmt(100 * r['fail_rate'], 0)} % [{_fmt(100 * r['fail_lo'], 0)}, "
                    f"{_fmt(100 * r['fail_hi'], 0)}] | " + " | ".join(cells) + " |")
-    out += ["", "## Paired improvement over the DNN row (same seed)", "",
-            "Over every seed where both rows ran: the median of 100 (DNN - row) / DNN (+100 % where only the DNN "
-            "diverged, -inf where only the row did, 0 where both did), its bootstrap 95 % CI, the Wilcoxon "
-            "signed-rank p, the share of seeds that improve and the probability of improvement P(row better on the "
-            "same seed, ties half) with its bootstrap 95 % CI; McNemar's exact p on which arm diverged. Holm's "
-            "correction covers the signed-rank and McNemar tests of this table together. Beside them, labelled, the "
-            "survivors only (the seeds where both finished, Holm within their own family). `u_rms` is left out: it "
-            "is `u_paper` times a constant, so its percentages are the same.", "",
-            "| row | metric | pairs | with a failure | median % | 95 % CI | p | p (Holm) | improves | P(improve) "
-            "[95 % CI] | McNemar p (Holm) | survivors: pairs | median % [95 % CI] | p (Holm) |",
-            "|---|---|---|---|---|---|---|---|---|---|---|---|---|---|"]
+    out += ["", "## Paired improvement over the DNN row (same seed)", "", PAIRED_NOTE + " `u_rms` is left out: it "
+            "is `u_paper` times a constant, so its ratios are the same.", "",
+            "| row | metric | family | pairs | with a failure | effect % | 95 % CI | p | p (Holm) | improves | "
+            "P(improve) [95 % CI] | McNemar p (Holm) | survivors: pairs | effect % [95 % CI] | p (Holm) |",
+            "|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|"]
     for p in paired:
-        out.append(f"| {p['label']} | {p['metric']} | {p['n']} | {p['failures']} | {fmt_pct(p['median'])} | "
-                   f"[{fmt_pct(p['lo'])}, {fmt_pct(p['hi'])}] | {_fmt(p['p'], 4)} | {_fmt(p['p_holm'], 4)} | "
-                   f"{_fmt(100 * p['share'], 0)} % | {_fmt(p['poi'], 2)} [{_fmt(p['poi_lo'], 2)}, {_fmt(p['poi_hi'], 2)}] | "
-                   f"{_fmt(p['mcnemar_holm'], 4)} | {p['surv_n']} | {fmt_pct(p['surv_median'])} "
-                   f"[{fmt_pct(p['surv_lo'])}, {fmt_pct(p['surv_hi'])}] | {_fmt(p['surv_p_holm'], 4)} |")
+        out.append(f"| {p['label']} | {p['metric']} | {p['family']} | {p['n']} | {p['failures']} | "
+                   f"{fmt_pct(p['effect'])} | [{fmt_pct(p['lo'])}, {fmt_pct(p['hi'])}] | {_fmt(p['p'], 4)} | "
+                   f"{_fmt(p['p_holm'], 4)} | {_fmt(100 * p['share'], 0)} % | {_fmt(p['poi'], 2)} "
+                   f"[{_fmt(p['poi_lo'], 2)}, {_fmt(p['poi_hi'], 2)}] | {_fmt(p['mcnemar_holm'], 4)} | {p['surv_n']} | "
+                   f"{fmt_pct(p['surv_effect'])} [{fmt_pct(p['surv_lo'])}, {fmt_pct(p['surv_hi'])}] | "
+                   f"{_fmt(p['surv_p_holm'], 4)} |")
     out += ["", "## The paper's headline claims (Dropout DNN vs DNN)", ""]
+    out += [f"- {line}" for line in verdict_sentences(verdicts)]
+    if nulls:
+        out += ["", "## Against the null baselines (does the network learn?)", "",
+                "Paired improvement of each controller over each baseline of the same seed, as above (the baseline is "
+                "the base), every seed counted, Holm within the null baselines family (alpha 0.05).", ""]
+        out += [f"- {line}" for line in null_sentences(nulls)]
+    return "\n".join(out) + "\n"
+
+
+def verdict_sentences(verdicts):
+    """One sentence per headline claim: does it hold, where does the paper's figure lie, what could these
+    seeds detect at the family's corrected level."""
+    out = []
     for v in verdicts:
         holds = "holds" if v["significant"] else "does not hold"
         where = "inside" if v["inside"] else "outside"
-        out.append(f"- {v['claimed']:.2f} % lower {v['what']} (`{v['metric']}`): a significant improvement "
-                   f"{holds} here (median {fmt_pct(v['median'])} %, 95 % CI [{fmt_pct(v['lo'])}, {fmt_pct(v['hi'])}], "
-                   f"p = {_fmt(v['p'], 4)}, Holm-corrected {_fmt(v['p_holm'], 4)}, {pairs_note(v)}; P(improve) "
-                   f"{_fmt(v['poi'], 2)}); the paper's {v['claimed']:.2f} % lies {where} the interval. These "
-                   f"{v['n']} seeds detect an improvement of {_fmt(v['detectable'], 1)} % or more with "
-                   f"{int(100 * POWER)} % power (`lbexp power`).")
-    if nulls:
-        out += ["", "## Against the null baselines (does the network learn?)", "",
-                "Paired improvement of each controller over each baseline of the same seed, 100 (baseline - "
-                "controller) / baseline, every seed counted, Holm-corrected across these tests (alpha 0.05).", ""]
-        out += [f"- {line}" for line in nulls]
-    return "\n".join(out) + "\n"
+        out.append(f"{v['claimed']:.2f} % lower {v['what']} (`{v['metric']}`): a significant improvement {holds} "
+                   f"here (effect {fmt_pct(v['effect'])} %, 95 % CI [{fmt_pct(v['lo'])}, {fmt_pct(v['hi'])}], "
+                   f"p = {_fmt(v['p'], 4)}, Holm-corrected within the {v['family']} family of {v['family_size']} "
+                   f"{_fmt(v['p_holm'], 4)}, {pairs_note(v)}; P(improve) {_fmt(v['poi'], 2)}); the paper's "
+                   f"{v['claimed']:.2f} % lies {where} the interval. These {v['n']} seeds detect an improvement of "
+                   f"{_fmt(v['detectable'], 1)} % or more with {int(100 * POWER)} % power at alpha "
+                   f"{_fmt(v['alpha_test'], 4)} (0.05 over the family's {v['family_size']} tests, Holm's first step; "
+                   "`lbexp power --family-size`).")
+    return out
 
 
 def _tex(rows):
@@ -211,17 +259,19 @@ def write_paper_report(store, study, out_dir):
     _one_run_per_seed(df, study)
     out = output_dir(out_dir)
     has_nulls = all(v in set(df["variant"]) for v in NULLS)
-    rows, paired, verdicts = tables(df, has_nulls)
-    nulls = null_verdicts(df)[1] if has_nulls else []
+    rows, paired, verdicts, nulls = tables(df, has_nulls)
     (out / "table1.md").write_text(_markdown(rows, paired, verdicts, study, nulls))
     pd.DataFrame(rows).to_csv(out / "table1.csv", index=False, float_format="%.6g")
-    pd.DataFrame(paired).to_csv(out / "paired.csv", index=False, float_format="%.6g")
+    pd.DataFrame(paired + nulls).to_csv(out / "paired.csv", index=False, float_format="%.6g")
     (out / "table1.tex").write_text(_tex(rows))
     figs = paper_figures(store, df, out)
     from .figures import layer_figure, profile_figure
     heat = layer_figure(store, df, out, ("dnn", "dropout"))
     prof = profile_figure(df, out, [v for v, _ in ROWS if v in set(df["variant"])], COLUMNS)
     figs = figs + heat + prof
-    page = write_html(store, df, out, study, rows, paired, verdicts, figs, COLUMNS, EXTRA, nulls)
+    sizes = {r["family"]: r["family_size"] for r in paired + nulls}
+    text = {"families": family_lines(FAMILIES, sizes), "verdicts": verdict_sentences(verdicts),
+            "nulls": null_sentences(nulls) if nulls else [], "paired_note": PAIRED_NOTE}
+    page = write_html(store, df, out, study, rows, paired, text, figs, COLUMNS, EXTRA)
     return [f"wrote {out / n}" for n in ("table1.md", "table1.csv", "paired.csv", "table1.tex")] + \
         [f"wrote {f}" for f in figs] + [f"wrote {out / 'seeds.png'}", f"wrote {page}"] + stale_note(stale)

@@ -2,95 +2,112 @@
 own pairs (Colas et al. 2018, "How many random seeds?"), and the smallest improvement a study's
 seeds could detect.
 
-The population is the study's per-seed percent improvements (outcomes.improvement: every seed
-counted), its finished pairs shifted by one constant so that the population's median is the
-effect to detect; a pair with a divergence keeps its outcome (+100, -inf or 0), since a shift of
-the size of an effect does not undo a failure. A study of N seeds is N draws with replacement
-from it, tested as the reports test (two-sided Wilcoxon signed-rank, zeros dropped); it detects
-the effect where p < alpha and the sample median has the effect's sign. Power is the share of
-RESAMPLES such studies that detect, on common random numbers (the same draws for every N and
-effect, so that power is smooth in both).
+The population is the study's per-seed log ratios (signed_rank.log_ratio: every seed counted), its
+finished pairs shifted by one constant so that the population's Hodges-Lehmann shift is the effect
+to detect; a pair with a divergence keeps its outcome (+inf, -inf or 0), since a shift of the size
+of an effect does not undo a failure. A study of N seeds is N draws with replacement from it,
+tested by the reports' own test on the reports' own scale, through the same function
+(signed_rank.test); it detects the effect where p < alpha and the test's side is the effect's, that
+is where the reports' interval excludes 0 on the effect's side. alpha is the level of one test:
+for a test in a Holm family of m, Holm's first step tests at alpha / m (`corrected`). Power is the
+share of RESAMPLES such studies that detect, on common random numbers (the same draws for every N
+and effect, so that power is smooth in both).
 """
 
 import math
 
 import numpy as np
-from scipy import stats
 
 from .outcomes import lift
+from .signed_rank import percent, test
 
 RESAMPLES = 2000
 SEED = 0                  # the resampling stream: fixed, so that a plan is the same when asked again
 N_MAX = 4096              # seeds beyond which `seeds_needed` says "more than"
 N_MIN = 6                 # below 6 pairs a two-sided signed-rank p cannot reach 0.05
+EFFECT_MAX = 99.9         # percent: the largest improvement planned (100 % is a log ratio of +inf)
 
 
-def shifted(pct, fixed, effect):
-    """pct with its entries not `fixed` moved by one constant c so that the median is `effect`;
-    None where no c can (over half the pairs are fixed below or above it)."""
-    pct, fixed = np.asarray(pct, float), np.asarray(fixed, bool)
+def corrected(alpha, family_size=1):
+    """The level one test of a Holm family of `family_size` meets at its first step: alpha / m."""
+    return alpha / family_size
+
+
+def log_effect(effect):
+    """A percent improvement as the log ratio it means: -log(1 - effect / 100) (`percent` inverted)."""
+    return -math.log1p(-effect / 100.0)
+
+
+def _hl(x):
+    """The Hodges-Lehmann shift of lifted values x: the median of the Walsh sums, halved."""
+    iu = np.triu_indices(len(x))
+    return float(np.median(x[iu[0]] + x[iu[1]])) / 2
+
+
+def shifted(r, fixed, effect):
+    """r (log ratios) with its entries not `fixed` moved by one constant c so that the population's
+    Hodges-Lehmann shift is `effect` (a log ratio); None where no c can (the fixed pairs hold it)."""
+    r, fixed = np.asarray(r, float), np.asarray(fixed, bool)
     if fixed.all():
         return None
+    x = lift(r)
 
-    def med(c):
-        return float(np.median(lift(np.where(fixed, pct, pct + c))))
-    lo, hi = -1e6, 1e6
-    if not med(lo) <= effect <= med(hi):
+    def hl(c):
+        return _hl(np.where(fixed, x, x + c))
+    lo, hi = -100.0, 100.0            # log ratios: a factor e^100 is beyond any metric
+    if not hl(lo) <= effect <= hl(hi):
         return None
-    for _ in range(200):               # the median is non-decreasing in c: bisection to the last bit
+    for _ in range(200):               # the shift is non-decreasing in c: bisection to the last bit
         mid = 0.5 * (lo + hi)
-        if med(mid) < effect:
+        if hl(mid) < effect:
             lo = mid
         else:
             hi = mid
         if hi - lo <= 1e-12 * max(1.0, abs(hi)):
             break
-    return np.where(fixed, pct, pct + hi)
+    return np.where(fixed, r, r + hi)
 
 
 def power_at(pop, n, alpha, effect, resamples=RESAMPLES, seed=SEED):
-    """The share of `resamples` studies of n pairs drawn from `pop` that detect an effect of `effect`'s sign."""
+    """The share of `resamples` studies of n pairs drawn from `pop` whose test detects an effect of
+    `effect`'s sign at alpha."""
     rng = np.random.default_rng(seed)
     idx = rng.integers(0, len(pop), size=(resamples, n))
-    sample = lift(pop)[idx]
-    with np.errstate(invalid="ignore", divide="ignore"):
-        # what scipy's "auto" picks without ties: exact to 50 pairs, the normal approximation beyond (auto
-        # turns to a permutation test per row where a resample repeats a value, minutes for 2000 rows)
-        p = stats.wilcoxon(sample, axis=1, method="exact" if n <= 50 else "approx").pvalue
-    sign = np.sign(np.median(sample, axis=1))
-    return float(np.mean((p < alpha) & (sign == np.sign(effect))))
+    p, side = test(np.asarray(pop, float)[idx])
+    return float(np.mean((p < alpha) & (side == np.sign(effect))))
 
 
-def seeds_needed(pct, fixed, effect, alpha=0.05, power=0.8, resamples=RESAMPLES):
-    """The fewest seeds at which the paired test detects `effect` with `power`: an int, None where
-    the effect cannot be made the median, math.inf where more than N_MAX would be needed."""
-    pop = shifted(pct, fixed, effect)
+def seeds_needed(r, fixed, effect, alpha=0.05, power=0.8, resamples=RESAMPLES):
+    """The fewest seeds at which the paired test at alpha detects `effect` (percent) with `power`: an
+    int, None where the effect cannot be the population's shift, math.inf where more than N_MAX."""
+    e = log_effect(effect)
+    pop = shifted(r, fixed, e)
     if pop is None:
         return None
     n = N_MIN
-    while power_at(pop, n, alpha, effect, resamples) < power:
+    while power_at(pop, n, alpha, e, resamples) < power:
         if n >= N_MAX:
             return math.inf
         n = min(2 * n, N_MAX)
     lo, hi = max(N_MIN - 1, n // 2), n          # power(lo) < target <= power(hi), or lo below the start
     while hi - lo > 1:
         mid = (lo + hi) // 2
-        if power_at(pop, mid, alpha, effect, resamples) >= power:
+        if power_at(pop, mid, alpha, e, resamples) >= power:
             hi = mid
         else:
             lo = mid
     return hi
 
 
-def smallest_effect(pct, fixed, n, alpha=0.05, power=0.8, resamples=RESAMPLES, tol=0.05):
-    """The smallest improvement (percent, > 0) that n seeds detect with `power`, to `tol` points;
-    math.inf where not even +100 % (or the largest the population admits) is detected."""
+def smallest_effect(r, fixed, n, alpha=0.05, power=0.8, resamples=RESAMPLES, tol=0.05):
+    """The smallest improvement (percent, > 0) that n seeds detect with `power` at alpha, to `tol`
+    points; math.inf where not even EFFECT_MAX % (or the largest the population admits) is detected."""
     def detects(effect):
-        pop = shifted(pct, fixed, effect)
-        return pop is not None and power_at(pop, n, alpha, effect, resamples) >= power
-    if n < N_MIN or not detects(100.0):
+        pop = shifted(r, fixed, log_effect(effect))
+        return pop is not None and power_at(pop, n, alpha, 1.0, resamples) >= power
+    if n < N_MIN or not detects(EFFECT_MAX):
         return math.inf
-    lo, hi = 0.0, 100.0
+    lo, hi = 0.0, EFFECT_MAX
     while hi - lo > tol:
         mid = 0.5 * (lo + hi)
         if detects(mid):
@@ -98,3 +115,8 @@ def smallest_effect(pct, fixed, n, alpha=0.05, power=0.8, resamples=RESAMPLES, t
         else:
             lo = mid
     return hi
+
+
+def observed(r):
+    """The population's own shift, as a percent improvement (what `lbexp power` prints beside its plan)."""
+    return float(percent(_hl(lift(np.asarray(r, float)))))

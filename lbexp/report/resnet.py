@@ -3,8 +3,10 @@ approximation than the fully connected network) tested over seeds (experiment=re
 
 Two protocols side by side, from the same runs:
 - paired by seed, every seed counting (a divergence is the worst outcome: report/outcomes.py):
-  per comparison and metric the median of 100 (base - other) / base, its bootstrap 95 % CI,
-  Holm-adjusted Wilcoxon p and McNemar's test of the divergences (report/stats.py);
+  per comparison and metric the reports' one paired procedure (report/signed_rank.py: the
+  Hodges-Lehmann shift of log(base / other) as a percent, the interval that inverts its signed-rank
+  test, p), Holm-adjusted within the families FAMILY declares, and McNemar's test of the
+  divergences (report/stats.py);
 - the code's selection (Main_Comparative_Simulation.m): each architecture keeps, among all N seeds,
   the run of lowest e_rms^2 + 0.01 u_rms^2 (a diverged run's cost +inf), and the improvement
   between the two kept runs is what it reports; and the same over blocks of 10 seeds (the median
@@ -30,6 +32,10 @@ COMPARISONS = (("resnet_chain", "resnet_res"), ("resnet_chain", "resnet_mono"), 
                ("resnet_frozen", "resnet_res"), ("resnet_frozen", "resnet_chain"), ("resnet_feedback", "resnet_res"),
                ("resnet_feedback", "resnet_chain"))
 VARIANTS = tuple(dict.fromkeys(v for pair in COMPARISONS for v in pair))
+# the Holm families, declared before any data is read: each comparison's (and its McNemar test's)
+FAMILY = {("resnet_chain", "resnet_res"): "the paper's claim",
+          ("resnet_chain", "resnet_mono"): "architecture", ("resnet_mono", "resnet_res"): "architecture",
+          **{c: "null baselines" for c in COMPARISONS[3:]}}
 CLAIM_PCT = 64.0
 BLOCK = 10
 
@@ -38,7 +44,7 @@ def tables(df):
     sides = {v: runs(df[df["variant"] == v]).set_index("seed") for v in VARIANTS}
     counts = [{"variant": v, "runs": len(s), "diverged": int((s["status"] == DIVERGED).sum()),
                "learn_layers": float(np.median(s["learn_layers"])) if len(s) else math.nan} for v, s in sides.items()]
-    pairs = [({"base": b, "other": o}, sides[b], sides[o]) for b, o in COMPARISONS]
+    pairs = [({"base": b, "other": o, "family": FAMILY[b, o]}, sides[b], sides[o]) for b, o in COMPARISONS]
     rows = paired_table(pairs, list(METRICS))
     selected = {}                     # the code's selection, once a comparison: its kept runs and blocks
     for b, o in COMPARISONS:
@@ -93,13 +99,18 @@ def _markdown(rows, counts, study, lt):
     out = [f"# The Lb-ResNet's claim over seeds (study `{study}`)", "",
            f"The paper reports about {CLAIM_PCT:.0f} % better tracking and function approximation for the ResNet "
            "than for the fully connected network (the code's `Ful`: lbexp's `resnet_chain`). Improvement of "
-           "`other` over `base`, 100 (base - other) / base per seed; a diverged run is the worst outcome.", "",
+           "`other` over `base`: per seed the log ratio log(base / other), a diverged run the worst outcome (+inf where "
+           "only the base diverged, -inf where only the other did, 0 where both did); its Hodges-Lehmann shift as a "
+           "percent, the 95 % interval that inverts the Wilcoxon signed-rank test (it excludes 0 exactly where "
+           "p < 0.05), p Holm-adjusted within its family. The families, declared in lbexp/report/resnet.py before "
+           "any data is read: " + "; ".join(f"**{f}** ({next((r['family_size'] for r in rows if r['family'] == f), 0)}"
+                                            " tests)" for f in dict.fromkeys(FAMILY.values())) + ".", "",
            "| variant | runs | diverged | median learn_layers |", "|---|---|---|---|"]
     out += [f"| {c['variant']} | {c['runs']} | {c['diverged']} | {fmt(c['learn_layers'], 0)} |" for c in counts]
-    out += ["", "| base | other | metric | pairs | median % | 95 % CI | Holm p | McNemar Holm p | code's selection, "
+    out += ["", "| base | other | metric | pairs | effect % | 95 % CI | Holm p | McNemar Holm p | code's selection, "
             "best of all % (kept seeds) | best of 10, median over blocks % |", "|---|---|---|---|---|---|---|---|---|---|"]
     for r in rows:
-        out.append(f"| {r['base']} | {r['other']} | `{r['metric']}` | {pairs_note(r)} | {fmt_pct(r['median'])} | "
+        out.append(f"| {r['base']} | {r['other']} | `{r['metric']}` | {pairs_note(r)} | {fmt_pct(r['effect'])} | "
                    f"[{fmt_pct(r['lo'])}, {fmt_pct(r['hi'])}] | {fmt(r['p_holm'], 3)} | {fmt(r['mcnemar_holm'], 3)} | "
                    f"{fmt_pct(r['select_all_pct'])} ({r['select_all_seeds'][0]}, {r['select_all_seeds'][1]}) | "
                    f"{fmt_pct(r['select_block_pct'])} ({r['select_blocks']} blocks) |")
@@ -123,7 +134,7 @@ def write_resnet_report(store, study, out_dir):
     lt = learning(store, df)
     (out / "resnet.md").write_text(_markdown(rows, counts, study, lt))
     lt.to_csv(out / "layers.csv", index=False, float_format="%.6g")
-    cols = ["base", "other", "metric", "n", "failures", "median", "lo", "hi", "p_holm", "mcnemar_holm", "select_all_pct",
+    cols = ["base", "other", "metric", "family", "n", "failures", "effect", "lo", "hi", "p_holm", "mcnemar_holm", "select_all_pct",
             "select_block_pct", "select_blocks"]
     pd.DataFrame(rows)[cols].to_csv(out / "resnet.csv", index=False, float_format="%.6g")
     return [f"wrote {out / n}" for n in ("resnet.md", "resnet.csv", "layers.csv")] + stale_note(stale)

@@ -1,5 +1,6 @@
-"""Statistics over seeds, by scipy.stats: intervals, paired improvements, signed-rank and McNemar tests,
-the probability of improvement, the IQM; every seed counted (outcomes.py)."""
+"""Statistics over seeds, by scipy.stats: intervals, the paired procedure (signed_rank.py) and McNemar's
+test, Holm within declared families, the probability of improvement, the IQM; every seed counted
+(outcomes.py)."""
 
 import math
 import warnings
@@ -7,7 +8,8 @@ import warnings
 import numpy as np
 from scipy import stats
 
-from .outcomes import difference, diverged, drop, improvement, lift, median, scores
+from .outcomes import diverged, drop, lift, log_ratio, median, scores
+from .signed_rank import ALPHA, shift_percent
 
 BOOT_SEED = 0          # bootstrap resampling stream: fixed so a report is byte-identical when regenerated
 BOOT_RESAMPLES = 9999
@@ -118,44 +120,31 @@ def arm(x, level=0.95):
             "iqm_hi": hi, "median": median(x) if len(x) else math.nan, "p90": tail(x)}
 
 
-def _signed_rank(d):
-    """Two-sided Wilcoxon signed-rank p of paired differences d, zeros dropped (Wilcoxon's rule); NaN
-    where every difference is zero. Exact where no |d| ties and at most 50 remain, else the normal
-    approximation with the tie correction: scipy's default would run a permutation test of 2^n sign
-    flips on small samples with ties (divergences tie), seconds per comparison, for a p within a
-    few percent of this one."""
-    d = lift(d)
-    nz = d[d != 0]
-    if len(d) < 2 or not nz.size:
-        return math.nan
-    ties = len(np.unique(np.abs(nz))) < len(nz)
-    return float(stats.wilcoxon(nz, method="approx" if ties or len(nz) > 50 else "exact").pvalue)
+def paired_improvement(base, other, alpha=ALPHA):
+    """The paired comparison of `other` against `base` (outcomes.scores of the same seeds, in order), by
+    the one paired procedure (signed_rank.py: the Hodges-Lehmann shift of the per-seed log ratios, the
+    signed-rank test, the interval that inverts it).
 
-
-def paired_improvement(base, other, level=0.95):
-    """The paired comparison of `other` against `base` (outcomes.scores of the same seeds, in order).
-
-    Over every pair: n, failures (pairs where an arm diverged), median percent improvement
-    (outcomes.improvement) with its bootstrap interval lo, hi, the signed-rank p of base - other
-    (outcomes.difference), share (pairs that improve), the probability of improvement poi with
-    poi_lo, poi_hi, each arm's divergences and the exact McNemar p on them. Over the pairs where
-    both finished (labelled survivors): surv_n, surv_median, surv_lo, surv_hi, surv_p.
+    Over every pair: n, failures (pairs where an arm diverged), effect (the shift as a percent
+    improvement) with its interval lo, hi and the test's p, share (pairs that improve), the
+    probability of improvement poi with poi_lo, poi_hi, each arm's divergences and the exact McNemar
+    p on them. Over the pairs where both finished (labelled survivors): surv_n, surv_effect,
+    surv_lo, surv_hi, surv_p.
     """
     base, other = np.asarray(base, float), np.asarray(other, float)
-    pct = improvement(base, other)
+    r = log_ratio(base, other)
     db, do = diverged(base), diverged(other)
-    out = {"n": len(pct), "failures": int(np.sum(db | do)), "base_diverged": int(db.sum()),
-           "other_diverged": int(do.sum()), "share": float(np.mean(pct > 0)) if len(pct) else math.nan,
-           "p": _signed_rank(difference(base, other)), "mcnemar_p": mcnemar(db, do)}
-    out["median"], out["lo"], out["hi"] = median_ci(pct, level) if len(pct) else (math.nan,) * 3
-    out["poi"], out["poi_lo"], out["poi_hi"] = prob_improvement(base, other, level)
+    out = {"n": len(r), "failures": int(np.sum(db | do)), "base_diverged": int(db.sum()),
+           "other_diverged": int(do.sum()), "share": float(np.mean(r > 0)) if len(r) else math.nan,
+           "mcnemar_p": mcnemar(db, do)}
+    out["effect"], out["lo"], out["hi"], out["p"] = shift_percent(r, alpha)
+    out["poi"], out["poi_lo"], out["poi_hi"] = prob_improvement(base, other, 1 - alpha)
     fin = ~db & ~do
     out["surv_n"] = int(fin.sum())
-    if fin.all():           # no failure: the survivors are every pair (and a second bootstrap would cost as much)
-        out.update(surv_median=out["median"], surv_lo=out["lo"], surv_hi=out["hi"], surv_p=out["p"])
+    if fin.all():           # no failure: the survivors are every pair
+        out.update(surv_effect=out["effect"], surv_lo=out["lo"], surv_hi=out["hi"], surv_p=out["p"])
         return out
-    out["surv_median"], out["surv_lo"], out["surv_hi"] = median_ci(pct[fin], level) if fin.any() else (math.nan,) * 3
-    out["surv_p"] = _signed_rank(base[fin] - other[fin])
+    out["surv_effect"], out["surv_lo"], out["surv_hi"], out["surv_p"] = shift_percent(r[fin], alpha)
     return out
 
 
@@ -173,35 +162,83 @@ def holm(ps):
     return out
 
 
-def paired_table(pairs, metrics, level=0.95):
-    """Paired improvements for several comparisons and metrics, with Holm's adjustment: `pairs` is
-    [(label dict, base frame, other frame)], frames of finished and diverged runs (status and the
-    metrics) indexed by the pairing key; returns a list of dicts (label fields, metric and
-    paired_improvement's fields, p_holm, mcnemar_holm, surv_p_holm).
+def holm_by(ps, families):
+    """Holm within each family: ps[i] is adjusted among the ps whose families[i] is the same, and no
+    other (a test added to one family moves no adjusted p of another)."""
+    ps, out = np.asarray(ps, float), np.full(len(ps), math.nan)
+    fam = np.asarray(families, dtype=object)
+    for f in dict.fromkeys(families):
+        at = np.flatnonzero(fam == f)
+        out[at] = holm(ps[at])
+    return out
+
+
+def label_family(label, metric):
+    """The default family: the comparison label's "family", else one family of every test of the table."""
+    return label.get("family", "all")
+
+
+def family_sizes(rows):
+    """family -> how many tests Holm's correction counts in it (the signed-rank p of each row and each
+    comparison's McNemar p, once; NaNs are no test)."""
+    sizes = {}
+    for r in rows:
+        sizes.setdefault(r["family"], 0)
+        sizes[r["family"]] += not math.isnan(r["p"])
+    seen = set()
+    for r in rows:
+        key = r["_comparison"]
+        if key not in seen:
+            seen.add(key)
+            if not math.isnan(r["mcnemar_p"]):
+                sizes[r["mcnemar_family"]] = sizes.get(r["mcnemar_family"], 0) + 1
+    return sizes
+
+
+def family_lines(families, sizes):
+    """A report header's lines naming its declared families (name -> what it holds) and the tests
+    Holm's correction counts in each (`family_sizes`)."""
+    return [f"- family `{f}` ({sizes.get(f, 0)} tests): {what}" for f, what in families.items()]
+
+
+def paired_table(pairs, metrics, alpha=ALPHA, family=label_family):
+    """Paired improvements for several comparisons and metrics, with Holm's adjustment within declared
+    families: `pairs` is [(label dict, base frame, other frame)], frames of finished and diverged runs
+    (status and the metrics) indexed by the pairing key; `family(label, metric)` names the family of a
+    comparison's signed-rank test of a metric, and `family(label, None)` the family of its McNemar
+    test. The families are the caller's, fixed in its code before any data is read. Returns a list of
+    dicts (label fields, metric and paired_improvement's fields, family, p_holm, mcnemar_family,
+    mcnemar_holm, surv_p_holm, and family_size, the tests Holm counts in the row's family).
 
     Pairs are matched by index, never by position, in index order; where the two sides' keys
     differ, the pairs are those both have (n says how many): `report paper` relies on it, `lbexp
-    compare` refuses unequal sides before it gets here. The family Holm's correction covers: every
-    row's signed-rank p over all pairs and each comparison's McNemar p (once: it is the same for
-    every metric). The survivors-only p values are a family of their own, beside, not instead."""
+    compare` refuses unequal sides before it gets here. The survivors-only p values are a family of
+    their own beside each family, not instead."""
     rows, mcn = [], []
-    for label, base, other in pairs:
+    for c, (label, base, other) in enumerate(pairs):
         for side in (base, other):
             check_unique(side, label)
         keys = sorted(set(base.index) & set(other.index))
         b, o = base.loc[keys], other.loc[keys]
         first = len(rows)
+        mf = family(label, None)
         for m in metrics:
-            rows.append({**label, "metric": m, **paired_improvement(scores(b, m), scores(o, m), level)})
-        mcn.append((first, rows[first]["mcnemar_p"] if len(rows) > first else math.nan))
-    adj = holm([r["p"] for r in rows] + [p for _, p in mcn])
+            rows.append({**label, "metric": m, **paired_improvement(scores(b, m), scores(o, m), alpha),
+                         "family": family(label, m), "mcnemar_family": mf, "_comparison": c})
+        mcn.append((first, rows[first]["mcnemar_p"] if len(rows) > first else math.nan, mf))
+    adj = holm_by([r["p"] for r in rows] + [p for _, p, _ in mcn],
+                  [r["family"] for r in rows] + [f for _, _, f in mcn])
     for r, a in zip(rows, adj):
         r["p_holm"] = float(a)
-    for (first, _), a in zip(mcn, adj[len(rows):]):
+    for (first, _, _), a in zip(mcn, adj[len(rows):]):
         for r in rows[first:first + len(metrics)]:
             r["mcnemar_holm"] = float(a)
-    for r, a in zip(rows, holm([r["surv_p"] for r in rows])):
+    for r, a in zip(rows, holm_by([r["surv_p"] for r in rows], [r["family"] for r in rows])):
         r["surv_p_holm"] = float(a)
+    sizes = family_sizes(rows)
+    for r in rows:
+        r["family_size"] = sizes[r["family"]]
+        del r["_comparison"]
     return rows
 
 
@@ -224,8 +261,13 @@ def pairs_note(row):
     return f"{row['n']} pairs, {row['failures']} with a failure"
 
 
+def significant(row, alpha):
+    """Whether a paired row (paired_table's) is significant after Holm's correction within its family."""
+    return row["n"] >= 2 and not math.isnan(row["p_holm"]) and row["p_holm"] < alpha
+
+
 def beats(row, alpha):
-    """How a paired row (paired_table's: n, median, p_holm) reads against its baseline: "beats" or
+    """How a paired row (paired_table's: n, effect, p_holm) reads against its baseline: "beats" or
     "is worse than" where Holm's p is below alpha, else "does not significantly beat"."""
-    sig = row["n"] >= 2 and not math.isnan(row["p_holm"]) and row["p_holm"] < alpha
-    return ("beats" if row["median"] > 0 else "is worse than") if sig else "does not significantly beat"
+    return ("beats" if row["effect"] > 0 else "is worse than") if significant(row, alpha) else \
+        "does not significantly beat"
