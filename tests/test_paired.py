@@ -23,15 +23,32 @@ def _walsh(r):
     return np.array([(r[i] + r[j]) / 2 for i in range(len(r)) for j in range(i, len(r))])
 
 
-def _exact_p(T, n):
-    """Two-sided exact p of T = the sum of the positive ranks of n untied pairs, by enumerating the 2^n signs."""
-    allT = np.array([sum(k + 1 for k in range(n) if s[k]) for s in itertools.product((0, 1), repeat=n)])
+def _null(n):
+    """Every value of T = the sum of the positive ranks of n untied pairs, by enumerating the 2^n signs."""
+    return np.array([sum(k + 1 for k in range(n) if s[k]) for s in itertools.product((0, 1), repeat=n)])
+
+
+def _exact_p(T, n, allT=None):
+    """Two-sided exact p of T by enumeration."""
+    allT = _null(n) if allT is None else allT
     return min(1.0, 2 * min(np.mean(allT <= T), np.mean(allT >= T)))
 
 
+def _brute_interval(r, alpha=0.05):
+    """Every shift t the exact test does not reject, by brute force over the Walsh averages and the
+    midpoints between them (the statistic is constant between consecutive averages): (min, max)."""
+    n, allT = len(r), _null(len(r))
+    W = np.sort(_walsh(r))
+    cand = np.concatenate([W, (W[1:] + W[:-1]) / 2, [W[0] - 1, W[-1] + 1]])
+    keep = [max(_exact_p(x, n, allT) for x in range(np.sum(W > t), np.sum(W >= t) + 1)) >= alpha for t in cand]
+    acc = cand[np.array(keep)]
+    # a shift beyond every average accepted: the interval reaches that infinity
+    return -INF if keep[-2] else acc.min(), INF if keep[-1] else acc.max()
+
+
 def test_the_procedure_by_hand_without_ties():
-    b = np.array([3.0, 5.0, 2.0, 7.0, 4.0, 9.0, 6.0])
-    o = np.array([2.5, 3.0, 2.9, 3.6, 4.2, 8.0, 1.0])
+    b = np.array([3.0, 5.0, 2.0, 7.0, 4.0, 9.0, 6.0, 2.2])
+    o = np.array([2.5, 3.0, 2.9, 3.6, 4.2, 8.0, 1.0, 1.9])
     r = np.log(b) - np.log(o)
     assert np.array_equal(outcomes.log_ratio(b, o), r) and np.array_equal(outcomes.log_ratio(o, b), -r)
     W = np.sort(_walsh(r))
@@ -40,20 +57,30 @@ def test_the_procedure_by_hand_without_ties():
     assert T == np.sum(W > 0)                                   # Tukey's identity
     est, lo, hi, p = signed_rank.shift(r)
     assert est == pytest.approx(np.median(W), rel=1e-14)
-    assert p == pytest.approx(_exact_p(T, 7), rel=1e-12)
-    # the interval: every shift t the exact test does not reject, by brute force over the Walsh averages
-    # and the midpoints between them (the statistic is constant between consecutive averages)
-    cand = np.concatenate([W, (W[1:] + W[:-1]) / 2, [W[0] - 1, W[-1] + 1]])
-    keep = []
-    for t in cand:
-        gt, ge = np.sum(_walsh(r) > t), np.sum(_walsh(r) >= t)
-        keep.append(max(_exact_p(x, 7) for x in range(gt, ge + 1)) >= 0.05)
-    acc = cand[np.array(keep)]
-    assert lo == pytest.approx(acc.min(), rel=1e-14) and hi == pytest.approx(acc.max(), rel=1e-14)
+    assert p == pytest.approx(_exact_p(T, 8), rel=1e-12)
+    # 8 pairs: the exact test's interval, which the normal approximation's would not be (it keeps one more
+    # Walsh average on each side at alpha 0.05)
+    blo, bhi = _brute_interval(r)
+    assert lo == pytest.approx(blo, rel=1e-14) and hi == pytest.approx(bhi, rel=1e-14)
     # as percents
     row = paired_improvement(b, o)
     assert row["effect"] == pytest.approx(100 * (1 - math.exp(-est)), rel=1e-13)
     assert row["lo"] == pytest.approx(100 * (1 - math.exp(-lo)), rel=1e-13) and row["p"] == p
+
+
+@pytest.mark.parametrize("n, alpha", [(5, 0.05), (6, 0.05), (8, 0.01), (12, 0.05), (12, 0.01), (5, 0.0625)])
+def test_the_interval_is_the_exact_tests_inversion_at_small_n(n, alpha):
+    """Where the exact and the normal null disagree on the critical T (these n, these alpha), the interval
+    is the exact test's, as its p is; at alpha = 2 / 2^5, which five pairs' p can equal, a p of exactly
+    alpha is no rejection, and its shift stays in the interval."""
+    rng = np.random.default_rng(n)
+    for k in range(3):
+        r = rng.normal(0.3, 1.0, n) if k else np.abs(rng.normal(0.3, 1.0, n))     # all positive: T = M
+        lo, hi = signed_rank.shift(r, alpha)[1:3]
+        blo, bhi = _brute_interval(r, alpha)
+        assert lo == pytest.approx(blo, rel=1e-13) and hi == pytest.approx(bhi, rel=1e-13), (n, alpha)
+        p = signed_rank.test(r)[0]
+        assert (lo > 0 or hi < 0) == (p < alpha)
 
 
 # eight pairs: five finished (two of them each other's mirror: 4 -> 5 and 5 -> 4), one where only the base
@@ -150,8 +177,14 @@ def _main_job():
     return df
 
 
-def test_on_the_main_jobs_pairs_every_interval_excludes_zero_exactly_when_p_is_below_alpha():
-    _, prs, verdicts, nulls = paper.tables(_main_job())
+@pytest.fixture(scope="module")
+def main_tables():
+    """report paper's tables of the main job's pairs, once for this module (each is seconds of power plans)."""
+    return paper.tables(_main_job())
+
+
+def test_on_the_main_jobs_pairs_every_interval_excludes_zero_exactly_when_p_is_below_alpha(main_tables):
+    _, prs, verdicts, nulls = main_tables
     assert len(prs) == 24 and len(nulls) == 12 and len(verdicts) == 3
     for r in prs + nulls:
         for p, lo, hi in ((r["p"], r["lo"], r["hi"]), (r["surv_p"], r["surv_lo"], r["surv_hi"])):
@@ -159,9 +192,8 @@ def test_on_the_main_jobs_pairs_every_interval_excludes_zero_exactly_when_p_is_b
                 assert (lo > 0 or hi < 0) == (p < 0.05), (r["label"], r["metric"], p, lo, hi)
 
 
-def test_holm_runs_within_each_declared_family_by_hand():
-    df = _main_job()
-    _, prs, _, nulls = paper.tables(df)
+def test_holm_runs_within_each_declared_family_by_hand(main_tables):
+    _, prs, _, nulls = main_tables
     for fam in paper.FAMILIES:
         rows = [r for r in prs + nulls if r["family"] == fam]
         ps = [r["p"] for r in rows]
@@ -188,9 +220,9 @@ def test_holm_runs_within_each_declared_family_by_hand():
     assert {r["metric"] for r in heads} == {"e_rms", "ferr_rms", "u_paper"} and {r["variant"] for r in heads} == {"dropout"}
 
 
-def test_a_row_added_to_the_table_moves_no_adjusted_p_outside_its_family(monkeypatch):
+def test_a_row_added_to_the_table_moves_no_adjusted_p_outside_its_family(monkeypatch, main_tables):
     df = _main_job()
-    _, before, _, nb = paper.tables(df)
+    _, before, _, nb = main_tables
     # a new ablation row: another variant's runs under a new name
     extra = df[df["variant"] == "period_0.2"].assign(variant="period_0.2_again")
     extra = extra.assign(e_rms=extra["e_rms"] * 0.9)
