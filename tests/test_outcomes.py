@@ -129,7 +129,7 @@ def test_paired_table_counts_every_seed_and_holm_covers_mcnemar_once():
     assert rows[0]["p_holm"] == adj[0] and rows[1]["p_holm"] == adj[1] and rows[0]["mcnemar_holm"] == adj[2]
 
 
-def _synthetic_factorial(response, seeds=40, noise=0.01, seed=0, diverges=lambda lv: 0.0):
+def _synthetic_factorial(response, seeds=40, noise=0.01, seed=0, diverges=lambda lv: 0.0, dnn_diverges=lambda lv: 0.0):
     """A summary frame of the factorial's runs: in each cell the Dropout DNN's log ratio to the DNN is
     response(levels) + noise, the DNN's e_rms 100 everywhere; the Dropout DNN diverges with probability
     diverges(levels), independently of its metric."""
@@ -145,8 +145,9 @@ def _synthetic_factorial(response, seeds=40, noise=0.01, seed=0, diverges=lambda
             rows.append({"variant": var, "seed": s, "status": "diverged" if lost else "ok", **shared,
                          **{m: np.nan if lost else 100.0 * math.exp(-y) for m in factorial.METRICS}})
             if lv[0] == 0 and lv[1] == 0:
-                rows.append({"variant": factorial.DNN, "seed": s, "status": "ok", **shared,
-                             **{m: 100.0 for m in factorial.METRICS}})
+                lost = rng.random() < dnn_diverges(lv)
+                rows.append({"variant": factorial.DNN, "seed": s, "status": "diverged" if lost else "ok", **shared,
+                             **{m: np.nan if lost else 100.0 for m in factorial.METRICS}})
     return pd.DataFrame(rows)
 
 
@@ -192,6 +193,27 @@ def test_the_factorial_finds_a_failure_factor_on_failure_and_a_performance_facto
     # the cells: the failure value is the discordance's mean, in points
     changed = factorial.cells()[:, 0] == 1
     assert cellv["failure"][changed] == pytest.approx(-100.0 * cellv["dropout_diverged"][changed] / 60, rel=1e-15)
+
+
+def test_the_factorials_performance_part_uses_the_contexts_where_both_arms_finish(monkeypatch):
+    """Where the DNN diverges on every seed (Euler with the gains changed), no pair finishes: those cells
+    have no performance value, and each effect is the mean over the contexts whose cells all have one."""
+    monkeypatch.setattr(factorial, "METRICS", ("e_rms",))
+    df = _synthetic_factorial(lambda lv: 0.2 + 0.1 * lv[4], noise=0.005, dnn_diverges=lambda lv: float(lv[2] == 0 and lv[3] == 1))
+    rows, cellv = factorial.tables(df)
+    e = {(r["part"], r["effect"]): r for r in rows}
+    setup = e["performance", "setup"]
+    # the setup's 16 contexts of (masks, gamma, solver, gains): the 4 at Euler with the gains changed are out
+    assert setup["contexts"] == 12 and setup["same_sign"] == 12
+    assert setup["estimate"] == pytest.approx(0.1, abs=0.005) and setup["p_holm"] < 0.01
+    assert e["performance", "gains"]["contexts"] == 8 and e["performance", "solver x gains"]["contexts"] == 0
+    assert math.isnan(e["performance", "solver x gains"]["estimate"])
+    # the failure part has every cell: gains at Euler moves the DNN's divergence rate by 100 points
+    assert e["failure", "gains"]["contexts"] == 16 and e["failure", "gains"]["estimate"] == pytest.approx(50.0)
+    names, W, used = factorial.contrasts(factorial.cells())
+    assert used == [16] * 5 + [8] * 10                     # every cell: Yates' contrasts
+    x = 2 * factorial.cells() - 1
+    assert np.allclose(W[0], 2 / 32 * x[:, 0]) and np.allclose(W[5], 2 / 32 * x[:, 0] * x[:, 1])
 
 
 def test_the_factorial_failure_part_counts_a_pair_where_both_diverged_as_no_discordance():

@@ -60,20 +60,52 @@ def cells(k=len(FACTORS)):
     return np.array(list(itertools.product((0, 1), repeat=k)), dtype=int)
 
 
-def contrasts(levels):
-    """(names, (E, C) weights): every main effect and two-factor interaction as weights on the cell values."""
-    x = 2 * np.asarray(levels) - 1
-    C, k = x.shape
-    names, rows = [], []
+def contrasts(levels, usable=None):
+    """(names, (E, C) weights, contexts): every main effect and two-factor interaction as weights on the
+    cell values, over the contexts (levels of the other factors) whose cells are all `usable` (default:
+    every cell). A main effect is the mean over its usable contexts of the simple effect m(F changed) -
+    m(F as coded); an interaction, of half the difference of F's simple effects between G's two levels.
+    With every cell usable these are Yates' (2 / C) sum_c x_F(c) m_c and (2 / C) sum_c x_F x_G m_c; a
+    row of NaN where no context is usable."""
+    levels = np.asarray(levels)
+    C, k = levels.shape
+    usable = np.ones(C, bool) if usable is None else np.asarray(usable, bool)
+    index = {tuple(row): c for c, row in enumerate(levels)}
+
+    def cell(row, **set_):
+        row = row.copy()
+        for i, v in set_.items():
+            row[int(i)] = v
+        return index[tuple(row)]
+    names, rows, used = [], [], []
     for i in range(k):
+        w, n = np.zeros(C), 0
+        for row in levels[levels[:, i] == 0]:
+            c0, c1 = cell(row), cell(row, **{str(i): 1})
+            if usable[c0] and usable[c1]:
+                w[c1] += 1.0
+                w[c0] -= 1.0
+                n += 1
         names.append((i,))
-        rows.append(2.0 / C * x[:, i])
+        rows.append(w / n if n else np.full(C, np.nan))
+        used.append(n)
     for i, j in itertools.combinations(range(k), 2):
+        w, n = np.zeros(C), 0
+        for row in levels[(levels[:, i] == 0) & (levels[:, j] == 0)]:
+            cs = {(a, b): cell(row, **{str(i): a, str(j): b}) for a in (0, 1) for b in (0, 1)}
+            if all(usable[c] for c in cs.values()):
+                for (a, b), c in cs.items():
+                    w[c] += 0.5 if a == b else -0.5
+                n += 1
         names.append((i, j))
-        rows.append(2.0 / C * x[:, i] * x[:, j])
-    return names, np.array(rows)
+        rows.append(w / n if n else np.full(C, np.nan))
+        used.append(n)
+    return names, np.array(rows), used
 
 
+# a cell enters the performance part's contrasts where at least this many seeds finished in both arms:
+# fewer are too few for a median, and a resample would often hold none
+MIN_FINISHED = 10
 FAMILIES = {"failure": "the effects on the divergence rates (one set: divergence does not depend on the metric)",
             "performance": "the effects on the log ratio where both arms finished, every metric"}
 
@@ -126,11 +158,11 @@ def bootstrap_test(boot, est, alpha=ALPHA):
     return lo, hi, p
 
 
-def effects(Y, levels, cell_values, alpha=ALPHA, resamples=BOOT_RESAMPLES, seed=BOOT_SEED):
+def effects(Y, levels, cell_values, usable=None, alpha=ALPHA, resamples=BOOT_RESAMPLES, seed=BOOT_SEED):
     """Y: (N seeds, C cells) responses, levels: (C, k), cell_values: Y -> (C,) (vectorised over leading
-    axes). Returns (names, est, lo, hi, p, cell values), one entry per effect of `contrasts`; est is
-    NaN where a cell has no value."""
-    names, W = contrasts(levels)
+    axes), usable: the cells the contrasts may use (`contrasts`). Returns (names, est, lo, hi, p, cell
+    values, contexts), one entry per effect; est is NaN where a cell it uses has no value."""
+    names, W, used = contrasts(levels, usable)
     med = cell_values(Y)
     est = W @ np.nan_to_num(med, nan=0.0)
     est = np.where(np.isnan(med) @ (W != 0).T, np.nan, est)
@@ -144,7 +176,7 @@ def effects(Y, levels, cell_values, alpha=ALPHA, resamples=BOOT_RESAMPLES, seed=
         e = np.nan_to_num(v, nan=0.0) @ W.T
         boot[start:start + b] = np.where(np.isnan(v) @ (W != 0).T, np.nan, e)
     lo, hi, p = bootstrap_test(boot, est, alpha)
-    return names, est, lo, hi, p, med
+    return names, est, lo, hi, p, med, used
 
 
 def simple_effects(med, levels, i):
@@ -189,14 +221,17 @@ def responses(df, metric):
     return base_s, drop_s, levels, seeds
 
 
-def _rows(part, metric, names, est, lo, hi, p, cellv, levels, seeds):
+def _rows(part, metric, res, levels, seeds, usable=None):
+    names, est, lo, hi, p, cellv, used = res
+    if usable is not None:          # the simple effects of the contexts the contrasts use
+        cellv = np.where(usable, cellv, np.nan)
     out = []
-    for name, e, a, b, q in zip(names, est, lo, hi, p):
+    for name, e, a, b, q, n in zip(names, est, lo, hi, p, used):
         r = {"part": part, "metric": metric, "effect": " x ".join(FACTORS[i] for i in name), "order": len(name),
-             "estimate": e, "lo": a, "hi": b, "p": q, "seeds": seeds}
-        if len(name) == 1:
+             "estimate": e, "lo": a, "hi": b, "p": q, "seeds": seeds, "contexts": n}
+        if len(name) == 1:           # in how many of the usable contexts the simple effect has the estimate's sign
             _, d = simple_effects(cellv, levels, name[0])
-            r["contexts"] = len(d)
+            d = d[~np.isnan(d)]
             r["same_sign"] = int(np.sum(np.sign(d) == np.sign(e))) if not math.isnan(e) else 0
         out.append(r)
     return out
@@ -212,14 +247,15 @@ def analyse(levels, metrics):
     n = first[0].shape[0]
     F = failure_response(*first)
     res = effects(F, levels, failure_cells)
-    rows = _rows("failure", "divergence", *res[:5], res[5], levels, n)
+    rows = _rows("failure", "divergence", res, levels, n)
     cellv = {"failure": res[5], "dnn_diverged": diverged(first[0]).sum(axis=0),
              "dropout_diverged": diverged(first[1]).sum(axis=0)}
     for m, (b, o) in metrics.items():
-        res = effects(performance_response(b, o), levels, performance_cells)
-        rows += _rows("performance", m, *res[:5], res[5], levels, n)
+        finished = (~diverged(b) & ~diverged(o)).sum(axis=0)
+        res = effects(performance_response(b, o), levels, performance_cells, usable=finished >= MIN_FINISHED)
+        rows += _rows("performance", m, res, levels, n, finished >= MIN_FINISHED)
         cellv[m] = res[5]
-        cellv[m + "_finished"] = (~diverged(b) & ~diverged(o)).sum(axis=0)
+        cellv[m + "_finished"] = finished
     adj = holm_by([r["p"] for r in rows], [r["part"] for r in rows])
     for r, a in zip(rows, adj):
         r["p_holm"] = float(a)
@@ -283,7 +319,10 @@ def _markdown(rows, cellv, study):
            "**failure**, per seed +1 where only the DNN diverged, -1 where only the Dropout DNN did, 0 where both or "
            "neither did, a cell's value its mean (the Dropout DNN's reduction of the divergence rate, in points); "
            "and **performance**, per seed the log ratio log(DNN / Dropout DNN) where both arms finished, a cell's "
-           "value its median over those seeds, shown as the percent improvement 100 (1 - exp(-x)) it means. "
+           "value its median over those seeds, shown as the percent improvement 100 (1 - exp(-x)) it means; a "
+           f"cell where fewer than {MIN_FINISHED} seeds finished in both arms has no performance value the effects use, "
+           "and a performance effect is the mean over the contexts of the other factors whose cells all have one "
+           "(their number is shown: with every cell these are Yates' contrasts). "
            "Effects (Yates: a main effect is the mean at the changed level less the mean at the code's; an "
            "interaction is half the difference of one factor's effect between the other's two levels); bootstrap "
            "resampling seeds with all their cells; the interval is the set of values the bootstrap test does not "
@@ -295,12 +334,13 @@ def _markdown(rows, cellv, study):
     out += ["", "## What each effect acts on", "", "| effect | acts on (Holm p < 0.05) |", "|---|---|"]
     out += [f"| {e} | {a} |" for e, a in act.items()]
     for order, title in ((1, "Main effects"), (2, "Two-factor interactions")):
-        out += ["", f"## {title}", "", "| part | metric | effect | estimate [95 % CI] | p | p (Holm) |"
-                + (" same sign in |" if order == 1 else ""), "|---|---|---|---|---|---|" + ("---|" if order == 1 else "")]
+        out += ["", f"## {title}", "", "| part | metric | effect | estimate [95 % CI] | p | p (Holm) | "
+                + ("same sign in |" if order == 1 else "contexts |"), "|---|---|---|---|---|---|---|"]
         for r in (r for r in rows if r["order"] == order):
             unit = " points" if r["part"] == "failure" else " %"
             out.append(f"| {r['part']} | {r['metric']} | {r['effect']} | {_fmt_effect(r)}{unit} | {fmt(r['p'], 4)} | "
-                       f"{fmt(r['p_holm'], 4)} |" + (f" {r['same_sign']} of {r['contexts']} contexts |" if order == 1 else ""))
+                       f"{fmt(r['p_holm'], 4)} | " + (f"{r['same_sign']} of {r['contexts']} contexts |" if order == 1
+                                                      else f"{r['contexts']} |"))
     lv = cells()
     out += ["", "## Cells", "",
             f"Each arm's divergences of {n} seeds with the Wilson 95 % interval of the rate, the failure part's value "
