@@ -155,7 +155,7 @@ def test_null_verdicts_are_paired_by_seed_one_line_per_claim():
         for s in (seeds if v != "feedback" else seeds[::-1]):             # any row order
             base = 1.0 + 0.1 * s
             rows.append({"variant": v, "seed": s, "status": "ok",
-                         **{m: base * scale * (1 + 0.01 * rng.normal()) for m in ("e_rms", "ferr_rms", "u_paper")}})
+                         **{m: base * scale * (1 + 0.01 * rng.normal()) for m in ("e_rms", "ferr_rms", "u_paper", "offtraj_rms")}})
     df = pd.DataFrame(rows)
     table = null_rows(df)
     lines = null_sentences(table)
@@ -166,10 +166,13 @@ def test_null_verdicts_are_paired_by_seed_one_line_per_claim():
         x = (np.log(null) - np.log(ctl)).to_numpy()
         walsh = [(x[i] + x[j]) / 2 for i in range(len(x)) for j in range(i, len(x))]
         assert r["effect"] == pytest.approx(100 * (1 - np.exp(-np.median(walsh))), rel=1e-12)
-        assert r["family"] == "null baselines" and r["family_size"] == 4 * 3
+        assert r["family"] == "null baselines" and r["family_size"] == 4 * 4      # 4 comparisons, 4 metrics
     # the DNN (half the baselines' values) beats both; the Dropout DNN only feedback (twice its values)
-    assert lines[0].startswith("tracking error (`e_rms`): the DNN beats frozen (49.") and "and beats feedback (7" in lines[0]
-    assert "the Dropout DNN does not significantly beat frozen" in lines[0] and "and beats feedback (50." in lines[0]
+    import re
+    got = [float(x) for x in re.findall(r"beats \w+ \((-?[\d.]+) %", lines[0])]
+    assert lines[0].startswith("tracking error (`e_rms`): the DNN beats frozen (") and len(got) == 3
+    assert got == pytest.approx([50.0, 75.0, 50.0], abs=1.0)         # 1 - 0.5, 1 - 0.5 / 2, 1 - 1 / 2
+    assert "the Dropout DNN does not significantly beat frozen" in lines[0]
 
 
 def test_the_diagnostics_recomputed_from_theta_hat_and_the_snapshots():

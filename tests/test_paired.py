@@ -185,7 +185,7 @@ def main_tables():
 
 def test_on_the_main_jobs_pairs_every_interval_excludes_zero_exactly_when_p_is_below_alpha(main_tables):
     _, prs, verdicts, nulls = main_tables
-    assert len(prs) == 24 and len(nulls) == 12 and len(verdicts) == 3
+    assert len(prs) == 24 and len(nulls) == 16 and len(verdicts) == 3
     for r in prs + nulls:
         for p, lo, hi in ((r["p"], r["lo"], r["hi"]), (r["surv_p"], r["surv_lo"], r["surv_hi"])):
             if not math.isnan(p):

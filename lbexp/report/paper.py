@@ -42,7 +42,7 @@ FAMILIES = {
     "ablation": "the ablation rows (every other row of Table I) against the DNN on the same three metrics, and "
                 "McNemar's test of each row's divergences",
     "null baselines": "the DNN and the Dropout DNN against each null baseline (frozen network, feedback alone) on "
-                      "the three metrics, and McNemar's test of each pair of arms",
+                      "the three metrics and offtraj_rms, and McNemar's test of each pair of arms",
     "generalisation": "offtraj_rms (the error off the trajectory) of the Dropout DNN and of each ablation row "
                       "against the DNN",
 }
@@ -109,11 +109,11 @@ def _detectable(base, other, metric, alpha):
 
 def null_rows(df):
     """The null baselines family: each controller against each null baseline of the same seed, on the
-    paper's columns, every seed counted."""
+    paired table's metrics (the paper's columns and the error off the trajectory), every seed counted."""
     out = runs(df)
     side = {v: out[out["variant"] == v].set_index("seed") for v in NULLS + tuple(c for c, _ in CONTROLLERS)}
     return paired_table([({"base": nv, "variant": c, "label": f"{cl} against {nv}", "null": nv}, side[nv], side[c])
-                         for c, cl in CONTROLLERS for nv in NULLS], list(COLUMNS), family=family)
+                         for c, cl in CONTROLLERS for nv in NULLS], list(PAIRED), family=family)
 
 
 def null_sentences(rows):
