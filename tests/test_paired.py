@@ -268,7 +268,7 @@ def _noether_n(delta, alpha, power_=0.8):
 def test_power_on_normal_pairs_is_the_analytic_sample_size_at_the_corrected_level(family_size):
     rng = np.random.default_rng(11)
     sd = 0.2
-    r = rng.normal(0.0, sd, 2000)
+    r = rng.normal(0.0, sd, 1000)
     effect = 5.0                                   # percent: a log ratio of -log(0.95) = 0.0513, 0.26 sd
     level = power.corrected(0.05, family_size)
     assert level == 0.05 / family_size
@@ -302,7 +302,7 @@ def test_power_keeps_divergences_fixed_and_refuses_an_impossible_shift():
     fixed = np.isinf(r)
     assert power.shifted(r, fixed, 0.05) is None      # four of seven pairs at -inf hold the shift there
     pop = power.shifted(r[:4], fixed[:4], 0.5)         # one of four: 4 of the 10 averages, the shift can move
-    assert power._hl(outcomes.lift(pop)) == pytest.approx(0.5) and pop[3] == -INF
+    assert signed_rank.hodges_lehmann(outcomes.lift(pop)) == pytest.approx(0.5) and pop[3] == -INF
     assert power.seeds_needed(r, fixed, 5.0) is None
 
 

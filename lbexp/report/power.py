@@ -19,7 +19,7 @@ import math
 import numpy as np
 
 from .outcomes import lift
-from .signed_rank import percent, test
+from .signed_rank import hodges_lehmann, percent, test
 
 RESAMPLES = 2000
 SEED = 0                  # the resampling stream: fixed, so that a plan is the same when asked again
@@ -38,12 +38,6 @@ def log_effect(effect):
     return -math.log1p(-effect / 100.0)
 
 
-def _hl(x):
-    """The Hodges-Lehmann shift of lifted values x: the median of the Walsh sums, halved."""
-    iu = np.triu_indices(len(x))
-    return float(np.median(x[iu[0]] + x[iu[1]])) / 2
-
-
 def shifted(r, fixed, effect):
     """r (log ratios) with its entries not `fixed` moved by one constant c so that the population's
     Hodges-Lehmann shift is `effect` (a log ratio); None where no c can (the fixed pairs hold it)."""
@@ -53,7 +47,7 @@ def shifted(r, fixed, effect):
     x = lift(r)
 
     def hl(c):
-        return _hl(np.where(fixed, x, x + c))
+        return hodges_lehmann(np.where(fixed, x, x + c))
     lo, hi = -100.0, 100.0            # log ratios: a factor e^100 is beyond any metric
     if not hl(lo) <= effect <= hl(hi):
         return None
@@ -119,4 +113,4 @@ def smallest_effect(r, fixed, n, alpha=0.05, power=0.8, resamples=RESAMPLES, tol
 
 def observed(r):
     """The population's own shift, as a percent improvement (what `lbexp power` prints beside its plan)."""
-    return float(percent(_hl(lift(np.asarray(r, float)))))
+    return float(percent(hodges_lehmann(lift(np.asarray(r, float)))))

@@ -111,6 +111,18 @@ def counts(r):
     return gt // 2, ge // 2
 
 
+def walsh_sums(x):
+    """The n (n + 1) / 2 sums x_i + x_j, i <= j, of lifted values: twice the Walsh averages."""
+    iu = np.triu_indices(len(x))
+    return x[iu[0]] + x[iu[1]]
+
+
+def hodges_lehmann(x):
+    """The Hodges-Lehmann shift of lifted values x, the median of the Walsh averages (lifted: `drop` it
+    to read a divergence as an infinity)."""
+    return float(np.median(walsh_sums(x))) / 2
+
+
 def test(r):
     """(p, side) of the signed-rank test of shift 0 along the last axis of r (log ratios): side +1 where T
     lies above its null centre (the other arm better), -1 below, 0 where the ties reach the centre (p 1).
@@ -138,9 +150,8 @@ def shift(r, alpha=ALPHA):
     if n == 0 or np.isnan(r).any():
         return (math.nan,) * 4
     x = lift(r)
-    iu = np.triu_indices(n)
-    S = np.sort(x[iu[0]] + x[iu[1]])          # the Walsh sums, 2 x the averages
-    est = drop(np.median(S) / 2)
+    S = np.sort(walsh_sums(x))
+    est = drop(float(np.median(S)) / 2)       # hodges_lehmann, from the sums the interval needs sorted
     p = float(test(r)[0])
     if n < 2 or math.isnan(p):
         return est, (est if n >= 2 else math.nan), (est if n >= 2 else math.nan), p
