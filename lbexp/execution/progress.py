@@ -48,6 +48,7 @@ class Counts:
             v = f.default_factory() if f.default_factory is not MISSING else f.default
             setattr(self, f.name, list(v) if isinstance(v, tuple) else dict(v) if isinstance(v, Mapping) else v)
         self.started = time.perf_counter()
+        self._first = None        # (time, results) when the first results were seen (eta)
         for k, v in counts.items():
             setattr(self, k, v)
 
@@ -56,12 +57,22 @@ class Counts:
             return tuple(v) if isinstance(v, list) else MappingProxyType(dict(v)) if isinstance(v, dict) else v
         return Tally(**{f.name: frozen(getattr(self, f.name)) for f in fields(Tally)})
 
+    def eta(self, n, todo, now):
+        """Seconds left, or NaN while estimating: the rate is taken from the first results seen on, so
+        that the one-time compilation before them (a minute on a cold cache, against a fraction of a
+        second a run) does not count as the runs' pace."""
+        if n and self._first is None:
+            self._first = (now, n)
+        if self._first is None or n <= self._first[1]:
+            return math.nan
+        t1, n1 = self._first
+        return (now - t1) / (n - n1) * (todo - n)
+
     def line(self):
         n = self.done + self.diverged + self.failed
         todo = self.total - self.skipped - self.busy
-        el = time.perf_counter() - self.started
-        eta = el / n * (todo - n) if n else math.nan
-        eta_s = "--" if math.isnan(eta) else f"{int(eta // 60)}m{int(eta % 60):02d}s"
+        eta = self.eta(n, todo, time.perf_counter())
+        eta_s = "estimating" if math.isnan(eta) else f"{int(eta // 60)}m{int(eta % 60):02d}s"
         return (f"[{n + self.skipped + self.busy}/{self.total}] done {self.done}  skipped {self.skipped + self.busy}  "
                 f"diverged {self.diverged}  failed {self.failed}  ETA {eta_s}")
 
