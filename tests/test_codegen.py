@@ -301,6 +301,23 @@ def test_a_compilation_says_so_once(tmp_path, monkeypatch, capsys):
     assert "compiling" not in capsys.readouterr().err
 
 
+def test_a_cold_sweep_says_each_compilation_once_wherever_numba_caches(tmp_path):
+    """issue 45: a cold main job said "compiling the closed loop" 119 times, once a batch: with
+    $NUMBA_CACHE_DIR set, numba put its index there and lbexp looked beside the source. Two workers,
+    several batches each, empty caches: each compilation is said once, by the process that compiles;
+    the same sweep again, on the warm cache, says nothing."""
+    env = {**os.environ, "LBEXP_KERNEL_DIR": str(tmp_path / "kernels"), "NUMBA_CACHE_DIR": str(tmp_path / "numba")}
+    args = [sys.executable, "-m", "lbexp", "run", "-m", "horizon=0.01", "offtraj.points=0", "network.depth=1",
+            "network.width=2", "dropout.keep=1", "seed=range(0,24)", "solver.batch=4", "runner.workers=2", "-q"]
+    first = subprocess.run(args + ["--store", str(tmp_path / "a")], env=env, capture_output=True, text=True, timeout=600)
+    assert first.returncode == 0, first.stderr
+    said = [line for line in first.stderr.splitlines() if line.startswith("compiling")]
+    assert sum("the closed loop" in line for line in said) == 1, said
+    assert sum("batched kernel" in line for line in said) == 1, said
+    again = subprocess.run(args + ["--store", str(tmp_path / "b")], env=env, capture_output=True, text=True, timeout=600)
+    assert again.returncode == 0 and "compiling" not in again.stderr, again.stderr
+
+
 def test_two_processes_on_an_empty_cache_compile_a_pass_once(tmp_path):
     # compile once per machine, not once per worker: started together on an empty kernel
     # directory, one process compiles (holding the module's lock) and the other loads its cache

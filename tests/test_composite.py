@@ -4,6 +4,7 @@ set's metric from its definition, and the refusals."""
 
 import json
 import math
+import os
 from pathlib import Path
 
 import numpy as np
@@ -288,17 +289,27 @@ def test_plot_and_diff_of_a_second_order_plant_use_its_m_components(tmp_path):
 
 
 def test_the_composite_loop_says_it_compiles_only_when_numba_has_no_cache(tmp_path, capsys):
+    import importlib.util
     from types import SimpleNamespace
 
-    from lbexp.core.compiled import jitcache
+    from numba.core.caching import FunctionCache
 
-    def run():
-        pass
-    fn = SimpleNamespace(overloads={}, py_func=run, _cache=SimpleNamespace(_cache_path=str(tmp_path)))
+    from lbexp.core.compiled import jitcache
+    # a function whose source lives in tmp_path, so that numba's cache for it is there (or under
+    # $NUMBA_CACHE_DIR): where numba's own cache says its index is, not a path lbexp guesses
+    (tmp_path / "loopmod.py").write_text("def run():\n    pass\n")
+    spec = importlib.util.spec_from_file_location("loopmod", tmp_path / "loopmod.py")
+    mod = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(mod)
+    fn = SimpleNamespace(overloads={}, py_func=mod.run)
     jitcache.note_compile(fn, "the composite loop", 15)
     assert capsys.readouterr().err.count("compiling the composite loop") == 1
-    (tmp_path / f"{run.__module__.rsplit('.', 1)[-1]}.{run.__qualname__}-12.py311.nbi").write_text("")
+    index = FunctionCache(mod.run)._cache_file._index_path
+    os.makedirs(os.path.dirname(index), exist_ok=True)
+    with open(index, "w"):
+        pass
     jitcache.note_compile(fn, "the composite loop", 15)
+    os.remove(index)
     fn.overloads["sig"] = object()
     jitcache.note_compile(fn, "the composite loop", 15)
     assert capsys.readouterr().err == ""

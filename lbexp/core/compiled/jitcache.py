@@ -50,19 +50,24 @@ PLANT_C_SIG = types.int64(types.intp, types.float64, _F64P, _F64P)
 LOOP_COMPILE_S = 10
 
 
-def _cached(mod, fn_name):
-    """Whether numba's on-disk cache holds `fn_name` of generated module `mod` (its index file)."""
-    return any((Path(mod.__file__).parent / "__pycache__").glob(f"{mod.__name__}.{fn_name}-*.nbi"))
+def _indexed(py_func):
+    """Whether numba's on-disk cache holds an index for py_func, asked of numba's own cache: its
+    locators decide the directory ($NUMBA_CACHE_DIR, numba_cache.CoreLocator's, or beside the
+    source), so the answer is true wherever they put it. (Looking beside the source alone missed
+    a $NUMBA_CACHE_DIR, and a cold sweep said "compiling" once a batch.)"""
+    from numba.core.caching import FunctionCache
+    try:
+        return os.path.exists(FunctionCache(py_func)._cache_file._index_path)
+    except RuntimeError:                # no locator can cache it: it compiles every time
+        return False
 
 
 def note_compile(fn, what, seconds):
-    """Say that `fn` (a cached numba function of lbexp.core) is about to compile, where numba's cache
-    (numba_cache.CoreLocator's directory) holds no index for it: the one line a compilation says,
-    from the process that compiles."""
+    """Say that `fn` (a cached numba dispatcher) is about to compile: not in this process already,
+    and no index in numba's cache. The one line a compilation says, from the process that compiles."""
     if fn.overloads:
         return
-    name = f"{fn.py_func.__module__.rsplit('.', 1)[-1]}.{fn.py_func.__qualname__}-*.nbi"
-    if not any(Path(fn._cache._cache_path).glob(name)):      # numba's cache locator's directory
+    if not _indexed(fn.py_func):
         _say(f"compiling {what} (one-time per machine and lbexp version, about {seconds:.0f} s)")
 
 
@@ -226,7 +231,7 @@ def _cfunc_task(mod, name, sig, message):
     def action():
         if not hasattr(mod, "_cfunc"):
             from numba import cfunc
-            if not _cached(mod, name):
+            if not _indexed(getattr(mod, name)):
                 _say(message())
             mod._cfunc = cfunc(sig, cache=True, error_model="numpy")(getattr(mod, name))
     return mod, action
@@ -250,8 +255,7 @@ def net_task(mod):
 def loop_task(mod, fn_name, action):
     """(module, action) for build(): `action` compiles or loads `fn_name` of module `mod` (a loop)."""
     def run():
-        if not _cached(mod, fn_name):
-            _say(f"compiling the closed loop (one-time per machine and lbexp version, about {LOOP_COMPILE_S} s)")
+        note_compile(getattr(mod, fn_name), "the closed loop", LOOP_COMPILE_S)
         action()
     return mod, run
 
