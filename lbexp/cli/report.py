@@ -6,6 +6,7 @@ from typing import Annotated, List, Optional
 import typer
 
 from ..errors import UserError
+from ..report import levels
 from .app import (
     DEFAULT_STORE,
     FormatOpt,
@@ -97,9 +98,9 @@ def power(
     study: Annotated[List[str], typer.Option(help="The study (once: both sides from it), or A then B.")],
     metric: Annotated[str, typer.Option(help="The metric compared.")] = "e_rms",
     effect: Annotated[float, typer.Option(help="The improvement to detect, percent of A (100 (A - B) / A).")] = 10.0,
-    power_: Annotated[float, typer.Option("--power", help="The power wanted.")] = 0.8,
+    power_: Annotated[float, typer.Option("--power", help="The power wanted.")] = levels.POWER,
     alpha: Annotated[float, typer.Option(help="The level of the test's family (two-sided signed-rank, as the "
-                                              "reports test).")] = 0.05,
+                                              "reports test).")] = levels.ALPHA,
     family_size: Annotated[int, typer.Option(help="Tests in the family: one test meets alpha / m, Holm's first "
                                                   "step.")] = 1,
     where: Annotated[Optional[List[str]], typer.Option(help="A condition both sides' runs must meet.")] = None,

@@ -19,6 +19,7 @@ from ..errors import UserError
 from ..record.columns import config_columns, shown_in
 from ..store.select import select
 from . import stale_note
+from .levels import ALPHA, POWER
 from .outcomes import paired, runs
 from .power import EFFECT_MAX, corrected, observed, seeds_needed, smallest_effect
 from .stats import paired_table
@@ -127,7 +128,7 @@ def compare(store, studies, pair_by=(), where=(), metrics=METRICS, where_a=(), w
     return rows, notes
 
 
-def plan(store, studies, metric, effect, power=0.8, alpha=0.05, where=(), where_a=(), where_b=(), pair_by=(),
+def plan(store, studies, metric, effect, power=POWER, alpha=ALPHA, where=(), where_a=(), where_b=(), pair_by=(),
          family_size=1):
     """`lbexp power`: (the seeds needed to detect `effect` % with `power` by one test at `alpha` /
     `family_size` (Holm's first step over a family of that many tests), the smallest effect the study's

@@ -33,8 +33,9 @@ from ..errors import UserError
 from ..record.columns import shown_in
 from . import fmt, fmt_pct, output_dir, stale_note
 from .figures import error_bars
+from .levels import ALPHA
 from .outcomes import diverged, log_ratio, runs, scores
-from .signed_rank import ALPHA, percent
+from .signed_rank import percent
 from .stats import BOOT_RESAMPLES, BOOT_SEED, family_lines, holm_by, wilson
 
 STUDY = "authors_factorial"

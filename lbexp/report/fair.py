@@ -12,6 +12,7 @@ import numpy as np
 from ..errors import UserError
 from ..record.columns import REGISTRY, shown_in
 from . import fmt, fmt_pct, output_dir, stale_note
+from .levels import ALPHA
 from .outcomes import DIVERGED, runs, scores
 from .stats import beats, family_lines, median_ci, paired_table, pairs_note, significant, wilson
 
@@ -22,7 +23,6 @@ def metrics_of(plan):
     """The paper's columns, then any objective the study was tuned on that they lack (the composite
     comparison tunes e_rms_steady and u_rms)."""
     return METRICS + tuple(o for o in plan.objectives if o not in METRICS)
-ALPHA = 0.05
 # the Holm families, declared before any data is read: a comparison's family is in its label
 FAMILIES = {"tuned": "the second controller against the first, both at their tuned gains (the verdicts)",
             "paper gains": "the same two at the paper's gains",

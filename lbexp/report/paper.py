@@ -8,6 +8,7 @@ from ..errors import UserError
 from ..record.columns import REGISTRY, shown_in
 from . import fmt as _fmt
 from . import fmt_pct, output_dir, stale_note
+from .levels import ALPHA, POWER
 from .outcomes import DIVERGED, FINISHED, paired, runs, scores
 from .power import corrected, smallest_effect
 from .stats import TAIL_Q, arm, beats, family_lines, mean_ci, paired_table, pairs_note, significant, wilson
@@ -32,8 +33,6 @@ COLUMNS, EXTRA, PAIRED = shown_in("paper"), shown_in("extra"), shown_in("paired"
 # the paper's claimed improvements of the Dropout DNN over the DNN, % (Section V)
 CLAIMED = {"e_rms": 38.32, "ferr_rms": 53.67, "u_paper": 50.44}
 CLAIMS = tuple((m, CLAIMED[m], REGISTRY[m].quantity) for m in COLUMNS)
-ALPHA = 0.05
-POWER = 0.8          # the power at which report paper states the smallest effect its seeds detect
 # the Holm families, declared here before any data is read: a test's family follows from its
 # comparison and metric alone, so a row added to the table moves no adjusted p outside its family
 FAMILIES = {
@@ -209,7 +208,7 @@ def verdict_sentences(verdicts):
                    f"{_fmt(v['p_holm'], 4)}, {pairs_note(v)}; P(improve) {_fmt(v['poi'], 2)}); the paper's "
                    f"{v['claimed']:.2f} % lies {where} the interval. These {v['n']} seeds detect an improvement of "
                    f"{_fmt(v['detectable'], 1)} % or more with {int(100 * POWER)} % power at alpha "
-                   f"{_fmt(v['alpha_test'], 4)} (0.05 over the family's {v['family_size']} tests, Holm's first step; "
+                   f"{_fmt(v['alpha_test'], 4)} ({ALPHA:g} over the family's {v['family_size']} tests, Holm's first step; "
                    "`lbexp power --family-size`).")
     return out
 

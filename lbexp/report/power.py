@@ -18,6 +18,7 @@ import math
 
 import numpy as np
 
+from .levels import ALPHA, POWER
 from .outcomes import lift
 from .signed_rank import hodges_lehmann, percent, test
 
@@ -71,7 +72,7 @@ def power_at(pop, n, alpha, effect, resamples=RESAMPLES, seed=SEED):
     return float(np.mean((p < alpha) & (side == np.sign(effect))))
 
 
-def seeds_needed(r, fixed, effect, alpha=0.05, power=0.8, resamples=RESAMPLES):
+def seeds_needed(r, fixed, effect, alpha=ALPHA, power=POWER, resamples=RESAMPLES):
     """The fewest seeds at which the paired test at alpha detects `effect` (percent) with `power`: an
     int, None where the effect cannot be the population's shift, math.inf where more than N_MAX."""
     e = log_effect(effect)
@@ -93,7 +94,7 @@ def seeds_needed(r, fixed, effect, alpha=0.05, power=0.8, resamples=RESAMPLES):
     return hi
 
 
-def smallest_effect(r, fixed, n, alpha=0.05, power=0.8, resamples=RESAMPLES, tol=0.05):
+def smallest_effect(r, fixed, n, alpha=ALPHA, power=POWER, resamples=RESAMPLES, tol=0.05):
     """The smallest improvement (percent, > 0) that n seeds detect with `power` at alpha, to `tol`
     points; math.inf where not even EFFECT_MAX % (or the largest the population admits) is detected."""
     def detects(effect):

@@ -32,12 +32,11 @@ from functools import lru_cache
 import numpy as np
 from scipy import stats
 
+from .levels import ALPHA
 from .outcomes import drop, lift
 
 EXACT_N = 50            # up to 50 pairs without equal values the null distribution is exact (scipy's rule)
-# the level of every report's test and interval: one number, so that "p < ALPHA" and "the interval excludes 0"
-# compare against the same float (1 - 0.95 is 0.050000000000000044)
-ALPHA = 0.05
+
 
 
 def percent(x):

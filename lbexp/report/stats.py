@@ -8,8 +8,9 @@ import warnings
 import numpy as np
 from scipy import stats
 
+from .levels import ALPHA
 from .outcomes import diverged, drop, lift, log_ratio, median, scores
-from .signed_rank import ALPHA, shift_percent
+from .signed_rank import shift_percent
 
 BOOT_SEED = 0          # bootstrap resampling stream: fixed so a report is byte-identical when regenerated
 BOOT_RESAMPLES = 9999
