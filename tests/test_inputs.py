@@ -92,6 +92,16 @@ def test_masks_of_a_wrong_dtype_are_one_line(tmp_path, dtype, says):
     refused(tmp_path, "dropout.policy=file", f"dropout.masks_file={f}", key="dropout.masks_file", says=says)
 
 
+@pytest.mark.parametrize("shape", [(0, 7, 10), (7, 10), (1, 7, 9)])
+def test_a_masks_file_without_periods_or_of_another_shape_is_one_line(tmp_path, shape):
+    """issue 46: degenerate mask files survived planted bugs: a file of no periods (P = 0) would index
+    past its end in the loop; it is refused before any run, as a file of the wrong layers is."""
+    f = tmp_path / "masks.npz"
+    np.savez(f, masks=np.zeros(shape))
+    refused(tmp_path, "dropout.policy=file", f"dropout.masks_file={f}", key="dropout.masks_file",
+            says=f"has shape {shape}, needs (P >= 1, network.depth = 7, network.width = 10)")
+
+
 @pytest.mark.parametrize("dtype, says", [
     (np.dtype("c16"), "holds complex entries (complex128); theta_hat(0) needs real numbers"),
     (np.dtype("U3"), "holds text entries"),

@@ -219,6 +219,21 @@ def test_progress_off_a_terminal_is_plain_lines():
     assert lines == ["[1/3] done 1  skipped 0  diverged 0  failed 0  ", "[3/3] done 3  skipped 0  diverged 0  failed 0  "]
 
 
+@pytest.mark.parametrize("overrides", [
+    ["deviation.dphi_point=true"], ["network.arch=resnet", "network.blocks=2"], ["deviation.grad_transposed=true"],
+    ["projection=sigma"], ["plant=two_link", "gains.alpha=5"], ["solver.backend=reference"],
+    ["experiment=composite_main"]])
+def test_a_config_without_a_batched_path_runs_in_batches_of_one_whatever_solver_batch(overrides):
+    """issue 46: which configurations may batch (sigma-modification among them) survived planted bugs:
+    each one that has a single-seed loop only is asked for one lane, even at solver.batch=8."""
+    from lbexp.config.validate import validate
+    from lbexp.execution.simulate import lanes
+    cfg = compose(overrides + ["solver.batch=8"])
+    validate(cfg)
+    assert lanes(cfg) == 1
+    assert lanes(compose(["solver.batch=8"])) == 8       # the paper's config batches as asked
+
+
 def test_the_eta_is_estimating_until_results_after_the_first_give_a_pace():
     """A cold sweep's first results come after the one-time compilation (a minute): an ETA from them
     read 560 minutes for a 3-minute job. The pace is taken from the first results seen on."""
