@@ -108,6 +108,28 @@ def test_verify_sees_a_trajectory_overwritten_inside_its_pages(store):
     assert code == 1 and f"{path}: its bytes are not those written" in out, out
 
 
+@pytest.mark.parametrize("damage", ["missing", "overwritten", "truncated"])
+def test_verify_sees_a_missing_or_damaged_layer_table(store, damage):
+    """issue 46: a missing or damaged layer table survived planted bugs in store/verify.py. A run whose
+    summary row records its layer table's sha256 has one: gone, overwritten inside its pages or cut
+    short, verify says so and exits 1."""
+    rid = Store(store).runs()["run_id"][0]
+    path = store / "layers" / f"{rid}.parquet"
+    if damage == "missing":
+        path.unlink()
+        want = f"run {rid}: layers missing ({path})"
+    elif damage == "overwritten":
+        data = bytearray(path.read_bytes())
+        data[100:400] = bytes(300)
+        path.write_bytes(bytes(data))
+        want = f"{path}: its bytes are not those written"
+    else:
+        path.write_bytes(path.read_bytes()[:50])
+        want = f"{path}: its bytes are not those written"
+    code, out = _verify(store)
+    assert code == 1 and want in out, out
+
+
 def test_verify_sees_a_config_edited_away_from_its_run_id(store):
     rid = Store(store).runs()["run_id"][0]
     path = store / "configs" / f"{rid}.yaml"
