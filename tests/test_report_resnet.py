@@ -40,3 +40,35 @@ def test_report_resnet_from_a_store(tmp_path):
     assert "resnet_chain | resnet_res | `e_rms`" in md and "code's selection" in md
     bad = r.invoke(app, ["report", "resnet", "--study", "nope", "--store", str(store), "--out", str(tmp_path / "x")])
     assert bad.exit_code == 2 and "--study" in bad.output and not (tmp_path / "x").exists()
+
+
+def test_the_best_of_block_selection_over_full_blocks_of_seeds():
+    """issue 46: the best-of-block selection was never exercised with a full block (the store test has 3
+    seeds, no block of 10). 25 seeds: two full blocks, a partial one left out; in each block each arm
+    keeps its run of lowest e_rms^2 + 0.01 u_rms^2 (a diverged run never, unless all did), and
+    select_block_pct is the median over blocks of the kept runs' improvement. u_rms is large enough
+    that its 0.01 u_rms^2 changes which run is kept."""
+    rng = np.random.default_rng(4)
+    rows = []
+    for v in resnet.VARIANTS:
+        for s in range(25):
+            lost = v == "resnet_res" and s in (3, 14)
+            rows.append({"variant": v, "seed": s, "status": "diverged" if lost else "ok", "learn_layers": 3,
+                         **{m: np.nan if lost else float(rng.uniform(*span)) for m, span in
+                            (("e_rms", (0.5, 2.0)), ("u_rms", (5.0, 50.0)), ("ferr_rms", (0.5, 2.0)))}})
+    df = pd.DataFrame(rows)
+    out, _ = resnet.tables(df)
+    by = {v: g.set_index("seed").sort_index() for v, g in df.groupby("variant")}
+    for row in out:
+        b, o = by[row["base"]], by[row["other"]]
+        imps = []
+        for b0 in (0, 10):
+            kept = []
+            for side in (b, o):
+                blk = side.loc[b0:b0 + 9]
+                cost = np.where(blk["status"] == "ok", blk["e_rms"] ** 2 + 0.01 * blk["u_rms"] ** 2, math.inf)
+                kept.append(blk.iloc[int(np.argmin(cost))][row["metric"]])
+            imps.append(100 * (kept[0] - kept[1]) / kept[0])
+        assert row["select_blocks"] == 2, row
+        assert row["select_block_pct"] == np.median(imps) or abs(row["select_block_pct"] - np.median(imps)) <= 1e-12 * abs(
+            np.median(imps)), (row["base"], row["other"], row["metric"], row["select_block_pct"], imps)
