@@ -249,7 +249,8 @@ def test_the_factorial_pairs_each_cell_with_its_own_dnn_run():
 
 
 def test_paired_takes_the_common_seeds_in_order_and_marks_every_divergence():
-    a = pd.DataFrame({"seed": [3, 1, 2], "e_rms": [2.0, np.nan, 4.0], "status": ["ok", "diverged", "ok"]})
+    # each side holds a seed the other lacks (A 5, B 9): neither is a pair
+    a = pd.DataFrame({"seed": [3, 1, 5, 2], "e_rms": [2.0, np.nan, 7.0, 4.0], "status": ["ok", "diverged", "ok", "ok"]})
     b = pd.DataFrame({"seed": [2, 3, 1, 9], "e_rms": [np.nan, 1.0, 5.0, 1.0],
                       "status": ["diverged", "ok", "ok", "ok"]})
     r, fixed = outcomes.paired(a.set_index("seed"), b.set_index("seed"), "e_rms")
