@@ -116,3 +116,29 @@ def test_sigma_modification_is_the_update_law_written_out():
 ])
 def test_bad_sigma_input_is_one_line_exit_2_and_nothing_written(tmp_path, override, key):
     test_bad_arch_input_is_one_line_exit_2_and_nothing_written(tmp_path, override, key)
+
+
+@pytest.mark.parametrize("arch", ["resnet", "mono", "chain"])
+@pytest.mark.parametrize("bias", [False, True])
+def test_the_off_trajectory_error_of_a_composed_network_is_its_definition(arch, bias):
+    """issue 46: every composed test set offtraj.points=0, so a planted bug in the batched forward that
+    offtraj_rms uses (core/resnet.phi_batch) survived. Per point: Phi(x, I, theta) of the composed
+    network, block by block with no masks (resnet.phi), and offtraj's RMS and max of ||f(x) - Phi||."""
+    from lbexp.core import network, offtraj, plants, resnet
+    rng = np.random.default_rng(3)
+    n, blocks = 3, 3
+    sizes = network.layer_sizes(n, n, 2, 4, bias)
+    theta = rng.normal(0, 0.5, resnet.n_weights(sizes, blocks))
+    X = rng.uniform(-2, 2, (12, n))
+    a = resnet.ARCHS.index(arch)
+    ones = np.ones((blocks * 2, 4))
+    want = np.array([resnet.phi(x, theta, sizes, blocks, a, ones, 0, bias) for x in X])
+    got = resnet.phi_batch(X, theta, sizes, blocks, a, 0, bias)
+    np.testing.assert_allclose(got, want, rtol=1e-12, atol=1e-12)
+    plant = plants.get("paper")
+    F = np.zeros_like(X)
+    for x, out in zip(X, F):
+        plant.f(x, out)
+    err = np.linalg.norm(F - want, axis=1)
+    rms, mx = offtraj.offtraj(plant, theta, sizes, 0, bias, X, blocks=blocks, arch=a)
+    assert rms == pytest.approx(np.sqrt(np.mean(err ** 2)), rel=1e-12) and mx == pytest.approx(err.max(), rel=1e-12)
