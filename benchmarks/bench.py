@@ -245,11 +245,11 @@ def bench_rhs():
                                  ("projection on", p.masks.shape[0] - 1, 0.5 * np.sqrt(th2))):
         ks = _time_rhs(_rhs_args(p, mi, theta_bar))
         rs = []
-        p.theta_bar = theta_bar
+        q = dataclasses.replace(p, theta_bar=theta_bar)        # a Problem is frozen
         for _ in range(7):
             t = time.perf_counter()
             for _ in range(200):
-                closed_loop.evaluate(p, 0.3, p.x0, p.theta0, p.masks[mi], 100.0)
+                closed_loop.evaluate(q, 0.3, q.x0, q.theta0, q.masks[mi], 100.0)
             rs.append((time.perf_counter() - t) / 200 * 1e6)
         print(f"{label:14s} kernel {med(ks):6.2f} us   reference {med(rs):8.1f} us   ratio {med(rs) / med(ks):6.0f}x")
     _rhs_two_link(p)
@@ -783,11 +783,13 @@ def bench_startup(reps=7):
 
 
 @njit(error_model="numpy")
-def _batched_pass_loop(reps, netb, th, buf, masks, mo, delta0, out, dth):
+def _batched_pass_loop(reps, netb, th, buf, masks, mo, delta0, out, dth, kth, junk, sc, gn):
+    # the backward pass writing dth alone, as fusion.plain_mode sets it up (Q = dth, first, P a scratch)
+    sc[0], sc[1], sc[2] = 0.0, 1.0, 0.0
     s = 0.0
     for _ in range(reps):
         buf[0] += 1e-9
-        netb(th, buf, masks, mo, delta0, out, dth, 1)
+        netb(th, buf, masks, mo, delta0, out, th, kth, junk, dth, sc, gn, 1)
         s += dth[0]
     return s
 
@@ -830,7 +832,8 @@ def bench_batch(reps=20000):
     net = jitcache.module(sizes, 0).net
     masks = (rng.uniform(size=(2, 7, 10, B)) < 0.5).astype(float)
     a = [host.aligned(rng.normal(0, 1, P * B)), host.aligned(np.zeros(codegen.batch_buffer_rows(sizes) * B)),
-         host.aligned(masks), 0, host.aligned(rng.normal(size=3 * B)), np.empty(3 * B), host.aligned(np.zeros(P * B))]
+         host.aligned(masks), 0, host.aligned(rng.normal(size=3 * B)), np.empty(3 * B), host.aligned(np.zeros(P * B)),
+         host.aligned(np.zeros(P * B)), host.aligned(np.zeros(P * B)), np.zeros(3), np.zeros(B)]
     a[1][:sizes[0] * B] = rng.normal(size=sizes[0] * B)
     one = [host.aligned(a[0][::B]), dims, np.zeros(codegen.buffer_size(sizes)),
            np.ascontiguousarray(masks[..., 0]), 0, host.aligned(a[4][::B]), np.empty(3), host.aligned(np.zeros(P))]
