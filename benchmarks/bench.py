@@ -56,6 +56,20 @@ for v in ("OMP_NUM_THREADS", "OPENBLAS_NUM_THREADS", "MKL_NUM_THREADS", "NUMBA_N
 import numpy as np  # noqa: E402
 from numba import njit  # noqa: E402
 
+# LBEXP_BENCH_TINY=1: every loop a few repetitions, every repeat twice: a smoke run that shows a section
+# still runs and prints its figures (tests/test_bench.py), not a measurement
+TINY = os.environ.get("LBEXP_BENCH_TINY") == "1"
+
+
+def many(n):
+    """A loop's repetitions: n, or a handful in a tiny run."""
+    return max(2, int(n) // 10_000) if TINY else int(n)
+
+
+def times(n):
+    """How many times a measurement is repeated for its median: n, or 2 in a tiny run."""
+    return 2 if TINY else n
+
 from lbexp.api import compose, simulate  # noqa: E402
 from lbexp.config.plant import plant_of  # noqa: E402
 from lbexp.core import closed_loop, plants, problem  # noqa: E402
@@ -203,7 +217,8 @@ def _per_call(loop, args, reps, slp=False):
     else:
         loop(10, *args)
     ks = []
-    for _ in range(7):
+    reps = many(reps)
+    for _ in range(times(7)):
         t = time.perf_counter()
         loop(reps, *args)
         ks.append((time.perf_counter() - t) / reps * 1e6)
@@ -236,7 +251,7 @@ def bench_rhs():
     th2 = float(p.theta0 @ p.theta0)
     mi = 0
     ks, ps_ = [], []
-    for _ in range(3):
+    for _ in range(times(3)):
         ks += _time_rhs(_rhs_args(p, mi, p.theta_bar))
         ps_ += _time_plain(p, mi, p.theta_bar)
     print(f"with masks     lbexp {med(ks):6.3f} us   plain numba {med(ps_):6.3f} us   ratio {med(ps_) / med(ks):5.2f}x   "
@@ -246,11 +261,12 @@ def bench_rhs():
         ks = _time_rhs(_rhs_args(p, mi, theta_bar))
         rs = []
         q = dataclasses.replace(p, theta_bar=theta_bar)        # a Problem is frozen
-        for _ in range(7):
+        n_ref = many(200)
+        for _ in range(times(7)):
             t = time.perf_counter()
-            for _ in range(200):
+            for _ in range(n_ref):
                 closed_loop.evaluate(q, 0.3, q.x0, q.theta0, q.masks[mi], 100.0)
-            rs.append((time.perf_counter() - t) / 200 * 1e6)
+            rs.append((time.perf_counter() - t) / n_ref * 1e6)
         print(f"{label:14s} kernel {med(ks):6.2f} us   reference {med(rs):8.1f} us   ratio {med(rs) / med(ks):6.0f}x")
     _rhs_two_link(p)
     _rhs_batched()
@@ -265,7 +281,7 @@ def _rhs_two_link(paper):
           " alternated; median of 7 x 200,000")
     a_args, p_args = _rhs_args(arm, 0, arm.theta_bar), _rhs_args(paper, 0, paper.theta_bar)
     ta, tp = [], []
-    for _ in range(3):
+    for _ in range(times(3)):
         ta += _time_rhs(a_args)
         tp += _time_rhs(p_args)
     print(f"two_link       kernel {med(ta):6.2f} us   paper {med(tp):6.2f} us   ratio {med(ta) / med(tp):5.2f}   per weight "
@@ -288,6 +304,7 @@ def _peak(clock_hz):
 
 def _rhs_batched(reps=5):
     B = target.host_lanes()
+    reps, horizon = times(reps), (0.05 if TINY else 1)
     print("## rhs, seed-batched (issue 15): a whole run (paper network, RK4, 1 s) per evaluation and seed, the")
     print(f"##      batched kernel ({B} seeds, one a lane) vs the single-seed kernel on the same seeds, alternated,")
     print(f"##      median of {reps}; every lane checked against its single-seed run bit for bit")
@@ -298,7 +315,7 @@ def _rhs_batched(reps=5):
                          ("user plant", user)):
         ps = []
         for s in range(B):
-            cfg = compose(["horizon=1", "offtraj.points=0", f"seed={s}"] + extra)
+            cfg = compose([f"horizon={horizon}", "offtraj.points=0", f"seed={s}"] + extra)
             ps.append(problem.build(cfg, plant_of(cfg)))
         host.simulate_batch(ps, B)
         host.simulate(ps[0])
@@ -409,12 +426,12 @@ def bench_weights():
         _weight_loops(1, *a, 5e-5)
     _weight_vector(1, *b, 5e-5)
     assert _weight_loops(3, *a, 5e-5) == _weight_vector(3, *b, 5e-5) and all(np.array_equal(x, y) for x, y in zip(a, b))
-    lo, ve = [], []
-    for _ in range(9):
+    lo, ve, n = [], [], many(100_000)
+    for _ in range(times(9)):
         for f, acc in ((_weight_loops, lo), (_weight_vector, ve)):
             t = time.perf_counter()
-            f(100_000, *a, 5e-5)
-            acc.append((time.perf_counter() - t) / 400_000 * 1e9)
+            f(n, *a, 5e-5)
+            acc.append((time.perf_counter() - t) / (4 * n) * 1e9)
     print(f"loops {med(lo):5.0f} ns   vector code {med(ve):5.0f} ns   ratio {med(lo) / med(ve):4.1f}x   (same bits: checked)")
 
 
@@ -822,7 +839,7 @@ def bench_batch(reps=20000):
     """Where the seed-batched kernel's time goes: its network pass and one RK4 stage's pass over
     the weights, per seed, against the single-seed kernel's, alternated (4 lanes)."""
     from lbexp.core import network
-    B = 4
+    B, reps = 4, many(reps)
     print(f"## batch: the paper network's pass and an RK4 stage over the weights, {B} seeds a batch vs one; "
           f"median of 7, alternated ({_clock()})")
     sizes = tuple(network.layer_sizes(3, 3, 7, 10, True))
@@ -842,7 +859,7 @@ def bench_batch(reps=20000):
         _batched_pass_loop(10, netb, *a)
         _single_loop(net, 10, *one)
     tb, t1 = [], []
-    for _ in range(7):
+    for _ in range(times(7)):
         t = time.perf_counter()
         _batched_pass_loop(reps, netb, *a)
         tb.append((time.perf_counter() - t) / reps / B)
@@ -857,9 +874,9 @@ def bench_batch(reps=20000):
         sums = np.zeros(B)
         _stage_batched(10, *A, sums, B)
         _stage_single(10, *S)
-        n = int(4e6 / n_w)
+        n = many(4e6 / n_w)
         tb, t1 = [], []
-        for _ in range(7):
+        for _ in range(times(7)):
             t = time.perf_counter()
             _stage_batched(n, *A, sums, B)
             tb.append((time.perf_counter() - t) / n / B)
