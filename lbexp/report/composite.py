@@ -19,7 +19,7 @@ from ..errors import UserError
 from ..status import Status
 from . import fmt, fmt_pct, output_dir, stale_note
 from .outcomes import DIVERGED, runs, scores
-from .stats import check_unique, paired_table, pairs_note
+from .stats import check_unique, family_sizes, paired_table, pairs_note
 
 DEG = 180.0 / math.pi
 ARMS = ("comp_traditional", "comp_composite", "comp_observer", "comp_feedback", "comp_frozen")
@@ -154,8 +154,7 @@ def _markdown(rows, prs, study, curve, gm):
             "95 % interval that inverts the Wilcoxon signed-rank test (it excludes 0 exactly where p < 0.05), p "
             "Holm-adjusted within its family, McNemar's on the divergences. The families, fixed in "
             "lbexp/report/composite.py before any data is read: "
-            + "; ".join(f"**{name}** ({next((r['family_size'] for r in prs if r['family'] == name), 0)} tests)"
-                        for name, _, _ in FAMILIES) + ".", "",
+            + "; ".join(f"**{name}** ({family_sizes(prs).get(name, 0)} tests)" for name, _, _ in FAMILIES) + ".", "",
             "| family | base | other | metric | pairs | effect % | 95 % CI | Holm p | McNemar Holm p |",
             "|---|---|---|---|---|---|---|---|---|"]
     for r in prs:

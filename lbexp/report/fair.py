@@ -14,7 +14,7 @@ from ..record.columns import REGISTRY, shown_in
 from . import fmt, fmt_pct, output_dir, stale_note
 from .levels import ALPHA
 from .outcomes import DIVERGED, runs, scores
-from .stats import beats, family_lines, median_ci, paired_table, pairs_note, significant, wilson
+from .stats import beats, family_lines, family_sizes, median_ci, paired_table, pairs_note, significant, wilson
 
 METRICS = shown_in("paper")
 
@@ -139,7 +139,7 @@ def _markdown(plan, rows, paired, base, other, nulls=()):
                    f"{r['diverged']} [{fmt(100 * r['fail_lo'], 0)}, {fmt(100 * r['fail_hi'], 0)} %] | " + " | ".join(
                        f"{fmt(r[f'{m}_median'], 3)} [{fmt(r[f'{m}_lo'], 3)}, {fmt(r[f'{m}_hi'], 3)}]" for m in metrics_of(plan))
                    + " |")
-    sizes = {p["family"]: p["family_size"] for p in paired}
+    sizes = family_sizes(paired)
     out += ["", "Paired improvements of the second named over the first: per seed the log ratio log(first / "
             "second), +inf where only the first diverged, -inf where only the second did; its Hodges-Lehmann "
             "shift as a percent (positive = the second is lower), the 95 % interval that inverts the Wilcoxon "

@@ -11,7 +11,18 @@ from . import fmt_pct, output_dir, stale_note
 from .levels import ALPHA, POWER
 from .outcomes import DIVERGED, FINISHED, paired, runs, scores
 from .power import corrected, smallest_effect
-from .stats import TAIL_Q, arm, beats, family_lines, mean_ci, paired_table, pairs_note, significant, wilson
+from .stats import (
+    TAIL_Q,
+    arm,
+    beats,
+    family_lines,
+    family_sizes,
+    mean_ci,
+    paired_table,
+    pairs_note,
+    significant,
+    wilson,
+)
 
 # Table I of the paper, one realisation each (docs/paper.md); control is lbexp's own row.
 ROWS = [("dnn", "DNN"), ("control", "DNN, Gamma 100 then 40 (control)"), ("dropout", "Dropout DNN"),
@@ -84,7 +95,7 @@ def tables(df, with_nulls=True):
     paired = paired_table([({"base": "dnn", "variant": var, "label": label}, base, side[var])
                            for var, label in ROWS[1:] if var not in NULLS], PAIRED, family=family)
     nulls = null_rows(out) if with_nulls else []
-    sizes = {r["family"]: r["family_size"] for r in paired + nulls}
+    sizes = family_sizes(paired + nulls)
     other = side["dropout"]
     verdicts = []
     for m, claimed, what in CLAIMS:
@@ -144,7 +155,7 @@ PAIRED_NOTE = ("Over every seed where both arms ran, per seed the log ratio log(
 
 
 def _markdown(rows, paired, verdicts, study, nulls=()):
-    sizes = {r["family"]: r["family_size"] for r in paired + list(nulls)}
+    sizes = family_sizes(paired + list(nulls))
     out = [f"# Table I over seeds (study `{study}`)", "",
            "Each cell: paper (one realisation) | lbexp mean [95 % CI] (median) over finished seeds. "
            "`u_paper` is the paper's control-effort convention on its 0.01 s grid; `u_rms` is time-normalised.", "",
@@ -268,7 +279,7 @@ def write_paper_report(store, study, out_dir):
     heat = layer_figure(store, df, out, ("dnn", "dropout"))
     prof = profile_figure(df, out, [v for v, _ in ROWS if v in set(df["variant"])], COLUMNS)
     figs = figs + heat + prof
-    sizes = {r["family"]: r["family_size"] for r in paired + nulls}
+    sizes = family_sizes(paired + nulls)
     text = {"families": family_lines(FAMILIES, sizes), "verdicts": verdict_sentences(verdicts),
             "nulls": null_sentences(nulls) if nulls else [], "paired_note": PAIRED_NOTE}
     page = write_html(store, df, out, study, rows, paired, text, figs, COLUMNS, EXTRA)

@@ -24,7 +24,7 @@ from ..status import Status
 from . import fmt, fmt_pct, output_dir, stale_note
 from .ladder import kept_run, select_improvement
 from .outcomes import DIVERGED, improvement, runs, scores
-from .stats import paired_table, pairs_note
+from .stats import family_sizes, paired_table, pairs_note
 
 METRICS = shown_in("resnet")
 # (base, other): the improvement of `other` over `base`
@@ -103,8 +103,8 @@ def _markdown(rows, counts, study, lt):
            "only the base diverged, -inf where only the other did, 0 where both did); its Hodges-Lehmann shift as a "
            "percent, the 95 % interval that inverts the Wilcoxon signed-rank test (it excludes 0 exactly where "
            "p < 0.05), p Holm-adjusted within its family. The families, declared in lbexp/report/resnet.py before "
-           "any data is read: " + "; ".join(f"**{f}** ({next((r['family_size'] for r in rows if r['family'] == f), 0)}"
-                                            " tests)" for f in dict.fromkeys(FAMILY.values())) + ".", "",
+           "any data is read: " + "; ".join(f"**{f}** ({family_sizes(rows).get(f, 0)} tests)"
+                                            for f in dict.fromkeys(FAMILY.values())) + ".", "",
            "| variant | runs | diverged | median learn_layers |", "|---|---|---|---|"]
     out += [f"| {c['variant']} | {c['runs']} | {c['diverged']} | {fmt(c['learn_layers'], 0)} |" for c in counts]
     out += ["", "| base | other | metric | pairs | effect % | 95 % CI | Holm p | McNemar Holm p | code's selection, "

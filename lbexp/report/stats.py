@@ -180,20 +180,8 @@ def label_family(label, metric):
 
 
 def family_sizes(rows):
-    """family -> how many tests Holm's correction counts in it (the signed-rank p of each row and each
-    comparison's McNemar p, once; NaNs are no test)."""
-    sizes = {}
-    for r in rows:
-        sizes.setdefault(r["family"], 0)
-        sizes[r["family"]] += not math.isnan(r["p"])
-    seen = set()
-    for r in rows:
-        key = r["_comparison"]
-        if key not in seen:
-            seen.add(key)
-            if not math.isnan(r["mcnemar_p"]):
-                sizes[r["mcnemar_family"]] = sizes.get(r["mcnemar_family"], 0) + 1
-    return sizes
+    """family -> the tests Holm's correction counts in it, from paired_table's rows (their family_size)."""
+    return {r["family"]: r["family_size"] for r in rows}
 
 
 def family_lines(families, sizes):
@@ -216,7 +204,7 @@ def paired_table(pairs, metrics, alpha=ALPHA, family=label_family):
     compare` refuses unequal sides before it gets here. The survivors-only p values are a family of
     their own beside each family, not instead."""
     rows, mcn = [], []
-    for c, (label, base, other) in enumerate(pairs):
+    for label, base, other in pairs:
         for side in (base, other):
             check_unique(side, label)
         keys = sorted(set(base.index) & set(other.index))
@@ -225,10 +213,11 @@ def paired_table(pairs, metrics, alpha=ALPHA, family=label_family):
         mf = family(label, None)
         for m in metrics:
             rows.append({**label, "metric": m, **paired_improvement(scores(b, m), scores(o, m), alpha),
-                         "family": family(label, m), "mcnemar_family": mf, "_comparison": c})
+                         "family": family(label, m), "mcnemar_family": mf})
         mcn.append((first, rows[first]["mcnemar_p"] if len(rows) > first else math.nan, mf))
-    adj = holm_by([r["p"] for r in rows] + [p for _, p, _ in mcn],
-                  [r["family"] for r in rows] + [f for _, _, f in mcn])
+    # every test once: each row's signed-rank p, each comparison's McNemar p
+    ps, fams = [r["p"] for r in rows] + [p for _, p, _ in mcn], [r["family"] for r in rows] + [f for _, _, f in mcn]
+    adj = holm_by(ps, fams)
     for r, a in zip(rows, adj):
         r["p_holm"] = float(a)
     for (first, _, _), a in zip(mcn, adj[len(rows):]):
@@ -236,10 +225,8 @@ def paired_table(pairs, metrics, alpha=ALPHA, family=label_family):
             r["mcnemar_holm"] = float(a)
     for r, a in zip(rows, holm_by([r["surv_p"] for r in rows], [r["family"] for r in rows])):
         r["surv_p_holm"] = float(a)
-    sizes = family_sizes(rows)
-    for r in rows:
-        r["family_size"] = sizes[r["family"]]
-        del r["_comparison"]
+    for r in rows:                     # the tests Holm counts in the row's family (a NaN is no test)
+        r["family_size"] = sum(f == r["family"] and not math.isnan(p) for p, f in zip(ps, fams))
     return rows
 
 
