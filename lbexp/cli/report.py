@@ -82,8 +82,8 @@ def compare(
                    "where only B did, 0 where both did); effect: its Hodges-Lehmann shift as a percent, CI: the "
                    "interval that inverts the signed-rank test (it excludes 0 exactly where p < 0.05); Holm within "
                    "each family; survivors: the pairs where both finished")
-        df = df.drop(columns=["a", "b", "mcnemar_p", "mcnemar_family", "family_size"]).round({"effect": 1, "lo": 1, "hi": 1, "share": 2, "poi": 2,
-                                                             "surv_effect": 1})
+        df = df.drop(columns=["a", "b", "mcnemar_p", "mcnemar_family", "family_size"])
+        df = df.round({"effect": 1, "lo": 1, "hi": 1, "share": 2, "poi": 2, "surv_effect": 1})
         for c in ("p", "p_holm", "mcnemar_holm", "surv_p_holm"):
             df[c] = df[c].map(lambda v: "n/a" if v != v else f"{v:.2g}")
         df = df.rename(columns={"effect": "effect %", "lo": "CI lo", "hi": "CI hi", "p_holm": "p (Holm)",

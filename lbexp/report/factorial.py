@@ -73,16 +73,17 @@ def contrasts(levels, usable=None):
     usable = np.ones(C, bool) if usable is None else np.asarray(usable, bool)
     index = {tuple(row): c for c, row in enumerate(levels)}
 
-    def cell(row, **set_):
+    def cell(row, levels_of=None):
+        """The cell of `row` with the factors of `levels_of` ({factor: level}) set."""
         row = row.copy()
-        for i, v in set_.items():
-            row[int(i)] = v
+        for i, v in (levels_of or {}).items():
+            row[i] = v
         return index[tuple(row)]
     names, rows, used = [], [], []
     for i in range(k):
         w, n = np.zeros(C), 0
         for row in levels[levels[:, i] == 0]:
-            c0, c1 = cell(row), cell(row, **{str(i): 1})
+            c0, c1 = cell(row), cell(row, {i: 1})
             if usable[c0] and usable[c1]:
                 w[c1] += 1.0
                 w[c0] -= 1.0
@@ -93,7 +94,7 @@ def contrasts(levels, usable=None):
     for i, j in itertools.combinations(range(k), 2):
         w, n = np.zeros(C), 0
         for row in levels[(levels[:, i] == 0) & (levels[:, j] == 0)]:
-            cs = {(a, b): cell(row, **{str(i): a, str(j): b}) for a in (0, 1) for b in (0, 1)}
+            cs = {(a, b): cell(row, {i: a, j: b}) for a in (0, 1) for b in (0, 1)}
             if all(usable[c] for c in cs.values()):
                 for (a, b), c in cs.items():
                     w[c] += 0.5 if a == b else -0.5
@@ -159,23 +160,25 @@ def bootstrap_test(boot, est, alpha=ALPHA):
     return lo, hi, p
 
 
+def _contrast(v, W):
+    """The effects W @ v of cell values v (leading axes kept): NaN where a cell an effect uses has none."""
+    return np.where(np.isnan(v) @ (W != 0).T, np.nan, np.nan_to_num(v, nan=0.0) @ W.T)
+
+
 def effects(Y, levels, cell_values, usable=None, alpha=ALPHA, resamples=BOOT_RESAMPLES, seed=BOOT_SEED):
     """Y: (N seeds, C cells) responses, levels: (C, k), cell_values: Y -> (C,) (vectorised over leading
     axes), usable: the cells the contrasts may use (`contrasts`). Returns (names, est, lo, hi, p, cell
     values, contexts), one entry per effect; est is NaN where a cell it uses has no value."""
     names, W, used = contrasts(levels, usable)
     med = cell_values(Y)
-    est = W @ np.nan_to_num(med, nan=0.0)
-    est = np.where(np.isnan(med) @ (W != 0).T, np.nan, est)
+    est = _contrast(med, W)
     rng = np.random.default_rng(seed)
     n = Y.shape[0]
     boot = np.empty((resamples, len(names)))
     for start in range(0, resamples, CHUNK):
         b = min(CHUNK, resamples - start)
         idx = rng.integers(0, n, size=(b, n))
-        v = cell_values(Y[idx])
-        e = np.nan_to_num(v, nan=0.0) @ W.T
-        boot[start:start + b] = np.where(np.isnan(v) @ (W != 0).T, np.nan, e)
+        boot[start:start + b] = _contrast(cell_values(Y[idx]), W)
     lo, hi, p = bootstrap_test(boot, est, alpha)
     return names, est, lo, hi, p, med, used
 
@@ -253,8 +256,9 @@ def analyse(levels, metrics):
              "dropout_diverged": diverged(first[1]).sum(axis=0)}
     for m, (b, o) in metrics.items():
         finished = (~diverged(b) & ~diverged(o)).sum(axis=0)
-        res = effects(performance_response(b, o), levels, performance_cells, usable=finished >= MIN_FINISHED)
-        rows += _rows("performance", m, res, levels, n, finished >= MIN_FINISHED)
+        usable = finished >= MIN_FINISHED
+        res = effects(performance_response(b, o), levels, performance_cells, usable=usable)
+        rows += _rows("performance", m, res, levels, n, usable)
         cellv[m] = res[5]
         cellv[m + "_finished"] = finished
     adj = holm_by([r["p"] for r in rows], [r["part"] for r in rows])

@@ -2,7 +2,7 @@
 own pairs (Colas et al. 2018, "How many random seeds?"), and the smallest improvement a study's
 seeds could detect.
 
-The population is the study's per-seed log ratios (signed_rank.log_ratio: every seed counted), its
+The population is the study's per-seed log ratios (outcomes.log_ratio: every seed counted), its
 finished pairs shifted by one constant so that the population's Hodges-Lehmann shift is the effect
 to detect; a pair with a divergence keeps its outcome (+inf, -inf or 0), since a shift of the size
 of an effect does not undo a failure. A study of N seeds is N draws with replacement from it,

@@ -38,7 +38,6 @@ from .outcomes import drop, lift
 EXACT_N = 50            # up to 50 pairs without equal values the null distribution is exact (scipy's rule)
 
 
-
 def percent(x):
     """A log ratio as the percent improvement of the other over the base, 100 (1 - exp(-x)); expm1
     keeps the sign of a tiny shift."""
@@ -100,9 +99,8 @@ def counts(r):
     def at_most(first_s):
         # sum over i of #{j : s_j <= -s_i} (s first: a stable sort puts an s equal to -s_i before it) or
         # of #{j : s_j < -s_i} (-s first)
-        both = np.concatenate([s, -s] if first_s else [-s, s], axis=-1)
-        is_s = np.argsort(both, axis=-1, kind="stable") < n if first_s else \
-            np.argsort(both, axis=-1, kind="stable") >= n
+        order = np.argsort(np.concatenate([s, -s] if first_s else [-s, s], axis=-1), axis=-1, kind="stable")
+        is_s = order < n if first_s else order >= n
         return np.sum(np.cumsum(is_s, axis=-1) * ~is_s, axis=-1)
     # ordered pairs hold each i < j twice and each i = j once
     gt = n * n - at_most(True) + np.sum(s > 0, axis=-1)
@@ -122,10 +120,8 @@ def hodges_lehmann(x):
     return float(np.median(walsh_sums(x))) / 2
 
 
-def test(r):
-    """(p, side) of the signed-rank test of shift 0 along the last axis of r (log ratios): side +1 where T
-    lies above its null centre (the other arm better), -1 below, 0 where the ties reach the centre (p 1).
-    NaN p where fewer than 2 pairs, where any r is NaN, or where every pair ties (no information)."""
+def _test(r):
+    """`test`, and the tie terms of r (`_tie_term`), which the interval's null needs too."""
     r = np.asarray(r, float)
     n = r.shape[-1]
     x = lift(r)
@@ -137,7 +133,14 @@ def test(r):
     p = null_p(near, n, ties, ~tied)
     side = np.sign(near - M / 2)
     bad = np.isnan(r).any(axis=-1) | (r == 0).all(axis=-1) | (n < 2)
-    return np.where(bad, np.nan, p), np.where(bad, 0.0, side)
+    return np.where(bad, np.nan, p), np.where(bad, 0.0, side), ties, tied
+
+
+def test(r):
+    """(p, side) of the signed-rank test of shift 0 along the last axis of r (log ratios): side +1 where T
+    lies above its null centre (the other arm better), -1 below, 0 where the ties reach the centre (p 1).
+    NaN p where fewer than 2 pairs, where any r is NaN, or where every pair ties (no information)."""
+    return _test(r)[:2]
 
 
 def shift(r, alpha=ALPHA):
@@ -151,11 +154,12 @@ def shift(r, alpha=ALPHA):
     x = lift(r)
     S = np.sort(walsh_sums(x))
     est = drop(float(np.median(S)) / 2)       # hodges_lehmann, from the sums the interval needs sorted
-    p = float(test(r)[0])
-    if n < 2 or math.isnan(p):
-        return est, (est if n >= 2 else math.nan), (est if n >= 2 else math.nan), p
+    p, _, ties, tied = _test(r)
+    p = float(p)
+    if math.isnan(p):                 # one pair, or every pair a tie: the estimate is the whole interval
+        lo = hi = est if n >= 2 else math.nan
+        return est, lo, hi, p
     M = len(S)
-    ties, tied = _tie_term(x)
     T = np.arange(M // 2, M + 1)
     pT = null_p(T, n, ties, not tied)
     ok = np.flatnonzero(pT >= alpha)
