@@ -20,7 +20,7 @@ from numba import njit
 
 from ..closed_loop import DIVERGED, INTERRUPTED, OK
 from ..disturbance import PROCESS, WHITE
-from . import fusion, kernel, lanes, rhs, scalars, weights
+from . import fusion, kernel, lanes, refs, rhs, scalars, weights
 
 
 @njit(cache=True, inline="always", error_model="numpy")
@@ -69,7 +69,25 @@ def _simulate(f_fn, xd_fn, xdd_fn, net, plant_code, sizes, bias, x0, theta0, mas
     fusion.norm_bounds(th2, nb)
     max_abs_u, overshoot = np.zeros(B), np.zeros(B)
     proj_steps, rescaled, evals = np.zeros(B, np.int64), np.zeros(B, np.int64), np.zeros(B, np.int64)
-    scratch = (buf, delta0, xd, xdd, fx, e, u, out, dx, dth, ttau, coef, keep, active)
+    xr, fr = np.empty(n), np.empty(n)
+    kept, flat = np.zeros(B), np.zeros(B)
+    # From here on every array is a borrowed view (refs.py): counting references to them inside the
+    # steps cost half the feedback-only run. held owns the arrays allocated here until refs.release.
+    held = (delta0, out, xd, xdd, fx, e, u, x, xs, dx, kx, th, ths, dth, kth, th2, s2, ttau, junk, sc, gn, gprev,
+            gsum, nb, T2b, s2x, coef, keep, active, live, max_abs_u, overshoot, proj_steps, rescaled, evals, xr, fr, kept, flat)
+    b = refs.borrowed
+    delta0, out, xd, xdd, fx, e, u = b(delta0), b(out), b(xd), b(xdd), b(fx), b(e), b(u)
+    x, xs, dx, kx, th, ths, dth, kth = b(x), b(xs), b(dx), b(kx), b(th), b(ths), b(dth), b(kth)
+    th2, s2, ttau, junk, sc, gn, gprev, gsum = b(th2), b(s2), b(ttau), b(junk), b(sc), b(gn), b(gprev), b(gsum)
+    nb, T2b, s2x, coef, keep, active, live = b(nb), b(T2b), b(s2x), b(coef), b(keep), b(active), b(live)
+    max_abs_u, overshoot, proj_steps, rescaled, evals = b(max_abs_u), b(overshoot), b(proj_steps), b(rescaled), b(evals)
+    xr, fr, kept, flat = b(xr), b(fr), b(kept), b(flat)
+    # the arguments: the caller owns them
+    sizes, masks, sched, theta_bar, gamma_values, gamma_steps = b(sizes), b(masks), b(sched), b(theta_bar), \
+        b(gamma_values), b(gamma_steps)
+    fpar, ipar, buf, traj, sums, counts, halt = b(fpar), b(ipar), b(buf), b(traj), b(sums), b(counts), b(halt)
+    ires, fres, x_out, th_out, snap, noise = b(ires), b(fres), b(x_out), b(th_out), b(snap), b(noise)
+    scratch = (buf, delta0, xd, xdd, fx, e, u, out, dx, dth, ttau, coef, keep, active, xr, fr)
     n_live = B
     white = int(fpar[scalars.F_DIST_KIND]) == WHITE
     gi = 0
@@ -113,8 +131,12 @@ def _simulate(f_fn, xd_fn, xdd_fn, net, plant_code, sizes, bias, x0, theta0, mas
                 T2, t2_exact = fusion.stage_norm(th2, exact, nb, gprev, 0.0, T2b)
             else:
                 c = dt if st == 3 else h2
+                # kernel.stage_state's arithmetic, indexed in place: a view x[s] a seed and stage
+                # costs an atomic reference count each way, more than the arithmetic
                 for s in range(B):
-                    kernel.stage_state(x[s], dx[s], kx[s], xs[s], c, st == 1)
+                    for i in range(n):
+                        kx[s, i] = dx[s, i] if st == 1 else kx[s, i] + 2.0 * dx[s, i]
+                        xs[s, i] = x[s, i] + c * dx[s, i]
                 if fused:
                     TH = ths
                     T2, t2_exact = fusion.stage_norm(th2, False, nb, gprev, c, T2b)
@@ -170,21 +192,17 @@ def _simulate(f_fn, xd_fn, xdd_fn, net, plant_code, sizes, bias, x0, theta0, mas
             if k == n_steps:
                 break
             phase = 0 if k < transient_steps else 1
+            if net_on:          # kernel._simulate's share of flat slopes, all seeds at once
+                # (a neuron's B masks and slopes are adjacent; a seed's neurons lie B apart, and were
+                # gathered one by one: a quarter of the loop's time)
+                lanes.flat_counts(masks, mo // B, buf, slopes, depth * width, sat_thr, kept, flat, B)
+                for s in range(B):
+                    if live[s] and kept[s] > 0.0:
+                        fres[s, 3] += flat[s] / kept[s]
+                        fres[s, 4] += 1.0
             for s in range(B):
                 if not live[s]:
                     continue
-                if net_on:          # kernel._simulate's share of flat slopes, lane by lane
-                    kept, flat, off = 0, 0, slopes
-                    for j in range(1, sizes.shape[0] - 1):
-                        for c in range(sizes[j]):
-                            if masks[mo + ((j - 1) * width + c) * B + s] != 0.0:
-                                kept += 1
-                                if abs(buf[(off + c) * B + s]) < sat_thr:
-                                    flat += 1
-                        off += sizes[j]
-                    if kept > 0:
-                        fres[s, 3] += flat / kept
-                        fres[s, 4] += 1.0
                 for i in range(n):
                     sums[s, 0, phase, i] += e[s, i] * e[s, i]
                     d = fx[s, i] - out[i * B + s]
@@ -279,6 +297,7 @@ def _simulate(f_fn, xd_fn, xdd_fn, net, plant_code, sizes, bias, x0, theta0, mas
     for s in range(B):
         ires[s, 2], ires[s, 3], ires[s, 4] = proj_steps[s], rescaled[s], evals[s]
         fres[s, 0], fres[s, 1] = max_abs_u[s], overshoot[s]
+    refs.release(held)
 
 
 @njit(cache=True, inline="always", error_model="numpy")

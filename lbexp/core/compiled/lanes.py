@@ -367,3 +367,32 @@ def scale(typingctx, th, sums, c, keep, B):
         _wpass(context, builder, signature, args[:4], 1, (0,), body, B_, sums=1, lane_scalars=(2,), select=3)
         return context.get_dummy_value()
     return types.void(th, sums, c, keep, B), codegen
+
+
+@intrinsic(prefer_literal=True)
+def flat_counts(typingctx, masks, mrow, buf, brow, rows, thr, kept, flat, B):
+    """Per seed, over `rows` neurons r: kept = the number whose mask (masks row mrow + r) is nonzero,
+    flat = the number of those whose slope (buf row brow + r) is below thr in magnitude. Counts held
+    in doubles, exact (kernel._simulate's integer counts, as its flat / kept reads them)."""
+    if not (_typed((masks, buf, kept, flat), (thr,), (), B) and all(isinstance(x, types.Integer) for x in (mrow, brow, rows))):
+        return None
+    B_ = B.literal_value
+    sig = types.void(masks, types.intp, buf, types.intp, types.intp, types.float64, kept, flat, B)
+
+    def codegen(context, builder, signature, args):
+        M, U, K, F = (_Rows(builder, _data(context, builder, signature.args[i], args[i]), B_) for i in (0, 2, 6, 7))
+        zero, one = _const(B_, 0.0), _const(B_, 1.0)
+        limit = _splat(builder, args[5], B_)
+        below = builder.fsub(zero, limit)       # |v| < limit as -limit < v < limit: the same decision, NaN false
+        nk, nf = cgutils.alloca_once_value(builder, zero), cgutils.alloca_once_value(builder, zero)
+        with cgutils.for_range(builder, args[4]) as loop:
+            r = loop.index
+            on = builder.fcmp_unordered("!=", M.load(builder.add(args[1], r)), zero)
+            v = U.load(builder.add(args[3], r))
+            low = builder.and_(builder.fcmp_ordered("<", v, limit), builder.fcmp_ordered(">", v, below))
+            builder.store(builder.fadd(builder.load(nk), builder.select(on, one, zero)), nk)
+            builder.store(builder.fadd(builder.load(nf), builder.select(builder.and_(on, low), one, zero)), nf)
+        K.store(builder.load(nk), 0)
+        F.store(builder.load(nf), 0)
+        return context.get_dummy_value()
+    return sig, codegen

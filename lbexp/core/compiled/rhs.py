@@ -139,7 +139,7 @@ def rhs_batch(f_fn, xd_fn, xdd_fn, net, plant_code, t, new_t, x, th, th2, masks,
     inline); upd = (w0, kth, P, Q, sc, gn), the weights' update the backward pass writes
     (lanes.bwd_layer; dth is Q where the projection may act). noise[s, kk]: seed s's row of the
     disturbance table (first-order plants: no parameters, so no uncertainty)."""
-    buf, delta0, xd, xdd, fx, e, u, out, dx, dth, ttau, coef, keep, active = scratch
+    buf, delta0, xd, xdd, fx, e, u, out, dx, dth, ttau, coef, keep, active, xr, fr = scratch
     kind, amp = int(fpar[scalars.F_DIST_KIND]), fpar[scalars.F_DIST_AMP]
     start, freq = fpar[scalars.F_DIST_START], fpar[scalars.F_DIST_FREQ]
     u_max, noisy = fpar[scalars.F_U_MAX], fpar[scalars.F_NOISY] != 0.0
@@ -151,7 +151,11 @@ def rhs_batch(f_fn, xd_fn, xdd_fn, net, plant_code, t, new_t, x, th, th2, masks,
     for s in range(B):
         if not live[s]:
             continue
-        f_fn(plant_code, x[s], fx[s])
+        for i in range(n):              # through rows of its own: views x[s], fx[s] would be reference counted
+            xr[i] = x[s, i]
+        f_fn(plant_code, xr, fr)
+        for i in range(n):
+            fx[s, i] = fr[i]
         for i in range(n):
             xi = x[s, i] + noise[s, kk, MEASURE, i] if noisy else x[s, i]     # what the controller sees
             buf[i * B + s] = xi
