@@ -29,7 +29,8 @@ def test_single_run_end_to_end(tmp_path, short):
         assert col in df.columns
     rid = df["run_id"][0]
     traj = pd.read_parquet(store / "trajectories" / f"{rid}.parquet")
-    assert len(traj) == 201 and {"t", "x1", "e3", "phi_hat2", "theta_norm", "mask"} <= set(traj.columns)
+    # 0.2 s on the default grid, 0.01 s (docs/store.md)
+    assert len(traj) == 21 and {"t", "x1", "e3", "phi_hat2", "theta_norm", "mask"} <= set(traj.columns)
     again = invoke("run", *short, "--store", store)
     assert again.exit_code == 0 and "already in" in again.output
     assert len(pd.read_parquet(store / "summary")) == 1

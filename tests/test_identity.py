@@ -277,10 +277,11 @@ LEGACY = {(): "e1b5b04d7040fc32", ("variant=dnn",): "d34a3787d9f55bd6", ("plant=
 
 
 def test_runs_stored_before_the_neutral_keys_keep_their_ids():
-    """Their ids at NUMERICS_VERSION 3, the version they were stored under: the neutral keys leave them."""
+    """Their ids at NUMERICS_VERSION 3, the version they were stored under, and at the 1 ms recording of
+    their day (the default until it moved to 0.01 s): the neutral keys leave them."""
     from lbexp.api import compose
     for over, rid in LEGACY.items():
-        assert run_id(compose(list(over)), numerics=3) == rid
+        assert run_id(compose([*over, "record.interval=1e-3"]), numerics=3) == rid
 
 
 @pytest.mark.parametrize("changed, base", [

@@ -36,7 +36,7 @@ def test_each_rung_changes_what_it_says_and_only_that():
     allowed = {1: {"deviation.xd5_dot"}, 2: {"deviation.dphi_point"}, 3: {"dropout.policy"}, 4: {"gains.gamma"},
                5: {"solver.method", "solver.dt"}, 6: {"gains.ke", "gains.ks"}, 7: {"dropout.period", "dropout.keep"},
                8: {"plant.name", "network.depth", "network.bias", "network.init"},
-               9: {"solver.dt", "record.interval"}, 10: {"projection.kind", "projection.margin"},
+               9: {"solver.dt"}, 10: {"projection.kind", "projection.margin"},
                11: {"gains.gamma", "gains.gamma_switch"}}
     dropout_only = {3, 4, 7, 11}
     assert [n for n, _ in RUNGS] == list(range(12))

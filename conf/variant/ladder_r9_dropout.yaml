@@ -6,6 +6,4 @@ defaults:
   - _self_
 solver:
   dt: 1.0e-4
-record:
-  interval: 1.0e-3
 variant: ladder_r9_dropout

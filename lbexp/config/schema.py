@@ -140,7 +140,9 @@ class SolverConfig:
 
 @dataclass(frozen=True)
 class RecordConfig:
-    interval: float = field(1e-3, unit="s")
+    # the paper's 0.01 s grid (docs/store.md, "What a run stores"): no metric reads the trajectory, and
+    # 1 ms samples made the store ten times larger for figures that look the same; record.interval=1e-3 on request
+    interval: float = field(1e-2, unit="s")
 
 
 @dataclass(frozen=True)

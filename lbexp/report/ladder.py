@@ -45,7 +45,7 @@ RUNGS = {
     6: "the paper's gains k_e = 10.5, k_s = 1.5",
     7: "the paper's delta_t = 0.1 s, and 5 of 10 neurons kept (lbexp's default where the paper is silent)",
     8: "the paper's plant (n = 3, x(0) = [5, 1, -5]), 7 hidden layers with a bias input, N(0, 10) weights",
-    9: "RK4's step dt = 1e-4 s, lbexp's default (trajectories recorded every 1 ms, which changes no metric)",
+    9: "RK4's step dt = 1e-4 s, lbexp's default",
     10: "the ball projection, margin 2: lbexp's defaults (variant=dnn, variant=dropout)",
     11: "beyond the defaults: the dropout arm keeps the DNN's Gamma = 100 throughout, so the arms differ in dropout alone",
 }

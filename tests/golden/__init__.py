@@ -32,6 +32,10 @@ CASES = {
 # the cases short enough for the numpy reference backend (the defaults take 100 000 steps)
 SHORT_CASES = [k for k in CASES if not k.startswith("default_")]
 SKIP = MEASUREMENTS          # not numbers the numerics define
+# The trajectory's hash is taken at every millisecond, the default of every version recorded before the
+# default moved to the paper's 0.01 s (docs/store.md): what a case pins is the numerics, not what a
+# store keeps, and tests/test_record.py shows the coarser grid is every tenth row of this one
+RECORD = ["record.interval=1e-3"]
 DIR = Path(__file__).parent
 
 
@@ -53,7 +57,7 @@ def compute(overrides):
     import numpy as np
 
     from lbexp.api import compose, simulate
-    res = simulate(compose(overrides))
+    res = simulate(compose(overrides + RECORD))
     out = {}
     for k, v in sorted(res.metrics.items()):
         if k in SKIP or k == "status":
