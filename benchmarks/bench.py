@@ -1,7 +1,7 @@
 """lbexp benchmarks, measured side by side in one run; medians and ratios (the machines are noisy).
 
     python benchmarks/bench.py            # all sections
-    python benchmarks/bench.py rhs sim    # some of: profile rhs net weights sim overhead sweep memory table1 compile startup batch ladder composite
+    python benchmarks/bench.py rhs sim    # some of: profile rhs net weights sim overhead sweep memory table1 compile startup batch ladder composite roofline
 
 profile:  where one right-hand-side evaluation of a real paper run goes, by ablation: the network
           (and, of it, the update law), the projection, the recording, and the rest (plant, control
@@ -38,6 +38,8 @@ composite: the composite Lb-DNN's loop (law.kind=composite, Gamma a P x P state)
           last record
 memory:   peak resident memory of one run and of 100- and 500-run sweeps (flat if records stream),
           and the marginal non-simulation cost of a run in a long sweep
+roofline: per evaluation and seed, as a share of peak: the batched whole run, its network pass inside
+          a minimal loop, and the loop alone (the whole run around a null pass); the loss outside the pass
 """
 
 import dataclasses
@@ -73,7 +75,7 @@ def times(n):
 from lbexp.api import compose, simulate  # noqa: E402
 from lbexp.config.plant import plant_of  # noqa: E402
 from lbexp.core import closed_loop, plants, problem  # noqa: E402
-from lbexp.core.compiled import codegen, host, jitcache, lanes, rhs, target, weights  # noqa: E402
+from lbexp.core.compiled import calls, codegen, fusion, host, jitcache, lanes, rhs, target, weights  # noqa: E402
 
 
 def med(xs):
@@ -887,6 +889,89 @@ def bench_batch(reps=20000):
               f"ratio {med(tb) / med(t1):.2f}x   ({4 * n_w * B * 8 / 1024:.0f} KiB of weight vectors a batch)")
 
 
+
+@njit(error_model="numpy")
+def _pass_loop(reps, addr, th, ths, kth, junk, buf, masks, n_masks, delta0, out, sc, gn, h2, dt):
+    """lbexp's batched pass alone, called as the fused RK4 step calls it: the four stage kinds in
+    turn, with fusion.fuse_mode's arrays (the loop around it does nothing else)."""
+    for r in range(reps):
+        st = r % 4
+        TH = th if st == 0 else ths
+        w0, k, P, Q, sc_, g = fusion.fuse_mode(th, kth, ths, junk, kth, sc, gn, 1, st, h2, dt)
+        calls.call_netb(addr, TH, buf, masks, n_masks, 0, delta0, out, w0, k, P, Q, sc_, g, 1)
+
+
+def _null_pass(n_out):
+    """A pass of netb_c's signature that writes Phi_hat = 0 and ||dth||^2 = 0 and touches no weight:
+    the batched loop around it is the loop alone (theta_hat then stays theta_hat(0))."""
+    from numba import carray, cfunc
+
+    @cfunc(jitcache.NETB_C_SIG)
+    def null(th, buf, masks, n_masks, mo, delta0, out, w0, kth, P, Q, sc, gn, backward):
+        o = carray(out, (n_out,))
+        for i in range(n_out):
+            o[i] = 0.0
+        carray(gn, (1,))[0] = 0.0
+    return null
+
+
+def bench_roofline(reps=7):
+    """Per evaluation and seed, as a share of the core's peak: lbexp's batched whole run, lbexp's
+    pass inside a minimal loop, and the loop alone (the whole run around a null pass), measured
+    alternately; the whole run's time outside the pass is the first less the second."""
+    B = target.host_lanes()
+    reps, horizon = times(reps), (0.05 if TINY else 1)
+    hz = _clock_hz()
+    ps = [problem.build(c, plant_of(c)) for c in (compose([f"horizon={horizon}", "offtraj.points=0", f"seed={s}"])
+                                                   for s in range(B))]
+    p = ps[0]
+    fl, peak = _flops(p), _peak(hz)
+    print(f"## roofline: the paper network (P = {p.theta0.shape[0]}), RK4, {horizon:g} s, {B} seeds a batch; the loop's "
+          f"wall time per evaluation and seed, median of {reps}, alternated; peak {peak / 1e9:.1f} GFLOP/s, "
+          f"{fl} operations an evaluation (the null pass's share: those operations at its speed)")
+    addr = jitcache.netb_address(p.sizes, p.act_code, B)
+    n, P = p.plant.n, p.theta0.shape[0]
+    arr = [host.aligned(np.stack([q.theta0 for q in ps], axis=1))] + [host.aligned(np.zeros(P * B)) for _ in range(3)]
+    buf = host.aligned(np.zeros(codegen.batch_buffer_rows(p.sizes) * B))
+    buf[:n * B] = np.stack([q.x0 for q in ps], axis=1).ravel()
+    buf[n * B:(n + 1) * B] = 1.0
+    masks = host.aligned(np.stack([q.masks for q in ps], axis=-1))
+    n_masks = masks.size // (int(p.sizes.shape[0] - 2) * int(p.sizes[1]) * B)
+    delta0 = host.aligned(np.full(n * B, 1e-3))
+    pass_args = (*arr, buf, masks, n_masks, delta0, np.zeros(n * B), np.zeros(3), np.zeros(B), 0.5 * p.dt, p.dt)
+    null = _null_pass(n * B)
+    real = jitcache.netb_address
+
+    def whole():
+        rs = host.simulate_batch(ps, B)
+        return rs[0].wall_s / rs[0].rhs_evals
+
+    def alone():
+        jitcache.netb_address = lambda *a: null.address
+        try:
+            return whole()
+        finally:
+            jitcache.netb_address = real
+
+    def pass_only():          # wall time, as the whole run's wall_s (the loop's own, without the host's setup)
+        k = 4 * many(5000)
+        t = time.perf_counter()
+        _pass_loop(k, addr, *pass_args)
+        return (time.perf_counter() - t) / k / B
+
+    _pass_loop(4, addr, *pass_args)
+    whole(), alone()
+    tw, tp, tn = [], [], []
+    for _ in range(reps):
+        tw.append(whole())
+        tp.append(pass_only())
+        tn.append(alone())
+    w, q, z = med(tw), med(tp), med(tn)
+    for label, t in (("batched whole run", w), ("its pass, minimal loop", q), ("the loop, null pass", z)):
+        print(f"{label:24s} {t * 1e6:6.3f} us   peak share {fl / t / peak * 100:5.1f} %")
+    print(f"outside the pass: {(w - q) * 1e6:.3f} us a seed, {100 * (w - q) / w:.0f} % of the whole run; "
+          f"whole / pass {w / q:.2f}x")
+
 def _composite_step(variant, depth, width, steps, backend="kernel"):
     """(microseconds per step without lambda_min's samples, seconds per lambda_min sample)."""
     from lbexp.core import composite
@@ -938,7 +1023,7 @@ def bench_composite(n_seeds=100):
 SECTIONS = {"profile": bench_profile, "rhs": bench_rhs, "net": bench_net, "weights": bench_weights, "sim": bench_sim, "overhead": bench_overhead, "sweep": bench_sweep,
             "memory": bench_memory, "table1": bench_table1, "compile": bench_compile, "startup": bench_startup,
             "batch": bench_batch, "ladder": bench_ladder, "factorial": bench_factorial, "resnet": bench_resnet,
-            "composite": bench_composite}
+            "composite": bench_composite, "roofline": bench_roofline}
 
 if __name__ == "__main__":
     if {"-h", "--help"} & set(sys.argv[1:]):
