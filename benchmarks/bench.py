@@ -68,6 +68,15 @@ def many(n):
     return max(2, int(n) // 10_000) if TINY else int(n)
 
 
+def seeds(n):
+    """A command-line section's seeds: n, or 2 in a tiny run."""
+    return 2 if TINY else n
+
+
+# a tiny run's runs are 0.2 s long, so that a section's whole command line runs in seconds
+SHORT_RUN = ["horizon=0.2"] if TINY else []
+
+
 def times(n):
     """How many times a measurement is repeated for its median: n, or 2 in a tiny run."""
     return 2 if TINY else n
@@ -352,20 +361,18 @@ def bench_net():
         cfg = compose(["offtraj.points=0", f"network.activation={act}"])
         p = problem.build(cfg, plant_of(cfg))
         passes = [_net_pass(p.sizes, p.act_code, v) for v in (False, True)]     # kept alive: the addresses
-        th2 = float(p.theta0 @ p.theta0)
         for label, mi in (("with masks", 0), ("without masks", p.masks.shape[0] - 1)):
-            def args(cf):
-                return (cf.address, 0, 0.3, p.x0, p.theta0, th2, p.masks, mi, 100.0, p.sizes, p.bias, p.ke, p.ks,
-                        p.theta_bar, np.zeros(codegen.buffer_size(p.sizes)))
+            def args(cf):                 # rhs's as the rhs section passes them, with this pass's address
+                return (cf.address, *_rhs_args(p, mi, p.theta_bar)[1:])
             with target.slp_vectorize():
                 same = [_rhs_loop(2000, *args(cf)) for cf in passes]
             assert same[0] == same[1], same
-            ts = ([], [])
-            for _ in range(15):
+            ts, reps = ([], []), many(100_000)
+            for _ in range(times(15)):
                 for cf, acc in zip(passes, ts):
                     t = time.perf_counter()
-                    _rhs_loop(100_000, *args(cf))
-                    acc.append((time.perf_counter() - t) / 100_000 * 1e6)
+                    _rhs_loop(reps, *args(cf))
+                    acc.append((time.perf_counter() - t) / reps * 1e6)
             print(f"{act:8s} {label:14s} lane by lane {med(ts[0]):5.2f} us   act_block {med(ts[1]):5.2f} us   "
                   f"ratio {med(ts[0]) / med(ts[1]):4.2f}x   (same result: checked)")
 
@@ -452,10 +459,11 @@ def bench_profile(reps=7, horizon=3.0):
     """Where one right-hand-side evaluation goes, by ablation of real runs (wall_s / rhs_evals of
     the compiled loop): each configuration differs from the paper's Dropout DNN run in one part,
     alternated, medians of `reps`. The differences are the parts' costs."""
+    reps, horizon = times(reps), (0.2 if TINY else horizon)
     print(f"## profile: one RHS evaluation of the paper network (670 weights), by ablation of real {horizon:g} s runs;")
     print(f"##          wall_s / rhs_evals, alternated, median of {reps} ({_clock()})")
-    base = ["offtraj.points=0", f"horizon={horizon}", "metrics.transient_end=1.0"]
-    runs = {"paper (full)": [], "projection off": ["projection=none"], "recording every 10 ms": ["record.interval=0.01"],
+    base = ["offtraj.points=0", f"horizon={horizon}", f"metrics.transient_end={round(horizon / 3, 2):g}"]
+    runs = {"paper (full)": [], "projection off": ["projection=none"], "recording every 1 ms": ["record.interval=1e-3"],
             "frozen (Gamma = 0)": ["variant=frozen"], "no network (feedback)": ["variant=feedback"]}
     cfgs = {k: compose(base + v) for k, v in runs.items()}
     for c in cfgs.values():
@@ -472,7 +480,7 @@ def bench_profile(reps=7, horizon=3.0):
     parts = {"network: forward, backward, theta_hat stage arithmetic": full - u["no network (feedback)"],
              "  of which the update law (backward pass, theta_hat)": full - u["frozen (Gamma = 0)"],
              "projection": full - u["projection off"],
-             "recording (every 1 ms against every 10 ms)": full - u["recording every 10 ms"],
+             "recording every 1 ms, beyond every 10 ms (the default)": u["recording every 1 ms"] - full,
              "plant, control law, x integration, the rest": u["no network (feedback)"]}
     for k, v in parts.items():
         print(f"{k:56s} {v:6.3f} us  {100 * v / full:5.1f} %")
@@ -599,11 +607,12 @@ def bench_compile():
 
 def bench_sweep(n_seeds=8):
     import pandas as pd
+    n_seeds = seeds(n_seeds)
     print(f"## sweep: lbexp run --multirun, paper configuration, {n_seeds} seeds, 2 workers (JIT cache warm)")
     d = tempfile.mkdtemp()
     _cli(["run", "offtraj.points=0", "horizon=0.1", "--store", f"{d}/warm"], d)     # warm the JIT cache
     ticks = _cpu_ticks()
-    wall = _cli(["run", "-m", f"seed=range(0,{n_seeds})", "runner.workers=2", "--store", f"{d}/s", "-q"], d)
+    wall = _cli(["run", "-m", f"seed=range(0,{n_seeds})", "runner.workers=2", *SHORT_RUN, "--store", f"{d}/s", "-q"], d)
     stolen = _stolen(ticks, wall)
     df = pd.read_parquet(f"{d}/s/summary")
     sim = df["wall_s"].sum() / 2
@@ -624,12 +633,15 @@ _PEAK_KIB = ("import resource\n"
              "        return resource.getrusage(resource.RUSAGE_SELF).ru_maxrss\n")
 
 
+SWEEP_HORIZON = 0.05 if TINY else 0.5
+
+
 def _sweep_peak(n_runs):
     """(wall s, parent MiB, largest worker MiB, rows stored, parent CPU s) of a short-horizon sweep."""
     import pandas as pd
     d = tempfile.mkdtemp()
     code = ("import resource, sys; from typer.testing import CliRunner; from lbexp.cli import app;"
-            f"r = CliRunner().invoke(app, ['run', '-m', 'horizon=0.5', 'solver.dt=1e-3', 'offtraj.points=0', "
+            f"r = CliRunner().invoke(app, ['run', '-m', 'horizon={SWEEP_HORIZON}', 'solver.dt=1e-3', 'offtraj.points=0', "
             f"'seed=range(0,{n_runs})', '--store', '{d}/s', '-q']); assert r.exit_code == 0, r.output;"
             "u = resource.getrusage(resource.RUSAGE_SELF);" + _PEAK_KIB +
             # the workers are the pool's fork server's children: only once the server has exited
@@ -647,16 +659,21 @@ def _sweep_peak(n_runs):
 
 def bench_memory():
     print("## memory: peak resident set size; per-run cost of a long sweep")
-    code = ("import lbexp.api as a; a.simulate(a.compose(['offtraj.points=0']));" + _PEAK_KIB + "print(peak())")
-    one = int(subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True).stdout)
-    print(f"one paper run (10 s, 1 ms samples), whole process: {one / 1024:.0f} MiB")
-    res = {n: _sweep_peak(n) for n in (100, 500)}
+    over = ["offtraj.points=0", *SHORT_RUN]
+    code = (f"import lbexp.api as a; c = a.compose({over!r}); a.simulate(c);" + _PEAK_KIB +
+            "print(peak(), c.horizon, c.record.interval)")
+    one, horizon, every = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True,
+                                         check=True).stdout.split()
+    print(f"one paper run ({float(horizon):g} s, samples every {float(every):g} s), whole process: "
+          f"{int(one) / 1024:.0f} MiB")
+    small, big = (4, 8) if TINY else (100, 500)
+    res = {n: _sweep_peak(n) for n in (small, big)}
     for n, (wall, parent, child, rows, sim) in res.items():
-        print(f"{n:4d}-run sweep (0.5 s horizon, 2 workers): {rows} rows in {wall:5.1f} s; parent {parent:.0f} MiB, "
+        print(f"{n:4d}-run sweep ({SWEEP_HORIZON:g} s horizon, 2 workers): {rows} rows in {wall:5.1f} s; parent {parent:.0f} MiB, "
               f"largest worker {child:.0f} MiB")
-    per_run = (res[500][4] - res[100][4]) / 400 * 1e3
+    per_run = (res[big][4] - res[small][4]) / (big - small) * 1e3
     print(f"marginal parent CPU per run (composition share, unpickling, summary row, trajectory and config "
-          f"writes; runs 101..500): {per_run:.1f} ms")
+          f"writes; runs {small + 1}..{big}): {per_run:.1f} ms")
 
 
 def _table1(d, label, n_seeds, extra=(), env=None):
@@ -664,7 +681,7 @@ def _table1(d, label, n_seeds, extra=(), env=None):
     store = f"{d}/table1-{label}"
     t, ticks = time.perf_counter(), _cpu_ticks()
     out = subprocess.run([sys.executable, "-m", "lbexp", "run", "-m", "experiment=paper_table1",
-                          f"seed=range(0,{n_seeds})", "runner.workers=2", *extra, "--store", store, "-q"],
+                          f"seed=range(0,{n_seeds})", "runner.workers=2", *SHORT_RUN, *extra, "--store", store, "-q"],
                          capture_output=True, text=True, cwd=d, env={**os.environ, **(env or {})})
     wall = time.perf_counter() - t
     if out.returncode:
@@ -679,6 +696,9 @@ def _table1(d, label, n_seeds, extra=(), env=None):
 
 
 def bench_table1(n_seeds=30, big=100):
+    """A tiny run leaves out the cold-cache sweep: its compilations take minutes, whatever the size
+    (the compile section, and tests/test_bench.py's slow test, time them)."""
+    n_seeds, big = seeds(n_seeds), seeds(big) + 1
     print(f"## table1: lbexp run --multirun experiment=paper_table1 'seed=range(0,{n_seeds})', 2 workers: seed-batched")
     print("##         (solver.batch=auto) and single-seed (solver.batch=1), warm caches, then batched on empty caches,")
     print(f"##         and batched at {big} seeds")
@@ -690,7 +710,8 @@ def bench_table1(n_seeds=30, big=100):
     ideal = len(df1) * float(df1["wall_s"].median()) / 2
     print(f"batched wall / single-seed wall = {wb / w1:.2f}; batched wall / (runs x median single-seed wall_s / 2 "
           f"workers = {ideal:.1f} s) = {wb / ideal:.2f} (issue 15's target: 0.30)")
-    _table1(d, "batched, cold cache", n_seeds, env={"LBEXP_KERNEL_DIR": f"{d}/k", "NUMBA_CACHE_DIR": f"{d}/nc"})
+    if not TINY:
+        _table1(d, "batched, cold cache", n_seeds, env={"LBEXP_KERNEL_DIR": f"{d}/k", "NUMBA_CACHE_DIR": f"{d}/nc"})
     _table1(d, f"batched, warm, {big} seeds", big)
 
 
@@ -698,12 +719,14 @@ def bench_ladder(n_seeds=100, select=10):
     """The attribution ladder as the README runs it (issue 22's budget: 5 minutes on 2 cores, warm caches),
     and what of its wall is not simulation: most of its runs take milliseconds."""
     import pandas as pd
+    n_seeds, select = seeds(n_seeds), min(select, seeds(n_seeds))
     print(f"## ladder: lbexp run --multirun experiment=authors_ladder 'seed=range(0,{n_seeds})' && "
           f"lbexp report ladder --select {select}, 2 workers, warm caches")
     d = tempfile.mkdtemp()
-    _cli(["run", "-m", "experiment=authors_ladder", "seed=0", "--store", f"{d}/warm", "-q"], d)    # warm every shape
+    _cli(["run", "-m", "experiment=authors_ladder", "seed=0", *SHORT_RUN, "--store", f"{d}/warm", "-q"], d)    # warm every shape
     t, ticks = time.perf_counter(), _cpu_ticks()
-    run = _cli(["run", "-m", "experiment=authors_ladder", f"seed=range(0,{n_seeds})", "--store", f"{d}/s", "-q"], d)
+    run = _cli(["run", "-m", "experiment=authors_ladder", f"seed=range(0,{n_seeds})", *SHORT_RUN, "--store", f"{d}/s",
+                "-q"], d)
     rep = _cli(["report", "ladder", "--select", str(select), "--store", f"{d}/s", "--out", f"{d}/r"], d)
     wall = time.perf_counter() - t
     stolen = _stolen(ticks, wall) + f"; {_clock()} after"
@@ -720,11 +743,13 @@ def bench_resnet(n_seeds=100):
     """The Lb-ResNet's comparison and its report (issue 33's budget: 10 minutes on 2 cores), from an
     empty store, with the caches as they are (a cold kernel cache adds the compilations)."""
     import pandas as pd
+    n_seeds = seeds(n_seeds)
     print(f"## resnet: lbexp run --multirun experiment=resnet_main 'seed=range(0,{n_seeds})' && lbexp report resnet, "
           "2 workers")
     d = tempfile.mkdtemp()
     t, ticks = time.perf_counter(), _cpu_ticks()
-    run = _cli(["run", "-m", "experiment=resnet_main", f"seed=range(0,{n_seeds})", "--store", f"{d}/s", "-q"], d)
+    run = _cli(["run", "-m", "experiment=resnet_main", f"seed=range(0,{n_seeds})", *SHORT_RUN, "--store", f"{d}/s",
+                "-q"], d)
     rep = _cli(["report", "resnet", "--store", f"{d}/s", "--out", f"{d}/r"], d)
     wall = time.perf_counter() - t
     df = pd.read_parquet(f"{d}/s/summary")
@@ -736,12 +761,14 @@ def bench_resnet(n_seeds=100):
 def bench_factorial(n_seeds=30):
     """The 2^5 factorial over the authors' choices (issue 30's budget: 15 minutes on 2 cores warm) and its
     report: experiment=authors_factorial at n_seeds seeds, then lbexp report factorial."""
+    n_seeds = seeds(n_seeds)
     print(f"## factorial: lbexp run --multirun experiment=authors_factorial 'seed=range(0,{n_seeds})' && "
           "lbexp report factorial, 2 workers, warm caches")
     d = tempfile.mkdtemp()
-    _cli(["run", "-m", "experiment=authors_factorial", "seed=0", "--store", f"{d}/warm", "-q"], d)   # warm every shape
+    _cli(["run", "-m", "experiment=authors_factorial", "seed=0", *SHORT_RUN, "--store", f"{d}/warm", "-q"], d)   # warm every shape
     t, ticks = time.perf_counter(), _cpu_ticks()
-    run = _cli(["run", "-m", "experiment=authors_factorial", f"seed=range(0,{n_seeds})", "--store", f"{d}/s", "-q"], d)
+    run = _cli(["run", "-m", "experiment=authors_factorial", f"seed=range(0,{n_seeds})", *SHORT_RUN, "--store", f"{d}/s",
+                "-q"], d)
     rep = _cli(["report", "factorial", "--store", f"{d}/s", "--out", f"{d}/r"], d)
     wall = time.perf_counter() - t
     print(f"sweep {run:5.1f} s + report {rep:4.1f} s = {wall:5.1f} s for {40 * n_seeds} runs; "
@@ -780,25 +807,26 @@ def _startup_store(n=1000):
 def bench_startup(reps=7):
     """Wall time of the commands a user types most, in fresh processes, beside `python -c pass`
     (the interpreter's own start) and `import numba` (what the commands must not pay)."""
+    reps, n = times(reps), (50 if TINY else 1000)
     print("## startup: fresh processes, medians of", reps)
-    store = str(_startup_store())
+    store = str(_startup_store(n))
     exe = [sys.executable, "-m", "lbexp"]
     cases = [("python -c pass", [sys.executable, "-c", "pass"]),
              ("python -c 'import numba'", [sys.executable, "-c", "import numba"]),
              ("lbexp --help", exe + ["--help"]), ("lbexp run --help", exe + ["run", "--help"]),
-             ("lbexp ls, 1000-run store", exe + ["ls", "--store", store]),
-             ("lbexp verify, 1000-run store", exe + ["verify", "--store", store])]
-    times = {label: [] for label, _ in cases}
+             (f"lbexp ls, {n}-run store", exe + ["ls", "--store", store]),
+             (f"lbexp verify, {n}-run store", exe + ["verify", "--store", store])]
+    took = {label: [] for label, _ in cases}
     for _ in range(reps):                      # alternated, so that a busy minute hits every case alike
         for label, cmd in cases:
             t = time.perf_counter()
             out = subprocess.run(cmd, capture_output=True, text=True)
-            times[label].append(time.perf_counter() - t)
+            took[label].append(time.perf_counter() - t)
             if out.returncode:
                 sys.exit(f"{label} failed: {out.stdout[-300:]}{out.stderr[-300:]}")
-    base = med(times["python -c pass"])
+    base = med(took["python -c pass"])
     for label, _ in cases:
-        print(f"{label:30s} {med(times[label]):6.3f} s   ({med(times[label]) - base:+.3f} s beside python -c pass)")
+        print(f"{label:30s} {med(took[label]):6.3f} s   ({med(took[label]) - base:+.3f} s beside python -c pass)")
 
 
 @njit(error_model="numpy")
@@ -1003,19 +1031,20 @@ def _composite_step(variant, depth, width, steps, backend="kernel"):
 
 
 def bench_composite(n_seeds=100):
-    print(f"## composite: the composite Lb-DNN's Euler step, kernel, median of 3 ({_clock()})")
-    for depth, width, steps in ((5, 5, 2000), (10, 10, 100)):
-        comp = [_composite_step("comp_composite", depth, width, steps) for _ in range(3)]
-        trad = [_composite_step("comp_traditional", depth, width, steps)[0] for _ in range(3)]
+    n_seeds, k = seeds(n_seeds), times(3)
+    print(f"## composite: the composite Lb-DNN's Euler step, kernel, median of {k} ({_clock()})")
+    for depth, width, steps in ((5, 5, many(2000)), (10, 10, many(100))):
+        comp = [_composite_step("comp_composite", depth, width, steps) for _ in range(k)]
+        trad = [_composite_step("comp_traditional", depth, width, steps)[0] for _ in range(k)]
         c, lam = med([x for x, _ in comp]), med([y for _, y in comp])
         print(f"{depth:2d} x {width:<2d} composite {c:9.1f} us/step   traditional {med(trad):7.1f} us/step   ratio "
               f"{c / med(trad):6.1f}x   lambda_min(Gamma) {lam * 1e3:7.1f} ms a sample (about 21 a run)")
-    ref = _composite_step("comp_composite", 5, 5, 100, backend="reference")[0]
-    ker = med([_composite_step("comp_composite", 5, 5, 2000)[0] for _ in range(3)])
+    ref = _composite_step("comp_composite", 5, 5, many(100), backend="reference")[0]
+    ker = med([_composite_step("comp_composite", 5, 5, many(2000))[0] for _ in range(k)])
     print(f" 5 x 5  reference {ref:9.1f} us/step   kernel {ker:7.1f} us/step   ratio {ref / ker:6.0f}x")
     with tempfile.TemporaryDirectory() as d:
-        wall = _cli(["run", "--multirun", "experiment=composite_main", f"seed=range(0,{n_seeds})", "--store",
-                     f"{d}/runs", "-q"], d)
+        wall = _cli(["run", "--multirun", "experiment=composite_main", f"seed=range(0,{n_seeds})", *SHORT_RUN,
+                     "--store", f"{d}/runs", "-q"], d)
         print(f"experiment=composite_main, {n_seeds} seeds x 5 arms, 2 workers: {wall:.0f} s from the command to the "
               "last record")
 
