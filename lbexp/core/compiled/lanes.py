@@ -138,7 +138,8 @@ def bwd_layer(typingctx, th, buf, dcur, dnext, w0, kth, P, Q, sc, gn, base, La, 
         P[i] = w0[i] + c (final ? kth[i] + g : g),    Q[i] = first ? g : kth[i] + 2 g,
     which is rk4_stage's update for the next stage (P = ths, Q = kth), rk4_final's (P = theta,
     final, Q a scratch), Euler's (P = theta, c = dt, first), or dth alone (Q = dth, first, P a
-    scratch), operation for operation. gn row 0 = (gfirst ? 0 : gn) + ||v||^2 ||d||^2, this layer's
+    scratch), operation for operation. A scratch is not written: Q at the final stage, P where c = 0
+    (so `final` with `first` is not a case). gn row 0 = (gfirst ? 0 : gn) + ||v||^2 ||d||^2, this layer's
     share of ||dth||^2 (exact for an outer product; the loops bound theta_hat's norm with it).
     Each weight is read before it is written, so P may be th itself."""
     arrays = (th, buf, dcur, dnext, w0, kth, P, Q, sc, gn)
@@ -152,9 +153,9 @@ def bwd_layer(typingctx, th, buf, dcur, dnext, w0, kth, P, Q, sc, gn, base, La, 
         T, U, D, N, W, K, Pr, Qr, _, G = (_Rows(builder, _data(context, builder, signature.args[i], args[i]), B_)
                                           for i in range(10))
         scal = _data(context, builder, signature.args[8], args[8])
-        c, first, final = (_splat(builder, builder.load(builder.gep(scal, [_I64(k)])), B_) for k in range(3))
+        c0, first0, final0 = (builder.load(builder.gep(scal, [_I64(k)])) for k in range(3))
+        c = _splat(builder, c0, B_)
         zero, two = _const(B_, 0.0), _const(B_, 2.0)
-        is_first, is_final = builder.fcmp_ordered("!=", first, zero), builder.fcmp_ordered("!=", final, zero)
         small = Lb_ <= COLUMNS
         ds = [D.load(cur_ + b) for b in range(Lb_)] if small else None
         sd = zero
@@ -162,26 +163,52 @@ def bwd_layer(typingctx, th, buf, dcur, dnext, w0, kth, P, Q, sc, gn, base, La, 
             d = ds[b] if small else D.load(cur_ + b)
             sd = builder.fadd(sd, builder.fmul(d, d))
         sa = cgutils.alloca_once_value(builder, zero)
-        with cgutils.for_range(builder, _I64(La_)) as loop:
-            a = loop.index
-            v = U.load(builder.add(a, _I64(ain_)))
-            builder.store(builder.fadd(builder.load(sa), builder.fmul(v, v)), sa)
-            r = builder.add(builder.mul(a, _I64(Lb_)), _I64(base_))
-            acc = zero
-            for b in range(Lb_):
-                d = ds[b] if small else D.load(cur_ + b)
-                i = _add(builder, r, b)
-                g = builder.fmul(v, d)
+
+        def rows(kind):
+            """The loop over the layer's rows for one kind of stage, each storing only what its stage
+            uses: `first` P = w0 + c g, Q = g (kth not read); `dth` Q = g alone (c = 0: P would be a
+            scratch); `middle` P = w0 + c g, Q = kth + 2 g; `final` P = w0 + c (kth + g) (Q would be
+            a scratch). The select the generic body made per weight picked these same expressions."""
+            with cgutils.for_range(builder, _I64(La_)) as loop:
+                a = loop.index
+                v = U.load(builder.add(a, _I64(ain_)))
+                builder.store(builder.fadd(builder.load(sa), builder.fmul(v, v)), sa)
+                r = builder.add(builder.mul(a, _I64(Lb_)), _I64(base_))
+                acc = zero
+                for b in range(Lb_):
+                    d = ds[b] if small else D.load(cur_ + b)
+                    i = _add(builder, r, b)
+                    g = builder.fmul(v, d)
+                    if nxt_ >= 0:
+                        acc = builder.fadd(acc, builder.fmul(T.load(i), d))
+                    if kind == "dth":
+                        Qr.store(g, i)
+                        continue
+                    k = K.load(i) if kind in ("middle", "final") else None
+                    w = builder.fadd(k, g) if kind == "final" else g
+                    Pr.store(builder.fadd(W.load(i), builder.fmul(c, w)), i)
+                    if kind == "first":
+                        Qr.store(g, i)
+                    elif kind == "middle":
+                        Qr.store(builder.fadd(k, builder.fmul(two, g)), i)
                 if nxt_ >= 0:
-                    acc = builder.fadd(acc, builder.fmul(T.load(i), d))
-                k = K.load(i)
-                w = builder.select(is_final, builder.fadd(k, g), g)
-                q = builder.select(is_first, g, builder.fadd(k, builder.fmul(two, g)))
-                y = builder.fadd(W.load(i), builder.fmul(c, w))
-                Pr.store(y, i)
-                Qr.store(q, i)
-            if nxt_ >= 0:
-                N.store(builder.fmul(U.load(builder.add(a, _I64(dphi_))), acc), builder.add(a, _I64(nxt_)))
+                    N.store(builder.fmul(U.load(builder.add(a, _I64(dphi_))), acc), builder.add(a, _I64(nxt_)))
+
+        # one branch a layer on the stage's kind, taken the same way by every weight: the per-weight
+        # selects (a masked add and a masked move each) and the kth loads of stage 0 are gone
+        with builder.if_else(builder.fcmp_ordered("!=", final0, _F64(0.0))) as (final, other):
+            with final:
+                rows("final")
+            with other:
+                with builder.if_else(builder.fcmp_ordered("!=", first0, _F64(0.0))) as (first, middle):
+                    with first:
+                        with builder.if_else(builder.fcmp_ordered("==", c0, _F64(0.0))) as (only, update):
+                            with only:
+                                rows("dth")
+                            with update:
+                                rows("first")
+                    with middle:
+                        rows("middle")
         share = builder.fmul(builder.load(sa), sd)
         G.store(share if gfirst_ else builder.fadd(G.load(0), share), 0)
         return context.get_dummy_value()
