@@ -105,22 +105,25 @@ def fwd_layer(typingctx, th, buf, masks, mo, out, base, La, Lb, ain, aout, dout,
                 for k in range(w):
                     z = builder.load(accs[k])
                     builder.store(builder.fadd(z, builder.fmul(T.load(_add(builder, r, k)), v)), accs[k])
-            for k in range(w):
-                c = c0 + k
-                z = builder.load(accs[k])
-                if kind_ == 2:
-                    Out.store(z, c)
-                    continue
-                scaled = z if code_ == 0 else builder.fmul(_const(B_, 0.5), z)   # codegen.ACT's scaled z
-                t = tanh_ir(builder, scaled)
-                if kind_ == 1:
-                    U.store(z, aout_ + c)
-                    U.store(t, dout_ + c)
-                    continue
+            for k in range(w):       # z parked in its phi slot (the output row, for the output layer)
+                (Out.store(builder.load(accs[k]), c0 + k) if kind_ == 2 else
+                 U.store(builder.load(accs[k]), aout_ + c0 + k))
+        if kind_ == 2:
+            return context.get_dummy_value()
+        # the activation in one rolled loop over the layer's columns: a copy of the tanh's operations
+        # for each of 12 columns in flight spilled registers (and made the pass's code 12 times longer)
+        with cgutils.for_range(builder, _I64(Lb_)) as loop:
+            c = loop.index
+            z = U.load(builder.add(c, _I64(aout_)))
+            scaled = z if code_ == 0 else builder.fmul(_const(B_, 0.5), z)   # codegen.ACT's scaled z
+            t = tanh_ir(builder, scaled)
+            if kind_ == 1:
+                U.store(t, builder.add(c, _I64(dout_)))       # z stays where it is
+            else:
                 phi, dphi = phi_dphi(builder, code_, t)
-                m = M.load(builder.add(mrow0, _I64(c)))
-                U.store(builder.fmul(m, phi), aout_ + c)
-                U.store(builder.fmul(m, dphi), dout_ + c)
+                m = M.load(builder.add(mrow0, c))
+                U.store(builder.fmul(m, phi), builder.add(c, _I64(aout_)))
+                U.store(builder.fmul(m, dphi), builder.add(c, _I64(dout_)))
         return context.get_dummy_value()
     if kind_ == 0 and code_ not in VECTOR_CODES:
         return None
