@@ -152,6 +152,11 @@ def _simulate(f_fn, xd_fn, xdd_fn, net, plant_code, sizes, bias, x0, theta0, mas
                 lanes.dot(TH, TH, s2x, B)
                 T2 = s2x
                 near = fusion.may_act(T2, theta_bar, live, B)
+                if st == 0:                # TH is theta_hat: keep its norm, and bound from it, not from the
+                    for s in range(B):     # drifting bound (refreshed otherwise only at the samples)
+                        th2[s] = s2x[s]
+                    fusion.norm_bounds(th2, nb)
+                    exact = True
             # the last sample's evaluation updates nothing; a fixed run's weights take kernel._simulate's path
             fuse = fuse_on and not fixed and k < n_steps and not near
             if fuse:
