@@ -970,8 +970,11 @@ def bench_roofline(reps=7):
     null = _null_pass(n * B)
     real = jitcache.netb_address
 
-    def whole():
-        rs = host.simulate_batch(ps, B)
+    feedback = [problem.build(c, plant_of(c)) for c in (compose([f"horizon={horizon}", "offtraj.points=0",
+                                                                  "variant=feedback", f"seed={s}"]) for s in range(B))]
+
+    def whole(problems=ps):
+        rs = host.simulate_batch(problems, B)
         return rs[0].wall_s / rs[0].rhs_evals
 
     def alone():
@@ -988,15 +991,17 @@ def bench_roofline(reps=7):
         return (time.perf_counter() - t) / k / B
 
     _pass_loop(4, addr, *pass_args)
-    whole(), alone()
-    tw, tp, tn = [], [], []
+    whole(), alone(), whole(feedback)
+    tw, tp, tn, tf = [], [], [], []
     for _ in range(reps):
         tw.append(whole())
         tp.append(pass_only())
         tn.append(alone())
+        tf.append(whole(feedback))
     w, q, z = med(tw), med(tp), med(tn)
     for label, t in (("batched whole run", w), ("its pass, minimal loop", q), ("the loop, null pass", z)):
         print(f"{label:24s} {t * 1e6:6.3f} us   peak share {fl / t / peak * 100:5.1f} %")
+    print(f"{'feedback only (no net)':24s} {med(tf) * 1e6:6.3f} us   (variant=feedback: the loop without a network)")
     print(f"outside the pass: {(w - q) * 1e6:.3f} us a seed, {100 * (w - q) / w:.0f} % of the whole run; "
           f"whole / pass {w / q:.2f}x")
 
