@@ -220,3 +220,42 @@ def test_a_merged_part_that_names_itself_replaces_nothing(store):
     assert len(Store(store).runs()) == 1
     v = invoke("verify", "--store", store)
     assert v.exit_code != 0 and "lbexp.replaces" in v.output, v.output
+
+
+# --- symbolic links: every write stays inside the store (issue 46) ----------------------------------
+def _snapshot(d):
+    return sorted((p.name, p.read_bytes()) for p in d.iterdir())
+
+
+@pytest.mark.parametrize("table", ["claims", "trajectories", "configs", "summary", "tags"])
+@pytest.mark.parametrize("command", ["run", "tag"])
+def test_a_writer_refuses_a_store_whose_directory_is_a_symbolic_link(store, tmp_path, table, command):
+    outside = tmp_path / "outside"
+    outside.mkdir()
+    # files a careless cleanup would take: a stale claim of a dead process, a temporary of one
+    (outside / "0123456789abcdef").write_text("999999@" + __import__("socket").gethostname())
+    (outside / ".tmp-999999-0123abcd-x.parquet").write_text("x")
+    (outside / "precious").write_text("keep")
+    rid = Store(store).summary()["run_id"][0]
+    real = store / table
+    real.rename(store / f"{table}.moved")
+    real.symlink_to(outside, target_is_directory=True)
+    before, tree = _snapshot(outside), _tree(store)
+    args = ("run", *TINY, "seed=5") if command == "run" else ("tag", rid, "k=v")
+    r = invoke(*args, "--store", store)
+    assert r.exit_code == 2 and len(r.output.strip().splitlines()) == 1, r.output
+    if not (command == "tag" and table == "summary"):     # there the run id is looked up first, and not found
+        assert f"{real} is a symbolic link" in r.output, r.output
+    assert _snapshot(outside) == before and _tree(store) == tree
+    code, out = _verify(store)
+    assert code == 1 and f"{real}: a symbolic link" in out
+
+
+def test_a_lock_that_is_a_dangling_symbolic_link_is_refused_and_creates_nothing(store, tmp_path):
+    target = tmp_path / "nowhere" / "created"
+    (store / ".lock").symlink_to(target)
+    r = invoke("compact", "--store", store)
+    assert r.exit_code == 2 and ".lock is a symbolic link" in r.output, r.output
+    assert not target.parent.exists()
+    code, out = _verify(store)
+    assert code == 1 and ".lock: a symbolic link" in out

@@ -41,6 +41,22 @@ LABEL_SCHEMA = pa.schema([("run_id", pa.string()), ("study", pa.string()), ("var
 TAG_SCHEMA = pa.schema([("run_id", pa.string()), ("key", pa.string()), ("value", pa.string()),
                         ("at", pa.string())])
 TMP = ".tmp-"
+# every directory lbexp writes into: a symbolic link among them would take writes (and the removal of
+# stale claims) outside the store, so a writer refuses it and verify reports it (links_out)
+WRITTEN_DIRS = SUBDIRS + ("tune",)
+
+
+def links_out(root):
+    """The store's directories that are symbolic links, or exist and are not directories, each with
+    what it is: [(path, why)]. Nothing below them is looked at."""
+    out = []
+    for d in WRITTEN_DIRS:
+        p = Path(root) / d
+        if p.is_symlink():
+            out.append((p, f"a symbolic link (to {os.readlink(p)})"))
+        elif p.exists() and not p.is_dir():
+            out.append((p, "not a directory"))
+    return out
 HOST = socket.gethostname()
 # the names lbexp itself writes: a temporary '.tmp-<pid>-<8 hex>-<name>', a table part; a name read from
 # a store (a merged part's metadata, a temporary's pid) is trusted only if it is one of these

@@ -12,6 +12,7 @@ How files are written, and made durable: store/files.py and store/run_files.py.
 
 import contextlib
 import datetime
+import errno
 import fcntl
 import os
 import time
@@ -37,6 +38,7 @@ from .files import (
     TMP,
     atomic_write,
     layout,
+    links_out,
     merged_from,
     read_part,
     tmp_owner,
@@ -77,6 +79,7 @@ class Store:
 
     # -- writing --------------------------------------------------------------------------------
     def open_for_writing(self):
+        self.refuse_links()
         try:
             for d in SUBDIRS:
                 (self.root / d).mkdir(parents=True, exist_ok=True)
@@ -92,6 +95,12 @@ class Store:
         self.claims.clean()
         maintenance.finish_merges(self)
         return self
+
+    def refuse_links(self):
+        """Refuse a store whose directories are symbolic links: lbexp writes only inside the store."""
+        for p, why in links_out(self.root):
+            raise UserError(f"{p} is {why}: lbexp writes only inside a store; make it a directory of the "
+                            "store (lbexp verify lists what else is wrong)", "--store")
 
     @contextlib.contextmanager
     def writing(self):
@@ -147,7 +156,14 @@ class Store:
     def lock(self, name=".lock"):
         """An exclusive lock, held while the returned file is open: the store's, for rewrites
         (compact, delete), or another one by name (CLAIMS_LOCK)."""
-        fh = open(self.root / name, "a+")
+        self.refuse_links()
+        path = self.root / name
+        try:          # never through a symbolic link: a dangling one would create its target outside
+            fd = os.open(path, os.O_RDWR | os.O_CREAT | os.O_APPEND | os.O_NOFOLLOW, 0o644)
+        except OSError as exc:
+            why = "is a symbolic link" if exc.errno == errno.ELOOP else f"cannot be opened: {exc.strerror}"
+            raise UserError(f"{path} {why}: lbexp locks only files of its own inside a store", "--store") from None
+        fh = os.fdopen(fd, "a+")
         fcntl.flock(fh, fcntl.LOCK_EX)
         return fh
 

@@ -27,6 +27,7 @@ from .files import (
     TAG_SCHEMA,
     TMP,
     castable,
+    links_out,
     load_yaml,
     missing_keys,
     read_text,
@@ -112,10 +113,17 @@ def _untrusted(store, problems):
 def _unknown(store, problems):
     """Files lbexp does not write: reported, left alone, never read as ours."""
     top = set(SUBDIRS) | {MARKER, "tune"}
+    links = {p.name for p, _ in links_out(store.root)}
+    for p, why in links_out(store.root):
+        problems.append(f"{p}: {why}: lbexp writes only inside a store, and a writer refuses this one")
     for p in sorted(store.root.iterdir()):
         if p.name not in top and not p.name.startswith("."):
             problems.append(f"{p}: not a file lbexp writes: left alone")
+        elif p.name.startswith(".lock") and p.is_symlink():
+            problems.append(f"{p}: a symbolic link where lbexp keeps a lock: a writer refuses it")
     for d in SUBDIRS:
+        if d in links:
+            continue
         for p in sorted((store.root / d).iterdir()) if (store.root / d).is_dir() else ():
             if p.name.startswith(TMP):
                 if tmp_owner(p.name) is None:
@@ -123,7 +131,7 @@ def _unknown(store, problems):
             elif not p.name.startswith(".") and not _ours(d, p):
                 problems.append(f"{p}: not a file lbexp writes: left alone")
     tune = store.root / "tune"
-    if tune.is_dir():
+    if tune.is_dir() and "tune" not in links:
         for p in sorted(tune.iterdir()):
             if not (p.name in TUNE_FILES or p.name.startswith(".")
                     or (p.name.startswith("fair-") and p.name.endswith(".json"))):
