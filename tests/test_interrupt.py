@@ -99,3 +99,55 @@ def test_a_ctrl_c_caught_after_passing_through_exec_exits_130(tmp_path):
     if unfixed.returncode == 130:
         pytest.skip("this interpreter does not end by SIGINT after such a Ctrl-C: nothing to fix here")
     assert unfixed.returncode == -signal.SIGINT
+
+
+# --- a report is written whole or not at all (report/staging.py; issue 46) ---------------------------
+def test_a_report_interrupted_while_written_leaves_its_directory_as_it_was(tmp_path):
+    from lbexp.report.staging import written
+    out = tmp_path / "rep"
+    out.mkdir()
+    (out / "table1.md").write_text("the report before")
+    (out / "mine.txt").write_text("a file of the user's")
+
+    def half(d):
+        (d / "table1.md").write_text("half of the new one")
+        raise KeyboardInterrupt
+
+    with pytest.raises(KeyboardInterrupt):
+        written(half, out)
+    assert (out / "table1.md").read_text() == "the report before"
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["rep"]          # no temporary left behind
+
+    def whole(d):
+        (d / "table1.md").write_text("the new one")
+        (d / "fig").mkdir()
+        (d / "fig" / "a.png").write_bytes(b"png")
+        return [f"wrote {d / 'table1.md'}"]
+
+    assert written(whole, out) == [f"wrote {out / 'table1.md'}"]
+    assert (out / "table1.md").read_text() == "the new one" and (out / "fig" / "a.png").read_bytes() == b"png"
+    assert (out / "mine.txt").read_text() == "a file of the user's"
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["rep"]
+
+
+def test_sigterm_during_report_paper_exits_130_and_keeps_the_old_report(tmp_path):
+    store, out = tmp_path / "runs", tmp_path / "rep"
+    r = CliRunner().invoke(app, ["run", "-m", "horizon=0.3", "solver.dt=1e-3", "offtraj.points=0",
+                                 "experiment=paper_table1", "seed=range(0,3)", "runner.executor=serial",
+                                 "--store", str(store), "-q"])
+    assert r.exit_code == 0, r.output
+    out.mkdir()
+    (out / "table1.md").write_text("the report before")
+    proc = subprocess.Popen([sys.executable, "-m", "lbexp", "report", "paper", "--store", str(store), "--out", str(out)],
+                            stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    deadline = time.time() + 120
+    while time.time() < deadline and not list(tmp_path.glob(".tmp-*-rep")):    # the report is being written
+        assert proc.poll() is None, proc.communicate()
+        time.sleep(0.005)
+    proc.send_signal(signal.SIGTERM)
+    _, err = proc.communicate(timeout=120)
+    if proc.returncode == 0:
+        pytest.skip("the report finished before the signal arrived")
+    assert proc.returncode == 130 and "interrupted: the output directory is as it was" in err, err
+    assert (out / "table1.md").read_text() == "the report before"
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["rep", "runs"]

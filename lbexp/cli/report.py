@@ -7,6 +7,7 @@ import typer
 
 from ..errors import UserError
 from ..report import levels
+from ..report.staging import written
 from .app import (
     DEFAULT_STORE,
     FormatOpt,
@@ -20,8 +21,11 @@ from .app import (
     report_app,
 )
 
+# what an interrupted report keeps (report/staging.py)
+KEPT = "the output directory is as it was"
 
-@command(help="What differs between two runs: config keys, metrics, trajectories (an overlay figure).")
+
+@command(interrupted=KEPT, help="What differs between two runs: config keys, metrics, trajectories (an overlay figure).")
 def diff(
     a: Annotated[str, typer.Argument(help="A run_id (a unique prefix will do).")],
     b: Annotated[str, typer.Argument(help="Another run_id.")],
@@ -32,17 +36,19 @@ def diff(
     from ..report.runs import diff as run_diff
     if not tol >= 0:
         raise UserError(f"must be >= 0, got {tol}", "--tol")
-    echo_lines(run_diff(open_store(store), a, b, out, tol))
+    st = open_store(store)
+    echo_lines(written(lambda d: run_diff(st, a, b, d, tol), out))
 
 
-@command(help="The trajectories of one or more runs, overlaid: ||e||, ||f - Phi_hat||, ||u||, ||theta_hat||.")
+@command(interrupted=KEPT, help="The trajectories of one or more runs, overlaid: ||e||, ||f - Phi_hat||, ||u||, ||theta_hat||.")
 def plot(
     run_ids: Annotated[List[str], typer.Argument(help="Run ids (unique prefixes will do).")],
     store: StoreOpt = DEFAULT_STORE,
     out: Annotated[Path, typer.Option(help="Directory for the figure and its CSV.")] = Path("reports/plot"),
 ):
     from ..report.runs import plot as run_plot
-    echo_lines(run_plot(open_store(store), run_ids, out))
+    st = open_store(store)
+    echo_lines(written(lambda d: run_plot(st, run_ids, d), out))
 
 
 @command(help="One study against another, paired by seed (and --pair-by keys): per metric the improvement of "
@@ -135,17 +141,18 @@ def power(
                + (f"{least:.1f} %" if math.isfinite(least) else f"none up to {POWER_EFFECT_MAX:g} %"))
 
 
-@command(report_app, "paper", help="Table I and Figures 2-4 over seeds, from the store.")
+@command(report_app, "paper", interrupted=KEPT, help="Table I and Figures 2-4 over seeds, from the store.")
 def report_paper(
     store: StoreOpt = DEFAULT_STORE,
     study: Annotated[str, typer.Option(help="Study holding the paper_table1 runs.")] = "paper_table1",
     out: Annotated[Path, typer.Option(help="Output directory.")] = Path("reports/paper"),
 ):
     from ..report.paper import write_paper_report
-    echo_lines(write_paper_report(open_store(store), study, out))
+    st = open_store(store)
+    echo_lines(written(lambda d: write_paper_report(st, study, d), out))
 
 
-@command(report_app, "ladder", help="The attribution ladder (experiment=authors_ladder): the authors' code to lbexp's "
+@command(report_app, "ladder", interrupted=KEPT, help="The attribution ladder (experiment=authors_ladder): the authors' code to lbexp's "
                                     "defaults, one change per rung.")
 def report_ladder(
     store: StoreOpt = DEFAULT_STORE,
@@ -156,10 +163,11 @@ def report_ladder(
                                                 "(left out where the store has none).")] = "authors_factorial",
 ):
     from ..report.ladder import write_ladder_report
-    echo_lines(write_ladder_report(open_store(store), study, out, select, factorial))
+    st = open_store(store)
+    echo_lines(written(lambda d: write_ladder_report(st, study, d, select, factorial), out))
 
 
-@command(report_app, "resnet", help="The Lb-ResNet's claim over the fully connected network (experiment=resnet_main), "
+@command(report_app, "resnet", interrupted=KEPT, help="The Lb-ResNet's claim over the fully connected network (experiment=resnet_main), "
                                     "paired by seed and under the code's best-of-N selection.")
 def report_resnet(
     store: StoreOpt = DEFAULT_STORE,
@@ -167,10 +175,11 @@ def report_resnet(
     out: Annotated[Path, typer.Option(help="Output directory.")] = Path("reports/resnet"),
 ):
     from ..report.resnet import write_resnet_report
-    echo_lines(write_resnet_report(open_store(store), study, out))
+    st = open_store(store)
+    echo_lines(written(lambda d: write_resnet_report(st, study, d), out))
 
 
-@command(report_app, "composite", help="The composite Lb-DNN's Table I over seeds (experiment=composite_main), "
+@command(report_app, "composite", interrupted=KEPT, help="The composite Lb-DNN's Table I over seeds (experiment=composite_main), "
                                        "its claims paired by seed beside the paper's single run.")
 def report_composite(
     store: StoreOpt = DEFAULT_STORE,
@@ -180,10 +189,11 @@ def report_composite(
                                                            "(experiment=composite_arch).")] = None,
 ):
     from ..report.composite import write_composite_report
-    echo_lines(write_composite_report(open_store(store), study, out, arch_study))
+    st = open_store(store)
+    echo_lines(written(lambda d: write_composite_report(st, study, d, arch_study), out))
 
 
-@command(report_app, "factorial", help="The 2^5 factorial over the authors' choices (experiment=authors_factorial): "
+@command(report_app, "factorial", interrupted=KEPT, help="The 2^5 factorial over the authors' choices (experiment=authors_factorial): "
                                        "main effects and interactions.")
 def report_factorial(
     store: StoreOpt = DEFAULT_STORE,
@@ -191,10 +201,11 @@ def report_factorial(
     out: Annotated[Path, typer.Option(help="Output directory.")] = Path("reports/factorial"),
 ):
     from ..report.factorial import write_factorial_report
-    echo_lines(write_factorial_report(open_store(store), study, out))
+    st = open_store(store)
+    echo_lines(written(lambda d: write_factorial_report(st, study, d), out))
 
 
-@command(report_app, "fair", help="The fair comparison (lbexp tune experiment=fair_table1): paper vs tuned gains.")
+@command(report_app, "fair", interrupted=KEPT, help="The fair comparison (lbexp tune experiment=fair_table1): paper vs tuned gains.")
 def report_fair(
     store: StoreOpt = DEFAULT_STORE,
     study: Annotated[str, typer.Option(help="Study of the comparison.")] = "fair_table1",
@@ -202,10 +213,11 @@ def report_fair(
 ):
     need_optuna()
     from ..report.fair import write_fair_report
-    echo_lines(write_fair_report(open_store(store), study, out))
+    st = open_store(store)
+    echo_lines(written(lambda d: write_fair_report(st, study, d), out))
 
 
-@command(report_app, "grid", help="A metric against one or two swept keys (lines, or --heatmap), from the store.")
+@command(report_app, "grid", interrupted=KEPT, help="A metric against one or two swept keys (lines, or --heatmap), from the store.")
 def report_grid(
     study: Annotated[str, typer.Option(help="Study to plot.")],
     x: Annotated[str, typer.Option("--x", help="Swept config key (dotted) for the x axis.")],
@@ -217,4 +229,5 @@ def report_grid(
     out: Annotated[Path, typer.Option(help="Output directory.")] = Path("reports/grid"),
 ):
     from ..report.grid import write_grid_report
-    echo_lines(write_grid_report(open_store(store), study, x, y, metric, heatmap, out, where or []))
+    st = open_store(store)
+    echo_lines(written(lambda d: write_grid_report(st, study, x, y, metric, heatmap, d, where or []), out))

@@ -154,7 +154,8 @@ def _rerun(store, text, seed):
     return 1 if bad else 0
 
 
-@command(help="Merge small summary Parquet files; what pandas reads is unchanged.")
+@command(interrupted="the store is as it was, or compacted: a merge is committed by one rename (docs/store.md)",
+          help="Merge small summary Parquet files; what pandas reads is unchanged.")
 def compact(store: StoreOpt = DEFAULT_STORE):
     before, after = open_store(store).compact()
     typer.echo(f"{before} summary part(s) -> {after}")
