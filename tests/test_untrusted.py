@@ -259,3 +259,22 @@ def test_a_lock_that_is_a_dangling_symbolic_link_is_refused_and_creates_nothing(
     assert not target.parent.exists()
     code, out = _verify(store)
     assert code == 1 and ".lock: a symbolic link" in out
+
+
+def test_verify_beside_a_live_sweep_calls_nothing_an_orphan_that_was_committed_meanwhile(store):
+    # the race: verify read the summary, then a live sweep committed a run and released its claim,
+    # then verify listed the run's files. Modelled by the rows verify read lacking the committed run.
+    from lbexp.store import verify as verify_mod
+    st = Store(store)
+    rid = st.summary()["run_id"][0]
+    problems = []
+    verify_mod._orphans(st, {}, problems)
+    assert not [p for p in problems if "orphan" in p], problems
+    # a file whose run no summary row names, now as then, is one
+    traj = store / "trajectories" / f"{rid}.parquet"
+    (store / "trajectories" / "0123456789abcdef.parquet").write_bytes(traj.read_bytes())
+    problems = []
+    verify_mod._orphans(st, {}, problems)
+    assert [p for p in problems if "orphan" in p] == [
+        f"{store / 'trajectories' / '0123456789abcdef.parquet'}: orphan, no summary row names run 0123456789abcdef "
+        "(left by a killed sweep; rerunning its configuration replaces it, or delete the file)"]

@@ -227,19 +227,28 @@ def _tune(store, problems):
 
 def _orphans(store, rows, problems):
     """Run files with no summary row: a sweep killed between writing them and its next commit left
-    them (harmless: a rerun of the run replaces them), unless a live sweep is about to commit."""
+    them (harmless: a rerun of the run replaces them), unless a live sweep is about to commit.
+
+    A live sweep may also have committed the run and released its claim after `rows` was read: a
+    candidate is checked again against the summary as it is now, so it is not called an orphan."""
+    candidates = []
     for name, (d, suffix) in RUN_FILES.items():
         for fp in store_files(store.root / d, f"*{suffix}"):
             rid = fp.name[:-len(suffix)]
             if rid in rows or not RUN_ID.fullmatch(rid) or store.claims.in_flight(rid):
                 continue
-            problems.append(f"{fp}: orphan, no summary row names run {rid} (left by a killed sweep; "
-                            f"rerunning its configuration replaces it, or delete the file)")
-            try:
-                if suffix == ".parquet":
-                    pq.read_metadata(fp)
-            except Exception as exc:
-                problems.append(f"{fp}: unreadable ({first_line(exc)})")
+            candidates.append((fp, rid, suffix))
+    if candidates:
+        now = type(store)(store.root).finished_ids()      # a fresh reader: the parts as they are now
+        candidates = [c for c in candidates if c[1] not in now]
+    for fp, rid, suffix in candidates:
+        problems.append(f"{fp}: orphan, no summary row names run {rid} (left by a killed sweep; "
+                        f"rerunning its configuration replaces it, or delete the file)")
+        try:
+            if suffix == ".parquet":
+                pq.read_metadata(fp)
+        except Exception as exc:
+            problems.append(f"{fp}: unreadable ({first_line(exc)})")
     for fp in store_files(store.root / "failures", "*.json"):
         try:
             json.loads(read_text(fp))
