@@ -278,3 +278,28 @@ def test_verify_beside_a_live_sweep_calls_nothing_an_orphan_that_was_committed_m
     assert [p for p in problems if "orphan" in p] == [
         f"{store / 'trajectories' / '0123456789abcdef.parquet'}: orphan, no summary row names run 0123456789abcdef "
         "(left by a killed sweep; rerunning its configuration replaces it, or delete the file)"]
+
+
+@pytest.mark.parametrize("table, column", [("summary", "e_rms"), ("labels", "study"), ("tags", "value")])
+def test_a_part_whose_column_types_disagree_is_one_line_in_every_reader(store, tmp_path, table, column):
+    import pyarrow.compute as pc
+    invoke("tag", Store(store).summary()["run_id"][0], "k=v", "--store", store)
+    part = sorted((store / table).glob("part-*.parquet"))[0]
+    t = pq.read_table(part)
+    kind = pa.string() if table == "summary" else pa.int64()
+    col = pc.cast(t.column(column), pa.string()) if table == "summary" else pa.array([7] * t.num_rows)
+    pq.write_table(t.set_column(t.schema.get_field_index(column), pa.field(column, kind), col),
+                   store / table / "part-zz-crafted.parquet")
+    def tree():          # compact's lock file, empty, is lbexp's own
+        return [f for f in _tree(store) if f[0] != ".lock"]
+    before = tree()
+    compact = [["compact"]] if table == "summary" else []       # compact merges the summary's parts alone
+    for args in [["ls"], ["query", "SELECT count(*) FROM runs"], *compact,
+                 ["report", "grid", "--study", "default", "--x", "seed", "--metric", "e_rms", "--out", tmp_path / "g"]]:
+        r = invoke(*args, "--store", store)
+        assert r.exit_code == 2, (args, r.output)
+        assert r.output.startswith("error: --store: ") and "part-zz-crafted.parquet: column" in r.output, (args, r.output)
+        assert len(r.output.strip().splitlines()) == 1
+    assert tree() == before
+    code, out = _verify(store)
+    assert code == 1 and "part-zz-crafted.parquet: column" in out

@@ -196,6 +196,19 @@ def castable(have, want):
         or (pa.types.is_floating(want) and (pa.types.is_integer(have) or pa.types.is_floating(have)))
 
 
+def check_types(part, t, table):
+    """A part with a column of a type the table's schema cannot read it as (a crafted or foreign part)
+    is one line naming it, before the parts are put together (where pyarrow raised a traceback)."""
+    from ..record.columns import canonical, summary_schema
+    want = summary_schema() if table == "summary" else {"labels": LABEL_SCHEMA, "tags": TAG_SCHEMA}[table]
+    for f in t.schema:
+        name = canonical(f.name) if table == "summary" else f.name
+        if name in want.names and not castable(f.type, want.field(name).type):
+            raise UserError(f"{part}: column {name} is {f.type}, where the {table} table holds "
+                            f"{want.field(name).type}: move the part out of the store (`lbexp verify` lists "
+                            "every such part)", "--store")
+
+
 def config_text(cfg, digests):
     """What configs/<run_id>.yaml holds: the physics config and the digests of its input files."""
     return {**physics(cfg), "digests": dict(digests)}

@@ -10,6 +10,7 @@ from .files import (
     PART_KINDS,
     REPLACES,
     atomic_write,
+    check_types,
     read_part,
 )
 
@@ -26,7 +27,10 @@ def compact(store, only=None, table="summary"):
             parts = [p for p in parts if str(p) in keep]
         if len(parts) <= 1:
             return n, n
-        merged = pa.concat_tables([read_part(p) for p in parts], promote_options="default")
+        tables = [read_part(p) for p in parts]
+        for p, t in zip(parts, tables):
+            check_types(p, t, table)
+        merged = pa.concat_tables(tables, promote_options="default")
         path = write_merged(store, merged, parts, "-compact", table)
         store.written[table] = [p for p in store.written[table] if str(p) not in {str(q) for q in parts}] + [path]
         return n, n - len(parts) + 1

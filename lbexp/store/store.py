@@ -37,6 +37,7 @@ from .files import (
     TAG_SCHEMA,
     TMP,
     atomic_write,
+    check_types,
     layout,
     links_out,
     merged_from,
@@ -204,9 +205,13 @@ class Store:
         the listing is read again, so a reader racing a merge never fails and never sees a row twice."""
         for _ in range(MERGE_RETRIES):
             try:
-                return [(p, read_part(p, columns=columns)) for p in (self.parts(table) if self.exists() else [])]
+                parts = [(p, read_part(p, columns=columns)) for p in (self.parts(table) if self.exists() else [])]
             except FileNotFoundError:
                 self._replaced.clear()
+                continue
+            for p, t in parts:
+                check_types(p, t, table)
+            return parts
         raise UserError(f"the {table} parts of {self.root} kept changing while they were read (a compaction in a "
                         "loop?); try again", "--store")
 

@@ -154,8 +154,9 @@ def _side_tables(store, problems):
                 t = pq.read_table(part)
                 if t.schema.names != schema.names:
                     problems.append(f"{part}: columns {t.schema.names}, not {schema.names}")
-                else:
-                    t.cast(schema)
+                for f in t.schema:         # as the readers check them (files.check_types)
+                    if f.name in schema.names and not castable(f.type, schema.field(f.name).type):
+                        problems.append(f"{part}: column {f.name} is {f.type}, not {schema.field(f.name).type}")
             except Exception as exc:
                 problems.append(f"{part}: unreadable {table} part ({first_line(exc)})")
 
