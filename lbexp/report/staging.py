@@ -18,6 +18,7 @@ from . import output_dir
 @contextlib.contextmanager
 def staged(out):
     """Yield the directory to write the report in; on a normal exit its files replace out's."""
+    existed = os.path.lexists(out)
     out = output_dir(out)         # an --out that cannot be written: one line, before anything is computed
     tmp = out.parent / f".tmp-{os.getpid()}-{uuid.uuid4().hex[:8]}-{out.name}"
     tmp.mkdir()
@@ -29,6 +30,11 @@ def staged(out):
                 dest.mkdir(exist_ok=True)
             else:
                 os.replace(p, dest)
+    except BaseException:
+        if not existed:           # made for this report, still empty: a report that failed leaves nothing
+            with contextlib.suppress(OSError):
+                out.rmdir()
+        raise
     finally:
         shutil.rmtree(tmp, ignore_errors=True)
 
