@@ -303,3 +303,19 @@ def test_a_part_whose_column_types_disagree_is_one_line_in_every_reader(store, t
     assert tree() == before
     code, out = _verify(store)
     assert code == 1 and "part-zz-crafted.parquet: column" in out
+
+
+@pytest.mark.parametrize("table", ["trajectories", "layers"])
+def test_a_trajectory_or_layer_table_with_a_column_that_is_not_a_number_is_one_line(store, tmp_path, table):
+    import pyarrow.compute as pc
+    r = invoke("run", *TINY, "seed=1", "--store", store, "-q")
+    assert r.exit_code == 0, r.output
+    a, b = sorted(Store(store).summary()["run_id"])
+    path = store / table / f"{a}.parquet"
+    t = pq.read_table(path)
+    name = t.column_names[1]
+    pq.write_table(t.set_column(1, pa.field(name, pa.string()), pc.cast(t.column(name), pa.string())), path)
+    for args in [["plot", a]] + ([["diff", a, b]] if table == "trajectories" else []):   # diff reads no layer table
+        r = invoke(*args, "--store", store, "--out", tmp_path / "o")
+        assert r.exit_code == 2 and f"column {name} is string, not a number" in r.output, (args, r.output)
+        assert len(r.output.strip().splitlines()) == 1

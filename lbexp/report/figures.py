@@ -129,21 +129,19 @@ def paper_figures(store, df, out):
 def layer_figure(store, df, out, variants, name="layers"):
     """Per weight layer against time, the median over a variant's finished seeds of log10 ||d Phi / d V_j||
     (the learning diagnostics' layer table, core/learning.py): one heat map per variant, on one colour
-    scale. Runs stored without a layer table are left out; [] if no run has one."""
+    scale. Runs stored without a layer table are left out (a damaged one is an error); [] if no run has one."""
     import matplotlib
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
-    from ..errors import UserError
     maps = []
     for var in variants:
         sub = df[(df["variant"] == var) & (df["status"] == Status.OK)] if "variant" in df else df[df["status"] == Status.OK]
         tabs = []
         for rid in sub["run_id"]:
-            try:
-                tabs.append(store.layers(rid))
-            except UserError:
-                continue
+            if not store.run_files.path("layers", rid, ".parquet").exists():
+                continue          # stored before lbexp kept layer tables; a damaged one is its error, not left out
+            tabs.append(store.layers(rid))
         if not tabs:
             continue
         cols = [c for c in tabs[0].columns if c.startswith("jac_")]

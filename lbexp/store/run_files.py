@@ -129,21 +129,23 @@ class RunFiles:
             raise UserError(f"no trajectory stored for run {rid}", "run_id")
         try:
             table = pq.read_table(path)
-            return {name: table.column(name).to_numpy() for name in table.column_names}
         except (pa.ArrowException, OSError) as exc:
             raise unreadable(path, exc, "trajectory") from None
+        _numbers(table, path, "trajectory")
+        return {name: table.column(name).to_numpy() for name in table.column_names}
 
     def layers(self, rid):
         """The run's per-layer learning table (core/learning.py); runs stored before it have none."""
-        import pandas as pd
         path = self.path("layers", rid, ".parquet")
         if not path.exists():
             raise UserError(f"no layer table stored for run {rid} (runs stored before lbexp had them: "
                             "rerun with --force)", "run_id")
         try:
-            return pd.read_parquet(path)
+            table = pq.read_table(path)
         except (pa.ArrowException, OSError) as exc:
             raise unreadable(path, exc, "layer table") from None
+        _numbers(table, path, "layer table")
+        return table.to_pandas()
 
     def config(self, rid, complete=True):
         """The stored config of `rid`; complete=False accepts one lacking keys (migrate reads old layouts)."""
@@ -161,3 +163,11 @@ class RunFiles:
             raise unreadable(path, ValueError(f"lacks {', '.join(missing[:5])}{' ...' if len(missing) > 5 else ''}"),
                               "config")
         return cfg
+
+
+def _numbers(table, path, kind):
+    """A trajectory or layer table holds numbers only (lbexp writes float64): a column of another
+    type (a crafted file) is the file's one-line error, not a traceback in diff, plot or a report."""
+    for f in table.schema:
+        if not (pa.types.is_floating(f.type) or pa.types.is_integer(f.type)):
+            raise unreadable(path, ValueError(f"column {f.name} is {f.type}, not a number"), kind)
