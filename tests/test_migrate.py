@@ -114,3 +114,32 @@ def test_a_migration_killed_between_its_renames_is_finished_by_the_next(tmp_path
     r = invoke("migrate", "--store", store)
     assert r.exit_code == 0 and "finished an interrupted migration" in r.output, r.output
     assert len(Store(store).summary()) == rows and invoke("verify", "--store", store).exit_code == 0
+
+
+def _listing(root):      # the store's lock file, empty, is lbexp's own
+    return sorted((str(p.relative_to(root)), p.stat().st_size) for p in root.rglob("*") if p.is_file()
+                  and p.name != ".lock")
+
+
+def test_migrate_from_inside_the_store_is_refused_and_changes_nothing(tmp_path, monkeypatch):
+    store = _copy(tmp_path)
+    before = _listing(tmp_path)
+    for inside, arg in ((store, "."), (store / "summary", "..")):
+        monkeypatch.chdir(inside)
+        r = invoke("migrate", "--store", arg)
+        assert r.exit_code == 2 and "is this shell's directory or holds it" in r.output, r.output
+        assert f"lbexp migrate --store {store.name}" in r.output
+    assert _listing(tmp_path) == before
+
+
+def test_a_row_whose_numerics_is_not_a_version_is_one_line_and_changes_nothing(tmp_path):
+    import pyarrow as pa
+    store = _copy(tmp_path)
+    part = sorted((store / "summary").glob("*.parquet"))[0]
+    t = pq.read_table(part)
+    i = t.schema.get_field_index("numerics")
+    pq.write_table(t.set_column(i, pa.field("numerics", pa.string()), pa.array(["abc"] * t.num_rows)), part)
+    before = _listing(tmp_path)
+    r = invoke("migrate", "--store", store)
+    assert r.exit_code == 2 and "numerics 'abc' is not a NUMERICS_VERSION" in r.output, r.output
+    assert _listing(tmp_path) == before

@@ -63,6 +63,11 @@ def _link(src, dst):
 def migrate(root):
     """Convert the store at `root`; returns lines for the user. Raises UserError (nothing changed)."""
     root = Path(root)
+    here, full = Path.cwd().resolve(), root.resolve()
+    if full == here or full in here.parents:
+        # the conversion renames the store's directory: the shell's own directory would become the backup
+        raise UserError(f"{root} is this shell's directory or holds it: migrate renames the store, so run it from "
+                        f"outside, as `cd {full.parent} && lbexp migrate --store {full.name}`", "--store")
     backup = root.with_name(root.name + ".layout1")
     leftovers = _leftovers(root)
     if not root.exists() and backup.exists() and leftovers:
@@ -125,7 +130,11 @@ def _convert(old, new, rows):
         cfg = _upgrade(old.config(rid0, complete=False))
         digests = _old_digests(cfg)
         unknown += any(v == UNKNOWN for v in digests.values())
-        numerics = int(row.get("numerics") or 1)
+        raw = row.get("numerics") or 1
+        if not str(raw).isdigit():       # a crafted or damaged row: nothing is converted (the tmp store is removed)
+            raise UserError(f"run {str(rid0)[:40]}: numerics {str(raw)[:40]!r} is not a NUMERICS_VERSION; "
+                            "`lbexp verify` lists the rows that hold one", "--store")
+        numerics = int(raw)
         rid = run_id(cfg, digests, numerics=numerics)
         labels.add((rid, row.get("study") or cfg.study, row.get("variant") or cfg.variant))
         if rid in seen:
