@@ -45,6 +45,13 @@ TMP = ".tmp-"
 # stale claims) outside the store, so a writer refuses it and verify reports it (links_out)
 WRITTEN_DIRS = SUBDIRS + ("tune",)
 
+HOST = socket.gethostname()
+# the names lbexp itself writes: a temporary '.tmp-<pid>-<8 hex>-<name>', a table part; a name read from
+# a store (a merged part's metadata, a temporary's pid) is trusted only if it is one of these
+TMP_NAME = re.compile(r"\.tmp-(\d{1,10})-[0-9a-f]{8}-.+")
+PART_NAME = re.compile(r"part-[A-Za-z0-9_.-]+\.parquet")
+RUN_ID = re.compile(r"[0-9a-f]{16}")     # identity.run_id's: what a run's file names are built of
+
 
 def links_out(root):
     """The store's directories that are symbolic links, or exist and are not directories, each with
@@ -57,12 +64,6 @@ def links_out(root):
         elif p.exists() and not p.is_dir():
             out.append((p, "not a directory"))
     return out
-HOST = socket.gethostname()
-# the names lbexp itself writes: a temporary '.tmp-<pid>-<8 hex>-<name>', a table part; a name read from
-# a store (a merged part's metadata, a temporary's pid) is trusted only if it is one of these
-TMP_NAME = re.compile(r"\.tmp-(\d{1,10})-[0-9a-f]{8}-.+")
-PART_NAME = re.compile(r"part-[A-Za-z0-9_.-]+\.parquet")
-RUN_ID = re.compile(r"[0-9a-f]{16}")     # identity.run_id's: what a run's file names are built of
 
 
 def tmp_owner(name):
@@ -196,17 +197,26 @@ def castable(have, want):
         or (pa.types.is_floating(want) and (pa.types.is_integer(have) or pa.types.is_floating(have)))
 
 
-def check_types(part, t, table):
-    """A part with a column of a type the table's schema cannot read it as (a crafted or foreign part)
-    is one line naming it, before the parts are put together (where pyarrow raised a traceback)."""
+def type_mismatches(t, table):
+    """[(column, its type, the table's type)] for each column of part `t` that the table's schema
+    cannot read it as (a summary column under its current name): what verify reports, and what every
+    reader refuses (check_types)."""
     from ..record.columns import canonical, summary_schema
     want = summary_schema() if table == "summary" else {"labels": LABEL_SCHEMA, "tags": TAG_SCHEMA}[table]
+    out = []
     for f in t.schema:
         name = canonical(f.name) if table == "summary" else f.name
         if name in want.names and not castable(f.type, want.field(name).type):
-            raise UserError(f"{part}: column {name} is {f.type}, where the {table} table holds "
-                            f"{want.field(name).type}: move the part out of the store (`lbexp verify` lists "
-                            "every such part)", "--store")
+            out.append((name, f.type, want.field(name).type))
+    return out
+
+
+def check_types(part, t, table):
+    """A part with a column of a type the table's schema cannot read it as (a crafted or foreign part)
+    is one line naming it, before the parts are put together (where pyarrow raised a traceback)."""
+    for name, have, want in type_mismatches(t, table)[:1]:
+        raise UserError(f"{part}: column {name} is {have}, where the {table} table holds {want}: move the part "
+                        "out of the store (`lbexp verify` lists every such part)", "--store")
 
 
 def config_text(cfg, digests):

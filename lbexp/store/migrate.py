@@ -131,10 +131,11 @@ def _convert(old, new, rows):
         digests = _old_digests(cfg)
         unknown += any(v == UNKNOWN for v in digests.values())
         raw = row.get("numerics") or 1
-        if not str(raw).isdigit():       # a crafted or damaged row: nothing is converted (the tmp store is removed)
+        try:
+            numerics = int(raw)
+        except (TypeError, ValueError):  # a crafted or damaged row: nothing is converted (the tmp store is removed)
             raise UserError(f"run {str(rid0)[:40]}: numerics {str(raw)[:40]!r} is not a NUMERICS_VERSION; "
-                            "`lbexp verify` lists the rows that hold one", "--store")
-        numerics = int(raw)
+                            "`lbexp verify` lists the rows that hold one", "--store") from None
         rid = run_id(cfg, digests, numerics=numerics)
         labels.add((rid, row.get("study") or cfg.study, row.get("variant") or cfg.variant))
         if rid in seen:

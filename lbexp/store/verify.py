@@ -14,7 +14,7 @@ import pyarrow.parquet as pq
 
 from .. import NUMERICS_VERSION
 from ..errors import first_line
-from ..record.columns import STATUSES, STORED_COLUMNS, canonical, required_columns, summary_schema
+from ..record.columns import STATUSES, STORED_COLUMNS, canonical, required_columns
 from ..record.identity import file_sha256, stored_run_id
 from .files import (
     LABEL_SCHEMA,
@@ -26,13 +26,13 @@ from .files import (
     SUBDIRS,
     TAG_SCHEMA,
     TMP,
-    castable,
     links_out,
     load_yaml,
     missing_keys,
     read_text,
     store_files,
     tmp_owner,
+    type_mismatches,
 )
 
 # a run's own files: (directory, suffix), by the name of their sha256.<file> column
@@ -65,7 +65,7 @@ def verify(store):
 def _summary(store, problems):
     """run_id -> its row's numerics and sha256.* values, over every live part; whether one is torn."""
     rows, torn = {}, False
-    want, required = summary_schema(), required_columns()
+    required = required_columns()
     for part in store.parts():
         try:
             t = pq.read_table(part)
@@ -79,9 +79,8 @@ def _summary(store, problems):
         if lacks:
             problems.append(f"{part}: lacks column(s) {', '.join(lacks[:8])}{' ...' if len(lacks) > 8 else ''} "
                             "that every summary part holds")
-        for f in t.schema:
-            if f.name in want.names and not castable(f.type, want.field(f.name).type):
-                problems.append(f"{part}: column {f.name} is {f.type}, not {want.field(f.name).type}")
+        for name, have, should in type_mismatches(t, "summary"):
+            problems.append(f"{part}: column {name} is {have}, not {should}")
         if "run_id" not in names:
             torn = True
             continue
@@ -113,8 +112,9 @@ def _untrusted(store, problems):
 def _unknown(store, problems):
     """Files lbexp does not write: reported, left alone, never read as ours."""
     top = set(SUBDIRS) | {MARKER, "tune"}
-    links = {p.name for p, _ in links_out(store.root)}
-    for p, why in links_out(store.root):
+    found = links_out(store.root)
+    links = {p.name for p, _ in found}
+    for p, why in found:
         problems.append(f"{p}: {why}: lbexp writes only inside a store, and a writer refuses this one")
     for p in sorted(store.root.iterdir()):
         if p.name not in top and not p.name.startswith("."):
@@ -154,9 +154,8 @@ def _side_tables(store, problems):
                 t = pq.read_table(part)
                 if t.schema.names != schema.names:
                     problems.append(f"{part}: columns {t.schema.names}, not {schema.names}")
-                for f in t.schema:         # as the readers check them (files.check_types)
-                    if f.name in schema.names and not castable(f.type, schema.field(f.name).type):
-                        problems.append(f"{part}: column {f.name} is {f.type}, not {schema.field(f.name).type}")
+                for name, have, should in type_mismatches(t, table):      # as the readers check them
+                    problems.append(f"{part}: column {name} is {have}, not {should}")
             except Exception as exc:
                 problems.append(f"{part}: unreadable {table} part ({first_line(exc)})")
 
