@@ -32,7 +32,7 @@ from .rhs import net_mode_of, rhs, true_mass_inv
 @njit(cache=True, inline="always", error_model="numpy")
 def stage_state(x, dx, kx, xs, c, first):
     """An RK4 stage's state, x + c dx, and the running sum kx of the stages' dx (k1 + 2 k2 + 2 k3),
-    for one seed (the batched loop calls it seed by seed)."""
+    for one seed (batched._simulate writes the same arithmetic indexed in place, without views)."""
     for i in range(x.shape[0]):
         kx[i] = dx[i] if first else kx[i] + 2.0 * dx[i]
         xs[i] = x[i] + c * dx[i]

@@ -151,8 +151,9 @@ def rhs_batch(f_fn, xd_fn, xdd_fn, net, plant_code, t, new_t, x, th, th2, masks,
     for s in range(B):
         if not live[s]:
             continue
-        for i in range(n):              # through rows of its own: views x[s], fx[s] would be reference counted
-            xr[i] = x[s, i]
+        for i in range(n):              # through rows of its own: views x[s], fx[s] would be reference counted;
+            xr[i] = x[s, i]             # fr holds the seed's own fx, as the single-seed kernel's fx does, for a
+            fr[i] = fx[s, i]            # plant that leaves an entry of out unwritten
         f_fn(plant_code, xr, fr)
         for i in range(n):
             fx[s, i] = fr[i]
