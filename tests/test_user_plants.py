@@ -168,11 +168,65 @@ def test_a_raise_inside_the_compiled_loop_is_the_users_own_exception(batched):
     from lbexp.api import compose
     from lbexp.config.plant import plant_of
     from lbexp.core import problem
-    from lbexp.core.compiled import host
+    from lbexp.core.compiled import host, target
+    # the host's lanes: the batched user loop tests/test_batch.py compiles anyway (another width
+    # would be another loop to compile, 40 s on an empty cache)
+    lanes = target.cpu_target()[1] // 64
     cfgs = [compose(["plant.name=custom", "plant.target=tests.user_plants:raising", "horizon=0.2", "offtraj.points=0",
                      f"seed={s}"]) for s in range(2)]
     ps = [problem.build(c, plant_of(c)) for c in cfgs]
     with pytest.raises(ValueError, match="planted failure") as info:
-        host.simulate_batch(ps, 4) if batched else host.simulate(ps[0])
+        host.simulate_batch(ps, lanes) if batched else host.simulate(ps[0])
     last = traceback.extract_tb(info.value.__traceback__)[-1]
     assert last.filename.endswith("user_plants.py") and info.value.__context__ is None
+
+
+@pytest.mark.parametrize("multirun", [False, True])
+def test_a_plant_that_writes_past_out_after_the_trial_fails_the_run_in_one_line(tmp_path, multirun):
+    """A write past `out` at a state the trial never visits: compiled, it is bounds-checked
+    (core/compiled/bounds.py), so the run fails with the user's IndexError in one line, exit 1,
+    a failure record; the same in a single run as in a sweep, never a death by signal."""
+    from lbexp.store import Store
+    store = tmp_path / "runs"
+    cmd = [sys.executable, "-m", "lbexp", "run", *(["-m", "seed=0,1"] if multirun else []), "horizon=0.2",
+           "solver.dt=1e-3", "offtraj.points=0", "plant.name=custom", "plant.target=tests.user_plants:past_out_late",
+           "--store", str(store), "-q"]
+    p = subprocess.run(cmd, capture_output=True, text=True, timeout=600)
+    out = (p.stdout + p.stderr).strip()
+    assert p.returncode == 1, (p.returncode, out)
+    assert "Traceback" not in out and "IndexError" in out, out
+    failures = Store(store).failures()
+    assert len(failures) == (2 if multirun else 1), out
+    assert all("IndexError" in f["error"] for f in failures.values()), failures
+
+
+def test_a_plant_built_in_python_on_the_hosts_lanes_is_its_single_seed_run():
+    """The fast twin of tests/test_batch.py's slow built-in-Python plant test: a Plant made in
+    Python (no file: its entry point compiled in this process, jitcache.plant_address), a small
+    network, every lane of the host's width, each lane the bits of its single-seed run."""
+    import dataclasses
+
+    import numpy as np
+
+    from lbexp.api import compose
+    from lbexp.config.plant import plant_of
+    from lbexp.core import problem
+    from lbexp.core.compiled import host, target
+    from tests import user_plants
+    lanes = target.cpu_target()[1] // 64
+    over = ["horizon=0.04", "solver.dt=1e-3", "dropout.period=0.01", "dropout.until=0.03",
+            "gains.gamma_switch=[0.02]", "metrics.transient_end=0.02", "offtraj.points=0", "network.init_std=0.316",
+            "network.depth=1", "network.width=3", "dropout.keep=2", "plant.name=custom",
+            "plant.target=tests.user_plants:pendulum"]
+    ps = []
+    for s in range(lanes):
+        cfg = compose(over + [f"seed={s}"])
+        ps.append(problem.build(cfg, plant_of(cfg)))
+    plant = dataclasses.replace(ps[0].plant, name="pendulum, built in Python", f=user_plants._f)
+    ps = [dataclasses.replace(p, plant=plant) for p in ps]
+    assert host.jitcache.user_module(plant) is None          # no file: the in-process path
+    got = host.simulate_batch(ps, lanes)
+    for p, g in zip(ps, got):
+        one = host.simulate(p)
+        assert np.array_equal(g.traj, one.traj, equal_nan=True) and np.array_equal(g.theta_final, one.theta_final)
+    assert len({float(g.e_final) for g in got}) == lanes

@@ -45,6 +45,18 @@ def _past_out(x, out):
 
 
 @njit(cache=True)
+def _scribble(out, k):
+    out[k] = 0.0
+
+
+@njit(cache=True)
+def _past_out_late(x, out):
+    _f(x, out)
+    if 0.1 < x[0] < 0.99:    # once the state has left X0 = (1, 0), and not at x_d(0): after the trial
+        _scribble(out, 1 << 40)   # far past out, in a helper: unchecked, a crash in compiled code
+
+
+@njit(cache=True)
 def _hang(x, out):
     _f(x, out)
     while 0.5 < x[0] < 0.9:  # never returns once the state has moved (not at X0, not at x_d(0)): the halt flag is never polled
@@ -77,6 +89,7 @@ raising = types.SimpleNamespace(N=2, X0=(1.0, 0.0), f=_raise, xd=_xd, xd_dot=_xd
 # plants lbexp refuses before the compiled loop sees them (tests/test_user_plants.py)
 raises_always = types.SimpleNamespace(N=2, X0=(1.0, 0.0), f=_raise_always, xd=_xd, xd_dot=_xd_dot)
 past_out = types.SimpleNamespace(N=2, X0=(1.0, 0.0), f=_past_out, xd=_xd, xd_dot=_xd_dot)
+past_out_late = types.SimpleNamespace(N=2, X0=(1.0, 0.0), f=_past_out_late, xd=_xd, xd_dot=_xd_dot)
 untypable = types.SimpleNamespace(N=2, X0=(1.0, 0.0), f=_untypable, xd=_xd, xd_dot=_xd_dot)
 one_arg = types.SimpleNamespace(N=2, X0=(1.0, 0.0), f=_one_arg, xd=_xd, xd_dot=_xd_dot)
 into_x = types.SimpleNamespace(N=2, X0=(1.0, 0.0), f=_into_x, xd=_xd, xd_dot=_xd_dot)

@@ -16,7 +16,7 @@ import numpy as np
 
 from .. import plants, resnet
 from ..closed_loop import INTERRUPTED, OK, RawResult, n_samples, n_snaps, sat_threshold, snap_every, traj_columns
-from . import calls, codegen, jitcache
+from . import bounds, calls, codegen, jitcache
 from . import composed as composed_pass
 from .scalars import FPAR, IPAR
 from .simd import VECTOR_CODES
@@ -69,10 +69,13 @@ def _run_plant(plant, fn, args, halt):
         which, t, x = exc.args
     name = ("f", "xd", "xd_dot")[which]         # replayed outside the except: no chained PlantError
     out = np.zeros(plant.n)
+    # plain Python, its jitted helpers bounds-checked: a write past `out` raises the user's
+    # IndexError, where the compiled function would write past it unchecked (bounds.py)
+    fn = bounds.in_python(getattr(plant, name))
     if which == 0:
-        plant.f(x, out)
+        fn(x, out)
     else:
-        getattr(plant, name)(t, out)
+        fn(t, out)
     raise RuntimeError(f"the plant's {name} raised in the compiled loop at t = {t!r}, x = {list(x)!r}, "
                        "but not when called again there")
 

@@ -204,7 +204,9 @@ def plant_address(plant, mod):
     key = (plant.f, plant.xd, plant.xd_dot, plant.n)
     if key not in _in_process:
         from numba import carray, cfunc
-        ns = {"carray": carray, "_f": plant.f, "_xd": plant.xd, "_xd_dot": plant.xd_dot}
+
+        from .bounds import checked
+        ns = {"carray": carray, "_f": checked(plant.f), "_xd": checked(plant.xd), "_xd_dot": checked(plant.xd_dot)}
         exec(compile("\n".join(codegen.plant_entry(plant.n)) + "\n", f"<lbexp plant {plant.name}>", "exec"), ns)
         with slp_vectorize():
             _in_process[key] = cfunc(PLANT_C_SIG, error_model="numpy")(ns["plant_c"])
