@@ -142,3 +142,40 @@ def test_the_off_trajectory_error_of_a_composed_network_is_its_definition(arch, 
     err = np.linalg.norm(F - want, axis=1)
     rms, mx = offtraj.offtraj(plant, theta, sizes, 0, bias, X, blocks=blocks, arch=a)
     assert rms == pytest.approx(np.sqrt(np.mean(err ** 2)), rel=1e-12) and mx == pytest.approx(err.max(), rel=1e-12)
+
+
+def test_a_composed_run_from_its_saved_init_file_is_the_run_that_drew_it(tmp_path):
+    """network.init_file for a composed network (config/inputs.py, init_names): theta_hat(0) saved
+    block by block (B0_V0 .. B2_V2) and read back gives the drawn run's bits; a dense layout, a
+    missing block and a wrong shape are refused in one line naming the key."""
+    from lbexp.config.inputs import init_arrays
+    from lbexp.core import network
+    over = ["variant=resnet_res", "network.blocks=3", "network.depth=2", "network.width=5", "seed=4"] + SHORT
+    cfg = compose(over)
+    drawn = prepare(cfg)
+    sizes = network.layer_sizes(drawn.plant.n, drawn.plant.m, 2, 5, cfg.network.bias)
+    arrays = init_arrays(drawn.theta0, sizes, 3)
+    assert list(arrays) == [f"B{p}_V{j}" for p in range(3) for j in range(3)]
+    assert all(arrays[f"B{p}_V{j}"].shape == (sizes[j], sizes[j + 1]) for p in range(3) for j in range(3))
+    f = tmp_path / "theta0.npz"
+    np.savez(f, **arrays)
+    # the variant's draw (network.init uniform, its bounds) is what the file replaces: set back
+    over_file = over + ["network.init=normal", "network.init_low=null", "network.init_high=null"]
+    loaded = prepare(compose(over_file + [f"network.init_file={f}"]))
+    assert np.array_equal(loaded.theta0, drawn.theta0)
+    a, b = host.simulate(drawn), host.simulate(loaded)
+    assert a.status == b.status == 0
+    assert np.array_equal(a.traj, b.traj, equal_nan=True) and np.array_equal(a.theta_final, b.theta_final)
+
+    bad = {"dense.npz": {f"V{j}": arrays[f"B0_V{j}"] for j in range(3)},
+           "two_blocks.npz": {k: v for k, v in arrays.items() if not k.startswith("B2_")},
+           "shape.npz": {**arrays, "B1_V1": np.zeros((5, 4))}}
+    for name, content in bad.items():
+        path = tmp_path / name
+        np.savez(path, **content)
+        store = tmp_path / f"store_{name}"
+        r = invoke("run", *over_file, f"network.init_file={path}", "--store", str(store))
+        lines = [ln for ln in r.output.strip().splitlines() if ln]
+        assert r.exit_code == 2 and len(lines) == 1 and "network.init_file" in lines[0], (name, r.output)
+        assert ("B2_V0" if name == "two_blocks.npz" else "B0_V0" if name == "dense.npz" else "B1_V1") in lines[0]
+        assert not store.exists()

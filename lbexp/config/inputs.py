@@ -107,8 +107,33 @@ def load_masks_file(path, depth, width, digest=None, cap=None):
     return masks.astype(float)
 
 
-def load_init_file(path, sizes, digest=None, cap=None):
-    """theta_hat(0) from an .npz holding V0 .. Vk with shapes (L_j, L_{j+1}).
+def init_names(sizes, blocks=None):
+    """The arrays of a network.init_file, in theta_hat's order: V0 .. Vk for a dense network
+    (blocks None); for a composed one (network.arch resnet, mono, chain) B0_V0 .. B0_Vk, then
+    B1_V0 .. and so on to block blocks - 1, each block the dense layout of its layer sizes."""
+    layers = [f"V{j}" for j in range(len(sizes) - 1)]
+    return layers if blocks is None else [f"B{p}_{v}" for p in range(int(blocks)) for v in layers]
+
+
+def init_blocks(net):
+    """The blocks argument of init_names for a config's network group: None for a dense network."""
+    return None if net.arch == "dense" else int(net.blocks)
+
+
+def init_arrays(theta, sizes, blocks=None):
+    """{name: array} of theta_hat (init_names' layout): what np.savez writes for network.init_file,
+    the inverse of load_init_file."""
+    theta = np.asarray(theta, dtype=float)
+    P = network.n_weights(tuple(sizes))
+    parts = [theta] if blocks is None else [theta[p * P:(p + 1) * P] for p in range(int(blocks))]
+    arrays = [V for part in parts for V in network.unpack(part, tuple(sizes))]
+    return dict(zip(init_names(sizes, blocks), arrays))
+
+
+def load_init_file(path, sizes, digest=None, cap=None, blocks=None):
+    """theta_hat(0) from an .npz holding V0 .. Vk with shapes (L_j, L_{j+1}); for a composed network
+    (blocks, the number of blocks) B0_V0 .. B{blocks-1}_Vk, every block of layer sizes `sizes`
+    (init_names).
 
     The file is read once; with `digest` (its sha256 when the run_id was computed) the bytes
     read must be those, else InputChanged: a run never mixes one file's id with another's weights."""
@@ -117,12 +142,13 @@ def load_init_file(path, sizes, digest=None, cap=None):
 
     def check(name, dtype, shape):
         kind(name, dtype, shape)
-        want = (sizes[int(name[1:])], sizes[int(name[1:]) + 1])
+        j = int(name.rpartition("V")[2])
+        want = (sizes[j], sizes[j + 1])
         if tuple(shape) != want:
             raise UserError(f"{name} in {path} has shape {shape}, the network needs {want}", key)
-    names = [f"V{j}" for j in range(len(sizes) - 1)]
+    names = init_names(sizes, blocks)
     arrays = _npz(read_bytes(path, key, digest, cap), path, key, names, check, cap,
-                  needs=f"needs V0 .. V{len(sizes) - 2}")
+                  needs=f"needs {names[0]} .. {names[-1]}")
     Vs = []
     for name in names:
         V = arrays[name].astype(float)

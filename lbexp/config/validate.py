@@ -9,7 +9,7 @@ from ..core import activations, dropout, integrate, network, resnet
 from ..errors import UserError
 from . import cost
 from .checks import choice, finite, steps
-from .inputs import load_init_file, load_masks_file
+from .inputs import init_blocks, load_init_file, load_masks_file
 from .law import check_law
 from .limits import cap_bytes
 from .plant import check_disturbance, check_order, plant_of
@@ -271,9 +271,6 @@ def validate(cfg):
         raise UserError("only used with plant.name=custom", "plant.depends")
     cost.check_memory(cfg, plant)
     if net.init_file is not None:
-        if net.arch != "dense":
-            raise UserError(f"holds one dense network's V0 .. Vk; a composed network (network.arch={net.arch}) "
-                            "draws theta_hat(0) (network.init)", "network.init_file")
         sizes = network.layer_sizes(plant.n, plant.m, net.depth, net.width, net.bias)
-        load_init_file(net.init_file, sizes, cap=cap_bytes(cfg))
+        load_init_file(net.init_file, sizes, cap=cap_bytes(cfg), blocks=init_blocks(net))
     return plant

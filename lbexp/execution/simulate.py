@@ -12,7 +12,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from ..config.inputs import load_init_file, load_masks_file
+from ..config.inputs import init_blocks, load_init_file, load_masks_file
 from ..config.limits import cap_bytes
 from ..config.plant import plant_of
 from ..core import closed_loop, composite, learning, metrics, network, plants, problem, sums
@@ -46,7 +46,8 @@ def prepare(cfg, file_digests=None, plant=None):
     init = None
     if net.init_file is not None:
         sizes = network.layer_sizes(plant.n, plant.m, net.depth, net.width, net.bias)
-        init = load_init_file(net.init_file, sizes, (file_digests or {}).get("init_file"), cap_bytes(cfg))
+        init = load_init_file(net.init_file, sizes, (file_digests or {}).get("init_file"), cap_bytes(cfg),
+                              init_blocks(net))
     masks = None
     drop = cfg.dropout
     if drop.policy == "file":
