@@ -137,6 +137,34 @@ def test_a_kernel_compiled_for_a_generic_x86_64_gives_the_same_bits(tmp_path, st
     assert _first_difference(stores[name], got) is None
 
 
+_PASS = """
+import sys
+import numpy as np
+from tests.test_codegen import _net_reference_and_generated
+from lbexp.core import activations
+from lbexp.core.compiled import target
+assert target.cpu_target()[0] == "generic", target.cpu_target()
+for sizes in [(5, 3, 4), (2, 1, 1)]:
+    for code in range(len(activations.NAMES)):
+        rng = np.random.default_rng(sum(sizes) + code)
+        k, width = len(sizes) - 2, max(sizes[1:-1])
+        for masks in (np.ones((1, k, width)), (rng.random((1, k, width)) < 0.5).astype(float)):
+            out_ref, g_ref, out, dth = _net_reference_and_generated(sizes, code, masks, rng)
+            assert np.array_equal(out, out_ref) and np.array_equal(dth, g_ref), (sizes, code)
+print("same bits")
+"""
+
+
+def test_a_pass_compiled_for_a_generic_x86_64_is_the_reference_bit_for_bit(tmp_path):
+    """The fast twin of the slow generic-x86_64 test above: the generated network pass, compiled
+    with numba told no CPU in particular (its own caches), on small networks of every activation
+    with and without masks, equals the reference (core/network.py) bit for bit, as it does here."""
+    env = {**os.environ, "NUMBA_CPU_NAME": "generic", "LBEXP_KERNEL_DIR": str(tmp_path / "kernels"),
+           "NUMBA_CACHE_DIR": str(tmp_path / "numba")}
+    r = subprocess.run([sys.executable, "-c", _PASS], cwd=ROOT, env=env, capture_output=True, text=True, timeout=900)
+    assert r.returncode == 0 and "same bits" in r.stdout, r.stderr[-3000:]
+
+
 # ---- no CPU-dependent sum in anything a run stores -------------------------------------------------
 
 # what hands a sum to BLAS or to numpy's own loops, in an order lbexp does not fix

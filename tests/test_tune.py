@@ -300,6 +300,47 @@ def _popen(store, *extra):
     return subprocess.Popen(args, stdout=subprocess.PIPE, stderr=subprocess.PIPE, start_new_session=True)
 
 
+def test_a_live_trial_of_another_tuner_is_left_running(tmp_path):
+    """The fast twin of the slow two-tuners test: a trial another tuner is computing (its
+    heartbeats fresh, from a thread here) is neither failed nor taken by a second tuner of the
+    study, which completes its own trials beside it."""
+    import threading
+    store = tmp_path / "s"
+    _tune(store, "tune.trials=1", "tune.heartbeat=1")
+    url = trials.storage_url(Store(store))
+    storage = optuna.storages.RDBStorage(url, heartbeat_interval=1, grace_period=trials.HEARTBEAT_GRACE)
+    study = optuna.load_study(study_name="t", storage=storage)
+    live = study.ask()
+    stop = threading.Event()
+
+    def beating():
+        while not stop.is_set():
+            trials.beat(study, live)
+            stop.wait(0.2)
+    thread = threading.Thread(target=beating, daemon=True)
+    thread.start()
+    try:
+        time.sleep(trials.HEARTBEAT_GRACE + 1.0)        # older than the grace, were it not beating
+        _tune(store, "tune.trials=2", "tune.heartbeat=1")
+    finally:
+        stop.set()
+        thread.join()
+    s = optuna.load_study(study_name="t", storage=url)
+    by_number = {t.number: t.state.name for t in s.trials}
+    assert by_number[live.number] == "RUNNING", by_number
+    assert list(by_number.values()).count("COMPLETE") == 2 and "FAIL" not in by_number.values(), by_number
+
+
+def test_two_tuners_starting_together_on_a_new_store_both_complete(tmp_path):
+    """The fast twin of the slow storage-creation race (three attempts there): two tuners of
+    different studies started at once on a store that has no studies.db yet."""
+    store = tmp_path / "s"
+    procs = [_popen(store, f"tune.name=n{i}", "tune.trials=1") for i in range(2)]
+    outs = [p.communicate(timeout=300) for p in procs]
+    assert all(p.returncode == 0 for p in procs), [o[1].decode()[-2000:] for o in outs]
+    assert all(len(_study(store, f"n{i}")) == 1 for i in range(2))
+
+
 @pytest.mark.slow   # a stress test of tens of seconds: python -m pytest -m slow
 def test_two_tuners_of_one_study_leave_each_others_trials_alone(tmp_path):
     # issue 24: the second marked the first's live trial failed, and the first crashed
