@@ -72,3 +72,23 @@ def test_the_best_of_block_selection_over_full_blocks_of_seeds():
         assert row["select_blocks"] == 2, row
         assert row["select_block_pct"] == np.median(imps) or abs(row["select_block_pct"] - np.median(imps)) <= 1e-12 * abs(
             np.median(imps)), (row["base"], row["other"], row["metric"], row["select_block_pct"], imps)
+
+
+def test_a_layer_table_that_lacks_a_column_is_one_line_naming_the_run():
+    """A crafted layer table (a column the other runs of the architecture have is missing) is the
+    report's one-line error naming the run, where it was a KeyError."""
+    import pytest
+
+    from lbexp.errors import UserError
+    good = pd.DataFrame({"t": [0.0, 1.0], "moved_b0_0": [0.0, 0.5], "jac_b0_0": [1.0, 2.0]})
+    tables = {"a" * 16: good, "b" * 16: good.drop(columns=["jac_b0_0"])}
+
+    class Layers:
+        def layers(self, rid):
+            return tables[rid]
+    df = pd.DataFrame({"variant": ["resnet_res"] * 2, "status": ["ok"] * 2, "run_id": list(tables)})
+    with pytest.raises(UserError, match=f"layer table of run {'b' * 16} lacks jac_b0_0"):
+        resnet.learning(Layers(), df)
+    tables["b" * 16] = good
+    lt = resnet.learning(Layers(), df)
+    assert lt["runs"].tolist() == [2] and lt["moved"].tolist() == [0.5] and lt["jac"].tolist() == [1.5]

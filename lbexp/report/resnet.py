@@ -69,11 +69,19 @@ def learning(store, df):
     out = []
     for v in LEARNERS:
         ok = df[(df["variant"] == v) & (df["status"] == Status.OK)]
-        tabs = [store.layers(rid) for rid in ok["run_id"]]
-        tabs = [t for t in tabs if t is not None and len(t)]
+        tabs = [(rid, store.layers(rid)) for rid in ok["run_id"]]
+        tabs = [(rid, t) for rid, t in tabs if t is not None and len(t)]
         if not tabs:
             continue
-        names = [c[len("moved_"):] for c in tabs[0].columns if c.startswith("moved_")]
+        names = [c[len("moved_"):] for c in tabs[0][1].columns if c.startswith("moved_")]
+        # every table of an architecture has its layers' columns (one network shape): one that
+        # lacks one was not written by lbexp, and is named rather than a KeyError
+        for rid, t in tabs:
+            lacks = [c for n in names for c in (f"moved_{n}", f"jac_{n}") if c not in t.columns]
+            if lacks:
+                raise UserError(f"the layer table of run {rid} lacks {lacks[0]}, which the other runs of {v} "
+                                "have: restore the file or rerun the run with --force", "run_id")
+        tabs = [t for _, t in tabs]
         for name in names:
             moved = [float(t[f"moved_{name}"].iloc[-1]) for t in tabs]
             jac = [float(t[f"jac_{name}"].mean()) for t in tabs]
