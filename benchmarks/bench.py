@@ -778,7 +778,7 @@ def bench_factorial(n_seeds=30):
 def _startup_store(n=1000):
     """A store of n runs as a sweep writes them (one run's record under n seeds' configs and run
     ids, so that lbexp verify finds each config hashing to its id; two studies' labels)."""
-    from lbexp.config.compose import with_seed
+    from lbexp.config.resolved import edit
     from lbexp.execution.job import execute
     from lbexp.execution.runner import jobs
     from lbexp.record.columns import summary_row
@@ -790,7 +790,7 @@ def _startup_store(n=1000):
     st = Store(tempfile.mkdtemp() + "/s").open_for_writing()
     rows, ids = [], []
     for i in range(n):
-        c = with_seed(cfg, i)
+        c = edit(cfg, {"seed": i})
         ids.append(run_id(c, rec.digests))
         r = dataclasses.replace(rec, run_id=ids[-1], cfg=c)
         files_ = st.encode_run_files(r)

@@ -15,16 +15,10 @@ def invoke(*args):
 
 
 def edit(cfg, changes):
-    """Another resolved config: `cfg` with the dotted keys of `changes` set (a test's way to make a
-    config that composition might refuse; validation is not run)."""
-    from lbexp.config.resolved import plain, resolve
-    out = plain(cfg)
-    for key, value in changes.items():
-        node, parts = out, key.split(".")
-        for part in parts[:-1]:
-            node = node[int(part) if isinstance(node, list) else part]
-        node[int(parts[-1]) if isinstance(node, list) else parts[-1]] = value
-    return resolve(out)
+    """Another resolved config: `cfg` with the dotted keys of `changes` set, not validated (a
+    test's way to make a config that validation would refuse): lbexp's own edit, check=False."""
+    from lbexp.config.resolved import edit as edit_config
+    return edit_config(cfg, changes, check=False)
 
 
 def get(cfg, key):

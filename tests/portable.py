@@ -74,14 +74,14 @@ def configs(directory, names=None):
     from pathlib import Path
 
     from lbexp.config.compose import compose
-    from lbexp.config.resolved import replace
+    from lbexp.config.resolved import edit
     Path(directory).mkdir(parents=True, exist_ok=True)
     masks = masks_file(Path(directory) / "masks.npz")
     out = {}
     for name in names or CASES:
         overrides, seeds = CASES[name]
         cfg = compose([o.format(masks=masks) for o in overrides])
-        out[name] = [replace(cfg, seed=s, study=name) for s in seeds]
+        out[name] = [edit(cfg, {"seed": s, "study": name}) for s in seeds]
     return out
 
 

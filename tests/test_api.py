@@ -14,10 +14,14 @@ from .helpers import TINY
 
 
 @pytest.mark.parametrize("x0", [(1.0,), (1.0,) * 8])
-def test_a_replaced_x0_of_the_wrong_length_is_the_clis_error_not_a_run(x0):
-    cfg = api.replace(api.compose(TINY), plant__x0=x0)
+def test_an_x0_of_the_wrong_length_is_the_clis_error_not_a_run(x0):
     with pytest.raises(UserError, match=rf"plant.x0: needs 3 values for plant paper, got {len(x0)}"):
-        api.simulate(cfg)
+        api.edit(api.compose(TINY), {"plant.x0": list(x0)})
+    # a config changed past edit (dataclasses.replace) is validated by simulate as the CLI would
+    cfg = api.compose(TINY)
+    bad = dataclasses.replace(cfg, plant=dataclasses.replace(cfg.plant, x0=x0))
+    with pytest.raises(UserError, match=rf"plant.x0: needs 3 values for plant paper, got {len(x0)}"):
+        api.simulate(bad)
 
 
 def test_the_core_never_packs_a_state_of_another_length():
@@ -29,10 +33,12 @@ def test_the_core_never_packs_a_state_of_another_length():
         problem.build(bad, plant_of(cfg))
 
 
-def test_any_value_compose_would_refuse_is_refused_after_replace():
-    cfg = api.replace(api.compose(TINY), gains__ke=-1.0)
+def test_any_value_compose_would_refuse_is_refused_by_edit_and_by_simulate():
     with pytest.raises(UserError, match="gains.ke"):
-        api.simulate(cfg)
+        api.edit(api.compose(TINY), {"gains.ke": -1.0})
+    cfg = api.compose(TINY)
+    with pytest.raises(UserError, match="gains.ke"):
+        api.simulate(dataclasses.replace(cfg, gains=dataclasses.replace(cfg.gains, ke=-1.0)))
 
 
 def test_a_string_of_overrides_is_a_type_error_not_read_character_by_character():

@@ -59,12 +59,12 @@ def test_band_limited_noise_is_the_stationary_ornstein_uhlenbeck_process():
 def test_the_band_process_starts_stationary_and_each_seed_draws_its_own():
     """The first value of the band process is drawn from its stationary law N(0, A^2) (over seeds),
     not 0; a seed gives its own path; the process is the recursion z_k+1 = a z_k + A sqrt(1 - a^2) xi."""
-    from lbexp.api import with_seed
+    from lbexp.api import edit
     cfg = compose(SHORT + ["disturbance.kind=band", "disturbance.amplitude=0.7", "disturbance.frequency=2"])
     plant = plant_of(cfg)
 
     def path(seed):             # composed once: a seed touches nothing Hydra resolves
-        return problem.build(with_seed(cfg, seed), plant).noise[:, disturbance.PROCESS, 0]
+        return problem.build(edit(cfg, {"seed": seed}), plant).noise[:, disturbance.PROCESS, 0]
     firsts = np.array([path(s)[0] for s in range(200)])
     assert abs(firsts.std() / 0.7 - 1) < 0.15 and abs(firsts.mean()) < 0.2
     a, b = path(1), path(2)

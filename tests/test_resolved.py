@@ -8,9 +8,9 @@ import pickle
 import pytest
 
 from lbexp.config import schema
-from lbexp.config.compose import compose, with_seed
+from lbexp.config.compose import compose
 from lbexp.config.plant import plant_of
-from lbexp.config.resolved import FrozenDict, plain, replace, resolve
+from lbexp.config.resolved import FrozenDict, edit, plain, resolve
 from lbexp.core import problem
 from lbexp.errors import UserError
 from lbexp.execution.job import Job
@@ -42,7 +42,7 @@ def test_composition_gives_the_frozen_schema_and_plain_gives_its_dict_back(over)
     assert all(type(v) is list for v in plain(cfg)["gains"].values() if isinstance(v, (list, tuple)))
     back = pickle.loads(pickle.dumps(cfg))
     assert back == cfg and run_id(back) == run_id(cfg) and hash(back) == hash(cfg)
-    assert len({cfg, back, replace(cfg, seed=1)}) == 2
+    assert len({cfg, back, edit(cfg, {"seed": 1})}) == 2
     assert type(back.tune.search) is FrozenDict
 
 
@@ -63,15 +63,26 @@ def test_nothing_below_composition_can_change_it():
     assert cfg == compose(["experiment=fair_table1"])
 
 
-def test_replace_makes_another_and_leaves_the_first():
+def test_edit_makes_another_validated_and_leaves_the_first():
     cfg = compose(SHORT)
-    other = replace(cfg, seed=4, study="s", gains__gamma=[1.0, 2.0], tune__sampler_seed=9)
-    assert (other.seed, other.study, other.gains.gamma, other.tune.sampler_seed) == (4, "s", (1.0, 2.0), 9)
+    other = edit(cfg, {"seed": 4, "study": "s", "gains.gamma": [1.0, 2.0], "gains.gamma.0": 3.0, "tune.sampler_seed": 9})
+    assert (other.seed, other.study, other.gains.gamma, other.tune.sampler_seed) == (4, "s", (3.0, 2.0), 9)
     assert other.gains.ke == cfg.gains.ke and other.network == cfg.network
     assert (cfg.seed, cfg.study, cfg.gains.gamma, cfg.tune.sampler_seed) == (0, "default", (100.0, 40.0), 0)
     from lbexp import api
-    assert api.replace(cfg, gains__ke=5.0) == replace(cfg, gains__ke=5.0) != cfg
-    assert with_seed(cfg, 7) == replace(cfg, seed=7) and run_id(with_seed(cfg, 7)) == run_id(compose(SHORT + ["seed=7"]))
+    assert api.edit(cfg, {"gains.ke": 5.0}) == edit(cfg, {"gains.ke": 5.0}) != cfg
+    assert run_id(edit(cfg, {"seed": 7})) == run_id(compose(SHORT + ["seed=7"]))
+    # as composition would: validated (a seed or a label alone by its own checks), in normal form
+    for change, key in (({"seed": -1}, "seed"), ({"study": "a/b"}, "study"), ({"gains.ke": -1.0}, "gains.ke"),
+                        ({"network.width": 0}, "network.width"), ({"tune.trials": 0}, "tune.trials"),
+                        ({"gains.gamma.5": 1.0}, "gains.gamma.5"), ({"gains.kx": 1.0}, "gains.kx"),
+                        ({"gains": 1.0}, "gains")):
+        with pytest.raises(UserError) as info:
+            edit(cfg, change)
+        assert info.value.key == key, (change, str(info.value))
+    assert edit(cfg, {"gains.ke": -1.0}, check=False).gains.ke == -1.0
+    plainer = edit(cfg, {"disturbance.amplitude": 3.0})         # idle under kind none: normal form resets it
+    assert plainer == cfg and run_id(plainer) == run_id(cfg)
 
 
 def test_resolve_refuses_what_is_not_the_schema_in_one_line():
@@ -100,3 +111,41 @@ def test_every_layer_that_takes_a_config_refuses_a_dict():
     assert pickle.loads(pickle.dumps(job)) == job
     assert flatten(cfg) == flatten_stored(d)
     assert run_id(cfg) == run_id(cfg, digests(cfg))
+
+
+def _calls(fn):
+    import ast
+    return {n.func.id if isinstance(n.func, ast.Name) else n.func.attr for n in ast.walk(fn)
+            if isinstance(n, ast.Call) and isinstance(n.func, (ast.Name, ast.Attribute))}
+
+
+def test_a_config_is_made_by_compose_and_changed_by_edit_alone():
+    """normal_form -> resolve -> validate is written once for composition (compose.to_dict, typed,
+    checked) and once for a change (resolved.edit): any other function that puts a config in
+    normal form, or resolves and validates one, is a second route that can drift from them."""
+    import ast
+    from pathlib import Path
+
+    import lbexp
+    allowed_normal = {("config/compose.py", "to_dict"), ("config/resolved.py", "edit")}
+    # resolve then validate: composition, a change, and audit's check of a stored config (read as
+    # stored: no normal form, no change)
+    allowed_both = {("config/compose.py", "checked"), ("config/resolved.py", "edit"),
+                    ("execution/audit.py", "_config")}
+    found = []
+    root = Path(lbexp.__file__).parent
+    for path in sorted(root.rglob("*.py")):
+        rel = path.relative_to(root).as_posix()
+        for fn in ast.walk(ast.parse(path.read_text())):
+            if not isinstance(fn, (ast.FunctionDef, ast.AsyncFunctionDef)):
+                continue
+            calls = _calls(fn)
+            if "normal_form" in calls and (rel, fn.name) not in allowed_normal:
+                found.append(f"{rel}:{fn.name} calls normal_form")
+            if {"validate", "check_edit"} & calls and {"resolve", "typed", "normal_form"} & calls \
+                    and (rel, fn.name) not in allowed_both:
+                found.append(f"{rel}:{fn.name} resolves and validates")
+    assert not found, found
+    from lbexp.config import compose as compose_module
+    from lbexp.config import resolved
+    assert not hasattr(resolved, "replace") and not hasattr(compose_module, "with_seed")

@@ -57,12 +57,11 @@ def test_overrides_and_search_are_told_apart():
 
 
 def test_keys_may_index_lists_and_are_checked():
-    from lbexp.config.resolved import plain
-    cfg = plain(compose([]))
-    assert search.set_key(cfg, "gains.gamma.1", 7.0)["gains"]["gamma"] == [100.0, 7.0]
+    cfg = compose([])
+    assert search.point(cfg, {"gains.gamma.1": 7.0}).gains.gamma == (100.0, 7.0)
     for bad in ("gains.gamma.5", "gains.kx", "gains"):
         with pytest.raises(UserError):
-            search.set_key(cfg, bad, 1.0)
+            search.point(cfg, {bad: 1.0})
 
 
 def test_settings_are_checked_before_anything_runs(tmp_path):

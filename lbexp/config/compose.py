@@ -1,7 +1,7 @@
 """Compose resolved configs from override strings with Hydra's compose API.
 
 A Hydra composition of this config costs a large part of a second (`bench.py overhead`), so
-callers compose once per grid point; a seed is applied afterwards by `with_seed` (it touches nothing Hydra resolves).
+callers compose once per grid point; a seed is applied afterwards by resolved.edit (it touches nothing Hydra resolves).
 """
 
 import contextlib
@@ -16,7 +16,7 @@ from .hydra_adapter import ERRORS, GlobalHydra, OmegaConf, OmegaConfBaseExceptio
 from .hydra_adapter import compose as hydra_compose
 from .hydra_adapter import group_options as hydra_group_options
 from .normal import normal_form
-from .resolved import replace, resolve
+from .resolved import resolve
 
 CONFIG_NAME = "config"
 
@@ -129,22 +129,24 @@ def typed(cfg):
     return resolve(to_dict(cfg))
 
 
+def checked(cfg):
+    """The resolved config of a composed OmegaConf config, validated: what compose returns, and
+    what a sweep makes of each grid point (config/sweep.py)."""
+    # validation needs the core (numba): imported when a config is composed, not with this module
+    from .validate import validate
+    out = typed(cfg)
+    validate(out)
+    return out
+
+
 def compose(overrides=(), config_dir=None):
     """The resolved, validated config (a frozen schema.Config) for a list of Hydra override strings.
 
     >>> cfg = compose(["dropout=none", "horizon=1"])
     """
-    # validation needs the core (numba): imported when a config is composed, not with this module
-    from .validate import validate
     overrides = aliases.rewrite(overrides)
     with hydra_context(config_dir):
-        cfg = typed(compose_raw(overrides, config_dir))
-    validate(cfg)
-    return cfg
-
-
-def with_seed(cfg, seed):
-    return replace(cfg, seed=int(seed))
+        return checked(compose_raw(overrides, config_dir))
 
 
 def one_line(exc):

@@ -2,7 +2,7 @@
 
 Composition and validation make it once (config/compose.py); everything below reads it by
 attribute, and nothing can change it: its lists are tuples and its mappings FrozenDicts. A sweep's
-seed and a study's labels make another by `replace`. `plain` gives back the nested dict of JSON
+seed, a study's labels and a search's point make another by `edit`, which validates it. `plain` gives back the nested dict of JSON
 values that the run id hashes and the store writes, equal to the dict it was made from.
 
 No Hydra here: the workers, the store and the reports import it.
@@ -20,7 +20,7 @@ class FrozenDict(dict):
     __slots__ = ()
 
     def _refuse(self, *args, **kwargs):
-        raise TypeError("a resolved config is frozen: make another with lbexp.config.resolved.replace")
+        raise TypeError("a resolved config is frozen: make another with lbexp.config.resolved.edit")
 
     __setitem__ = __delitem__ = clear = pop = popitem = setdefault = update = __ior__ = _refuse
 
@@ -85,16 +85,44 @@ def plain(cfg):
     return out
 
 
-def replace(cfg, **changes):
-    """Another resolved config: `cfg` with keys changed, a group's key named with a double
-    underscore (replace(cfg, seed=3, tune__sampler_seed=7))."""
-    top, nested = {}, {}
+def edit(cfg, changes, check=True):
+    """Another resolved config: `cfg` with the dotted keys of `changes` set ({"gains.gamma.0": 2.0,
+    "seed": 3}; a list's item by its index), put in normal form, resolved and, unless check=False,
+    validated: the one way lbexp changes a config (compose makes the first from Hydra overrides).
+
+    `cfg` is valid (compose's or edit's): a change of keys whose checks read nothing else (the seed,
+    the labels: validate.ALONE) runs those checks only, as a sweep edits the seed of every run.
+    check=False sets the keys and does nothing more (no normal form, no validation): for a test
+    that builds a config composition would never make."""
+    from .normal import normal_form
+    require(cfg, "edit")
+    out = plain(cfg)            # a fresh nested dict: set in place
     for key, value in changes.items():
-        group, _, leaf = key.partition("__")
-        if leaf:
-            nested.setdefault(group, {})[leaf] = _freeze(value)
+        _set(out, str(key), _thaw(value))
+    if not check:
+        return resolve(out)
+    from .validate import check_edit
+    new = resolve(normal_form(out))
+    check_edit(new, list(changes))
+    return new
+
+
+def _set(out, key, value):
+    """Set the dotted `key` of the plain config dict `out`: UserError naming a key that is not one,
+    a list item past its end, or a group where a value belongs."""
+    node, parts = out, key.split(".")
+    for i, part in enumerate(parts):
+        if isinstance(node, list):
+            if not part.isdigit() or int(part) >= len(node):
+                raise UserError(f"no item {part} in a list of {len(node)}", key)
+            idx = int(part)
+        elif isinstance(node, dict) and part in node:
+            idx = part
         else:
-            top[key] = _freeze(value)
-    for group, leaves in nested.items():
-        top[group] = dataclasses.replace(getattr(cfg, group), **leaves)
-    return dataclasses.replace(cfg, **top)
+            raise UserError("no such config key", key)
+        if i == len(parts) - 1:
+            if isinstance(node[idx], (dict, list)) and not isinstance(value, type(node[idx])):
+                raise UserError("is a group, not a value", key)
+            node[idx] = value
+        else:
+            node = node[idx]

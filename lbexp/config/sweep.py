@@ -10,9 +10,9 @@ from collections import OrderedDict
 
 from ..errors import UserError
 from . import aliases, schema
-from .compose import compose_raw, hydra_context, one_line, typed, with_seed
+from .compose import checked, compose_raw, hydra_context, one_line, typed
 from .hydra_adapter import HydraException, OmegaConf, parser, split_arguments
-from .validate import check_seed_of, validate
+from .resolved import edit
 
 
 def _parse(parser, overrides):
@@ -71,14 +71,14 @@ def expand(overrides, config_dir=None, max_jobs=None, force_size=False):
     with hydra_context(config_dir):
         for rest, members in groups.items():
             # a sweep over seeds alone has one grid point, the plain overrides grid() composed
-            cfg = base if list(rest) == plain else typed(compose_raw(list(rest), config_dir))
-            for i, (seed, ov) in enumerate(members):
-                c = cfg if seed is None else with_seed(cfg, _seed(seed))
-                if i == 0:
-                    validate(c)     # seeds change nothing validate looks at but the seed's own checks
-                else:
-                    check_seed_of(c)
-                jobs.append((c, ov))
+            if list(rest) == plain:
+                from .validate import validate
+                validate(base)
+                cfg = base
+            else:
+                cfg = checked(compose_raw(list(rest), config_dir))
+            # each seed by edit: the seed's own checks (nothing else validate reads depends on it)
+            jobs += [(cfg if seed is None else edit(cfg, {"seed": _seed(seed)}), ov) for seed, ov in members]
     return jobs
 
 

@@ -69,6 +69,22 @@ def check_seed_of(cfg):
         raise UserError(f"must be below 2^32 with network.init=authors (MATLAB's rng(seed)), got {cfg.seed}", "seed")
 
 
+# keys whose checks read nothing else: an edit of these alone (a sweep's seed for each run, a
+# study's labels) runs their checks, where any other change runs validate() whole
+ALONE = {"seed": check_seed_of, "study": lambda cfg: check_label("study", cfg.study),
+         "variant": lambda cfg: check_label("variant", cfg.variant)}
+
+
+def check_edit(cfg, keys):
+    """Validate `cfg`, an edit of a valid config at the dotted `keys` (resolved.edit): their own
+    checks where every key is in ALONE, else validate() whole."""
+    if set(keys) <= set(ALONE):
+        for key in keys:
+            ALONE[key](cfg)
+    else:
+        validate(cfg)
+
+
 def _check_init_file(net):
     """network.init_file gives theta_hat(0) whole: a key of the draw it replaces changes nothing."""
     from .schema import NetworkConfig
@@ -138,14 +154,35 @@ def _check_arch(net, plant):
                         f"{plant.n} inputs and takes {plant.m} outputs: use network.arch=dense", "network.arch")
 
 
+TUNE_STATISTICS = ("median", "mean", "max")     # over a trial's tuning seeds (studies/tune.py)
+
+
+def check_tune(t):
+    """The tune.* settings (`lbexp tune`, experiment=fair_table1); the objectives' metric names and
+    the search space are the study's to check (studies/search.py), which knows the metrics."""
+    if t.name is not None:
+        check_label("tune.name", t.name, "study name")
+    for k in ("trials", "seeds", "heldout", "heartbeat"):
+        if getattr(t, k) < 1:
+            raise UserError(f"must be >= 1, got {getattr(t, k)}", f"tune.{k}")
+    if t.seed_base < t.heldout:
+        raise UserError(f"the tuning seeds {t.seed_base}.. must not overlap the held-out seeds "
+                        f"0..{t.heldout - 1} (raise tune.seed_base or lower tune.heldout)", "tune.seed_base")
+    if t.timeout is not None and not t.timeout > 0:
+        raise UserError(f"must be > 0 seconds, got {t.timeout}", "tune.timeout")
+    choice("tune.statistic", t.statistic, TUNE_STATISTICS)
+    twice = sorted({m for m in t.objectives if t.objectives.count(m) > 1})
+    if twice:
+        raise UserError(f"names {', '.join(twice)} more than once (each objective once)", "tune.objectives")
+
+
 def validate(cfg):
     """Raise UserError(key) on the first value of a resolved config that makes no run (an unknown
     or missing key is refused as the config is resolved: config/resolved.py)."""
     check_seed(cfg.seed)
     for key in ("study", "variant"):
         check_label(key, getattr(cfg, key))
-    if cfg.tune.name is not None:
-        check_label("tune.name", cfg.tune.name, "study name")
+    check_tune(cfg.tune)
     finite("horizon", cfg.horizon, 0)
     plant = plant_of(cfg)
     if cfg.plant.x0 is not None:

@@ -2,7 +2,7 @@
 it with its study, and hand it to runner.sweep."""
 
 from ..config.compose import compose
-from ..config.resolved import replace
+from ..config.resolved import edit
 from ..config.sweep import expand
 from ..config.validate import check_label
 from . import runner
@@ -21,7 +21,7 @@ def configs(overrides, *, study=None, multirun=False, config_dir=None, yes=False
         cfgs = [c for c, _ in expand(overrides, config_dir, force_size=yes)]
     else:
         cfgs = [compose(overrides, config_dir)]
-    return cfgs if study is None else [replace(c, study=study) for c in cfgs]
+    return cfgs if study is None else [edit(c, {"study": study}) for c in cfgs]
 
 
 def run(cfgs, store, *, multirun, quiet=False, **sweep):

@@ -7,7 +7,7 @@ import hashlib
 import math
 
 from ..config.compose import compose
-from ..config.resolved import replace
+from ..config.resolved import edit
 from ..errors import UserError
 from ..store.tune_files import ControllerPlan, FairPlan
 from .search import BOUND_SHARE, at_bounds, check, point, space_of
@@ -53,7 +53,7 @@ def fair(store, base, overrides, cli_search, config_dir, options, say=print):
             raise UserError(f"names {ctl!r}, not one of tune.controllers ({', '.join(t.controllers)})", "tune.fixed")
     for ctl, tuned_variant in t.controllers.items():     # every check before anything is written
         cfg = compose(list(overrides) + [f"variant={tuned_variant}"], config_dir)
-        cfg = replace(cfg, tune__sampler_seed=controller_seed(t.sampler_seed, ctl))
+        cfg = edit(cfg, {"tune.sampler_seed": controller_seed(t.sampler_seed, ctl)})
         space, exprs = space_of(cfg, cli_search, t.fixed.get(ctl, ()))
         check(cfg, space)
         setups[ctl] = cfg, space, exprs, compose(list(overrides) + [f"variant={ctl}"], config_dir)
@@ -63,7 +63,7 @@ def fair(store, base, overrides, cli_search, config_dir, options, say=print):
         say(f"{ctl}: tuning {', '.join(space)} of variant {tuned_variant} ({t.trials} trials, study {name})")
         studies[ctl] = tune(store, cfg, space, name, options, progress=say_trial(say))
         # the paper's gains on the tuning seeds: the budget of the choice
-        values, _ = evaluate(store, replace(paper, study=name, variant="paper"), {}, t,
+        values, _ = evaluate(store, edit(paper, {"study": name, "variant": "paper"}), {}, t,
                              (("tune.study", name), ("tune.trial", "paper")), options)
         paper_on_tuning[ctl] = values
         entries[ctl] = {"study": name, "tuned_variant": tuned_variant, "paper_variant": ctl,
@@ -83,8 +83,8 @@ def fair(store, base, overrides, cli_search, config_dir, options, say=print):
         for k, side, v in bounds:
             say(f"{ctl}: warning: {k} = {v:.4g} is within {100 * BOUND_SHARE:g} % of its search range's {side} "
                 "bound: the range, not the controller, may be what the verdict reflects")
-        cfgs = [replace(paper, study=label, variant=f"{ctl}_paper", seed=s) for s in heldout]
-        cfgs += [replace(tuned, study=label, variant=f"{ctl}_tuned", seed=s) for s in heldout]
+        cfgs = [edit(paper, {"study": label, "variant": f"{ctl}_paper", "seed": s}) for s in heldout]
+        cfgs += [edit(tuned, {"study": label, "variant": f"{ctl}_tuned", "seed": s}) for s in heldout]
         runner.sweep(cfgs, store, dataclasses.replace(options, tags=()))
     plan = FairPlan(study=label, objectives=list(t.objectives), statistic=t.statistic, trials=t.trials,
                     tuning_seeds=[t.seed_base, t.seed_base + t.seeds - 1], heldout_seeds=[0, t.heldout - 1],

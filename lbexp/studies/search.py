@@ -5,18 +5,17 @@ checks of tune.* before anything runs. A key may index a list (`gains.gamma.0`),
 grammar does not allow, so only the value goes through Hydra's parser.
 """
 
-import json
 import math
 
 import numpy as np
 
-from ..config.normal import normal_form
-from ..config.resolved import plain, resolve
-from ..config.validate import validate
+from ..config.resolved import edit
+from ..config.validate import TUNE_STATISTICS
 from ..errors import UserError
 
 SEARCH_FUNCTIONS = ("interval(", "tag(", "choice(", "range(", "int(", "float(", "shuffle(")
-STATISTICS = {"median": np.median, "mean": np.mean, "max": np.max}
+# the statistic of each name validate.TUNE_STATISTICS allows
+STATISTICS = dict(zip(TUNE_STATISTICS, (np.median, np.mean, np.max)))
 
 
 def distribution(key, expr):
@@ -72,61 +71,20 @@ def is_search(arg):
         return False
 
 
-def set_key(cfg, key, value):
-    """A copy of a plain config dict (resolved.plain) with the dotted `key` (list items by index:
-    gains.gamma.0) set."""
-    out = json.loads(json.dumps(cfg))
-    node, parts = out, key.split(".")
-    for i, part in enumerate(parts):
-        last = i == len(parts) - 1
-        if isinstance(node, list):
-            if not part.isdigit() or int(part) >= len(node):
-                raise UserError(f"no item {part} in a list of {len(node)}", key)
-            idx = int(part)
-        elif isinstance(node, dict) and part in node:
-            idx = part
-        else:
-            raise UserError("no such config key", key)
-        if last:
-            if isinstance(node[idx], (dict, list)):
-                raise UserError("is a group, not a value", key)
-            node[idx] = value
-        else:
-            node = node[idx]
-    return out
-
-
 def point(base, params):
     """The resolved, validated config of one point of the search space about `base` (resolved)."""
-    cfg = plain(base)
-    for k, v in params.items():
-        cfg = set_key(cfg, k, v)
-    cfg = resolve(normal_form(cfg))
-    validate(cfg)
-    return cfg
+    return edit(base, params)
 
 
 def check(cfg, space):
-    """One-line errors for the tune.* settings and the search space, before anything runs."""
+    """One-line errors for the objectives and the search space, before anything runs (the other
+    tune.* settings are validated with the config: config/validate.check_tune)."""
     from ..record.columns import MEASUREMENTS, METRICS
     t = cfg.tune
-    for k in ("trials", "seeds", "heldout", "heartbeat"):
-        if getattr(t, k) < 1:
-            raise UserError(f"must be >= 1, got {getattr(t, k)}", f"tune.{k}")
-    if t.seed_base < t.heldout:
-        raise UserError(f"the tuning seeds {t.seed_base}.. must not overlap the held-out seeds "
-                        f"0..{t.heldout - 1} (raise tune.seed_base or lower tune.heldout)", "tune.seed_base")
-    if t.timeout is not None and not t.timeout > 0:
-        raise UserError(f"must be > 0 seconds, got {t.timeout}", "tune.timeout")
-    if t.statistic not in STATISTICS:
-        raise UserError(f"unknown value {t.statistic!r} (allowed: {', '.join(STATISTICS)})", "tune.statistic")
     allowed = [m for m in METRICS if m not in MEASUREMENTS + ("rhs_evals",)]   # what a controller achieves
     bad = [m for m in t.objectives if m not in allowed]
     if bad or not t.objectives:
         raise UserError(f"unknown metric {bad[0] if bad else None!r} (allowed: {', '.join(allowed)})", "tune.objectives")
-    twice = sorted({m for m in t.objectives if t.objectives.count(m) > 1})
-    if twice:
-        raise UserError(f"names {', '.join(twice)} more than once (each objective once)", "tune.objectives")
     if not space:
         raise UserError("nothing to search: give KEY=DISTRIBUTION, e.g. 'gains.ke=tag(log, interval(1, 100))'",
                         "tune.search")

@@ -23,8 +23,7 @@ import math
 import time
 import warnings
 
-from ..config.compose import with_seed
-from ..config.resolved import replace
+from ..config.resolved import edit
 from ..errors import UserError
 from ..status import Status
 from . import trials
@@ -60,7 +59,7 @@ def evaluate(store, cfg, params, t, tags, options):
     from ..execution import runner
     base = point(cfg, params)
     seeds = range(t.seed_base, t.seed_base + t.seeds)
-    cfgs = [with_seed(base, s) for s in seeds]
+    cfgs = [edit(base, {"seed": s}) for s in seeds]
     opts = dataclasses.replace(options, tags=tuple(tags), quiet=True)
     tally = runner.sweep(cfgs, store, opts)
     if tally.busy:
@@ -119,7 +118,7 @@ def _loop(store, cfg, space, name, options, progress, study, t):
         trial.set_user_attr("error", "interrupted")
         params = {k: trial.params[k] for k in space}
         tags = (("tune.study", name), ("tune.trial", str(trial.number)))
-        cfgs_labels = replace(cfg, study=name, variant=f"trial{trial.number:04d}")
+        cfgs_labels = edit(cfg, {"study": name, "variant": f"trial{trial.number:04d}"})
         try:
             with trials.Heartbeat(study, trial):
                 values, attrs = evaluate(store, cfgs_labels, params, t, tags, options)
