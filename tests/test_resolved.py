@@ -149,3 +149,18 @@ def test_a_config_is_made_by_compose_and_changed_by_edit_alone():
     from lbexp.config import compose as compose_module
     from lbexp.config import resolved
     assert not hasattr(resolved, "replace") and not hasattr(compose_module, "with_seed")
+
+
+def test_every_option_directory_is_a_config_group_registered_from_the_schema():
+    """schema.register derives its groups from fields(Config) and conf/: each directory of options
+    is a group of Config (its schema registered) or one of the selectors that set keys across
+    groups; Options' runner defaults are RunnerConfig's."""
+    import os
+
+    from lbexp.config import conf_dir
+    from lbexp.execution.runner import FROM_RUNNER, Options
+    dirs = {d for d in os.listdir(conf_dir()) if os.path.isdir(os.path.join(conf_dir(), d)) and not d.startswith("_")}
+    groups = {g for g, _ in schema.option_groups(conf_dir())}
+    assert dirs - groups == {"variant", "experiment", "shape", "departure", "factorial"}, dirs - groups
+    assert all(schema.group_of(f) is not None for f in dataclasses.fields(schema.Config) if f.name in groups)
+    assert all(getattr(Options(), k) == getattr(schema.RunnerConfig(), k) for k in FROM_RUNNER)

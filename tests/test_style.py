@@ -65,3 +65,17 @@ def test_ci_runs_the_readmes_test_command_and_nothing_else():
     assert ci == [tests], (ci, tests)
     assert (root / ".ci" / "run").read_text().splitlines()[2] == "set -euo pipefail"      # a failing test fails CI
     assert blocks.index(tests) == 1          # the README's second command, after the main job
+
+
+def test_the_test_level_and_power_are_written_once():
+    """alpha and the planned power live in report/levels.py; every report's prose and every default
+    reads them there, so a change of level cannot leave a sentence or a default behind."""
+    import re
+    from pathlib import Path
+
+    import lbexp
+    written = re.compile(r"p < 0\.05|alpha \(?0\.05|def .*alpha=0\.05|def .*power=0\.8|80 % power|ALPHA = |POWER = ")
+    root = Path(lbexp.__file__).parent
+    found = [f"{p.relative_to(root)}:{i}" for p in sorted(root.rglob("*.py")) if p.name != "levels.py"
+             for i, line in enumerate(p.read_text().splitlines(), 1) if written.search(line)]
+    assert not found, found

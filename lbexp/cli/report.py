@@ -86,7 +86,7 @@ def compare(
                    + (f" and {', '.join(pair_by)}" if pair_by else "") + ": per pair log(A / B), every seed counted "
                    f"({rows[0]['n']} pairs, {rows[0]['failures']} with a failure: +inf where only A diverged, -inf "
                    "where only B did, 0 where both did); effect: its Hodges-Lehmann shift as a percent, CI: the "
-                   "interval that inverts the signed-rank test (it excludes 0 exactly where p < 0.05); Holm within "
+                   f"interval that inverts the signed-rank test (it excludes 0 exactly where p < {levels.ALPHA:g}); Holm within "
                    "each family; survivors: the pairs where both finished")
         df = df.drop(columns=["a", "b", "mcnemar_p", "mcnemar_family", "family_size"])
         df = df.round({"effect": 1, "lo": 1, "hi": 1, "share": 2, "poi": 2, "surv_effect": 1})

@@ -285,11 +285,17 @@ def is_schema(name):
 def register():
     # imported here, not at module level: the store, the reports and the workers read these
     # dataclasses for the column schema and must not load Hydra for it
+    from . import conf_dir
     from .hydra_adapter import ConfigStore, writable
     cs = ConfigStore.instance()
     cs.store(name="lbexp_schema", node=writable(Config))
-    for group, node in (("plant", PlantConfig), ("network", NetworkConfig), ("dropout", DropoutConfig),
-                        ("gains", GainsConfig), ("law", LawConfig), ("projection", ProjectionConfig), ("solver", SolverConfig),
-                        ("disturbance", DisturbanceConfig),
-                        ("runner", RunnerConfig)):
+    # every group of Config with options in conf/ (each option's defaults name its group's schema)
+    for group, node in option_groups(conf_dir()):
         cs.store(group=group, name=group + SCHEMA_SUFFIX, node=writable(node))
+
+
+def option_groups(conf):
+    """(name, dataclass) of each group of Config that has a directory of options in `conf`."""
+    import os
+    return [(f.name, group_of(f)) for f in fields(Config)
+            if group_of(f) is not None and os.path.isdir(os.path.join(conf, f.name))]

@@ -13,11 +13,12 @@ import signal
 import threading
 import time
 from concurrent.futures.process import BrokenProcessPool
-from dataclasses import dataclass
+from dataclasses import dataclass, fields
 
 from ..config import cost
 from ..config.plant import plant_resolver
 from ..config.resolved import plain
+from ..config.schema import RunnerConfig
 from ..errors import UserError
 from ..record.columns import METRICS, summary_row, summary_table
 from ..record.identity import digests as file_digests
@@ -31,12 +32,17 @@ from .simulate import lanes, prepare
 FLUSH_ROWS, FLUSH_SECONDS = 64, 2.0
 
 
+# the runner.* keys a sweep's Options carry, with the schema's defaults (never a second copy of them)
+FROM_RUNNER = ("executor", "workers", "address")
+_RUNNER = {f.name: f.default for f in fields(RunnerConfig) if f.name in FROM_RUNNER}
+
+
 @dataclass(frozen=True)
 class Options:
     """How a sweep runs (none of it enters a run_id)."""
-    executor: str = "process"
-    workers: int = 2
-    address: str = None
+    executor: str = _RUNNER["executor"]
+    workers: int = _RUNNER["workers"]
+    address: str = _RUNNER["address"]
     fail_fast: bool = False
     force: bool = False
     rerun_failed: bool = False
@@ -48,8 +54,7 @@ class Options:
     @classmethod
     def from_config(cls, cfg, **flags):
         """The options a config's runner.* group chooses, with the command's flags on top."""
-        r = cfg.runner
-        return cls(**{"executor": r.executor, "workers": r.workers, "address": r.address, **flags})
+        return cls(**{**{k: getattr(cfg.runner, k) for k in FROM_RUNNER}, **flags})
 
 
 def jobs(cfgs):

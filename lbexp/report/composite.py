@@ -18,6 +18,7 @@ import numpy as np
 from ..errors import UserError
 from ..status import Status
 from . import fmt, fmt_pct, output_dir, stale_note
+from .levels import ALPHA
 from .outcomes import DIVERGED, runs, scores
 from .stats import check_unique, family_sizes, paired_table, pairs_note
 
@@ -151,7 +152,7 @@ def _markdown(rows, prs, study, curve, gm):
     out += ["", "## Every paired comparison", "",
             "Improvement of `other` over `base`: per seed the log ratio log(base / other) (+inf where only the base "
             "diverged, -inf where only the other did, 0 where both did), its Hodges-Lehmann shift as a percent, the "
-            "95 % interval that inverts the Wilcoxon signed-rank test (it excludes 0 exactly where p < 0.05), p "
+            f"95 % interval that inverts the Wilcoxon signed-rank test (it excludes 0 exactly where p < {ALPHA:g}), p "
             "Holm-adjusted within its family, McNemar's on the divergences. The families, fixed in "
             "lbexp/report/composite.py before any data is read: "
             + "; ".join(f"**{name}** ({family_sizes(prs).get(name, 0)} tests)" for name, _, _ in FAMILIES) + ".", "",
@@ -194,7 +195,7 @@ def _arch_markdown(rows, study):
     out = [f"# Table II over seeds (study `{study}`)", "",
            "Per architecture, the composite law's improvement over the tracking-error-based law: per seed the log "
            "ratio log(base / other), its Hodges-Lehmann shift as a percent, the 95 % interval that inverts the "
-           "signed-rank test (it excludes 0 exactly where p < 0.05), p Holm-adjusted within one family declared "
+           f"signed-rank test (it excludes 0 exactly where p < {ALPHA:g}), p Holm-adjusted within one family declared "
            f"before the data, the table ({rows[0]['family_size'] if rows else 0} tests); beside it the paper's "
            "percent decrease (one run).", "",
            "| layers | neurons | metric | pairs | effect % | 95 % CI | Holm p | the paper % | inside |",

@@ -331,12 +331,12 @@ def _markdown(rows, cellv, study):
            "Effects (Yates: a main effect is the mean at the changed level less the mean at the code's; an "
            "interaction is half the difference of one factor's effect between the other's two levels); bootstrap "
            "resampling seeds with all their cells; the interval is the set of values the bootstrap test does not "
-           "reject, so it excludes 0 exactly where p < 0.05. Holm families, declared in "
+           f"reject, so it excludes 0 exactly where p < {ALPHA:g}. Holm families, declared in "
            "lbexp/report/factorial.py before any data is read:", ""]
     out += family_lines(FAMILIES, sizes)
     out += ["", "Factors (the code's level first):", ""]
     out += [f"- `{f}`: {WHAT[f]}" for f in FACTORS]
-    out += ["", "## What each effect acts on", "", "| effect | acts on (Holm p < 0.05) |", "|---|---|"]
+    out += ["", "## What each effect acts on", "", f"| effect | acts on (Holm p < {ALPHA:g}) |", "|---|---|"]
     out += [f"| {e} | {a} |" for e, a in act.items()]
     for order, title in ((1, "Main effects"), (2, "Two-factor interactions")):
         out += ["", f"## {title}", "", "| part | metric | effect | estimate [95 % CI] | p | p (Holm) | "

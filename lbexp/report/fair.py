@@ -143,7 +143,7 @@ def _markdown(plan, rows, paired, base, other, nulls=()):
     out += ["", "Paired improvements of the second named over the first: per seed the log ratio log(first / "
             "second), +inf where only the first diverged, -inf where only the second did; its Hodges-Lehmann "
             "shift as a percent (positive = the second is lower), the 95 % interval that inverts the Wilcoxon "
-            "signed-rank test (it excludes 0 exactly where p < 0.05), p, the probability of improvement, McNemar's "
+            f"signed-rank test (it excludes 0 exactly where p < {ALPHA:g}), p, the probability of improvement, McNemar's "
             "exact p on the divergences, Holm-corrected within each family; the survivors-only effect beside. "
             "The families, declared in lbexp/report/fair.py before any data is read:", ""]
     out += family_lines({f: w for f, w in FAMILIES.items() if f in sizes}, sizes)

@@ -22,6 +22,7 @@ import numpy as np
 from ..errors import UserError
 from . import fmt, fmt_pct, output_dir, stale_note
 from .figures import error_bars
+from .levels import ALPHA
 from .outcomes import DIVERGED, improvement, median, runs, scores
 from .paper import CLAIMS
 from .stats import paired_table, pairs_note
@@ -155,7 +156,7 @@ def _markdown(rows, counts, study, select, contexts=None):
            "goes one step beyond. Per rung: the paired improvement of the Dropout DNN over the DNN, per seed the log "
            "ratio log(DNN / Dropout DNN) over every seed where both arms ran (+inf where only the DNN diverged, "
            "-inf where only the Dropout DNN did, 0 where both did): its Hodges-Lehmann shift as a percent, the 95 % "
-           "interval that inverts the Wilcoxon signed-rank test (it excludes 0 exactly where p < 0.05), p, p after "
+           f"interval that inverts the Wilcoxon signed-rank test (it excludes 0 exactly where p < {ALPHA:g}), p, p after "
            "Holm's correction, the probability of improvement P(Dropout DNN better on the same seed); McNemar's "
            "exact p (Holm) on which arm diverged; and, labelled, the effect over the survivors (the seeds where "
            "both arms finished).", "",

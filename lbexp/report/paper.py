@@ -110,7 +110,7 @@ def tables(df, with_nulls=True):
 
 
 def _detectable(base, other, metric, alpha):
-    """The smallest improvement the pairs' own seeds detect with 80 % power at alpha (report/power.py)."""
+    """The smallest improvement the pairs' own seeds detect with power levels.POWER at alpha (report/power.py)."""
     r, fixed = paired(base, other, metric)
     if len(r) < 2 or np.isnan(r).any():
         return math.nan
@@ -147,7 +147,7 @@ PAIRED_NOTE = ("Over every seed where both arms ran, per seed the log ratio log(
                "base diverged, -inf where only the row did, 0 where both did: docs/metrics.md, \"Paired "
                "comparisons\"). The effect is its Hodges-Lehmann shift, shown as the percent improvement "
                "100 (1 - base/row ratio) it means; the 95 % interval inverts the Wilcoxon signed-rank test whose p "
-               "is beside, so the interval excludes 0 exactly where p < 0.05. Beside them: the share of seeds that "
+               f"is beside, so the interval excludes 0 exactly where p < {ALPHA:g}. Beside them: the share of seeds that "
                "improve, the probability of improvement P(row better on the same seed, ties half) with its "
                "bootstrap 95 % CI, and McNemar's exact p on which arm diverged. Holm's correction runs within each "
                "family; the survivors only (the seeds where both finished) are beside, labelled, Holm within their "
@@ -201,7 +201,7 @@ def _markdown(rows, paired, verdicts, study, nulls=()):
     if nulls:
         out += ["", "## Against the null baselines (does the network learn?)", "",
                 "Paired improvement of each controller over each baseline of the same seed, as above (the baseline is "
-                "the base), every seed counted, Holm within the null baselines family (alpha 0.05).", ""]
+                f"the base), every seed counted, Holm within the null baselines family (alpha {ALPHA:g}).", ""]
         out += [f"- {line}" for line in null_sentences(nulls)]
     return "\n".join(out) + "\n"
 

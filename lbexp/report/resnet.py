@@ -23,6 +23,7 @@ from ..record.columns import shown_in
 from ..status import Status
 from . import fmt, fmt_pct, output_dir, stale_note
 from .ladder import kept_run, select_improvement
+from .levels import ALPHA
 from .outcomes import DIVERGED, improvement, runs, scores
 from .stats import family_sizes, paired_table, pairs_note
 
@@ -110,7 +111,7 @@ def _markdown(rows, counts, study, lt):
            "`other` over `base`: per seed the log ratio log(base / other), a diverged run the worst outcome (+inf where "
            "only the base diverged, -inf where only the other did, 0 where both did); its Hodges-Lehmann shift as a "
            "percent, the 95 % interval that inverts the Wilcoxon signed-rank test (it excludes 0 exactly where "
-           "p < 0.05), p Holm-adjusted within its family. The families, declared in lbexp/report/resnet.py before "
+           f"p < {ALPHA:g}), p Holm-adjusted within its family. The families, declared in lbexp/report/resnet.py before "
            "any data is read: " + "; ".join(f"**{f}** ({family_sizes(rows).get(f, 0)} tests)"
                                             for f in dict.fromkeys(FAMILY.values())) + ".", "",
            "| variant | runs | diverged | median learn_layers |", "|---|---|---|---|"]
