@@ -83,6 +83,7 @@ def times(n):
 
 from lbexp.api import compose, simulate  # noqa: E402
 from lbexp.config.plant import plant_of  # noqa: E402
+from lbexp.config.resolved import edit  # noqa: E402
 from lbexp.core import closed_loop, plants, problem  # noqa: E402
 from lbexp.core.compiled import calls, codegen, fusion, host, jitcache, lanes, rhs, target, weights  # noqa: E402
 
@@ -253,6 +254,13 @@ def _time_rhs(args, reps=200_000):
     return _per_call(_rhs_loop, args, reps, slp=True)
 
 
+def _problems(overrides, B):
+    """The Problems of seeds 0 .. B - 1 of one config: composed once, each seed by edit (a Hydra
+    composition costs a large part of a second)."""
+    cfg = compose(overrides)
+    return [problem.build(c, plant_of(c)) for c in (edit(cfg, {"seed": s}) for s in range(B))]
+
+
 def bench_rhs():
     print("## rhs: one right-hand-side evaluation of the paper network (670 weights): plant, network forward and")
     print("##      backward, control law, projection; median of 7 runs of 200,000 (kernel), 50,000 (plain numba)")
@@ -324,10 +332,7 @@ def _rhs_batched(reps=5):
     user = ["plant.name=custom", "plant.target=tests.user_plants:pendulum", "dropout.until=1"]
     for label, extra in (("with masks", ["dropout.until=1"]), ("without masks", ["dropout=none"]),
                          ("user plant", user)):
-        ps = []
-        for s in range(B):
-            cfg = compose([f"horizon={horizon}", "offtraj.points=0", f"seed={s}"] + extra)
-            ps.append(problem.build(cfg, plant_of(cfg)))
+        ps = _problems([f"horizon={horizon}", "offtraj.points=0"] + extra, B)
         host.simulate_batch(ps, B)
         host.simulate(ps[0])
         tb, t1, same = [], [], True
@@ -490,7 +495,7 @@ def bench_profile(reps=7, horizon=3.0):
     print("##   with the update fused into the backward pass (host.FUSE, the default) and without; alternated")
     rows = {k: v for k, v in runs.items() if k in ("paper (full)", "frozen (Gamma = 0)", "no network (feedback)")}
     for k, v in rows.items():
-        ps = [problem.build(c, plant_of(c)) for c in (compose(base + v + [f"seed={s}"]) for s in range(B))]
+        ps = _problems(base + v, B)
         ts = {"single": [], "fused": [], "separate": []}
         host.simulate_batch(ps, B)
         for _ in range(reps):
@@ -778,7 +783,6 @@ def bench_factorial(n_seeds=30):
 def _startup_store(n=1000):
     """A store of n runs as a sweep writes them (one run's record under n seeds' configs and run
     ids, so that lbexp verify finds each config hashing to its id; two studies' labels)."""
-    from lbexp.config.resolved import edit
     from lbexp.execution.job import execute
     from lbexp.execution.runner import jobs
     from lbexp.record.columns import summary_row
@@ -950,8 +954,7 @@ def bench_roofline(reps=7):
     B = target.host_lanes()
     reps, horizon = times(reps), (0.05 if TINY else 1)
     hz = _clock_hz()
-    ps = [problem.build(c, plant_of(c)) for c in (compose([f"horizon={horizon}", "offtraj.points=0", f"seed={s}"])
-                                                   for s in range(B))]
+    ps = _problems([f"horizon={horizon}", "offtraj.points=0"], B)
     p = ps[0]
     fl, peak = _flops(p), _peak(hz)
     print(f"## roofline: the paper network (P = {p.theta0.shape[0]}), RK4, {horizon:g} s, {B} seeds a batch; the loop's "
@@ -970,8 +973,7 @@ def bench_roofline(reps=7):
     null = _null_pass(n * B)
     real = jitcache.netb_address
 
-    feedback = [problem.build(c, plant_of(c)) for c in (compose([f"horizon={horizon}", "offtraj.points=0",
-                                                                  "variant=feedback", f"seed={s}"]) for s in range(B))]
+    feedback = _problems([f"horizon={horizon}", "offtraj.points=0", "variant=feedback"], B)
 
     def whole(problems=ps):
         rs = host.simulate_batch(problems, B)

@@ -146,3 +146,25 @@ def test_authors_inits_differ_across_seeds_and_repeat_within_one():
         assert np.array_equal(th[s], 10.0 * np.random.RandomState(s).random_sample(n))
     assert not np.array_equal(th[1], th[2]) and not np.array_equal(th[0], th[1])
     assert np.array_equal(_problem(over + ["seed=2"]).theta0, th[2])
+
+
+def test_the_mask_in_force_at_step_k_is_written_once():
+    """dropout.mask_at is the rule (the schedule's mask inside the window, the last after it and at
+    the final sample), and the kernels, the reference and the diagnostics call it: no other module
+    indexes the schedule by the step."""
+    import re
+    from pathlib import Path
+
+    import lbexp
+    from lbexp.core import dropout
+    sched = np.array([3, 3, 1, 1, 2])
+    for until, n_steps in ((5, 8), (5, 4), (0, 3), (5, 5)):
+        got = [dropout.mask_at(k, sched, until, n_steps, 9) for k in range(n_steps + 1)]
+        want = [int(sched[k]) if k < min(until, n_steps) else 9 for k in range(n_steps + 1)]
+        assert got == want, (until, n_steps)
+    root = Path(lbexp.__file__).parent
+    users = {p.relative_to(root).as_posix() for p in root.rglob("*.py") if "mask_at(" in p.read_text()}
+    assert {"core/compiled/kernel.py", "core/compiled/batched.py", "core/problem.py"} <= users
+    indexing = [p.relative_to(root).as_posix() for p in root.rglob("*.py")
+                if re.search(r"sched\[(k|n|step)\]", p.read_text()) and p.name != "dropout.py"]
+    assert not indexing, indexing

@@ -189,7 +189,7 @@ def simulate(p):
     every, sat_sum, sat_steps = snap_every(p), 0.0, 0
     for k in range(p.n_steps + 1):
         t = k * p.dt
-        mi = p.mask_index(k) if k < p.n_steps else p.masks.shape[0] - 1
+        mi = p.mask_index(k)
         masks, gamma = p.masks[mi], gamma_at(p, k)
         x, theta = y[:n], y[n:]
         nz = p.noise[k] if p.noise.shape[0] > 1 else p.noise[0]

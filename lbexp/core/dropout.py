@@ -17,8 +17,20 @@ the mask in force (`sched`); after the window the table's last mask holds. Polic
 """
 
 import numpy as np
+from numba import njit
 
 POLICIES = ("random", "authors", "keep_last", "file")
+
+
+@njit(cache=True, inline="always")
+def mask_at(k, sched, until_steps, n_steps, last):
+    """Index into the mask table of the mask in force during step k (from t_k to t_k + dt),
+    k = 0 .. n_steps: the schedule's inside the dropout window, the table's last (`last`) after
+    it and at the final sample k = n_steps, which no step follows. The one statement of it, for
+    the kernels, the reference and the diagnostics (an njit function runs from Python too)."""
+    if k < until_steps and k < n_steps:
+        return sched[k]
+    return last
 
 
 def draw_masks(rng, n_periods, depth, width, keep):

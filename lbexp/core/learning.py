@@ -60,7 +60,7 @@ def layer_table(p, raw, every):
     TH, ks = raw.snap[good], steps[good]
     X = raw.traj[ks // p.record_every, 1:1 + n]
     if p.net_on:
-        mi = [p.mask_index(k) if k < p.n_steps else p.masks.shape[0] - 1 for k in ks]
+        mi = [p.mask_index(k) for k in ks]
         out[good, 1:1 + k1] = resnet.layer_jacobian_norms_many(X, TH, sizes, p.blocks, p.arch, p.masks[mi], p.act_code,
                                                                p.bias, p.slope_lag)
     else:

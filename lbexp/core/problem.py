@@ -64,10 +64,8 @@ class Problem:
     law: object = None         # composite.Law for law.kind other than gradient (core/composite.py); None: the gradient law
 
     def mask_index(self, n):
-        """Index into `masks` used during step n (from t_n to t_n + dt)."""
-        if n < self.until_steps:
-            return int(self.sched[n])
-        return self.masks.shape[0] - 1
+        """Index into `masks` used during step n (from t_n to t_n + dt; dropout.mask_at)."""
+        return int(dropout.mask_at(n, self.sched, self.until_steps, self.n_steps, self.masks.shape[0] - 1))
 
 
 # MATLAB's default stream at start-up is the Mersenne Twister seeded 5489 (rng(0) maps to it);

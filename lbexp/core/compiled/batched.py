@@ -20,6 +20,7 @@ from numba import njit
 
 from ..closed_loop import DIVERGED, INTERRUPTED, OK
 from ..disturbance import PROCESS, WHITE
+from ..dropout import mask_at
 from . import fusion, kernel, lanes, refs, rhs, scalars, weights
 
 
@@ -100,9 +101,7 @@ def _simulate(f_fn, xd_fn, xdd_fn, net, plant_code, sizes, bias, x0, theta0, mas
                     ires[s, 0], ires[s, 1] = INTERRUPTED, k
             return
         t = k * dt
-        mi = sched[k] if k < until_steps else last_mask
-        if k == n_steps:
-            mi = last_mask
+        mi = mask_at(k, sched, until_steps, n_steps, last_mask)
         mo = mi * depth * width * B
         while gi < gamma_steps.shape[0] and k >= gamma_steps[gi]:
             gi += 1

@@ -25,6 +25,7 @@ from numba import njit
 
 from ..closed_loop import DIVERGED, INTERRUPTED, OK
 from ..disturbance import PROCESS, WHITE
+from ..dropout import mask_at
 from . import scalars, weights
 from .rhs import net_mode_of, rhs, true_mass_inv
 
@@ -88,9 +89,7 @@ def _simulate(f_fn, xd_fn, xdd_fn, net, plant_code, sizes, bias, x0, theta0, mas
             status, stop = INTERRUPTED, k
             break
         t = k * dt
-        mi = sched[k] if k < until_steps else last_mask
-        if k == n_steps:
-            mi = last_mask
+        mi = mask_at(k, sched, until_steps, n_steps, last_mask)
         while gi < gamma_steps.shape[0] and k >= gamma_steps[gi]:
             gi += 1
         gamma = gamma_values[gi]
