@@ -274,3 +274,16 @@ def test_the_boundary_sentences_at_exactly_a_tenth_and_exactly_half():
         assert outcomes.median(pct) == -np.inf, n
         pct = np.concatenate([np.full(k - 1, -np.inf), np.linspace(1.0, 5.0, n - k + 1)])
         assert np.isfinite(outcomes.median(pct)), n
+
+
+def test_a_factorial_interval_contains_its_estimate_where_only_rounding_put_it_outside():
+    """The bound of a bootstrap interval that lies an ulp past the estimate (the same contrast summed
+    in another order) is the estimate; a bound truly past it (a skewed bootstrap) is left as it is."""
+    boot = np.tile(np.linspace(0.0, 1.0, 401), (3, 1)).T + np.array([1.0, 0.5, -3.0])
+    lo0, hi0, _ = factorial.bootstrap_test(boot, np.zeros(3))
+    est = np.array([np.nextafter(lo0[0], -np.inf), lo0[1] - 0.3, np.nextafter(hi0[2], np.inf)])
+    lo, hi, _ = factorial.bootstrap_test(boot, est)
+    assert lo[0] == est[0] and hi[0] == hi0[0]              # rounding: snapped onto it
+    assert lo[1] == lo0[1] > est[1]                          # truly outside: the test's interval, unchanged
+    assert hi[2] == est[2] and lo[2] == lo0[2]
+    assert np.all(lo <= hi)

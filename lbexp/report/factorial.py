@@ -139,6 +139,9 @@ def performance_cells(L):
     return np.where(k > 0, 0.5 * (lo + hi), np.nan)[..., 0, :]
 
 
+ROUNDING = 1e-12     # relative: what separates two sums of the same numbers in another order, and no more
+
+
 def bootstrap_test(boot, est, alpha=ALPHA):
     """(lo, hi, p) per column of bootstrap replicates `boot` (R, E): the two-sided bootstrap p of 0 and
     the set of values that test does not reject at alpha (module docstring), so that the
@@ -155,6 +158,13 @@ def bootstrap_test(boot, est, alpha=ALPHA):
         # c replicates lie on each side of it (at or beyond t)
         c = next(c for c in range(R + 1) if 2 * (c + 1) / (R + 1) >= alpha)
         lo[e], hi[e] = (b[c - 1], b[R - c]) if c > 0 else (-math.inf, math.inf)
+        # a bound that rounding alone puts past the estimate (1e-16 away: the replicates' contrasts
+        # are summed in another order) is the estimate: an interval contains its own estimate
+        tol = ROUNDING * max(1.0, abs(est[e]))
+        if 0 < lo[e] - est[e] <= tol:
+            lo[e] = est[e]
+        if 0 < est[e] - hi[e] <= tol:
+            hi[e] = est[e]
         below, above = int(np.sum(b <= 0)), int(np.sum(b >= 0))
         p[e] = min(1.0, 2 * (min(below, above) + 1) / (R + 1))
     return lo, hi, p
