@@ -1,45 +1,7 @@
 """lbexp benchmarks, measured side by side in one run; medians and ratios (the machines are noisy).
 
     python benchmarks/bench.py            # all sections
-    python benchmarks/bench.py rhs sim    # some of: profile rhs net weights sim overhead sweep memory table1 compile startup batch ladder composite roofline
-
-profile:  where one right-hand-side evaluation of a real paper run goes, by ablation: the network
-          (and, of it, the update law), the projection, the recording, and the rest (plant, control
-          law, x), each the difference of wall_s / rhs_evals between runs that differ in that part
-rhs:      microseconds per right-hand-side evaluation, compiled kernel vs numpy reference; then per
-          evaluation and seed over whole runs, seed-batched kernel vs single-seed, and the share of
-          the core's double-precision peak that each reaches
-net:      one right-hand-side evaluation with the network pass applying phi and phi' lane by lane
-          through memory (as before simd.act_block) vs in registers (act_block), alternated
-weights:  an RK4 step's passes over the weights, as loops (the kernel before weights.py) vs the
-          vector code that replaced them
-sim:      milliseconds per full paper simulation (10 s) at the default solver and at RK4 dt = 1e-4
-overhead: per-run cost outside the simulation: composition, pickling, store writes
-sweep:    runs per minute of `lbexp run --multirun` on 2 workers, paper configuration, and the
-          wall time that is not simulation
-table1:   the Table I experiment at 30 seeds (210 runs, 2 workers) from the command to the last
-          record stored: seed-batched and single-seed with warm caches, batched with the compile
-          caches empty (LBEXP_KERNEL_DIR and NUMBA_CACHE_DIR pointed at fresh directories) and
-          batched at 100 seeds; and how much CPU time the hypervisor took
-          meanwhile (steal time in /proc/stat: on these shared 2-vCPU machines it reaches 30 % when
-          both cores are busy, and a sweep's wall time follows it)
-compile:  the one-time compilation: a first run on empty caches, a new network shape, a new
-          activation, and the same run with everything cached
-batch:    where the seed-batched kernel's time goes: its network pass and an RK4 stage's pass over the
-          weights (at 160 and at 670 weights) per seed, against the single-seed kernel's
-startup:  `lbexp --help`, `lbexp ls` and `lbexp verify` on a 1000-run store, in fresh processes,
-          beside `python -c pass`
-ladder:   the attribution ladder at 100 seeds and its report with --select 10, warm caches, from the command
-          to the report written, and the per-run wall that is not simulation
-composite: the composite Lb-DNN's loop (law.kind=composite, Gamma a P x P state): microseconds per
-          Euler step at 5 x 5 (P = 157) and at the code's 10 x 10 (P = 1062), beside the traditional law's
-          step (Gamma = I) and, at 5 x 5, the numpy reference; lambda_min(Gamma)'s sampling apart; then
-          experiment=composite_main at 100 seeds (500 runs, 2 workers, warm caches) from the command to the
-          last record
-memory:   peak resident memory of one run and of 100- and 500-run sweeps (flat if records stream),
-          and the marginal non-simulation cost of a run in a long sweep
-roofline: per evaluation and seed, as a share of peak: the batched whole run, its network pass inside
-          a minimal loop, and the loop alone (the whole run around a null pass); the loss outside the pass
+    python benchmarks/bench.py rhs sim    # some of them; --help lists each (SECTIONS below)
 """
 
 import dataclasses
@@ -1056,17 +1018,82 @@ def bench_composite(n_seeds=100):
               "last record")
 
 
-SECTIONS = {"profile": bench_profile, "rhs": bench_rhs, "net": bench_net, "weights": bench_weights, "sim": bench_sim, "overhead": bench_overhead, "sweep": bench_sweep,
-            "memory": bench_memory, "table1": bench_table1, "compile": bench_compile, "startup": bench_startup,
-            "batch": bench_batch, "ladder": bench_ladder, "factorial": bench_factorial, "resnet": bench_resnet,
-            "composite": bench_composite, "roofline": bench_roofline}
+# section -> (its function, what it measures: --help prints these)
+SECTIONS = {
+    "profile": (bench_profile,
+            'where one right-hand-side evaluation of a real paper run goes, by ablation: the network (and, of it, '
+            'the update law), the projection, the recording, and the rest (plant, control law, x), each the '
+            'difference of wall_s / rhs_evals between runs that differ in that part'),
+    "rhs": (bench_rhs,
+            'microseconds per right-hand-side evaluation, compiled kernel vs numpy reference; then per evaluation '
+            "and seed over whole runs, seed-batched kernel vs single-seed, and the share of the core's "
+            'double-precision peak that each reaches'),
+    "net": (bench_net,
+            "one right-hand-side evaluation with the network pass applying phi and phi' lane by lane through "
+            'memory (as before simd.act_block) vs in registers (act_block), alternated'),
+    "weights": (bench_weights,
+            "an RK4 step's passes over the weights, as loops (the kernel before weights.py) vs the vector code "
+            'that replaced them'),
+    "sim": (bench_sim,
+            'milliseconds per full paper simulation (10 s) at the default solver and at RK4 dt = 1e-4'),
+    "overhead": (bench_overhead,
+            'per-run cost outside the simulation: composition, pickling, store writes'),
+    "sweep": (bench_sweep,
+            'runs per minute of `lbexp run --multirun` on 2 workers, paper configuration, and the wall time that '
+            'is not simulation'),
+    "memory": (bench_memory,
+            'peak resident memory of one run and of 100- and 500-run sweeps (flat if records stream), and the '
+            'marginal non-simulation cost of a run in a long sweep'),
+    "table1": (bench_table1,
+            'the Table I experiment at 30 seeds (210 runs, 2 workers) from the command to the last record stored: '
+            'seed-batched and single-seed with warm caches, batched with the compile caches empty '
+            '(LBEXP_KERNEL_DIR and NUMBA_CACHE_DIR pointed at fresh directories) and batched at 100 seeds; and '
+            'how much CPU time the hypervisor took meanwhile (steal time in /proc/stat: on these shared 2-vCPU '
+            "machines it reaches 30 % when both cores are busy, and a sweep's wall time follows it)"),
+    "compile": (bench_compile,
+            'the one-time compilation: a first run on empty caches, a new network shape, a new activation, and '
+            'the same run with everything cached'),
+    "startup": (bench_startup,
+            '`lbexp --help`, `lbexp ls` and `lbexp verify` on a 1000-run store, in fresh processes, beside '
+            '`python -c pass`'),
+    "batch": (bench_batch,
+            "where the seed-batched kernel's time goes: its network pass and an RK4 stage's pass over the weights "
+            "(at 160 and at 670 weights) per seed, against the single-seed kernel's"),
+    "ladder": (bench_ladder,
+            'the attribution ladder at 100 seeds and its report with --select 10, warm caches, from the command '
+            'to the report written, and the per-run wall that is not simulation'),
+    "factorial": (bench_factorial,
+            "the authors' factorial (experiment=authors_factorial) at 10 seeds and its report, warm caches, from "
+            'the command to the report written'),
+    "resnet": (bench_resnet,
+            'experiment=resnet_main at 10 seeds and its report, warm caches, from the command to the report '
+            'written'),
+    "composite": (bench_composite,
+            "the composite Lb-DNN's loop (law.kind=composite, Gamma a P x P state): microseconds per Euler step "
+            "at 5 x 5 (P = 157) and at the code's 10 x 10 (P = 1062), beside the traditional law's step (Gamma = "
+            "I) and, at 5 x 5, the numpy reference; lambda_min(Gamma)'s sampling apart; then "
+            'experiment=composite_main at 100 seeds (500 runs, 2 workers, warm caches) from the command to the '
+            'last record'),
+    "roofline": (bench_roofline,
+            'per evaluation and seed, as a share of peak: the batched whole run, its network pass inside a '
+            'minimal loop, and the loop alone (the whole run around a null pass); the loss outside the pass'),
+}
+
+def usage():
+    """--help: the module's docstring, then each section and what it measures, from SECTIONS."""
+    import textwrap
+    out = [__doc__.strip(), ""]
+    for name, (_, what) in SECTIONS.items():
+        out += textwrap.wrap(what, 100, initial_indent=f"{name + ':':11s}", subsequent_indent=" " * 11)
+    return "\n".join(out)
+
 
 if __name__ == "__main__":
     if {"-h", "--help"} & set(sys.argv[1:]):
-        raise SystemExit(print(__doc__))
+        raise SystemExit(print(usage()))
     unknown = [a for a in sys.argv[1:] if a not in SECTIONS]
     if unknown:  # checked before anything runs: a typo at the end of the list must not cost the sections before it
         raise SystemExit(f"error: no section {unknown[0]!r} (allowed: {', '.join(SECTIONS)})")
     for name in sys.argv[1:] or SECTIONS:
-        SECTIONS[name]()
+        SECTIONS[name][0]()
         print()

@@ -26,8 +26,8 @@ FIGURE = re.compile(r"\d+(\.\d+)? ?(us|ms|s|%|x|MiB|KiB|GFLOP/s|runs/min)\b")
 def _sections():
     """The section names bench.py's SECTIONS holds, read from its text (importing it would compile)."""
     text = BENCH.read_text()
-    block = text[text.index("SECTIONS = {"):text.index("}", text.index("SECTIONS = {"))]
-    return set(re.findall(r'"(\w+)": bench_', block))
+    block = text[text.index("SECTIONS = {"):text.index("\n}", text.index("SECTIONS = {"))]
+    return set(re.findall(r'"(\w+)": \(bench_', block))
 
 
 def _run(sections):
@@ -47,8 +47,10 @@ def _run(sections):
     return r.stdout
 
 
-def test_every_section_is_in_one_of_the_two_tests():
+def test_every_section_is_in_one_of_the_two_tests_and_in_the_help():
     assert _sections() == set(FAST) | set(SLOW)
+    r = subprocess.run([sys.executable, str(BENCH), "--help"], capture_output=True, text=True, timeout=120)
+    assert r.returncode == 0 and all(re.search(rf"^{s}: +\S", r.stdout, re.M) for s in _sections()), r.stdout
 
 
 def test_the_in_process_and_short_sweep_sections_run_and_print_their_figures():
