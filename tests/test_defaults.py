@@ -121,3 +121,21 @@ def test_fill_completes_missing_groups_and_keys_but_never_mends_a_corrupt_one():
     out = schema.fill({"network": {"depth": 3}, "solver": 5})
     assert out["network"]["depth"] == 3 and out["network"]["width"] == 10 and out["dropout"]["keep"] == 5
     assert out["solver"] == 5             # not a mapping: left for its reader to call corrupt
+
+
+def test_the_yes_help_names_every_limit_yes_goes_past():
+    """--yes's help is made from cost.YES_LIMITS; those are the runner.max_* limits a command asks
+    --yes for (the input-file and Gamma caps are refusals --yes does not lift)."""
+    import dataclasses
+
+    from lbexp.config import cost
+    from tests.helpers import invoke
+    limits = {f.name for f in dataclasses.fields(schema.RunnerConfig) if f.name.startswith("max_")}
+    assert set(cost.YES_LIMITS) == limits - {"max_input_mb", "max_gamma_mb"}
+    text = "".join(open(p).read() for p in ("lbexp/config/cost.py", "lbexp/config/sweep.py"))
+    for key in cost.YES_LIMITS:
+        assert f"runner.{key}" in text
+    for cmd in ("run", "converge", "tune"):
+        out = " ".join(invoke(cmd, "--help").output.replace("│", " ").split())
+        for key in cost.YES_LIMITS:
+            assert f"runner.{key}" in out or (key == "max_jobs" and cmd != "run"), (cmd, key)

@@ -7,6 +7,7 @@ from typing import Annotated, List, Optional
 
 import typer
 
+from ..config.cost import yes_help
 from ..status import Status
 from .app import DEFAULT_STORE, StoreOpt, command, parse_tags
 
@@ -35,8 +36,7 @@ def run(
     force: Annotated[bool, typer.Option("--force", help="Rerun runs already in the store.")] = False,
     rerun_failed: Annotated[bool, typer.Option("--rerun-failed", help="Rerun runs recorded as failed.")] = False,
     fail_fast: Annotated[bool, typer.Option("--fail-fast", help="Stop the sweep at the first failed run.")] = False,
-    yes: Annotated[bool, typer.Option("--yes", help="Allow a grid beyond runner.max_jobs, a run beyond runner.max_steps, "
-                                                    "a sweep beyond runner.max_sweep_steps.")] = False,
+    yes: Annotated[bool, typer.Option("--yes", help=yes_help())] = False,
     quiet: Annotated[bool, typer.Option("--quiet", "-q", help="No progress line.")] = False,
     config_dir: Annotated[Optional[Path], typer.Option("--config-dir", help="Your own config directory, searched first.")] = None,
 ):
@@ -113,7 +113,7 @@ def converge(
     seeds: Annotated[int, typer.Option(help="Seeds per step size.")] = 10,
     store: StoreOpt = DEFAULT_STORE,
     quiet: Annotated[bool, typer.Option("--quiet", "-q")] = False,
-    yes: Annotated[bool, typer.Option("--yes", help="Allow runs beyond runner.max_steps / max_sweep_steps.")] = False,
+    yes: Annotated[bool, typer.Option("--yes", help=yes_help(grid=False))] = False,
 ):
     from ..studies.convergence import study
     overrides = list(overrides or [])

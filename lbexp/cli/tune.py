@@ -6,6 +6,7 @@ from typing import Annotated, List, Optional
 
 import typer
 
+from ..config.cost import yes_help
 from .app import DEFAULT_STORE, StoreOpt, command, need_optuna
 
 
@@ -17,7 +18,7 @@ from .app import DEFAULT_STORE, StoreOpt, command, need_optuna
 def tune(
     args: Annotated[Optional[List[str]], typer.Argument(help="Overrides and KEY=DISTRIBUTION search expressions.")] = None,
     store: StoreOpt = DEFAULT_STORE,
-    yes: Annotated[bool, typer.Option("--yes", help="Allow runs beyond runner.max_steps / max_sweep_steps.")] = False,
+    yes: Annotated[bool, typer.Option("--yes", help=yes_help(grid=False))] = False,
     quiet: Annotated[bool, typer.Option("--quiet", "-q", help="No line per trial.")] = False,
     config_dir: Annotated[Optional[Path], typer.Option("--config-dir", help="Your own config directory, searched first.")] = None,
 ):

@@ -18,6 +18,17 @@ SECONDS_PER_WEIGHT_EVAL = 1.6e-9
 COMPILE_MIB_PER_LINE, BASE_MIB = 0.14, 150.0
 WEIGHT_COPIES = 5           # theta_hat(0), theta_hat, an RK4 stage's, dtheta and the RK4 sum
 
+# the runner.* limits --yes lets a command go past, and what each bounds: the commands' --yes help
+# is made from this table (yes_help), so a new limit cannot be left out of it
+YES_LIMITS = {"max_jobs": "a grid's jobs", "max_steps": "a run's solver steps", "max_sweep_steps": "a sweep's steps",
+              "max_compile_s": "a network pass's estimated compilation"}
+
+
+def yes_help(grid=True):
+    """--yes's help text; grid=False for a command that expands no grid (runner.max_jobs)."""
+    keys = [k for k in YES_LIMITS if grid or k != "max_jobs"]
+    return "Go past " + ", ".join(f"runner.{k} ({YES_LIMITS[k]})" for k in keys) + "."
+
 
 def steps(cfg):
     return round(cfg.horizon / cfg.solver.dt)
