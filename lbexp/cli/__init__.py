@@ -1,8 +1,8 @@
 """lbexp's command line: Typer commands that parse, call the layers below, and print.
 
 app.py holds the app, the error guard (`command`) and what the commands share; one module per
-family of commands registers them: run.py, tune.py, store.py (ls, query, show, tag, verify,
-compact, migrate), report.py (report *, diff, plot, compare, converge).
+family of commands registers them: run.py (run, converge), tune.py, store.py (ls, query, show,
+tag, verify, compact, migrate), report.py (report *, diff, plot, compare, power).
 """
 
 import importlib

@@ -1,8 +1,8 @@
 """Configuration: structured-config schemas, composition, validation, sweep expansion.
 
-Hydra and OmegaConf are imported in lbexp.config.compose and lbexp.config.sweep only (and by
-schema.register), never at the import of this package or of the schema: the store, the reports
-and the workers read the schema's dataclasses without loading them.
+Hydra and OmegaConf are imported by lbexp/config/hydra_adapter.py alone, which compose.py,
+sweep.py and schema.register load when they compose; never at the import of this package or of
+the schema: the store, the reports and the workers read the schema's dataclasses without them.
 """
 
 from importlib import resources

@@ -1,6 +1,7 @@
 """One run: resolved config (schema.Config) -> Problem -> core simulation -> metrics and trajectories.
 
-No I/O beyond reading a user's network.init_file; usable from a notebook:
+No I/O beyond reading the input files a config names (network.init_file, dropout.masks_file);
+usable from a notebook:
 
     from lbexp import api
     cfg = api.compose(["dropout=none", "horizon=2"])

@@ -107,7 +107,7 @@ def _simulate(f_fn, xd_fn, xdd_fn, net, plant_code, sizes, bias, x0, theta0, mas
             gi += 1
         gamma = gamma_values[gi]
         kk = k if noise.shape[1] > 1 else 0
-        # One call site of _rhs for RK4's four stages (Euler's one): it is inlined, plant dispatch
+        # One call site of rhs.rhs_batch for RK4's four stages (Euler's one): it is inlined, plant dispatch
         # and all, so a second site would double the loop's code and its compilation. Stage 0 is
         # the evaluation at t_n, which also gives the step's samples and sums.
         if k % record_every == 0 and not exact:     # the sample's ||theta_hat||, summed
