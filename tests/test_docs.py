@@ -30,3 +30,15 @@ def test_the_lists_are_complete():
     assert "`factorial` |" in conf and "`gains/code`" in conf and "| `authors_factorial` |" in conf
     arch = (docgen.ROOT / "docs" / "architecture.md").read_text()
     assert all(f"`{m}`" in arch for m in ("factorial", "resnet", "outcomes", "power", "series"))
+
+
+def test_the_docs_carry_no_measured_time_of_their_own():
+    """A time measured on one machine goes stale in prose: the docs (not the findings, which name
+    their commit) link to benchmarks/results/ for them."""
+    import re
+    pattern = re.compile(r"\(\d+(\.\d+)? ?(s|ms|us|µs|min|minutes) measured\)|\babout \d+(\.\d+)? ?(s|ms|us|µs|seconds|"
+                         r"minutes)\)|# every section, about")
+    docs = [docgen.ROOT / "README.md", docgen.ROOT / "benchmarks" / "README.md"] + \
+        [p for p in (docgen.ROOT / "docs").glob("*.md") if not p.name.startswith("findings")]
+    found = [f"{p.name}:{i}" for p in docs for i, line in enumerate(p.read_text().splitlines(), 1) if pattern.search(line)]
+    assert not found, found
