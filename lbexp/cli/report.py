@@ -68,34 +68,16 @@ def compare(
     store: StoreOpt = DEFAULT_STORE,
     fmt: FormatOpt = "table",
 ):
-    import pandas as pd
-
-    from ..report.compare import METRICS
+    from ..report.compare import METRICS, table
     from ..report.compare import compare as run_compare
     check_format(fmt)
     rows, notes = run_compare(open_store(store), study, pair_by or [], where or [], metric or METRICS, where_a or [],
                               where_b or [], family or [])
     for note in notes:
         typer.echo(note, err=True)
-    df = pd.DataFrame(rows)[["a", "b", "metric", "family", "family_size", "n", "failures", "effect", "lo", "hi", "p",
-                             "p_holm", "share", "poi", "mcnemar_p", "mcnemar_family", "mcnemar_holm", "surv_n",
-                             "surv_effect", "surv_p_holm"]]
-    if fmt == "table":
-        a, b = rows[0]["a"], rows[0]["b"]
-        typer.echo(f"improvement of {b!r} over {a!r}, paired by seed"
-                   + (f" and {', '.join(pair_by)}" if pair_by else "") + ": per pair log(A / B), every seed counted "
-                   f"({rows[0]['n']} pairs, {rows[0]['failures']} with a failure: +inf where only A diverged, -inf "
-                   "where only B did, 0 where both did); effect: its Hodges-Lehmann shift as a percent, CI: the "
-                   f"interval that inverts the signed-rank test (it excludes 0 exactly where p < {levels.ALPHA:g}); Holm within "
-                   "each family; survivors: the pairs where both finished")
-        df = df.drop(columns=["a", "b", "mcnemar_p", "mcnemar_family", "family_size"])
-        df = df.round({"effect": 1, "lo": 1, "hi": 1, "share": 2, "poi": 2, "surv_effect": 1})
-        for c in ("p", "p_holm", "mcnemar_holm", "surv_p_holm"):
-            df[c] = df[c].map(lambda v: "n/a" if v != v else f"{v:.2g}")
-        df = df.rename(columns={"effect": "effect %", "lo": "CI lo", "hi": "CI hi", "p_holm": "p (Holm)",
-                                "share": "improves", "failures": "failed", "poi": "P(improve)",
-                                "mcnemar_holm": "McNemar (Holm)", "surv_n": "surv n", "surv_effect": "surv effect %",
-                                "surv_p_holm": "surv p (Holm)"})
+    header, df = table(rows, pair_by or [], fmt)
+    if header:
+        typer.echo(header)
     print_table(df, fmt)
 
 
@@ -115,30 +97,13 @@ def power(
     pair_by: Annotated[Optional[List[str]], typer.Option(help="Config keys runs are matched by, besides the seed.")] = None,
     store: StoreOpt = DEFAULT_STORE,
 ):
-    import math
-
-    from ..report.compare import plan
-    from ..report.power import EFFECT_MAX as POWER_EFFECT_MAX
-    from ..report.power import N_MAX as POWER_N_MAX
+    from ..report.power import lines, plan
     studies = list(study) * 2 if len(study) == 1 else list(study)
     out, notes = plan(open_store(store), studies, metric, effect, power_, alpha, where or [], where_a or [],
                       where_b or [], pair_by or [], family_size)
     for note in notes:
         typer.echo(note, err=True)
-    a, b = out["names"]
-    need, least = out["needed"], out["smallest"]
-    level = f"alpha {alpha:g}" + (f" over {family_size} tests (one test at {out['alpha_test']:.3g})"
-                                   if family_size > 1 else "")
-    typer.echo(f"{b} against {a}, {metric}: {out['n']} pairs, {out['failures']} with a failure; observed effect "
-               f"{out['effect']:.1f} % (Hodges-Lehmann shift of the log ratios)")
-    if need is None:
-        typer.echo(f"an improvement of {effect:g} % cannot be these pairs' shift: their divergences hold it")
-    elif need == math.inf:
-        typer.echo(f"seeds needed to detect {effect:g} % with {power_:g} power at {level}: more than {POWER_N_MAX}")
-    else:
-        typer.echo(f"seeds needed to detect {effect:g} % with {power_:g} power at {level}: {need}")
-    typer.echo(f"smallest improvement these {out['n']} seeds detect with {power_:g} power at {level}: "
-               + (f"{least:.1f} %" if math.isfinite(least) else f"none up to {POWER_EFFECT_MAX:g} %"))
+    echo_lines(lines(out, metric, effect, power_, alpha, family_size))
 
 
 @command(report_app, "paper", interrupted=KEPT, help="Table I and Figures 2-4 over seeds, from the store.")

@@ -14,7 +14,6 @@ from .app import (
     command,
     open_store,
     parse_tags,
-    plain,
     print_table,
     printable,
 )
@@ -59,26 +58,9 @@ def query(
 
 @command(help="Show one run: resolved config, metrics and provenance.")
 def show(run_id: Annotated[str, typer.Argument(help="The run_id (a unique prefix will do).")], store: StoreOpt = DEFAULT_STORE):
-    import yaml
-
-    from ..record.columns import DIGEST_COLUMNS, METRICS, PROVENANCE
-    st = open_store(store)
-    df = st.summary()
-    rid = st.resolve(run_id)
-    labels = st.labels_of(rid)
-    fails = st.failures()
-    if rid in fails:
-        body = fails[rid]
-        typer.echo(f"run_id: {rid}\nstatus: failed\nerror: {printable(body.get('error'))}\n\n"
-                   f"{printable(body.get('traceback', ''))}")
-        typer.echo(yaml.safe_dump({"config": body.get("cfg"), **labels}, sort_keys=False))
-        return 0
-    row = df[df["run_id"] == rid].iloc[0]
-    cfg = st.config(rid)               # read before anything is printed: a corrupt file is one line
-    typer.echo(f"run_id: {rid}\nstatus: {row['status']}")
-    typer.echo(yaml.safe_dump({"config": cfg, **labels}, sort_keys=False))
-    for title, keys in (("digests", DIGEST_COLUMNS), ("metrics", METRICS), ("provenance", PROVENANCE)):
-        typer.echo(yaml.safe_dump({title: {k: plain(row[k]) for k in keys}}, sort_keys=False))
+    from ..report.runs import show as shown
+    for text in shown(open_store(store), run_id):
+        typer.echo(printable(text))
 
 
 @command(help="Tag stored runs: lbexp tag RUN_ID... KEY=VALUE... (a later value of a key replaces the earlier).")
@@ -86,14 +68,8 @@ def tag(
     items: Annotated[List[str], typer.Argument(help="Run ids (or unique prefixes), then KEY=VALUE tags.")],
     store: StoreOpt = DEFAULT_STORE,
 ):
-    st = open_store(store)
-    rids = [st.resolve(i) for i in items if "=" not in i]
     tags = parse_tags([i for i in items if "=" in i], "KEY=VALUE")
-    if not rids or not tags:
-        raise UserError("needs at least one run id and one KEY=VALUE", "tag")
-    st.open_for_writing()
-    with st.writing():
-        st.add_tags([(r, k, v) for r in rids for k, v in tags])
+    rids = open_store(store).tag([i for i in items if "=" not in i], tags)
     typer.echo(f"tagged {len(rids)} run(s): {', '.join(f'{k}={v}' for k, v in tags)}")
 
 

@@ -11,17 +11,14 @@ partner, or gives a run two, is refused, naming the keys that tell the runs apar
 plans seeds from the same pairs (report/power.py).
 """
 
-import math
 
-import numpy as np
 
 from ..errors import UserError
 from ..record.columns import config_columns, shown_in
 from ..store.select import select
 from . import stale_note
-from .levels import ALPHA, POWER
-from .outcomes import paired, runs
-from .power import EFFECT_MAX, corrected, observed, seeds_needed, smallest_effect
+from .levels import ALPHA
+from .outcomes import runs
 from .stats import paired_table
 
 METRICS = shown_in("compare")              # the default --metric
@@ -77,7 +74,7 @@ def side_names(studies, where_a=(), where_b=()):
     return tuple(s + (f" [{' '.join(w)}]" if w else "") for s, w in zip(studies, (where_a, where_b)))
 
 
-def _check_metrics(metrics):
+def check_metrics(metrics):
     from ..record.columns import METRICS as ALL
     for m in metrics:
         if m not in ALL:
@@ -115,7 +112,7 @@ def compare(store, studies, pair_by=(), where=(), metrics=METRICS, where_a=(), w
     """(rows of paired_table: B (studies[1]) against A (studies[0]), notes of rows left out). `where`
     selects both sides' runs, `where_a` and `where_b` one side's (e.g. two variants of one study);
     `family` the --family groups (`families`)."""
-    metrics = _check_metrics(metrics)
+    metrics = check_metrics(metrics)
     of = families(family, metrics)
     a, b, notes = sides(store, studies, pair_by, where, where_a, where_b)
     for m in metrics:
@@ -128,27 +125,29 @@ def compare(store, studies, pair_by=(), where=(), metrics=METRICS, where_a=(), w
     return rows, notes
 
 
-def plan(store, studies, metric, effect, power=POWER, alpha=ALPHA, where=(), where_a=(), where_b=(), pair_by=(),
-         family_size=1):
-    """`lbexp power`: (the seeds needed to detect `effect` % with `power` by one test at `alpha` /
-    `family_size` (Holm's first step over a family of that many tests), the smallest effect the study's
-    own N detects so, N, failures, the observed effect, the test's level, notes)."""
-    metric = _check_metrics([metric])[0]
-    if not (math.isfinite(effect) and effect != 0 and -1000 <= effect <= EFFECT_MAX):
-        raise UserError(f"must be a non-zero percent improvement in [-1000, {EFFECT_MAX:g}], got {effect:g}",
-                        "--effect")
-    if not 0 < power < 1:
-        raise UserError(f"must be in (0, 1), got {power:g}", "--power")
-    if not 0 < alpha < 1:
-        raise UserError(f"must be in (0, 1), got {alpha:g}", "--alpha")
-    if not (isinstance(family_size, int) and family_size >= 1):
-        raise UserError(f"must be a whole number of tests, at least 1, got {family_size!r}", "--family-size")
-    a, b, notes = sides(store, studies, pair_by, where, where_a, where_b)
-    r, fixed = paired(a, b, metric)
-    if np.isnan(r).any():
-        raise UserError(f"{metric} has no ratio in some pairs (NaN or negative values); choose another", "--metric")
-    level = corrected(alpha, family_size)
-    need = seeds_needed(r, fixed, effect, level, power)
-    least = smallest_effect(r, fixed, len(r), level, power)
-    return {"needed": need, "smallest": least, "n": len(r), "failures": int(fixed.sum()), "alpha_test": level,
-            "effect": observed(r), "names": side_names(studies, where_a, where_b)}, notes
+# compare's table: its columns, and the table format's names and rounding
+COLUMNS = ["a", "b", "metric", "family", "family_size", "n", "failures", "effect", "lo", "hi", "p", "p_holm", "share",
+           "poi", "mcnemar_p", "mcnemar_family", "mcnemar_holm", "surv_n", "surv_effect", "surv_p_holm"]
+SHOWN = {"effect": "effect %", "lo": "CI lo", "hi": "CI hi", "p_holm": "p (Holm)", "share": "improves",
+         "failures": "failed", "poi": "P(improve)", "mcnemar_holm": "McNemar (Holm)", "surv_n": "surv n",
+         "surv_effect": "surv effect %", "surv_p_holm": "surv p (Holm)"}
+
+
+def table(rows, pair_by=(), fmt="table"):
+    """(the header line, or None, and the DataFrame) `lbexp compare` prints for compare()'s rows:
+    every column for csv and json, the reader's names and rounding for a table."""
+    import pandas as pd
+    df = pd.DataFrame(rows)[COLUMNS]
+    if fmt != "table":
+        return None, df
+    a, b = rows[0]["a"], rows[0]["b"]
+    header = (f"improvement of {b!r} over {a!r}, paired by seed" + (f" and {', '.join(pair_by)}" if pair_by else "")
+              + f": per pair log(A / B), every seed counted ({rows[0]['n']} pairs, {rows[0]['failures']} with a "
+              "failure: +inf where only A diverged, -inf where only B did, 0 where both did); effect: its "
+              "Hodges-Lehmann shift as a percent, CI: the interval that inverts the signed-rank test (it excludes 0 "
+              f"exactly where p < {ALPHA:g}); Holm within each family; survivors: the pairs where both finished")
+    df = df.drop(columns=["a", "b", "mcnemar_p", "mcnemar_family", "family_size"])
+    df = df.round({"effect": 1, "lo": 1, "hi": 1, "share": 2, "poi": 2, "surv_effect": 1})
+    for c in ("p", "p_holm", "mcnemar_holm", "surv_p_holm"):
+        df[c] = df[c].map(lambda v: "n/a" if v != v else f"{v:.2g}")
+    return header, df.rename(columns=SHOWN)

@@ -18,8 +18,10 @@ import math
 
 import numpy as np
 
+from ..errors import UserError
+from .compare import check_metrics, side_names, sides
 from .levels import ALPHA, POWER
-from .outcomes import lift
+from .outcomes import lift, paired
 from .signed_rank import hodges_lehmann, percent, test
 
 RESAMPLES = 2000
@@ -115,3 +117,48 @@ def smallest_effect(r, fixed, n, alpha=ALPHA, power=POWER, resamples=RESAMPLES, 
 def observed(r):
     """The population's own shift, as a percent improvement (what `lbexp power` prints beside its plan)."""
     return float(percent(hodges_lehmann(lift(np.asarray(r, float)))))
+
+
+def plan(store, studies, metric, effect, power=POWER, alpha=ALPHA, where=(), where_a=(), where_b=(), pair_by=(),
+         family_size=1):
+    """`lbexp power`: (the seeds needed to detect `effect` % with `power` by one test at `alpha` /
+    `family_size` (Holm's first step over a family of that many tests), the smallest effect the study's
+    own N detects so, N, failures, the observed effect, the test's level, notes)."""
+    metric = check_metrics([metric])[0]
+    if not (math.isfinite(effect) and effect != 0 and -1000 <= effect <= EFFECT_MAX):
+        raise UserError(f"must be a non-zero percent improvement in [-1000, {EFFECT_MAX:g}], got {effect:g}",
+                        "--effect")
+    if not 0 < power < 1:
+        raise UserError(f"must be in (0, 1), got {power:g}", "--power")
+    if not 0 < alpha < 1:
+        raise UserError(f"must be in (0, 1), got {alpha:g}", "--alpha")
+    if not (isinstance(family_size, int) and family_size >= 1):
+        raise UserError(f"must be a whole number of tests, at least 1, got {family_size!r}", "--family-size")
+    a, b, notes = sides(store, studies, pair_by, where, where_a, where_b)
+    r, fixed = paired(a, b, metric)
+    if np.isnan(r).any():
+        raise UserError(f"{metric} has no ratio in some pairs (NaN or negative values); choose another", "--metric")
+    level = corrected(alpha, family_size)
+    need = seeds_needed(r, fixed, effect, level, power)
+    least = smallest_effect(r, fixed, len(r), level, power)
+    return {"needed": need, "smallest": least, "n": len(r), "failures": int(fixed.sum()), "alpha_test": level,
+            "effect": observed(r), "names": side_names(studies, where_a, where_b)}, notes
+
+
+def lines(out, metric, effect, power=POWER, alpha=ALPHA, family_size=1):
+    """What `lbexp power` prints of plan()'s answer `out`."""
+    a, b = out["names"]
+    need, least = out["needed"], out["smallest"]
+    level = f"alpha {alpha:g}" + (f" over {family_size} tests (one test at {out['alpha_test']:.3g})"
+                                   if family_size > 1 else "")
+    said = [f"{b} against {a}, {metric}: {out['n']} pairs, {out['failures']} with a failure; observed effect "
+            f"{out['effect']:.1f} % (Hodges-Lehmann shift of the log ratios)"]
+    if need is None:
+        said.append(f"an improvement of {effect:g} % cannot be these pairs' shift: their divergences hold it")
+    elif need == math.inf:
+        said.append(f"seeds needed to detect {effect:g} % with {power:g} power at {level}: more than {N_MAX}")
+    else:
+        said.append(f"seeds needed to detect {effect:g} % with {power:g} power at {level}: {need}")
+    said.append(f"smallest improvement these {out['n']} seeds detect with {power:g} power at {level}: "
+                + (f"{least:.1f} %" if math.isfinite(least) else f"none up to {EFFECT_MAX:g} %"))
+    return said

@@ -16,6 +16,36 @@ from .series import trajectory_norms
 NORMS = (("e", r"$\|e\|$"), ("ferr", r"$\|f - \hat\Phi\|$"), ("u", r"$\|u\|$"), ("theta_norm", r"$\|\hat\theta\|$"))
 
 
+def show(store, run_id):
+    """One stored run as the text `lbexp show` prints: its status, resolved config and labels, then
+    its digests, metrics and provenance (a failed run: its error and traceback, its config). The
+    caller escapes control characters (cli.app.printable): these are a store's own strings."""
+    import yaml
+
+    from ..record.columns import DIGEST_COLUMNS, PROVENANCE
+    rid = store.resolve(run_id)
+    labels = store.labels_of(rid)
+    fails = store.failures()
+    if rid in fails:
+        body = fails[rid]
+        return [f"run_id: {rid}\nstatus: failed\nerror: {body.get('error')}\n\n{body.get('traceback', '')}",
+                yaml.safe_dump({"config": body.get("cfg"), **labels}, sort_keys=False)]
+    df = store.summary()
+    row = df[df["run_id"] == rid].iloc[0]
+    cfg = store.config(rid)               # read before anything is printed: a corrupt file is one line
+    out = [f"run_id: {rid}\nstatus: {row['status']}", yaml.safe_dump({"config": cfg, **labels}, sort_keys=False)]
+    for title, keys in (("digests", DIGEST_COLUMNS), ("metrics", METRICS), ("provenance", PROVENANCE)):
+        out.append(yaml.safe_dump({title: {k: _scalar(row[k]) for k in keys}}, sort_keys=False))
+    return out
+
+
+def _scalar(v):
+    """A stored value as YAML prints it: a Python scalar, NaN as null."""
+    if hasattr(v, "item"):
+        v = v.item()
+    return None if isinstance(v, float) and math.isnan(v) else v
+
+
 def first_difference(ta, tb, tol):
     """The first sample time at which two trajectories differ by more than tol (relative to the
     larger magnitude, absolute near 0) in any column, or None; NaN equals NaN."""

@@ -145,6 +145,17 @@ class Store:
                                                           schema=LABEL_SCHEMA))
         return len(new)
 
+    def tag(self, prefixes, tags):
+        """`lbexp tag`: every (key, value) of `tags` on each run a prefix of `prefixes` names (one
+        line for a prefix that names no run, or several), in one locked write; the run ids."""
+        rids = [self.resolve(p) for p in prefixes]
+        if not rids or not tags:
+            raise UserError("needs at least one run id and one KEY=VALUE", "tag")
+        self.open_for_writing()
+        with self.writing():
+            self.add_tags([(r, k, v) for r in rids for k, v in tags])
+        return rids
+
     def add_tags(self, rows):
         """Record tags [(run_id, key, value)]; a later value of the same key replaces an earlier one."""
         if not rows:
