@@ -310,6 +310,8 @@ def test_a_live_trial_of_another_tuner_is_left_running(tmp_path):
     storage = optuna.storages.RDBStorage(url, heartbeat_interval=1, grace_period=trials.HEARTBEAT_GRACE)
     study = optuna.load_study(study_name="t", storage=storage)
     live = study.ask()
+    trials.beat(study, live)                 # as a tuner marks the trial it asked (studies/tune.py)
+    live.set_user_attr("error", "interrupted")
     stop = threading.Event()
 
     def beating():
@@ -320,7 +322,11 @@ def test_a_live_trial_of_another_tuner_is_left_running(tmp_path):
     thread.start()
     try:
         time.sleep(trials.HEARTBEAT_GRACE + 1.0)        # older than the grace, were it not beating
-        _tune(store, "tune.trials=2", "tune.heartbeat=1")
+        # the second tuner in its own process, as it would be: in this one, its compilations would
+        # hold the GIL for seconds and starve the beating thread
+        second = _popen(store, "tune.name=t", "tune.trials=2", "tune.heartbeat=1")
+        out = second.communicate(timeout=300)
+        assert second.returncode == 0, out[1].decode()[-2000:]
     finally:
         stop.set()
         thread.join()
