@@ -130,7 +130,8 @@ def test_a_config_is_made_by_compose_and_changed_by_edit_alone():
     allowed_normal = {("config/compose.py", "to_dict"), ("config/resolved.py", "edit")}
     # resolve then validate: composition, a change, and audit's check of a stored config (read as
     # stored: no normal form, no change)
-    allowed_both = {("config/compose.py", "checked"), ("config/resolved.py", "edit"),
+    allowed_both = {("config/compose.py", "compose"), ("config/resolved.py", "edit"),
+                    ("config/sweep.py", "expand"),              # composition of each grid point
                     ("execution/audit.py", "_config")}
     found = []
     root = Path(lbexp.__file__).parent
@@ -142,7 +143,7 @@ def test_a_config_is_made_by_compose_and_changed_by_edit_alone():
             calls = _calls(fn)
             if "normal_form" in calls and (rel, fn.name) not in allowed_normal:
                 found.append(f"{rel}:{fn.name} calls normal_form")
-            if {"validate", "check_edit"} & calls and {"resolve", "typed", "normal_form"} & calls \
+            if {"validate", "check_edit"} & calls and {"resolve", "typed", "normal_form", "composed"} & calls \
                     and (rel, fn.name) not in allowed_both:
                 found.append(f"{rel}:{fn.name} resolves and validates")
     assert not found, found
@@ -164,3 +165,31 @@ def test_every_option_directory_is_a_config_group_registered_from_the_schema():
     assert dirs - groups == {"variant", "experiment", "shape", "departure", "factorial"}, dirs - groups
     assert all(schema.group_of(f) is not None for f in dataclasses.fields(schema.Config) if f.name in groups)
     assert all(getattr(Options(), k) == getattr(schema.RunnerConfig(), k) for k in FROM_RUNNER)
+
+
+@pytest.mark.parametrize("over", [["seed=7"], ["variant=dnn", "seed=12", "horizon=3"], ["experiment=fair_table1"],
+                                  ["seed=3", "network.width=4", "dropout.keep=2"]])
+def test_a_remembered_composition_is_hydras_own(over):
+    """compose remembers compositions and sets a plain seed afterwards: the config, and its run id,
+    are those of Hydra composing every override itself."""
+    from lbexp.config import compose as compose_module
+    from lbexp.config.compose import compose_raw, hydra_context, typed
+    with hydra_context():
+        direct = typed(compose_raw(over))
+    first, again = compose(over), compose(over)
+    assert first == again == direct and run_id(first) == run_id(direct)
+    assert any(k[0] == tuple(o for o in over if not o.startswith("seed=")) for k in compose_module._COMPOSED)
+
+
+def test_an_edited_config_file_composes_afresh(tmp_path):
+    (tmp_path / "variant").mkdir()
+    f = tmp_path / "variant" / "mine.yaml"
+    f.write_text("# @package _global_\nhorizon: 3.0\nvariant: mine\n")
+    assert compose(["variant=mine"], config_dir=str(tmp_path)).horizon == 3.0
+    import os
+    f.write_text("# @package _global_\nhorizon: 4.0\nvariant: mine\n")
+    st = f.stat()
+    os.utime(f, ns=(st.st_atime_ns, st.st_mtime_ns + 10**9))      # a later mtime, whatever the clock's grain
+    assert compose(["variant=mine"], config_dir=str(tmp_path)).horizon == 4.0
+    with pytest.raises(UserError, match="seed"):
+        compose(["seed=abc"])                                  # not a plain seed: Hydra's and validation's

@@ -129,24 +129,66 @@ def typed(cfg):
     return resolve(to_dict(cfg))
 
 
-def checked(cfg):
-    """The resolved config of a composed OmegaConf config, validated: what compose returns, and
-    what a sweep makes of each grid point (config/sweep.py)."""
-    # validation needs the core (numba): imported when a config is composed, not with this module
-    from .validate import validate
-    out = typed(cfg)
-    validate(out)
-    return out
-
-
 def compose(overrides=(), config_dir=None):
     """The resolved, validated config (a frozen schema.Config) for a list of Hydra override strings.
 
     >>> cfg = compose(["dropout=none", "horizon=1"])
-    """
+
+    A composition is remembered (`composed`), and a plain `seed=N` is set on it afterwards, as a
+    sweep sets each seed; validation runs every time (it reads files and the memory free now)."""
+    # validation needs the core (numba): imported when a config is composed, not with this module
+    from .resolved import edit
+    from .validate import validate
     overrides = aliases.rewrite(overrides)
-    with hydra_context(config_dir):
-        return checked(compose_raw(overrides, config_dir))
+    rest, seed = _split_seed(overrides)
+    cfg = composed(rest, config_dir)
+    if seed is not None:
+        cfg = edit(cfg, {"seed": seed}, check=False)
+    validate(cfg)
+    return cfg
+
+
+# A Hydra composition costs a large part of a second; a config is frozen, so one composition serves
+# every later call with the same overrides. Keyed on the overrides and on every config file's size
+# and mtime (the packaged conf/ and a --config-dir), so an edited file composes afresh.
+_COMPOSED, COMPOSED_MAX = {}, 256
+_SEED = re.compile(r"seed=(\d{1,19})")
+
+
+def _split_seed(overrides):
+    """(the overrides but a plain `seed=N`, N or None): Hydra only sets the key, which edit does
+    the same; anything else (two seeds, `+seed=`, a word) is left for Hydra and validation."""
+    seeds = [i for i, o in enumerate(overrides) if str(o).startswith("seed=")]
+    m = _SEED.fullmatch(str(overrides[seeds[0]])) if len(seeds) == 1 else None
+    if m is None:
+        return list(overrides), None
+    return [o for i, o in enumerate(overrides) if i != seeds[0]], int(m.group(1))
+
+
+def _stamp(config_dir):
+    out = []
+    for root in (conf_dir(), config_dir):
+        if root is None:
+            continue
+        for dirpath, _, names in os.walk(root):
+            for name in names:
+                if name.endswith(".yaml"):
+                    st = os.stat(os.path.join(dirpath, name))
+                    out.append((dirpath, name, st.st_size, st.st_mtime_ns))
+    return tuple(sorted(out))
+
+
+def composed(overrides, config_dir=None):
+    """The resolved config of `overrides` (after aliases), not validated: composed by Hydra once
+    per set of overrides and config files, then remembered."""
+    key = (tuple(str(o) for o in overrides), None if config_dir is None else str(config_dir), _stamp(config_dir))
+    if key not in _COMPOSED:
+        with hydra_context(config_dir):
+            cfg = typed(compose_raw(list(overrides), config_dir))
+        if len(_COMPOSED) >= COMPOSED_MAX:
+            _COMPOSED.pop(next(iter(_COMPOSED)))
+        _COMPOSED[key] = cfg
+    return _COMPOSED[key]
 
 
 def one_line(exc):

@@ -10,7 +10,7 @@ from collections import OrderedDict
 
 from ..errors import UserError
 from . import aliases, schema
-from .compose import checked, compose_raw, hydra_context, one_line, typed
+from .compose import compose_raw, composed, hydra_context, one_line, typed
 from .hydra_adapter import HydraException, OmegaConf, parser, split_arguments
 from .resolved import edit
 
@@ -67,18 +67,14 @@ def expand(overrides, config_dir=None, max_jobs=None, force_size=False):
         seeds = [o.split("=", 1)[1] for o in ov if o.split("=", 1)[0] == "seed"]
         rest = tuple(o for o in ov if o.split("=", 1)[0] != "seed")
         groups.setdefault(rest, []).append((seeds[-1] if seeds else None, ov))
+    from .validate import validate
     jobs = []
-    with hydra_context(config_dir):
-        for rest, members in groups.items():
-            # a sweep over seeds alone has one grid point, the plain overrides grid() composed
-            if list(rest) == plain:
-                from .validate import validate
-                validate(base)
-                cfg = base
-            else:
-                cfg = checked(compose_raw(list(rest), config_dir))
-            # each seed by edit: the seed's own checks (nothing else validate reads depends on it)
-            jobs += [(cfg if seed is None else edit(cfg, {"seed": _seed(seed)}), ov) for seed, ov in members]
+    for rest, members in groups.items():
+        # a sweep over seeds alone has one grid point, the plain overrides grid() composed
+        cfg = base if list(rest) == plain else composed(list(rest), config_dir)
+        validate(cfg)
+        # each seed by edit: the seed's own checks (nothing else validate reads depends on it)
+        jobs += [(cfg if seed is None else edit(cfg, {"seed": _seed(seed)}), ov) for seed, ov in members]
     return jobs
 
 
