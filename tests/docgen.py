@@ -1,7 +1,7 @@
 """The docs' generated blocks: made from conf/ and the package, never typed by hand.
 
-A block is the text between `<!-- generated: NAME -->` and `<!-- end: NAME -->` in README.md or
-docs/; BLOCKS names the function that makes each. tests/test_docs.py fails when a block differs
+A block is the text between `<!-- generated: NAME -->` and `<!-- end: NAME -->` in README.md,
+docs/ or a module (as comments: the plant dispatchers); BLOCKS names the function that makes each. tests/test_docs.py fails when a block differs
 from what its function gives now; `python -m tests.docgen` rewrites every block in place.
 """
 
@@ -85,8 +85,15 @@ def modules_list():
 BLOCKS = {"README.md": {"groups": groups_line},
           "docs/configuration.md": {"options": options_table, "variants": variants_table,
                                     "experiments": experiments_table},
-          "docs/architecture.md": {"modules": modules_list}}
-BLOCK = re.compile(r"(<!-- generated: (\w+) -->\n)(.*?)(<!-- end: \2 -->)", re.S)
+          "docs/architecture.md": {"modules": modules_list},
+          "lbexp/core/plants/__init__.py": {"dispatch": lambda: _plants().dispatch_source()}}
+
+
+def _plants():
+    from lbexp.core import plants
+    return plants
+# the end marker's whole line (a Python block's markers are comments: `# <!-- end: NAME -->`)
+BLOCK = re.compile(r"(<!-- generated: (\w+) -->\n)(.*?)(^[^\n]*<!-- end: \2 -->)", re.S | re.M)
 
 
 def render(text, makers):

@@ -5,7 +5,6 @@ here; a Ctrl-C or `kill PID` during a command that computes says what was kept a
 """
 
 import functools
-import math
 import re
 import signal
 from pathlib import Path
@@ -91,13 +90,6 @@ def print_table(out, fmt):
         typer.echo(json.dumps(rows, default=lambda v: v.item() if hasattr(v, "item") else str(v)))
     else:
         typer.echo(out.to_string(index=False) if len(out) else "(no runs)")
-
-
-def plain(v):
-    """A stored value as YAML prints it: a Python scalar, NaN as null."""
-    if hasattr(v, "item"):
-        v = v.item()
-    return None if isinstance(v, float) and math.isnan(v) else v
 
 
 def echo_lines(lines):
