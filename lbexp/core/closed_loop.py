@@ -11,7 +11,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from ..status import BY_CODE
-from . import disturbance, resnet
+from . import disturbance, dropout, resnet
 from .activations import MAX_SLOPE
 from .controller import control, filtered
 from .integrate import METHODS, STEP
@@ -200,7 +200,7 @@ def simulate(p):
             xd = np.empty(n)
             p.plant.xd(t, xd)
             traj[k // p.record_every] = np.concatenate(
-                [[t], x, xd, e, f, ph, u, [np.sqrt(dot(theta, theta))], [mi if mi < p.masks.shape[0] - 1 else -1]])
+                [[t], x, xd, e, f, ph, u, [np.sqrt(dot(theta, theta))], [dropout.mask_column(mi, p.masks.shape[0] - 1)]])
         if k == p.n_steps:
             break
         if p.net_on:

@@ -33,6 +33,13 @@ def mask_at(k, sched, until_steps, n_steps, last):
     return last
 
 
+@njit(cache=True, inline="always")
+def mask_column(mi, last):
+    """The trajectory's mask column: the index of the mask in force, -1 once the table's last (the
+    mask after the window) holds; the loops and the reference write it by this rule."""
+    return mi if mi < last else -1
+
+
 def draw_masks(rng, n_periods, depth, width, keep):
     """Array (n_periods, depth, width) of 0/1 with exactly `keep` ones per (period, layer)."""
     masks = np.zeros((n_periods, depth, width))

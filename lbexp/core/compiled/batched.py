@@ -20,7 +20,7 @@ from numba import njit
 
 from ..closed_loop import DIVERGED, INTERRUPTED, OK
 from ..disturbance import PROCESS, WHITE
-from ..dropout import mask_at
+from ..dropout import mask_at, mask_column
 from . import fusion, kernel, lanes, refs, rhs, scalars, weights
 
 
@@ -170,12 +170,7 @@ def _simulate(f_fn, xd_fn, xdd_fn, net, plant_code, sizes, bias, x0, theta0, mas
                     gprev[s] = math.sqrt(gn[s])
                     gsum[s] += w * gprev[s]
             fused = fuse
-            if fixed:
-                if not skipped and not moved:
-                    moved = True
-                    kth[:] = 0.0
-                elif skipped and moved:
-                    dth[:] = 0.0
+            moved = kernel.frozen_stage(fixed, skipped, moved, kth, dth)
             if st > 0:
                 continue
             if k % record_every == 0:
@@ -192,7 +187,7 @@ def _simulate(f_fn, xd_fn, xdd_fn, net, plant_code, sizes, bias, x0, theta0, mas
                         traj[s, r, 1 + 4 * n + i] = out[i * B + s]
                         traj[s, r, 1 + 5 * n + i] = u[s, i]
                     traj[s, r, ncols - 2] = math.sqrt(th2[s])
-                    traj[s, r, ncols - 1] = mi if mi < last_mask else -1
+                    traj[s, r, ncols - 1] = mask_column(mi, last_mask)
             if k == n_steps:
                 break
             phase = 0 if k < transient_steps else 1

@@ -25,7 +25,7 @@ from numba import njit
 
 from ..closed_loop import DIVERGED, INTERRUPTED, OK
 from ..disturbance import PROCESS, WHITE
-from ..dropout import mask_at
+from ..dropout import mask_at, mask_column
 from . import scalars, weights
 from .rhs import net_mode_of, rhs, true_mass_inv
 
@@ -48,6 +48,21 @@ HALT_POLL = 1024
 # simulate_user), so the plant dispatchers handed to it are resolved at compile time;
 # called, they would be passed as object pointers, which numba refuses to cache ("dynamic
 # globals"). The network pass arrives as an address (call_net), not as a dispatcher.
+@njit(cache=True, inline="always")
+def frozen_stage(fixed, skipped, moved, kth, dth):
+    """Whether theta_hat has moved, after an RK4 stage of a run whose weights may stay fixed
+    (calls.weights_fixed): the first stage whose pass ran zeroes kth, what the skipped stages'
+    dth = +-0 would have summed to; a skipped stage after it zeroes its own dth. The step
+    bookkeeping both loops share (batched._simulate calls it for the batch)."""
+    if fixed:
+        if not skipped and not moved:
+            kth[:] = 0.0
+            return True
+        if skipped and moved:
+            dth[:] = 0.0
+    return moved
+
+
 @njit(cache=True, inline="always", error_model="numpy")
 def _simulate(f_fn, xd_fn, xdd_fn, net, plant_code, sizes, bias, x0, theta0, masks, sched,
               gamma_values, gamma_steps, fpar, ipar, buf, traj, sums, counts, halt, snap, diag, noise):
@@ -115,12 +130,7 @@ def _simulate(f_fn, xd_fn, xdd_fn, net, plant_code, sizes, bias, x0, theta0, mas
                 X, ts, new_t = xs, t + c, st != 2      # stages 1 and 2 share t + h/2
             acted, skipped = rhs(f_fn, xd_fn, xdd_fn, net, plant_code, ts, new_t, X, TH, T2, masks, mi, gamma, sizes,
                                   bias, fpar, buf, delta0, xd, xdd, fx, e, u, out, dx, dth, net_mode, aux, nz)
-            if fixed:
-                if not skipped and not moved:
-                    moved = True
-                    kth[:] = 0.0    # what the skipped stages' dth = +-0 would have summed to
-                elif skipped and moved:
-                    dth[:] = 0.0    # this stage's dth, after a stage that wrote its own
+            moved = frozen_stage(fixed, skipped, moved, kth, dth)
             if st > 0:
                 continue
             if k % snap_every == 0:
@@ -139,7 +149,7 @@ def _simulate(f_fn, xd_fn, xdd_fn, net, plant_code, sizes, bias, x0, theta0, mas
                     traj[row, 1 + 2 * n + 2 * m + i] = out[i]
                     traj[row, 1 + 2 * n + 3 * m + i] = u[i]
                 traj[row, ncols - 2] = math.sqrt(th2)
-                traj[row, ncols - 1] = mi if mi < last_mask else -1
+                traj[row, ncols - 1] = mask_column(mi, last_mask)
             if k == n_steps:
                 break
             if net_on:
