@@ -504,14 +504,14 @@ def test_a_batched_sweep_never_runs_the_single_seed_loop(tmp_path, monkeypatch):
 
 
 def test_batches_group_the_seeds_of_a_grid_point():
-    from lbexp.execution.job import Lanes
+    from lbexp.execution.job import Batch
     from lbexp.execution.runner import batches, jobs
     cfgs = [compose(TINY + [f"seed={s}", "solver.batch=4"]) for s in range(10)]
     cfgs += [compose(TINY + [f"seed={s}", "solver.batch=4", "gains.ke=3"]) for s in range(5)]
     cfgs += [compose(TINY + [f"seed={s}", "solver.batch=1"]) for s in range(20, 22)]
     sizes = [len(b) for b in batches(jobs(cfgs))]
     assert sizes == [4, 4, 2, 4, 1, 1, 1]          # a grid point's last seeds: one part-filled batch
-    assert [isinstance(b, Lanes) for b in batches(jobs(cfgs))] == [True] * 5 + [False] * 2
+    assert [isinstance(b, Batch) for b in batches(jobs(cfgs))] == [True] * 5 + [False] * 2
     for b in batches(jobs(cfgs)):
         assert len({(job.cfg.gains.ke, job.cfg.solver.batch) for job in b}) == 1
 

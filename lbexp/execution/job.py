@@ -31,7 +31,7 @@ class Job:
         object.__setattr__(self, "digests", FrozenDict(self.digests))   # frozen all through, as cfg is
 
 
-class Lanes(list):
+class Batch(list):
     """Jobs of one grid point for the batched loop, however few: a grid point's last seeds, which do
     not fill a batch, run in one with idle lanes rather than in the single-seed loop, which would
     then be compiled too (runner.batches). A plain list of one job runs alone."""
@@ -58,7 +58,7 @@ def execute_batch(batch):
     """Run jobs that differ only in their seed as one batch of lanes; [record], one per job, each
     as execute() would have made it. A batch that fails as a whole is run again job by job, so
     that the job at fault gets the failure record and the others their results."""
-    if len(batch) == 1 and not isinstance(batch, Lanes):
+    if len(batch) == 1 and not isinstance(batch, Batch):
         return [execute(batch[0])]
     from .simulate import simulate_batch
     started = _now()

@@ -25,7 +25,7 @@ from ..record.identity import digests as file_digests
 from ..record.identity import files_named, physics, run_id
 from ..status import Status
 from .executors import drive, executor
-from .job import Job, Lanes
+from .job import Batch, Job
 from .progress import Counts, Progress
 from .simulate import lanes, prepare
 
@@ -112,7 +112,7 @@ def batches(todo, alone=False):
     out = []
     for group in groups.values():
         B = lanes(group[0].cfg) if len(group) > 1 else 1
-        out += [Lanes(group[i:i + B]) if B > 1 else group[i:i + B] for i in range(0, len(group), B)]
+        out += [Batch(group[i:i + B]) if B > 1 else group[i:i + B] for i in range(0, len(group), B)]
     return out
 
 
