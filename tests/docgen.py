@@ -63,6 +63,12 @@ def _described_table(group):
     return "\n".join(rows)
 
 
+def allowed_line():
+    from lbexp.config import schema
+    return ("Allowed values (each field's `allowed` in lbexp/config/schema.py, which validation checks): "
+            + "; ".join(f"`{k}` {', '.join(v)}" for k, v in schema.allowed().items()) + ".")
+
+
 def variants_table():
     return _described_table("variant")
 
@@ -83,7 +89,7 @@ def modules_list():
 
 
 BLOCKS = {"README.md": {"groups": groups_line},
-          "docs/configuration.md": {"options": options_table, "variants": variants_table,
+          "docs/configuration.md": {"options": options_table, "allowed": allowed_line, "variants": variants_table,
                                     "experiments": experiments_table},
           "docs/architecture.md": {"modules": modules_list},
           "lbexp/core/plants/__init__.py": {"dispatch": lambda: _plants().dispatch_source()}}

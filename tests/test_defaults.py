@@ -139,3 +139,21 @@ def test_the_yes_help_names_every_limit_yes_goes_past():
         out = " ".join(invoke(cmd, "--help").output.replace("│", " ").split())
         for key in cost.YES_LIMITS:
             assert f"runner.{key}" in out or (key == "max_jobs" and cmd != "run"), (cmd, key)
+
+
+def test_the_allowed_values_are_the_schemas_and_the_cores_codes(tmp_path):
+    """Each enumerated key's values are its schema field's `allowed` metadata, which validation and
+    docs/configuration.md read; where the core numbers them (a kernel's integer code is the index),
+    the core's tuple is the same, in the same order."""
+    from lbexp.core import activations, composite, disturbance, dropout, integrate, resnet
+    a = schema.allowed()
+    assert a["network.activation"] == activations.NAMES and a["solver.method"] == integrate.METHODS
+    assert a["network.arch"] == resnet.ARCHS and a["dropout.policy"] == dropout.POLICIES
+    assert a["disturbance.kind"] == disturbance.KINDS and a["law.kind"] == composite.LAWS
+    from tests.helpers import invoke
+    # where a key is read under another's value only, with that value (law.gamma_norm: the composite law's)
+    context = {"law.gamma_norm": ["variant=comp_composite", "experiment=composite_main"]}
+    for key, values in a.items():
+        r = invoke("run", *context.get(key, []), f"{key}=nope", "--store", tmp_path / "s")
+        assert r.exit_code == 2 and f"allowed: {', '.join(values)}" in r.output and key in r.output, (key, r.output)
+    assert not (tmp_path / "s").exists()

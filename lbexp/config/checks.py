@@ -14,7 +14,12 @@ def finite(key, v, lo=None, strict=True, allow_inf=False):
         raise UserError(f"must be {'>' if strict else '>='} {lo}, got {v!r}", key)
 
 
-def choice(key, v, allowed):
+def choice(key, v, allowed=None):
+    """UserError unless `v` is one of `allowed`, by default the key's own in the schema
+    (schema.allowed: the field's metadata)."""
+    if allowed is None:
+        from .schema import allowed_of
+        allowed = allowed_of(key)
     if v not in allowed:
         raise UserError(f"unknown value {v!r} (allowed: {', '.join(allowed)})", key)
 

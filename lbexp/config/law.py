@@ -6,7 +6,6 @@ import math
 from ..errors import UserError
 from .checks import choice, finite
 
-LAWS = ("gradient", "traditional", "composite", "observer")
 # 8 bytes for Gamma and 8 for the Cholesky factor lambda_min needs, per entry
 GAMMA_BYTES_PER_ENTRY = 16
 
@@ -25,7 +24,7 @@ def gamma_bytes(cfg, plant):
 
 def check_law(cfg, plant):
     lw, net, dev = cfg.law, cfg.network, cfg.deviation
-    choice("law.kind", lw.kind, LAWS)
+    choice("law.kind", lw.kind)
     if cfg.testset.points < 0:
         raise UserError(f"must be >= 0, got {cfg.testset.points}", "testset.points")
     finite("testset.half_width", cfg.testset.half_width, 0)
@@ -60,7 +59,7 @@ def check_law(cfg, plant):
     if len(g.gamma) != 1:
         raise UserError(f"law.kind={lw.kind} takes one value, Gamma(0) = gamma I (the composite law moves Gamma "
                         f"itself), got {len(g.gamma)}", "gains.gamma")
-    choice("law.gamma_norm", lw.gamma_norm, ("bound", "power"))
+    choice("law.gamma_norm", lw.gamma_norm)
     finite("law.beta0", lw.beta0, 0, strict=False)
     finite("law.k_theta", lw.k_theta, 0, strict=False)
     finite("law.alpha2", lw.alpha2, 0)

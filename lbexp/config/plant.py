@@ -65,11 +65,10 @@ SNR_DB_MAX = 20 * math.log10(2.0 ** 52)
 
 def check_disturbance(cfg, plant):
     """disturbance.*: each key checked against its kind; a value that would change nothing is refused."""
-    from ..core.disturbance import KINDS
     from .schema import DisturbanceConfig
     d = cfg.disturbance
     kind = d.kind
-    choice("disturbance.kind", kind, KINDS)
+    choice("disturbance.kind", kind)
     finite("disturbance.amplitude", d.amplitude)
     finite("disturbance.start", d.start, 0, strict=False)
     finite("disturbance.frequency", d.frequency, 0)

@@ -17,14 +17,16 @@ from dataclasses import field as _field
 from typing import Dict, List, Optional
 
 
-def field(default=MISSING, *, default_factory=MISSING, neutral=False, hashed=True, label=False, unit=None):
-    """dataclasses.field with lbexp's metadata (the module's docstring)."""
-    meta = {"neutral": neutral, "hashed": hashed and not label, "label": label, "unit": unit}
+def field(default=MISSING, *, default_factory=MISSING, neutral=False, hashed=True, label=False, unit=None,
+          allowed=None):
+    """dataclasses.field with lbexp's metadata (the module's docstring); `allowed`: the values a
+    key may take, which validation checks (checks.choice) and docs/configuration.md lists."""
+    meta = {"neutral": neutral, "hashed": hashed and not label, "label": label, "unit": unit, "allowed": allowed}
     return _field(default=default, default_factory=default_factory, metadata=meta)
 
 
-def neutral(default):
-    return field(default, neutral=True)
+def neutral(default, allowed=None):
+    return field(default, neutral=True, allowed=allowed)
 
 
 @dataclass(frozen=True)
@@ -39,15 +41,15 @@ class PlantConfig:
 class NetworkConfig:
     depth: int = 7
     width: int = 10
-    activation: str = "tanh"
+    activation: str = field("tanh", allowed=("tanh", "sigmoid", "softplus", "swish"))   # core/activations.NAMES
     bias: bool = True
-    init: str = "normal"                # normal | uniform | authors (the authors' MATLAB stream)
+    init: str = field("normal", allowed=("normal", "uniform", "authors"))   # authors: the authors' MATLAB stream
     init_std: float = 3.1622776601683795   # sqrt(10): the paper's N(0, 10) read as variance 10
     init_low: Optional[float] = neutral(None)    # uniform / authors: U[init_low, init_high); None: uniform on +-sqrt(3) init_std,
     init_high: Optional[float] = neutral(None)   # authors [0, 10)
     init_file: Optional[str] = None
     enabled: bool = neutral(True)                # false: no network (Phi_hat = 0, no update law): the feedback baseline
-    arch: str = neutral("dense")                 # dense | resnet | mono | chain: blocks of depth x width composed (core/resnet.py)
+    arch: str = neutral("dense", ("dense", "resnet", "mono", "chain"))   # blocks of depth x width composed (core/resnet.py)
     blocks: int = neutral(1)                     # m, the blocks of a composed network (each n -> n); 1 with dense
     bias_every: bool = neutral(False)            # a bias on every layer, not the input's alone (law.kind other than gradient)
 
@@ -57,7 +59,7 @@ class DropoutConfig:
     period: Optional[float] = field(0.1, unit="s")
     keep: Optional[int] = 5
     until: Optional[float] = field(2.0, unit="s")
-    policy: str = neutral("random")              # random | authors | keep_last | file (lbexp/core/dropout.py)
+    policy: str = neutral("random", ("random", "authors", "keep_last", "file"))   # lbexp/core/dropout.py
     masks_file: Optional[str] = neutral(None)    # policy=file: an .npz with `masks` (P, depth, width) of 0/1
 
 
@@ -79,7 +81,7 @@ class DeviationConfig:
 class DisturbanceConfig:
     """What the plant meets besides the controller, the same for every arm of a comparison (hashed);
     every random draw from the run's seed (core/disturbance.py, docs/configuration.md)."""
-    kind: str = neutral("none")                  # on the dynamics, where u enters: none | constant | step | sine | white | band
+    kind: str = neutral("none", ("none", "constant", "step", "sine", "white", "band"))   # on the dynamics, where u enters
     amplitude: float = neutral(0.0)              # constant, step, sine: the value; white: the intensity; band: the std
     start: float = field(0.0, neutral=True, unit="s")   # step: the time it starts
     frequency: float = field(1.0, neutral=True, unit="Hz")   # sine: its frequency; band: the low-pass cutoff
@@ -103,14 +105,14 @@ class LawConfig:
     """The update law (core/composite.py, docs/composite.md): lbexp's gradient law of the Lb-DDNN
     paper, or the composite Lb-DNN's family on a second-order plant, Gamma(0) = gains.gamma[0] I,
     k_r = gains.ke, alpha_1 = gains.alpha."""
-    kind: str = neutral("gradient")              # gradient | traditional | composite | observer
+    kind: str = neutral("gradient", ("gradient", "traditional", "composite", "observer"))
     beta0: float = neutral(10.0)                 # composite: the largest forgetting rate
     kappa0: Optional[float] = neutral(None)      # composite: the bound on ||Gamma||; None: 2 ||Gamma(0)||
     k_theta: float = neutral(1e-4)               # traditional, composite: the leakage -k_theta Gamma theta_hat
     alpha2: float = neutral(10.0)                # the observer's gain on r - r_hat
     alpha3: float = neutral(20.0)                # composite: the prediction error's weight
     kf: float = neutral(10.0)                    # the observer's k_f (the paper's 10; the code's 20)
-    gamma_norm: str = neutral("bound")           # composite: ||Gamma|| as bound (c_n, exact while a direction is unexcited) | power
+    gamma_norm: str = neutral("bound", ("bound", "power"))   # composite: ||Gamma|| as bound (c_n, exact while a direction is unexcited) or power
 
 
 @dataclass(frozen=True)
@@ -123,7 +125,7 @@ class TestsetConfig:
 
 @dataclass(frozen=True)
 class ProjectionConfig:
-    kind: str = "ball"
+    kind: str = field("ball", allowed=("ball", "none", "sigma"))
     theta_bar: Optional[float] = None   # None: margin * ||theta_hat(0)||
     margin: Optional[float] = 2.0
     sigma: Optional[float] = neutral(None)       # kind=sigma: theta_dot = Gamma (Phi'^T e - sigma theta_hat) (sigma-modification)
@@ -131,11 +133,11 @@ class ProjectionConfig:
 
 @dataclass(frozen=True)
 class SolverConfig:
-    method: str = "rk4"
+    method: str = field("rk4", allowed=("euler", "rk4"))   # core/integrate.METHODS
     dt: float = field(1e-4, unit="s")
     max_state: float = 1e6              # |x_i| beyond this ends the run as diverged
-    backend: str = "kernel"             # kernel (compiled) | reference (numpy, slow)
-    batch: str = field("auto", hashed=False)   # seeds per vector lane group: auto (the host's width) | 1 | 2 | 4 | 8; not hashed
+    backend: str = field("kernel", allowed=("kernel", "reference"))   # compiled, or numpy (slow)
+    batch: str = field("auto", hashed=False, allowed=("auto", "1", "2", "4", "8"))   # seeds a vector lane group: auto, the host's width
 
 
 @dataclass(frozen=True)
@@ -160,7 +162,7 @@ class OfftrajConfig:
 @dataclass(frozen=True)
 class RunnerConfig:
     workers: int = 2
-    executor: str = "process"           # process | dask | serial
+    executor: str = field("process", allowed=("process", "dask", "serial"))
     address: Optional[str] = None       # dask scheduler, e.g. tcp://host:8786
     max_jobs: int = 5000
     max_steps: int = 100_000_000        # a run of more steps asks for --yes (lbexp/config/cost.py)
@@ -178,7 +180,7 @@ class TuneConfig:
     seeds: int = 8                      # tuning seeds: seed_base .. seed_base + seeds - 1
     seed_base: int = 1000               # away from the held-out seeds 0 .. heldout - 1
     objectives: List[str] = field(default_factory=lambda: ["e_rms"])   # one: TPE; several: NSGA-II (Pareto)
-    statistic: str = "median"           # over the tuning seeds: median | mean | max
+    statistic: str = field("median", allowed=("median", "mean", "max"))   # over the tuning seeds
     sampler_seed: int = 0
     name: Optional[str] = None          # the Optuna study; default: a digest of what defines it
     search: Dict[str, str] = field(default_factory=dict)    # key -> distribution, as on the command line
@@ -243,6 +245,15 @@ def unhashed():
     keys = tuple(path for path, f in leaves(Config) if len(path) == 2 and path[0] not in groups
                  and not f.metadata.get("hashed", True))
     return groups, keys
+
+
+def allowed():
+    """{dotted key: the values it may take} of every field that names them (checks.choice reads them)."""
+    return {".".join(path): f.metadata["allowed"] for path, f in leaves(Config) if f.metadata.get("allowed")}
+
+
+def allowed_of(key):
+    return allowed()[key]
 
 
 def units():

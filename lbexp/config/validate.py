@@ -5,7 +5,7 @@ Everything here runs before anything is written: a bad value never reaches a wor
 
 import importlib.util
 
-from ..core import activations, dropout, integrate, network, resnet
+from ..core import integrate, network, resnet
 from ..errors import UserError
 from . import cost
 from .checks import choice, finite, steps
@@ -13,13 +13,6 @@ from .inputs import init_blocks, load_init_file, load_masks_file
 from .law import check_law
 from .limits import cap_bytes
 from .plant import check_disturbance, check_order, plant_of
-
-INITS = ("normal", "uniform", "authors")
-PROJECTIONS = ("ball", "none", "sigma")
-BACKENDS = ("kernel", "reference")
-BATCH = ("auto", "1", "2", "4", "8")   # solver.batch: seeds advanced together (lbexp/core/compiled/batched.py)
-EXECUTORS = ("process", "dask", "serial")
-
 
 LABEL_MAX = 200            # characters of a study, variant or tag key
 
@@ -120,7 +113,7 @@ def _check_init_bounds(cfg):
 def _check_policy(cfg):
     d, net = cfg.dropout, cfg.network
     policy, masks_file = d.policy, d.masks_file
-    choice("dropout.policy", policy, dropout.POLICIES)
+    choice("dropout.policy", policy)
     if policy != "random" and d.period is None:
         raise UserError(f"{policy} has no effect with dropout=none (set dropout=paper)", "dropout.policy")
     if policy == "file":
@@ -143,7 +136,7 @@ def _check_policy(cfg):
 
 def _check_arch(net, plant):
     """network.arch and network.blocks: a composed network's blocks map R^n to R^n."""
-    choice("network.arch", net.arch, resnet.ARCHS)
+    choice("network.arch", net.arch)
     if net.blocks < 1:
         raise UserError(f"must be >= 1, got {net.blocks}", "network.blocks")
     if net.arch == "dense" and net.blocks != 1:
@@ -154,7 +147,6 @@ def _check_arch(net, plant):
                         f"{plant.n} inputs and takes {plant.m} outputs: use network.arch=dense", "network.arch")
 
 
-TUNE_STATISTICS = ("median", "mean", "max")     # over a trial's tuning seeds (studies/tune.py)
 
 
 def check_tune(t):
@@ -170,7 +162,7 @@ def check_tune(t):
                         f"0..{t.heldout - 1} (raise tune.seed_base or lower tune.heldout)", "tune.seed_base")
     if t.timeout is not None and not t.timeout > 0:
         raise UserError(f"must be > 0 seconds, got {t.timeout}", "tune.timeout")
-    choice("tune.statistic", t.statistic, TUNE_STATISTICS)
+    choice("tune.statistic", t.statistic)
     twice = sorted({m for m in t.objectives if t.objectives.count(m) > 1})
     if twice:
         raise UserError(f"names {', '.join(twice)} more than once (each objective once)", "tune.objectives")
@@ -178,33 +170,57 @@ def check_tune(t):
 
 def validate(cfg):
     """Raise UserError(key) on the first value of a resolved config that makes no run (an unknown
-    or missing key is refused as the config is resolved: config/resolved.py)."""
+    or missing key is refused as the config is resolved: config/resolved.py): one check a group,
+    in this order (the first error a config has is the one it is told). Returns the Plant."""
     check_seed(cfg.seed)
     for key in ("study", "variant"):
         check_label(key, getattr(cfg, key))
     check_tune(cfg.tune)
     finite("horizon", cfg.horizon, 0)
+    plant = _check_plant(cfg)
+    _check_network(cfg, plant)
+    _check_dropout(cfg)
+    _check_gains(cfg.gains)
+    check_law(cfg, plant)
+    _check_projection(cfg.projection)
+    _check_solver(cfg)
+    _check_offtraj(cfg.offtraj)
+    _check_runner(cfg)
+    cost.check_memory(cfg, plant)
+    net = cfg.network
+    if net.init_file is not None:
+        sizes = network.layer_sizes(plant.n, plant.m, net.depth, net.width, net.bias)
+        load_init_file(net.init_file, sizes, cap=cap_bytes(cfg), blocks=init_blocks(net))
+    return plant
+
+
+def _check_plant(cfg):
+    """plant.* and the checks that depend on the plant (order, disturbance.*); the Plant."""
     plant = plant_of(cfg)
     if cfg.plant.x0 is not None:
         if len(cfg.plant.x0) != plant.n:
             raise UserError(f"needs {plant.n} values for plant {cfg.plant.name}, got {len(cfg.plant.x0)}", "plant.x0")
         for v in cfg.plant.x0:
             finite("plant.x0", v)
-
     check_order(cfg, plant)
     check_disturbance(cfg, plant)
+    return plant
 
+
+def _check_network(cfg, plant):
     net = cfg.network
     for key in ("depth", "width"):
         if getattr(net, key) < 1:
             raise UserError(f"must be >= 1, got {getattr(net, key)}", f"network.{key}")
     _check_arch(net, plant)
-    choice("network.activation", net.activation, activations.NAMES)
-    choice("network.init", net.init, INITS)
+    choice("network.activation", net.activation)
+    choice("network.init", net.init)
     finite("network.init_std", net.init_std, 0)
     _check_init_bounds(cfg)
 
-    d = cfg.dropout
+
+def _check_dropout(cfg):
+    d, net = cfg.dropout, cfg.network
     _check_policy(cfg)
     if d.period is None:
         for key in ("keep", "until"):
@@ -221,7 +237,8 @@ def validate(cfg):
             raise UserError(f"must be between 1 and network.width = {net.width}, got {d.keep!r}", "dropout.keep")
         finite("dropout.until", d.until, 0, allow_inf=True)
 
-    g = cfg.gains
+
+def _check_gains(g):
     finite("gains.ke", g.ke, 0)
     finite("gains.ks", g.ks, 0, strict=False)
     if not g.gamma:
@@ -236,10 +253,9 @@ def validate(cfg):
         finite("gains.gamma_switch", v, prev)
         prev = v
 
-    check_law(cfg, plant)
 
-    pr = cfg.projection
-    choice("projection.kind", pr.kind, PROJECTIONS)
+def _check_projection(pr):
+    choice("projection.kind", pr.kind)
     if pr.kind != "sigma" and pr.sigma is not None:
         raise UserError(f"only used with projection.kind=sigma (use projection=sigma), not {pr.kind}", "projection.sigma")
     if pr.kind in ("none", "sigma"):
@@ -259,10 +275,13 @@ def validate(cfg):
         else:
             finite("projection.margin", pr.margin, 1.0, strict=False)
 
-    s = cfg.solver
-    choice("solver.method", s.method, integrate.METHODS)
-    choice("solver.backend", s.backend, BACKENDS)
-    choice("solver.batch", str(s.batch), BATCH)
+
+def _check_solver(cfg):
+    """solver.*, record.*, metrics.* and every switching instant on a step boundary."""
+    s, d, g = cfg.solver, cfg.dropout, cfg.gains
+    choice("solver.method", s.method)
+    choice("solver.backend", s.backend)
+    choice("solver.batch", str(s.batch))
     finite("solver.dt", s.dt, 0)
     finite("solver.max_state", s.max_state, 0)
     finite("record.interval", cfg.record.interval, 0)
@@ -286,13 +305,16 @@ def validate(cfg):
     if 0 < cfg.metrics.transient_end < horizon:
         steps("metrics.transient_end", cfg.metrics.transient_end, dt)
 
-    ot = cfg.offtraj
+
+def _check_offtraj(ot):
     if ot.points < 0:
         raise UserError(f"must be >= 0, got {ot.points}", "offtraj.points")
     finite("offtraj.radius", ot.radius, 0, strict=False)
 
+
+def _check_runner(cfg):
     r = cfg.runner
-    choice("runner.executor", r.executor, EXECUTORS)
+    choice("runner.executor", r.executor)
     if r.executor == "dask" and importlib.util.find_spec("distributed") is None:
         raise UserError("dask is an optional extra: install it with pip install 'lbexp[dask]' (from a checkout: "
                         "pip install '.[dask]')", "runner.executor")
@@ -306,8 +328,3 @@ def validate(cfg):
     finite("runner.max_gamma_mb", r.max_gamma_mb, 0)
     if cfg.plant.name != "custom" and cfg.plant.depends:
         raise UserError("only used with plant.name=custom", "plant.depends")
-    cost.check_memory(cfg, plant)
-    if net.init_file is not None:
-        sizes = network.layer_sizes(plant.n, plant.m, net.depth, net.width, net.bias)
-        load_init_file(net.init_file, sizes, cap=cap_bytes(cfg), blocks=init_blocks(net))
-    return plant

@@ -12,7 +12,7 @@ import signal
 import threading
 from concurrent.futures import FIRST_COMPLETED, Future, ProcessPoolExecutor, wait
 
-from ..config.validate import EXECUTORS
+from ..config.schema import allowed_of
 from ..errors import UserError
 from .job import execute_batch
 
@@ -177,9 +177,9 @@ class Dask:
 
 
 def executor(kind, workers, address):
-    """The executor runner.executor names (one of config.validate.EXECUTORS, the one list of them)."""
-    if kind not in EXECUTORS:
-        raise ValueError(f"runner.executor {kind!r} is none of {EXECUTORS} (config.validate checks it first)")
+    """The executor runner.executor names (one of the values its schema field allows)."""
+    if kind not in allowed_of("runner.executor"):
+        raise ValueError(f"runner.executor {kind!r} is none of {allowed_of('runner.executor')} (config.validate checks it first)")
     if kind == "serial":
         return Serial()
     if kind == "process":

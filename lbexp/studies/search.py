@@ -10,12 +10,12 @@ import math
 import numpy as np
 
 from ..config.resolved import edit
-from ..config.validate import TUNE_STATISTICS
+from ..config.schema import allowed_of
 from ..errors import UserError
 
 SEARCH_FUNCTIONS = ("interval(", "tag(", "choice(", "range(", "int(", "float(", "shuffle(")
-# the statistic of each name validate.TUNE_STATISTICS allows
-STATISTICS = dict(zip(TUNE_STATISTICS, (np.median, np.mean, np.max)))
+# the statistic of each name tune.statistic allows (its schema field's metadata)
+STATISTICS = dict(zip(allowed_of("tune.statistic"), (np.median, np.mean, np.max)))
 
 
 def distribution(key, expr):
