@@ -140,7 +140,7 @@ def test_a_file_changed_between_composing_and_running_is_refused_and_nothing_sto
     cfgs = [compose(short + [f"network.init_file={f}", f"seed={s}"]) for s in (0, 1)]
     todo, tally, labels = runner.plan(store, cfgs)
     _weights(f, 0.5)                                 # changed after the run ids were computed
-    tally = runner.run(store, todo, tally, runner.Options(executor="serial"), labels)
+    tally = runner.run_jobs(store, todo, tally, runner.Options(executor="serial"), labels)
     assert len(tally.refused) == 2 and tally.done == 0
     assert all("network.init_file: changed on disk" in msg for _, msg in tally.refused)
     assert len(store.summary()) == 0 and not store.failures()

@@ -296,7 +296,7 @@ def test_a_stale_plan_skips_runs_another_sweep_stored_meanwhile(tmp_path):
     assert R.invoke(app, ["run", "-m", *TINY, "seed=range(0,3)", "--store", str(store), "-q"]).exit_code == 0
     st.open_for_writing()
     before = st.parts()
-    tally = runner.run(st, todo, tally, runner.Options(executor="serial"))
+    tally = runner.run_jobs(st, todo, tally, runner.Options(executor="serial"))
     assert tally.busy == 3 and tally.done == 0 and st.parts() == before
     # the incremental finished-id cache survives a compaction of the parts it has read
     assert R.invoke(app, ["compact", "--store", str(store)]).exit_code == 0
@@ -323,7 +323,7 @@ def test_run_files_are_synced_before_the_summary_part_that_points_at_them(tmp_pa
                        len(list((st.root / "configs").glob("*.yaml"))), len(st.parts())))
     monkeypatch.setattr(store_mod.os, "fsync", fsync)
     monkeypatch.setattr(store_mod.os, "sync", sync)
-    runner.run(st, todo, tally, runner.Options(executor="serial"))
+    runner.run_jobs(st, todo, tally, runner.Options(executor="serial"))
     assert len(st.summary()) == 3 and len(st.parts()) == 1
     # one sync, after all three runs' files were in place and before the part existed
     assert events == [("sync", 3, 3, 0)]

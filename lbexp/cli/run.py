@@ -58,12 +58,12 @@ def run(
 
 
 def run_job(overrides, store_dir, *, study, multirun, print_cfg, quiet, config_dir, sweep):
-    """execution.run's configs, printed (--cfg) or swept into the store, and the outcome printed."""
-    from ..execution import run
+    """execution.command's configs, printed (--cfg) or swept into the store, and the outcome printed."""
+    from ..execution import command
     from ..store import Store
 
     st = Store(store_dir)                      # a bad --store fails before anything runs
-    cfgs = run.configs(overrides, study=study, multirun=multirun, config_dir=config_dir, yes=sweep["yes"],
+    cfgs = command.configs(overrides, study=study, multirun=multirun, config_dir=config_dir, yes=sweep["yes"],
                        warm=not print_cfg)
     if print_cfg:
         import yaml
@@ -72,7 +72,7 @@ def run_job(overrides, store_dir, *, study, multirun, print_cfg, quiet, config_d
         for c in cfgs:
             typer.echo(yaml.safe_dump(plain(c), sort_keys=False))
         return 0
-    tally = run.run(cfgs, st, multirun=multirun, quiet=quiet, **sweep)
+    tally = command.run_configs(cfgs, st, multirun=multirun, quiet=quiet, **sweep)
     for rid, err in tally.refused:
         typer.echo(f"error: run {rid}: {err}", err=True)
     if not multirun:

@@ -25,11 +25,11 @@ def tune(
     need_optuna()
     from ..store import Store
     from ..studies import tune as tn
-    from ..studies.tuning import run
+    from ..studies.tune_command import tune_command
     args = list(args or [])
     say = (lambda s: None) if quiet else (lambda s: typer.echo(s, err=True))
     st = Store(store)
-    result = run(st, args, str(config_dir) if config_dir else None, say, yes=yes,
+    result = tune_command(st, args, str(config_dir) if config_dir else None, say, yes=yes,
                     command=shlex.join(["lbexp", "tune", *args]))
     if result.plan is not None:
         typer.echo(f"fair comparison {result.name!r} stored; lbexp report fair --study {result.name}")

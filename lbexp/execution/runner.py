@@ -124,10 +124,10 @@ def sweep(cfgs, store, options=None):
     todo, tally, labels = plan(store, cfgs, force=o.force, rerun_failed=o.rerun_failed, plant=plant)
     cost.check_time([job.cfg for job in todo], plant, cfgs[0].runner if cfgs else None, o.yes)
     tags = [(rid, k, v) for rid in dict.fromkeys(tally.run_ids) for k, v in o.tags]
-    return run(store, todo, tally, o, labels, tags, Progress(tally, quiet=o.quiet))
+    return run_jobs(store, todo, tally, o, labels, tags, Progress(tally, quiet=o.quiet))
 
 
-def run(store, todo, tally, options=None, labels=(), tags=(), progress=None):
+def run_jobs(store, todo, tally, options=None, labels=(), tags=(), progress=None):
     """Run `todo` [Job], counting into `tally` (Counts) and writing each record as it arrives;
     `labels` and `tags` are written first. Returns the Tally, frozen."""
     o = options or Options()

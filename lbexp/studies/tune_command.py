@@ -20,7 +20,7 @@ class Trial:
 
 
 @dataclass(frozen=True)
-class Result:
+class TuneResult:
     """What `lbexp tune` did: a study's best trials (its Pareto front for several objectives), or
     (experiment=fair_table1) the fair comparison's plan."""
     name: str
@@ -29,10 +29,10 @@ class Result:
     plan: object = None        # the fair comparison's FairPlan (store/tune_files.py), else None
 
 
-def run(store, args, config_dir, say, **flags):
+def tune_command(store, args, config_dir, say, **flags):
     """`lbexp tune ARGS`: overrides and search expressions told apart, the config composed once,
     then one study, or the fair comparison when tune.controllers is set. `flags` are
-    runner.Options fields (yes, command). Returns a Result."""
+    runner.Options fields (yes, command). Returns a TuneResult."""
     search = dict(a.split("=", 1) for a in args if is_search(a))
     overrides = [a for a in args if not is_search(a)]
     cfg = compose(overrides, config_dir)
@@ -41,7 +41,7 @@ def run(store, args, config_dir, say, **flags):
     t = cfg.tune
     if t.controllers:
         plan = fair(store, cfg, overrides, search, config_dir, options, say)
-        return Result(name=plan.study, objectives=tuple(t.objectives), plan=plan)
+        return TuneResult(name=plan.study, objectives=tuple(t.objectives), plan=plan)
     space, exprs = space_of(cfg, search)
     check(cfg, space)
     name = study_name(cfg, exprs, overrides)
@@ -49,4 +49,4 @@ def run(store, args, config_dir, say, **flags):
     study = tune(store, cfg, space, name, options, progress=say_trial(say))
     best = sorted((Trial(tr.number, dict(tr.params), tuple(tr.values)) for tr in study.best_trials),
                   key=lambda tr: tr.values)
-    return Result(name=name, objectives=tuple(t.objectives), best=tuple(best))
+    return TuneResult(name=name, objectives=tuple(t.objectives), best=tuple(best))

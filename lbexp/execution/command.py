@@ -24,7 +24,7 @@ def configs(overrides, *, study=None, multirun=False, config_dir=None, yes=False
     return cfgs if study is None else [edit(c, {"study": study}) for c in cfgs]
 
 
-def run(cfgs, store, *, multirun, quiet=False, **sweep):
+def run_configs(cfgs, store, *, multirun, quiet=False, **sweep):
     """Sweep `cfgs` into `store` with `sweep` (runner.Options' fields on top of runner.*): a single
     run (not multirun) in this process, without a progress line. Returns the Tally."""
     one = {} if multirun else {"executor": "serial"}
