@@ -23,7 +23,7 @@ def show(store, run_id):
     import yaml
 
     from ..record.columns import DIGEST_COLUMNS, PROVENANCE
-    rid = store.resolve(run_id)
+    rid = store.run_id_of(run_id)
     labels = store.labels_of(rid)
     fails = store.failures()
     if rid in fails:
@@ -96,7 +96,7 @@ def diff(store, a, b, out_dir, tol=1e-9):
     """Lines for the user, and the files written: the config keys that differ (only those), the
     metrics side by side with b - a, the first time the trajectories differ beyond `tol`, and an
     overlay of the four norms (PNG, PDF, CSV)."""
-    a, b = store.resolve(a), store.resolve(b)
+    a, b = store.run_id_of(a), store.run_id_of(b)
     summary = store.summary().set_index("run_id")
     for rid in (a, b):
         if rid not in summary.index:
@@ -128,7 +128,7 @@ def diff(store, a, b, out_dir, tol=1e-9):
 
 def plot(store, rids, out_dir):
     """The four norms of each run against time, overlaid (PNG, PDF, CSV); lines for the user."""
-    rids = [store.resolve(r) for r in rids]
+    rids = [store.run_id_of(r) for r in rids]
     out = output_dir(out_dir)
     series = [trajectory_norms(store.trajectory_columns(r)) for r in rids]
     stem = "plot_" + "_".join(r[:8] for r in rids[:4]) + (f"_and_{len(rids) - 4}" if len(rids) > 4 else "")

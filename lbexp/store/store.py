@@ -148,7 +148,7 @@ class Store:
     def tag(self, prefixes, tags):
         """`lbexp tag`: every (key, value) of `tags` on each run a prefix of `prefixes` names (one
         line for a prefix that names no run, or several), in one locked write; the run ids."""
-        rids = [self.resolve(p) for p in prefixes]
+        rids = [self.run_id_of(p) for p in prefixes]
         if not rids or not tags:
             raise UserError("needs at least one run id and one KEY=VALUE", "tag")
         self.open_for_writing()
@@ -257,7 +257,7 @@ class Store:
             self._seen_parts.add(p)
         return dict(self._finished)
 
-    def resolve(self, prefix):
+    def run_id_of(self, prefix):
         """The run id (of a finished or failed run) that `prefix` starts, if exactly one does."""
         ids = {r for r in self.finished_ids() if r.startswith(prefix)}
         ids |= {r for r in self.failures() if r.startswith(prefix)}
