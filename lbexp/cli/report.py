@@ -106,15 +106,40 @@ def power(
     echo_lines(lines(out, metric, effect, power_, alpha, family_size))
 
 
-@command(report_app, "paper", interrupted=KEPT, help="Table I and Figures 2-4 over seeds, from the store.")
-def report_paper(
-    store: StoreOpt = DEFAULT_STORE,
-    study: Annotated[str, typer.Option(help="Study holding the paper_table1 runs.")] = "paper_table1",
-    out: Annotated[Path, typer.Option(help="Output directory.")] = Path("reports/paper"),
-):
-    from ..report.paper import write_paper_report
-    st = open_store(store)
-    echo_lines(written(lambda d: write_paper_report(st, study, d), out))
+# The study reports that read a store's study and write a directory, and nothing more: (command,
+# report module and its writer, the study by default, the command's help, the --study help)
+STUDY_REPORTS = [
+    ("paper", "paper", "write_paper_report", "paper_table1", "Table I and Figures 2-4 over seeds, from the store.",
+     "Study holding the paper_table1 runs."),
+    ("resnet", "resnet", "write_resnet_report", "resnet_main", "The Lb-ResNet's claim over the fully connected "
+     "network (experiment=resnet_main), paired by seed and under the code's best-of-N selection.",
+     "Study holding the resnet_main runs."),
+    ("factorial", "factorial", "write_factorial_report", "authors_factorial", "The 2^5 factorial over the authors' "
+     "choices (experiment=authors_factorial): main effects and interactions.", "Study holding the authors_factorial runs."),
+    ("fair", "fair", "write_fair_report", "fair_table1", "The fair comparison (lbexp tune experiment=fair_table1): "
+     "paper vs tuned gains.", "Study of the comparison."),
+]
+
+
+def _study_report(name, module, writer, default, help_, study_help):
+    """Register `lbexp report NAME`: report.MODULE.WRITER(store, study, out), staged (written)."""
+    def report(
+        store: StoreOpt = DEFAULT_STORE,
+        study: Annotated[str, typer.Option(help=study_help)] = default,
+        out: Annotated[Path, typer.Option(help="Output directory.")] = Path(f"reports/{name}"),
+    ):
+        if name == "fair":
+            need_optuna()
+        import importlib
+        write = getattr(importlib.import_module(f"lbexp.report.{module}"), writer)
+        st = open_store(store)
+        echo_lines(written(lambda d: write(st, study, d), out))
+    report.__name__ = f"report_{name}"
+    command(report_app, name, interrupted=KEPT, help=help_)(report)
+
+
+for _entry in STUDY_REPORTS:
+    _study_report(*_entry)
 
 
 @command(report_app, "ladder", interrupted=KEPT, help="The attribution ladder (experiment=authors_ladder): the authors' code to lbexp's "
@@ -132,18 +157,6 @@ def report_ladder(
     echo_lines(written(lambda d: write_ladder_report(st, study, d, select, factorial), out))
 
 
-@command(report_app, "resnet", interrupted=KEPT, help="The Lb-ResNet's claim over the fully connected network (experiment=resnet_main), "
-                                    "paired by seed and under the code's best-of-N selection.")
-def report_resnet(
-    store: StoreOpt = DEFAULT_STORE,
-    study: Annotated[str, typer.Option(help="Study holding the resnet_main runs.")] = "resnet_main",
-    out: Annotated[Path, typer.Option(help="Output directory.")] = Path("reports/resnet"),
-):
-    from ..report.resnet import write_resnet_report
-    st = open_store(store)
-    echo_lines(written(lambda d: write_resnet_report(st, study, d), out))
-
-
 @command(report_app, "composite", interrupted=KEPT, help="The composite Lb-DNN's Table I over seeds (experiment=composite_main), "
                                        "its claims paired by seed beside the paper's single run.")
 def report_composite(
@@ -156,30 +169,6 @@ def report_composite(
     from ..report.composite import write_composite_report
     st = open_store(store)
     echo_lines(written(lambda d: write_composite_report(st, study, d, arch_study), out))
-
-
-@command(report_app, "factorial", interrupted=KEPT, help="The 2^5 factorial over the authors' choices (experiment=authors_factorial): "
-                                       "main effects and interactions.")
-def report_factorial(
-    store: StoreOpt = DEFAULT_STORE,
-    study: Annotated[str, typer.Option(help="Study holding the authors_factorial runs.")] = "authors_factorial",
-    out: Annotated[Path, typer.Option(help="Output directory.")] = Path("reports/factorial"),
-):
-    from ..report.factorial import write_factorial_report
-    st = open_store(store)
-    echo_lines(written(lambda d: write_factorial_report(st, study, d), out))
-
-
-@command(report_app, "fair", interrupted=KEPT, help="The fair comparison (lbexp tune experiment=fair_table1): paper vs tuned gains.")
-def report_fair(
-    store: StoreOpt = DEFAULT_STORE,
-    study: Annotated[str, typer.Option(help="Study of the comparison.")] = "fair_table1",
-    out: Annotated[Path, typer.Option(help="Output directory.")] = Path("reports/fair"),
-):
-    need_optuna()
-    from ..report.fair import write_fair_report
-    st = open_store(store)
-    echo_lines(written(lambda d: write_fair_report(st, study, d), out))
 
 
 @command(report_app, "grid", interrupted=KEPT, help="A metric against one or two swept keys (lines, or --heatmap), from the store.")
