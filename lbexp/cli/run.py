@@ -8,8 +8,7 @@ from typing import Annotated, List, Optional
 import typer
 
 from ..config.cost import yes_help
-from ..status import Status
-from .app import DEFAULT_STORE, StoreOpt, command, parse_tags
+from .app import DEFAULT_STORE, StoreOpt, command, echo_lines, parse_tags
 
 
 def _groups_help():
@@ -58,53 +57,21 @@ def run(
 
 
 def run_job(overrides, store_dir, *, study, multirun, print_cfg, quiet, config_dir, sweep):
-    """execution.command's configs, printed (--cfg) or swept into the store, and the outcome printed."""
+    """execution.command's configs, printed (--cfg) or swept into the store, and what it says of the outcome."""
     from ..execution import command
     from ..store import Store
 
     st = Store(store_dir)                      # a bad --store fails before anything runs
     cfgs = command.configs(overrides, study=study, multirun=multirun, config_dir=config_dir, yes=sweep["yes"],
-                       warm=not print_cfg)
+                           warm=not print_cfg)
     if print_cfg:
-        import yaml
-
-        from ..config.resolved import plain
-        for c in cfgs:
-            typer.echo(yaml.safe_dump(plain(c), sort_keys=False))
+        echo_lines(command.config_texts(cfgs))
         return 0
     tally = command.run_configs(cfgs, st, multirun=multirun, quiet=quiet, **sweep)
-    for rid, err in tally.refused:
-        typer.echo(f"error: run {rid}: {err}", err=True)
-    if not multirun:
-        return 2 if tally.refused else _show_single(st, tally.run_ids[0], tally)
-    typer.echo(f"{tally.total} jobs: {tally.done} ok, {tally.diverged} diverged, {tally.failed} failed, "
-               f"{tally.skipped} skipped (already stored), {tally.busy} run by another sweep"
-               + (f", {len(tally.refused)} refused" if tally.refused else "") + f"; store {st.root}")
-    for rid, err in tally.failures[:10]:
-        typer.echo(f"failed {rid}: {err}", err=True)
-    return 2 if tally.refused else 1 if tally.failed else 0
-
-
-def _show_single(st, rid, tally):
-    if tally.skipped:
-        if rid in st.failures():
-            typer.echo(f"run {rid}: failed earlier (lbexp show {rid}; --rerun-failed to retry)")
-            return 1
-        typer.echo(f"run {rid}: already in {st.root} (use --force to rerun)")
-    elif tally.failed:
-        typer.echo(f"run {rid}: failed: {tally.failures[0][1]}", err=True)
-        return 1
-    elif tally.busy:
-        typer.echo(f"run {rid}: run by another lbexp process (see lbexp show {rid})")
-        return 0
-    row = tally.results(st)[rid]          # the row this sweep just made, not read back
-    typer.echo(f"run_id  {rid}\nstatus  {row['status']}" + (f" at t = {row['diverged_at']:g} s" if row["status"] == Status.DIVERGED else ""))
-    from ..record.columns import shown_in
-    names = shown_in("run")
-    width = max(map(len, names)) + 2        # proj_active_share, 17 characters, ran into its value at 16
-    for k in names:
-        typer.echo(f"{k:{width}s}{row[k]:.6g}")
-    return 0
+    said, code = command.outcome(st, tally, multirun)
+    for line, to_stderr in said:
+        typer.echo(line, err=to_stderr)
+    return code
 
 
 @command(help="Step-size study: rerun a configuration over seeds at dt, dt/2, dt/4; compare distributions.")
