@@ -5,7 +5,6 @@ from typing import Annotated, List, Optional
 import typer
 
 from .. import NUMERICS_VERSION as NUMERICS
-from ..errors import UserError
 from .app import (
     DEFAULT_STORE,
     FormatOpt,
@@ -31,17 +30,10 @@ def ls(
     fmt: FormatOpt = "table",
     columns: Annotated[Optional[str], typer.Option(help="Comma-separated columns to show.")] = None,
 ):
-    from ..record.columns import canonical, shown_in
-    from ..store.select import select
+    from ..store.select import select, shown
     check_format(fmt)
     st = open_store(store)
-    df = select(st.runs(with_failures=True), study, where or [], sort or [], limit)
-    cols = [canonical(c) for c in columns.split(",")] if columns else \
-        ["run_id", "study", "variant", "seed", "status", *shown_in("paper")]
-    bad = [c for c in cols if c not in df.columns]
-    if bad:
-        raise UserError(f"unknown column {bad[0]!r} (allowed: {', '.join(df.columns)})", "--columns")
-    print_table(df[cols], fmt)
+    print_table(shown(select(st.runs(with_failures=True), study, where or [], sort or [], limit), columns), fmt)
 
 
 @command(help="SQL over the store (DuckDB): the views runs (the summary), labels, tags, failures, and "

@@ -39,6 +39,20 @@ def select(df, study=None, where=(), sort=(), limit=None):
     return df
 
 
+LS_COLUMNS = ("run_id", "study", "variant", "seed", "status")     # then the paper's metrics (shown_in("paper"))
+
+
+def shown(df, columns=None):
+    """`lbexp ls`'s table: the comma-separated `columns` (canonical names; old ones accepted), or the
+    run's labels, status and the paper's metrics; UserError naming --columns for one df lacks."""
+    from ..record.columns import shown_in
+    cols = [canonical(c) for c in columns.split(",")] if columns else [*LS_COLUMNS, *shown_in("paper")]
+    bad = [c for c in cols if c not in df.columns]
+    if bad:
+        raise UserError(f"unknown column {bad[0]!r} (allowed: {', '.join(df.columns)})", "--columns")
+    return df[cols]
+
+
 def _column(df, key, opt):
     if key not in df.columns:
         raise UserError(f"unknown column {key!r} (allowed: {', '.join(df.columns)})", opt)
