@@ -3,9 +3,11 @@ repetitions, 2 seeds, 0.2 s runs), so that a section that crashes, or stops prin
 failing test. `rhs` and `batch` rotted unseen (a frozen Problem's field set, the batched pass's old
 signature) because no test ran them.
 
-The sections whose command line sweeps a paper experiment (table1, ladder, factorial, resnet,
-composite) and `compile` (empty caches by design) compile every network shape they meet, minutes on
-a cold cache whatever the size: they run in the slow test."""
+The sections that sweep the paper's experiment, the ladder or the factorial (table1, ladder,
+factorial) and `compile` (empty caches by design) compile every network shape they meet, or take
+minutes whatever the size (the ladder: 2 minutes at its tiny size): they run in the slow test.
+resnet and composite sweep shapes the suite compiles anyway (tests/test_report_resnet.py,
+tests/test_composite.py) and run in the default one."""
 
 import os
 import re
@@ -17,8 +19,9 @@ import pytest
 
 ROOT = Path(__file__).resolve().parents[1]
 BENCH = ROOT / "benchmarks" / "bench.py"
-FAST = ("rhs", "weights", "batch", "roofline", "net", "sim", "profile", "overhead", "sweep", "memory", "startup")
-SLOW = ("table1", "ladder", "factorial", "resnet", "composite", "compile")
+FAST = ("rhs", "weights", "batch", "roofline", "net", "sim", "profile", "overhead", "sweep", "memory", "startup",
+        "resnet", "composite")
+SLOW = ("table1", "ladder", "factorial", "compile")
 # a figure as the sections print them: a number and its unit
 FIGURE = re.compile(r"\d+(\.\d+)? ?(us|ms|s|%|x|MiB|KiB|GFLOP/s|runs/min)\b")
 
