@@ -1,6 +1,5 @@
-"""Sweeps: grammar, executors give the same bits, resume after SIGKILL, failures, concurrency, store commands."""
+"""Sweeps: the executors give the same bits, resume after SIGKILL, failures, concurrency, signals, the store under a sweep (expansion: test_grid.py; batches: test_batches.py; progress: test_progress.py)."""
 
-import math
 import os
 import signal
 import subprocess
@@ -26,49 +25,6 @@ TESTS = os.path.dirname(__file__)
 
 def _ov(jobs):
     return [sorted(o for o in ov if not o.startswith(tuple(k.split("=")[0] + "=" for k in TINY))) for _, ov in jobs]
-
-
-@pytest.mark.parametrize("expr, expected", [
-    (["seed=1,2", "dropout.keep=3,4"], [["dropout.keep=3", "seed=1"], ["dropout.keep=4", "seed=1"],
-                                        ["dropout.keep=3", "seed=2"], ["dropout.keep=4", "seed=2"]]),
-    (["seed=range(0,3)"], [["seed=0"], ["seed=1"], ["seed=2"]]),
-    (["seed=range(1,8,3)"], [["seed=1"], ["seed=4"], ["seed=7"]]),
-    (["network.width=choice(8,12)"], [["network.width=8"], ["network.width=12"]]),
-    (["solver=glob(*)"], [["solver=euler"], ["solver=rk4"]]),
-    (["projection=glob(b*)"], [["projection=ball"]]),
-])
-def test_grammar(expr, expected):
-    jobs = expand(TINY + expr)
-    got = [sorted(o for o in ov if o.split("=")[0] in {e.split("=")[0] for e in expr}) for _, ov in jobs]
-    assert sorted(got) == sorted(sorted(e) for e in expected)
-
-
-def test_experiment_grid_and_seed_applied_after_composition():
-    jobs = expand(["horizon=0.2", "solver.dt=1e-3", "experiment=paper_table1", "seed=range(0,2)"])
-    assert len(jobs) == 18                # nine rows x two seeds
-    assert sorted({c.variant for c, _ in jobs}) == sorted(
-        ["dnn", "control", "dropout", "period_0.2", "period_0.05", "no_deactivation", "deactivation_1s", "frozen",
-         "feedback"])
-    assert {c.study for c, _ in jobs} == {"paper_table1"}
-    dnn = [c for c, _ in jobs if c.variant == "dnn"]
-    assert dnn[0].dropout.period is None and dnn[0].gains.gamma == (100.0,)
-
-
-@pytest.mark.parametrize("overrides", [["seed=range(0,3)", "horizon=2"], ["horizon=2", "seed=0,2", "dropout.keep=3"],
-                                       ["dropout.keep=3,4", "seed=range(0,2)"]])
-def test_each_job_is_the_composition_of_its_overrides(overrides):
-    # a sweep over seeds alone reuses the grid's own composition: it must be the same config
-    for cfg, ov in expand(overrides):
-        assert cfg == compose(ov)
-
-
-def test_a_misspelt_variant_in_a_sweep_fails_before_anything_runs(tmp_path):
-    # variant and experiment are optional groups: Hydra alone would run the default config for it
-    store = tmp_path / "runs"
-    r = R.invoke(app, ["run", "-m", "horizon=0.05", "solver.dt=1e-3", "variant=dnn,dropout,controll", "seed=range(0,2)",
-                       "--store", str(store)])
-    assert r.exit_code == 2 and r.output.startswith("error: variant: no option 'controll' (allowed: arm_dnn,") and " control," in r.output, r.output
-    assert not store.exists()
 
 
 def _sweep(store, *args):
@@ -185,68 +141,6 @@ def test_where_on_bool_and_float_columns(tmp_path):
         assert r.output.count("\n") == 1, r.output
 
 
-def test_progress_line_on_a_terminal(monkeypatch):
-    import io
-
-    from lbexp.execution.progress import Counts, Progress
-
-    class Tty(io.StringIO):
-        def isatty(self):
-            return True
-
-    s = Tty()
-    monkeypatch.setattr(sys, "stderr", s)
-    tally = Counts(total=3, done=1)
-    p = Progress(tally)                           # the default stream: stderr
-    p.update()
-    tally.done = 3
-    p.update(final=True)
-    out = s.getvalue()
-    assert "done 1" in out and "1/3" in out and "done 3" in out and "3/3" in out, out
-
-
-def test_progress_off_a_terminal_is_plain_lines():
-    import io
-
-    from lbexp.execution.progress import Counts, Progress
-    s = io.StringIO()
-    tally = Counts(total=3, done=1)
-    p = Progress(tally, stream=s)
-    p.update()
-    tally.done = 3
-    p.update(final=True)
-    lines = [line.split("ETA")[0] for line in s.getvalue().splitlines()]
-    assert lines == ["[1/3] done 1  skipped 0  diverged 0  failed 0  ", "[3/3] done 3  skipped 0  diverged 0  failed 0  "]
-
-
-@pytest.mark.parametrize("overrides", [
-    ["deviation.dphi_point=true"], ["network.arch=resnet", "network.blocks=2"], ["deviation.grad_transposed=true"],
-    ["projection=sigma"], ["plant=two_link", "gains.alpha=5"], ["solver.backend=reference"],
-    ["experiment=composite_main"]])
-def test_a_config_without_a_batched_path_runs_in_batches_of_one_whatever_solver_batch(overrides):
-    """issue 46: which configurations may batch (sigma-modification among them) survived planted bugs:
-    each one that has a single-seed loop only is asked for one lane, even at solver.batch=8."""
-    from lbexp.config.validate import validate
-    from lbexp.execution.simulate import lanes
-    cfg = compose(overrides + ["solver.batch=8"])
-    validate(cfg)
-    assert lanes(cfg) == 1
-    assert lanes(compose(["solver.batch=8"])) == 8       # the paper's config batches as asked
-
-
-def test_the_eta_is_estimating_until_results_after_the_first_give_a_pace():
-    """A cold sweep's first results come after the one-time compilation (a minute): an ETA from them
-    read 560 minutes for a 3-minute job. The pace is taken from the first results seen on."""
-    from lbexp.execution.progress import Counts
-    c = Counts(total=900)
-    c.started = 0.0
-    assert math.isnan(c.eta(0, 900, 60.0))                 # nothing yet
-    assert math.isnan(c.eta(8, 900, 61.0))                 # the first batch, after 61 s of compiling
-    # 8 more in the next 2 s: 0.25 s a run, 884 left
-    assert c.eta(16, 900, 63.0) == pytest.approx(0.25 * 884)
-    assert Counts(total=3).line().endswith("ETA estimating")
-
-
 @pytest.mark.parametrize("executor", ["runner.executor=serial", "runner.workers=1"])
 def test_fail_fast_stops_at_the_first_failure(tmp_path, executor):
     store = tmp_path / "runs"
@@ -267,23 +161,6 @@ def test_fail_fast_stops_at_the_first_failure(tmp_path, executor):
     r = R.invoke(app, args)                   # without --fail-fast the rest finish; failures stay recorded
     assert r.exit_code == 1
     assert len(st.summary()) == 4 and len(st.failures()) == 4
-
-
-@pytest.mark.parametrize("name, key, values, variants", [
-    ("ablate_keep", ("dropout", "keep"), list(range(1, 11)), {"dropout"}),
-    ("ablate_period", ("dropout", "period"), [0.01, 0.02, 0.05, 0.1, 0.2, 0.5, 1.0], {"dropout"}),
-    ("ablate_window", ("dropout", "until"), [0.25, 0.5, 1.0, 2.0, 4.0, 8.0, float("inf")], {"dropout"}),
-    ("ablate_init", ("network", "init_std"), [0.1, 0.316, 1.0, 10 ** 0.5, 10.0], {"dnn", "dropout"}),
-    ("ablate_solver", ("solver", "dt"), [0.01, 0.005, 0.002, 0.001, 0.0005, 0.0002, 0.0001], {"dnn", "dropout"}),
-])
-def test_ablation_experiments_expand_to_their_grids(name, key, values, variants):
-    jobs = [c for c, _ in expand([f"experiment={name}", "seed=range(0,3)"])]
-    methods = {c.solver.method for c in jobs}
-    assert len(jobs) == 3 * len(values) * len(variants) * (2 if name == "ablate_solver" else 1)
-    assert {c.study for c in jobs} == {name} and {c.variant for c in jobs} == variants
-    assert sorted({getattr(getattr(c, key[0]), key[1]) for c in jobs}) == sorted(values)
-    assert methods == ({"euler", "rk4"} if name == "ablate_solver" else {"rk4"})
-    assert {c.seed for c in jobs} == {0, 1, 2}
 
 
 def test_a_stale_plan_skips_runs_another_sweep_stored_meanwhile(tmp_path):
@@ -469,58 +346,6 @@ def test_signals_wait_for_a_runs_files_and_row(monkeypatch):
             time.sleep(0.05)
             done.append("after the signal, still inside")
     assert done == ["after the signal, still inside"]
-
-
-def test_batched_sweeps_store_the_single_seed_bits_and_resume_seed_by_seed(tmp_path):
-    """Seeds of one grid point run in batches of solver.batch lanes, the leftovers in a part-filled
-    one (no single-seed loop to compile); a resumed sweep batches only the seeds not yet stored.
-    Every run is the single-seed run."""
-    from lbexp.core.compiled import target
-    one = tmp_path / "one"
-    assert R.invoke(app, ["run", "-m", *TINY, "seed=range(0,10)", "solver.batch=1", "runner.executor=serial",
-                          "--store", str(one), "-q"]).exit_code == 0
-    lanes = tmp_path / "lanes"
-    assert R.invoke(app, ["run", "-m", *TINY, "seed=range(0,3)", "solver.batch=4", "--store", str(lanes),
-                          "-q"]).exit_code == 0
-    first = Store(lanes).summary()
-    assert sorted(first["batch"]) == [3, 3, 3]          # 3 seeds: a batch of 4 lanes, one idle
-    assert R.invoke(app, ["run", "-m", *TINY, "seed=range(0,10)", "solver.batch=4", "--store", str(lanes),
-                          "-q"]).exit_code == 0
-    df = Store(lanes).summary()
-    assert len(df) == 10 and sorted(df["batch"]) == [3] * 6 + [4] * 4   # 7 new: batches of 4 and 3
-    assert_same_results(one, lanes)
-    assert set(Store(one).summary()["run_id"]) == set(df["run_id"])    # solver.batch is not hashed
-    assert target.host_lanes() in (2, 4, 8)
-
-
-def test_a_batched_sweep_never_runs_the_single_seed_loop(tmp_path, monkeypatch):
-    """Five seeds at 4 lanes: a batch of 4 and a part-filled one, the single-seed loop never asked for."""
-    from lbexp.core.compiled import host
-    monkeypatch.setattr(host, "simulate", lambda p: (_ for _ in ()).throw(AssertionError("single-seed loop")))
-    r = R.invoke(app, ["run", "-m", *TINY, "seed=range(0,5)", "solver.batch=4", "runner.executor=serial",
-                       "--store", str(tmp_path / "s"), "-q"])
-    assert r.exit_code == 0, r.output
-    assert sorted(Store(tmp_path / "s").summary()["batch"]) == [1, 4, 4, 4, 4]
-
-
-def test_batches_group_the_seeds_of_a_grid_point():
-    from lbexp.execution.job import Batch
-    from lbexp.execution.runner import batches, jobs
-    cfgs = [compose(TINY + [f"seed={s}", "solver.batch=4"]) for s in range(10)]
-    cfgs += [compose(TINY + [f"seed={s}", "solver.batch=4", "gains.ke=3"]) for s in range(5)]
-    cfgs += [compose(TINY + [f"seed={s}", "solver.batch=1"]) for s in range(20, 22)]
-    sizes = [len(b) for b in batches(jobs(cfgs))]
-    assert sizes == [4, 4, 2, 4, 1, 1, 1]          # a grid point's last seeds: one part-filled batch
-    assert [isinstance(b, Batch) for b in batches(jobs(cfgs))] == [True] * 5 + [False] * 2
-    for b in batches(jobs(cfgs)):
-        assert len({(job.cfg.gains.ke, job.cfg.solver.batch) for job in b}) == 1
-
-
-def test_a_zero_range_step_is_one_line_naming_the_key(tmp_path):
-    # issue 24: range(0,10,0) was a ValueError traceback
-    r = R.invoke(app, ["run", "-m", "horizon=0.01", "seed=range(0,10,0)", "--store", str(tmp_path / "s")])
-    assert r.exit_code == 2 and r.output.startswith("error: seed: bad sweep expression"), r.output
-    assert r.output.count("\n") == 1 and not (tmp_path / "s").exists()
 
 
 def test_a_sweep_returns_the_rows_it_made_and_reads_only_the_skipped(tmp_path, monkeypatch):

@@ -2,7 +2,7 @@
 
 Hydra's public API covers composition and the override grammar. The cartesian product of a sweep's
 overrides is Hydra's basic sweeper's `split_arguments`, which lives under `hydra._internal`: it is
-reached here alone, so a Hydra release that moves it breaks one function (tests/test_sweep.py's
+reached here alone, so a Hydra release that moves it breaks one function (tests/test_grid.py's
 grids say when). config/compose.py imports it, so whatever composes loads Hydra; the store, the
 reports and the workers never import it (tests/test_core_purity.py).
 """
