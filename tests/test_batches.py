@@ -1,23 +1,13 @@
-"""How a sweep batches seeds: one grid point's seeds in the lanes of one batch, configs without a batched path alone, the single-seed bits stored and resumed seed by seed."""
-
-import os
+"""How a sweep batches seeds: one grid point's seeds in the lanes of one batch, configs without a
+batched path alone, the single-seed bits stored and resumed seed by seed."""
 
 import pytest
-from typer.testing import CliRunner
 
 from lbexp.cli import app
 from lbexp.config.compose import compose
 from lbexp.store import Store
 from tests.exact import assert_same_results
-
-R = CliRunner()
-TINY = ["horizon=0.05", "dropout.period=0.01", "dropout.until=0.03", "gains.gamma_switch=[0.02]",
-        "metrics.transient_end=0.02", "solver.dt=1e-3", "offtraj.points=10"]
-TESTS = os.path.dirname(__file__)
-
-
-def _ov(jobs):
-    return [sorted(o for o in ov if not o.startswith(tuple(k.split("=")[0] + "=" for k in TINY))) for _, ov in jobs]
+from tests.helpers import RUNNER, TINY
 
 
 @pytest.mark.parametrize("overrides", [
@@ -41,14 +31,14 @@ def test_batched_sweeps_store_the_single_seed_bits_and_resume_seed_by_seed(tmp_p
     Every run is the single-seed run."""
     from lbexp.core.compiled import target
     one = tmp_path / "one"
-    assert R.invoke(app, ["run", "-m", *TINY, "seed=range(0,10)", "solver.batch=1", "runner.executor=serial",
+    assert RUNNER.invoke(app, ["run", "-m", *TINY, "seed=range(0,10)", "solver.batch=1", "runner.executor=serial",
                           "--store", str(one), "-q"]).exit_code == 0
     lanes = tmp_path / "lanes"
-    assert R.invoke(app, ["run", "-m", *TINY, "seed=range(0,3)", "solver.batch=4", "--store", str(lanes),
+    assert RUNNER.invoke(app, ["run", "-m", *TINY, "seed=range(0,3)", "solver.batch=4", "--store", str(lanes),
                           "-q"]).exit_code == 0
     first = Store(lanes).summary()
     assert sorted(first["batch"]) == [3, 3, 3]          # 3 seeds: a batch of 4 lanes, one idle
-    assert R.invoke(app, ["run", "-m", *TINY, "seed=range(0,10)", "solver.batch=4", "--store", str(lanes),
+    assert RUNNER.invoke(app, ["run", "-m", *TINY, "seed=range(0,10)", "solver.batch=4", "--store", str(lanes),
                           "-q"]).exit_code == 0
     df = Store(lanes).summary()
     assert len(df) == 10 and sorted(df["batch"]) == [3] * 6 + [4] * 4   # 7 new: batches of 4 and 3
@@ -61,7 +51,7 @@ def test_a_batched_sweep_never_runs_the_single_seed_loop(tmp_path, monkeypatch):
     """Five seeds at 4 lanes: a batch of 4 and a part-filled one, the single-seed loop never asked for."""
     from lbexp.core.compiled import host
     monkeypatch.setattr(host, "simulate", lambda p: (_ for _ in ()).throw(AssertionError("single-seed loop")))
-    r = R.invoke(app, ["run", "-m", *TINY, "seed=range(0,5)", "solver.batch=4", "runner.executor=serial",
+    r = RUNNER.invoke(app, ["run", "-m", *TINY, "seed=range(0,5)", "solver.batch=4", "runner.executor=serial",
                        "--store", str(tmp_path / "s"), "-q"])
     assert r.exit_code == 0, r.output
     assert sorted(Store(tmp_path / "s").summary()["batch"]) == [1, 4, 4, 4, 4]

@@ -1,22 +1,12 @@
-"""Sweep expansion: Hydra's grammar, an experiment's grid with seeds applied after composition, each job the composition of its overrides, the ablation experiments' grids, and the refusals before anything runs."""
-
-import os
+"""Sweep expansion: Hydra's grammar, an experiment's grid with seeds applied after composition, each
+job the composition of its overrides, the ablation experiments' grids, the refusals before anything runs."""
 
 import pytest
-from typer.testing import CliRunner
 
 from lbexp.cli import app
 from lbexp.config.compose import compose
 from lbexp.config.sweep import expand
-
-R = CliRunner()
-TINY = ["horizon=0.05", "dropout.period=0.01", "dropout.until=0.03", "gains.gamma_switch=[0.02]",
-        "metrics.transient_end=0.02", "solver.dt=1e-3", "offtraj.points=10"]
-TESTS = os.path.dirname(__file__)
-
-
-def _ov(jobs):
-    return [sorted(o for o in ov if not o.startswith(tuple(k.split("=")[0] + "=" for k in TINY))) for _, ov in jobs]
+from tests.helpers import RUNNER, TINY
 
 
 @pytest.mark.parametrize("expr, expected", [
@@ -56,7 +46,7 @@ def test_each_job_is_the_composition_of_its_overrides(overrides):
 def test_a_misspelt_variant_in_a_sweep_fails_before_anything_runs(tmp_path):
     # variant and experiment are optional groups: Hydra alone would run the default config for it
     store = tmp_path / "runs"
-    r = R.invoke(app, ["run", "-m", "horizon=0.05", "solver.dt=1e-3", "variant=dnn,dropout,controll", "seed=range(0,2)",
+    r = RUNNER.invoke(app, ["run", "-m", "horizon=0.05", "solver.dt=1e-3", "variant=dnn,dropout,controll", "seed=range(0,2)",
                        "--store", str(store)])
     assert r.exit_code == 2 and r.output.startswith("error: variant: no option 'controll' (allowed: arm_dnn,") and " control," in r.output, r.output
     assert not store.exists()
@@ -81,6 +71,6 @@ def test_ablation_experiments_expand_to_their_grids(name, key, values, variants)
 
 def test_a_zero_range_step_is_one_line_naming_the_key(tmp_path):
     # issue 24: range(0,10,0) was a ValueError traceback
-    r = R.invoke(app, ["run", "-m", "horizon=0.01", "seed=range(0,10,0)", "--store", str(tmp_path / "s")])
+    r = RUNNER.invoke(app, ["run", "-m", "horizon=0.01", "seed=range(0,10,0)", "--store", str(tmp_path / "s")])
     assert r.exit_code == 2 and r.output.startswith("error: seed: bad sweep expression"), r.output
     assert r.output.count("\n") == 1 and not (tmp_path / "s").exists()

@@ -1,20 +1,9 @@
 """The sweep's progress line: on a terminal, off one, and its ETA."""
 
 import math
-import os
 import sys
 
 import pytest
-from typer.testing import CliRunner
-
-R = CliRunner()
-TINY = ["horizon=0.05", "dropout.period=0.01", "dropout.until=0.03", "gains.gamma_switch=[0.02]",
-        "metrics.transient_end=0.02", "solver.dt=1e-3", "offtraj.points=10"]
-TESTS = os.path.dirname(__file__)
-
-
-def _ov(jobs):
-    return [sorted(o for o in ov if not o.startswith(tuple(k.split("=")[0] + "=" for k in TINY))) for _, ov in jobs]
 
 
 def test_progress_line_on_a_terminal(monkeypatch):

@@ -1,4 +1,5 @@
-"""Sweeps: the executors give the same bits, resume after SIGKILL, failures, concurrency, signals, the store under a sweep (expansion: test_grid.py; batches: test_batches.py; progress: test_progress.py)."""
+"""Sweeps: the executors give the same bits, resume after SIGKILL, failures, concurrency, signals,
+the store under a sweep (expansion: test_grid.py; batches: test_batches.py; progress: test_progress.py)."""
 
 import os
 import signal
@@ -9,26 +10,19 @@ import time
 import numpy as np
 import pandas as pd
 import pytest
-from typer.testing import CliRunner
 
 from lbexp.cli import app
 from lbexp.config.compose import compose
 from lbexp.config.sweep import expand
 from lbexp.store import Store
 from tests.exact import assert_same_results
+from tests.helpers import RUNNER, TINY
 
-R = CliRunner()
-TINY = ["horizon=0.05", "dropout.period=0.01", "dropout.until=0.03", "gains.gamma_switch=[0.02]",
-        "metrics.transient_end=0.02", "solver.dt=1e-3", "offtraj.points=10"]
 TESTS = os.path.dirname(__file__)
 
 
-def _ov(jobs):
-    return [sorted(o for o in ov if not o.startswith(tuple(k.split("=")[0] + "=" for k in TINY))) for _, ov in jobs]
-
-
 def _sweep(store, *args):
-    r = R.invoke(app, ["run", "-m", *TINY, "seed=range(0,4)", "dropout.keep=2,5", *args, "--store", str(store), "-q"])
+    r = RUNNER.invoke(app, ["run", "-m", *TINY, "seed=range(0,4)", "dropout.keep=2,5", *args, "--store", str(store), "-q"])
     assert r.exit_code == 0, r.output
     return store
 
@@ -52,10 +46,10 @@ def test_resume_after_sigkill(tmp_path):
     os.killpg(proc.pid, signal.SIGKILL)
     proc.wait()
     assert subprocess.run(args, capture_output=True).returncode == 0
-    v = R.invoke(app, ["verify", "--store", str(store)])
+    v = RUNNER.invoke(app, ["verify", "--store", str(store)])
     assert v.exit_code == 0, v.output
     clean = tmp_path / "clean"
-    r = R.invoke(app, ["run", "-m", *TINY, "horizon=0.5", "seed=range(0,24)", "runner.executor=serial", "--store",
+    r = RUNNER.invoke(app, ["run", "-m", *TINY, "horizon=0.5", "seed=range(0,24)", "runner.executor=serial", "--store",
                        str(clean), "-q"])
     assert r.exit_code == 0
     assert_same_results(store, clean)
@@ -64,20 +58,20 @@ def test_resume_after_sigkill(tmp_path):
 
 def test_planted_failure_is_recorded_and_the_rest_finish(tmp_path):
     store = tmp_path / "runs"
-    r = R.invoke(app, ["run", "-m", *TINY, "plant=paper,raising", "seed=0,1", "runner.executor=serial",
+    r = RUNNER.invoke(app, ["run", "-m", *TINY, "plant=paper,raising", "seed=0,1", "runner.executor=serial",
                        "--config-dir", os.path.join(TESTS, "conf"), "--store", str(store), "-q"])
     assert r.exit_code == 1, r.output
     st = Store(store)
     assert len(st.summary()) == 2 and len(st.failures()) == 2
     fail = next(iter(st.failures().values()))
     assert "planted failure" in fail["error"] and "Traceback" in fail["traceback"]
-    ls = R.invoke(app, ["ls", "--store", str(store), "--where", "status=failed", "--format", "csv"])
+    ls = RUNNER.invoke(app, ["ls", "--store", str(store), "--where", "status=failed", "--format", "csv"])
     assert ls.exit_code == 0 and ls.output.count("failed") == 2
     # the failures' rows make columns of mixed types; --where still compares values, not their text
     for cond, n in (("network.bias=true", 4), ("network.bias=false", 0), ("seed=1", 2), ("status=ok", 2)):
-        ls = R.invoke(app, ["ls", "--store", str(store), "--where", cond, "--format", "csv"])
+        ls = RUNNER.invoke(app, ["ls", "--store", str(store), "--where", cond, "--format", "csv"])
         assert ls.exit_code == 0 and ls.output.count("\n") == n + 1, (cond, ls.output)
-    again = R.invoke(app, ["run", "-m", *TINY, "plant=paper,raising", "seed=0,1", "runner.executor=serial",
+    again = RUNNER.invoke(app, ["run", "-m", *TINY, "plant=paper,raising", "seed=0,1", "runner.executor=serial",
                            "--config-dir", os.path.join(TESTS, "conf"), "--store", str(store), "-q", "--rerun-failed"])
     assert again.exit_code == 1 and "0 skipped" not in again.output
 
@@ -91,52 +85,52 @@ def test_two_concurrent_sweeps(tmp_path):
         assert p.wait(timeout=300) == 0, p.stderr.read()
     df = pd.read_parquet(store / "summary")
     assert len(df) == 16 and df["run_id"].is_unique
-    assert R.invoke(app, ["verify", "--store", str(store)]).exit_code == 0
+    assert RUNNER.invoke(app, ["verify", "--store", str(store)]).exit_code == 0
 
 
 def test_ls_show_verify_compact(tmp_path):
     store = tmp_path / "runs"
     for s in range(3):
-        assert R.invoke(app, ["run", *TINY, f"seed={s}", "--store", str(store)]).exit_code == 0
+        assert RUNNER.invoke(app, ["run", *TINY, f"seed={s}", "--store", str(store)]).exit_code == 0
     before = pd.read_parquet(store / "summary")
     assert len(list((store / "summary").glob("part-*"))) == 3
-    r = R.invoke(app, ["compact", "--store", str(store)])
+    r = RUNNER.invoke(app, ["compact", "--store", str(store)])
     assert r.exit_code == 0 and "3 summary part(s) -> 1" in r.output
     pd.testing.assert_frame_equal(before, pd.read_parquet(store / "summary"))
-    ls = R.invoke(app, ["ls", "--store", str(store), "--format", "json", "--where", "seed=1"])
+    ls = RUNNER.invoke(app, ["ls", "--store", str(store), "--format", "json", "--where", "seed=1"])
     assert ls.exit_code == 0 and ls.output.count("run_id") == 1
     rid = before["run_id"][0]
-    show = R.invoke(app, ["show", rid[:8], "--store", str(store)])
+    show = RUNNER.invoke(app, ["show", rid[:8], "--store", str(store)])
     assert show.exit_code == 0 and "metrics:" in show.output and "provenance:" in show.output and "dropout:" in show.output
-    assert R.invoke(app, ["verify", "--store", str(store)]).exit_code == 0
+    assert RUNNER.invoke(app, ["verify", "--store", str(store)]).exit_code == 0
     # plant a corrupt trajectory and a missing config: verify names both
     (store / "trajectories" / f"{before['run_id'][1]}.parquet").write_bytes(b"garbage")
     (store / "configs" / f"{before['run_id'][2]}.yaml").unlink()
-    v = R.invoke(app, ["verify", "--store", str(store)])
+    v = RUNNER.invoke(app, ["verify", "--store", str(store)])
     assert v.exit_code == 1
     assert before["run_id"][1] in v.output and "not those written" in v.output
     assert before["run_id"][2] in v.output and "config missing" in v.output
-    bad = R.invoke(app, ["ls", "--store", str(store), "--where", "nokey=1"])
+    bad = RUNNER.invoke(app, ["ls", "--store", str(store), "--where", "nokey=1"])
     assert bad.exit_code == 2 and "nokey" in bad.output
 
 
 def test_where_on_bool_and_float_columns(tmp_path):
     store = tmp_path / "runs"
     for extra in (["network.bias=true"], ["network.bias=false"]):
-        assert R.invoke(app, ["run", *TINY, *extra, "--store", str(store)]).exit_code == 0
+        assert RUNNER.invoke(app, ["run", *TINY, *extra, "--store", str(store)]).exit_code == 0
     for val, want in (("false", False), ("true", True)):
-        r = R.invoke(app, ["ls", "--store", str(store), "--where", f"network.bias={val}", "--format", "json",
+        r = RUNNER.invoke(app, ["ls", "--store", str(store), "--where", f"network.bias={val}", "--format", "json",
                            "--columns", "run_id,network.bias"])
         assert r.exit_code == 0, r.output
         rows = pd.read_json(__import__("io").StringIO(r.output))
         assert len(rows) == 1 and bool(rows["network.bias"][0]) is want
-    r = R.invoke(app, ["ls", "--store", str(store), "--where", "solver.dt=0.001", "--format", "csv"])
+    r = RUNNER.invoke(app, ["ls", "--store", str(store), "--where", "solver.dt=0.001", "--format", "csv"])
     assert r.exit_code == 0 and r.output.count("\n") == 3
     # a value of the wrong type is an error, not an empty list that reads as "no such runs"
     for cond, msg in (("seed=abc", "seed holds a number; 'abc' is not one"),
                       ("network.bias=maybe", "network.bias holds a bool; 'maybe' is not one (allowed: true, false)"),
                       ("network.bias=1", "network.bias holds a bool"), ("seed=true", "seed holds a number")):
-        r = R.invoke(app, ["ls", "--store", str(store), "--where", cond])
+        r = RUNNER.invoke(app, ["ls", "--store", str(store), "--where", cond])
         assert r.exit_code == 2 and r.output.startswith(f"error: --where: {cond!r}: {msg}"), r.output
         assert r.output.count("\n") == 1, r.output
 
@@ -146,7 +140,7 @@ def test_fail_fast_stops_at_the_first_failure(tmp_path, executor):
     store = tmp_path / "runs"
     args = ["run", "-m", *TINY, "plant=raising,paper", "seed=range(0,4)", executor,
             "--config-dir", os.path.join(TESTS, "conf"), "--store", str(store), "-q"]
-    r = R.invoke(app, args + ["--fail-fast"])
+    r = RUNNER.invoke(app, args + ["--fail-fast"])
     assert r.exit_code == 1, r.output
     st = Store(store)
     n_failed, n_stored = len(st.failures()), len(st.summary())
@@ -158,7 +152,7 @@ def test_fail_fast_stops_at_the_first_failure(tmp_path, executor):
         assert 1 <= n_failed and n_failed + n_stored <= 2
     assert n_stored < 4                       # the paper runs queued behind it did not all run
     assert not list((store / "claims").iterdir())
-    r = R.invoke(app, args)                   # without --fail-fast the rest finish; failures stay recorded
+    r = RUNNER.invoke(app, args)                   # without --fail-fast the rest finish; failures stay recorded
     assert r.exit_code == 1
     assert len(st.summary()) == 4 and len(st.failures()) == 4
 
@@ -170,13 +164,13 @@ def test_a_stale_plan_skips_runs_another_sweep_stored_meanwhile(tmp_path):
     st = Store(store)
     todo, tally, _ = runner.plan(st, cfgs)       # planned while nothing is stored
     assert len(todo) == 3
-    assert R.invoke(app, ["run", "-m", *TINY, "seed=range(0,3)", "--store", str(store), "-q"]).exit_code == 0
+    assert RUNNER.invoke(app, ["run", "-m", *TINY, "seed=range(0,3)", "--store", str(store), "-q"]).exit_code == 0
     st.open_for_writing()
     before = st.parts()
     tally = runner.run_jobs(st, todo, tally, runner.Options(executor="serial"))
     assert tally.busy == 3 and tally.done == 0 and st.parts() == before
     # the incremental finished-id cache survives a compaction of the parts it has read
-    assert R.invoke(app, ["compact", "--store", str(store)]).exit_code == 0
+    assert RUNNER.invoke(app, ["compact", "--store", str(store)]).exit_code == 0
     assert set(st.finished_ids()) == {job.run_id for job in todo}
 
 
@@ -231,7 +225,7 @@ def test_a_store_that_fails_under_a_sweep_is_one_line_not_a_traceback(tmp_path, 
         return real(self, rec)
     monkeypatch.setattr(Store, "write_run_files", failing)
     store = tmp_path / "runs"
-    r = R.invoke(app, ["run", "-m", *TINY, "seed=range(0,6)", f"runner.executor={executor}", "--store", str(store),
+    r = RUNNER.invoke(app, ["run", "-m", *TINY, "seed=range(0,6)", f"runner.executor={executor}", "--store", str(store),
                        "-q"])
     assert r.exit_code == 2, r.output
     assert "Traceback" not in r.output and isinstance(r.exception, SystemExit)
@@ -239,9 +233,9 @@ def test_a_store_that_fails_under_a_sweep_is_one_line_not_a_traceback(tmp_path, 
     assert len(calls) == 2                       # the sweep stopped at the failure
     # what was written whole is kept: the first run, committed on the way out; the store is sound
     assert list(Store(store).summary()["run_id"]) == calls[:1]
-    assert R.invoke(app, ["verify", "--store", str(store)]).exit_code == 0
+    assert RUNNER.invoke(app, ["verify", "--store", str(store)]).exit_code == 0
     assert not [c for c in (store / "claims").iterdir() if not c.name.startswith(".")]   # all released
-    again = R.invoke(app, ["run", "-m", *TINY, "seed=range(0,6)", "runner.executor=serial", "--store", str(store), "-q"])
+    again = RUNNER.invoke(app, ["run", "-m", *TINY, "seed=range(0,6)", "runner.executor=serial", "--store", str(store), "-q"])
     assert again.exit_code == 0 and len(Store(store).summary()) == 6
 
 
@@ -249,7 +243,7 @@ def test_corrupt_store_files_are_one_line_errors_and_nothing_is_written(tmp_path
     store = tmp_path / "runs"
     base = ["run", "-m", "horizon=0.3", "solver.dt=1e-3", "offtraj.points=0", "experiment=paper_table1", "seed=0",
             "runner.executor=serial", "--store", str(store), "-q"]
-    assert R.invoke(app, base).exit_code == 0
+    assert RUNNER.invoke(app, base).exit_code == 0
     rid = sorted(p.stem for p in (store / "trajectories").glob("*.parquet"))[0]
 
     def listing():
@@ -261,18 +255,18 @@ def test_corrupt_store_files_are_one_line_errors_and_nothing_is_written(tmp_path
         assert len(lines) == 1 and lines[0].startswith("error: --store: ") and all(w in lines[0] for w in words), r.output
 
     (store / "trajectories" / f"{rid}.parquet").write_bytes(b"junk")
-    one_line(R.invoke(app, ["report", "paper", "--store", str(store), "--out", str(tmp_path / "rep")]),
+    one_line(RUNNER.invoke(app, ["report", "paper", "--store", str(store), "--out", str(tmp_path / "rep")]),
              f"{rid}.parquet is not a readable trajectory", "--force")
     (store / "configs" / f"{rid}.yaml").write_text("[unclosed")
-    one_line(R.invoke(app, ["show", rid, "--store", str(store)]), f"{rid}.yaml is not a readable config")
+    one_line(RUNNER.invoke(app, ["show", rid, "--store", str(store)]), f"{rid}.yaml is not a readable config")
     part = next((store / "summary").glob("part-*.parquet"))
     part.write_bytes(b"PAR1 torn")
     before = listing()
     for args in (["ls", "--store", str(store)], base + ["seed=1"],
                  ["report", "paper", "--store", str(store), "--out", str(tmp_path / "rep2")]):
-        one_line(R.invoke(app, args), f"{part.name} is not a readable summary part", "move it out of the store")
+        one_line(RUNNER.invoke(app, args), f"{part.name} is not a readable summary part", "move it out of the store")
     assert listing() == before                     # a refused run wrote nothing, not even a claim
-    assert R.invoke(app, ["verify", "--store", str(store)]).exit_code == 1
+    assert RUNNER.invoke(app, ["verify", "--store", str(store)]).exit_code == 1
 
 
 def test_an_unreachable_dask_scheduler_is_one_line_and_writes_nothing(tmp_path, monkeypatch):
@@ -282,7 +276,7 @@ def test_an_unreachable_dask_scheduler_is_one_line_and_writes_nothing(tmp_path, 
         raise OSError(f"Timed out trying to connect to {address} after 30 s")
     monkeypatch.setattr(dask.distributed, "Client", unreachable)
     store = tmp_path / "runs"
-    r = R.invoke(app, ["run", "-m", *TINY, "seed=0,1", "runner=dask", "runner.address=tcp://127.0.0.1:1",
+    r = RUNNER.invoke(app, ["run", "-m", *TINY, "seed=0,1", "runner=dask", "runner.address=tcp://127.0.0.1:1",
                        "--store", str(store), "-q"])
     assert r.exit_code == 2 and r.output == ("error: runner.address: cannot reach a Dask scheduler at tcp://127.0.0.1:1 "
                                              "(Timed out trying to connect to tcp://127.0.0.1:1 after 30 s)\n"), r.output
@@ -319,7 +313,7 @@ def test_a_killed_sweep_leaves_no_process_behind(tmp_path):
         if sig == signal.SIGTERM:
             assert proc.returncode == 130 and "Traceback" not in err, err
             assert not [c for c in (store / "claims").iterdir() if not c.name.startswith(".")]
-        v = R.invoke(app, ["verify", "--store", str(store)])
+        v = RUNNER.invoke(app, ["verify", "--store", str(store)])
         if sig == signal.SIGTERM:
             assert v.exit_code == 0, v.output
         else:       # what SIGKILL can leave: run files whose summary row was not yet written, listed as orphans
@@ -391,7 +385,7 @@ def test_runner_dask_without_the_extra_is_one_line(tmp_path, monkeypatch):
     real = importlib.util.find_spec
     monkeypatch.setattr(validate.importlib.util, "find_spec",
                         lambda name, *a: None if name == "distributed" else real(name, *a))
-    r = R.invoke(app, ["run", *TINY, "runner=dask", "--store", str(tmp_path / "runs")])
+    r = RUNNER.invoke(app, ["run", *TINY, "runner=dask", "--store", str(tmp_path / "runs")])
     assert r.exit_code == 2 and r.output.startswith("error: runner.executor: dask is an optional extra"), r.output
     assert "pip install '.[dask]'" in r.output and not (tmp_path / "runs").exists()
 
