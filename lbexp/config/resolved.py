@@ -2,8 +2,9 @@
 
 Composition and validation make it once (config/compose.py); everything below reads it by
 attribute, and nothing can change it: its lists are tuples and its mappings FrozenDicts. A sweep's
-seed, a study's labels and a search's point make another by `edit`, which validates it. `plain` gives back the nested dict of JSON
-values that the run id hashes and the store writes, equal to the dict it was made from.
+seed, a study's labels and a search's point make another by `edit`, which validates it. `plain`
+gives back the nested dict of JSON values that the run id hashes and the store writes, equal to
+the dict it was made from.
 
 No Hydra here: the workers, the store and the reports import it.
 """

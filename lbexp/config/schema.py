@@ -14,6 +14,7 @@ core and the run id to that). A field's metadata says what else a layer needs to
 
 from dataclasses import MISSING, dataclass, fields, is_dataclass
 from dataclasses import field as _field
+from functools import lru_cache
 from typing import Dict, List, Optional
 
 
@@ -249,11 +250,17 @@ def unhashed():
 
 def allowed():
     """{dotted key: the values it may take} of every field that names them (checks.choice reads them)."""
-    return {".".join(path): f.metadata["allowed"] for path, f in leaves(Config) if f.metadata.get("allowed")}
+    return dict(_allowed())
+
+
+@lru_cache(maxsize=None)
+def _allowed():
+    # the schema is fixed once imported, and walking it costs 0.1 ms: validation asks a dozen times a config
+    return tuple((".".join(path), f.metadata["allowed"]) for path, f in leaves(Config) if f.metadata.get("allowed"))
 
 
 def allowed_of(key):
-    return allowed()[key]
+    return dict(_allowed())[key]
 
 
 def units():

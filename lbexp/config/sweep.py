@@ -13,6 +13,7 @@ from . import aliases, schema
 from .compose import compose_raw, composed, hydra_context, one_line, typed
 from .hydra_adapter import HydraException, OmegaConf, parser, split_arguments
 from .resolved import edit
+from .validate import validate
 
 
 def _parse(parser, overrides):
@@ -67,7 +68,6 @@ def expand(overrides, config_dir=None, max_jobs=None, force_size=False):
         seeds = [o.split("=", 1)[1] for o in ov if o.split("=", 1)[0] == "seed"]
         rest = tuple(o for o in ov if o.split("=", 1)[0] != "seed")
         groups.setdefault(rest, []).append((seeds[-1] if seeds else None, ov))
-    from .validate import validate
     jobs = []
     for rest, members in groups.items():
         # a sweep over seeds alone has one grid point, the plain overrides grid() composed

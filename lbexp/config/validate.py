@@ -147,8 +147,6 @@ def _check_arch(net, plant):
                         f"{plant.n} inputs and takes {plant.m} outputs: use network.arch=dense", "network.arch")
 
 
-
-
 def check_tune(t):
     """The tune.* settings (`lbexp tune`, experiment=fair_table1); the objectives' metric names and
     the search space are the study's to check (studies/search.py), which knows the metrics."""
